@@ -1,0 +1,82 @@
+// Constants, random numbers and small math helpers shared by every pass.
+#ifndef COMMON_GLSL
+#define COMMON_GLSL
+
+#define PI 3.14159265358979323846
+#define INV_PI 0.31830988618379067154
+#define TWO_PI 6.28318530717958647692
+#define FLT_MAX 3.402823466e+38
+
+// PCG hash (Jarzynski & Olano, "Hash Functions for GPU Rendering", JCGT 2020).
+uint pcg_hash(uint v) {
+    uint state = v * 747796405u + 2891336453u;
+    uint word = ((state >> ((state >> 28u) + 4u)) ^ state) * 277803737u;
+    return (word >> 22u) ^ word;
+}
+
+// Per-sample random stream: seeded from (pixel, sample, user seed) so that a
+// render is the same whatever the split of samples into passes.
+struct Rng {
+    uint state;
+};
+
+Rng rng_init(uvec2 pixel, uint width, uint sample_index, uint seed) {
+    Rng r;
+    r.state = pcg_hash(pixel.y * width + pixel.x + pcg_hash(sample_index + pcg_hash(seed)));
+    return r;
+}
+
+float rng_next(inout Rng r) {
+    r.state = r.state * 747796405u + 2891336453u;
+    uint word = ((r.state >> ((r.state >> 28u) + 4u)) ^ r.state) * 277803737u;
+    word = (word >> 22u) ^ word;
+    return float(word >> 8u) * (1.0 / 16777216.0);
+}
+
+vec2 rng_next2(inout Rng r) {
+    float a = rng_next(r);
+    float b = rng_next(r);
+    return vec2(a, b);
+}
+
+float luminance(vec3 c) {
+    return dot(c, vec3(0.2126, 0.7152, 0.0722));
+}
+
+float max3(vec3 v) {
+    return max(v.x, max(v.y, v.z));
+}
+
+// Orthonormal basis around n (Duff et al. 2017, "Building an Orthonormal Basis, Revisited").
+void branchless_onb(vec3 n, out vec3 t, out vec3 b) {
+    float s = n.z >= 0.0 ? 1.0 : -1.0;
+    float a = -1.0 / (s + n.z);
+    float c = n.x * n.y * a;
+    t = vec3(1.0 + s * n.x * n.x * a, s * c, -s * n.x);
+    b = vec3(c, s + n.y * n.y * a, -n.y);
+}
+
+// Moves a ray origin off the surface along the geometric normal, scaled to the
+// magnitude of the position (Wächter & Binder, Ray Tracing Gems ch. 6).
+vec3 offset_ray(vec3 p, vec3 n) {
+    const float origin = 1.0 / 32.0;
+    const float float_scale = 1.0 / 65536.0;
+    const float int_scale = 256.0;
+    ivec3 of_i = ivec3(int_scale * n);
+    vec3 p_i = vec3(
+        intBitsToFloat(floatBitsToInt(p.x) + ((p.x < 0.0) ? -of_i.x : of_i.x)),
+        intBitsToFloat(floatBitsToInt(p.y) + ((p.y < 0.0) ? -of_i.y : of_i.y)),
+        intBitsToFloat(floatBitsToInt(p.z) + ((p.z < 0.0) ? -of_i.z : of_i.z)));
+    return vec3(
+        abs(p.x) < origin ? p.x + float_scale * n.x : p_i.x,
+        abs(p.y) < origin ? p.y + float_scale * n.y : p_i.y,
+        abs(p.z) < origin ? p.z + float_scale * n.z : p_i.z);
+}
+
+float power_heuristic(float pdf_a, float pdf_b) {
+    float a = pdf_a * pdf_a;
+    float b = pdf_b * pdf_b;
+    return a + b > 0.0 ? a / (a + b) : 0.0;
+}
+
+#endif

@@ -1,0 +1,278 @@
+//! Command-line front end: argument parsing, scene loading, progress and output.
+use anyhow::{bail, Context, Result};
+use clap::{Args, Parser, Subcommand, ValueEnum};
+use glam::Vec3;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use vk_denoise::gpu::{Backend, ContextDesc, GpuContext};
+use vk_denoise::image_io::{write_image, RgbImage};
+use vk_denoise::render::{EnvParams, GpuScene, Kernel, ReferenceRenderer, RenderSettings};
+use vk_denoise::scene::{self, Camera, EnvMap, Scene};
+
+mod bench;
+
+#[derive(Parser)]
+#[command(name = "vk-denoise", version, about = "Vulkan path tracer with real-time denoising")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Render a glTF scene (or the embedded Cornell box) to an EXR or PNG file.
+    Render(RenderArgs),
+    /// Print what was imported from a glTF scene.
+    Info {
+        /// .gltf or .glb file
+        scene: PathBuf,
+    },
+    /// Measure path-tracing throughput beside the device's ray-cast ceiling.
+    Bench(bench::BenchArgs),
+    /// List Vulkan devices and what they support.
+    Devices,
+}
+
+#[derive(Clone, Copy, ValueEnum, PartialEq, Eq, Debug)]
+pub enum BackendArg {
+    Auto,
+    Query,
+    Pipeline,
+}
+
+impl BackendArg {
+    pub fn to_backend(self) -> Option<Backend> {
+        match self {
+            BackendArg::Auto => None,
+            BackendArg::Query => Some(Backend::Query),
+            BackendArg::Pipeline => Some(Backend::Pipeline),
+        }
+    }
+}
+
+/// Options shared by every command that renders.
+#[derive(Args, Clone, Debug)]
+pub struct SceneArgs {
+    /// .gltf or .glb scene; the embedded Cornell box when omitted
+    pub scene: Option<PathBuf>,
+    /// Image size, WIDTHxHEIGHT
+    #[arg(long, default_value = "512x512", value_parser = parse_size)]
+    pub size: (u32, u32),
+    /// Camera of the scene to use (default: the first, else one framing the scene)
+    #[arg(long, conflicts_with_all = ["look_from", "look_at"])]
+    pub camera: Option<usize>,
+    /// Camera position X,Y,Z (with --look-at)
+    #[arg(long, value_parser = parse_vec3, requires = "look_at")]
+    pub look_from: Option<Vec3>,
+    /// Camera target X,Y,Z (with --look-from)
+    #[arg(long, value_parser = parse_vec3, requires = "look_from")]
+    pub look_at: Option<Vec3>,
+    /// Vertical field of view in degrees (with --look-from/--look-at, or overriding the camera's)
+    #[arg(long)]
+    pub fov: Option<f32>,
+    /// Equirectangular environment map (.hdr or .exr)
+    #[arg(long)]
+    pub envmap: Option<PathBuf>,
+    /// Environment radiance scale
+    #[arg(long, default_value_t = 1.0)]
+    pub env_intensity: f32,
+    /// Environment rotation about +Y, degrees
+    #[arg(long, default_value_t = 0.0)]
+    pub env_rotation: f32,
+    /// Tracing backend: ray queries in compute, or a ray-tracing pipeline
+    #[arg(long, value_enum, default_value_t = BackendArg::Auto)]
+    pub backend: BackendArg,
+    /// Vulkan device index (see `vk-denoise devices`)
+    #[arg(long)]
+    pub device: Option<usize>,
+    /// Maximum bounces
+    #[arg(long, default_value_t = 64)]
+    pub bounces: u32,
+    /// Random seed
+    #[arg(long, default_value_t = 0)]
+    pub seed: u32,
+}
+
+#[derive(Args)]
+struct RenderArgs {
+    #[command(flatten)]
+    scene: SceneArgs,
+    /// Output file: .exr (linear float RGB) or .png (sRGB, clamped)
+    #[arg(long, short, default_value = "render.png")]
+    out: PathBuf,
+    /// Samples per pixel
+    #[arg(long, default_value_t = 256)]
+    spp: u32,
+    /// Exposure in stops applied to PNG output
+    #[arg(long, default_value_t = 0.0)]
+    exposure: f32,
+}
+
+fn parse_size(s: &str) -> Result<(u32, u32), String> {
+    let (w, h) = s.split_once(['x', 'X']).ok_or("expected WIDTHxHEIGHT, e.g. 256x256")?;
+    let w: u32 = w.trim().parse().map_err(|_| format!("bad width '{w}'"))?;
+    let h: u32 = h.trim().parse().map_err(|_| format!("bad height '{h}'"))?;
+    if w == 0 || h == 0 || w > 16384 || h > 16384 {
+        return Err("width and height must be within 1..=16384".into());
+    }
+    Ok((w, h))
+}
+
+fn parse_vec3(s: &str) -> Result<Vec3, String> {
+    let v: Vec<f32> = s
+        .split(',')
+        .map(|c| c.trim().parse::<f32>().map_err(|_| format!("bad number '{c}'")))
+        .collect::<Result<_, _>>()?;
+    if v.len() != 3 || !v.iter().all(|c| c.is_finite()) {
+        return Err("expected three finite numbers X,Y,Z".into());
+    }
+    Ok(Vec3::new(v[0], v[1], v[2]))
+}
+
+pub fn run() -> Result<()> {
+    let cli = Cli::parse();
+    match cli.command {
+        Command::Render(args) => render(args),
+        Command::Info { scene } => {
+            let s = scene::load_gltf(&scene)?;
+            print!("{}", s.summary());
+            Ok(())
+        }
+        Command::Bench(args) => bench::run(args),
+        Command::Devices => devices(),
+    }
+}
+
+/// Loads the scene, env map and camera the arguments describe.
+pub fn load_scene(args: &SceneArgs) -> Result<(Scene, Camera)> {
+    let mut scene = match &args.scene {
+        Some(p) => scene::load_gltf(p)?,
+        None => scene::cornell::cornell_box(),
+    };
+    for w in &scene.report.warnings {
+        eprintln!("warning: {w}");
+    }
+    if let Some(env) = &args.envmap {
+        scene.env = Some(EnvMap::load(env)?);
+    }
+    if !args.env_intensity.is_finite() || args.env_intensity < 0.0 {
+        bail!("--env-intensity must be a finite non-negative number");
+    }
+    let mut camera = match (args.look_from, args.look_at) {
+        (Some(from), Some(at)) => {
+            if (at - from).length() < 1e-6 {
+                bail!("--look-from and --look-at must differ");
+            }
+            Camera::look_at(from, at, args.fov.unwrap_or(45.0))
+        }
+        _ => scene.camera(args.camera)?,
+    };
+    if let Some(fov) = args.fov {
+        if !(fov > 0.0 && fov < 180.0) {
+            bail!("--fov must be between 0 and 180 degrees");
+        }
+        camera.yfov = fov.to_radians();
+    }
+    Ok((scene, camera))
+}
+
+pub fn context(device: Option<usize>) -> Result<Arc<GpuContext>> {
+    let ctx = GpuContext::new(&ContextDesc { device_index: device, ..Default::default() })
+        .context("cannot initialise Vulkan")?;
+    Ok(Arc::new(ctx))
+}
+
+pub fn settings(args: &SceneArgs, spp: u32, camera: Camera) -> RenderSettings {
+    let mut s = RenderSettings::new(args.size.0, args.size.1, spp, camera);
+    s.max_bounces = args.bounces;
+    s.seed = args.seed;
+    s.env = EnvParams { intensity: args.env_intensity, rotation_deg: args.env_rotation };
+    s
+}
+
+fn progress_bar(total: u32, what: &str) -> indicatif::ProgressBar {
+    let bar = indicatif::ProgressBar::new(total as u64);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{msg} [{bar:40}] {pos}/{len} spp, {elapsed} (eta {eta})")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
+            .progress_chars("=> "),
+    );
+    bar.set_message(what.to_string());
+    bar
+}
+
+fn check_output_path(out: &Path) -> Result<()> {
+    match out.extension().and_then(|e| e.to_str()).map(|e| e.to_ascii_lowercase()).as_deref() {
+        Some("exr") | Some("png") => {}
+        _ => bail!("{}: output must end in .exr (linear HDR) or .png (sRGB)", out.display()),
+    }
+    if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
+        if !dir.is_dir() {
+            bail!("{}: output directory does not exist", dir.display());
+        }
+    }
+    Ok(())
+}
+
+fn render(args: RenderArgs) -> Result<()> {
+    if args.spp == 0 {
+        bail!("--spp must be at least 1");
+    }
+    check_output_path(&args.out)?;
+    let (scene, camera) = load_scene(&args.scene)?;
+    let ctx = context(args.scene.device)?;
+    let gpu_scene = Arc::new(GpuScene::new(ctx.clone(), &scene)?);
+    let mut renderer = ReferenceRenderer::new(ctx.clone(), gpu_scene, args.scene.backend.to_backend())?;
+    eprintln!(
+        "rendering {} on {} ({} backend), {}x{}, {} spp",
+        scene.name,
+        ctx.caps.device_name,
+        renderer.backend.name(),
+        args.scene.size.0,
+        args.scene.size.1,
+        args.spp
+    );
+    let settings = settings(&args.scene, args.spp, camera);
+    let bar = progress_bar(args.spp, "path tracing");
+    let start = std::time::Instant::now();
+    let out = renderer.render(&settings, Kernel::PathTrace, &mut |done, _| bar.set_position(done as u64))?;
+    bar.finish_and_clear();
+    let secs = start.elapsed().as_secs_f64();
+    if out.dropped_samples > 0 {
+        eprintln!("warning: {} non-finite samples were dropped", out.dropped_samples);
+    }
+    let image = RgbImage::new(out.width, out.height, out.pixels)?;
+    write_image(&args.out, &image, args.exposure)?;
+    eprintln!(
+        "wrote {} in {:.2} s ({:.1} Mrays/s, GPU {:.1} ms)",
+        args.out.display(),
+        secs,
+        out.rays as f64 / secs / 1e6,
+        out.gpu_ms
+    );
+    Ok(())
+}
+
+fn devices() -> Result<()> {
+    let entry = unsafe { ash::Entry::load() }.context("cannot load the Vulkan loader")?;
+    let app = ash::vk::ApplicationInfo::default().api_version(ash::vk::API_VERSION_1_2);
+    let instance = unsafe { entry.create_instance(&ash::vk::InstanceCreateInfo::default().application_info(&app), None) }
+        .context("vkCreateInstance failed")?;
+    let physicals = unsafe { instance.enumerate_physical_devices() }.context("vkEnumeratePhysicalDevices failed")?;
+    for (i, p) in physicals.iter().enumerate() {
+        let props = unsafe { instance.get_physical_device_properties(*p) };
+        let name = props.device_name_as_c_str().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+        let exts = unsafe { instance.enumerate_device_extension_properties(*p) }.unwrap_or_default();
+        let has = |n: &std::ffi::CStr| exts.iter().any(|e| e.extension_name_as_c_str() == Ok(n));
+        println!(
+            "{i}: {name} (Vulkan {}.{}): ray_query {}, ray_tracing_pipeline {}, acceleration_structure {}",
+            ash::vk::api_version_major(props.api_version),
+            ash::vk::api_version_minor(props.api_version),
+            has(ash::khr::ray_query::NAME),
+            has(ash::khr::ray_tracing_pipeline::NAME),
+            has(ash::khr::acceleration_structure::NAME)
+        );
+    }
+    unsafe { instance.destroy_instance(None) };
+    Ok(())
+}

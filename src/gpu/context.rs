@@ -1,0 +1,571 @@
+//! The GPU context: instance, device, queue, allocator and the ray-tracing
+//! extension loaders. It either owns its Vulkan objects or wraps a host
+//! engine's (see [`GpuContext::from_host`]), in which case it never destroys them.
+use super::debug::{messenger_callback, ValidationStats};
+use super::{GpuError, GpuResult, VkContext};
+use ash::vk;
+use gpu_allocator::vulkan::{Allocator, AllocatorCreateDesc};
+use std::ffi::{c_char, CStr};
+use std::sync::atomic::Ordering;
+use std::sync::Mutex;
+
+const VALIDATION_LAYER: &CStr = c"VK_LAYER_KHRONOS_validation";
+
+/// Which tracing backend a renderer uses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Backend {
+    /// Ray queries in a compute shader (VK_KHR_ray_query).
+    Query,
+    /// Ray-tracing pipeline: ray generation, closest hit, miss, any hit (VK_KHR_ray_tracing_pipeline).
+    Pipeline,
+}
+
+impl Backend {
+    pub fn name(self) -> &'static str {
+        match self {
+            Backend::Query => "query",
+            Backend::Pipeline => "pipeline",
+        }
+    }
+}
+
+/// How to create an owned context.
+#[derive(Debug, Clone)]
+pub struct ContextDesc {
+    /// Enable the Khronos validation layer when it is installed.
+    /// `VK_DENOISE_VALIDATION=0` in the environment turns it off.
+    pub validation: bool,
+    /// Index into the list of physical devices; `None` picks the first suitable one.
+    pub device_index: Option<usize>,
+}
+
+impl Default for ContextDesc {
+    fn default() -> Self {
+        Self {
+            validation: std::env::var("VK_DENOISE_VALIDATION").map_or(true, |v| v != "0"),
+            device_index: None,
+        }
+    }
+}
+
+/// What the chosen device can do, queried once.
+#[derive(Debug, Clone)]
+pub struct DeviceCaps {
+    pub device_name: String,
+    pub driver_name: String,
+    pub ray_query: bool,
+    pub ray_tracing_pipeline: bool,
+    pub scratch_alignment: u64,
+    pub shader_group_handle_size: u32,
+    pub shader_group_handle_alignment: u32,
+    pub shader_group_base_alignment: u32,
+    pub max_ray_recursion_depth: u32,
+    pub timestamp_period_ns: f32,
+    pub timestamp_valid_bits: u32,
+    pub max_sampled_images: u32,
+}
+
+impl DeviceCaps {
+    /// `auto` picks ray queries where the device has them, else the pipeline.
+    pub fn resolve_backend(&self, requested: Option<Backend>) -> GpuResult<Backend> {
+        match requested {
+            None if self.ray_query => Ok(Backend::Query),
+            None if self.ray_tracing_pipeline => Ok(Backend::Pipeline),
+            None => Err(GpuError::Unsupported(format!(
+                "{} has neither VK_KHR_ray_query nor VK_KHR_ray_tracing_pipeline",
+                self.device_name
+            ))),
+            Some(Backend::Query) if !self.ray_query => Err(GpuError::BackendUnsupported {
+                requested: "query",
+                device: self.device_name.clone(),
+                reason: "VK_KHR_ray_query is missing (use --backend pipeline)".into(),
+            }),
+            Some(Backend::Pipeline) if !self.ray_tracing_pipeline => {
+                Err(GpuError::BackendUnsupported {
+                    requested: "pipeline",
+                    device: self.device_name.clone(),
+                    reason: "VK_KHR_ray_tracing_pipeline is missing (use --backend query)".into(),
+                })
+            }
+            Some(b) => Ok(b),
+        }
+    }
+}
+
+/// Vulkan objects a host engine already created. The device must have been
+/// created with VK_KHR_acceleration_structure, buffer device address,
+/// descriptor indexing, scalar block layout and VK_KHR_ray_query and/or
+/// VK_KHR_ray_tracing_pipeline enabled; the caller states which.
+pub struct HostHandles {
+    pub entry: ash::Entry,
+    pub instance: ash::Instance,
+    pub physical_device: vk::PhysicalDevice,
+    pub device: ash::Device,
+    pub queue: vk::Queue,
+    pub queue_family_index: u32,
+    pub ray_query_enabled: bool,
+    pub ray_tracing_pipeline_enabled: bool,
+}
+
+pub struct GpuContext {
+    pub entry: ash::Entry,
+    pub instance: ash::Instance,
+    pub physical_device: vk::PhysicalDevice,
+    pub device: ash::Device,
+    pub queue: vk::Queue,
+    pub queue_family_index: u32,
+    pub caps: DeviceCaps,
+    pub accel: ash::khr::acceleration_structure::Device,
+    pub rt_pipeline: Option<ash::khr::ray_tracing_pipeline::Device>,
+    allocator: Option<Mutex<Allocator>>,
+    command_pool: vk::CommandPool,
+    debug: Option<(ash::ext::debug_utils::Instance, vk::DebugUtilsMessengerEXT)>,
+    stats: Box<ValidationStats>,
+    validation_enabled: bool,
+    owns_device: bool,
+}
+
+fn required_device_extensions(ray_query: bool, pipeline: bool) -> Vec<&'static CStr> {
+    let mut v = vec![
+        ash::khr::acceleration_structure::NAME,
+        ash::khr::deferred_host_operations::NAME,
+    ];
+    if ray_query {
+        v.push(ash::khr::ray_query::NAME);
+    }
+    if pipeline {
+        v.push(ash::khr::ray_tracing_pipeline::NAME);
+    }
+    v
+}
+
+struct Candidate {
+    physical: vk::PhysicalDevice,
+    name: String,
+    ray_query: bool,
+    pipeline: bool,
+    missing: Vec<String>,
+}
+
+fn inspect_device(instance: &ash::Instance, physical: vk::PhysicalDevice) -> GpuResult<Candidate> {
+    let props = unsafe { instance.get_physical_device_properties(physical) };
+    let name = props
+        .device_name_as_c_str()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|_| "<unnamed>".into());
+    let exts = unsafe { instance.enumerate_device_extension_properties(physical) }
+        .vk("vkEnumerateDeviceExtensionProperties")?;
+    let has = |n: &CStr| exts.iter().any(|e| e.extension_name_as_c_str() == Ok(n));
+    let mut missing = Vec::new();
+    if props.api_version < vk::API_VERSION_1_2 {
+        missing.push("Vulkan 1.2".to_string());
+    }
+    for n in [
+        ash::khr::acceleration_structure::NAME,
+        ash::khr::deferred_host_operations::NAME,
+    ] {
+        if !has(n) {
+            missing.push(n.to_string_lossy().into_owned());
+        }
+    }
+    let ray_query = has(ash::khr::ray_query::NAME);
+    let pipeline = has(ash::khr::ray_tracing_pipeline::NAME);
+    if !ray_query && !pipeline {
+        missing.push("VK_KHR_ray_query or VK_KHR_ray_tracing_pipeline".into());
+    }
+    // Core features we rely on.
+    let mut f12 = vk::PhysicalDeviceVulkan12Features::default();
+    let mut fas = vk::PhysicalDeviceAccelerationStructureFeaturesKHR::default();
+    let mut f2 = vk::PhysicalDeviceFeatures2::default()
+        .push_next(&mut f12)
+        .push_next(&mut fas);
+    unsafe { instance.get_physical_device_features2(physical, &mut f2) };
+    let checks = [
+        (f12.buffer_device_address, "bufferDeviceAddress"),
+        (f12.descriptor_indexing, "descriptorIndexing"),
+        (f12.runtime_descriptor_array, "runtimeDescriptorArray"),
+        (
+            f12.shader_sampled_image_array_non_uniform_indexing,
+            "shaderSampledImageArrayNonUniformIndexing",
+        ),
+        (f12.descriptor_binding_partially_bound, "descriptorBindingPartiallyBound"),
+        (f12.scalar_block_layout, "scalarBlockLayout"),
+        (f12.host_query_reset, "hostQueryReset"),
+    ];
+    for (ok, n) in checks {
+        if ok == vk::FALSE {
+            missing.push(n.to_string());
+        }
+    }
+    if has(ash::khr::acceleration_structure::NAME) && fas.acceleration_structure == vk::FALSE {
+        missing.push("accelerationStructure feature".into());
+    }
+    Ok(Candidate {
+        physical,
+        name,
+        ray_query,
+        pipeline,
+        missing,
+    })
+}
+
+impl GpuContext {
+    /// Creates an instance and device of our own.
+    pub fn new(desc: &ContextDesc) -> GpuResult<Self> {
+        let entry = unsafe { ash::Entry::load() }.map_err(|e| GpuError::Loader(e.to_string()))?;
+        let layers = unsafe { entry.enumerate_instance_layer_properties() }
+            .vk("vkEnumerateInstanceLayerProperties")?;
+        let validation_available = layers
+            .iter()
+            .any(|l| l.layer_name_as_c_str() == Ok(VALIDATION_LAYER));
+        let validation = desc.validation && validation_available;
+        let inst_exts = unsafe { entry.enumerate_instance_extension_properties(None) }
+            .vk("vkEnumerateInstanceExtensionProperties")?;
+        let debug_utils_available = inst_exts
+            .iter()
+            .any(|e| e.extension_name_as_c_str() == Ok(ash::ext::debug_utils::NAME));
+
+        let app_info = vk::ApplicationInfo::default()
+            .application_name(c"vk-denoise")
+            .engine_name(c"vk-denoise")
+            .api_version(vk::API_VERSION_1_2);
+        let layer_ptrs: Vec<*const c_char> = if validation {
+            vec![VALIDATION_LAYER.as_ptr()]
+        } else {
+            vec![]
+        };
+        let mut ext_ptrs: Vec<*const c_char> = Vec::new();
+        let use_debug = validation && debug_utils_available;
+        if use_debug {
+            ext_ptrs.push(ash::ext::debug_utils::NAME.as_ptr());
+        }
+        let stats = Box::new(ValidationStats::default());
+        let mut messenger_info = vk::DebugUtilsMessengerCreateInfoEXT::default()
+            .message_severity(
+                vk::DebugUtilsMessageSeverityFlagsEXT::ERROR
+                    | vk::DebugUtilsMessageSeverityFlagsEXT::WARNING,
+            )
+            .message_type(
+                vk::DebugUtilsMessageTypeFlagsEXT::GENERAL
+                    | vk::DebugUtilsMessageTypeFlagsEXT::VALIDATION
+                    | vk::DebugUtilsMessageTypeFlagsEXT::PERFORMANCE,
+            )
+            .pfn_user_callback(Some(messenger_callback))
+            .user_data(&*stats as *const ValidationStats as *mut std::ffi::c_void);
+        let mut instance_info = vk::InstanceCreateInfo::default()
+            .application_info(&app_info)
+            .enabled_layer_names(&layer_ptrs)
+            .enabled_extension_names(&ext_ptrs);
+        if use_debug {
+            // Also catches messages from vkCreateInstance/vkDestroyInstance.
+            instance_info = instance_info.push_next(&mut messenger_info);
+        }
+        let instance = unsafe { entry.create_instance(&instance_info, None) }.vk("vkCreateInstance")?;
+        let debug = if use_debug {
+            let loader = ash::ext::debug_utils::Instance::new(&entry, &instance);
+            let messenger = unsafe { loader.create_debug_utils_messenger(&messenger_info, None) }
+                .vk("vkCreateDebugUtilsMessengerEXT")?;
+            Some((loader, messenger))
+        } else {
+            None
+        };
+
+        // From here on, failures must tear down what was created.
+        let result = Self::create_device(&instance, desc);
+        let (physical, device, queue, family, cand) = match result {
+            Ok(v) => v,
+            Err(e) => {
+                unsafe {
+                    if let Some((loader, m)) = &debug {
+                        loader.destroy_debug_utils_messenger(*m, None);
+                    }
+                    instance.destroy_instance(None);
+                }
+                return Err(e);
+            }
+        };
+        Self::finish(
+            entry,
+            instance,
+            physical,
+            device,
+            queue,
+            family,
+            cand.ray_query,
+            cand.pipeline,
+            debug,
+            stats,
+            validation,
+            true,
+        )
+    }
+
+    #[allow(clippy::type_complexity)]
+    fn create_device(
+        instance: &ash::Instance,
+        desc: &ContextDesc,
+    ) -> GpuResult<(vk::PhysicalDevice, ash::Device, vk::Queue, u32, Candidate)> {
+        let physicals =
+            unsafe { instance.enumerate_physical_devices() }.vk("vkEnumeratePhysicalDevices")?;
+        if physicals.is_empty() {
+            return Err(GpuError::NoDevice);
+        }
+        let cand = match desc.device_index {
+            Some(i) => {
+                let p = *physicals.get(i).ok_or(GpuError::DeviceIndex {
+                    index: i,
+                    count: physicals.len(),
+                })?;
+                let c = inspect_device(instance, p)?;
+                if !c.missing.is_empty() {
+                    return Err(GpuError::Unsupported(format!(
+                        "device {i} ({}) lacks: {}",
+                        c.name,
+                        c.missing.join(", ")
+                    )));
+                }
+                c
+            }
+            None => {
+                let mut report = Vec::new();
+                let mut chosen = None;
+                for (i, p) in physicals.iter().enumerate() {
+                    let c = inspect_device(instance, *p)?;
+                    if c.missing.is_empty() {
+                        chosen = Some(c);
+                        break;
+                    }
+                    report.push(format!("device {i} ({}) lacks: {}", c.name, c.missing.join(", ")));
+                }
+                chosen.ok_or_else(|| GpuError::Unsupported(report.join("; ")))?
+            }
+        };
+        let families =
+            unsafe { instance.get_physical_device_queue_family_properties(cand.physical) };
+        let family = families
+            .iter()
+            .position(|f| f.queue_flags.contains(vk::QueueFlags::COMPUTE | vk::QueueFlags::GRAPHICS))
+            .or_else(|| families.iter().position(|f| f.queue_flags.contains(vk::QueueFlags::COMPUTE)))
+            .ok_or_else(|| GpuError::Unsupported(format!("{} has no compute queue", cand.name)))?
+            as u32;
+        let priorities = [1.0f32];
+        let queue_info = [vk::DeviceQueueCreateInfo::default()
+            .queue_family_index(family)
+            .queue_priorities(&priorities)];
+        let ext_names = required_device_extensions(cand.ray_query, cand.pipeline);
+        let ext_ptrs: Vec<*const c_char> = ext_names.iter().map(|n| n.as_ptr()).collect();
+        let mut f12 = vk::PhysicalDeviceVulkan12Features::default()
+            .buffer_device_address(true)
+            .descriptor_indexing(true)
+            .runtime_descriptor_array(true)
+            .shader_sampled_image_array_non_uniform_indexing(true)
+            .descriptor_binding_partially_bound(true)
+            .scalar_block_layout(true)
+            .host_query_reset(true);
+        let mut fas =
+            vk::PhysicalDeviceAccelerationStructureFeaturesKHR::default().acceleration_structure(true);
+        let mut frq = vk::PhysicalDeviceRayQueryFeaturesKHR::default().ray_query(true);
+        let mut frt =
+            vk::PhysicalDeviceRayTracingPipelineFeaturesKHR::default().ray_tracing_pipeline(true);
+        let features = vk::PhysicalDeviceFeatures::default();
+        let mut info = vk::DeviceCreateInfo::default()
+            .queue_create_infos(&queue_info)
+            .enabled_extension_names(&ext_ptrs)
+            .enabled_features(&features)
+            .push_next(&mut f12)
+            .push_next(&mut fas);
+        if cand.ray_query {
+            info = info.push_next(&mut frq);
+        }
+        if cand.pipeline {
+            info = info.push_next(&mut frt);
+        }
+        let device =
+            unsafe { instance.create_device(cand.physical, &info, None) }.vk("vkCreateDevice")?;
+        let queue = unsafe { device.get_device_queue(family, 0) };
+        Ok((cand.physical, device, queue, family, cand))
+    }
+
+    /// Wraps a host engine's instance, device and queue. The context records
+    /// and submits on that queue but destroys none of the host's objects.
+    pub fn from_host(host: HostHandles) -> GpuResult<Self> {
+        Self::finish(
+            host.entry,
+            host.instance,
+            host.physical_device,
+            host.device,
+            host.queue,
+            host.queue_family_index,
+            host.ray_query_enabled,
+            host.ray_tracing_pipeline_enabled,
+            None,
+            Box::new(ValidationStats::default()),
+            false,
+            false,
+        )
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn finish(
+        entry: ash::Entry,
+        instance: ash::Instance,
+        physical_device: vk::PhysicalDevice,
+        device: ash::Device,
+        queue: vk::Queue,
+        queue_family_index: u32,
+        ray_query: bool,
+        ray_tracing_pipeline: bool,
+        debug: Option<(ash::ext::debug_utils::Instance, vk::DebugUtilsMessengerEXT)>,
+        stats: Box<ValidationStats>,
+        validation_enabled: bool,
+        owns_device: bool,
+    ) -> GpuResult<Self> {
+        let mut as_props = vk::PhysicalDeviceAccelerationStructurePropertiesKHR::default();
+        let mut rt_props = vk::PhysicalDeviceRayTracingPipelinePropertiesKHR::default();
+        let mut drv = vk::PhysicalDeviceDriverProperties::default();
+        let mut p2 = vk::PhysicalDeviceProperties2::default()
+            .push_next(&mut as_props)
+            .push_next(&mut rt_props)
+            .push_next(&mut drv);
+        unsafe { instance.get_physical_device_properties2(physical_device, &mut p2) };
+        let props = p2.properties;
+        let families =
+            unsafe { instance.get_physical_device_queue_family_properties(physical_device) };
+        let caps = DeviceCaps {
+            device_name: props
+                .device_name_as_c_str()
+                .map(|s| s.to_string_lossy().into_owned())
+                .unwrap_or_default(),
+            driver_name: drv
+                .driver_name_as_c_str()
+                .map(|s| s.to_string_lossy().into_owned())
+                .unwrap_or_default(),
+            ray_query,
+            ray_tracing_pipeline,
+            scratch_alignment: (as_props.min_acceleration_structure_scratch_offset_alignment as u64)
+                .max(1),
+            shader_group_handle_size: rt_props.shader_group_handle_size,
+            shader_group_handle_alignment: rt_props.shader_group_handle_alignment.max(1),
+            shader_group_base_alignment: rt_props.shader_group_base_alignment.max(1),
+            max_ray_recursion_depth: rt_props.max_ray_recursion_depth,
+            timestamp_period_ns: props.limits.timestamp_period,
+            timestamp_valid_bits: families
+                .get(queue_family_index as usize)
+                .map_or(0, |f| f.timestamp_valid_bits),
+            max_sampled_images: props.limits.max_per_stage_descriptor_sampled_images,
+        };
+        let accel = ash::khr::acceleration_structure::Device::new(&instance, &device);
+        let rt_pipeline = ray_tracing_pipeline
+            .then(|| ash::khr::ray_tracing_pipeline::Device::new(&instance, &device));
+        let allocator = Allocator::new(&AllocatorCreateDesc {
+            instance: instance.clone(),
+            device: device.clone(),
+            physical_device,
+            debug_settings: Default::default(),
+            buffer_device_address: true,
+            allocation_sizes: Default::default(),
+        })?;
+        let pool_info = vk::CommandPoolCreateInfo::default()
+            .queue_family_index(queue_family_index)
+            .flags(vk::CommandPoolCreateFlags::RESET_COMMAND_BUFFER);
+        let command_pool =
+            unsafe { device.create_command_pool(&pool_info, None) }.vk("vkCreateCommandPool")?;
+        Ok(Self {
+            entry,
+            instance,
+            physical_device,
+            device,
+            queue,
+            queue_family_index,
+            caps,
+            accel,
+            rt_pipeline,
+            allocator: Some(Mutex::new(allocator)),
+            command_pool,
+            debug,
+            stats,
+            validation_enabled,
+            owns_device,
+        })
+    }
+
+    pub fn allocator(&self) -> std::sync::MutexGuard<'_, Allocator> {
+        // The allocator is only None during drop.
+        match self.allocator.as_ref() {
+            Some(a) => a.lock().unwrap_or_else(|p| p.into_inner()),
+            None => unreachable!("allocator used after drop"),
+        }
+    }
+
+    /// Validation errors reported so far (0 when validation is off).
+    pub fn validation_errors(&self) -> u32 {
+        self.stats.errors.load(Ordering::SeqCst)
+    }
+
+    /// Whether the Khronos validation layer is active on this context.
+    pub fn validation_enabled(&self) -> bool {
+        self.validation_enabled
+    }
+
+    /// Records commands into a fresh command buffer, submits and waits.
+    pub fn submit_and_wait<R>(
+        &self,
+        record: impl FnOnce(vk::CommandBuffer) -> GpuResult<R>,
+    ) -> GpuResult<R> {
+        let alloc_info = vk::CommandBufferAllocateInfo::default()
+            .command_pool(self.command_pool)
+            .level(vk::CommandBufferLevel::PRIMARY)
+            .command_buffer_count(1);
+        let cmd = unsafe { self.device.allocate_command_buffers(&alloc_info) }
+            .vk("vkAllocateCommandBuffers")?[0];
+        let fence = unsafe { self.device.create_fence(&vk::FenceCreateInfo::default(), None) }
+            .vk("vkCreateFence");
+        let fence = match fence {
+            Ok(f) => f,
+            Err(e) => {
+                unsafe { self.device.free_command_buffers(self.command_pool, &[cmd]) };
+                return Err(e);
+            }
+        };
+        let result = (|| {
+            let begin = vk::CommandBufferBeginInfo::default()
+                .flags(vk::CommandBufferUsageFlags::ONE_TIME_SUBMIT);
+            unsafe { self.device.begin_command_buffer(cmd, &begin) }.vk("vkBeginCommandBuffer")?;
+            let r = record(cmd)?;
+            unsafe { self.device.end_command_buffer(cmd) }.vk("vkEndCommandBuffer")?;
+            let cmds = [cmd];
+            let submit = [vk::SubmitInfo::default().command_buffers(&cmds)];
+            unsafe { self.device.queue_submit(self.queue, &submit, fence) }.vk("vkQueueSubmit")?;
+            unsafe { self.device.wait_for_fences(&[fence], true, u64::MAX) }
+                .vk("vkWaitForFences")?;
+            Ok(r)
+        })();
+        unsafe {
+            self.device.destroy_fence(fence, None);
+            self.device.free_command_buffers(self.command_pool, &[cmd]);
+        }
+        result
+    }
+
+    pub fn wait_idle(&self) {
+        // Errors here mean device loss; nothing useful remains to do with them.
+        let _ = unsafe { self.device.device_wait_idle() };
+    }
+}
+
+impl Drop for GpuContext {
+    fn drop(&mut self) {
+        unsafe {
+            let _ = self.device.device_wait_idle();
+            self.device.destroy_command_pool(self.command_pool, None);
+            drop(self.allocator.take());
+            if self.owns_device {
+                self.device.destroy_device(None);
+                if let Some((loader, m)) = self.debug.take() {
+                    loader.destroy_debug_utils_messenger(m, None);
+                }
+                self.instance.destroy_instance(None);
+            }
+        }
+    }
+}

@@ -1,0 +1,258 @@
+//! 2D images with a view and their memory.
+use super::{GpuContext, GpuResult, VkContext};
+use ash::vk;
+use gpu_allocator::vulkan::{Allocation, AllocationCreateDesc, AllocationScheme};
+use gpu_allocator::MemoryLocation;
+
+pub struct Image {
+    pub raw: vk::Image,
+    pub view: vk::ImageView,
+    pub format: vk::Format,
+    pub extent: vk::Extent2D,
+    pub mip_levels: u32,
+    allocation: Option<Allocation>,
+    device: ash::Device,
+}
+
+impl Image {
+    pub fn new(
+        ctx: &GpuContext,
+        name: &str,
+        extent: vk::Extent2D,
+        format: vk::Format,
+        usage: vk::ImageUsageFlags,
+        mip_levels: u32,
+    ) -> GpuResult<Self> {
+        let info = vk::ImageCreateInfo::default()
+            .image_type(vk::ImageType::TYPE_2D)
+            .format(format)
+            .extent(vk::Extent3D {
+                width: extent.width,
+                height: extent.height,
+                depth: 1,
+            })
+            .mip_levels(mip_levels)
+            .array_layers(1)
+            .samples(vk::SampleCountFlags::TYPE_1)
+            .tiling(vk::ImageTiling::OPTIMAL)
+            .usage(usage)
+            .initial_layout(vk::ImageLayout::UNDEFINED);
+        let raw = unsafe { ctx.device.create_image(&info, None) }.vk("vkCreateImage")?;
+        let requirements = unsafe { ctx.device.get_image_memory_requirements(raw) };
+        let allocation = match ctx.allocator().allocate(&AllocationCreateDesc {
+            name,
+            requirements,
+            location: MemoryLocation::GpuOnly,
+            linear: false,
+            allocation_scheme: AllocationScheme::GpuAllocatorManaged,
+        }) {
+            Ok(a) => a,
+            Err(e) => {
+                unsafe { ctx.device.destroy_image(raw, None) };
+                return Err(e.into());
+            }
+        };
+        let mut image = Self {
+            raw,
+            view: vk::ImageView::null(),
+            format,
+            extent,
+            mip_levels,
+            allocation: Some(allocation),
+            device: ctx.device.clone(),
+        };
+        let a = image.allocation.as_ref().map(|a| unsafe { (a.memory(), a.offset()) });
+        if let Some((mem, off)) = a {
+            unsafe { ctx.device.bind_image_memory(raw, mem, off) }.vk("vkBindImageMemory")?;
+        }
+        let view_info = vk::ImageViewCreateInfo::default()
+            .image(raw)
+            .view_type(vk::ImageViewType::TYPE_2D)
+            .format(format)
+            .subresource_range(Self::full_range_of(mip_levels));
+        image.view =
+            unsafe { ctx.device.create_image_view(&view_info, None) }.vk("vkCreateImageView")?;
+        Ok(image)
+    }
+
+    pub fn full_range_of(mip_levels: u32) -> vk::ImageSubresourceRange {
+        vk::ImageSubresourceRange {
+            aspect_mask: vk::ImageAspectFlags::COLOR,
+            base_mip_level: 0,
+            level_count: mip_levels,
+            base_array_layer: 0,
+            layer_count: 1,
+        }
+    }
+
+    pub fn full_range(&self) -> vk::ImageSubresourceRange {
+        Self::full_range_of(self.mip_levels)
+    }
+
+    pub fn free(mut self, ctx: &GpuContext) {
+        if let Some(a) = self.allocation.take() {
+            unsafe {
+                ctx.device.destroy_image_view(self.view, None);
+                ctx.device.destroy_image(self.raw, None);
+            }
+            let _ = ctx.allocator().free(a);
+        }
+    }
+}
+
+impl Drop for Image {
+    fn drop(&mut self) {
+        if self.allocation.take().is_some() {
+            unsafe {
+                self.device.destroy_image_view(self.view, None);
+                self.device.destroy_image(self.raw, None);
+            }
+        }
+    }
+}
+
+/// Uploads pixel data into a new sampled image, generating the mip chain by
+/// blits, and leaves it in SHADER_READ_ONLY_OPTIMAL. This is one-time setup,
+/// outside the frame graph, so its barriers live here.
+pub fn upload_image(
+    ctx: &GpuContext,
+    name: &str,
+    extent: vk::Extent2D,
+    format: vk::Format,
+    bytes: &[u8],
+    mip_levels: u32,
+) -> GpuResult<Image> {
+    let staging = super::Buffer::from_data(ctx, "image staging", bytes, vk::BufferUsageFlags::TRANSFER_SRC)?;
+    let image = Image::new(
+        ctx,
+        name,
+        extent,
+        format,
+        vk::ImageUsageFlags::SAMPLED | vk::ImageUsageFlags::TRANSFER_DST | vk::ImageUsageFlags::TRANSFER_SRC,
+        mip_levels,
+    )?;
+    let result = ctx.submit_and_wait(|cmd| {
+        let d = &ctx.device;
+        let level_barrier = |level: u32,
+                             old: vk::ImageLayout,
+                             new: vk::ImageLayout,
+                             src: vk::AccessFlags,
+                             dst: vk::AccessFlags,
+                             src_stage: vk::PipelineStageFlags,
+                             dst_stage: vk::PipelineStageFlags,
+                             count: u32| {
+            let b = [vk::ImageMemoryBarrier::default()
+                .image(image.raw)
+                .old_layout(old)
+                .new_layout(new)
+                .src_access_mask(src)
+                .dst_access_mask(dst)
+                .src_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
+                .dst_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
+                .subresource_range(vk::ImageSubresourceRange {
+                    aspect_mask: vk::ImageAspectFlags::COLOR,
+                    base_mip_level: level,
+                    level_count: count,
+                    base_array_layer: 0,
+                    layer_count: 1,
+                })];
+            unsafe { d.cmd_pipeline_barrier(cmd, src_stage, dst_stage, vk::DependencyFlags::empty(), &[], &[], &b) };
+        };
+        level_barrier(
+            0,
+            vk::ImageLayout::UNDEFINED,
+            vk::ImageLayout::TRANSFER_DST_OPTIMAL,
+            vk::AccessFlags::empty(),
+            vk::AccessFlags::TRANSFER_WRITE,
+            vk::PipelineStageFlags::TOP_OF_PIPE,
+            vk::PipelineStageFlags::TRANSFER,
+            mip_levels,
+        );
+        let region = [vk::BufferImageCopy::default()
+            .image_subresource(vk::ImageSubresourceLayers {
+                aspect_mask: vk::ImageAspectFlags::COLOR,
+                mip_level: 0,
+                base_array_layer: 0,
+                layer_count: 1,
+            })
+            .image_extent(vk::Extent3D {
+                width: extent.width,
+                height: extent.height,
+                depth: 1,
+            })];
+        unsafe {
+            d.cmd_copy_buffer_to_image(cmd, staging.raw, image.raw, vk::ImageLayout::TRANSFER_DST_OPTIMAL, &region)
+        };
+        let (mut w, mut h) = (extent.width as i32, extent.height as i32);
+        for level in 1..mip_levels {
+            level_barrier(
+                level - 1,
+                vk::ImageLayout::TRANSFER_DST_OPTIMAL,
+                vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
+                vk::AccessFlags::TRANSFER_WRITE,
+                vk::AccessFlags::TRANSFER_READ,
+                vk::PipelineStageFlags::TRANSFER,
+                vk::PipelineStageFlags::TRANSFER,
+                1,
+            );
+            let (nw, nh) = ((w / 2).max(1), (h / 2).max(1));
+            let blit = [vk::ImageBlit::default()
+                .src_subresource(vk::ImageSubresourceLayers {
+                    aspect_mask: vk::ImageAspectFlags::COLOR,
+                    mip_level: level - 1,
+                    base_array_layer: 0,
+                    layer_count: 1,
+                })
+                .src_offsets([vk::Offset3D::default(), vk::Offset3D { x: w, y: h, z: 1 }])
+                .dst_subresource(vk::ImageSubresourceLayers {
+                    aspect_mask: vk::ImageAspectFlags::COLOR,
+                    mip_level: level,
+                    base_array_layer: 0,
+                    layer_count: 1,
+                })
+                .dst_offsets([vk::Offset3D::default(), vk::Offset3D { x: nw, y: nh, z: 1 }])];
+            unsafe {
+                d.cmd_blit_image(
+                    cmd,
+                    image.raw,
+                    vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
+                    image.raw,
+                    vk::ImageLayout::TRANSFER_DST_OPTIMAL,
+                    &blit,
+                    vk::Filter::LINEAR,
+                )
+            };
+            level_barrier(
+                level - 1,
+                vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
+                vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
+                vk::AccessFlags::TRANSFER_READ,
+                vk::AccessFlags::SHADER_READ,
+                vk::PipelineStageFlags::TRANSFER,
+                vk::PipelineStageFlags::ALL_COMMANDS,
+                1,
+            );
+            w = nw;
+            h = nh;
+        }
+        level_barrier(
+            mip_levels - 1,
+            vk::ImageLayout::TRANSFER_DST_OPTIMAL,
+            vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
+            vk::AccessFlags::TRANSFER_WRITE,
+            vk::AccessFlags::SHADER_READ,
+            vk::PipelineStageFlags::TRANSFER,
+            vk::PipelineStageFlags::ALL_COMMANDS,
+            1,
+        );
+        Ok(())
+    });
+    staging.free(ctx);
+    match result {
+        Ok(()) => Ok(image),
+        Err(e) => {
+            image.free(ctx);
+            Err(e)
+        }
+    }
+}

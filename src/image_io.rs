@@ -1,0 +1,132 @@
+//! Image files: linear float EXR and tonemapped sRGB PNG, written atomically
+//! (temporary file in the same directory, then rename) so a failed render
+//! never leaves a partial file.
+use std::path::{Path, PathBuf};
+
+#[derive(Debug, thiserror::Error)]
+pub enum ImageIoError {
+    #[error("{path}: unsupported output format (use .exr for linear HDR or .png for tonemapped sRGB)")]
+    UnsupportedFormat { path: PathBuf },
+    #[error("{path}: {reason}")]
+    Write { path: PathBuf, reason: String },
+    #[error("{path}: cannot read image: {reason}")]
+    Read { path: PathBuf, reason: String },
+    #[error("image has {got} pixels, expected {width}x{height}")]
+    Size { got: usize, width: u32, height: u32 },
+}
+
+/// A linear RGB float image, row-major from the top row.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RgbImage {
+    pub width: u32,
+    pub height: u32,
+    pub pixels: Vec<[f32; 3]>,
+}
+
+impl RgbImage {
+    pub fn new(width: u32, height: u32, pixels: Vec<[f32; 3]>) -> Result<Self, ImageIoError> {
+        if pixels.len() != width as usize * height as usize {
+            return Err(ImageIoError::Size { got: pixels.len(), width, height });
+        }
+        Ok(Self { width, height, pixels })
+    }
+
+    pub fn get(&self, x: u32, y: u32) -> [f32; 3] {
+        self.pixels[(y * self.width + x) as usize]
+    }
+
+    pub fn mean(&self) -> [f64; 3] {
+        let mut s = [0f64; 3];
+        for p in &self.pixels {
+            for c in 0..3 {
+                s[c] += p[c] as f64;
+            }
+        }
+        let n = self.pixels.len().max(1) as f64;
+        [s[0] / n, s[1] / n, s[2] / n]
+    }
+}
+
+/// sRGB OETF of a linear value clamped to [0, 1].
+pub fn linear_to_srgb(v: f32) -> f32 {
+    let v = if v.is_finite() { v.clamp(0.0, 1.0) } else { 0.0 };
+    if v <= 0.003_130_8 {
+        12.92 * v
+    } else {
+        1.055 * v.powf(1.0 / 2.4) - 0.055
+    }
+}
+
+fn temp_path(path: &Path) -> PathBuf {
+    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let tmp = format!(".{name}.{}.tmp", std::process::id());
+    path.with_file_name(tmp)
+}
+
+fn commit(tmp: &Path, path: &Path) -> Result<(), ImageIoError> {
+    std::fs::rename(tmp, path).map_err(|e| {
+        let _ = std::fs::remove_file(tmp);
+        ImageIoError::Write { path: path.to_path_buf(), reason: format!("cannot move into place: {e}") }
+    })
+}
+
+/// Writes EXR (linear float32 RGB) or PNG (exposure, clamp, sRGB) by extension.
+pub fn write_image(path: &Path, image: &RgbImage, exposure_stops: f32) -> Result<(), ImageIoError> {
+    let ext = path.extension().and_then(|e| e.to_str()).map(|e| e.to_ascii_lowercase());
+    match ext.as_deref() {
+        Some("exr") => write_exr(path, image),
+        Some("png") => write_png(path, image, exposure_stops),
+        _ => Err(ImageIoError::UnsupportedFormat { path: path.to_path_buf() }),
+    }
+}
+
+pub fn write_exr(path: &Path, image: &RgbImage) -> Result<(), ImageIoError> {
+    let tmp = temp_path(path);
+    let w = image.width as usize;
+    let result = exr::prelude::write_rgb_file(&tmp, w, image.height as usize, |x, y| {
+        let p = image.pixels[y * w + x];
+        (p[0], p[1], p[2])
+    });
+    if let Err(e) = result {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(ImageIoError::Write { path: path.to_path_buf(), reason: e.to_string() });
+    }
+    commit(&tmp, path)
+}
+
+pub fn write_png(path: &Path, image: &RgbImage, exposure_stops: f32) -> Result<(), ImageIoError> {
+    let scale = 2f32.powf(exposure_stops);
+    let mut bytes = Vec::with_capacity(image.pixels.len() * 3);
+    for p in &image.pixels {
+        for c in p {
+            bytes.push((linear_to_srgb(c * scale) * 255.0 + 0.5) as u8);
+        }
+    }
+    let tmp = temp_path(path);
+    let result = image::save_buffer_with_format(
+        &tmp,
+        &bytes,
+        image.width,
+        image.height,
+        image::ExtendedColorType::Rgb8,
+        image::ImageFormat::Png,
+    );
+    if let Err(e) = result {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(ImageIoError::Write { path: path.to_path_buf(), reason: e.to_string() });
+    }
+    commit(&tmp, path)
+}
+
+pub fn read_exr(path: &Path) -> Result<RgbImage, ImageIoError> {
+    use exr::prelude::*;
+    let image = read_first_rgba_layer_from_file(
+        path,
+        |res, _| (res.width(), vec![[0f32; 3]; res.width() * res.height()]),
+        |(w, px), pos, (r, g, b, _a): (f32, f32, f32, f32)| px[pos.y() * *w + pos.x()] = [r, g, b],
+    )
+    .map_err(|e| ImageIoError::Read { path: path.to_path_buf(), reason: e.to_string() })?;
+    let size = image.layer_data.size;
+    let (_, pixels) = image.layer_data.channel_data.pixels;
+    RgbImage::new(size.width() as u32, size.height() as u32, pixels)
+}

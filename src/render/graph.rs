@@ -1,0 +1,325 @@
+//! A small frame graph: every pass declares the images and buffers it reads
+//! and writes, and the graph derives the barriers (read-after-write,
+//! write-after-read, write-after-write, layout transitions) from the tracked
+//! state of each resource. No pass issues a barrier by hand.
+use crate::gpu::{GpuContext, GpuTimer, Image};
+use ash::vk;
+use std::collections::HashMap;
+
+/// How a pass uses an image.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ImageUse {
+    StorageRead,
+    StorageWrite,
+    StorageReadWrite,
+    Sampled,
+    TransferSrc,
+    TransferDst,
+}
+
+impl ImageUse {
+    fn layout(self) -> vk::ImageLayout {
+        match self {
+            ImageUse::StorageRead | ImageUse::StorageWrite | ImageUse::StorageReadWrite => vk::ImageLayout::GENERAL,
+            ImageUse::Sampled => vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
+            ImageUse::TransferSrc => vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
+            ImageUse::TransferDst => vk::ImageLayout::TRANSFER_DST_OPTIMAL,
+        }
+    }
+    fn access(self) -> vk::AccessFlags {
+        match self {
+            ImageUse::StorageRead | ImageUse::Sampled => vk::AccessFlags::SHADER_READ,
+            ImageUse::StorageWrite => vk::AccessFlags::SHADER_WRITE,
+            ImageUse::StorageReadWrite => vk::AccessFlags::SHADER_READ | vk::AccessFlags::SHADER_WRITE,
+            ImageUse::TransferSrc => vk::AccessFlags::TRANSFER_READ,
+            ImageUse::TransferDst => vk::AccessFlags::TRANSFER_WRITE,
+        }
+    }
+}
+
+/// How a pass uses a buffer.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum BufferUse {
+    StorageRead,
+    StorageReadWrite,
+    TransferDst,
+    HostRead,
+}
+
+impl BufferUse {
+    fn access(self) -> vk::AccessFlags {
+        match self {
+            BufferUse::StorageRead => vk::AccessFlags::SHADER_READ,
+            BufferUse::StorageReadWrite => vk::AccessFlags::SHADER_READ | vk::AccessFlags::SHADER_WRITE,
+            BufferUse::TransferDst => vk::AccessFlags::TRANSFER_WRITE,
+            BufferUse::HostRead => vk::AccessFlags::HOST_READ,
+        }
+    }
+}
+
+const WRITES: vk::AccessFlags = vk::AccessFlags::from_raw(
+    vk::AccessFlags::SHADER_WRITE.as_raw()
+        | vk::AccessFlags::TRANSFER_WRITE.as_raw()
+        | vk::AccessFlags::HOST_WRITE.as_raw()
+        | vk::AccessFlags::MEMORY_WRITE.as_raw(),
+);
+
+#[derive(Clone, Copy, Debug)]
+struct State {
+    layout: vk::ImageLayout,
+    /// The last write (access and stage), made visible to later readers.
+    write_access: vk::AccessFlags,
+    write_stage: vk::PipelineStageFlags,
+    /// Stages that read since the last write (a later writer waits on them).
+    read_stages: vk::PipelineStageFlags,
+}
+
+impl Default for State {
+    fn default() -> Self {
+        Self {
+            layout: vk::ImageLayout::UNDEFINED,
+            write_access: vk::AccessFlags::empty(),
+            write_stage: vk::PipelineStageFlags::empty(),
+            read_stages: vk::PipelineStageFlags::empty(),
+        }
+    }
+}
+
+/// What a pass executes.
+pub enum Work<'a> {
+    Dispatch {
+        pipeline: vk::Pipeline,
+        layout: vk::PipelineLayout,
+        set: vk::DescriptorSet,
+        push: &'a [u8],
+        groups: [u32; 3],
+    },
+    TraceRays {
+        pipeline: vk::Pipeline,
+        layout: vk::PipelineLayout,
+        set: vk::DescriptorSet,
+        push: &'a [u8],
+        regions: &'a [vk::StridedDeviceAddressRegionKHR; 4],
+        size: [u32; 2],
+    },
+    FillBuffer {
+        buffer: vk::Buffer,
+        value: u32,
+    },
+    CopyImageToBuffer {
+        image: &'a Image,
+        buffer: vk::Buffer,
+    },
+    /// Only makes earlier writes visible to the host (after the fence).
+    HostRead,
+}
+
+impl Work<'_> {
+    fn stage(&self) -> vk::PipelineStageFlags {
+        match self {
+            Work::Dispatch { .. } => vk::PipelineStageFlags::COMPUTE_SHADER,
+            Work::TraceRays { .. } => vk::PipelineStageFlags::RAY_TRACING_SHADER_KHR,
+            Work::FillBuffer { .. } | Work::CopyImageToBuffer { .. } => vk::PipelineStageFlags::TRANSFER,
+            Work::HostRead => vk::PipelineStageFlags::HOST,
+        }
+    }
+}
+
+/// One pass: its name, what it touches and what it runs.
+pub struct Pass<'a> {
+    pub name: &'static str,
+    pub images: Vec<(&'a Image, ImageUse)>,
+    pub buffers: Vec<(vk::Buffer, BufferUse)>,
+    pub work: Work<'a>,
+}
+
+impl<'a> Pass<'a> {
+    pub fn new(name: &'static str, work: Work<'a>) -> Self {
+        Self {
+            name,
+            images: Vec::new(),
+            buffers: Vec::new(),
+            work,
+        }
+    }
+    pub fn image(mut self, image: &'a Image, usage: ImageUse) -> Self {
+        self.images.push((image, usage));
+        self
+    }
+    pub fn buffer(mut self, buffer: vk::Buffer, usage: BufferUse) -> Self {
+        self.buffers.push((buffer, usage));
+        self
+    }
+}
+
+/// Tracks resource state across passes and submissions.
+#[derive(Default)]
+pub struct FrameGraph {
+    images: HashMap<vk::Image, State>,
+    buffers: HashMap<vk::Buffer, State>,
+}
+
+fn transition(
+    state: &mut State,
+    access: vk::AccessFlags,
+    stage: vk::PipelineStageFlags,
+    layout: Option<vk::ImageLayout>,
+) -> Option<(vk::PipelineStageFlags, vk::AccessFlags, vk::ImageLayout)> {
+    let writes = access.intersects(WRITES);
+    let layout_change = layout.is_some_and(|l| l != state.layout);
+    let after_write = !state.write_access.is_empty();
+    let need = layout_change || (after_write) || (writes && !state.read_stages.is_empty());
+    let old_layout = state.layout;
+    let mut src_stage = state.write_stage | if writes || layout_change { state.read_stages } else { vk::PipelineStageFlags::empty() };
+    if src_stage.is_empty() {
+        src_stage = vk::PipelineStageFlags::TOP_OF_PIPE;
+    }
+    if writes || layout_change {
+        state.write_access = if writes { access & WRITES } else { vk::AccessFlags::empty() };
+        state.write_stage = if writes { stage } else { vk::PipelineStageFlags::empty() };
+        state.read_stages = if writes { vk::PipelineStageFlags::empty() } else { stage };
+    } else {
+        // A read: after its barrier, the earlier write is visible to this stage.
+        if after_write {
+            state.write_access = vk::AccessFlags::empty();
+            state.write_stage = vk::PipelineStageFlags::empty();
+        }
+        state.read_stages |= stage;
+    }
+    if let Some(l) = layout {
+        state.layout = l;
+    }
+    need.then_some((src_stage, vk::AccessFlags::empty(), old_layout))
+}
+
+impl FrameGraph {
+    /// Forgets an image (it was destroyed or will be fully overwritten).
+    pub fn forget_image(&mut self, image: &Image) {
+        self.images.remove(&image.raw);
+    }
+
+    /// Records one pass: derives and emits its barriers, then its work,
+    /// wrapped in a GPU timestamp scope when a timer is given.
+    pub fn record(&mut self, ctx: &GpuContext, cmd: vk::CommandBuffer, pass: Pass, timer: Option<&mut GpuTimer>) {
+        let stage = pass.work.stage();
+        let mut src_stages = vk::PipelineStageFlags::empty();
+        let mut image_barriers = Vec::new();
+        let mut memory_src = vk::AccessFlags::empty();
+        let mut memory_dst = vk::AccessFlags::empty();
+        for (image, usage) in &pass.images {
+            let state = self.images.entry(image.raw).or_default();
+            let prev_write = state.write_access;
+            if let Some((src, _, old)) = transition(state, usage.access(), stage, Some(usage.layout())) {
+                src_stages |= src;
+                image_barriers.push(
+                    vk::ImageMemoryBarrier::default()
+                        .image(image.raw)
+                        .old_layout(old)
+                        .new_layout(usage.layout())
+                        .src_access_mask(prev_write)
+                        .dst_access_mask(usage.access())
+                        .src_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
+                        .dst_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
+                        .subresource_range(image.full_range()),
+                );
+            }
+        }
+        for (buffer, usage) in &pass.buffers {
+            let state = self.buffers.entry(*buffer).or_default();
+            let prev_write = state.write_access;
+            if let Some((src, _, _)) = transition(state, usage.access(), stage, None) {
+                src_stages |= src;
+                memory_src |= prev_write;
+                memory_dst |= usage.access();
+            }
+        }
+        let d = &ctx.device;
+        if !image_barriers.is_empty() || !memory_dst.is_empty() {
+            let memory = [vk::MemoryBarrier::default()
+                .src_access_mask(memory_src)
+                .dst_access_mask(memory_dst)];
+            let memory: &[vk::MemoryBarrier] = if memory_dst.is_empty() { &[] } else { &memory };
+            unsafe {
+                d.cmd_pipeline_barrier(
+                    cmd,
+                    src_stages,
+                    stage,
+                    vk::DependencyFlags::empty(),
+                    memory,
+                    &[],
+                    &image_barriers,
+                )
+            };
+        }
+        let mut timer = timer;
+        let scope = timer.as_mut().and_then(|t| {
+            (!matches!(pass.work, Work::HostRead)).then(|| t.begin(cmd, pass.name)).flatten()
+        });
+        unsafe {
+            match pass.work {
+                Work::Dispatch { pipeline, layout, set, push, groups } => {
+                    d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::COMPUTE, pipeline);
+                    d.cmd_bind_descriptor_sets(cmd, vk::PipelineBindPoint::COMPUTE, layout, 0, &[set], &[]);
+                    if !push.is_empty() {
+                        d.cmd_push_constants(cmd, layout, vk::ShaderStageFlags::ALL, 0, push);
+                    }
+                    d.cmd_dispatch(cmd, groups[0], groups[1], groups[2]);
+                }
+                Work::TraceRays { pipeline, layout, set, push, regions, size } => {
+                    d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::RAY_TRACING_KHR, pipeline);
+                    d.cmd_bind_descriptor_sets(cmd, vk::PipelineBindPoint::RAY_TRACING_KHR, layout, 0, &[set], &[]);
+                    if !push.is_empty() {
+                        d.cmd_push_constants(cmd, layout, vk::ShaderStageFlags::ALL, 0, push);
+                    }
+                    if let Some(rt) = ctx.rt_pipeline.as_ref() {
+                        rt.cmd_trace_rays(cmd, &regions[0], &regions[1], &regions[2], &regions[3], size[0], size[1], 1);
+                    }
+                }
+                Work::FillBuffer { buffer, value } => {
+                    d.cmd_fill_buffer(cmd, buffer, 0, vk::WHOLE_SIZE, value);
+                }
+                Work::CopyImageToBuffer { image, buffer } => {
+                    let region = [vk::BufferImageCopy::default()
+                        .image_subresource(vk::ImageSubresourceLayers {
+                            aspect_mask: vk::ImageAspectFlags::COLOR,
+                            mip_level: 0,
+                            base_array_layer: 0,
+                            layer_count: 1,
+                        })
+                        .image_extent(vk::Extent3D {
+                            width: image.extent.width,
+                            height: image.extent.height,
+                            depth: 1,
+                        })];
+                    d.cmd_copy_image_to_buffer(cmd, image.raw, vk::ImageLayout::TRANSFER_SRC_OPTIMAL, buffer, &region);
+                }
+                Work::HostRead => {}
+            }
+        }
+        if let Some(t) = timer {
+            t.end(cmd, scope);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn read_after_read_needs_no_barrier_but_write_after_read_does() {
+        let mut s = State::default();
+        let cs = vk::PipelineStageFlags::COMPUTE_SHADER;
+        // First use: layout transition.
+        assert!(transition(&mut s, vk::AccessFlags::SHADER_WRITE, cs, Some(vk::ImageLayout::GENERAL)).is_some());
+        // Read after write: barrier.
+        assert!(transition(&mut s, vk::AccessFlags::SHADER_READ, cs, Some(vk::ImageLayout::GENERAL)).is_some());
+        // Read after read: none.
+        assert!(transition(&mut s, vk::AccessFlags::SHADER_READ, cs, Some(vk::ImageLayout::GENERAL)).is_none());
+        // Write after read: barrier waiting on the readers.
+        let b = transition(&mut s, vk::AccessFlags::SHADER_WRITE, cs, Some(vk::ImageLayout::GENERAL));
+        assert_eq!(b.map(|b| b.0), Some(cs));
+        // Write after write: barrier.
+        assert!(transition(&mut s, vk::AccessFlags::SHADER_WRITE, cs, Some(vk::ImageLayout::GENERAL)).is_some());
+    }
+}

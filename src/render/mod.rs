@@ -1,0 +1,39 @@
+//! Rendering: acceleration structures, the scene on the GPU, the frame graph
+//! that derives barriers, and the renderers built on them.
+
+pub mod accel;
+pub mod graph;
+pub mod pipelines;
+pub mod reference;
+pub mod scene_gpu;
+
+pub use reference::{Kernel, ReferenceRenderer, RenderOutput, RenderSettings};
+pub use scene_gpu::{EnvParams, GpuScene, SceneFeatures};
+
+use crate::gpu::{Backend, GpuContext, GpuResult};
+use crate::image_io::RgbImage;
+use crate::scene::Scene;
+use std::sync::Arc;
+
+/// Uploads `scene` and renders it once with the reference path tracer.
+pub fn render_reference(
+    ctx: &Arc<GpuContext>,
+    scene: &Scene,
+    settings: &RenderSettings,
+    backend: Option<Backend>,
+    progress: &mut dyn FnMut(u32, u32),
+) -> GpuResult<RenderOutput> {
+    let gpu_scene = Arc::new(GpuScene::new(ctx.clone(), scene)?);
+    let mut renderer = ReferenceRenderer::new(ctx.clone(), gpu_scene, backend)?;
+    renderer.render(settings, Kernel::PathTrace, progress)
+}
+
+impl RenderOutput {
+    pub fn image(&self) -> RgbImage {
+        RgbImage {
+            width: self.width,
+            height: self.height,
+            pixels: self.pixels.clone(),
+        }
+    }
+}

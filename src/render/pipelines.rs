@@ -1,0 +1,275 @@
+//! The shared descriptor-set layout of the tracing passes, and pipeline
+//! creation for both backends (compute with ray queries; ray-tracing pipeline
+//! with its shader binding table).
+use super::scene_gpu::SceneFeatures;
+use crate::gpu::{create_shader_module, Buffer, GpuContext, GpuError, GpuResult, ShaderStage, VkContext};
+use ash::vk;
+use gpu_allocator::MemoryLocation;
+
+/// Binding numbers, mirrored in shaders/include/scene.glsl and integrator.glsl.
+pub mod binding {
+    pub const TLAS: u32 = 0;
+    pub const FRAME: u32 = 1;
+    pub const ACCUM: u32 = 12;
+    pub const TEXTURES: u32 = 13;
+    pub const RAY_COUNTER: u32 = 14;
+}
+
+pub fn tracing_set_layout(ctx: &GpuContext, texture_count: u32) -> GpuResult<vk::DescriptorSetLayout> {
+    let all = vk::ShaderStageFlags::COMPUTE
+        | vk::ShaderStageFlags::RAYGEN_KHR
+        | vk::ShaderStageFlags::CLOSEST_HIT_KHR
+        | vk::ShaderStageFlags::ANY_HIT_KHR
+        | vk::ShaderStageFlags::MISS_KHR;
+    let b = |binding: u32, ty: vk::DescriptorType, count: u32| {
+        vk::DescriptorSetLayoutBinding::default()
+            .binding(binding)
+            .descriptor_type(ty)
+            .descriptor_count(count)
+            .stage_flags(all)
+    };
+    let mut bindings = vec![
+        b(binding::TLAS, vk::DescriptorType::ACCELERATION_STRUCTURE_KHR, 1),
+        b(binding::FRAME, vk::DescriptorType::UNIFORM_BUFFER, 1),
+    ];
+    for i in 2..=10 {
+        bindings.push(b(i, vk::DescriptorType::STORAGE_BUFFER, 1));
+    }
+    bindings.push(b(11, vk::DescriptorType::COMBINED_IMAGE_SAMPLER, 1));
+    bindings.push(b(binding::ACCUM, vk::DescriptorType::STORAGE_IMAGE, 1));
+    bindings.push(b(binding::TEXTURES, vk::DescriptorType::COMBINED_IMAGE_SAMPLER, texture_count.max(1)));
+    bindings.push(b(binding::RAY_COUNTER, vk::DescriptorType::STORAGE_BUFFER, 1));
+    let mut flags = vec![vk::DescriptorBindingFlags::empty(); bindings.len()];
+    if let Some(i) = bindings.iter().position(|x| x.binding == binding::TEXTURES) {
+        flags[i] = vk::DescriptorBindingFlags::PARTIALLY_BOUND;
+    }
+    let mut flag_info = vk::DescriptorSetLayoutBindingFlagsCreateInfo::default().binding_flags(&flags);
+    let info = vk::DescriptorSetLayoutCreateInfo::default()
+        .bindings(&bindings)
+        .push_next(&mut flag_info);
+    unsafe { ctx.device.create_descriptor_set_layout(&info, None) }.vk("vkCreateDescriptorSetLayout")
+}
+
+pub fn tracing_pool(ctx: &GpuContext, texture_count: u32, sets: u32) -> GpuResult<vk::DescriptorPool> {
+    let sizes = [
+        vk::DescriptorPoolSize { ty: vk::DescriptorType::ACCELERATION_STRUCTURE_KHR, descriptor_count: sets },
+        vk::DescriptorPoolSize { ty: vk::DescriptorType::UNIFORM_BUFFER, descriptor_count: sets },
+        vk::DescriptorPoolSize { ty: vk::DescriptorType::STORAGE_BUFFER, descriptor_count: 10 * sets },
+        vk::DescriptorPoolSize { ty: vk::DescriptorType::STORAGE_IMAGE, descriptor_count: sets },
+        vk::DescriptorPoolSize {
+            ty: vk::DescriptorType::COMBINED_IMAGE_SAMPLER,
+            descriptor_count: (texture_count.max(1) + 1) * sets,
+        },
+    ];
+    let info = vk::DescriptorPoolCreateInfo::default().max_sets(sets).pool_sizes(&sizes);
+    unsafe { ctx.device.create_descriptor_pool(&info, None) }.vk("vkCreateDescriptorPool")
+}
+
+pub fn pipeline_layout(ctx: &GpuContext, set_layout: vk::DescriptorSetLayout, push_bytes: u32) -> GpuResult<vk::PipelineLayout> {
+    let ranges = [vk::PushConstantRange { stage_flags: vk::ShaderStageFlags::ALL, offset: 0, size: push_bytes }];
+    let layouts = [set_layout];
+    let info = vk::PipelineLayoutCreateInfo::default()
+        .set_layouts(&layouts)
+        .push_constant_ranges(&ranges);
+    unsafe { ctx.device.create_pipeline_layout(&info, None) }.vk("vkCreatePipelineLayout")
+}
+
+/// Specialization data for the feature switches (constant ids 0..=4).
+struct Specialization {
+    data: [u32; 5],
+    entries: [vk::SpecializationMapEntry; 5],
+}
+
+impl Specialization {
+    fn new(f: SceneFeatures) -> Self {
+        let data = [
+            f.alpha_test as u32,
+            f.env_map as u32,
+            f.emissive_triangles as u32,
+            f.punctual_lights as u32,
+            f.textures as u32,
+        ];
+        let entries = std::array::from_fn(|i| vk::SpecializationMapEntry {
+            constant_id: i as u32,
+            offset: (i * 4) as u32,
+            size: 4,
+        });
+        Self { data, entries }
+    }
+    fn info(&self) -> vk::SpecializationInfo<'_> {
+        vk::SpecializationInfo::default()
+            .map_entries(&self.entries)
+            .data(bytemuck::cast_slice(&self.data))
+    }
+}
+
+pub fn compute_pipeline(
+    ctx: &GpuContext,
+    layout: vk::PipelineLayout,
+    shader: ShaderStage,
+    features: SceneFeatures,
+) -> GpuResult<vk::Pipeline> {
+    let module = create_shader_module(ctx, shader)?;
+    let spec = Specialization::new(features);
+    let spec_info = spec.info();
+    let stage = vk::PipelineShaderStageCreateInfo::default()
+        .stage(vk::ShaderStageFlags::COMPUTE)
+        .module(module)
+        .name(c"main")
+        .specialization_info(&spec_info);
+    let info = [vk::ComputePipelineCreateInfo::default().stage(stage).layout(layout)];
+    let result = unsafe { ctx.device.create_compute_pipelines(vk::PipelineCache::null(), &info, None) };
+    unsafe { ctx.device.destroy_shader_module(module, None) };
+    result
+        .map(|p| p[0])
+        .map_err(|(_, e)| GpuError::Vk { call: "vkCreateComputePipelines", result: e })
+}
+
+/// A ray-tracing pipeline with its shader binding table:
+/// raygen, one miss, one hit group (closest hit + any hit).
+pub struct RtPipeline {
+    pub pipeline: vk::Pipeline,
+    pub sbt: Buffer,
+    /// raygen, miss, hit, callable.
+    pub regions: [vk::StridedDeviceAddressRegionKHR; 4],
+}
+
+pub struct RtShaders {
+    pub raygen: ShaderStage,
+    pub miss: ShaderStage,
+    pub closest_hit: ShaderStage,
+    pub any_hit: ShaderStage,
+}
+
+fn align_up(v: u64, a: u64) -> u64 {
+    v.div_ceil(a) * a
+}
+
+pub fn rt_pipeline(
+    ctx: &GpuContext,
+    layout: vk::PipelineLayout,
+    shaders: &RtShaders,
+    features: SceneFeatures,
+) -> GpuResult<RtPipeline> {
+    let rt = ctx.rt_pipeline.as_ref().ok_or_else(|| GpuError::BackendUnsupported {
+        requested: "pipeline",
+        device: ctx.caps.device_name.clone(),
+        reason: "VK_KHR_ray_tracing_pipeline is not enabled".into(),
+    })?;
+    let stages_src = [
+        (shaders.raygen, vk::ShaderStageFlags::RAYGEN_KHR),
+        (shaders.miss, vk::ShaderStageFlags::MISS_KHR),
+        (shaders.closest_hit, vk::ShaderStageFlags::CLOSEST_HIT_KHR),
+        (shaders.any_hit, vk::ShaderStageFlags::ANY_HIT_KHR),
+    ];
+    let mut modules = Vec::new();
+    for (s, _) in &stages_src {
+        match create_shader_module(ctx, *s) {
+            Ok(m) => modules.push(m),
+            Err(e) => {
+                for m in modules {
+                    unsafe { ctx.device.destroy_shader_module(m, None) };
+                }
+                return Err(e);
+            }
+        }
+    }
+    let spec = Specialization::new(features);
+    let spec_info = spec.info();
+    let stages: Vec<vk::PipelineShaderStageCreateInfo> = stages_src
+        .iter()
+        .zip(&modules)
+        .map(|((_, flag), m)| {
+            vk::PipelineShaderStageCreateInfo::default()
+                .stage(*flag)
+                .module(*m)
+                .name(c"main")
+                .specialization_info(&spec_info)
+        })
+        .collect();
+    let general = |i: u32| {
+        vk::RayTracingShaderGroupCreateInfoKHR::default()
+            .ty(vk::RayTracingShaderGroupTypeKHR::GENERAL)
+            .general_shader(i)
+            .closest_hit_shader(vk::SHADER_UNUSED_KHR)
+            .any_hit_shader(vk::SHADER_UNUSED_KHR)
+            .intersection_shader(vk::SHADER_UNUSED_KHR)
+    };
+    let groups = [
+        general(0),
+        general(1),
+        vk::RayTracingShaderGroupCreateInfoKHR::default()
+            .ty(vk::RayTracingShaderGroupTypeKHR::TRIANGLES_HIT_GROUP)
+            .general_shader(vk::SHADER_UNUSED_KHR)
+            .closest_hit_shader(2)
+            .any_hit_shader(3)
+            .intersection_shader(vk::SHADER_UNUSED_KHR),
+    ];
+    let info = [vk::RayTracingPipelineCreateInfoKHR::default()
+        .stages(&stages)
+        .groups(&groups)
+        .max_pipeline_ray_recursion_depth(1)
+        .layout(layout)];
+    let result = unsafe {
+        rt.create_ray_tracing_pipelines(vk::DeferredOperationKHR::null(), vk::PipelineCache::null(), &info, None)
+    };
+    for m in modules {
+        unsafe { ctx.device.destroy_shader_module(m, None) };
+    }
+    let pipeline = result
+        .map(|p| p[0])
+        .map_err(|(_, e)| GpuError::Vk { call: "vkCreateRayTracingPipelinesKHR", result: e })?;
+
+    // Shader binding table: handle size and alignments are the device's
+    // (32/32 on lavapipe, 32/64 on NVIDIA); never assumed.
+    let handle_size = ctx.caps.shader_group_handle_size as u64;
+    let handle_align = ctx.caps.shader_group_handle_alignment as u64;
+    let base_align = ctx.caps.shader_group_base_alignment as u64;
+    let stride = align_up(handle_size, handle_align);
+    let region_size = align_up(stride, base_align);
+    let group_count = groups.len() as u32;
+    let handles = match unsafe {
+        rt.get_ray_tracing_shader_group_handles(pipeline, 0, group_count, (handle_size * group_count as u64) as usize)
+    } {
+        Ok(h) => h,
+        Err(e) => {
+            unsafe { ctx.device.destroy_pipeline(pipeline, None) };
+            return Err(GpuError::Vk { call: "vkGetRayTracingShaderGroupHandlesKHR", result: e });
+        }
+    };
+    let mut table = vec![0u8; (region_size * 3) as usize];
+    for g in 0..3usize {
+        let src = &handles[g * handle_size as usize..(g + 1) * handle_size as usize];
+        let dst = g * region_size as usize;
+        table[dst..dst + handle_size as usize].copy_from_slice(src);
+    }
+    let mut sbt = match Buffer::with_alignment(
+        ctx,
+        "shader binding table",
+        table.len() as u64,
+        vk::BufferUsageFlags::SHADER_BINDING_TABLE_KHR,
+        MemoryLocation::CpuToGpu,
+        base_align,
+    ) {
+        Ok(b) => b,
+        Err(e) => {
+            unsafe { ctx.device.destroy_pipeline(pipeline, None) };
+            return Err(e);
+        }
+    };
+    sbt.write(0, &table);
+    let base = sbt.address;
+    debug_assert_eq!(base % base_align, 0);
+    let region = |i: u64, size: u64| vk::StridedDeviceAddressRegionKHR {
+        device_address: base + i * region_size,
+        stride: if i == 0 { region_size } else { stride },
+        size,
+    };
+    let regions = [
+        region(0, region_size),
+        region(1, stride),
+        region(2, stride),
+        vk::StridedDeviceAddressRegionKHR::default(),
+    ];
+    Ok(RtPipeline { pipeline, sbt, regions })
+}

@@ -1,0 +1,416 @@
+//! The reference renderer: progressive, deterministic path tracing into an
+//! accumulation image, with either tracing backend. Also runs the ray-cast
+//! ceiling kernel used by the benchmark.
+use super::graph::{BufferUse, FrameGraph, ImageUse, Pass, Work};
+use super::pipelines::{self, RtPipeline, RtShaders};
+use super::scene_gpu::{EnvParams, GpuScene};
+use crate::gpu::{Backend, Buffer, DescriptorWriter, GpuContext, GpuError, GpuResult, GpuTimer, Image, VkContext};
+use crate::scene::Camera;
+use crate::shaders;
+use ash::vk;
+use gpu_allocator::MemoryLocation;
+use std::sync::Arc;
+
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, bytemuck::Pod, bytemuck::Zeroable)]
+struct FrameUniforms {
+    cam_position: [f32; 3],
+    tan_half_fov_y: f32,
+    cam_right: [f32; 3],
+    aspect: f32,
+    cam_up: [f32; 3],
+    env_intensity: f32,
+    cam_forward: [f32; 3],
+    env_rotation: f32,
+    image_size: [u32; 2],
+    max_bounces: u32,
+    seed: u32,
+    num_lights: u32,
+    num_emissive: u32,
+    env_width: u32,
+    env_height: u32,
+    pixel_spread: f32,
+    flags: u32,
+    pad: [u32; 2],
+}
+
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, bytemuck::Pod, bytemuck::Zeroable)]
+struct PassConstants {
+    sample_base: u32,
+    sample_count: u32,
+}
+
+/// What a reference render computes.
+#[derive(Clone, Debug)]
+pub struct RenderSettings {
+    pub width: u32,
+    pub height: u32,
+    pub spp: u32,
+    /// Maximum path length in bounces (Russian roulette ends most paths earlier).
+    pub max_bounces: u32,
+    pub seed: u32,
+    pub camera: Camera,
+    pub env: EnvParams,
+    /// Samples per pixel in one submission; None picks about 512k paths per submission.
+    pub samples_per_pass: Option<u32>,
+}
+
+impl RenderSettings {
+    pub fn new(width: u32, height: u32, spp: u32, camera: Camera) -> Self {
+        Self {
+            width,
+            height,
+            spp,
+            max_bounces: 64,
+            seed: 0,
+            camera,
+            env: EnvParams::default(),
+            samples_per_pass: None,
+        }
+    }
+}
+
+/// Which kernel runs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Kernel {
+    PathTrace,
+    /// Camera rays only, closest hit, no shading: the device's ray-cast ceiling.
+    RayCast,
+}
+
+/// A finished render: linear RGB radiance, row-major from the top row.
+#[derive(Clone, Debug)]
+pub struct RenderOutput {
+    pub width: u32,
+    pub height: u32,
+    pub pixels: Vec<[f32; 3]>,
+    /// Samples dropped because they were NaN or infinite (should be 0).
+    pub dropped_samples: u64,
+    pub rays: u64,
+    /// GPU time of the tracing passes (timestamps), ms.
+    pub gpu_ms: f64,
+    pub passes: u32,
+    pub backend: Backend,
+}
+
+struct Kernels {
+    compute: Option<vk::Pipeline>,
+    rt: Option<RtPipeline>,
+}
+
+pub struct ReferenceRenderer {
+    ctx: Arc<GpuContext>,
+    scene: Arc<GpuScene>,
+    pub backend: Backend,
+    set_layout: vk::DescriptorSetLayout,
+    pool: vk::DescriptorPool,
+    set: vk::DescriptorSet,
+    layout: vk::PipelineLayout,
+    path_trace: Kernels,
+    ray_cast: Kernels,
+    accum: Option<Image>,
+    readback: Option<Buffer>,
+    uniforms: Option<Buffer>,
+    counter: Option<Buffer>,
+    graph: FrameGraph,
+    timer: GpuTimer,
+    extent: vk::Extent2D,
+}
+
+impl ReferenceRenderer {
+    pub fn new(ctx: Arc<GpuContext>, scene: Arc<GpuScene>, backend: Option<Backend>) -> GpuResult<Self> {
+        let backend = ctx.caps.resolve_backend(backend)?;
+        let set_layout = pipelines::tracing_set_layout(&ctx, scene.texture_count())?;
+        let timer = GpuTimer::new(&ctx, 4)?;
+        let mut r = Self {
+            ctx: ctx.clone(),
+            scene,
+            backend,
+            set_layout,
+            pool: vk::DescriptorPool::null(),
+            set: vk::DescriptorSet::null(),
+            layout: vk::PipelineLayout::null(),
+            path_trace: Kernels { compute: None, rt: None },
+            ray_cast: Kernels { compute: None, rt: None },
+            accum: None,
+            readback: None,
+            uniforms: None,
+            counter: None,
+            graph: FrameGraph::default(),
+            timer,
+            extent: vk::Extent2D { width: 0, height: 0 },
+        };
+        r.init()?;
+        Ok(r)
+    }
+
+    fn init(&mut self) -> GpuResult<()> {
+        let ctx = self.ctx.clone();
+        self.pool = pipelines::tracing_pool(&ctx, self.scene.texture_count(), 1)?;
+        let layouts = [self.set_layout];
+        let counts = [self.scene.texture_count()];
+        let mut variable = vk::DescriptorSetVariableDescriptorCountAllocateInfo::default().descriptor_counts(&counts);
+        let _ = &mut variable; // layout uses a fixed count; kept for clarity of intent
+        let alloc = vk::DescriptorSetAllocateInfo::default()
+            .descriptor_pool(self.pool)
+            .set_layouts(&layouts);
+        self.set = unsafe { ctx.device.allocate_descriptor_sets(&alloc) }.vk("vkAllocateDescriptorSets")?[0];
+        self.layout = pipelines::pipeline_layout(&ctx, self.set_layout, std::mem::size_of::<PassConstants>() as u32)?;
+        let features = self.scene.features;
+        match self.backend {
+            Backend::Query => {
+                self.path_trace.compute =
+                    Some(pipelines::compute_pipeline(&ctx, self.layout, shaders::PATHTRACE_QUERY_COMP, features)?);
+                self.ray_cast.compute =
+                    Some(pipelines::compute_pipeline(&ctx, self.layout, shaders::RAYCAST_QUERY_COMP, features)?);
+            }
+            Backend::Pipeline => {
+                let mk = |raygen| RtShaders {
+                    raygen,
+                    miss: shaders::MISS_RMISS,
+                    closest_hit: shaders::HIT_RCHIT,
+                    any_hit: shaders::ALPHA_RAHIT,
+                };
+                self.path_trace.rt = Some(pipelines::rt_pipeline(&ctx, self.layout, &mk(shaders::PATHTRACE_RGEN), features)?);
+                self.ray_cast.rt = Some(pipelines::rt_pipeline(&ctx, self.layout, &mk(shaders::RAYCAST_RGEN), features)?);
+            }
+        }
+        self.uniforms = Some(Buffer::new(
+            &ctx,
+            "frame uniforms",
+            std::mem::size_of::<FrameUniforms>() as u64,
+            vk::BufferUsageFlags::UNIFORM_BUFFER,
+            MemoryLocation::CpuToGpu,
+        )?);
+        self.counter = Some(Buffer::new(
+            &ctx,
+            "ray counter",
+            16,
+            vk::BufferUsageFlags::STORAGE_BUFFER | vk::BufferUsageFlags::TRANSFER_DST,
+            MemoryLocation::GpuToCpu,
+        )?);
+        Ok(())
+    }
+
+    fn ensure_size(&mut self, width: u32, height: u32) -> GpuResult<()> {
+        if self.extent.width == width && self.extent.height == height && self.accum.is_some() {
+            return Ok(());
+        }
+        let ctx = self.ctx.clone();
+        ctx.wait_idle();
+        if let Some(a) = self.accum.take() {
+            self.graph.forget_image(&a);
+            a.free(&ctx);
+        }
+        if let Some(b) = self.readback.take() {
+            b.free(&ctx);
+        }
+        let extent = vk::Extent2D { width, height };
+        let accum = Image::new(
+            &ctx,
+            "accumulation",
+            extent,
+            vk::Format::R32G32B32A32_SFLOAT,
+            vk::ImageUsageFlags::STORAGE | vk::ImageUsageFlags::TRANSFER_SRC,
+            1,
+        )?;
+        let readback = Buffer::new(
+            &ctx,
+            "readback",
+            width as u64 * height as u64 * 16,
+            vk::BufferUsageFlags::TRANSFER_DST,
+            MemoryLocation::GpuToCpu,
+        )?;
+        let raw = |b: &Option<Buffer>| b.as_ref().map_or(vk::Buffer::null(), |b| b.raw);
+        let w = self
+            .scene
+            .write_bindings(DescriptorWriter::default())
+            .uniform_buffer(pipelines::binding::FRAME, raw(&self.uniforms))
+            .storage_image(pipelines::binding::ACCUM, accum.view)
+            .storage_buffer(pipelines::binding::RAY_COUNTER, raw(&self.counter));
+        w.apply(&ctx, self.set);
+        self.accum = Some(accum);
+        self.readback = Some(readback);
+        self.extent = extent;
+        Ok(())
+    }
+
+    fn write_uniforms(&mut self, s: &RenderSettings) {
+        let c = &s.camera;
+        let forward = c.forward.normalize_or(glam::Vec3::Z);
+        let right = forward.cross(c.up).normalize_or(glam::Vec3::X);
+        let up = right.cross(forward);
+        let tan_half = (c.yfov * 0.5).tan();
+        let u = FrameUniforms {
+            cam_position: c.position.to_array(),
+            tan_half_fov_y: tan_half,
+            cam_right: right.to_array(),
+            aspect: s.width as f32 / s.height as f32,
+            cam_up: up.to_array(),
+            env_intensity: s.env.intensity,
+            cam_forward: forward.to_array(),
+            env_rotation: s.env.rotation_deg.to_radians(),
+            image_size: [s.width, s.height],
+            max_bounces: s.max_bounces,
+            seed: s.seed,
+            num_lights: self.scene.num_lights,
+            num_emissive: self.scene.num_emissive,
+            env_width: self.scene.env_size.0,
+            env_height: self.scene.env_size.1,
+            pixel_spread: (2.0 * tan_half / s.height as f32).atan(),
+            flags: 0,
+            pad: [0; 2],
+        };
+        if let Some(b) = self.uniforms.as_mut() {
+            b.write(0, bytemuck::bytes_of(&u));
+        }
+    }
+
+    /// Renders `settings.spp` samples per pixel in passes; `progress(done, total)`
+    /// is called after each pass.
+    pub fn render(
+        &mut self,
+        settings: &RenderSettings,
+        kernel: Kernel,
+        progress: &mut dyn FnMut(u32, u32),
+    ) -> GpuResult<RenderOutput> {
+        if settings.width == 0 || settings.height == 0 || settings.spp == 0 {
+            return Err(GpuError::Unsupported("image size and spp must be positive".into()));
+        }
+        self.ensure_size(settings.width, settings.height)?;
+        self.write_uniforms(settings);
+        let pixels = settings.width as u64 * settings.height as u64;
+        let per_pass = settings
+            .samples_per_pass
+            .unwrap_or(((1u64 << 19) / pixels).clamp(1, 256) as u32)
+            .clamp(1, settings.spp);
+        let mut done = 0u32;
+        let mut rays = 0u64;
+        let mut gpu_ms = 0.0;
+        let mut passes = 0u32;
+        let ctx = self.ctx.clone();
+        while done < settings.spp {
+            let count = per_pass.min(settings.spp - done);
+            let push = PassConstants { sample_base: done, sample_count: count };
+            let last = done + count == settings.spp;
+            self.timer.reset();
+            let (accum, counter, readback) = match (&self.accum, &self.counter, &self.readback) {
+                (Some(a), Some(c), Some(r)) => (a, c.raw, r.raw),
+                _ => return Err(GpuError::Unsupported("renderer not initialised".into())),
+            };
+            let kernels = match kernel {
+                Kernel::PathTrace => &self.path_trace,
+                Kernel::RayCast => &self.ray_cast,
+            };
+            let graph = &mut self.graph;
+            let timer = &mut self.timer;
+            let (layout, set) = (self.layout, self.set);
+            let extent = self.extent;
+            ctx.submit_and_wait(|cmd| {
+                graph.record(&ctx, cmd, Pass::new("clear ray counter", Work::FillBuffer { buffer: counter, value: 0 })
+                    .buffer(counter, BufferUse::TransferDst), None);
+                let push_bytes = bytemuck::bytes_of(&push);
+                let work = match (kernels.compute, kernels.rt.as_ref()) {
+                    (Some(p), _) => Work::Dispatch {
+                        pipeline: p,
+                        layout,
+                        set,
+                        push: push_bytes,
+                        groups: [extent.width.div_ceil(8), extent.height.div_ceil(8), 1],
+                    },
+                    (None, Some(rt)) => Work::TraceRays {
+                        pipeline: rt.pipeline,
+                        layout,
+                        set,
+                        push: push_bytes,
+                        regions: &rt.regions,
+                        size: [extent.width, extent.height],
+                    },
+                    (None, None) => return Err(GpuError::Unsupported("no pipeline for this backend".into())),
+                };
+                let name = match kernel {
+                    Kernel::PathTrace => "path trace",
+                    Kernel::RayCast => "ray cast",
+                };
+                graph.record(&ctx, cmd, Pass::new(name, work)
+                    .image(accum, ImageUse::StorageReadWrite)
+                    .buffer(counter, BufferUse::StorageReadWrite), Some(timer));
+                if last {
+                    graph.record(&ctx, cmd, Pass::new("readback", Work::CopyImageToBuffer { image: accum, buffer: readback })
+                        .image(accum, ImageUse::TransferSrc), None);
+                    graph.record(&ctx, cmd, Pass::new("host read", Work::HostRead)
+                        .buffer(readback, BufferUse::HostRead), None);
+                }
+                graph.record(&ctx, cmd, Pass::new("host read counter", Work::HostRead)
+                    .buffer(counter, BufferUse::HostRead), None);
+                Ok(())
+            })?;
+            if let Some(c) = &self.counter {
+                let b = c.read();
+                rays += u32::from_le_bytes([b[0], b[1], b[2], b[3]]) as u64;
+            }
+            gpu_ms += self.timer.read_ms()?.iter().map(|(_, ms)| ms).sum::<f64>();
+            done += count;
+            passes += 1;
+            progress(done, settings.spp);
+        }
+        let data: &[f32] = match &self.readback {
+            Some(r) => bytemuck::cast_slice(&r.read()[..(pixels * 16) as usize]),
+            None => &[],
+        };
+        let inv = 1.0 / settings.spp as f32;
+        let mut dropped = 0u64;
+        let pixels_out = data
+            .chunks_exact(4)
+            .map(|p| {
+                dropped += p[3] as u64;
+                match kernel {
+                    Kernel::PathTrace => {
+                        // Dropped samples count as zero radiance over the full spp
+                        // (reported, and a test asserts there are none).
+                        [p[0] * inv, p[1] * inv, p[2] * inv]
+                    }
+                    Kernel::RayCast => [p[0] * inv, p[1] * inv, p[2] * inv],
+                }
+            })
+            .collect();
+        Ok(RenderOutput {
+            width: settings.width,
+            height: settings.height,
+            pixels: pixels_out,
+            dropped_samples: if kernel == Kernel::PathTrace { dropped } else { 0 },
+            rays,
+            gpu_ms,
+            passes,
+            backend: self.backend,
+        })
+    }
+}
+
+impl Drop for ReferenceRenderer {
+    fn drop(&mut self) {
+        let ctx = self.ctx.clone();
+        ctx.wait_idle();
+        unsafe {
+            for k in [&mut self.path_trace, &mut self.ray_cast] {
+                if let Some(p) = k.compute.take() {
+                    ctx.device.destroy_pipeline(p, None);
+                }
+                if let Some(rt) = k.rt.take() {
+                    ctx.device.destroy_pipeline(rt.pipeline, None);
+                    rt.sbt.free(&ctx);
+                }
+            }
+            ctx.device.destroy_pipeline_layout(self.layout, None);
+            ctx.device.destroy_descriptor_pool(self.pool, None);
+            ctx.device.destroy_descriptor_set_layout(self.set_layout, None);
+        }
+        if let Some(a) = self.accum.take() {
+            a.free(&ctx);
+        }
+        for b in [self.readback.take(), self.uniforms.take(), self.counter.take()].into_iter().flatten() {
+            b.free(&ctx);
+        }
+    }
+}

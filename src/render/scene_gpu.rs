@@ -1,0 +1,576 @@
+//! The scene on the GPU: vertex/index buffers, per-instance geometry records,
+//! materials, textures, lights, emissive triangles, the environment map with
+//! its sampling table, and the acceleration structures.
+use super::accel::{build_blas, build_tlas, AccelStruct, TriangleGeometry};
+use crate::gpu::{upload_image, Buffer, DescriptorWriter, GpuContext, GpuResult, Image, VkContext};
+use crate::scene::{envmap, AlphaMode, AliasTable, LightKind, Scene, Texture, Vertex, WrapMode};
+use ash::vk;
+use glam::{Mat3, Vec3};
+use std::collections::HashMap;
+use std::sync::Arc;
+
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, bytemuck::Pod, bytemuck::Zeroable)]
+struct GeometryRecord {
+    vertex_offset: u32,
+    index_offset: u32,
+    material: u32,
+    light_offset: i32,
+}
+
+#[repr(C)]
+#[derive(Clone, Copy, Debug, bytemuck::Pod, bytemuck::Zeroable)]
+struct InstanceRecord {
+    object_to_world: [f32; 16],
+    normal_to_world: [f32; 16],
+    geometry_base: u32,
+    pad: [u32; 3],
+}
+
+#[repr(C)]
+#[derive(Clone, Copy, Debug, bytemuck::Pod, bytemuck::Zeroable)]
+struct MaterialRecord {
+    base_color: [f32; 4],
+    emissive: [f32; 3],
+    metallic: f32,
+    roughness: f32,
+    normal_scale: f32,
+    alpha_cutoff: f32,
+    alpha_mode: u32,
+    flags: u32,
+    tex: [i32; 4],
+    texcoord: [u32; 4],
+    xform: [f32; 24],
+}
+
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, bytemuck::Pod, bytemuck::Zeroable)]
+struct LightRecord {
+    position: [f32; 3],
+    kind: u32,
+    direction: [f32; 3],
+    range: f32,
+    radiance: [f32; 3],
+    cos_outer: f32,
+    cos_inner: f32,
+    pad: [f32; 3],
+}
+
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, bytemuck::Pod, bytemuck::Zeroable)]
+struct EmissiveTriangle {
+    p0: [f32; 3],
+    instance: u32,
+    p1: [f32; 3],
+    geometry: u32,
+    p2: [f32; 3],
+    primitive: u32,
+    area: f32,
+    mirrored: u32,
+    pad: [u32; 2],
+}
+
+/// Which integrator features the scene needs (specialization constants).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct SceneFeatures {
+    pub alpha_test: bool,
+    pub env_map: bool,
+    pub emissive_triangles: bool,
+    pub punctual_lights: bool,
+    pub textures: bool,
+}
+
+/// Environment parameters that can change without re-uploading the scene.
+#[derive(Clone, Copy, Debug)]
+pub struct EnvParams {
+    pub intensity: f32,
+    pub rotation_deg: f32,
+}
+
+impl Default for EnvParams {
+    fn default() -> Self {
+        Self {
+            intensity: 1.0,
+            rotation_deg: 0.0,
+        }
+    }
+}
+
+pub struct GpuScene {
+    ctx: Arc<GpuContext>,
+    pub features: SceneFeatures,
+    pub num_lights: u32,
+    pub num_emissive: u32,
+    pub env_size: (u32, u32),
+    pub triangle_count: u64,
+    vertices: Option<Buffer>,
+    indices: Option<Buffer>,
+    geometries: Option<Buffer>,
+    instances: Option<Buffer>,
+    materials: Option<Buffer>,
+    lights: Option<Buffer>,
+    emissive: Option<Buffer>,
+    emissive_alias: Option<Buffer>,
+    env_alias: Option<Buffer>,
+    env_image: Option<Image>,
+    env_sampler: vk::Sampler,
+    textures: Vec<Image>,
+    samplers: Vec<vk::Sampler>,
+    texture_bindings: Vec<(vk::ImageView, vk::Sampler)>,
+    blases: Vec<AccelStruct>,
+    tlas: Option<AccelStruct>,
+}
+
+fn address_mode(w: WrapMode) -> vk::SamplerAddressMode {
+    match w {
+        WrapMode::Repeat => vk::SamplerAddressMode::REPEAT,
+        WrapMode::ClampToEdge => vk::SamplerAddressMode::CLAMP_TO_EDGE,
+        WrapMode::MirroredRepeat => vk::SamplerAddressMode::MIRRORED_REPEAT,
+    }
+}
+
+fn srgb_to_linear(c: u8) -> f32 {
+    let c = c as f32 / 255.0;
+    if c <= 0.04045 {
+        c / 12.92
+    } else {
+        ((c + 0.055) / 1.055).powf(2.4)
+    }
+}
+
+fn mat4_cols(m: glam::Mat4) -> [f32; 16] {
+    m.to_cols_array()
+}
+
+const STORAGE: vk::BufferUsageFlags = vk::BufferUsageFlags::from_raw(
+    vk::BufferUsageFlags::STORAGE_BUFFER.as_raw()
+        | vk::BufferUsageFlags::ACCELERATION_STRUCTURE_BUILD_INPUT_READ_ONLY_KHR.as_raw(),
+);
+
+impl GpuScene {
+    pub fn new(ctx: Arc<GpuContext>, scene: &Scene) -> GpuResult<Self> {
+        let mut s = Self {
+            ctx: ctx.clone(),
+            features: SceneFeatures {
+                alpha_test: false,
+                env_map: scene.env.is_some(),
+                emissive_triangles: false,
+                punctual_lights: !scene.lights.is_empty(),
+                textures: !scene.textures.is_empty(),
+            },
+            num_lights: scene.lights.len() as u32,
+            num_emissive: 0,
+            env_size: (1, 1),
+            triangle_count: scene.triangle_count() as u64,
+            vertices: None,
+            indices: None,
+            geometries: None,
+            instances: None,
+            materials: None,
+            lights: None,
+            emissive: None,
+            emissive_alias: None,
+            env_alias: None,
+            env_image: None,
+            env_sampler: vk::Sampler::null(),
+            textures: Vec::new(),
+            samplers: Vec::new(),
+            texture_bindings: Vec::new(),
+            blases: Vec::new(),
+            tlas: None,
+        };
+        // On error, `s` is dropped and frees what was created so far.
+        s.upload(scene)?;
+        Ok(s)
+    }
+
+    fn upload(&mut self, scene: &Scene) -> GpuResult<()> {
+        let ctx = self.ctx.clone();
+        // Geometry: all primitives of all meshes in one vertex and one index buffer.
+        let mut vertices: Vec<Vertex> = Vec::new();
+        let mut indices: Vec<u32> = Vec::new();
+        let mut prim_ranges: Vec<Vec<(u32, u32, u32, u32, u32)>> = Vec::new(); // (voff, vcount, ioff, icount, material)
+        for mesh in &scene.meshes {
+            let mut ranges = Vec::new();
+            for p in &mesh.primitives {
+                ranges.push((
+                    vertices.len() as u32,
+                    p.vertices.len() as u32,
+                    indices.len() as u32,
+                    p.indices.len() as u32,
+                    p.material,
+                ));
+                vertices.extend_from_slice(&p.vertices);
+                indices.extend_from_slice(&p.indices);
+            }
+            prim_ranges.push(ranges);
+        }
+        let vbuf = Buffer::device_local_from_data(&ctx, "vertices", &vertices, STORAGE)?;
+        let ibuf = Buffer::device_local_from_data(&ctx, "indices", &indices, STORAGE)?;
+        let (vaddr, iaddr) = (vbuf.address, ibuf.address);
+        self.vertices = Some(vbuf);
+        self.indices = Some(ibuf);
+
+        // One BLAS per mesh that is instanced.
+        let mut blas_of_mesh: HashMap<usize, usize> = HashMap::new();
+        let stride = std::mem::size_of::<Vertex>() as u64;
+        for inst in &scene.instances {
+            if blas_of_mesh.contains_key(&inst.mesh) {
+                continue;
+            }
+            let geos: Vec<TriangleGeometry> = prim_ranges[inst.mesh]
+                .iter()
+                .map(|&(voff, vcount, ioff, icount, mat)| {
+                    let opaque = scene.materials[mat as usize].alpha_mode == AlphaMode::Opaque;
+                    TriangleGeometry {
+                        vertex_address: vaddr + voff as u64 * stride,
+                        vertex_stride: stride,
+                        vertex_count: vcount,
+                        index_address: iaddr + ioff as u64 * 4,
+                        triangle_count: icount / 3,
+                        opaque,
+                    }
+                })
+                .collect();
+            if geos.iter().any(|g| !g.opaque) {
+                self.features.alpha_test = true;
+            }
+            let blas = build_blas(&ctx, &geos, &scene.meshes[inst.mesh].name)?;
+            blas_of_mesh.insert(inst.mesh, self.blases.len());
+            self.blases.push(blas);
+        }
+
+        // Per-instance records and emissive triangles (world space).
+        let mut geometry_records = Vec::new();
+        let mut instance_records = Vec::new();
+        let mut tlas_instances = Vec::new();
+        let mut emissive = Vec::new();
+        let mut emissive_power = Vec::new();
+        let texture_average = |t: &Texture| -> Vec3 {
+            let mut sum = [0f64; 3];
+            let n = (t.rgba8.len() / 4).max(1) as f64;
+            for px in t.rgba8.chunks_exact(4) {
+                for c in 0..3 {
+                    sum[c] += if t.srgb { srgb_to_linear(px[c]) as f64 } else { px[c] as f64 / 255.0 };
+                }
+            }
+            Vec3::new((sum[0] / n) as f32, (sum[1] / n) as f32, (sum[2] / n) as f32)
+        };
+        let mut avg_cache: HashMap<u32, Vec3> = HashMap::new();
+        for (ii, inst) in scene.instances.iter().enumerate() {
+            let base = geometry_records.len() as u32;
+            let mirrored = inst.transform.determinant() < 0.0;
+            for (pi, &(voff, _vcount, ioff, icount, mat)) in prim_ranges[inst.mesh].iter().enumerate() {
+                let material = &scene.materials[mat as usize];
+                let mut light_offset = -1;
+                if material.is_emissive() {
+                    light_offset = emissive.len() as i32;
+                    let avg = material.emissive_texture.map_or(Vec3::ONE, |t| {
+                        *avg_cache
+                            .entry(t.texture)
+                            .or_insert_with(|| texture_average(&scene.textures[t.texture as usize]))
+                    });
+                    let radiance = envmap::luminance((material.emissive * avg).extend(1.0).to_array()) as f64;
+                    let sides = if material.double_sided { 2.0 } else { 1.0 };
+                    for t in 0..icount / 3 {
+                        let idx = |k: u32| indices[(ioff + t * 3 + k) as usize] + voff;
+                        let p = |k: u32| inst.transform.transform_point3(Vec3::from(vertices[idx(k) as usize].position));
+                        let (p0, p1, p2) = (p(0), p(1), p(2));
+                        let area = 0.5 * (p1 - p0).cross(p2 - p0).length();
+                        emissive.push(EmissiveTriangle {
+                            p0: p0.to_array(),
+                            instance: ii as u32,
+                            p1: p1.to_array(),
+                            geometry: base + pi as u32,
+                            p2: p2.to_array(),
+                            primitive: t,
+                            area,
+                            mirrored: mirrored as u32,
+                            pad: [0; 2],
+                        });
+                        emissive_power.push(area as f64 * radiance * sides);
+                    }
+                }
+                geometry_records.push(GeometryRecord {
+                    vertex_offset: voff,
+                    index_offset: ioff,
+                    material: mat,
+                    light_offset,
+                });
+            }
+            let normal = Mat3::from_mat4(inst.transform).inverse().transpose();
+            instance_records.push(InstanceRecord {
+                object_to_world: mat4_cols(inst.transform),
+                normal_to_world: mat4_cols(glam::Mat4::from_mat3(normal)),
+                geometry_base: base,
+                pad: [0; 3],
+            });
+            let c = inst.transform.to_cols_array_2d();
+            let m = [
+                c[0][0], c[1][0], c[2][0], c[3][0], c[0][1], c[1][1], c[2][1], c[3][1], c[0][2], c[1][2],
+                c[2][2], c[3][2],
+            ];
+            tlas_instances.push((m, self.blases[blas_of_mesh[&inst.mesh]].address, ii as u32));
+        }
+        self.tlas = Some(build_tlas(&ctx, &tlas_instances)?);
+        self.features.emissive_triangles = !emissive.is_empty();
+        self.num_emissive = emissive.len() as u32;
+        let emissive_table = AliasTable::new(&emissive_power);
+        if emissive.is_empty() {
+            emissive.push(EmissiveTriangle::default());
+        }
+        let mut alias_entries = emissive_table.entries.clone();
+        if alias_entries.is_empty() {
+            alias_entries.push(Default::default());
+        }
+        self.geometries = Some(Buffer::device_local_from_data(&ctx, "geometries", &geometry_records, STORAGE)?);
+        self.instances = Some(Buffer::device_local_from_data(&ctx, "instances", &instance_records, STORAGE)?);
+        self.emissive = Some(Buffer::device_local_from_data(&ctx, "emissive triangles", &emissive, STORAGE)?);
+        self.emissive_alias = Some(Buffer::device_local_from_data(&ctx, "emissive alias", &alias_entries, STORAGE)?);
+
+        // Materials.
+        let records: Vec<MaterialRecord> = scene
+            .materials
+            .iter()
+            .map(|m| {
+                let slots = [m.base_color_texture, m.metallic_roughness_texture, m.normal_texture, m.emissive_texture];
+                let mut tex = [-1i32; 4];
+                let mut texcoord = [0u32; 4];
+                let mut xform = [0f32; 24];
+                for (i, s) in slots.iter().enumerate() {
+                    let t = s.unwrap_or(crate::scene::TextureRef {
+                        texture: 0,
+                        texcoord: 0,
+                        transform: crate::scene::IDENTITY_UV_TRANSFORM,
+                    });
+                    tex[i] = s.map_or(-1, |t| t.texture as i32);
+                    texcoord[i] = t.texcoord;
+                    xform[i * 6..i * 6 + 6].copy_from_slice(&t.transform);
+                }
+                MaterialRecord {
+                    base_color: m.base_color.to_array(),
+                    emissive: m.emissive.to_array(),
+                    metallic: m.metallic,
+                    roughness: m.roughness,
+                    normal_scale: m.normal_scale,
+                    alpha_cutoff: m.alpha_cutoff,
+                    alpha_mode: match m.alpha_mode {
+                        AlphaMode::Opaque => 0,
+                        AlphaMode::Mask => 1,
+                        AlphaMode::Blend => 2,
+                    },
+                    flags: m.double_sided as u32,
+                    tex,
+                    texcoord,
+                    xform,
+                }
+            })
+            .collect();
+        self.materials = Some(Buffer::device_local_from_data(&ctx, "materials", &records, STORAGE)?);
+
+        // Punctual lights.
+        let mut lights: Vec<LightRecord> = scene
+            .lights
+            .iter()
+            .map(|l| {
+                let (kind, cos_inner, cos_outer) = match l.kind {
+                    LightKind::Point => (0, 1.0, -1.0),
+                    LightKind::Spot { inner_cone, outer_cone } => (1, inner_cone.cos(), outer_cone.cos()),
+                    LightKind::Directional => (2, 1.0, -1.0),
+                };
+                LightRecord {
+                    position: l.position.to_array(),
+                    kind,
+                    direction: l.direction.normalize_or(Vec3::NEG_Z).to_array(),
+                    range: l.range.unwrap_or(0.0),
+                    radiance: l.radiance.to_array(),
+                    cos_outer,
+                    cos_inner,
+                    pad: [0.0; 3],
+                }
+            })
+            .collect();
+        if lights.is_empty() {
+            lights.push(LightRecord::default());
+        }
+        self.lights = Some(Buffer::device_local_from_data(&ctx, "lights", &lights, STORAGE)?);
+
+        // Textures and samplers.
+        let mut sampler_cache: HashMap<crate::scene::SamplerDesc, vk::Sampler> = HashMap::new();
+        for t in &scene.textures {
+            let mips = if t.sampler.mipmaps { 32 - t.width.max(t.height).leading_zeros() } else { 1 };
+            let format = if t.srgb { vk::Format::R8G8B8A8_SRGB } else { vk::Format::R8G8B8A8_UNORM };
+            let image = upload_image(
+                &ctx,
+                &t.name,
+                vk::Extent2D { width: t.width, height: t.height },
+                format,
+                &t.rgba8,
+                mips,
+            )?;
+            let view = image.view;
+            self.textures.push(image);
+            let sampler = match sampler_cache.get(&t.sampler) {
+                Some(s) => *s,
+                None => {
+                    let d = t.sampler;
+                    let filter = |lin: bool| if lin { vk::Filter::LINEAR } else { vk::Filter::NEAREST };
+                    let info = vk::SamplerCreateInfo::default()
+                        .mag_filter(filter(d.mag_linear))
+                        .min_filter(filter(d.min_linear))
+                        .mipmap_mode(if d.mip_linear {
+                            vk::SamplerMipmapMode::LINEAR
+                        } else {
+                            vk::SamplerMipmapMode::NEAREST
+                        })
+                        .address_mode_u(address_mode(d.wrap_s))
+                        .address_mode_v(address_mode(d.wrap_t))
+                        .address_mode_w(vk::SamplerAddressMode::REPEAT)
+                        .max_lod(if d.mipmaps { vk::LOD_CLAMP_NONE } else { 0.0 });
+                    let s = unsafe { ctx.device.create_sampler(&info, None) }.vk("vkCreateSampler")?;
+                    self.samplers.push(s);
+                    sampler_cache.insert(d, s);
+                    s
+                }
+            };
+            self.texture_bindings.push((view, sampler));
+        }
+        // The texture array is never empty: a 1x1 white texture stands in.
+        let dummy = upload_image(
+            &ctx,
+            "dummy texture",
+            vk::Extent2D { width: 1, height: 1 },
+            vk::Format::R8G8B8A8_UNORM,
+            &[255, 255, 255, 255],
+            1,
+        )?;
+        let dummy_sampler = unsafe {
+            ctx.device.create_sampler(&vk::SamplerCreateInfo::default().max_lod(0.0), None)
+        }
+        .vk("vkCreateSampler")?;
+        self.samplers.push(dummy_sampler);
+        self.texture_bindings.push((dummy.view, dummy_sampler));
+        self.textures.push(dummy);
+
+        // Environment.
+        let (env_texels, w, h, table) = match &scene.env {
+            Some(env) => (env.texels.clone(), env.width, env.height, env.importance()),
+            None => (vec![[0.0f32; 4]], 1, 1, AliasTable::new(&[1.0])),
+        };
+        self.env_size = (w, h);
+        let bytes: &[u8] = bytemuck::cast_slice(&env_texels);
+        self.env_image = Some(upload_image(
+            &ctx,
+            "environment",
+            vk::Extent2D { width: w, height: h },
+            vk::Format::R32G32B32A32_SFLOAT,
+            bytes,
+            1,
+        )?);
+        let props = unsafe {
+            ctx.instance
+                .get_physical_device_format_properties(ctx.physical_device, vk::Format::R32G32B32A32_SFLOAT)
+        };
+        let linear = props
+            .optimal_tiling_features
+            .contains(vk::FormatFeatureFlags::SAMPLED_IMAGE_FILTER_LINEAR);
+        let filter = if linear { vk::Filter::LINEAR } else { vk::Filter::NEAREST };
+        let info = vk::SamplerCreateInfo::default()
+            .mag_filter(filter)
+            .min_filter(filter)
+            .address_mode_u(vk::SamplerAddressMode::REPEAT)
+            .address_mode_v(vk::SamplerAddressMode::CLAMP_TO_EDGE)
+            .max_lod(0.0);
+        self.env_sampler = unsafe { ctx.device.create_sampler(&info, None) }.vk("vkCreateSampler")?;
+        self.env_alias = Some(Buffer::device_local_from_data(&ctx, "env alias", &table.entries, STORAGE)?);
+        Ok(())
+    }
+
+    pub fn tlas(&self) -> vk::AccelerationStructureKHR {
+        self.tlas.as_ref().map_or(vk::AccelerationStructureKHR::null(), |t| t.raw)
+    }
+
+    /// Number of entries in the bindless texture array (binding 13).
+    pub fn texture_count(&self) -> u32 {
+        self.texture_bindings.len() as u32
+    }
+
+    /// Bytes of GPU memory held by the scene (buffers, textures, acceleration structures).
+    pub fn memory_bytes(&self) -> u64 {
+        let bufs = [
+            &self.vertices,
+            &self.indices,
+            &self.geometries,
+            &self.instances,
+            &self.materials,
+            &self.lights,
+            &self.emissive,
+            &self.emissive_alias,
+            &self.env_alias,
+        ];
+        let b: u64 = bufs.iter().filter_map(|b| b.as_ref()).map(|b| b.size).sum();
+        let a: u64 = self.blases.iter().chain(self.tlas.iter()).map(|a| a.buffer.size).sum();
+        b + a
+    }
+
+    /// Writes the scene's bindings (0 and 2..=11, 13) of the shared layout.
+    pub fn write_bindings(&self, w: DescriptorWriter) -> DescriptorWriter {
+        let raw = |b: &Option<Buffer>| b.as_ref().map_or(vk::Buffer::null(), |b| b.raw);
+        let env = self.env_image.as_ref().map_or(vk::ImageView::null(), |i| i.view);
+        w.acceleration_structure(0, self.tlas())
+            .storage_buffer(2, raw(&self.vertices))
+            .storage_buffer(3, raw(&self.indices))
+            .storage_buffer(4, raw(&self.geometries))
+            .storage_buffer(5, raw(&self.instances))
+            .storage_buffer(6, raw(&self.materials))
+            .storage_buffer(7, raw(&self.lights))
+            .storage_buffer(8, raw(&self.emissive))
+            .storage_buffer(9, raw(&self.emissive_alias))
+            .storage_buffer(10, raw(&self.env_alias))
+            .sampled_images(11, &[(env, self.env_sampler)])
+            .sampled_images(13, &self.texture_bindings)
+    }
+}
+
+impl Drop for GpuScene {
+    fn drop(&mut self) {
+        let ctx = self.ctx.clone();
+        ctx.wait_idle();
+        for b in [
+            self.vertices.take(),
+            self.indices.take(),
+            self.geometries.take(),
+            self.instances.take(),
+            self.materials.take(),
+            self.lights.take(),
+            self.emissive.take(),
+            self.emissive_alias.take(),
+            self.env_alias.take(),
+        ]
+        .into_iter()
+        .flatten()
+        {
+            b.free(&ctx);
+        }
+        if let Some(t) = self.tlas.take() {
+            t.free(&ctx);
+        }
+        for b in self.blases.drain(..) {
+            b.free(&ctx);
+        }
+        for t in self.textures.drain(..) {
+            t.free(&ctx);
+        }
+        if let Some(e) = self.env_image.take() {
+            e.free(&ctx);
+        }
+        unsafe {
+            for s in self.samplers.drain(..) {
+                ctx.device.destroy_sampler(s, None);
+            }
+            if self.env_sampler != vk::Sampler::null() {
+                ctx.device.destroy_sampler(self.env_sampler, None);
+            }
+        }
+    }
+}

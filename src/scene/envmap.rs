@@ -1,0 +1,138 @@
+//! Equirectangular HDR environment map and its importance-sampling table.
+//!
+//! Orientation (the same as Mitsuba's, so references compare directly):
+//! +Y is up; the image centre (u = 0.5) looks along +Z, u = 0.25 along +X,
+//! u = 0.75 along -X, the left/right edge along -Z; row 0 is the zenith.
+//! Direction of (u, v): φ = 2π(u − 0.5), θ = πv,
+//! d = (−sin θ sin φ, cos θ, sin θ cos φ).
+use super::alias::AliasTable;
+use super::{SceneError, SceneResult};
+use std::path::Path;
+
+#[derive(Clone, Debug)]
+pub struct EnvMap {
+    pub width: u32,
+    pub height: u32,
+    /// Linear RGB radiance, row-major from the top row, RGBA with A = 1.
+    pub texels: Vec<[f32; 4]>,
+}
+
+pub fn luminance(c: [f32; 4]) -> f32 {
+    0.2126 * c[0] + 0.7152 * c[1] + 0.0722 * c[2]
+}
+
+impl EnvMap {
+    /// A uniform environment (used by the white-furnace test). The grid is
+    /// finer than 1×1 so that sampling follows sin θ.
+    pub fn constant(rgb: [f32; 3]) -> Self {
+        let (width, height) = (64, 32);
+        Self {
+            width,
+            height,
+            texels: vec![[rgb[0], rgb[1], rgb[2], 1.0]; (width * height) as usize],
+        }
+    }
+
+    pub fn load(path: &Path) -> SceneResult<Self> {
+        let err = |reason: String| SceneError::EnvMap {
+            path: path.to_path_buf(),
+            reason,
+        };
+        if !path.exists() {
+            return Err(SceneError::Io {
+                path: path.to_path_buf(),
+                source: std::io::Error::new(std::io::ErrorKind::NotFound, "file not found"),
+            });
+        }
+        let ext = path
+            .extension()
+            .and_then(|e| e.to_str())
+            .map(|e| e.to_ascii_lowercase())
+            .unwrap_or_default();
+        let map = match ext.as_str() {
+            "exr" => {
+                use exr::prelude::*;
+                let image = read_first_rgba_layer_from_file(
+                    path,
+                    |resolution, _| {
+                        (
+                            resolution.width(),
+                            vec![[0f32; 4]; resolution.width() * resolution.height()],
+                        )
+                    },
+                    |(width, texels), pos, (r, g, b, _a): (f32, f32, f32, f32)| {
+                        texels[pos.y() * *width + pos.x()] = [r, g, b, 1.0];
+                    },
+                )
+                .map_err(|e| err(format!("cannot decode EXR: {e}")))?;
+                let size = image.layer_data.size;
+                let (_, texels) = image.layer_data.channel_data.pixels;
+                Self {
+                    width: size.width() as u32,
+                    height: size.height() as u32,
+                    texels,
+                }
+            }
+            "hdr" => {
+                let reader = image::ImageReader::open(path)
+                    .map_err(|e| SceneError::Io {
+                        path: path.to_path_buf(),
+                        source: e,
+                    })?
+                    .with_guessed_format()
+                    .map_err(|e| SceneError::Io {
+                        path: path.to_path_buf(),
+                        source: e,
+                    })?;
+                let img = reader
+                    .decode()
+                    .map_err(|e| err(format!("cannot decode Radiance HDR: {e}")))?
+                    .into_rgb32f();
+                Self {
+                    width: img.width(),
+                    height: img.height(),
+                    texels: img.pixels().map(|p| [p[0], p[1], p[2], 1.0]).collect(),
+                }
+            }
+            other => {
+                return Err(err(format!(
+                    "unsupported format '.{other}' (use .hdr or .exr)"
+                )))
+            }
+        };
+        map.validate().map_err(err)?;
+        Ok(map)
+    }
+
+    fn validate(&self) -> Result<(), String> {
+        if self.width == 0 || self.height == 0 {
+            return Err("image is empty".into());
+        }
+        let bad = self
+            .texels
+            .iter()
+            .filter(|t| !t[..3].iter().all(|c| c.is_finite() && *c >= 0.0))
+            .count();
+        if bad > 0 {
+            return Err(format!("{bad} texel(s) are NaN, infinite or negative"));
+        }
+        Ok(())
+    }
+
+    /// Alias table over texels, weighted by luminance × sin θ (the Jacobian of
+    /// the lat-long mapping), so that sampling follows radiance per solid angle.
+    pub fn importance(&self) -> AliasTable {
+        let (w, h) = (self.width as usize, self.height as usize);
+        let mut weights = Vec::with_capacity(w * h);
+        for y in 0..h {
+            let sin_theta = (std::f64::consts::PI * (y as f64 + 0.5) / h as f64).sin();
+            for x in 0..w {
+                // A small floor keeps every texel reachable, so the estimator stays
+                // unbiased even where luminance is 0 but chroma is not.
+                let l = luminance(self.texels[y * w + x]).max(0.0) as f64;
+                weights.push((l + 1e-6) * sin_theta);
+            }
+        }
+        AliasTable::new(&weights)
+    }
+}

@@ -1,0 +1,826 @@
+//! glTF 2.0 import (.gltf with external or embedded data, .glb) with
+//! validation of everything the GPU will index: buffers, accessors, indices,
+//! finite attributes, materials and textures.
+use super::{
+    tangents, AlphaMode, Camera, ImportReport, Instance, LightKind, Material, Mesh, Primitive,
+    PunctualLight, SamplerDesc, Scene, SceneError, SceneResult, Texture, TextureRef, Vertex,
+    WrapMode, IDENTITY_UV_TRANSFORM,
+};
+use base64::Engine;
+use glam::{Mat3, Mat4, Vec3, Vec4};
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+
+/// Required extensions we implement.
+const SUPPORTED_REQUIRED: &[&str] = &[
+    "KHR_lights_punctual",
+    "KHR_materials_emissive_strength",
+    "KHR_texture_transform",
+];
+/// Optional extensions we implement (others get one warning each).
+const SUPPORTED_OPTIONAL: &[&str] = &[
+    "KHR_lights_punctual",
+    "KHR_materials_emissive_strength",
+    "KHR_texture_transform",
+];
+/// Node hierarchies deeper than this are treated as hostile (cycles are caught separately).
+const MAX_NODE_DEPTH: usize = 256;
+/// Refuse textures over this many texels (each RGBA8) to bound memory.
+const MAX_TEXTURE_TEXELS: u64 = 8192 * 8192;
+
+struct Importer {
+    path: PathBuf,
+    base_dir: PathBuf,
+    report: ImportReport,
+}
+
+/// Loads and validates a .gltf or .glb file.
+pub fn load_gltf(path: &Path) -> SceneResult<Scene> {
+    let bytes = std::fs::read(path).map_err(|source| SceneError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let mut imp = Importer {
+        path: path.to_path_buf(),
+        base_dir: path.parent().map(Path::to_path_buf).unwrap_or_default(),
+        report: ImportReport::default(),
+    };
+    imp.import(&bytes)
+}
+
+fn wrap(mode: gltf::texture::WrappingMode) -> WrapMode {
+    match mode {
+        gltf::texture::WrappingMode::ClampToEdge => WrapMode::ClampToEdge,
+        gltf::texture::WrappingMode::MirroredRepeat => WrapMode::MirroredRepeat,
+        gltf::texture::WrappingMode::Repeat => WrapMode::Repeat,
+    }
+}
+
+fn finite(v: &[f32]) -> bool {
+    v.iter().all(|c| c.is_finite())
+}
+
+impl Importer {
+    fn invalid(&self, reason: impl Into<String>) -> SceneError {
+        SceneError::Invalid {
+            path: self.path.clone(),
+            reason: reason.into(),
+        }
+    }
+
+    fn warn(&mut self, w: String) {
+        if !self.report.warnings.contains(&w) {
+            self.report.warnings.push(w);
+        }
+    }
+
+    fn import(&mut self, bytes: &[u8]) -> SceneResult<Scene> {
+        let looks_glb = bytes.starts_with(b"glTF");
+        let looks_json = bytes
+            .iter()
+            .find(|b| !b.is_ascii_whitespace())
+            .is_some_and(|b| *b == b'{');
+        if !looks_glb && !looks_json {
+            return Err(SceneError::NotGltf {
+                path: self.path.clone(),
+                reason: "neither a GLB container (magic 'glTF') nor JSON".into(),
+            });
+        }
+        let gltf = gltf::Gltf::from_slice_without_validation(bytes).map_err(|e| {
+            if looks_glb {
+                SceneError::Invalid {
+                    path: self.path.clone(),
+                    reason: format!("malformed or truncated GLB: {e}"),
+                }
+            } else {
+                SceneError::NotGltf {
+                    path: self.path.clone(),
+                    reason: format!("JSON does not parse as glTF: {e}"),
+                }
+            }
+        })?;
+        for ext in gltf.extensions_required() {
+            if !SUPPORTED_REQUIRED.contains(&ext) {
+                return Err(SceneError::UnsupportedRequiredExtension {
+                    path: self.path.clone(),
+                    extension: ext.to_string(),
+                });
+            }
+        }
+        for ext in gltf.extensions_used() {
+            self.report.extensions_used.push(ext.to_string());
+            if !SUPPORTED_OPTIONAL.contains(&ext) {
+                self.warn(format!("extension {ext} is not supported and is ignored"));
+            }
+        }
+        // Validation (index ranges of every reference) after the extension check,
+        // so an unsupported required extension is reported as such.
+        let gltf = gltf::Gltf::from_slice(bytes).map_err(|e| self.invalid(format!("{e}")))?;
+        let buffers = self.load_buffers(&gltf)?;
+        self.validate_accessors(&gltf.document, &buffers)?;
+
+        let mut textures = Vec::new();
+        let mut texture_map: HashMap<(usize, bool), u32> = HashMap::new();
+        let mut image_cache: HashMap<usize, (u32, u32, std::sync::Arc<Vec<u8>>)> = HashMap::new();
+        let mut materials = Vec::new();
+        for (i, m) in gltf.materials().enumerate() {
+            let mat = self.material(
+                i,
+                &m,
+                &buffers,
+                &mut textures,
+                &mut texture_map,
+                &mut image_cache,
+            )?;
+            materials.push(mat);
+        }
+        let default_material = materials.len() as u32;
+        materials.push(Material::default());
+
+        let mut meshes = Vec::new();
+        for mesh in gltf.meshes() {
+            meshes.push(self.mesh(&mesh, &buffers, &materials, default_material)?);
+        }
+
+        let mut scene = Scene {
+            name: self
+                .path
+                .file_name()
+                .map(|n| n.to_string_lossy().into_owned())
+                .unwrap_or_default(),
+            textures,
+            materials,
+            ..Default::default()
+        };
+        let roots: Vec<gltf::Node> = match gltf.default_scene().or_else(|| gltf.scenes().next()) {
+            Some(s) => s.nodes().collect(),
+            None => {
+                // No scene: every node that is nobody's child is a root.
+                let mut is_child = vec![false; gltf.nodes().count()];
+                for n in gltf.nodes() {
+                    for c in n.children() {
+                        is_child[c.index()] = true;
+                    }
+                }
+                gltf.nodes().filter(|n| !is_child[n.index()]).collect()
+            }
+        };
+        let mut on_stack = vec![false; gltf.nodes().count()];
+        for root in roots {
+            self.visit(&root, Mat4::IDENTITY, 0, &mut on_stack, &meshes, &mut scene)?;
+        }
+        // Drop meshes with no triangles from instances (points/lines only).
+        scene
+            .instances
+            .retain(|inst| meshes[inst.mesh].triangle_count() > 0);
+        scene.meshes = meshes;
+        if scene.instances.is_empty() {
+            return Err(SceneError::Empty);
+        }
+        scene.report = std::mem::take(&mut self.report);
+        Ok(scene)
+    }
+
+    fn load_buffers(&mut self, gltf: &gltf::Gltf) -> SceneResult<Vec<Vec<u8>>> {
+        let mut out = Vec::new();
+        for b in gltf.buffers() {
+            let berr = |reason: String| SceneError::Buffer {
+                path: self.path.clone(),
+                index: b.index(),
+                reason,
+            };
+            let data = match b.source() {
+                gltf::buffer::Source::Bin => gltf
+                    .blob
+                    .clone()
+                    .ok_or_else(|| berr("refers to the GLB binary chunk, which is missing".into()))?,
+                gltf::buffer::Source::Uri(uri) => self
+                    .read_uri(uri)
+                    .map_err(|reason| berr(format!("'{}': {reason}", short(uri))))?,
+            };
+            if data.len() < b.length() {
+                return Err(berr(format!(
+                    "holds {} bytes but declares byteLength {} (truncated?)",
+                    data.len(),
+                    b.length()
+                )));
+            }
+            out.push(data);
+        }
+        Ok(out)
+    }
+
+    fn read_uri(&self, uri: &str) -> Result<Vec<u8>, String> {
+        if let Some(rest) = uri.strip_prefix("data:") {
+            let (_, payload) = rest
+                .split_once(";base64,")
+                .ok_or_else(|| "data URI is not base64".to_string())?;
+            return base64::engine::general_purpose::STANDARD
+                .decode(payload)
+                .map_err(|e| format!("bad base64 in data URI: {e}"));
+        }
+        if uri.contains("://") {
+            return Err("remote URIs are not fetched".into());
+        }
+        let decoded = percent_decode(uri);
+        let file = self.base_dir.join(&decoded);
+        std::fs::read(&file).map_err(|e| format!("cannot read {}: {e}", file.display()))
+    }
+
+    /// Checks that every accessor (and its sparse parts) lies inside its buffer view
+    /// and every view inside its buffer, so that reading can never go out of bounds.
+    fn validate_accessors(&self, doc: &gltf::Document, buffers: &[Vec<u8>]) -> SceneResult<()> {
+        let view_ok = |view: &gltf::buffer::View| -> Result<(), String> {
+            let buf = &buffers[view.buffer().index()];
+            let end = view.offset().checked_add(view.length());
+            match end {
+                Some(e) if e <= buf.len() => Ok(()),
+                _ => Err(format!(
+                    "bufferView {} (offset {}, length {}) exceeds buffer {} of {} bytes",
+                    view.index(),
+                    view.offset(),
+                    view.length(),
+                    view.buffer().index(),
+                    buf.len()
+                )),
+            }
+        };
+        for a in doc.accessors() {
+            let aerr = |r: String| self.invalid(format!("accessor {}: {r}", a.index()));
+            if let Some(view) = a.view() {
+                view_ok(&view).map_err(aerr)?;
+                let elem = a.size();
+                let stride = view.stride().unwrap_or(elem);
+                if stride < elem && view.stride().is_some() {
+                    return Err(aerr(format!("byteStride {stride} is smaller than the element size {elem}")));
+                }
+                if a.count() > 0 {
+                    let need = (a.count() as u64 - 1)
+                        .checked_mul(stride as u64)
+                        .and_then(|v| v.checked_add(a.offset() as u64 + elem as u64));
+                    match need {
+                        Some(n) if n <= view.length() as u64 => {}
+                        _ => {
+                            return Err(aerr(format!(
+                                "{} elements of {elem} bytes (stride {stride}, offset {}) do not fit bufferView {} of {} bytes",
+                                a.count(),
+                                a.offset(),
+                                view.index(),
+                                view.length()
+                            )))
+                        }
+                    }
+                }
+            }
+            if let Some(sparse) = a.sparse() {
+                let iv = sparse.indices().view();
+                let vv = sparse.values().view();
+                view_ok(&iv).map_err(aerr)?;
+                view_ok(&vv).map_err(aerr)?;
+                let isize = match sparse.indices().index_type() {
+                    gltf::accessor::sparse::IndexType::U8 => 1,
+                    gltf::accessor::sparse::IndexType::U16 => 2,
+                    gltf::accessor::sparse::IndexType::U32 => 4,
+                };
+                let n = sparse.count();
+                if sparse.indices().offset() + n * isize > iv.length()
+                    || sparse.values().offset() + n * a.size() > vv.length()
+                {
+                    return Err(aerr("sparse indices or values exceed their bufferView".into()));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn texture_ref(
+        &mut self,
+        material: usize,
+        name: &str,
+        slot: &str,
+        texture: gltf::Texture,
+        texcoord: u32,
+        transform: Option<gltf::texture::TextureTransform>,
+        srgb: bool,
+        buffers: &[Vec<u8>],
+        textures: &mut Vec<Texture>,
+        texture_map: &mut HashMap<(usize, bool), u32>,
+        image_cache: &mut HashMap<usize, (u32, u32, std::sync::Arc<Vec<u8>>)>,
+    ) -> SceneResult<TextureRef> {
+        let mut texcoord = texcoord;
+        let mut m = IDENTITY_UV_TRANSFORM;
+        if let Some(t) = transform {
+            let [ox, oy] = t.offset();
+            let r = t.rotation();
+            let [sx, sy] = t.scale();
+            if let Some(tc) = t.tex_coord() {
+                texcoord = tc;
+            }
+            // KHR_texture_transform: T * R * S, with R = [[cos, sin], [-sin, cos]].
+            let (s, c) = r.sin_cos();
+            m = [c * sx, s * sy, ox, -s * sx, c * sy, oy];
+            if !finite(&m) {
+                return Err(SceneError::Material {
+                    path: self.path.clone(),
+                    index: material,
+                    name: name.into(),
+                    reason: format!("{slot}: KHR_texture_transform has non-finite values"),
+                });
+            }
+        }
+        if texcoord > 1 {
+            self.warn(format!(
+                "material {material} '{name}': {slot} uses TEXCOORD_{texcoord}; only sets 0 and 1 are imported, using 0"
+            ));
+            texcoord = 0;
+        }
+        let key = (texture.index(), srgb);
+        let index = if let Some(i) = texture_map.get(&key) {
+            *i
+        } else {
+            let image = texture.source();
+            let (w, h, data) = match image_cache.get(&image.index()) {
+                Some(v) => v.clone(),
+                None => {
+                    let v = self.decode_image(&image, buffers)?;
+                    image_cache.insert(image.index(), v.clone());
+                    v
+                }
+            };
+            let s = texture.sampler();
+            let (min_linear, mip, mip_linear) = match s.min_filter() {
+                Some(gltf::texture::MinFilter::Nearest) => (false, false, false),
+                Some(gltf::texture::MinFilter::Linear) => (true, false, false),
+                Some(gltf::texture::MinFilter::NearestMipmapNearest) => (false, true, false),
+                Some(gltf::texture::MinFilter::LinearMipmapNearest) => (true, true, false),
+                Some(gltf::texture::MinFilter::NearestMipmapLinear) => (false, true, true),
+                Some(gltf::texture::MinFilter::LinearMipmapLinear) | None => (true, true, true),
+            };
+            let sampler = SamplerDesc {
+                wrap_s: wrap(s.wrap_s()),
+                wrap_t: wrap(s.wrap_t()),
+                mag_linear: !matches!(s.mag_filter(), Some(gltf::texture::MagFilter::Nearest)),
+                min_linear,
+                mip_linear,
+                mipmaps: mip,
+            };
+            textures.push(Texture {
+                name: image.name().unwrap_or("").to_string(),
+                width: w,
+                height: h,
+                rgba8: (*data).clone(),
+                srgb,
+                sampler,
+            });
+            let i = textures.len() as u32 - 1;
+            texture_map.insert(key, i);
+            i
+        };
+        Ok(TextureRef {
+            texture: index,
+            texcoord,
+            transform: m,
+        })
+    }
+
+    fn decode_image(
+        &self,
+        image: &gltf::Image,
+        buffers: &[Vec<u8>],
+    ) -> SceneResult<(u32, u32, std::sync::Arc<Vec<u8>>)> {
+        let ierr = |reason: String| SceneError::Image {
+            path: self.path.clone(),
+            index: image.index(),
+            reason,
+        };
+        let bytes: Vec<u8> = match image.source() {
+            gltf::image::Source::View { view, .. } => {
+                let buf = &buffers[view.buffer().index()];
+                buf[view.offset()..view.offset() + view.length()].to_vec()
+            }
+            gltf::image::Source::Uri { uri, .. } => self
+                .read_uri(uri)
+                .map_err(|r| ierr(format!("'{}': {r}", short(uri))))?,
+        };
+        let reader = image::ImageReader::new(std::io::Cursor::new(&bytes))
+            .with_guessed_format()
+            .map_err(|e| ierr(format!("cannot read: {e}")))?;
+        let (w, h) = reader
+            .into_dimensions()
+            .map_err(|e| ierr(format!("cannot decode: {e}")))?;
+        if w == 0 || h == 0 || w as u64 * h as u64 > MAX_TEXTURE_TEXELS {
+            return Err(ierr(format!("size {w}x{h} is empty or too large")));
+        }
+        let img = image::load_from_memory(&bytes).map_err(|e| ierr(format!("cannot decode: {e}")))?;
+        let rgba = img.into_rgba8();
+        Ok((rgba.width(), rgba.height(), std::sync::Arc::new(rgba.into_raw())))
+    }
+
+    fn material(
+        &mut self,
+        index: usize,
+        m: &gltf::Material,
+        buffers: &[Vec<u8>],
+        textures: &mut Vec<Texture>,
+        texture_map: &mut HashMap<(usize, bool), u32>,
+        image_cache: &mut HashMap<usize, (u32, u32, std::sync::Arc<Vec<u8>>)>,
+    ) -> SceneResult<Material> {
+        let name = m.name().unwrap_or("").to_string();
+        let pbr = m.pbr_metallic_roughness();
+        let merr = |reason: String| SceneError::Material {
+            path: self.path.clone(),
+            index,
+            name: name.clone(),
+            reason,
+        };
+        let base = pbr.base_color_factor();
+        let emissive = m.emissive_factor();
+        let strength = m.emissive_strength().unwrap_or(1.0);
+        let scalars = [
+            pbr.metallic_factor(),
+            pbr.roughness_factor(),
+            strength,
+            m.alpha_cutoff().unwrap_or(0.5),
+        ];
+        if !finite(&base) || !finite(&emissive) || !finite(&scalars) {
+            return Err(merr("non-finite factor".into()));
+        }
+        if strength < 0.0 || emissive.iter().any(|c| *c < 0.0) {
+            return Err(merr("negative emission".into()));
+        }
+        let mut tex = |this: &mut Self,
+                       slot: &str,
+                       info: Option<(gltf::Texture, u32, Option<gltf::texture::TextureTransform>)>,
+                       srgb: bool|
+         -> SceneResult<Option<TextureRef>> {
+            match info {
+                None => Ok(None),
+                Some((t, tc, tr)) => this
+                    .texture_ref(
+                        index, &name, slot, t, tc, tr, srgb, buffers, textures, texture_map,
+                        image_cache,
+                    )
+                    .map(Some),
+            }
+        };
+        let base_color_texture = tex(
+            self,
+            "baseColorTexture",
+            pbr.base_color_texture()
+                .map(|i| (i.texture(), i.tex_coord(), i.texture_transform())),
+            true,
+        )?;
+        let metallic_roughness_texture = tex(
+            self,
+            "metallicRoughnessTexture",
+            pbr.metallic_roughness_texture()
+                .map(|i| (i.texture(), i.tex_coord(), i.texture_transform())),
+            false,
+        )?;
+        let normal = m.normal_texture();
+        let normal_scale = normal.as_ref().map_or(1.0, |n| n.scale());
+        let normal_texture = tex(
+            self,
+            "normalTexture",
+            normal.map(|n| (n.texture(), n.tex_coord(), None)),
+            false,
+        )?;
+        let emissive_texture = tex(
+            self,
+            "emissiveTexture",
+            m.emissive_texture()
+                .map(|i| (i.texture(), i.tex_coord(), i.texture_transform())),
+            true,
+        )?;
+        if m.occlusion_texture().is_some() {
+            self.warn("occlusionTexture is ignored (a path tracer computes occlusion)".into());
+        }
+        let alpha_mode = match m.alpha_mode() {
+            gltf::material::AlphaMode::Opaque => AlphaMode::Opaque,
+            gltf::material::AlphaMode::Mask => AlphaMode::Mask,
+            gltf::material::AlphaMode::Blend => AlphaMode::Blend,
+        };
+        Ok(Material {
+            name,
+            base_color: Vec4::from(base),
+            base_color_texture,
+            metallic: pbr.metallic_factor().clamp(0.0, 1.0),
+            roughness: pbr.roughness_factor().clamp(0.0, 1.0),
+            metallic_roughness_texture,
+            normal_texture,
+            normal_scale,
+            emissive: Vec3::from(emissive) * strength,
+            emissive_texture,
+            alpha_mode,
+            alpha_cutoff: m.alpha_cutoff().unwrap_or(0.5),
+            double_sided: m.double_sided(),
+        })
+    }
+
+    fn mesh(
+        &mut self,
+        mesh: &gltf::Mesh,
+        buffers: &[Vec<u8>],
+        materials: &[Material],
+        default_material: u32,
+    ) -> SceneResult<Mesh> {
+        let mesh_name = mesh.name().unwrap_or("").to_string();
+        let mut primitives = Vec::new();
+        for prim in mesh.primitives() {
+            let path = self.path.clone();
+            let perr = |reason: String| SceneError::Primitive {
+                path: path.clone(),
+                mesh: mesh.index(),
+                name: mesh_name.clone(),
+                primitive: prim.index(),
+                reason,
+            };
+            use gltf::mesh::Mode;
+            match prim.mode() {
+                Mode::Triangles | Mode::TriangleStrip | Mode::TriangleFan => {}
+                other => {
+                    self.warn(format!(
+                        "mesh {} '{}' primitive {}: mode {:?} is not triangles and is skipped",
+                        mesh.index(),
+                        mesh_name,
+                        prim.index(),
+                        other
+                    ));
+                    continue;
+                }
+            }
+            let reader = prim.reader(|b| buffers.get(b.index()).map(|v| v.as_slice()));
+            let positions: Vec<[f32; 3]> = reader
+                .read_positions()
+                .ok_or_else(|| perr("has no POSITION attribute".into()))?
+                .collect();
+            if let Some(i) = positions.iter().position(|p| !finite(p)) {
+                return Err(perr(format!("POSITION {i} is not finite: {:?}", positions[i])));
+            }
+            let n = positions.len();
+            let normals: Option<Vec<[f32; 3]>> = reader.read_normals().map(|r| r.collect());
+            let tangents: Option<Vec<[f32; 4]>> = reader.read_tangents().map(|r| r.collect());
+            let uv0: Option<Vec<[f32; 2]>> =
+                reader.read_tex_coords(0).map(|r| r.into_f32().collect());
+            let uv1: Option<Vec<[f32; 2]>> =
+                reader.read_tex_coords(1).map(|r| r.into_f32().collect());
+            for (label, len, ok) in [
+                ("NORMAL", normals.as_ref().map(|v| v.len()), normals.as_ref().map(|v| v.iter().all(|x| finite(x)))),
+                ("TANGENT", tangents.as_ref().map(|v| v.len()), tangents.as_ref().map(|v| v.iter().all(|x| finite(x)))),
+                ("TEXCOORD_0", uv0.as_ref().map(|v| v.len()), uv0.as_ref().map(|v| v.iter().all(|x| finite(x)))),
+                ("TEXCOORD_1", uv1.as_ref().map(|v| v.len()), uv1.as_ref().map(|v| v.iter().all(|x| finite(x)))),
+            ] {
+                if let Some(l) = len {
+                    if l != n {
+                        return Err(perr(format!("{label} has {l} elements but POSITION has {n}")));
+                    }
+                }
+                if ok == Some(false) {
+                    return Err(perr(format!("{label} contains non-finite values")));
+                }
+            }
+            let raw_indices: Vec<u32> = match reader.read_indices() {
+                Some(r) => r.into_u32().collect(),
+                None => (0..n as u32).collect(),
+            };
+            if let Some(bad) = raw_indices.iter().find(|&&i| i as usize >= n) {
+                return Err(perr(format!("index {bad} is out of range ({n} vertices)")));
+            }
+            let mut indices = match prim.mode() {
+                Mode::TriangleStrip => {
+                    let mut out = Vec::new();
+                    for i in 2..raw_indices.len() {
+                        let (a, b, c) = (raw_indices[i - 2], raw_indices[i - 1], raw_indices[i]);
+                        if i % 2 == 0 {
+                            out.extend_from_slice(&[a, b, c]);
+                        } else {
+                            out.extend_from_slice(&[b, a, c]);
+                        }
+                    }
+                    out
+                }
+                Mode::TriangleFan => {
+                    let mut out = Vec::new();
+                    for i in 2..raw_indices.len() {
+                        out.extend_from_slice(&[raw_indices[i - 1], raw_indices[i], raw_indices[0]]);
+                    }
+                    out
+                }
+                _ => {
+                    let mut v = raw_indices;
+                    if v.len() % 3 != 0 {
+                        self.warn(format!(
+                            "mesh {} primitive {}: index count {} is not a multiple of 3; the rest is dropped",
+                            mesh.index(),
+                            prim.index(),
+                            v.len()
+                        ));
+                        v.truncate(v.len() / 3 * 3);
+                    }
+                    v
+                }
+            };
+            let material = match prim.material().index() {
+                Some(i) if i < materials.len() - 1 => i as u32,
+                Some(i) => return Err(perr(format!("material index {i} is out of range"))),
+                None => default_material,
+            };
+            let mat = &materials[material as usize];
+            let mut vertices: Vec<Vertex> = (0..n)
+                .map(|i| Vertex {
+                    position: positions[i],
+                    normal: normals.as_ref().map_or([0.0; 3], |v| v[i]),
+                    uv0: uv0.as_ref().map_or([0.0; 2], |v| v[i]),
+                    uv1: uv1.as_ref().map_or([0.0; 2], |v| v[i]),
+                    tangent: tangents.as_ref().map_or([0.0; 4], |v| v[i]),
+                })
+                .collect();
+            for tref in [
+                mat.base_color_texture,
+                mat.metallic_roughness_texture,
+                mat.normal_texture,
+                mat.emissive_texture,
+            ]
+            .into_iter()
+            .flatten()
+            {
+                let has = if tref.texcoord == 0 { uv0.is_some() } else { uv1.is_some() };
+                if !has {
+                    self.warn(format!(
+                        "mesh {} primitive {}: material '{}' samples TEXCOORD_{} which the primitive lacks (zero UVs used)",
+                        mesh.index(),
+                        prim.index(),
+                        mat.name,
+                        tref.texcoord
+                    ));
+                }
+            }
+            if normals.is_none() {
+                // glTF: without normals, flat normals are used.
+                let mut flat = Vec::with_capacity(indices.len());
+                for t in indices.chunks_exact(3) {
+                    let p: Vec<Vec3> = t.iter().map(|&i| Vec3::from(vertices[i as usize].position)).collect();
+                    let nrm = (p[1] - p[0]).cross(p[2] - p[0]).normalize_or_zero();
+                    for &i in t {
+                        let mut v = vertices[i as usize];
+                        v.normal = nrm.to_array();
+                        flat.push(v);
+                    }
+                }
+                indices = (0..flat.len() as u32).collect();
+                vertices = flat;
+            } else {
+                for v in &mut vertices {
+                    let nv = Vec3::from(v.normal);
+                    v.normal = nv.normalize_or_zero().to_array();
+                }
+            }
+            if let Some(nt) = mat.normal_texture {
+                if tangents.is_none() && !indices.is_empty() && !tangents::generate(&mut vertices, &mut indices, nt.texcoord) {
+                    self.warn(format!(
+                        "mesh {} primitive {}: MikkTSpace could not generate tangents; normal map ignored there",
+                        mesh.index(),
+                        prim.index()
+                    ));
+                }
+            }
+            if indices.is_empty() {
+                continue;
+            }
+            primitives.push(Primitive {
+                vertices,
+                indices,
+                material,
+            });
+        }
+        Ok(Mesh {
+            name: mesh_name,
+            primitives,
+        })
+    }
+
+    fn visit(
+        &mut self,
+        node: &gltf::Node,
+        parent: Mat4,
+        depth: usize,
+        on_stack: &mut Vec<bool>,
+        meshes: &[Mesh],
+        scene: &mut Scene,
+    ) -> SceneResult<()> {
+        let path = self.path.clone();
+        let nerr = |reason: &str| SceneError::Node {
+            path: path.clone(),
+            index: node.index(),
+            reason: reason.into(),
+        };
+        if depth > MAX_NODE_DEPTH {
+            return Err(nerr("node hierarchy is too deep"));
+        }
+        if on_stack[node.index()] {
+            return Err(nerr("node hierarchy has a cycle"));
+        }
+        on_stack[node.index()] = true;
+        let local = Mat4::from_cols_array_2d(&node.transform().matrix());
+        if !finite(&local.to_cols_array()) {
+            return Err(nerr("transform is not finite"));
+        }
+        let world = parent * local;
+        let name = node.name().unwrap_or("").to_string();
+        if let Some(mesh) = node.mesh() {
+            if world.determinant().abs() < 1e-20 {
+                self.warn(format!("node {} '{name}': degenerate (zero-scale) transform; skipped", node.index()));
+            } else {
+                scene.instances.push(Instance {
+                    mesh: mesh.index(),
+                    transform: world,
+                    name: name.clone(),
+                });
+                let _ = meshes;
+            }
+        }
+        let position = world.transform_point3(Vec3::ZERO);
+        // Lights and cameras look down their local -Z.
+        let forward = world.transform_vector3(-Vec3::Z).normalize_or(-Vec3::Z);
+        if let Some(cam) = node.camera() {
+            match cam.projection() {
+                gltf::camera::Projection::Perspective(p) => {
+                    let up = world.transform_vector3(Vec3::Y).normalize_or(Vec3::Y);
+                    scene.cameras.push(Camera {
+                        position,
+                        forward,
+                        up,
+                        yfov: p.yfov(),
+                        name: cam.name().unwrap_or(&name).to_string(),
+                    });
+                }
+                gltf::camera::Projection::Orthographic(_) => {
+                    self.warn(format!("camera {}: orthographic cameras are not supported", cam.index()));
+                }
+            }
+        }
+        if let Some(light) = node.light() {
+            use gltf::khr_lights_punctual::Kind;
+            let kind = match light.kind() {
+                Kind::Directional => LightKind::Directional,
+                Kind::Point => LightKind::Point,
+                Kind::Spot {
+                    inner_cone_angle,
+                    outer_cone_angle,
+                } => LightKind::Spot {
+                    inner_cone: inner_cone_angle,
+                    outer_cone: outer_cone_angle,
+                },
+            };
+            let radiance = Vec3::from(light.color()) * light.intensity();
+            if !finite(&radiance.to_array()) || radiance.min_element() < 0.0 {
+                return Err(nerr("light colour or intensity is not a finite non-negative value"));
+            }
+            scene.lights.push(PunctualLight {
+                kind,
+                radiance,
+                position,
+                direction: forward,
+                range: light.range(),
+            });
+        }
+        for child in node.children() {
+            self.visit(&child, world, depth + 1, on_stack, meshes, scene)?;
+        }
+        on_stack[node.index()] = false;
+        Ok(())
+    }
+}
+
+/// Normal matrix helper kept here for importers that pre-transform.
+#[allow(dead_code)]
+fn normal_matrix(m: &Mat4) -> Mat3 {
+    Mat3::from_mat4(*m).inverse().transpose()
+}
+
+fn short(uri: &str) -> String {
+    if uri.len() > 64 {
+        format!("{}…", &uri[..uri.char_indices().nth(60).map_or(uri.len(), |(i, _)| i)])
+    } else {
+        uri.to_string()
+    }
+}
+
+fn percent_decode(s: &str) -> String {
+    let bytes = s.as_bytes();
+    let mut out = Vec::with_capacity(bytes.len());
+    let mut i = 0;
+    while i < bytes.len() {
+        if bytes[i] == b'%' && i + 2 < bytes.len() {
+            if let Ok(v) = u8::from_str_radix(&s[i + 1..i + 3], 16) {
+                out.push(v);
+                i += 3;
+                continue;
+            }
+        }
+        out.push(bytes[i]);
+        i += 1;
+    }
+    String::from_utf8_lossy(&out).into_owned()
+}

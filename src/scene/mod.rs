@@ -1,0 +1,426 @@
+//! Scene description on the CPU: meshes, instances, materials, textures,
+//! lights, cameras and the environment map; imported from glTF or built in code.
+//! Everything here is validated before it can reach the GPU.
+
+pub mod alias;
+pub mod cornell;
+pub mod envmap;
+mod gltf_import;
+pub mod procedural;
+mod tangents;
+
+pub use alias::AliasTable;
+pub use envmap::EnvMap;
+pub use gltf_import::load_gltf;
+
+use glam::{Mat4, Vec3, Vec4};
+use std::path::PathBuf;
+
+/// Errors of scene import and validation; each names the file and the element.
+#[derive(Debug, thiserror::Error)]
+pub enum SceneError {
+    #[error("{path}: cannot read file: {source}")]
+    Io {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("{path}: not a glTF file: {reason}")]
+    NotGltf { path: PathBuf, reason: String },
+    #[error("{path}: invalid glTF: {reason}")]
+    Invalid { path: PathBuf, reason: String },
+    #[error("{path}: required extension {extension} is not supported")]
+    UnsupportedRequiredExtension { path: PathBuf, extension: String },
+    #[error("{path}: buffer {index}: {reason}")]
+    Buffer {
+        path: PathBuf,
+        index: usize,
+        reason: String,
+    },
+    #[error("{path}: image {index}: {reason}")]
+    Image {
+        path: PathBuf,
+        index: usize,
+        reason: String,
+    },
+    #[error("{path}: mesh {mesh} ('{name}') primitive {primitive}: {reason}")]
+    Primitive {
+        path: PathBuf,
+        mesh: usize,
+        name: String,
+        primitive: usize,
+        reason: String,
+    },
+    #[error("{path}: material {index} ('{name}'): {reason}")]
+    Material {
+        path: PathBuf,
+        index: usize,
+        name: String,
+        reason: String,
+    },
+    #[error("{path}: node {index}: {reason}")]
+    Node {
+        path: PathBuf,
+        index: usize,
+        reason: String,
+    },
+    #[error("{path}: environment map: {reason}")]
+    EnvMap { path: PathBuf, reason: String },
+    #[error("camera {index} requested, but the scene has {count} camera(s)")]
+    CameraIndex { index: usize, count: usize },
+    #[error("the scene has no triangles to render")]
+    Empty,
+}
+
+pub type SceneResult<T> = Result<T, SceneError>;
+
+/// One vertex as the shaders read it (scalar layout).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, bytemuck::Pod, bytemuck::Zeroable)]
+pub struct Vertex {
+    pub position: [f32; 3],
+    pub normal: [f32; 3],
+    pub uv0: [f32; 2],
+    pub uv1: [f32; 2],
+    /// xyz tangent, w bitangent sign; zero when the primitive has no normal map.
+    pub tangent: [f32; 4],
+}
+
+#[derive(Clone, Debug)]
+pub struct Primitive {
+    pub vertices: Vec<Vertex>,
+    pub indices: Vec<u32>,
+    pub material: u32,
+}
+
+#[derive(Clone, Debug)]
+pub struct Mesh {
+    pub name: String,
+    pub primitives: Vec<Primitive>,
+}
+
+impl Mesh {
+    pub fn triangle_count(&self) -> usize {
+        self.primitives.iter().map(|p| p.indices.len() / 3).sum()
+    }
+}
+
+#[derive(Clone, Debug)]
+pub struct Instance {
+    pub mesh: usize,
+    pub transform: Mat4,
+    pub name: String,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum AlphaMode {
+    Opaque,
+    Mask,
+    /// Rendered as stochastic coverage (alpha = probability the surface is hit).
+    Blend,
+}
+
+/// A texture reference with its texcoord set and KHR_texture_transform.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TextureRef {
+    pub texture: u32,
+    pub texcoord: u32,
+    /// Row-major 2x3 affine UV transform.
+    pub transform: [f32; 6],
+}
+
+pub const IDENTITY_UV_TRANSFORM: [f32; 6] = [1.0, 0.0, 0.0, 0.0, 1.0, 0.0];
+
+#[derive(Clone, Debug)]
+pub struct Material {
+    pub name: String,
+    pub base_color: Vec4,
+    pub base_color_texture: Option<TextureRef>,
+    pub metallic: f32,
+    pub roughness: f32,
+    pub metallic_roughness_texture: Option<TextureRef>,
+    pub normal_texture: Option<TextureRef>,
+    pub normal_scale: f32,
+    /// Emissive factor times KHR_materials_emissive_strength.
+    pub emissive: Vec3,
+    pub emissive_texture: Option<TextureRef>,
+    pub alpha_mode: AlphaMode,
+    pub alpha_cutoff: f32,
+    pub double_sided: bool,
+}
+
+impl Default for Material {
+    /// The glTF default material.
+    fn default() -> Self {
+        Self {
+            name: "default".into(),
+            base_color: Vec4::ONE,
+            base_color_texture: None,
+            metallic: 1.0,
+            roughness: 1.0,
+            metallic_roughness_texture: None,
+            normal_texture: None,
+            normal_scale: 1.0,
+            emissive: Vec3::ZERO,
+            emissive_texture: None,
+            alpha_mode: AlphaMode::Opaque,
+            alpha_cutoff: 0.5,
+            double_sided: false,
+        }
+    }
+}
+
+impl Material {
+    pub fn diffuse(name: &str, color: Vec3) -> Self {
+        Self {
+            name: name.into(),
+            base_color: color.extend(1.0),
+            metallic: 0.0,
+            roughness: 1.0,
+            double_sided: true,
+            ..Default::default()
+        }
+    }
+
+    pub fn is_emissive(&self) -> bool {
+        self.emissive.max_element() > 0.0
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum WrapMode {
+    Repeat,
+    ClampToEdge,
+    MirroredRepeat,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct SamplerDesc {
+    pub wrap_s: WrapMode,
+    pub wrap_t: WrapMode,
+    pub mag_linear: bool,
+    pub min_linear: bool,
+    pub mip_linear: bool,
+    pub mipmaps: bool,
+}
+
+impl Default for SamplerDesc {
+    fn default() -> Self {
+        Self {
+            wrap_s: WrapMode::Repeat,
+            wrap_t: WrapMode::Repeat,
+            mag_linear: true,
+            min_linear: true,
+            mip_linear: true,
+            mipmaps: true,
+        }
+    }
+}
+
+/// A decoded texture, RGBA8. `srgb` is set for colour data (base colour, emission).
+#[derive(Clone, Debug)]
+pub struct Texture {
+    pub name: String,
+    pub width: u32,
+    pub height: u32,
+    pub rgba8: Vec<u8>,
+    pub srgb: bool,
+    pub sampler: SamplerDesc,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum LightKind {
+    Point,
+    Spot { inner_cone: f32, outer_cone: f32 },
+    Directional,
+}
+
+/// KHR_lights_punctual light in world space.
+#[derive(Clone, Debug)]
+pub struct PunctualLight {
+    pub kind: LightKind,
+    /// Colour times intensity (intensity for point/spot, illuminance for directional).
+    pub radiance: Vec3,
+    pub position: Vec3,
+    /// Direction the light travels (points and spots: the cone axis).
+    pub direction: Vec3,
+    pub range: Option<f32>,
+}
+
+#[derive(Clone, Debug)]
+pub struct Camera {
+    pub position: Vec3,
+    pub forward: Vec3,
+    pub up: Vec3,
+    /// Vertical field of view, radians.
+    pub yfov: f32,
+    pub name: String,
+}
+
+impl Camera {
+    pub fn look_at(from: Vec3, at: Vec3, yfov_deg: f32) -> Self {
+        let forward = (at - from).normalize_or(Vec3::Z);
+        let mut up = Vec3::Y;
+        if forward.cross(up).length_squared() < 1e-8 {
+            up = Vec3::Z;
+        }
+        Self {
+            position: from,
+            forward,
+            up,
+            yfov: yfov_deg.to_radians(),
+            name: "look-at".into(),
+        }
+    }
+
+    /// A camera looking at the bounds from the -Z side, framing them.
+    pub fn framing(min: Vec3, max: Vec3) -> Self {
+        let center = (min + max) * 0.5;
+        let radius = ((max - min).length() * 0.5).max(1e-3);
+        let yfov = 45f32.to_radians();
+        let dist = radius / (yfov * 0.5).sin();
+        let mut c = Self::look_at(center + Vec3::new(0.0, radius * 0.25, dist), center, 45.0);
+        c.name = "framing".into();
+        c
+    }
+}
+
+/// A feature found in the file and not rendered (or rendered approximately).
+#[derive(Clone, Debug, Default)]
+pub struct ImportReport {
+    pub warnings: Vec<String>,
+    pub extensions_used: Vec<String>,
+}
+
+#[derive(Clone, Debug, Default)]
+pub struct Scene {
+    pub name: String,
+    pub meshes: Vec<Mesh>,
+    pub instances: Vec<Instance>,
+    pub materials: Vec<Material>,
+    pub textures: Vec<Texture>,
+    pub lights: Vec<PunctualLight>,
+    pub cameras: Vec<Camera>,
+    pub env: Option<EnvMap>,
+    pub report: ImportReport,
+}
+
+impl Scene {
+    pub fn triangle_count(&self) -> usize {
+        self.instances
+            .iter()
+            .map(|i| self.meshes[i.mesh].triangle_count())
+            .sum()
+    }
+
+    /// World-space bounds of all instances; None for an empty scene.
+    pub fn bounds(&self) -> Option<(Vec3, Vec3)> {
+        let mut min = Vec3::splat(f32::INFINITY);
+        let mut max = Vec3::splat(f32::NEG_INFINITY);
+        for inst in &self.instances {
+            for p in &self.meshes[inst.mesh].primitives {
+                for v in &p.vertices {
+                    let w = inst.transform.transform_point3(Vec3::from(v.position));
+                    min = min.min(w);
+                    max = max.max(w);
+                }
+            }
+        }
+        (min.x <= max.x).then_some((min, max))
+    }
+
+    /// The camera to render with: index `n`, else the first one, else one framing the bounds.
+    pub fn camera(&self, index: Option<usize>) -> SceneResult<Camera> {
+        match index {
+            Some(i) => self.cameras.get(i).cloned().ok_or(SceneError::CameraIndex {
+                index: i,
+                count: self.cameras.len(),
+            }),
+            None => match self.cameras.first() {
+                Some(c) => Ok(c.clone()),
+                None => {
+                    let (min, max) = self.bounds().ok_or(SceneError::Empty)?;
+                    Ok(Camera::framing(min, max))
+                }
+            },
+        }
+    }
+
+    pub fn has_emissive_triangles(&self) -> bool {
+        self.instances.iter().any(|i| {
+            self.meshes[i.mesh]
+                .primitives
+                .iter()
+                .any(|p| self.materials[p.material as usize].is_emissive())
+        })
+    }
+
+    /// A human-readable summary of what was imported.
+    pub fn summary(&self) -> String {
+        use std::fmt::Write;
+        let mut s = String::new();
+        let emissive = self.materials.iter().filter(|m| m.is_emissive()).count();
+        let masked = self
+            .materials
+            .iter()
+            .filter(|m| m.alpha_mode != AlphaMode::Opaque)
+            .count();
+        let _ = writeln!(s, "scene: {}", self.name);
+        let _ = writeln!(
+            s,
+            "meshes: {} ({} primitives)",
+            self.meshes.len(),
+            self.meshes.iter().map(|m| m.primitives.len()).sum::<usize>()
+        );
+        let _ = writeln!(s, "instances: {}", self.instances.len());
+        let _ = writeln!(s, "triangles: {}", self.triangle_count());
+        let _ = writeln!(
+            s,
+            "materials: {} ({} emissive, {} alpha-masked/blended)",
+            self.materials.len(),
+            emissive,
+            masked
+        );
+        let texels: u64 = self
+            .textures
+            .iter()
+            .map(|t| t.width as u64 * t.height as u64)
+            .sum();
+        let _ = writeln!(s, "textures: {} ({:.1} Mtexels)", self.textures.len(), texels as f64 / 1e6);
+        let (p, sp, d) = self.lights.iter().fold((0, 0, 0), |(p, s, d), l| match l.kind {
+            LightKind::Point => (p + 1, s, d),
+            LightKind::Spot { .. } => (p, s + 1, d),
+            LightKind::Directional => (p, s, d + 1),
+        });
+        let _ = writeln!(s, "punctual lights: {} (point {p}, spot {sp}, directional {d})", self.lights.len());
+        let _ = writeln!(s, "cameras: {}", self.cameras.len());
+        for (i, c) in self.cameras.iter().enumerate() {
+            let _ = writeln!(
+                s,
+                "  camera {i} '{}': position {:.3?}, forward {:.3?}, yfov {:.2} deg",
+                c.name,
+                c.position.to_array(),
+                c.forward.to_array(),
+                c.yfov.to_degrees()
+            );
+        }
+        if let Some((min, max)) = self.bounds() {
+            let _ = writeln!(s, "bounds: {:.3?} .. {:.3?}", min.to_array(), max.to_array());
+        }
+        if let Some(env) = &self.env {
+            let _ = writeln!(s, "environment: {}x{}", env.width, env.height);
+        }
+        if !self.report.extensions_used.is_empty() {
+            let _ = writeln!(s, "extensions used: {}", self.report.extensions_used.join(", "));
+        }
+        if self.report.warnings.is_empty() {
+            let _ = writeln!(s, "unsupported features: none");
+        } else {
+            let _ = writeln!(s, "unsupported features / warnings:");
+            for w in &self.report.warnings {
+                let _ = writeln!(s, "  - {w}");
+            }
+        }
+        s
+    }
+}
