@@ -1,7 +1,8 @@
 // The glTF 2.0 metallic-roughness BRDF (spec appendix B): Lambert diffuse and
 // GGX specular with separable Smith masking-shadowing and Schlick Fresnel,
 //   f = (1-m)(1-F_d) base/pi + ((1-m) F_d + m F_m) D G / (4 |n.l| |n.v|),
-// F_d = Schlick(0.04), F_m = Schlick(base), alpha = roughness^2.
+// F_d = s * Schlick(0.04), F_m = Schlick(base), alpha = roughness^2, where s is
+// KHR_materials_specular's specularFactor (1 by default; 0 leaves pure Lambert).
 // Sampling picks the diffuse (cosine) or specular (GGX visible normals) lobe
 // and returns the pdf of the mixture, so any direction is weighted correctly.
 #ifndef BSDF_GLSL
@@ -31,14 +32,19 @@ struct BsdfParams {
     vec3 base_color;
     float metallic;
     float alpha;
+    float specular; // KHR_materials_specular specularFactor
 };
 
 // Probability of choosing the specular lobe, from the lobes' approximate albedos.
 float specular_probability(BsdfParams p, float n_dot_v) {
     float fw = schlick_weight(n_dot_v);
-    vec3 f_spec = mix(vec3(0.04 + 0.96 * fw), p.base_color + (1.0 - p.base_color) * fw, p.metallic);
+    float f_d = p.specular * (0.04 + 0.96 * fw);
+    vec3 f_spec = mix(vec3(f_d), p.base_color + (1.0 - p.base_color) * fw, p.metallic);
     float spec = luminance(f_spec);
-    float diff = (1.0 - p.metallic) * luminance(p.base_color) * (1.0 - (0.04 + 0.96 * fw));
+    float diff = (1.0 - p.metallic) * luminance(p.base_color) * (1.0 - f_d);
+    if (spec <= 0.0) {
+        return 0.0;
+    }
     if (diff <= 0.0) {
         return 1.0;
     }
@@ -56,7 +62,7 @@ vec3 bsdf_eval(BsdfParams p, vec3 n, vec3 v, vec3 l) {
     float v_dot_h = max(dot(v, h), 0.0);
     float n_dot_h = max(dot(n, h), 0.0);
     float fw = schlick_weight(v_dot_h);
-    float f_d = 0.04 + 0.96 * fw;
+    float f_d = p.specular * (0.04 + 0.96 * fw);
     vec3 f_m = p.base_color + (1.0 - p.base_color) * fw;
     float spec = ggx_d(n_dot_h, p.alpha) * smith_g1(n_dot_v, p.alpha) * smith_g1(n_dot_l, p.alpha)
         / (4.0 * n_dot_l * n_dot_v);

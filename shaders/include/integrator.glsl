@@ -67,7 +67,7 @@ vec3 trace_path(vec3 ray_origin, vec3 ray_dir, inout Rng rng) {
             break;
         }
 
-        BsdfParams bp = BsdfParams(s.base_color, s.metallic, s.alpha);
+        BsdfParams bp = BsdfParams(s.base_color, s.metallic, s.alpha, s.specular);
         vec3 v = -ray_dir;
         // A shading normal facing away from the viewer (normal maps, interpolation)
         // would make the BSDF vanish; fall back to the geometric normal there.

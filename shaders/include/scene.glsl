@@ -58,6 +58,7 @@ struct MaterialRecord {
     float alpha_cutoff;
     uint alpha_mode;
     uint flags;
+    float specular;
     int tex[4];      // texture index per slot, -1 = none
     uint texcoord[4]; // texcoord set per slot
     float xform[24]; // row-major 2x3 per slot
@@ -194,6 +195,7 @@ struct Surface {
     vec3 base_color;
     float metallic;
     float alpha;    // GGX alpha = roughness^2 (clamped)
+    float specular; // dielectric specular weight
     vec3 emission;  // already zero on back faces of single-sided materials
     uint material;
 };
@@ -292,6 +294,7 @@ Surface surface_at(HitInfo hit, vec3 ray_dir, float cone_width) {
     bool emits = s.front_face || (m.flags & MAT_DOUBLE_SIDED) != 0u;
     s.emission = emits ? emission : vec3(0.0);
     s.material = g.material;
+    s.specular = m.specular;
     return s;
 }
 

@@ -16,12 +16,14 @@ const SUPPORTED_REQUIRED: &[&str] = &[
     "KHR_lights_punctual",
     "KHR_materials_emissive_strength",
     "KHR_texture_transform",
+    "KHR_materials_specular",
 ];
 /// Optional extensions we implement (others get one warning each).
 const SUPPORTED_OPTIONAL: &[&str] = &[
     "KHR_lights_punctual",
     "KHR_materials_emissive_strength",
     "KHR_texture_transform",
+    "KHR_materials_specular",
 ];
 /// Node hierarchies deeper than this are treated as hostile (cycles are caught separately).
 const MAX_NODE_DEPTH: usize = 256;
@@ -493,6 +495,13 @@ impl Importer {
                 .map(|i| (i.texture(), i.tex_coord(), i.texture_transform())),
             true,
         )?;
+        if let Some(sp) = m.specular() {
+            if sp.specular_texture().is_some() || sp.specular_color_texture().is_some() || sp.specular_color_factor() != [1.0; 3] {
+                self.warn(format!(
+                    "material {index} '{name}': KHR_materials_specular colour and textures are not supported (specularFactor is)"
+                ));
+            }
+        }
         if m.occlusion_texture().is_some() {
             self.warn("occlusionTexture is ignored (a path tracer computes occlusion)".into());
         }
@@ -515,6 +524,7 @@ impl Importer {
             alpha_mode,
             alpha_cutoff: m.alpha_cutoff().unwrap_or(0.5),
             double_sided: m.double_sided(),
+            specular: m.specular().map_or(1.0, |s| s.specular_factor().clamp(0.0, 1.0)),
         })
     }
 

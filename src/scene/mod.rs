@@ -147,6 +147,9 @@ pub struct Material {
     pub alpha_mode: AlphaMode,
     pub alpha_cutoff: f32,
     pub double_sided: bool,
+    /// KHR_materials_specular specularFactor: weight of the dielectric
+    /// specular layer (1 = the plain glTF BRDF, 0 = pure Lambert).
+    pub specular: f32,
 }
 
 impl Default for Material {
@@ -166,11 +169,20 @@ impl Default for Material {
             alpha_mode: AlphaMode::Opaque,
             alpha_cutoff: 0.5,
             double_sided: false,
+            specular: 1.0,
         }
     }
 }
 
 impl Material {
+    /// A pure Lambertian reflector (no specular layer), for furnace tests.
+    pub fn lambert(name: &str, albedo: Vec3) -> Self {
+        Self {
+            specular: 0.0,
+            ..Self::diffuse(name, albedo)
+        }
+    }
+
     pub fn diffuse(name: &str, color: Vec3) -> Self {
         Self {
             name: name.into(),

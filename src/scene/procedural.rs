@@ -81,7 +81,7 @@ pub fn furnace(albedo: f32) -> Scene {
             transform: Mat4::IDENTITY,
             name: "sphere".into(),
         }],
-        materials: vec![Material::diffuse("lambert", Vec3::splat(albedo))],
+        materials: vec![Material::lambert("lambert", Vec3::splat(albedo))],
         cameras: vec![Camera::look_at(Vec3::new(0.0, 0.0, -3.2), Vec3::ZERO, 45.0)],
         env: Some(EnvMap::constant([1.0, 1.0, 1.0])),
         ..Default::default()
