@@ -5,6 +5,11 @@
 # Vulkan loader. Idempotent: does nothing when everything is already present.
 set -euo pipefail
 
+if ! command -v cargo >/dev/null 2>&1; then
+  echo "setup: cargo is missing; install Rust first (https://rustup.rs), then re-run" >&2
+  exit 1
+fi
+
 need=()
 lvp_ok() {
   # lavapipe from Mesa >= 24 exposes VK_KHR_ray_query

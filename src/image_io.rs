@@ -5,7 +5,9 @@ use std::path::{Path, PathBuf};
 
 #[derive(Debug, thiserror::Error)]
 pub enum ImageIoError {
-    #[error("{path}: unsupported output format (use .exr for linear HDR or .png for tonemapped sRGB)")]
+    #[error(
+        "{path}: unsupported output format (use .exr for linear HDR or .png for tonemapped sRGB)"
+    )]
     UnsupportedFormat { path: PathBuf },
     #[error("{path}: {reason}")]
     Write { path: PathBuf, reason: String },
@@ -26,9 +28,17 @@ pub struct RgbImage {
 impl RgbImage {
     pub fn new(width: u32, height: u32, pixels: Vec<[f32; 3]>) -> Result<Self, ImageIoError> {
         if pixels.len() != width as usize * height as usize {
-            return Err(ImageIoError::Size { got: pixels.len(), width, height });
+            return Err(ImageIoError::Size {
+                got: pixels.len(),
+                width,
+                height,
+            });
         }
-        Ok(Self { width, height, pixels })
+        Ok(Self {
+            width,
+            height,
+            pixels,
+        })
     }
 
     pub fn get(&self, x: u32, y: u32) -> [f32; 3] {
@@ -49,7 +59,11 @@ impl RgbImage {
 
 /// sRGB OETF of a linear value clamped to [0, 1].
 pub fn linear_to_srgb(v: f32) -> f32 {
-    let v = if v.is_finite() { v.clamp(0.0, 1.0) } else { 0.0 };
+    let v = if v.is_finite() {
+        v.clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
     if v <= 0.003_130_8 {
         12.92 * v
     } else {
@@ -58,7 +72,10 @@ pub fn linear_to_srgb(v: f32) -> f32 {
 }
 
 fn temp_path(path: &Path) -> PathBuf {
-    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
     let tmp = format!(".{name}.{}.tmp", std::process::id());
     path.with_file_name(tmp)
 }
@@ -66,17 +83,25 @@ fn temp_path(path: &Path) -> PathBuf {
 fn commit(tmp: &Path, path: &Path) -> Result<(), ImageIoError> {
     std::fs::rename(tmp, path).map_err(|e| {
         let _ = std::fs::remove_file(tmp);
-        ImageIoError::Write { path: path.to_path_buf(), reason: format!("cannot move into place: {e}") }
+        ImageIoError::Write {
+            path: path.to_path_buf(),
+            reason: format!("cannot move into place: {e}"),
+        }
     })
 }
 
 /// Writes EXR (linear float32 RGB) or PNG (exposure, clamp, sRGB) by extension.
 pub fn write_image(path: &Path, image: &RgbImage, exposure_stops: f32) -> Result<(), ImageIoError> {
-    let ext = path.extension().and_then(|e| e.to_str()).map(|e| e.to_ascii_lowercase());
+    let ext = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(|e| e.to_ascii_lowercase());
     match ext.as_deref() {
         Some("exr") => write_exr(path, image),
         Some("png") => write_png(path, image, exposure_stops),
-        _ => Err(ImageIoError::UnsupportedFormat { path: path.to_path_buf() }),
+        _ => Err(ImageIoError::UnsupportedFormat {
+            path: path.to_path_buf(),
+        }),
     }
 }
 
@@ -89,7 +114,10 @@ pub fn write_exr(path: &Path, image: &RgbImage) -> Result<(), ImageIoError> {
     });
     if let Err(e) = result {
         let _ = std::fs::remove_file(&tmp);
-        return Err(ImageIoError::Write { path: path.to_path_buf(), reason: e.to_string() });
+        return Err(ImageIoError::Write {
+            path: path.to_path_buf(),
+            reason: e.to_string(),
+        });
     }
     commit(&tmp, path)
 }
@@ -113,7 +141,10 @@ pub fn write_png(path: &Path, image: &RgbImage, exposure_stops: f32) -> Result<(
     );
     if let Err(e) = result {
         let _ = std::fs::remove_file(&tmp);
-        return Err(ImageIoError::Write { path: path.to_path_buf(), reason: e.to_string() });
+        return Err(ImageIoError::Write {
+            path: path.to_path_buf(),
+            reason: e.to_string(),
+        });
     }
     commit(&tmp, path)
 }
@@ -125,7 +156,10 @@ pub fn read_exr(path: &Path) -> Result<RgbImage, ImageIoError> {
         |res, _| (res.width(), vec![[0f32; 3]; res.width() * res.height()]),
         |(w, px), pos, (r, g, b, _a): (f32, f32, f32, f32)| px[pos.y() * *w + pos.x()] = [r, g, b],
     )
-    .map_err(|e| ImageIoError::Read { path: path.to_path_buf(), reason: e.to_string() })?;
+    .map_err(|e| ImageIoError::Read {
+        path: path.to_path_buf(),
+        reason: e.to_string(),
+    })?;
     let size = image.layer_data.size;
     let (_, pixels) = image.layer_data.channel_data.pixels;
     RgbImage::new(size.width() as u32, size.height() as u32, pixels)

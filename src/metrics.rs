@@ -2,7 +2,11 @@
 use crate::image_io::{linear_to_srgb, RgbImage};
 
 fn check(a: &RgbImage, b: &RgbImage) {
-    assert_eq!((a.width, a.height), (b.width, b.height), "images differ in size");
+    assert_eq!(
+        (a.width, a.height),
+        (b.width, b.height),
+        "images differ in size"
+    );
 }
 
 /// PSNR in dB on sRGB display values clamped to [0, 1], peak 1.

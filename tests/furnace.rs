@@ -37,7 +37,10 @@ fn check(albedo: f32, spp: u32) {
     for by in 0..8 {
         for bx in 0..8 {
             let inside = [(0, 0), (7, 0), (0, 7), (7, 7)].iter().all(|(dx, dy)| {
-                let (x, y) = ((bx * 8 + dx) as f32 + 0.5 - 32.0, (by * 8 + dy) as f32 + 0.5 - 32.0);
+                let (x, y) = (
+                    (bx * 8 + dx) as f32 + 0.5 - 32.0,
+                    (by * 8 + dy) as f32 + 0.5 - 32.0,
+                );
                 (x * x + y * y).sqrt() < 22.0
             });
             if !inside {
@@ -46,7 +49,10 @@ fn check(albedo: f32, spp: u32) {
             let mut s = 0f64;
             for y in by * 8..by * 8 + 8 {
                 for x in bx * 8..bx * 8 + 8 {
-                    s += out.pixels[y * 64 + x].iter().map(|c| *c as f64).sum::<f64>();
+                    s += out.pixels[y * 64 + x]
+                        .iter()
+                        .map(|c| *c as f64)
+                        .sum::<f64>();
                 }
             }
             worst_block = worst_block.max((s / (64.0 * 3.0) / albedo as f64 - 1.0).abs());
@@ -62,8 +68,15 @@ fn check(albedo: f32, spp: u32) {
     // Per-pixel Monte Carlo noise at this sample count is a few percent (reported
     // above); the ±0.5 % requirement is checked where noise is below it: on every
     // 8x8 block inside the sphere, and on the whole sphere's mean (±0.2 %).
-    assert!(worst_block <= 0.005, "an 8x8 block deviates {:.3} % from {albedo}", worst_block * 100.0);
-    assert!((mean / albedo as f64 - 1.0).abs() <= 0.002, "sphere mean {mean} is not {albedo} ± 0.2 %");
+    assert!(
+        worst_block <= 0.005,
+        "an 8x8 block deviates {:.3} % from {albedo}",
+        worst_block * 100.0
+    );
+    assert!(
+        (mean / albedo as f64 - 1.0).abs() <= 0.002,
+        "sphere mean {mean} is not {albedo} ± 0.2 %"
+    );
     assert!(worst_bg <= 1e-5, "background deviates by {worst_bg}");
 }
 

@@ -69,7 +69,12 @@ fn golden_check(img: &RgbImage, golden: &RgbImage) -> Result<String, String> {
             let d = (a[c] - b[c]).abs() / scale;
             worst = worst.max(d);
             if d > BLOCK_TOLERANCE {
-                return Err(format!("block {i} channel {c}: {:.4} vs golden {:.4} ({:.1} %)", a[c], b[c], d * 100.0));
+                return Err(format!(
+                    "block {i} channel {c}: {:.4} vs golden {:.4} ({:.1} %)",
+                    a[c],
+                    b[c],
+                    d * 100.0
+                ));
             }
         }
     }
@@ -77,7 +82,10 @@ fn golden_check(img: &RgbImage, golden: &RgbImage) -> Result<String, String> {
     if r > REL_MSE_TOLERANCE {
         return Err(format!("relMSE {r:.5} > {REL_MSE_TOLERANCE}"));
     }
-    Ok(format!("worst block deviation {:.2} %, relMSE {r:.5}", worst * 100.0))
+    Ok(format!(
+        "worst block deviation {:.2} %, relMSE {r:.5}",
+        worst * 100.0
+    ))
 }
 
 #[test]
@@ -100,7 +108,9 @@ fn cornell_box_matches_golden_and_regressions_fail() {
     let scene = vk_denoise::scene::cornell::cornell_box();
     let mut settings = RenderSettings::new(SIZE, SIZE, SPP, scene.camera(None).unwrap());
     settings.seed = 12345;
-    let reseeded = render_reference(&ctx, &scene, &settings, None, &mut |_, _| {}).expect("render").image();
+    let reseeded = render_reference(&ctx, &scene, &settings, None, &mut |_, _| {})
+        .expect("render")
+        .image();
     match golden_check(&reseeded, &golden) {
         Ok(m) => println!("seed 12345: {m}"),
         Err(e) => panic!("a different seed fails the golden check, tolerance too tight: {e}"),
@@ -108,24 +118,45 @@ fn cornell_box_matches_golden_and_regressions_fail() {
 
     // Regressions the check must catch.
     let brighter = RgbImage {
-        pixels: image.pixels.iter().map(|p| [p[0] * 1.05, p[1] * 1.05, p[2] * 1.05]).collect(),
+        pixels: image
+            .pixels
+            .iter()
+            .map(|p| [p[0] * 1.05, p[1] * 1.05, p[2] * 1.05])
+            .collect(),
         ..image.clone()
     };
     let e = golden_check(&brighter, &golden).expect_err("5 % brighter must fail");
     println!("5 % brighter fails: {e}");
     let dimmer = RgbImage {
-        pixels: image.pixels.iter().map(|p| [p[0] * 0.95, p[1] * 0.95, p[2] * 0.95]).collect(),
+        pixels: image
+            .pixels
+            .iter()
+            .map(|p| [p[0] * 0.95, p[1] * 0.95, p[2] * 0.95])
+            .collect(),
         ..image.clone()
     };
     let e = golden_check(&dimmer, &golden).expect_err("5 % dimmer must fail");
     println!("5 % dimmer fails: {e}");
 
-    let dark = render(&ctx, &cornell_box_with(CornellColors { light: glam::Vec3::ZERO, ..Default::default() }));
+    let dark = render(
+        &ctx,
+        &cornell_box_with(CornellColors {
+            light: glam::Vec3::ZERO,
+            ..Default::default()
+        }),
+    );
     let e = golden_check(&dark, &golden).expect_err("missing light must fail");
     println!("missing light fails: {e}");
 
     let c = CornellColors::default();
-    let swapped = render(&ctx, &cornell_box_with(CornellColors { red: c.green, green: c.red, ..c }));
+    let swapped = render(
+        &ctx,
+        &cornell_box_with(CornellColors {
+            red: c.green,
+            green: c.red,
+            ..c
+        }),
+    );
     let e = golden_check(&swapped, &golden).expect_err("swapped walls must fail");
     println!("swapped wall colours fail: {e}");
     common::assert_no_validation_errors(&ctx);

@@ -19,11 +19,24 @@ fn valid_fixtures_load() {
     let dir = temp_dir("valid");
     let bin = triangle_bin(UNIT_TRIANGLE, [0, 1, 2]);
     std::fs::write(dir.join("tri.bin"), &bin).unwrap();
-    let gltf = write(&dir, "tri.gltf", triangle_json(Some("tri.bin"), "", PLAIN_MATERIAL).as_bytes());
+    let gltf = write(
+        &dir,
+        "tri.gltf",
+        triangle_json(Some("tri.bin"), "", PLAIN_MATERIAL).as_bytes(),
+    );
     let scene = load_gltf(&gltf).expect("valid .gltf loads");
     assert_eq!(scene.triangle_count(), 1);
-    let glb_path = write(&dir, "tri.glb", &glb(&triangle_json(None, "", PLAIN_MATERIAL), &bin));
-    assert_eq!(load_gltf(&glb_path).expect("valid .glb loads").triangle_count(), 1);
+    let glb_path = write(
+        &dir,
+        "tri.glb",
+        &glb(&triangle_json(None, "", PLAIN_MATERIAL), &bin),
+    );
+    assert_eq!(
+        load_gltf(&glb_path)
+            .expect("valid .glb loads")
+            .triangle_count(),
+        1
+    );
 }
 
 #[test]
@@ -36,7 +49,10 @@ fn truncated_glb() {
         let e = load_gltf(&p).expect_err("truncated GLB must fail");
         let m = message(&e);
         assert!(m.contains("cut.glb"), "{m}");
-        assert!(m.contains("truncated") || m.contains("malformed") || m.contains("byteLength"), "{m}");
+        assert!(
+            m.contains("truncated") || m.contains("malformed") || m.contains("byteLength"),
+            "{m}"
+        );
     }
 }
 
@@ -44,18 +60,32 @@ fn truncated_glb() {
 fn index_out_of_range() {
     let dir = temp_dir("index");
     let bin = triangle_bin(UNIT_TRIANGLE, [0, 1, 7]);
-    let p = write(&dir, "bad.glb", &glb(&triangle_json(None, "", PLAIN_MATERIAL), &bin));
+    let p = write(
+        &dir,
+        "bad.glb",
+        &glb(&triangle_json(None, "", PLAIN_MATERIAL), &bin),
+    );
     let e = load_gltf(&p).expect_err("out-of-range index must fail");
     let m = message(&e);
     assert!(matches!(e, SceneError::Primitive { .. }), "{m}");
-    assert!(m.contains("index 7 is out of range") && m.contains("mesh 0"), "{m}");
+    assert!(
+        m.contains("index 7 is out of range") && m.contains("mesh 0"),
+        "{m}"
+    );
 }
 
 #[test]
 fn nan_position() {
     let dir = temp_dir("nan");
-    let bin = triangle_bin([[0.0, 0.0, 0.0], [f32::NAN, 0.0, 0.0], [0.0, 1.0, 0.0]], [0, 1, 2]);
-    let p = write(&dir, "nan.glb", &glb(&triangle_json(None, "", PLAIN_MATERIAL), &bin));
+    let bin = triangle_bin(
+        [[0.0, 0.0, 0.0], [f32::NAN, 0.0, 0.0], [0.0, 1.0, 0.0]],
+        [0, 1, 2],
+    );
+    let p = write(
+        &dir,
+        "nan.glb",
+        &glb(&triangle_json(None, "", PLAIN_MATERIAL), &bin),
+    );
     let m = message(&load_gltf(&p).expect_err("NaN position must fail"));
     assert!(m.contains("POSITION 1 is not finite"), "{m}");
 }
@@ -63,7 +93,11 @@ fn nan_position() {
 #[test]
 fn missing_buffer_file() {
     let dir = temp_dir("nobuf");
-    let p = write(&dir, "nobuf.gltf", triangle_json(Some("missing.bin"), "", PLAIN_MATERIAL).as_bytes());
+    let p = write(
+        &dir,
+        "nobuf.gltf",
+        triangle_json(Some("missing.bin"), "", PLAIN_MATERIAL).as_bytes(),
+    );
     let m = message(&load_gltf(&p).expect_err("missing buffer must fail"));
     assert!(m.contains("buffer 0") && m.contains("missing.bin"), "{m}");
 }
@@ -74,7 +108,11 @@ fn missing_texture_file() {
     std::fs::write(dir.join("tri.bin"), triangle_bin(UNIT_TRIANGLE, [0, 1, 2])).unwrap();
     let extra = r#""images": [{"uri": "missing.png"}], "textures": [{"source": 0}],"#;
     let material = r#"{"pbrMetallicRoughness": {"baseColorTexture": {"index": 0}}}"#;
-    let p = write(&dir, "notex.gltf", triangle_json(Some("tri.bin"), extra, material).as_bytes());
+    let p = write(
+        &dir,
+        "notex.gltf",
+        triangle_json(Some("tri.bin"), extra, material).as_bytes(),
+    );
     let m = message(&load_gltf(&p).expect_err("missing texture must fail"));
     assert!(m.contains("image 0") && m.contains("missing.png"), "{m}");
 }
@@ -84,7 +122,11 @@ fn unsupported_required_extension() {
     let dir = temp_dir("ext");
     std::fs::write(dir.join("tri.bin"), triangle_bin(UNIT_TRIANGLE, [0, 1, 2])).unwrap();
     let extra = r#""extensionsUsed": ["KHR_draco_mesh_compression"], "extensionsRequired": ["KHR_draco_mesh_compression"],"#;
-    let p = write(&dir, "ext.gltf", triangle_json(Some("tri.bin"), extra, PLAIN_MATERIAL).as_bytes());
+    let p = write(
+        &dir,
+        "ext.gltf",
+        triangle_json(Some("tri.bin"), extra, PLAIN_MATERIAL).as_bytes(),
+    );
     let e = load_gltf(&p).expect_err("unsupported required extension must fail");
     assert!(matches!(e, SceneError::UnsupportedRequiredExtension { .. }));
     assert!(message(&e).contains("KHR_draco_mesh_compression"));
@@ -118,7 +160,10 @@ fn missing_scene_file() {
 fn accessor_past_end_of_buffer() {
     let dir = temp_dir("accessor");
     let bin = triangle_bin(UNIT_TRIANGLE, [0, 1, 2]);
-    let json = triangle_json(None, "", PLAIN_MATERIAL).replace(r#""count": 3, "type": "VEC3""#, r#""count": 300, "type": "VEC3""#);
+    let json = triangle_json(None, "", PLAIN_MATERIAL).replace(
+        r#""count": 3, "type": "VEC3""#,
+        r#""count": 300, "type": "VEC3""#,
+    );
     let p = write(&dir, "acc.glb", &glb(&json, &bin));
     let m = message(&load_gltf(&p).expect_err("oversized accessor must fail"));
     assert!(m.contains("accessor 0") && m.contains("do not fit"), "{m}");
@@ -128,8 +173,10 @@ fn accessor_past_end_of_buffer() {
 fn node_cycle() {
     let dir = temp_dir("cycle");
     let bin = triangle_bin(UNIT_TRIANGLE, [0, 1, 2]);
-    let json = triangle_json(None, "", PLAIN_MATERIAL)
-        .replace(r#""nodes": [{"mesh": 0}]"#, r#""nodes": [{"mesh": 0, "children": [1]}, {"children": [0]}]"#);
+    let json = triangle_json(None, "", PLAIN_MATERIAL).replace(
+        r#""nodes": [{"mesh": 0}]"#,
+        r#""nodes": [{"mesh": 0, "children": [1]}, {"children": [0]}]"#,
+    );
     let p = write(&dir, "cycle.glb", &glb(&json, &bin));
     // Either gltf's validation or our traversal must reject it, without overflowing the stack.
     assert!(load_gltf(&p).is_err());
@@ -143,11 +190,21 @@ fn bad_environment_maps() {
     let m = EnvMap::load(&p).expect_err("broken HDR").to_string();
     assert!(m.contains("bad.hdr"), "{m}");
     let p = write(&dir, "env.jpg", b"whatever");
-    assert!(EnvMap::load(&p).expect_err("wrong format").to_string().contains("unsupported format"));
+    assert!(EnvMap::load(&p)
+        .expect_err("wrong format")
+        .to_string()
+        .contains("unsupported format"));
     assert!(EnvMap::load(&dir.join("absent.hdr")).is_err());
     // NaN texels in an EXR are named.
     let nan = dir.join("nan.exr");
-    exr::prelude::write_rgb_file(&nan, 4, 2, |x, _| if x == 1 { (f32::NAN, 0.0, 0.0) } else { (1.0, 1.0, 1.0) }).unwrap();
+    exr::prelude::write_rgb_file(&nan, 4, 2, |x, _| {
+        if x == 1 {
+            (f32::NAN, 0.0, 0.0)
+        } else {
+            (1.0, 1.0, 1.0)
+        }
+    })
+    .unwrap();
     let m = EnvMap::load(&nan).expect_err("NaN env").to_string();
     assert!(m.contains("NaN"), "{m}");
 }

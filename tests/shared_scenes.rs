@@ -12,7 +12,10 @@ fn scene_files(dir: &std::path::Path) -> Vec<std::path::PathBuf> {
         let p = entry.path();
         if p.is_dir() {
             out.extend(scene_files(&p));
-        } else if matches!(p.extension().and_then(|e| e.to_str()), Some("gltf") | Some("glb")) {
+        } else if matches!(
+            p.extension().and_then(|e| e.to_str()),
+            Some("gltf") | Some("glb")
+        ) {
             out.push(p);
         }
     }
@@ -22,17 +25,33 @@ fn scene_files(dir: &std::path::Path) -> Vec<std::path::PathBuf> {
 
 #[test]
 fn every_shared_scene_imports_and_renders_finite() {
-    let Some(shared) = common::shared_dir() else { return };
+    let Some(shared) = common::shared_dir() else {
+        return;
+    };
     let files = scene_files(&shared.join("scenes"));
-    assert!(files.len() >= 9, "expected the shared scenes, found {}", files.len());
+    assert!(
+        files.len() >= 9,
+        "expected the shared scenes, found {}",
+        files.len()
+    );
     let env = EnvMap::load(&shared.join("envmaps/royal_esplanade_1k.hdr")).expect("env map loads");
     let (_lock, ctx) = common::gpu();
     for file in files {
         let mut scene = load_gltf(&file).unwrap_or_else(|e| panic!("{}: {e}", file.display()));
         let summary = scene.summary();
         println!("== {}\n{summary}", file.display());
-        for key in ["triangles:", "materials:", "textures:", "cameras:", "bounds:"] {
-            assert!(summary.contains(key), "{}: summary lacks {key}", file.display());
+        for key in [
+            "triangles:",
+            "materials:",
+            "textures:",
+            "cameras:",
+            "bounds:",
+        ] {
+            assert!(
+                summary.contains(key),
+                "{}: summary lacks {key}",
+                file.display()
+            );
         }
         assert!(scene.triangle_count() > 0);
         if scene.lights.is_empty() {
@@ -42,10 +61,19 @@ fn every_shared_scene_imports_and_renders_finite() {
         let out = render_reference(&ctx, &scene, &settings, None, &mut |_, _| {})
             .unwrap_or_else(|e| panic!("{}: render failed: {e}", file.display()));
         let image = out.image();
-        assert_eq!(out.dropped_samples, 0, "{}: NaN/Inf samples", file.display());
+        assert_eq!(
+            out.dropped_samples,
+            0,
+            "{}: NaN/Inf samples",
+            file.display()
+        );
         assert!(all_finite(&image), "{}: non-finite pixels", file.display());
         let mean = image.mean();
-        assert!(mean.iter().sum::<f64>() > 0.0, "{}: image is black", file.display());
+        assert!(
+            mean.iter().sum::<f64>() > 0.0,
+            "{}: image is black",
+            file.display()
+        );
         println!("mean radiance {mean:.4?}, {} rays", out.rays);
     }
     common::assert_no_validation_errors(&ctx);

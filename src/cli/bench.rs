@@ -22,7 +22,8 @@ pub fn run(args: BenchArgs) -> Result<()> {
     let (scene, camera) = load_scene(&args.scene)?;
     let ctx = context(args.scene.device)?;
     let gpu_scene = Arc::new(GpuScene::new(ctx.clone(), &scene)?);
-    let mut renderer = ReferenceRenderer::new(ctx.clone(), gpu_scene, args.scene.backend.to_backend())?;
+    let mut renderer =
+        ReferenceRenderer::new(ctx.clone(), gpu_scene, args.scene.backend.to_backend())?;
     let (w, h) = args.scene.size;
     println!(
         "device: {} ({}), backend: {}, scene: {}, {} triangles, {}x{}",
@@ -44,7 +45,11 @@ pub fn run(args: BenchArgs) -> Result<()> {
     let t = std::time::Instant::now();
     let out = renderer.render(&pt, Kernel::PathTrace, &mut |_, _| {})?;
     let wall = t.elapsed().as_secs_f64();
-    let secs = if out.gpu_ms > 0.0 { out.gpu_ms / 1e3 } else { wall };
+    let secs = if out.gpu_ms > 0.0 {
+        out.gpu_ms / 1e3
+    } else {
+        wall
+    };
     let samples = w as f64 * h as f64 * args.spp as f64;
     println!(
         "path tracing: {:.3} Mrays/s, {:.3} Msamples/s, {:.2} rays/sample ({} spp, {} passes, GPU {:.1} ms, wall {:.1} ms)",
@@ -61,7 +66,11 @@ pub fn run(args: BenchArgs) -> Result<()> {
     let t = std::time::Instant::now();
     let cast = renderer.render(&rc, Kernel::RayCast, &mut |_, _| {})?;
     let wall = t.elapsed().as_secs_f64();
-    let secs_c = if cast.gpu_ms > 0.0 { cast.gpu_ms / 1e3 } else { wall };
+    let secs_c = if cast.gpu_ms > 0.0 {
+        cast.gpu_ms / 1e3
+    } else {
+        wall
+    };
     let ceiling = cast.rays as f64 / secs_c / 1e6;
     println!(
         "ray-cast ceiling: {:.3} Mrays/s ({} rays, GPU {:.1} ms, wall {:.1} ms)",

@@ -12,7 +12,11 @@ use vk_denoise::scene::{self, Camera, EnvMap, Scene};
 mod bench;
 
 #[derive(Parser)]
-#[command(name = "vk-denoise", version, about = "Vulkan path tracer with real-time denoising")]
+#[command(
+    name = "vk-denoise",
+    version,
+    about = "Vulkan path tracer with real-time denoising"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -109,7 +113,9 @@ struct RenderArgs {
 }
 
 fn parse_size(s: &str) -> Result<(u32, u32), String> {
-    let (w, h) = s.split_once(['x', 'X']).ok_or("expected WIDTHxHEIGHT, e.g. 256x256")?;
+    let (w, h) = s
+        .split_once(['x', 'X'])
+        .ok_or("expected WIDTHxHEIGHT, e.g. 256x256")?;
     let w: u32 = w.trim().parse().map_err(|_| format!("bad width '{w}'"))?;
     let h: u32 = h.trim().parse().map_err(|_| format!("bad height '{h}'"))?;
     if w == 0 || h == 0 || w > 16384 || h > 16384 {
@@ -121,7 +127,11 @@ fn parse_size(s: &str) -> Result<(u32, u32), String> {
 fn parse_vec3(s: &str) -> Result<Vec3, String> {
     let v: Vec<f32> = s
         .split(',')
-        .map(|c| c.trim().parse::<f32>().map_err(|_| format!("bad number '{c}'")))
+        .map(|c| {
+            c.trim()
+                .parse::<f32>()
+                .map_err(|_| format!("bad number '{c}'"))
+        })
         .collect::<Result<_, _>>()?;
     if v.len() != 3 || !v.iter().all(|c| c.is_finite()) {
         return Err("expected three finite numbers X,Y,Z".into());
@@ -177,8 +187,11 @@ pub fn load_scene(args: &SceneArgs) -> Result<(Scene, Camera)> {
 }
 
 pub fn context(device: Option<usize>) -> Result<Arc<GpuContext>> {
-    let ctx = GpuContext::new(&ContextDesc { device_index: device, ..Default::default() })
-        .context("cannot initialise Vulkan")?;
+    let ctx = GpuContext::new(&ContextDesc {
+        device_index: device,
+        ..Default::default()
+    })
+    .context("cannot initialise Vulkan")?;
     Ok(Arc::new(ctx))
 }
 
@@ -186,25 +199,38 @@ pub fn settings(args: &SceneArgs, spp: u32, camera: Camera) -> RenderSettings {
     let mut s = RenderSettings::new(args.size.0, args.size.1, spp, camera);
     s.max_bounces = args.bounces;
     s.seed = args.seed;
-    s.env = EnvParams { intensity: args.env_intensity, rotation_deg: args.env_rotation };
+    s.env = EnvParams {
+        intensity: args.env_intensity,
+        rotation_deg: args.env_rotation,
+    };
     s
 }
 
 fn progress_bar(total: u32, what: &str) -> indicatif::ProgressBar {
     let bar = indicatif::ProgressBar::new(total as u64);
     bar.set_style(
-        indicatif::ProgressStyle::with_template("{msg} [{bar:40}] {pos}/{len} spp, {elapsed} (eta {eta})")
-            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
-            .progress_chars("=> "),
+        indicatif::ProgressStyle::with_template(
+            "{msg} [{bar:40}] {pos}/{len} spp, {elapsed} (eta {eta})",
+        )
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
+        .progress_chars("=> "),
     );
     bar.set_message(what.to_string());
     bar
 }
 
 fn check_output_path(out: &Path) -> Result<()> {
-    match out.extension().and_then(|e| e.to_str()).map(|e| e.to_ascii_lowercase()).as_deref() {
+    match out
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(|e| e.to_ascii_lowercase())
+        .as_deref()
+    {
         Some("exr") | Some("png") => {}
-        _ => bail!("{}: output must end in .exr (linear HDR) or .png (sRGB)", out.display()),
+        _ => bail!(
+            "{}: output must end in .exr (linear HDR) or .png (sRGB)",
+            out.display()
+        ),
     }
     if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
         if !dir.is_dir() {
@@ -222,7 +248,8 @@ fn render(args: RenderArgs) -> Result<()> {
     let (scene, camera) = load_scene(&args.scene)?;
     let ctx = context(args.scene.device)?;
     let gpu_scene = Arc::new(GpuScene::new(ctx.clone(), &scene)?);
-    let mut renderer = ReferenceRenderer::new(ctx.clone(), gpu_scene, args.scene.backend.to_backend())?;
+    let mut renderer =
+        ReferenceRenderer::new(ctx.clone(), gpu_scene, args.scene.backend.to_backend())?;
     eprintln!(
         "rendering {} on {} ({} backend), {}x{}, {} spp",
         scene.name,
@@ -235,11 +262,16 @@ fn render(args: RenderArgs) -> Result<()> {
     let settings = settings(&args.scene, args.spp, camera);
     let bar = progress_bar(args.spp, "path tracing");
     let start = std::time::Instant::now();
-    let out = renderer.render(&settings, Kernel::PathTrace, &mut |done, _| bar.set_position(done as u64))?;
+    let out = renderer.render(&settings, Kernel::PathTrace, &mut |done, _| {
+        bar.set_position(done as u64)
+    })?;
     bar.finish_and_clear();
     let secs = start.elapsed().as_secs_f64();
     if out.dropped_samples > 0 {
-        eprintln!("warning: {} non-finite samples were dropped", out.dropped_samples);
+        eprintln!(
+            "warning: {} non-finite samples were dropped",
+            out.dropped_samples
+        );
     }
     let image = RgbImage::new(out.width, out.height, out.pixels)?;
     write_image(&args.out, &image, args.exposure)?;
@@ -256,13 +288,23 @@ fn render(args: RenderArgs) -> Result<()> {
 fn devices() -> Result<()> {
     let entry = unsafe { ash::Entry::load() }.context("cannot load the Vulkan loader")?;
     let app = ash::vk::ApplicationInfo::default().api_version(ash::vk::API_VERSION_1_2);
-    let instance = unsafe { entry.create_instance(&ash::vk::InstanceCreateInfo::default().application_info(&app), None) }
-        .context("vkCreateInstance failed")?;
-    let physicals = unsafe { instance.enumerate_physical_devices() }.context("vkEnumeratePhysicalDevices failed")?;
+    let instance = unsafe {
+        entry.create_instance(
+            &ash::vk::InstanceCreateInfo::default().application_info(&app),
+            None,
+        )
+    }
+    .context("vkCreateInstance failed")?;
+    let physicals = unsafe { instance.enumerate_physical_devices() }
+        .context("vkEnumeratePhysicalDevices failed")?;
     for (i, p) in physicals.iter().enumerate() {
         let props = unsafe { instance.get_physical_device_properties(*p) };
-        let name = props.device_name_as_c_str().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
-        let exts = unsafe { instance.enumerate_device_extension_properties(*p) }.unwrap_or_default();
+        let name = props
+            .device_name_as_c_str()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        let exts =
+            unsafe { instance.enumerate_device_extension_properties(*p) }.unwrap_or_default();
         let has = |n: &std::ffi::CStr| exts.iter().any(|e| e.extension_name_as_c_str() == Ok(n));
         println!(
             "{i}: {name} (Vulkan {}.{}): ray_query {}, ray_tracing_pipeline {}, acceleration_structure {}",

@@ -87,7 +87,13 @@ impl Buffer {
         usage: vk::BufferUsageFlags,
     ) -> GpuResult<Self> {
         let bytes: &[u8] = bytemuck::cast_slice(data);
-        let mut b = Self::new(ctx, name, bytes.len() as u64, usage, MemoryLocation::CpuToGpu)?;
+        let mut b = Self::new(
+            ctx,
+            name,
+            bytes.len() as u64,
+            usage,
+            MemoryLocation::CpuToGpu,
+        )?;
         b.write(0, bytes);
         Ok(b)
     }
@@ -111,7 +117,8 @@ impl Buffer {
         ctx.submit_and_wait(|cmd| {
             let region = [vk::BufferCopy::default().size(bytes.len().max(1) as u64)];
             unsafe {
-                ctx.device.cmd_copy_buffer(cmd, staging.raw, dst.raw, &region);
+                ctx.device
+                    .cmd_copy_buffer(cmd, staging.raw, dst.raw, &region);
                 let barrier = [vk::MemoryBarrier::default()
                     .src_access_mask(vk::AccessFlags::TRANSFER_WRITE)
                     .dst_access_mask(vk::AccessFlags::MEMORY_READ)];

@@ -188,7 +188,10 @@ fn inspect_device(instance: &ash::Instance, physical: vk::PhysicalDevice) -> Gpu
             f12.shader_sampled_image_array_non_uniform_indexing,
             "shaderSampledImageArrayNonUniformIndexing",
         ),
-        (f12.descriptor_binding_partially_bound, "descriptorBindingPartiallyBound"),
+        (
+            f12.descriptor_binding_partially_bound,
+            "descriptorBindingPartiallyBound",
+        ),
         (f12.scalar_block_layout, "scalarBlockLayout"),
         (f12.host_query_reset, "hostQueryReset"),
     ];
@@ -260,7 +263,8 @@ impl GpuContext {
             // Also catches messages from vkCreateInstance/vkDestroyInstance.
             instance_info = instance_info.push_next(&mut messenger_info);
         }
-        let instance = unsafe { entry.create_instance(&instance_info, None) }.vk("vkCreateInstance")?;
+        let instance =
+            unsafe { entry.create_instance(&instance_info, None) }.vk("vkCreateInstance")?;
         let debug = if use_debug {
             let loader = ash::ext::debug_utils::Instance::new(&entry, &instance);
             let messenger = unsafe { loader.create_debug_utils_messenger(&messenger_info, None) }
@@ -335,7 +339,11 @@ impl GpuContext {
                         chosen = Some(c);
                         break;
                     }
-                    report.push(format!("device {i} ({}) lacks: {}", c.name, c.missing.join(", ")));
+                    report.push(format!(
+                        "device {i} ({}) lacks: {}",
+                        c.name,
+                        c.missing.join(", ")
+                    ));
                 }
                 chosen.ok_or_else(|| GpuError::Unsupported(report.join("; ")))?
             }
@@ -344,8 +352,15 @@ impl GpuContext {
             unsafe { instance.get_physical_device_queue_family_properties(cand.physical) };
         let family = families
             .iter()
-            .position(|f| f.queue_flags.contains(vk::QueueFlags::COMPUTE | vk::QueueFlags::GRAPHICS))
-            .or_else(|| families.iter().position(|f| f.queue_flags.contains(vk::QueueFlags::COMPUTE)))
+            .position(|f| {
+                f.queue_flags
+                    .contains(vk::QueueFlags::COMPUTE | vk::QueueFlags::GRAPHICS)
+            })
+            .or_else(|| {
+                families
+                    .iter()
+                    .position(|f| f.queue_flags.contains(vk::QueueFlags::COMPUTE))
+            })
             .ok_or_else(|| GpuError::Unsupported(format!("{} has no compute queue", cand.name)))?
             as u32;
         let priorities = [1.0f32];
@@ -362,8 +377,8 @@ impl GpuContext {
             .descriptor_binding_partially_bound(true)
             .scalar_block_layout(true)
             .host_query_reset(true);
-        let mut fas =
-            vk::PhysicalDeviceAccelerationStructureFeaturesKHR::default().acceleration_structure(true);
+        let mut fas = vk::PhysicalDeviceAccelerationStructureFeaturesKHR::default()
+            .acceleration_structure(true);
         let mut frq = vk::PhysicalDeviceRayQueryFeaturesKHR::default().ray_query(true);
         let mut frt =
             vk::PhysicalDeviceRayTracingPipelineFeaturesKHR::default().ray_tracing_pipeline(true);
@@ -399,7 +414,7 @@ impl GpuContext {
             host.ray_query_enabled,
             host.ray_tracing_pipeline_enabled,
             None,
-            Box::new(ValidationStats::default()),
+            Box::default(),
             false,
             false,
         )
@@ -442,7 +457,8 @@ impl GpuContext {
                 .unwrap_or_default(),
             ray_query,
             ray_tracing_pipeline,
-            scratch_alignment: (as_props.min_acceleration_structure_scratch_offset_alignment as u64)
+            scratch_alignment: (as_props.min_acceleration_structure_scratch_offset_alignment
+                as u64)
                 .max(1),
             shader_group_handle_size: rt_props.shader_group_handle_size,
             shader_group_handle_alignment: rt_props.shader_group_handle_alignment.max(1),
@@ -518,8 +534,11 @@ impl GpuContext {
             .command_buffer_count(1);
         let cmd = unsafe { self.device.allocate_command_buffers(&alloc_info) }
             .vk("vkAllocateCommandBuffers")?[0];
-        let fence = unsafe { self.device.create_fence(&vk::FenceCreateInfo::default(), None) }
-            .vk("vkCreateFence");
+        let fence = unsafe {
+            self.device
+                .create_fence(&vk::FenceCreateInfo::default(), None)
+        }
+        .vk("vkCreateFence");
         let fence = match fence {
             Ok(f) => f,
             Err(e) => {

@@ -61,7 +61,10 @@ impl Image {
             allocation: Some(allocation),
             device: ctx.device.clone(),
         };
-        let a = image.allocation.as_ref().map(|a| unsafe { (a.memory(), a.offset()) });
+        let a = image
+            .allocation
+            .as_ref()
+            .map(|a| unsafe { (a.memory(), a.offset()) });
         if let Some((mem, off)) = a {
             unsafe { ctx.device.bind_image_memory(raw, mem, off) }.vk("vkBindImageMemory")?;
         }
@@ -122,13 +125,20 @@ pub fn upload_image(
     bytes: &[u8],
     mip_levels: u32,
 ) -> GpuResult<Image> {
-    let staging = super::Buffer::from_data(ctx, "image staging", bytes, vk::BufferUsageFlags::TRANSFER_SRC)?;
+    let staging = super::Buffer::from_data(
+        ctx,
+        "image staging",
+        bytes,
+        vk::BufferUsageFlags::TRANSFER_SRC,
+    )?;
     let image = Image::new(
         ctx,
         name,
         extent,
         format,
-        vk::ImageUsageFlags::SAMPLED | vk::ImageUsageFlags::TRANSFER_DST | vk::ImageUsageFlags::TRANSFER_SRC,
+        vk::ImageUsageFlags::SAMPLED
+            | vk::ImageUsageFlags::TRANSFER_DST
+            | vk::ImageUsageFlags::TRANSFER_SRC,
         mip_levels,
     )?;
     let result = ctx.submit_and_wait(|cmd| {
@@ -156,7 +166,17 @@ pub fn upload_image(
                     base_array_layer: 0,
                     layer_count: 1,
                 })];
-            unsafe { d.cmd_pipeline_barrier(cmd, src_stage, dst_stage, vk::DependencyFlags::empty(), &[], &[], &b) };
+            unsafe {
+                d.cmd_pipeline_barrier(
+                    cmd,
+                    src_stage,
+                    dst_stage,
+                    vk::DependencyFlags::empty(),
+                    &[],
+                    &[],
+                    &b,
+                )
+            };
         };
         level_barrier(
             0,
@@ -181,7 +201,13 @@ pub fn upload_image(
                 depth: 1,
             })];
         unsafe {
-            d.cmd_copy_buffer_to_image(cmd, staging.raw, image.raw, vk::ImageLayout::TRANSFER_DST_OPTIMAL, &region)
+            d.cmd_copy_buffer_to_image(
+                cmd,
+                staging.raw,
+                image.raw,
+                vk::ImageLayout::TRANSFER_DST_OPTIMAL,
+                &region,
+            )
         };
         let (mut w, mut h) = (extent.width as i32, extent.height as i32);
         for level in 1..mip_levels {

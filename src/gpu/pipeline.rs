@@ -92,7 +92,11 @@ impl DescriptorWriter {
         self
     }
 
-    pub fn acceleration_structure(mut self, binding: u32, tlas: vk::AccelerationStructureKHR) -> Self {
+    pub fn acceleration_structure(
+        mut self,
+        binding: u32,
+        tlas: vk::AccelerationStructureKHR,
+    ) -> Self {
         self.accels.push((binding, tlas));
         self
     }
@@ -103,7 +107,9 @@ impl DescriptorWriter {
             self.accels.iter().map(|(_, a)| [*a]).collect();
         let mut accel_infos: Vec<vk::WriteDescriptorSetAccelerationStructureKHR> = accel_handles
             .iter()
-            .map(|h| vk::WriteDescriptorSetAccelerationStructureKHR::default().acceleration_structures(h))
+            .map(|h| {
+                vk::WriteDescriptorSetAccelerationStructureKHR::default().acceleration_structures(h)
+            })
             .collect();
         for (binding, ty, info) in &self.buffers {
             writes.push(

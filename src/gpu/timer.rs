@@ -23,7 +23,11 @@ impl GpuTimer {
             capacity: max_scopes,
             names: Vec::new(),
             period_ns: ctx.caps.timestamp_period_ns as f64,
-            valid_mask: if bits >= 64 { u64::MAX } else { (1u64 << bits) - 1 },
+            valid_mask: if bits >= 64 {
+                u64::MAX
+            } else {
+                (1u64 << bits) - 1
+            },
             device: ctx.device.clone(),
         })
     }
@@ -34,7 +38,10 @@ impl GpuTimer {
     }
 
     pub fn reset(&mut self) {
-        unsafe { self.device.reset_query_pool(self.pool, 0, self.capacity * 2) };
+        unsafe {
+            self.device
+                .reset_query_pool(self.pool, 0, self.capacity * 2)
+        };
         self.names.clear();
     }
 
@@ -46,8 +53,12 @@ impl GpuTimer {
         }
         self.names.push(name);
         unsafe {
-            self.device
-                .cmd_write_timestamp(cmd, vk::PipelineStageFlags::TOP_OF_PIPE, self.pool, i * 2)
+            self.device.cmd_write_timestamp(
+                cmd,
+                vk::PipelineStageFlags::TOP_OF_PIPE,
+                self.pool,
+                i * 2,
+            )
         };
         Some(i)
     }

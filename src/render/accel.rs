@@ -53,7 +53,13 @@ fn build(
             &mut sizes,
         )
     };
-    let buffer = Buffer::new(ctx, name, sizes.acceleration_structure_size, AS_USAGE, MemoryLocation::GpuOnly)?;
+    let buffer = Buffer::new(
+        ctx,
+        name,
+        sizes.acceleration_structure_size,
+        AS_USAGE,
+        MemoryLocation::GpuOnly,
+    )?;
     let create = vk::AccelerationStructureCreateInfoKHR::default()
         .buffer(buffer.raw)
         .size(sizes.acceleration_structure_size)
@@ -133,7 +139,11 @@ fn build(
     Ok(AccelStruct { address, ..accel })
 }
 
-pub fn build_blas(ctx: &GpuContext, geometries: &[TriangleGeometry], name: &str) -> GpuResult<AccelStruct> {
+pub fn build_blas(
+    ctx: &GpuContext,
+    geometries: &[TriangleGeometry],
+    name: &str,
+) -> GpuResult<AccelStruct> {
     let geos: Vec<vk::AccelerationStructureGeometryKHR> = geometries
         .iter()
         .map(|g| {
@@ -159,11 +169,20 @@ pub fn build_blas(ctx: &GpuContext, geometries: &[TriangleGeometry], name: &str)
         })
         .collect();
     let counts: Vec<u32> = geometries.iter().map(|g| g.triangle_count).collect();
-    build(ctx, vk::AccelerationStructureTypeKHR::BOTTOM_LEVEL, &geos, &counts, name)
+    build(
+        ctx,
+        vk::AccelerationStructureTypeKHR::BOTTOM_LEVEL,
+        &geos,
+        &counts,
+        name,
+    )
 }
 
 /// Builds the TLAS; `instances` are (row-major 3x4 transform, BLAS address, custom index).
-pub fn build_tlas(ctx: &GpuContext, instances: &[([f32; 12], vk::DeviceAddress, u32)]) -> GpuResult<AccelStruct> {
+pub fn build_tlas(
+    ctx: &GpuContext,
+    instances: &[([f32; 12], vk::DeviceAddress, u32)],
+) -> GpuResult<AccelStruct> {
     let raw: Vec<vk::AccelerationStructureInstanceKHR> = instances
         .iter()
         .map(|(m, blas, custom)| vk::AccelerationStructureInstanceKHR {

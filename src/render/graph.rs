@@ -20,7 +20,9 @@ pub enum ImageUse {
 impl ImageUse {
     fn layout(self) -> vk::ImageLayout {
         match self {
-            ImageUse::StorageRead | ImageUse::StorageWrite | ImageUse::StorageReadWrite => vk::ImageLayout::GENERAL,
+            ImageUse::StorageRead | ImageUse::StorageWrite | ImageUse::StorageReadWrite => {
+                vk::ImageLayout::GENERAL
+            }
             ImageUse::Sampled => vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
             ImageUse::TransferSrc => vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
             ImageUse::TransferDst => vk::ImageLayout::TRANSFER_DST_OPTIMAL,
@@ -30,7 +32,9 @@ impl ImageUse {
         match self {
             ImageUse::StorageRead | ImageUse::Sampled => vk::AccessFlags::SHADER_READ,
             ImageUse::StorageWrite => vk::AccessFlags::SHADER_WRITE,
-            ImageUse::StorageReadWrite => vk::AccessFlags::SHADER_READ | vk::AccessFlags::SHADER_WRITE,
+            ImageUse::StorageReadWrite => {
+                vk::AccessFlags::SHADER_READ | vk::AccessFlags::SHADER_WRITE
+            }
             ImageUse::TransferSrc => vk::AccessFlags::TRANSFER_READ,
             ImageUse::TransferDst => vk::AccessFlags::TRANSFER_WRITE,
         }
@@ -50,7 +54,9 @@ impl BufferUse {
     fn access(self) -> vk::AccessFlags {
         match self {
             BufferUse::StorageRead => vk::AccessFlags::SHADER_READ,
-            BufferUse::StorageReadWrite => vk::AccessFlags::SHADER_READ | vk::AccessFlags::SHADER_WRITE,
+            BufferUse::StorageReadWrite => {
+                vk::AccessFlags::SHADER_READ | vk::AccessFlags::SHADER_WRITE
+            }
             BufferUse::TransferDst => vk::AccessFlags::TRANSFER_WRITE,
             BufferUse::HostRead => vk::AccessFlags::HOST_READ,
         }
@@ -119,7 +125,9 @@ impl Work<'_> {
         match self {
             Work::Dispatch { .. } => vk::PipelineStageFlags::COMPUTE_SHADER,
             Work::TraceRays { .. } => vk::PipelineStageFlags::RAY_TRACING_SHADER_KHR,
-            Work::FillBuffer { .. } | Work::CopyImageToBuffer { .. } => vk::PipelineStageFlags::TRANSFER,
+            Work::FillBuffer { .. } | Work::CopyImageToBuffer { .. } => {
+                vk::PipelineStageFlags::TRANSFER
+            }
             Work::HostRead => vk::PipelineStageFlags::HOST,
         }
     }
@@ -170,14 +178,31 @@ fn transition(
     let after_write = !state.write_access.is_empty();
     let need = layout_change || (after_write) || (writes && !state.read_stages.is_empty());
     let old_layout = state.layout;
-    let mut src_stage = state.write_stage | if writes || layout_change { state.read_stages } else { vk::PipelineStageFlags::empty() };
+    let mut src_stage = state.write_stage
+        | if writes || layout_change {
+            state.read_stages
+        } else {
+            vk::PipelineStageFlags::empty()
+        };
     if src_stage.is_empty() {
         src_stage = vk::PipelineStageFlags::TOP_OF_PIPE;
     }
     if writes || layout_change {
-        state.write_access = if writes { access & WRITES } else { vk::AccessFlags::empty() };
-        state.write_stage = if writes { stage } else { vk::PipelineStageFlags::empty() };
-        state.read_stages = if writes { vk::PipelineStageFlags::empty() } else { stage };
+        state.write_access = if writes {
+            access & WRITES
+        } else {
+            vk::AccessFlags::empty()
+        };
+        state.write_stage = if writes {
+            stage
+        } else {
+            vk::PipelineStageFlags::empty()
+        };
+        state.read_stages = if writes {
+            vk::PipelineStageFlags::empty()
+        } else {
+            stage
+        };
     } else {
         // A read: after its barrier, the earlier write is visible to this stage.
         if after_write {
@@ -200,7 +225,13 @@ impl FrameGraph {
 
     /// Records one pass: derives and emits its barriers, then its work,
     /// wrapped in a GPU timestamp scope when a timer is given.
-    pub fn record(&mut self, ctx: &GpuContext, cmd: vk::CommandBuffer, pass: Pass, timer: Option<&mut GpuTimer>) {
+    pub fn record(
+        &mut self,
+        ctx: &GpuContext,
+        cmd: vk::CommandBuffer,
+        pass: Pass,
+        timer: Option<&mut GpuTimer>,
+    ) {
         let stage = pass.work.stage();
         let mut src_stages = vk::PipelineStageFlags::empty();
         let mut image_barriers = Vec::new();
@@ -209,7 +240,9 @@ impl FrameGraph {
         for (image, usage) in &pass.images {
             let state = self.images.entry(image.raw).or_default();
             let prev_write = state.write_access;
-            if let Some((src, _, old)) = transition(state, usage.access(), stage, Some(usage.layout())) {
+            if let Some((src, _, old)) =
+                transition(state, usage.access(), stage, Some(usage.layout()))
+            {
                 src_stages |= src;
                 image_barriers.push(
                     vk::ImageMemoryBarrier::default()
@@ -253,26 +286,64 @@ impl FrameGraph {
         }
         let mut timer = timer;
         let scope = timer.as_mut().and_then(|t| {
-            (!matches!(pass.work, Work::HostRead)).then(|| t.begin(cmd, pass.name)).flatten()
+            (!matches!(pass.work, Work::HostRead))
+                .then(|| t.begin(cmd, pass.name))
+                .flatten()
         });
         unsafe {
             match pass.work {
-                Work::Dispatch { pipeline, layout, set, push, groups } => {
+                Work::Dispatch {
+                    pipeline,
+                    layout,
+                    set,
+                    push,
+                    groups,
+                } => {
                     d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::COMPUTE, pipeline);
-                    d.cmd_bind_descriptor_sets(cmd, vk::PipelineBindPoint::COMPUTE, layout, 0, &[set], &[]);
+                    d.cmd_bind_descriptor_sets(
+                        cmd,
+                        vk::PipelineBindPoint::COMPUTE,
+                        layout,
+                        0,
+                        &[set],
+                        &[],
+                    );
                     if !push.is_empty() {
                         d.cmd_push_constants(cmd, layout, vk::ShaderStageFlags::ALL, 0, push);
                     }
                     d.cmd_dispatch(cmd, groups[0], groups[1], groups[2]);
                 }
-                Work::TraceRays { pipeline, layout, set, push, regions, size } => {
+                Work::TraceRays {
+                    pipeline,
+                    layout,
+                    set,
+                    push,
+                    regions,
+                    size,
+                } => {
                     d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::RAY_TRACING_KHR, pipeline);
-                    d.cmd_bind_descriptor_sets(cmd, vk::PipelineBindPoint::RAY_TRACING_KHR, layout, 0, &[set], &[]);
+                    d.cmd_bind_descriptor_sets(
+                        cmd,
+                        vk::PipelineBindPoint::RAY_TRACING_KHR,
+                        layout,
+                        0,
+                        &[set],
+                        &[],
+                    );
                     if !push.is_empty() {
                         d.cmd_push_constants(cmd, layout, vk::ShaderStageFlags::ALL, 0, push);
                     }
                     if let Some(rt) = ctx.rt_pipeline.as_ref() {
-                        rt.cmd_trace_rays(cmd, &regions[0], &regions[1], &regions[2], &regions[3], size[0], size[1], 1);
+                        rt.cmd_trace_rays(
+                            cmd,
+                            &regions[0],
+                            &regions[1],
+                            &regions[2],
+                            &regions[3],
+                            size[0],
+                            size[1],
+                            1,
+                        );
                     }
                 }
                 Work::FillBuffer { buffer, value } => {
@@ -291,7 +362,13 @@ impl FrameGraph {
                             height: image.extent.height,
                             depth: 1,
                         })];
-                    d.cmd_copy_image_to_buffer(cmd, image.raw, vk::ImageLayout::TRANSFER_SRC_OPTIMAL, buffer, &region);
+                    d.cmd_copy_image_to_buffer(
+                        cmd,
+                        image.raw,
+                        vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
+                        buffer,
+                        &region,
+                    );
                 }
                 Work::HostRead => {}
             }
@@ -311,15 +388,44 @@ mod tests {
         let mut s = State::default();
         let cs = vk::PipelineStageFlags::COMPUTE_SHADER;
         // First use: layout transition.
-        assert!(transition(&mut s, vk::AccessFlags::SHADER_WRITE, cs, Some(vk::ImageLayout::GENERAL)).is_some());
+        assert!(transition(
+            &mut s,
+            vk::AccessFlags::SHADER_WRITE,
+            cs,
+            Some(vk::ImageLayout::GENERAL)
+        )
+        .is_some());
         // Read after write: barrier.
-        assert!(transition(&mut s, vk::AccessFlags::SHADER_READ, cs, Some(vk::ImageLayout::GENERAL)).is_some());
+        assert!(transition(
+            &mut s,
+            vk::AccessFlags::SHADER_READ,
+            cs,
+            Some(vk::ImageLayout::GENERAL)
+        )
+        .is_some());
         // Read after read: none.
-        assert!(transition(&mut s, vk::AccessFlags::SHADER_READ, cs, Some(vk::ImageLayout::GENERAL)).is_none());
+        assert!(transition(
+            &mut s,
+            vk::AccessFlags::SHADER_READ,
+            cs,
+            Some(vk::ImageLayout::GENERAL)
+        )
+        .is_none());
         // Write after read: barrier waiting on the readers.
-        let b = transition(&mut s, vk::AccessFlags::SHADER_WRITE, cs, Some(vk::ImageLayout::GENERAL));
+        let b = transition(
+            &mut s,
+            vk::AccessFlags::SHADER_WRITE,
+            cs,
+            Some(vk::ImageLayout::GENERAL),
+        );
         assert_eq!(b.map(|b| b.0), Some(cs));
         // Write after write: barrier.
-        assert!(transition(&mut s, vk::AccessFlags::SHADER_WRITE, cs, Some(vk::ImageLayout::GENERAL)).is_some());
+        assert!(transition(
+            &mut s,
+            vk::AccessFlags::SHADER_WRITE,
+            cs,
+            Some(vk::ImageLayout::GENERAL)
+        )
+        .is_some());
     }
 }

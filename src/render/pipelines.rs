@@ -2,7 +2,9 @@
 //! creation for both backends (compute with ray queries; ray-tracing pipeline
 //! with its shader binding table).
 use super::scene_gpu::SceneFeatures;
-use crate::gpu::{create_shader_module, Buffer, GpuContext, GpuError, GpuResult, ShaderStage, VkContext};
+use crate::gpu::{
+    create_shader_module, Buffer, GpuContext, GpuError, GpuResult, ShaderStage, VkContext,
+};
 use ash::vk;
 use gpu_allocator::MemoryLocation;
 
@@ -15,7 +17,10 @@ pub mod binding {
     pub const RAY_COUNTER: u32 = 14;
 }
 
-pub fn tracing_set_layout(ctx: &GpuContext, texture_count: u32) -> GpuResult<vk::DescriptorSetLayout> {
+pub fn tracing_set_layout(
+    ctx: &GpuContext,
+    texture_count: u32,
+) -> GpuResult<vk::DescriptorSetLayout> {
     let all = vk::ShaderStageFlags::COMPUTE
         | vk::ShaderStageFlags::RAYGEN_KHR
         | vk::ShaderStageFlags::CLOSEST_HIT_KHR
@@ -29,7 +34,11 @@ pub fn tracing_set_layout(ctx: &GpuContext, texture_count: u32) -> GpuResult<vk:
             .stage_flags(all)
     };
     let mut bindings = vec![
-        b(binding::TLAS, vk::DescriptorType::ACCELERATION_STRUCTURE_KHR, 1),
+        b(
+            binding::TLAS,
+            vk::DescriptorType::ACCELERATION_STRUCTURE_KHR,
+            1,
+        ),
         b(binding::FRAME, vk::DescriptorType::UNIFORM_BUFFER, 1),
     ];
     for i in 2..=10 {
@@ -37,36 +46,72 @@ pub fn tracing_set_layout(ctx: &GpuContext, texture_count: u32) -> GpuResult<vk:
     }
     bindings.push(b(11, vk::DescriptorType::COMBINED_IMAGE_SAMPLER, 1));
     bindings.push(b(binding::ACCUM, vk::DescriptorType::STORAGE_IMAGE, 1));
-    bindings.push(b(binding::TEXTURES, vk::DescriptorType::COMBINED_IMAGE_SAMPLER, texture_count.max(1)));
-    bindings.push(b(binding::RAY_COUNTER, vk::DescriptorType::STORAGE_BUFFER, 1));
+    bindings.push(b(
+        binding::TEXTURES,
+        vk::DescriptorType::COMBINED_IMAGE_SAMPLER,
+        texture_count.max(1),
+    ));
+    bindings.push(b(
+        binding::RAY_COUNTER,
+        vk::DescriptorType::STORAGE_BUFFER,
+        1,
+    ));
     let mut flags = vec![vk::DescriptorBindingFlags::empty(); bindings.len()];
     if let Some(i) = bindings.iter().position(|x| x.binding == binding::TEXTURES) {
         flags[i] = vk::DescriptorBindingFlags::PARTIALLY_BOUND;
     }
-    let mut flag_info = vk::DescriptorSetLayoutBindingFlagsCreateInfo::default().binding_flags(&flags);
+    let mut flag_info =
+        vk::DescriptorSetLayoutBindingFlagsCreateInfo::default().binding_flags(&flags);
     let info = vk::DescriptorSetLayoutCreateInfo::default()
         .bindings(&bindings)
         .push_next(&mut flag_info);
-    unsafe { ctx.device.create_descriptor_set_layout(&info, None) }.vk("vkCreateDescriptorSetLayout")
+    unsafe { ctx.device.create_descriptor_set_layout(&info, None) }
+        .vk("vkCreateDescriptorSetLayout")
 }
 
-pub fn tracing_pool(ctx: &GpuContext, texture_count: u32, sets: u32) -> GpuResult<vk::DescriptorPool> {
+pub fn tracing_pool(
+    ctx: &GpuContext,
+    texture_count: u32,
+    sets: u32,
+) -> GpuResult<vk::DescriptorPool> {
     let sizes = [
-        vk::DescriptorPoolSize { ty: vk::DescriptorType::ACCELERATION_STRUCTURE_KHR, descriptor_count: sets },
-        vk::DescriptorPoolSize { ty: vk::DescriptorType::UNIFORM_BUFFER, descriptor_count: sets },
-        vk::DescriptorPoolSize { ty: vk::DescriptorType::STORAGE_BUFFER, descriptor_count: 10 * sets },
-        vk::DescriptorPoolSize { ty: vk::DescriptorType::STORAGE_IMAGE, descriptor_count: sets },
+        vk::DescriptorPoolSize {
+            ty: vk::DescriptorType::ACCELERATION_STRUCTURE_KHR,
+            descriptor_count: sets,
+        },
+        vk::DescriptorPoolSize {
+            ty: vk::DescriptorType::UNIFORM_BUFFER,
+            descriptor_count: sets,
+        },
+        vk::DescriptorPoolSize {
+            ty: vk::DescriptorType::STORAGE_BUFFER,
+            descriptor_count: 10 * sets,
+        },
+        vk::DescriptorPoolSize {
+            ty: vk::DescriptorType::STORAGE_IMAGE,
+            descriptor_count: sets,
+        },
         vk::DescriptorPoolSize {
             ty: vk::DescriptorType::COMBINED_IMAGE_SAMPLER,
             descriptor_count: (texture_count.max(1) + 1) * sets,
         },
     ];
-    let info = vk::DescriptorPoolCreateInfo::default().max_sets(sets).pool_sizes(&sizes);
+    let info = vk::DescriptorPoolCreateInfo::default()
+        .max_sets(sets)
+        .pool_sizes(&sizes);
     unsafe { ctx.device.create_descriptor_pool(&info, None) }.vk("vkCreateDescriptorPool")
 }
 
-pub fn pipeline_layout(ctx: &GpuContext, set_layout: vk::DescriptorSetLayout, push_bytes: u32) -> GpuResult<vk::PipelineLayout> {
-    let ranges = [vk::PushConstantRange { stage_flags: vk::ShaderStageFlags::ALL, offset: 0, size: push_bytes }];
+pub fn pipeline_layout(
+    ctx: &GpuContext,
+    set_layout: vk::DescriptorSetLayout,
+    push_bytes: u32,
+) -> GpuResult<vk::PipelineLayout> {
+    let ranges = [vk::PushConstantRange {
+        stage_flags: vk::ShaderStageFlags::ALL,
+        offset: 0,
+        size: push_bytes,
+    }];
     let layouts = [set_layout];
     let info = vk::PipelineLayoutCreateInfo::default()
         .set_layouts(&layouts)
@@ -117,12 +162,18 @@ pub fn compute_pipeline(
         .module(module)
         .name(c"main")
         .specialization_info(&spec_info);
-    let info = [vk::ComputePipelineCreateInfo::default().stage(stage).layout(layout)];
-    let result = unsafe { ctx.device.create_compute_pipelines(vk::PipelineCache::null(), &info, None) };
+    let info = [vk::ComputePipelineCreateInfo::default()
+        .stage(stage)
+        .layout(layout)];
+    let result = unsafe {
+        ctx.device
+            .create_compute_pipelines(vk::PipelineCache::null(), &info, None)
+    };
     unsafe { ctx.device.destroy_shader_module(module, None) };
-    result
-        .map(|p| p[0])
-        .map_err(|(_, e)| GpuError::Vk { call: "vkCreateComputePipelines", result: e })
+    result.map(|p| p[0]).map_err(|(_, e)| GpuError::Vk {
+        call: "vkCreateComputePipelines",
+        result: e,
+    })
 }
 
 /// A ray-tracing pipeline with its shader binding table:
@@ -151,11 +202,14 @@ pub fn rt_pipeline(
     shaders: &RtShaders,
     features: SceneFeatures,
 ) -> GpuResult<RtPipeline> {
-    let rt = ctx.rt_pipeline.as_ref().ok_or_else(|| GpuError::BackendUnsupported {
-        requested: "pipeline",
-        device: ctx.caps.device_name.clone(),
-        reason: "VK_KHR_ray_tracing_pipeline is not enabled".into(),
-    })?;
+    let rt = ctx
+        .rt_pipeline
+        .as_ref()
+        .ok_or_else(|| GpuError::BackendUnsupported {
+            requested: "pipeline",
+            device: ctx.caps.device_name.clone(),
+            reason: "VK_KHR_ray_tracing_pipeline is not enabled".into(),
+        })?;
     let stages_src = [
         (shaders.raygen, vk::ShaderStageFlags::RAYGEN_KHR),
         (shaders.miss, vk::ShaderStageFlags::MISS_KHR),
@@ -211,14 +265,20 @@ pub fn rt_pipeline(
         .max_pipeline_ray_recursion_depth(1)
         .layout(layout)];
     let result = unsafe {
-        rt.create_ray_tracing_pipelines(vk::DeferredOperationKHR::null(), vk::PipelineCache::null(), &info, None)
+        rt.create_ray_tracing_pipelines(
+            vk::DeferredOperationKHR::null(),
+            vk::PipelineCache::null(),
+            &info,
+            None,
+        )
     };
     for m in modules {
         unsafe { ctx.device.destroy_shader_module(m, None) };
     }
-    let pipeline = result
-        .map(|p| p[0])
-        .map_err(|(_, e)| GpuError::Vk { call: "vkCreateRayTracingPipelinesKHR", result: e })?;
+    let pipeline = result.map(|p| p[0]).map_err(|(_, e)| GpuError::Vk {
+        call: "vkCreateRayTracingPipelinesKHR",
+        result: e,
+    })?;
 
     // Shader binding table: handle size and alignments are the device's
     // (32/32 on lavapipe, 32/64 on NVIDIA); never assumed.
@@ -229,12 +289,20 @@ pub fn rt_pipeline(
     let region_size = align_up(stride, base_align);
     let group_count = groups.len() as u32;
     let handles = match unsafe {
-        rt.get_ray_tracing_shader_group_handles(pipeline, 0, group_count, (handle_size * group_count as u64) as usize)
+        rt.get_ray_tracing_shader_group_handles(
+            pipeline,
+            0,
+            group_count,
+            (handle_size * group_count as u64) as usize,
+        )
     } {
         Ok(h) => h,
         Err(e) => {
             unsafe { ctx.device.destroy_pipeline(pipeline, None) };
-            return Err(GpuError::Vk { call: "vkGetRayTracingShaderGroupHandlesKHR", result: e });
+            return Err(GpuError::Vk {
+                call: "vkGetRayTracingShaderGroupHandlesKHR",
+                result: e,
+            });
         }
     };
     let mut table = vec![0u8; (region_size * 3) as usize];
@@ -271,5 +339,9 @@ pub fn rt_pipeline(
         region(2, stride),
         vk::StridedDeviceAddressRegionKHR::default(),
     ];
-    Ok(RtPipeline { pipeline, sbt, regions })
+    Ok(RtPipeline {
+        pipeline,
+        sbt,
+        regions,
+    })
 }

@@ -4,7 +4,9 @@
 use super::graph::{BufferUse, FrameGraph, ImageUse, Pass, Work};
 use super::pipelines::{self, RtPipeline, RtShaders};
 use super::scene_gpu::{EnvParams, GpuScene};
-use crate::gpu::{Backend, Buffer, DescriptorWriter, GpuContext, GpuError, GpuResult, GpuTimer, Image, VkContext};
+use crate::gpu::{
+    Backend, Buffer, DescriptorWriter, GpuContext, GpuError, GpuResult, GpuTimer, Image, VkContext,
+};
 use crate::scene::Camera;
 use crate::shaders;
 use ash::vk;
@@ -119,7 +121,11 @@ pub struct ReferenceRenderer {
 }
 
 impl ReferenceRenderer {
-    pub fn new(ctx: Arc<GpuContext>, scene: Arc<GpuScene>, backend: Option<Backend>) -> GpuResult<Self> {
+    pub fn new(
+        ctx: Arc<GpuContext>,
+        scene: Arc<GpuScene>,
+        backend: Option<Backend>,
+    ) -> GpuResult<Self> {
         let backend = ctx.caps.resolve_backend(backend)?;
         let set_layout = pipelines::tracing_set_layout(&ctx, scene.texture_count())?;
         let timer = GpuTimer::new(&ctx, 4)?;
@@ -131,15 +137,24 @@ impl ReferenceRenderer {
             pool: vk::DescriptorPool::null(),
             set: vk::DescriptorSet::null(),
             layout: vk::PipelineLayout::null(),
-            path_trace: Kernels { compute: None, rt: None },
-            ray_cast: Kernels { compute: None, rt: None },
+            path_trace: Kernels {
+                compute: None,
+                rt: None,
+            },
+            ray_cast: Kernels {
+                compute: None,
+                rt: None,
+            },
             accum: None,
             readback: None,
             uniforms: None,
             counter: None,
             graph: FrameGraph::default(),
             timer,
-            extent: vk::Extent2D { width: 0, height: 0 },
+            extent: vk::Extent2D {
+                width: 0,
+                height: 0,
+            },
         };
         r.init()?;
         Ok(r)
@@ -150,20 +165,34 @@ impl ReferenceRenderer {
         self.pool = pipelines::tracing_pool(&ctx, self.scene.texture_count(), 1)?;
         let layouts = [self.set_layout];
         let counts = [self.scene.texture_count()];
-        let mut variable = vk::DescriptorSetVariableDescriptorCountAllocateInfo::default().descriptor_counts(&counts);
+        let mut variable = vk::DescriptorSetVariableDescriptorCountAllocateInfo::default()
+            .descriptor_counts(&counts);
         let _ = &mut variable; // layout uses a fixed count; kept for clarity of intent
         let alloc = vk::DescriptorSetAllocateInfo::default()
             .descriptor_pool(self.pool)
             .set_layouts(&layouts);
-        self.set = unsafe { ctx.device.allocate_descriptor_sets(&alloc) }.vk("vkAllocateDescriptorSets")?[0];
-        self.layout = pipelines::pipeline_layout(&ctx, self.set_layout, std::mem::size_of::<PassConstants>() as u32)?;
+        self.set = unsafe { ctx.device.allocate_descriptor_sets(&alloc) }
+            .vk("vkAllocateDescriptorSets")?[0];
+        self.layout = pipelines::pipeline_layout(
+            &ctx,
+            self.set_layout,
+            std::mem::size_of::<PassConstants>() as u32,
+        )?;
         let features = self.scene.features;
         match self.backend {
             Backend::Query => {
-                self.path_trace.compute =
-                    Some(pipelines::compute_pipeline(&ctx, self.layout, shaders::PATHTRACE_QUERY_COMP, features)?);
-                self.ray_cast.compute =
-                    Some(pipelines::compute_pipeline(&ctx, self.layout, shaders::RAYCAST_QUERY_COMP, features)?);
+                self.path_trace.compute = Some(pipelines::compute_pipeline(
+                    &ctx,
+                    self.layout,
+                    shaders::PATHTRACE_QUERY_COMP,
+                    features,
+                )?);
+                self.ray_cast.compute = Some(pipelines::compute_pipeline(
+                    &ctx,
+                    self.layout,
+                    shaders::RAYCAST_QUERY_COMP,
+                    features,
+                )?);
             }
             Backend::Pipeline => {
                 let mk = |raygen| RtShaders {
@@ -172,8 +201,18 @@ impl ReferenceRenderer {
                     closest_hit: shaders::HIT_RCHIT,
                     any_hit: shaders::ALPHA_RAHIT,
                 };
-                self.path_trace.rt = Some(pipelines::rt_pipeline(&ctx, self.layout, &mk(shaders::PATHTRACE_RGEN), features)?);
-                self.ray_cast.rt = Some(pipelines::rt_pipeline(&ctx, self.layout, &mk(shaders::RAYCAST_RGEN), features)?);
+                self.path_trace.rt = Some(pipelines::rt_pipeline(
+                    &ctx,
+                    self.layout,
+                    &mk(shaders::PATHTRACE_RGEN),
+                    features,
+                )?);
+                self.ray_cast.rt = Some(pipelines::rt_pipeline(
+                    &ctx,
+                    self.layout,
+                    &mk(shaders::RAYCAST_RGEN),
+                    features,
+                )?);
             }
         }
         self.uniforms = Some(Buffer::new(
@@ -276,7 +315,9 @@ impl ReferenceRenderer {
         progress: &mut dyn FnMut(u32, u32),
     ) -> GpuResult<RenderOutput> {
         if settings.width == 0 || settings.height == 0 || settings.spp == 0 {
-            return Err(GpuError::Unsupported("image size and spp must be positive".into()));
+            return Err(GpuError::Unsupported(
+                "image size and spp must be positive".into(),
+            ));
         }
         self.ensure_size(settings.width, settings.height)?;
         self.write_uniforms(settings);
@@ -292,7 +333,10 @@ impl ReferenceRenderer {
         let ctx = self.ctx.clone();
         while done < settings.spp {
             let count = per_pass.min(settings.spp - done);
-            let push = PassConstants { sample_base: done, sample_count: count };
+            let push = PassConstants {
+                sample_base: done,
+                sample_count: count,
+            };
             let last = done + count == settings.spp;
             self.timer.reset();
             let (accum, counter, readback) = match (&self.accum, &self.counter, &self.readback) {
@@ -308,8 +352,19 @@ impl ReferenceRenderer {
             let (layout, set) = (self.layout, self.set);
             let extent = self.extent;
             ctx.submit_and_wait(|cmd| {
-                graph.record(&ctx, cmd, Pass::new("clear ray counter", Work::FillBuffer { buffer: counter, value: 0 })
-                    .buffer(counter, BufferUse::TransferDst), None);
+                graph.record(
+                    &ctx,
+                    cmd,
+                    Pass::new(
+                        "clear ray counter",
+                        Work::FillBuffer {
+                            buffer: counter,
+                            value: 0,
+                        },
+                    )
+                    .buffer(counter, BufferUse::TransferDst),
+                    None,
+                );
                 let push_bytes = bytemuck::bytes_of(&push);
                 let work = match (kernels.compute, kernels.rt.as_ref()) {
                     (Some(p), _) => Work::Dispatch {
@@ -327,23 +382,51 @@ impl ReferenceRenderer {
                         regions: &rt.regions,
                         size: [extent.width, extent.height],
                     },
-                    (None, None) => return Err(GpuError::Unsupported("no pipeline for this backend".into())),
+                    (None, None) => {
+                        return Err(GpuError::Unsupported("no pipeline for this backend".into()))
+                    }
                 };
                 let name = match kernel {
                     Kernel::PathTrace => "path trace",
                     Kernel::RayCast => "ray cast",
                 };
-                graph.record(&ctx, cmd, Pass::new(name, work)
-                    .image(accum, ImageUse::StorageReadWrite)
-                    .buffer(counter, BufferUse::StorageReadWrite), Some(timer));
+                graph.record(
+                    &ctx,
+                    cmd,
+                    Pass::new(name, work)
+                        .image(accum, ImageUse::StorageReadWrite)
+                        .buffer(counter, BufferUse::StorageReadWrite),
+                    Some(timer),
+                );
                 if last {
-                    graph.record(&ctx, cmd, Pass::new("readback", Work::CopyImageToBuffer { image: accum, buffer: readback })
-                        .image(accum, ImageUse::TransferSrc), None);
-                    graph.record(&ctx, cmd, Pass::new("host read", Work::HostRead)
-                        .buffer(readback, BufferUse::HostRead), None);
+                    graph.record(
+                        &ctx,
+                        cmd,
+                        Pass::new(
+                            "readback",
+                            Work::CopyImageToBuffer {
+                                image: accum,
+                                buffer: readback,
+                            },
+                        )
+                        .image(accum, ImageUse::TransferSrc),
+                        None,
+                    );
+                    graph.record(
+                        &ctx,
+                        cmd,
+                        Pass::new("host read", Work::HostRead)
+                            .buffer(readback, BufferUse::HostRead),
+                        None,
+                    );
                 }
-                graph.record(&ctx, cmd, Pass::new("host read counter", Work::HostRead)
-                    .buffer(counter, BufferUse::HostRead), None);
+                graph.record(
+                    &ctx,
+                    cmd,
+                    Pass::new("host read counter", Work::HostRead)
+                        .buffer(counter, BufferUse::HostRead),
+                    None,
+                );
                 Ok(())
             })?;
             if let Some(c) = &self.counter {
@@ -361,25 +444,24 @@ impl ReferenceRenderer {
         };
         let inv = 1.0 / settings.spp as f32;
         let mut dropped = 0u64;
+        // Dropped (non-finite) samples count as zero radiance over the full
+        // spp; they are reported, and the tests assert there are none.
         let pixels_out = data
             .chunks_exact(4)
             .map(|p| {
                 dropped += p[3] as u64;
-                match kernel {
-                    Kernel::PathTrace => {
-                        // Dropped samples count as zero radiance over the full spp
-                        // (reported, and a test asserts there are none).
-                        [p[0] * inv, p[1] * inv, p[2] * inv]
-                    }
-                    Kernel::RayCast => [p[0] * inv, p[1] * inv, p[2] * inv],
-                }
+                [p[0] * inv, p[1] * inv, p[2] * inv]
             })
             .collect();
         Ok(RenderOutput {
             width: settings.width,
             height: settings.height,
             pixels: pixels_out,
-            dropped_samples: if kernel == Kernel::PathTrace { dropped } else { 0 },
+            dropped_samples: if kernel == Kernel::PathTrace {
+                dropped
+            } else {
+                0
+            },
             rays,
             gpu_ms,
             passes,
@@ -404,12 +486,20 @@ impl Drop for ReferenceRenderer {
             }
             ctx.device.destroy_pipeline_layout(self.layout, None);
             ctx.device.destroy_descriptor_pool(self.pool, None);
-            ctx.device.destroy_descriptor_set_layout(self.set_layout, None);
+            ctx.device
+                .destroy_descriptor_set_layout(self.set_layout, None);
         }
         if let Some(a) = self.accum.take() {
             a.free(&ctx);
         }
-        for b in [self.readback.take(), self.uniforms.take(), self.counter.take()].into_iter().flatten() {
+        for b in [
+            self.readback.take(),
+            self.uniforms.take(),
+            self.counter.take(),
+        ]
+        .into_iter()
+        .flatten()
+        {
             b.free(&ctx);
         }
     }

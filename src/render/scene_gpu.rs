@@ -3,7 +3,7 @@
 //! its sampling table, and the acceleration structures.
 use super::accel::{build_blas, build_tlas, AccelStruct, TriangleGeometry};
 use crate::gpu::{upload_image, Buffer, DescriptorWriter, GpuContext, GpuResult, Image, VkContext};
-use crate::scene::{envmap, AlphaMode, AliasTable, LightKind, Scene, Texture, Vertex, WrapMode};
+use crate::scene::{envmap, AliasTable, AlphaMode, LightKind, Scene, Texture, Vertex, WrapMode};
 use ash::vk;
 use glam::{Mat3, Vec3};
 use std::collections::HashMap;
@@ -70,6 +70,10 @@ struct EmissiveTriangle {
     mirrored: u32,
     pad: [u32; 2],
 }
+
+/// Where one primitive lives in the shared buffers: (first vertex, vertex
+/// count, first index, index count, material).
+type PrimRange = (u32, u32, u32, u32, u32);
 
 /// Which integrator features the scene needs (specialization constants).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -190,7 +194,7 @@ impl GpuScene {
         // Geometry: all primitives of all meshes in one vertex and one index buffer.
         let mut vertices: Vec<Vertex> = Vec::new();
         let mut indices: Vec<u32> = Vec::new();
-        let mut prim_ranges: Vec<Vec<(u32, u32, u32, u32, u32)>> = Vec::new(); // (voff, vcount, ioff, icount, material)
+        let mut prim_ranges: Vec<Vec<PrimRange>> = Vec::new();
         for mesh in &scene.meshes {
             let mut ranges = Vec::new();
             for p in &mesh.primitives {
@@ -252,16 +256,26 @@ impl GpuScene {
             let n = (t.rgba8.len() / 4).max(1) as f64;
             for px in t.rgba8.chunks_exact(4) {
                 for c in 0..3 {
-                    sum[c] += if t.srgb { srgb_to_linear(px[c]) as f64 } else { px[c] as f64 / 255.0 };
+                    sum[c] += if t.srgb {
+                        srgb_to_linear(px[c]) as f64
+                    } else {
+                        px[c] as f64 / 255.0
+                    };
                 }
             }
-            Vec3::new((sum[0] / n) as f32, (sum[1] / n) as f32, (sum[2] / n) as f32)
+            Vec3::new(
+                (sum[0] / n) as f32,
+                (sum[1] / n) as f32,
+                (sum[2] / n) as f32,
+            )
         };
         let mut avg_cache: HashMap<u32, Vec3> = HashMap::new();
         for (ii, inst) in scene.instances.iter().enumerate() {
             let base = geometry_records.len() as u32;
             let mirrored = inst.transform.determinant() < 0.0;
-            for (pi, &(voff, _vcount, ioff, icount, mat)) in prim_ranges[inst.mesh].iter().enumerate() {
+            for (pi, &(voff, _vcount, ioff, icount, mat)) in
+                prim_ranges[inst.mesh].iter().enumerate()
+            {
                 let material = &scene.materials[mat as usize];
                 let mut light_offset = -1;
                 if material.is_emissive() {
@@ -271,11 +285,15 @@ impl GpuScene {
                             .entry(t.texture)
                             .or_insert_with(|| texture_average(&scene.textures[t.texture as usize]))
                     });
-                    let radiance = envmap::luminance((material.emissive * avg).extend(1.0).to_array()) as f64;
+                    let radiance =
+                        envmap::luminance((material.emissive * avg).extend(1.0).to_array()) as f64;
                     let sides = if material.double_sided { 2.0 } else { 1.0 };
                     for t in 0..icount / 3 {
                         let idx = |k: u32| indices[(ioff + t * 3 + k) as usize] + voff;
-                        let p = |k: u32| inst.transform.transform_point3(Vec3::from(vertices[idx(k) as usize].position));
+                        let p = |k: u32| {
+                            inst.transform
+                                .transform_point3(Vec3::from(vertices[idx(k) as usize].position))
+                        };
                         let (p0, p1, p2) = (p(0), p(1), p(2));
                         let area = 0.5 * (p1 - p0).cross(p2 - p0).length();
                         emissive.push(EmissiveTriangle {
@@ -308,8 +326,8 @@ impl GpuScene {
             });
             let c = inst.transform.to_cols_array_2d();
             let m = [
-                c[0][0], c[1][0], c[2][0], c[3][0], c[0][1], c[1][1], c[2][1], c[3][1], c[0][2], c[1][2],
-                c[2][2], c[3][2],
+                c[0][0], c[1][0], c[2][0], c[3][0], c[0][1], c[1][1], c[2][1], c[3][1], c[0][2],
+                c[1][2], c[2][2], c[3][2],
             ];
             tlas_instances.push((m, self.blases[blas_of_mesh[&inst.mesh]].address, ii as u32));
         }
@@ -324,17 +342,42 @@ impl GpuScene {
         if alias_entries.is_empty() {
             alias_entries.push(Default::default());
         }
-        self.geometries = Some(Buffer::device_local_from_data(&ctx, "geometries", &geometry_records, STORAGE)?);
-        self.instances = Some(Buffer::device_local_from_data(&ctx, "instances", &instance_records, STORAGE)?);
-        self.emissive = Some(Buffer::device_local_from_data(&ctx, "emissive triangles", &emissive, STORAGE)?);
-        self.emissive_alias = Some(Buffer::device_local_from_data(&ctx, "emissive alias", &alias_entries, STORAGE)?);
+        self.geometries = Some(Buffer::device_local_from_data(
+            &ctx,
+            "geometries",
+            &geometry_records,
+            STORAGE,
+        )?);
+        self.instances = Some(Buffer::device_local_from_data(
+            &ctx,
+            "instances",
+            &instance_records,
+            STORAGE,
+        )?);
+        self.emissive = Some(Buffer::device_local_from_data(
+            &ctx,
+            "emissive triangles",
+            &emissive,
+            STORAGE,
+        )?);
+        self.emissive_alias = Some(Buffer::device_local_from_data(
+            &ctx,
+            "emissive alias",
+            &alias_entries,
+            STORAGE,
+        )?);
 
         // Materials.
         let records: Vec<MaterialRecord> = scene
             .materials
             .iter()
             .map(|m| {
-                let slots = [m.base_color_texture, m.metallic_roughness_texture, m.normal_texture, m.emissive_texture];
+                let slots = [
+                    m.base_color_texture,
+                    m.metallic_roughness_texture,
+                    m.normal_texture,
+                    m.emissive_texture,
+                ];
                 let mut tex = [-1i32; 4];
                 let mut texcoord = [0u32; 4];
                 let mut xform = [0f32; 24];
@@ -368,7 +411,12 @@ impl GpuScene {
                 }
             })
             .collect();
-        self.materials = Some(Buffer::device_local_from_data(&ctx, "materials", &records, STORAGE)?);
+        self.materials = Some(Buffer::device_local_from_data(
+            &ctx,
+            "materials",
+            &records,
+            STORAGE,
+        )?);
 
         // Punctual lights.
         let mut lights: Vec<LightRecord> = scene
@@ -377,7 +425,10 @@ impl GpuScene {
             .map(|l| {
                 let (kind, cos_inner, cos_outer) = match l.kind {
                     LightKind::Point => (0, 1.0, -1.0),
-                    LightKind::Spot { inner_cone, outer_cone } => (1, inner_cone.cos(), outer_cone.cos()),
+                    LightKind::Spot {
+                        inner_cone,
+                        outer_cone,
+                    } => (1, inner_cone.cos(), outer_cone.cos()),
                     LightKind::Directional => (2, 1.0, -1.0),
                 };
                 LightRecord {
@@ -395,17 +446,30 @@ impl GpuScene {
         if lights.is_empty() {
             lights.push(LightRecord::default());
         }
-        self.lights = Some(Buffer::device_local_from_data(&ctx, "lights", &lights, STORAGE)?);
+        self.lights = Some(Buffer::device_local_from_data(
+            &ctx, "lights", &lights, STORAGE,
+        )?);
 
         // Textures and samplers.
         let mut sampler_cache: HashMap<crate::scene::SamplerDesc, vk::Sampler> = HashMap::new();
         for t in &scene.textures {
-            let mips = if t.sampler.mipmaps { 32 - t.width.max(t.height).leading_zeros() } else { 1 };
-            let format = if t.srgb { vk::Format::R8G8B8A8_SRGB } else { vk::Format::R8G8B8A8_UNORM };
+            let mips = if t.sampler.mipmaps {
+                32 - t.width.max(t.height).leading_zeros()
+            } else {
+                1
+            };
+            let format = if t.srgb {
+                vk::Format::R8G8B8A8_SRGB
+            } else {
+                vk::Format::R8G8B8A8_UNORM
+            };
             let image = upload_image(
                 &ctx,
                 &t.name,
-                vk::Extent2D { width: t.width, height: t.height },
+                vk::Extent2D {
+                    width: t.width,
+                    height: t.height,
+                },
                 format,
                 &t.rgba8,
                 mips,
@@ -416,7 +480,13 @@ impl GpuScene {
                 Some(s) => *s,
                 None => {
                     let d = t.sampler;
-                    let filter = |lin: bool| if lin { vk::Filter::LINEAR } else { vk::Filter::NEAREST };
+                    let filter = |lin: bool| {
+                        if lin {
+                            vk::Filter::LINEAR
+                        } else {
+                            vk::Filter::NEAREST
+                        }
+                    };
                     let info = vk::SamplerCreateInfo::default()
                         .mag_filter(filter(d.mag_linear))
                         .min_filter(filter(d.min_linear))
@@ -429,7 +499,8 @@ impl GpuScene {
                         .address_mode_v(address_mode(d.wrap_t))
                         .address_mode_w(vk::SamplerAddressMode::REPEAT)
                         .max_lod(if d.mipmaps { vk::LOD_CLAMP_NONE } else { 0.0 });
-                    let s = unsafe { ctx.device.create_sampler(&info, None) }.vk("vkCreateSampler")?;
+                    let s =
+                        unsafe { ctx.device.create_sampler(&info, None) }.vk("vkCreateSampler")?;
                     self.samplers.push(s);
                     sampler_cache.insert(d, s);
                     s
@@ -441,13 +512,17 @@ impl GpuScene {
         let dummy = upload_image(
             &ctx,
             "dummy texture",
-            vk::Extent2D { width: 1, height: 1 },
+            vk::Extent2D {
+                width: 1,
+                height: 1,
+            },
             vk::Format::R8G8B8A8_UNORM,
             &[255, 255, 255, 255],
             1,
         )?;
         let dummy_sampler = unsafe {
-            ctx.device.create_sampler(&vk::SamplerCreateInfo::default().max_lod(0.0), None)
+            ctx.device
+                .create_sampler(&vk::SamplerCreateInfo::default().max_lod(0.0), None)
         }
         .vk("vkCreateSampler")?;
         self.samplers.push(dummy_sampler);
@@ -464,32 +539,49 @@ impl GpuScene {
         self.env_image = Some(upload_image(
             &ctx,
             "environment",
-            vk::Extent2D { width: w, height: h },
+            vk::Extent2D {
+                width: w,
+                height: h,
+            },
             vk::Format::R32G32B32A32_SFLOAT,
             bytes,
             1,
         )?);
         let props = unsafe {
-            ctx.instance
-                .get_physical_device_format_properties(ctx.physical_device, vk::Format::R32G32B32A32_SFLOAT)
+            ctx.instance.get_physical_device_format_properties(
+                ctx.physical_device,
+                vk::Format::R32G32B32A32_SFLOAT,
+            )
         };
         let linear = props
             .optimal_tiling_features
             .contains(vk::FormatFeatureFlags::SAMPLED_IMAGE_FILTER_LINEAR);
-        let filter = if linear { vk::Filter::LINEAR } else { vk::Filter::NEAREST };
+        let filter = if linear {
+            vk::Filter::LINEAR
+        } else {
+            vk::Filter::NEAREST
+        };
         let info = vk::SamplerCreateInfo::default()
             .mag_filter(filter)
             .min_filter(filter)
             .address_mode_u(vk::SamplerAddressMode::REPEAT)
             .address_mode_v(vk::SamplerAddressMode::CLAMP_TO_EDGE)
             .max_lod(0.0);
-        self.env_sampler = unsafe { ctx.device.create_sampler(&info, None) }.vk("vkCreateSampler")?;
-        self.env_alias = Some(Buffer::device_local_from_data(&ctx, "env alias", &table.entries, STORAGE)?);
+        self.env_sampler =
+            unsafe { ctx.device.create_sampler(&info, None) }.vk("vkCreateSampler")?;
+        self.env_alias = Some(Buffer::device_local_from_data(
+            &ctx,
+            "env alias",
+            &table.entries,
+            STORAGE,
+        )?);
         Ok(())
     }
 
     pub fn tlas(&self) -> vk::AccelerationStructureKHR {
-        self.tlas.as_ref().map_or(vk::AccelerationStructureKHR::null(), |t| t.raw)
+        self.tlas
+            .as_ref()
+            .map_or(vk::AccelerationStructureKHR::null(), |t| t.raw)
     }
 
     /// Number of entries in the bindless texture array (binding 13).
@@ -511,14 +603,22 @@ impl GpuScene {
             &self.env_alias,
         ];
         let b: u64 = bufs.iter().filter_map(|b| b.as_ref()).map(|b| b.size).sum();
-        let a: u64 = self.blases.iter().chain(self.tlas.iter()).map(|a| a.buffer.size).sum();
+        let a: u64 = self
+            .blases
+            .iter()
+            .chain(self.tlas.iter())
+            .map(|a| a.buffer.size)
+            .sum();
         b + a
     }
 
     /// Writes the scene's bindings (0 and 2..=11, 13) of the shared layout.
     pub fn write_bindings(&self, w: DescriptorWriter) -> DescriptorWriter {
         let raw = |b: &Option<Buffer>| b.as_ref().map_or(vk::Buffer::null(), |b| b.raw);
-        let env = self.env_image.as_ref().map_or(vk::ImageView::null(), |i| i.view);
+        let env = self
+            .env_image
+            .as_ref()
+            .map_or(vk::ImageView::null(), |i| i.view);
         w.acceleration_structure(0, self.tlas())
             .storage_buffer(2, raw(&self.vertices))
             .storage_buffer(3, raw(&self.indices))

@@ -7,23 +7,17 @@ use super::{
     WrapMode, IDENTITY_UV_TRANSFORM,
 };
 use base64::Engine;
-use glam::{Mat3, Mat4, Vec3, Vec4};
+use glam::{Mat4, Vec3, Vec4};
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
-/// Required extensions we implement.
-const SUPPORTED_REQUIRED: &[&str] = &[
+/// Extensions we implement; a file may require any of them.
+const SUPPORTED_EXTENSIONS: &[&str] = &[
     "KHR_lights_punctual",
     "KHR_materials_emissive_strength",
     "KHR_texture_transform",
     "KHR_materials_specular",
-];
-/// Optional extensions we implement (others get one warning each).
-const SUPPORTED_OPTIONAL: &[&str] = &[
-    "KHR_lights_punctual",
-    "KHR_materials_emissive_strength",
-    "KHR_texture_transform",
-    "KHR_materials_specular",
+    "KHR_materials_pbrSpecularGlossiness",
 ];
 /// Node hierarchies deeper than this are treated as hostile (cycles are caught separately).
 const MAX_NODE_DEPTH: usize = 256;
@@ -55,6 +49,25 @@ fn wrap(mode: gltf::texture::WrappingMode) -> WrapMode {
         gltf::texture::WrappingMode::ClampToEdge => WrapMode::ClampToEdge,
         gltf::texture::WrappingMode::MirroredRepeat => WrapMode::MirroredRepeat,
         gltf::texture::WrappingMode::Repeat => WrapMode::Repeat,
+    }
+}
+
+fn sampler_desc(s: &gltf::texture::Sampler) -> SamplerDesc {
+    let (min_linear, mipmaps, mip_linear) = match s.min_filter() {
+        Some(gltf::texture::MinFilter::Nearest) => (false, false, false),
+        Some(gltf::texture::MinFilter::Linear) => (true, false, false),
+        Some(gltf::texture::MinFilter::NearestMipmapNearest) => (false, true, false),
+        Some(gltf::texture::MinFilter::LinearMipmapNearest) => (true, true, false),
+        Some(gltf::texture::MinFilter::NearestMipmapLinear) => (false, true, true),
+        Some(gltf::texture::MinFilter::LinearMipmapLinear) | None => (true, true, true),
+    };
+    SamplerDesc {
+        wrap_s: wrap(s.wrap_s()),
+        wrap_t: wrap(s.wrap_t()),
+        mag_linear: !matches!(s.mag_filter(), Some(gltf::texture::MagFilter::Nearest)),
+        min_linear,
+        mip_linear,
+        mipmaps,
     }
 }
 
@@ -102,7 +115,7 @@ impl Importer {
             }
         })?;
         for ext in gltf.extensions_required() {
-            if !SUPPORTED_REQUIRED.contains(&ext) {
+            if !SUPPORTED_EXTENSIONS.contains(&ext) {
                 return Err(SceneError::UnsupportedRequiredExtension {
                     path: self.path.clone(),
                     extension: ext.to_string(),
@@ -111,8 +124,10 @@ impl Importer {
         }
         for ext in gltf.extensions_used() {
             self.report.extensions_used.push(ext.to_string());
-            if !SUPPORTED_OPTIONAL.contains(&ext) {
+            if !SUPPORTED_EXTENSIONS.contains(&ext) {
                 self.warn(format!("extension {ext} is not supported and is ignored"));
+            } else if ext == "KHR_materials_pbrSpecularGlossiness" {
+                self.warn("KHR_materials_pbrSpecularGlossiness is converted to metallic-roughness (approximation)".into());
             }
         }
         // Validation (index ranges of every reference) after the extension check,
@@ -169,7 +184,7 @@ impl Importer {
         };
         let mut on_stack = vec![false; gltf.nodes().count()];
         for root in roots {
-            self.visit(&root, Mat4::IDENTITY, 0, &mut on_stack, &meshes, &mut scene)?;
+            self.visit(&root, Mat4::IDENTITY, 0, &mut on_stack, &mut scene)?;
         }
         // Drop meshes with no triangles from instances (points/lines only).
         scene
@@ -192,10 +207,9 @@ impl Importer {
                 reason,
             };
             let data = match b.source() {
-                gltf::buffer::Source::Bin => gltf
-                    .blob
-                    .clone()
-                    .ok_or_else(|| berr("refers to the GLB binary chunk, which is missing".into()))?,
+                gltf::buffer::Source::Bin => gltf.blob.clone().ok_or_else(|| {
+                    berr("refers to the GLB binary chunk, which is missing".into())
+                })?,
                 gltf::buffer::Source::Uri(uri) => self
                     .read_uri(uri)
                     .map_err(|reason| berr(format!("'{}': {reason}", short(uri))))?,
@@ -254,7 +268,9 @@ impl Importer {
                 let elem = a.size();
                 let stride = view.stride().unwrap_or(elem);
                 if stride < elem && view.stride().is_some() {
-                    return Err(aerr(format!("byteStride {stride} is smaller than the element size {elem}")));
+                    return Err(aerr(format!(
+                        "byteStride {stride} is smaller than the element size {elem}"
+                    )));
                 }
                 if a.count() > 0 {
                     let need = (a.count() as u64 - 1)
@@ -288,7 +304,9 @@ impl Importer {
                 if sparse.indices().offset() + n * isize > iv.length()
                     || sparse.values().offset() + n * a.size() > vv.length()
                 {
-                    return Err(aerr("sparse indices or values exceed their bufferView".into()));
+                    return Err(aerr(
+                        "sparse indices or values exceed their bufferView".into(),
+                    ));
                 }
             }
         }
@@ -350,23 +368,7 @@ impl Importer {
                     v
                 }
             };
-            let s = texture.sampler();
-            let (min_linear, mip, mip_linear) = match s.min_filter() {
-                Some(gltf::texture::MinFilter::Nearest) => (false, false, false),
-                Some(gltf::texture::MinFilter::Linear) => (true, false, false),
-                Some(gltf::texture::MinFilter::NearestMipmapNearest) => (false, true, false),
-                Some(gltf::texture::MinFilter::LinearMipmapNearest) => (true, true, false),
-                Some(gltf::texture::MinFilter::NearestMipmapLinear) => (false, true, true),
-                Some(gltf::texture::MinFilter::LinearMipmapLinear) | None => (true, true, true),
-            };
-            let sampler = SamplerDesc {
-                wrap_s: wrap(s.wrap_s()),
-                wrap_t: wrap(s.wrap_t()),
-                mag_linear: !matches!(s.mag_filter(), Some(gltf::texture::MagFilter::Nearest)),
-                min_linear,
-                mip_linear,
-                mipmaps: mip,
-            };
+            let sampler = sampler_desc(&texture.sampler());
             textures.push(Texture {
                 name: image.name().unwrap_or("").to_string(),
                 width: w,
@@ -414,9 +416,14 @@ impl Importer {
         if w == 0 || h == 0 || w as u64 * h as u64 > MAX_TEXTURE_TEXELS {
             return Err(ierr(format!("size {w}x{h} is empty or too large")));
         }
-        let img = image::load_from_memory(&bytes).map_err(|e| ierr(format!("cannot decode: {e}")))?;
+        let img =
+            image::load_from_memory(&bytes).map_err(|e| ierr(format!("cannot decode: {e}")))?;
         let rgba = img.into_rgba8();
-        Ok((rgba.width(), rgba.height(), std::sync::Arc::new(rgba.into_raw())))
+        Ok((
+            rgba.width(),
+            rgba.height(),
+            std::sync::Arc::new(rgba.into_raw()),
+        ))
     }
 
     fn material(
@@ -451,21 +458,31 @@ impl Importer {
         if strength < 0.0 || emissive.iter().any(|c| *c < 0.0) {
             return Err(merr("negative emission".into()));
         }
-        let mut tex = |this: &mut Self,
-                       slot: &str,
-                       info: Option<(gltf::Texture, u32, Option<gltf::texture::TextureTransform>)>,
-                       srgb: bool|
-         -> SceneResult<Option<TextureRef>> {
-            match info {
-                None => Ok(None),
-                Some((t, tc, tr)) => this
-                    .texture_ref(
-                        index, &name, slot, t, tc, tr, srgb, buffers, textures, texture_map,
-                        image_cache,
-                    )
-                    .map(Some),
-            }
-        };
+        let mut tex =
+            |this: &mut Self,
+             slot: &str,
+             info: Option<(gltf::Texture, u32, Option<gltf::texture::TextureTransform>)>,
+             srgb: bool|
+             -> SceneResult<Option<TextureRef>> {
+                match info {
+                    None => Ok(None),
+                    Some((t, tc, tr)) => this
+                        .texture_ref(
+                            index,
+                            &name,
+                            slot,
+                            t,
+                            tc,
+                            tr,
+                            srgb,
+                            buffers,
+                            textures,
+                            texture_map,
+                            image_cache,
+                        )
+                        .map(Some),
+                }
+            };
         let base_color_texture = tex(
             self,
             "baseColorTexture",
@@ -496,7 +513,10 @@ impl Importer {
             true,
         )?;
         if let Some(sp) = m.specular() {
-            if sp.specular_texture().is_some() || sp.specular_color_texture().is_some() || sp.specular_color_factor() != [1.0; 3] {
+            if sp.specular_texture().is_some()
+                || sp.specular_color_texture().is_some()
+                || sp.specular_color_factor() != [1.0; 3]
+            {
                 self.warn(format!(
                     "material {index} '{name}': KHR_materials_specular colour and textures are not supported (specularFactor is)"
                 ));
@@ -505,6 +525,19 @@ impl Importer {
         if m.occlusion_texture().is_some() {
             self.warn("occlusionTexture is ignored (a path tracer computes occlusion)".into());
         }
+        let mut base_color = Vec4::from(base);
+        let mut metallic = pbr.metallic_factor().clamp(0.0, 1.0);
+        let mut roughness = pbr.roughness_factor().clamp(0.0, 1.0);
+        let (mut base_color_texture, mut metallic_roughness_texture) =
+            (base_color_texture, metallic_roughness_texture);
+        if let Some(sg) = m.pbr_specular_glossiness() {
+            let converted = self.spec_gloss(index, &name, &sg, buffers, textures)?;
+            base_color = converted.0;
+            metallic = converted.1;
+            roughness = converted.2;
+            base_color_texture = converted.3;
+            metallic_roughness_texture = converted.4;
+        }
         let alpha_mode = match m.alpha_mode() {
             gltf::material::AlphaMode::Opaque => AlphaMode::Opaque,
             gltf::material::AlphaMode::Mask => AlphaMode::Mask,
@@ -512,10 +545,10 @@ impl Importer {
         };
         Ok(Material {
             name,
-            base_color: Vec4::from(base),
+            base_color,
             base_color_texture,
-            metallic: pbr.metallic_factor().clamp(0.0, 1.0),
-            roughness: pbr.roughness_factor().clamp(0.0, 1.0),
+            metallic,
+            roughness,
             metallic_roughness_texture,
             normal_texture,
             normal_scale,
@@ -524,8 +557,144 @@ impl Importer {
             alpha_mode,
             alpha_cutoff: m.alpha_cutoff().unwrap_or(0.5),
             double_sided: m.double_sided(),
-            specular: m.specular().map_or(1.0, |s| s.specular_factor().clamp(0.0, 1.0)),
+            specular: m
+                .specular()
+                .map_or(1.0, |s| s.specular_factor().clamp(0.0, 1.0)),
         })
+    }
+
+    /// Converts a specular-glossiness material; textured ones are baked
+    /// texel by texel into a base-colour and a metallic-roughness texture.
+    #[allow(clippy::type_complexity)]
+    fn spec_gloss(
+        &mut self,
+        index: usize,
+        name: &str,
+        sg: &gltf::material::PbrSpecularGlossiness,
+        buffers: &[Vec<u8>],
+        textures: &mut Vec<Texture>,
+    ) -> SceneResult<(Vec4, f32, f32, Option<TextureRef>, Option<TextureRef>)> {
+        use super::spec_gloss::{convert, srgb_decode, srgb_encode};
+        let df = Vec4::from(sg.diffuse_factor());
+        let sf = Vec3::from(sg.specular_factor());
+        let gf = sg.glossiness_factor();
+        if !finite(&df.to_array()) || !finite(&sf.to_array()) || !gf.is_finite() {
+            return Err(SceneError::Material {
+                path: self.path.clone(),
+                index,
+                name: name.into(),
+                reason: "non-finite specular-glossiness factor".into(),
+            });
+        }
+        let dt = sg.diffuse_texture();
+        let st = sg.specular_glossiness_texture();
+        if dt.is_none() && st.is_none() {
+            let (b, m, r) = convert(df.truncate(), sf, gf);
+            return Ok((b.extend(df.w), m, r, None, None));
+        }
+        let d_img = match &dt {
+            Some(i) => Some(self.decode_image(&i.texture().source(), buffers)?),
+            None => None,
+        };
+        let s_img = match &st {
+            Some(i) => Some(self.decode_image(&i.texture().source(), buffers)?),
+            None => None,
+        };
+        let lead = dt
+            .as_ref()
+            .or(st.as_ref())
+            .map(|i| (i.texture(), i.tex_coord(), i.texture_transform()));
+        let Some((lead_tex, texcoord, transform)) = lead else {
+            unreachable!("one of the textures exists")
+        };
+        if let (Some(a), Some(b)) = (&dt, &st) {
+            if a.tex_coord() != b.tex_coord() {
+                self.warn(format!("material {index} '{name}': spec-gloss textures use different texcoords; the diffuse one is used"));
+            }
+        }
+        let (w, h) = d_img
+            .as_ref()
+            .or(s_img.as_ref())
+            .map(|(w, h, _)| (*w, *h))
+            .unwrap_or((1, 1));
+        let fetch = |img: &Option<(u32, u32, std::sync::Arc<Vec<u8>>)>,
+                     x: u32,
+                     y: u32|
+         -> Option<[u8; 4]> {
+            img.as_ref().map(|(iw, ih, data)| {
+                // Nearest texel when the two textures differ in size.
+                let sx = (x as u64 * *iw as u64 / w as u64) as usize;
+                let sy = (y as u64 * *ih as u64 / h as u64) as usize;
+                let o = (sy * *iw as usize + sx) * 4;
+                [data[o], data[o + 1], data[o + 2], data[o + 3]]
+            })
+        };
+        let mut base = Vec::with_capacity((w * h * 4) as usize);
+        let mut mr = Vec::with_capacity((w * h * 4) as usize);
+        for y in 0..h {
+            for x in 0..w {
+                let (d, alpha) = match fetch(&d_img, x, y) {
+                    Some(p) => (
+                        Vec3::new(srgb_decode(p[0]), srgb_decode(p[1]), srgb_decode(p[2]))
+                            * df.truncate(),
+                        p[3] as f32 / 255.0 * df.w,
+                    ),
+                    None => (df.truncate(), df.w),
+                };
+                let (s, g) = match fetch(&s_img, x, y) {
+                    Some(p) => (
+                        Vec3::new(srgb_decode(p[0]), srgb_decode(p[1]), srgb_decode(p[2])) * sf,
+                        p[3] as f32 / 255.0 * gf,
+                    ),
+                    None => (sf, gf),
+                };
+                let (b, m, r) = convert(d, s, g);
+                base.extend_from_slice(&[
+                    srgb_encode(b.x),
+                    srgb_encode(b.y),
+                    srgb_encode(b.z),
+                    (alpha.clamp(0.0, 1.0) * 255.0 + 0.5) as u8,
+                ]);
+                mr.extend_from_slice(&[255, (r * 255.0 + 0.5) as u8, (m * 255.0 + 0.5) as u8, 255]);
+            }
+        }
+        let sampler = sampler_desc(&lead_tex.sampler());
+        let tref = |t: u32| -> TextureRef {
+            let mut r = TextureRef {
+                texture: t,
+                texcoord,
+                transform: IDENTITY_UV_TRANSFORM,
+            };
+            if let Some(tr) = &transform {
+                let [ox, oy] = tr.offset();
+                let [sx, sy] = tr.scale();
+                let (sn, cs) = tr.rotation().sin_cos();
+                r.transform = [cs * sx, sn * sy, ox, -sn * sx, cs * sy, oy];
+                if let Some(tc) = tr.tex_coord() {
+                    r.texcoord = tc;
+                }
+            }
+            r
+        };
+        textures.push(Texture {
+            name: format!("{name} (base colour from spec-gloss)"),
+            width: w,
+            height: h,
+            rgba8: base,
+            srgb: true,
+            sampler,
+        });
+        let bt = tref(textures.len() as u32 - 1);
+        textures.push(Texture {
+            name: format!("{name} (metal-rough from spec-gloss)"),
+            width: w,
+            height: h,
+            rgba8: mr,
+            srgb: false,
+            sampler,
+        });
+        let mt = tref(textures.len() as u32 - 1);
+        Ok((Vec4::ONE, 1.0, 1.0, Some(bt), Some(mt)))
     }
 
     fn mesh(
@@ -566,7 +735,10 @@ impl Importer {
                 .ok_or_else(|| perr("has no POSITION attribute".into()))?
                 .collect();
             if let Some(i) = positions.iter().position(|p| !finite(p)) {
-                return Err(perr(format!("POSITION {i} is not finite: {:?}", positions[i])));
+                return Err(perr(format!(
+                    "POSITION {i} is not finite: {:?}",
+                    positions[i]
+                )));
             }
             let n = positions.len();
             let normals: Option<Vec<[f32; 3]>> = reader.read_normals().map(|r| r.collect());
@@ -576,14 +748,32 @@ impl Importer {
             let uv1: Option<Vec<[f32; 2]>> =
                 reader.read_tex_coords(1).map(|r| r.into_f32().collect());
             for (label, len, ok) in [
-                ("NORMAL", normals.as_ref().map(|v| v.len()), normals.as_ref().map(|v| v.iter().all(|x| finite(x)))),
-                ("TANGENT", tangents.as_ref().map(|v| v.len()), tangents.as_ref().map(|v| v.iter().all(|x| finite(x)))),
-                ("TEXCOORD_0", uv0.as_ref().map(|v| v.len()), uv0.as_ref().map(|v| v.iter().all(|x| finite(x)))),
-                ("TEXCOORD_1", uv1.as_ref().map(|v| v.len()), uv1.as_ref().map(|v| v.iter().all(|x| finite(x)))),
+                (
+                    "NORMAL",
+                    normals.as_ref().map(|v| v.len()),
+                    normals.as_ref().map(|v| v.iter().all(|x| finite(x))),
+                ),
+                (
+                    "TANGENT",
+                    tangents.as_ref().map(|v| v.len()),
+                    tangents.as_ref().map(|v| v.iter().all(|x| finite(x))),
+                ),
+                (
+                    "TEXCOORD_0",
+                    uv0.as_ref().map(|v| v.len()),
+                    uv0.as_ref().map(|v| v.iter().all(|x| finite(x))),
+                ),
+                (
+                    "TEXCOORD_1",
+                    uv1.as_ref().map(|v| v.len()),
+                    uv1.as_ref().map(|v| v.iter().all(|x| finite(x))),
+                ),
             ] {
                 if let Some(l) = len {
                     if l != n {
-                        return Err(perr(format!("{label} has {l} elements but POSITION has {n}")));
+                        return Err(perr(format!(
+                            "{label} has {l} elements but POSITION has {n}"
+                        )));
                     }
                 }
                 if ok == Some(false) {
@@ -613,7 +803,11 @@ impl Importer {
                 Mode::TriangleFan => {
                     let mut out = Vec::new();
                     for i in 2..raw_indices.len() {
-                        out.extend_from_slice(&[raw_indices[i - 1], raw_indices[i], raw_indices[0]]);
+                        out.extend_from_slice(&[
+                            raw_indices[i - 1],
+                            raw_indices[i],
+                            raw_indices[0],
+                        ]);
                     }
                     out
                 }
@@ -655,7 +849,11 @@ impl Importer {
             .into_iter()
             .flatten()
             {
-                let has = if tref.texcoord == 0 { uv0.is_some() } else { uv1.is_some() };
+                let has = if tref.texcoord == 0 {
+                    uv0.is_some()
+                } else {
+                    uv1.is_some()
+                };
                 if !has {
                     self.warn(format!(
                         "mesh {} primitive {}: material '{}' samples TEXCOORD_{} which the primitive lacks (zero UVs used)",
@@ -670,7 +868,10 @@ impl Importer {
                 // glTF: without normals, flat normals are used.
                 let mut flat = Vec::with_capacity(indices.len());
                 for t in indices.chunks_exact(3) {
-                    let p: Vec<Vec3> = t.iter().map(|&i| Vec3::from(vertices[i as usize].position)).collect();
+                    let p: Vec<Vec3> = t
+                        .iter()
+                        .map(|&i| Vec3::from(vertices[i as usize].position))
+                        .collect();
                     let nrm = (p[1] - p[0]).cross(p[2] - p[0]).normalize_or_zero();
                     for &i in t {
                         let mut v = vertices[i as usize];
@@ -687,7 +888,10 @@ impl Importer {
                 }
             }
             if let Some(nt) = mat.normal_texture {
-                if tangents.is_none() && !indices.is_empty() && !tangents::generate(&mut vertices, &mut indices, nt.texcoord) {
+                if tangents.is_none()
+                    && !indices.is_empty()
+                    && !tangents::generate(&mut vertices, &mut indices, nt.texcoord)
+                {
                     self.warn(format!(
                         "mesh {} primitive {}: MikkTSpace could not generate tangents; normal map ignored there",
                         mesh.index(),
@@ -716,7 +920,6 @@ impl Importer {
         parent: Mat4,
         depth: usize,
         on_stack: &mut Vec<bool>,
-        meshes: &[Mesh],
         scene: &mut Scene,
     ) -> SceneResult<()> {
         let path = self.path.clone();
@@ -740,14 +943,16 @@ impl Importer {
         let name = node.name().unwrap_or("").to_string();
         if let Some(mesh) = node.mesh() {
             if world.determinant().abs() < 1e-20 {
-                self.warn(format!("node {} '{name}': degenerate (zero-scale) transform; skipped", node.index()));
+                self.warn(format!(
+                    "node {} '{name}': degenerate (zero-scale) transform; skipped",
+                    node.index()
+                ));
             } else {
                 scene.instances.push(Instance {
                     mesh: mesh.index(),
                     transform: world,
                     name: name.clone(),
                 });
-                let _ = meshes;
             }
         }
         let position = world.transform_point3(Vec3::ZERO);
@@ -766,7 +971,10 @@ impl Importer {
                     });
                 }
                 gltf::camera::Projection::Orthographic(_) => {
-                    self.warn(format!("camera {}: orthographic cameras are not supported", cam.index()));
+                    self.warn(format!(
+                        "camera {}: orthographic cameras are not supported",
+                        cam.index()
+                    ));
                 }
             }
         }
@@ -785,7 +993,9 @@ impl Importer {
             };
             let radiance = Vec3::from(light.color()) * light.intensity();
             if !finite(&radiance.to_array()) || radiance.min_element() < 0.0 {
-                return Err(nerr("light colour or intensity is not a finite non-negative value"));
+                return Err(nerr(
+                    "light colour or intensity is not a finite non-negative value",
+                ));
             }
             scene.lights.push(PunctualLight {
                 kind,
@@ -796,22 +1006,19 @@ impl Importer {
             });
         }
         for child in node.children() {
-            self.visit(&child, world, depth + 1, on_stack, meshes, scene)?;
+            self.visit(&child, world, depth + 1, on_stack, scene)?;
         }
         on_stack[node.index()] = false;
         Ok(())
     }
 }
 
-/// Normal matrix helper kept here for importers that pre-transform.
-#[allow(dead_code)]
-fn normal_matrix(m: &Mat4) -> Mat3 {
-    Mat3::from_mat4(*m).inverse().transpose()
-}
-
 fn short(uri: &str) -> String {
     if uri.len() > 64 {
-        format!("{}…", &uri[..uri.char_indices().nth(60).map_or(uri.len(), |(i, _)| i)])
+        format!(
+            "{}…",
+            &uri[..uri.char_indices().nth(60).map_or(uri.len(), |(i, _)| i)]
+        )
     } else {
         uri.to_string()
     }

@@ -7,6 +7,7 @@ pub mod cornell;
 pub mod envmap;
 mod gltf_import;
 pub mod procedural;
+mod spec_gloss;
 mod tangents;
 
 pub use alias::AliasTable;
@@ -382,7 +383,10 @@ impl Scene {
             s,
             "meshes: {} ({} primitives)",
             self.meshes.len(),
-            self.meshes.iter().map(|m| m.primitives.len()).sum::<usize>()
+            self.meshes
+                .iter()
+                .map(|m| m.primitives.len())
+                .sum::<usize>()
         );
         let _ = writeln!(s, "instances: {}", self.instances.len());
         let _ = writeln!(s, "triangles: {}", self.triangle_count());
@@ -398,13 +402,25 @@ impl Scene {
             .iter()
             .map(|t| t.width as u64 * t.height as u64)
             .sum();
-        let _ = writeln!(s, "textures: {} ({:.1} Mtexels)", self.textures.len(), texels as f64 / 1e6);
-        let (p, sp, d) = self.lights.iter().fold((0, 0, 0), |(p, s, d), l| match l.kind {
-            LightKind::Point => (p + 1, s, d),
-            LightKind::Spot { .. } => (p, s + 1, d),
-            LightKind::Directional => (p, s, d + 1),
-        });
-        let _ = writeln!(s, "punctual lights: {} (point {p}, spot {sp}, directional {d})", self.lights.len());
+        let _ = writeln!(
+            s,
+            "textures: {} ({:.1} Mtexels)",
+            self.textures.len(),
+            texels as f64 / 1e6
+        );
+        let (p, sp, d) = self
+            .lights
+            .iter()
+            .fold((0, 0, 0), |(p, s, d), l| match l.kind {
+                LightKind::Point => (p + 1, s, d),
+                LightKind::Spot { .. } => (p, s + 1, d),
+                LightKind::Directional => (p, s, d + 1),
+            });
+        let _ = writeln!(
+            s,
+            "punctual lights: {} (point {p}, spot {sp}, directional {d})",
+            self.lights.len()
+        );
         let _ = writeln!(s, "cameras: {}", self.cameras.len());
         for (i, c) in self.cameras.iter().enumerate() {
             let _ = writeln!(
@@ -417,13 +433,22 @@ impl Scene {
             );
         }
         if let Some((min, max)) = self.bounds() {
-            let _ = writeln!(s, "bounds: {:.3?} .. {:.3?}", min.to_array(), max.to_array());
+            let _ = writeln!(
+                s,
+                "bounds: {:.3?} .. {:.3?}",
+                min.to_array(),
+                max.to_array()
+            );
         }
         if let Some(env) = &self.env {
             let _ = writeln!(s, "environment: {}x{}", env.width, env.height);
         }
         if !self.report.extensions_used.is_empty() {
-            let _ = writeln!(s, "extensions used: {}", self.report.extensions_used.join(", "));
+            let _ = writeln!(
+                s,
+                "extensions used: {}",
+                self.report.extensions_used.join(", ")
+            );
         }
         if self.report.warnings.is_empty() {
             let _ = writeln!(s, "unsupported features: none");

@@ -11,7 +11,11 @@ pub fn uv_sphere(name: &str, radius: f32, rings: u32, segments: u32, material: u
         let theta = PI * r as f32 / rings as f32;
         for s in 0..=segments {
             let phi = 2.0 * PI * s as f32 / segments as f32;
-            let n = Vec3::new(theta.sin() * phi.cos(), theta.cos(), theta.sin() * phi.sin());
+            let n = Vec3::new(
+                theta.sin() * phi.cos(),
+                theta.cos(),
+                theta.sin() * phi.sin(),
+            );
             vertices.push(Vertex {
                 position: (n * radius).to_array(),
                 normal: n.to_array(),

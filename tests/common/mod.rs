@@ -24,7 +24,11 @@ pub fn gpu() -> (std::sync::MutexGuard<'static, ()>, Arc<GpuContext>) {
 
 /// Fails the test when the validation layer reported any error so far.
 pub fn assert_no_validation_errors(ctx: &GpuContext) {
-    assert_eq!(ctx.validation_errors(), 0, "Vulkan validation errors were reported (see stderr)");
+    assert_eq!(
+        ctx.validation_errors(),
+        0,
+        "Vulkan validation errors were reported (see stderr)"
+    );
 }
 
 /// `../shared` beside the checkout, if present.
@@ -59,7 +63,9 @@ pub fn triangle_bin(p: [[f32; 3]; 3], idx: [u16; 3]) -> Vec<u8> {
 
 /// JSON of a one-triangle scene whose buffer is `buffer_uri` (36 + 8 bytes).
 pub fn triangle_json(buffer_uri: Option<&str>, extra_root: &str, material: &str) -> String {
-    let uri = buffer_uri.map(|u| format!(r#""uri": "{u}","#)).unwrap_or_default();
+    let uri = buffer_uri
+        .map(|u| format!(r#""uri": "{u}","#))
+        .unwrap_or_default();
     format!(
         r#"{{
   "asset": {{"version": "2.0"}},
@@ -82,7 +88,8 @@ pub fn triangle_json(buffer_uri: Option<&str>, extra_root: &str, material: &str)
     )
 }
 
-pub const PLAIN_MATERIAL: &str = r#"{"pbrMetallicRoughness": {"baseColorFactor": [0.8, 0.8, 0.8, 1.0]}}"#;
+pub const PLAIN_MATERIAL: &str =
+    r#"{"pbrMetallicRoughness": {"baseColorFactor": [0.8, 0.8, 0.8, 1.0]}}"#;
 
 pub const UNIT_TRIANGLE: [[f32; 3]; 3] = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]];
 

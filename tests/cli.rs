@@ -1,0 +1,127 @@
+//! The command line: outputs, errors and atomic writes.
+mod common;
+
+use std::process::Command;
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_vk-denoise"))
+}
+
+fn assert_no_validation_output(stderr: &str) {
+    assert!(
+        !stderr.contains("[vulkan validation error]"),
+        "validation errors:\n{stderr}"
+    );
+}
+
+#[test]
+fn render_default_scene_to_exr_and_png() {
+    let dir = common::temp_dir("cli-render");
+    for name in ["out.exr", "out.png"] {
+        let out = dir.join(name);
+        let r = bin()
+            .args(["render", "--size", "32x24", "--spp", "4", "--out"])
+            .arg(&out)
+            .output()
+            .expect("run vk-denoise");
+        let stderr = String::from_utf8_lossy(&r.stderr);
+        assert!(r.status.success(), "render failed:\n{stderr}");
+        assert_no_validation_output(&stderr);
+        assert!(out.is_file(), "{name} was not written");
+        if name.ends_with(".exr") {
+            let img = vk_denoise::image_io::read_exr(&out).expect("EXR reads back");
+            assert_eq!((img.width, img.height), (32, 24));
+            assert!(vk_denoise::metrics::all_finite(&img));
+            assert!(img.mean().iter().sum::<f64>() > 0.01, "image is black");
+        } else {
+            let img = image::open(&out).expect("PNG reads back");
+            assert_eq!((img.width(), img.height()), (32, 24));
+        }
+    }
+    // No temporary files are left behind.
+    let leftovers: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .flatten()
+        .filter(|e| e.file_name().to_string_lossy().ends_with(".tmp"))
+        .collect();
+    assert!(leftovers.is_empty(), "temporary files left: {leftovers:?}");
+}
+
+#[test]
+fn failed_render_leaves_existing_output_untouched() {
+    let dir = common::temp_dir("cli-fail");
+    let out = dir.join("keep.png");
+    std::fs::write(&out, b"previous contents").unwrap();
+    let r = bin()
+        .args(["render", "/nonexistent/missing.gltf", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(!r.status.success());
+    let stderr = String::from_utf8_lossy(&r.stderr);
+    assert!(stderr.contains("missing.gltf"), "{stderr}");
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    assert_eq!(std::fs::read(&out).unwrap(), b"previous contents");
+}
+
+#[test]
+fn bad_arguments_are_reported() {
+    let dir = common::temp_dir("cli-args");
+    let cases: &[(&[&str], &str)] = &[
+        (&["render", "--out", "x.jpg"], "must end in .exr"),
+        (&["render", "--size", "0x5"], "width and height"),
+        (&["render", "--size", "abc"], "WIDTHxHEIGHT"),
+        (&["render", "--spp", "0", "--out", "y.png"], "--spp"),
+        (&["render", "--camera", "3", "--out", "z.png"], "camera 3"),
+        (
+            &["render", "--look-from", "1,2", "--look-at", "0,0,0"],
+            "three finite numbers",
+        ),
+        (
+            &["render", "--envmap", "/nonexistent.hdr", "--out", "w.png"],
+            "nonexistent.hdr",
+        ),
+        (&["info", "/nonexistent/scene.glb"], "scene.glb"),
+    ];
+    for (args, expect) in cases {
+        let r = bin().current_dir(&dir).args(*args).output().unwrap();
+        let stderr = String::from_utf8_lossy(&r.stderr);
+        assert!(!r.status.success(), "{args:?} succeeded");
+        assert!(
+            stderr.contains(expect),
+            "{args:?}: expected '{expect}' in:\n{stderr}"
+        );
+        assert!(!stderr.contains("panicked"), "{args:?} panicked:\n{stderr}");
+    }
+    assert_eq!(
+        std::fs::read_dir(&dir).unwrap().count(),
+        0,
+        "a failed command wrote a file"
+    );
+}
+
+#[test]
+fn info_summarises_a_scene() {
+    let dir = common::temp_dir("cli-info");
+    let p = dir.join("tri.glb");
+    std::fs::write(
+        &p,
+        common::glb(
+            &common::triangle_json(None, "", common::PLAIN_MATERIAL),
+            &common::triangle_bin(common::UNIT_TRIANGLE, [0, 1, 2]),
+        ),
+    )
+    .unwrap();
+    let r = bin().arg("info").arg(&p).output().unwrap();
+    let stdout = String::from_utf8_lossy(&r.stdout);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    for line in [
+        "meshes: 1",
+        "instances: 1",
+        "triangles: 1",
+        "materials: 2",
+        "cameras: 0",
+    ] {
+        assert!(stdout.contains(line), "missing '{line}' in:\n{stdout}");
+    }
+}
