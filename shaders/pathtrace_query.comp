@@ -5,7 +5,7 @@
 layout(local_size_x = 8, local_size_y = 8, local_size_z = 1) in;
 
 #include "include/trace_query.glsl"
-#include "include/integrator.glsl"
+#include "include/reference.glsl"
 
 void main() {
     uvec2 pixel = gl_GlobalInvocationID.xy;

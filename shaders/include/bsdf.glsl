@@ -51,41 +51,6 @@ float specular_probability(BsdfParams p, float n_dot_v) {
     return clamp(spec / (spec + diff), 0.1, 0.9);
 }
 
-// All vectors in world space; n is the shading normal, v points away from the surface.
-vec3 bsdf_eval(BsdfParams p, vec3 n, vec3 v, vec3 l) {
-    float n_dot_l = dot(n, l);
-    float n_dot_v = dot(n, v);
-    if (n_dot_l <= 0.0 || n_dot_v <= 0.0) {
-        return vec3(0.0);
-    }
-    vec3 h = normalize(v + l);
-    float v_dot_h = max(dot(v, h), 0.0);
-    float n_dot_h = max(dot(n, h), 0.0);
-    float fw = schlick_weight(v_dot_h);
-    float f_d = p.specular * (0.04 + 0.96 * fw);
-    vec3 f_m = p.base_color + (1.0 - p.base_color) * fw;
-    float spec = ggx_d(n_dot_h, p.alpha) * smith_g1(n_dot_v, p.alpha) * smith_g1(n_dot_l, p.alpha)
-        / (4.0 * n_dot_l * n_dot_v);
-    vec3 diffuse = (1.0 - p.metallic) * (1.0 - f_d) * p.base_color * INV_PI;
-    vec3 specular = ((1.0 - p.metallic) * f_d + p.metallic * f_m) * spec;
-    return diffuse + specular;
-}
-
-float bsdf_pdf(BsdfParams p, vec3 n, vec3 v, vec3 l) {
-    float n_dot_l = dot(n, l);
-    float n_dot_v = dot(n, v);
-    if (n_dot_l <= 0.0 || n_dot_v <= 0.0) {
-        return 0.0;
-    }
-    vec3 h = normalize(v + l);
-    float n_dot_h = max(dot(n, h), 0.0);
-    float p_spec = specular_probability(p, n_dot_v);
-    // VNDF pdf of l: D_v(h) / (4 v.h) = G1(v) D(h) / (4 n.v).
-    float pdf_spec = smith_g1(n_dot_v, p.alpha) * ggx_d(n_dot_h, p.alpha) / (4.0 * n_dot_v);
-    float pdf_diff = n_dot_l * INV_PI;
-    return p_spec * pdf_spec + (1.0 - p_spec) * pdf_diff;
-}
-
 // Visible-normal sampling of GGX (Heitz 2018), in the local frame (z = normal).
 vec3 sample_ggx_vndf(vec3 v_local, float alpha, vec2 u) {
     vec3 vh = normalize(vec3(alpha * v_local.x, alpha * v_local.y, v_local.z));
@@ -106,6 +71,76 @@ vec3 sample_cosine_hemisphere(vec2 u) {
     float r = sqrt(u.x);
     float phi = TWO_PI * u.y;
     return vec3(r * cos(phi), r * sin(phi), sqrt(max(0.0, 1.0 - u.x)));
+}
+
+// The two lobes separately (real-time mode splits the signal at the primary hit).
+void bsdf_eval_split(BsdfParams p, vec3 n, vec3 v, vec3 l, out vec3 f_diffuse, out vec3 f_specular) {
+    f_diffuse = vec3(0.0);
+    f_specular = vec3(0.0);
+    float n_dot_l = dot(n, l);
+    float n_dot_v = dot(n, v);
+    if (n_dot_l <= 0.0 || n_dot_v <= 0.0) {
+        return;
+    }
+    vec3 h = normalize(v + l);
+    float v_dot_h = max(dot(v, h), 0.0);
+    float n_dot_h = max(dot(n, h), 0.0);
+    float fw = schlick_weight(v_dot_h);
+    float f_d = p.specular * (0.04 + 0.96 * fw);
+    vec3 f_m = p.base_color + (1.0 - p.base_color) * fw;
+    float spec = ggx_d(n_dot_h, p.alpha) * smith_g1(n_dot_v, p.alpha) * smith_g1(n_dot_l, p.alpha)
+        / (4.0 * n_dot_l * n_dot_v);
+    f_diffuse = (1.0 - p.metallic) * (1.0 - f_d) * p.base_color * INV_PI;
+    f_specular = ((1.0 - p.metallic) * f_d + p.metallic * f_m) * spec;
+}
+
+// Pdf of the cosine (diffuse-lobe) sampler alone.
+float pdf_diffuse_lobe(vec3 n, vec3 l) {
+    return max(dot(n, l), 0.0) * INV_PI;
+}
+
+// Pdf of the GGX visible-normal (specular-lobe) sampler alone.
+float pdf_specular_lobe(BsdfParams p, vec3 n, vec3 v, vec3 l) {
+    float n_dot_l = dot(n, l);
+    float n_dot_v = dot(n, v);
+    if (n_dot_l <= 0.0 || n_dot_v <= 0.0) {
+        return 0.0;
+    }
+    float n_dot_h = max(dot(n, normalize(v + l)), 0.0);
+    return smith_g1(n_dot_v, p.alpha) * ggx_d(n_dot_h, p.alpha) / (4.0 * n_dot_v);
+}
+
+// Samples one lobe explicitly: `specular_lobe` picks VNDF, else cosine.
+bool sample_lobe(BsdfParams p, vec3 n, vec3 v, bool specular_lobe, vec2 u, out vec3 l) {
+    vec3 t, b;
+    branchless_onb(n, t, b);
+    vec3 v_local = vec3(dot(v, t), dot(v, b), dot(v, n));
+    if (v_local.z <= 0.0) {
+        return false;
+    }
+    vec3 l_local = specular_lobe ? reflect(-v_local, sample_ggx_vndf(v_local, p.alpha, u)) : sample_cosine_hemisphere(u);
+    if (l_local.z <= 0.0) {
+        return false;
+    }
+    l = normalize(l_local.x * t + l_local.y * b + l_local.z * n);
+    return true;
+}
+
+// The full BSDF. All vectors in world space; n is the shading normal, v points away from the surface.
+vec3 bsdf_eval(BsdfParams p, vec3 n, vec3 v, vec3 l) {
+    vec3 fd, fs;
+    bsdf_eval_split(p, n, v, l, fd, fs);
+    return fd + fs;
+}
+
+// Pdf of bsdf_sample: the lobe mixture.
+float bsdf_pdf(BsdfParams p, vec3 n, vec3 v, vec3 l) {
+    float n_dot_v = dot(n, v);
+    if (dot(n, l) <= 0.0 || n_dot_v <= 0.0) {
+        return 0.0;
+    }
+    float p_spec = specular_probability(p, n_dot_v);
+    return p_spec * pdf_specular_lobe(p, n, v, l) + (1.0 - p_spec) * pdf_diffuse_lobe(n, l);
 }
 
 // Samples a direction l; returns false when the sample is below the surface.

@@ -3,13 +3,13 @@
 #ifndef RAYCAST_GLSL
 #define RAYCAST_GLSL
 
-#include "integrator.glsl"
+#include "reference.glsl"
 
 void raycast_pixel(uvec2 pixel) {
     float sum_t = 0.0;
     for (uint k = 0u; k < pass.sample_count; ++k) {
         Rng rng = rng_init(pixel, frame.image_size.x, pass.sample_base + k, frame.seed);
-        vec3 dir = camera_ray_dir(pixel, rng_next2(rng));
+        vec3 dir = camera_ray_dir(vec2(pixel) + rng_next2(rng));
         HitInfo hit;
         rays_traced++;
         if (trace_closest(frame.cam_position, dir, FLT_MAX, 0u, hit)) {

@@ -1,0 +1,31 @@
+// The reference renderer's per-pixel work: accumulate path-traced samples.
+#ifndef REFERENCE_GLSL
+#define REFERENCE_GLSL
+
+#include "integrator.glsl"
+
+layout(set = 0, binding = 12, rgba32f) uniform image2D accum_image;
+
+// Adds this pass's samples of one pixel to the accumulation image.
+// RGB holds the radiance sum, A the number of non-finite samples dropped.
+void render_pixel(uvec2 pixel) {
+    vec3 sum = vec3(0.0);
+    float dropped = 0.0;
+    for (uint k = 0u; k < pass.sample_count; ++k) {
+        Rng rng = rng_init(pixel, frame.image_size.x, pass.sample_base + k, frame.seed);
+        vec2 jitter = rng_next2(rng);
+        vec3 dir = camera_ray_dir(vec2(pixel) + jitter);
+        float first_t;
+        vec3 l = trace_path(frame.cam_position, dir, 0.0, true, 0u, 0.0, rng, first_t);
+        if (any(isnan(l)) || any(isinf(l))) {
+            dropped += 1.0;
+        } else {
+            sum += l;
+        }
+    }
+    vec4 prev = pass.sample_base == 0u ? vec4(0.0) : imageLoad(accum_image, ivec2(pixel));
+    imageStore(accum_image, ivec2(pixel), prev + vec4(sum, dropped));
+    atomicAdd(ray_count, rays_traced);
+}
+
+#endif
