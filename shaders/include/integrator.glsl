@@ -25,13 +25,6 @@ const uint RR_START = 3u;
 
 uint rays_traced = 0u;
 
-vec3 camera_ray_dir(vec2 pixel_pos) {
-    vec2 ndc = pixel_pos / vec2(frame.image_size) * 2.0 - 1.0;
-    return normalize(frame.cam_forward
-        + ndc.x * frame.tan_half_fov_y * frame.aspect * frame.cam_right
-        - ndc.y * frame.tan_half_fov_y * frame.cam_up);
-}
-
 // One light sample as seen from a shading point.
 struct LightSample {
     vec3 wi;
@@ -163,7 +156,7 @@ void next_event(Surface s, BsdfParams bp, vec3 n, vec3 v, bool punctual, bool sp
         LightSample ls = sample_emissive(s.position, rng);
         add_light_sample(ls, s, bp, n, v, split, pcg_hash(rng.state), diffuse, specular);
     }
-    if (SC_ENV_MAP) {
+    if (SC_ENV_MAP && (frame.flags & FLAG_NO_ENV_LIGHT_SAMPLING) == 0u) {
         LightSample ls = sample_environment(rng);
         add_light_sample(ls, s, bp, n, v, split, pcg_hash(rng.state), diffuse, specular);
     }
@@ -205,7 +198,7 @@ vec3 trace_path(vec3 ray_origin, vec3 ray_dir, float prev_pdf, bool from_camera,
         rays_traced++;
         if (!trace_closest(ray_origin, ray_dir, FLT_MAX, pcg_hash(rng.state), hit)) {
             if (SC_ENV_MAP) {
-                float w = from_camera ? 1.0 : power_heuristic(prev_pdf, env_pdf(ray_dir));
+                float w = (from_camera || (frame.flags & FLAG_NO_ENV_LIGHT_SAMPLING) != 0u) ? 1.0 : power_heuristic(prev_pdf, env_pdf(ray_dir));
                 radiance += throughput * env_radiance(ray_dir) * w;
             }
             break;

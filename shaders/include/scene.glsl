@@ -7,6 +7,7 @@
 #extension GL_EXT_nonuniform_qualifier : require
 
 #include "common.glsl"
+#include "frame.glsl"
 
 // Features the scene needs; pipelines are specialised so unused effects cost nothing.
 layout(constant_id = 0) const bool SC_ALPHA_TEST = true;
@@ -33,6 +34,7 @@ struct GeometryRecord {
 struct InstanceRecord {
     mat4 object_to_world;
     mat4 normal_to_world; // inverse transpose, as mat4 for alignment-free access
+    mat4 prev_object_to_world; // last frame's transform, for motion vectors
     uint geometry_base;
     uint pad0;
     uint pad1;
@@ -103,27 +105,6 @@ struct AliasEntry {
 
 layout(set = 0, binding = 0) uniform accelerationStructureEXT tlas;
 
-layout(set = 0, binding = 1, scalar) uniform FrameUniforms {
-    vec3 cam_position;
-    float tan_half_fov_y;
-    vec3 cam_right;
-    float aspect;
-    vec3 cam_up;
-    float env_intensity;
-    vec3 cam_forward;
-    float env_rotation;
-    uvec2 image_size;
-    uint max_bounces;
-    uint seed;
-    uint num_lights;
-    uint num_emissive;
-    uint env_width;
-    uint env_height;
-    float pixel_spread;
-    uint flags;
-    uint pad0;
-    uint pad1;
-} frame;
 
 layout(set = 0, binding = 2, scalar) readonly buffer Vertices { Vertex vertices[]; };
 layout(set = 0, binding = 3, scalar) readonly buffer Indices { uint indices[]; };
@@ -196,6 +177,8 @@ struct Surface {
     float metallic;
     float alpha;    // GGX alpha = roughness^2 (clamped)
     float specular; // dielectric specular weight
+    float roughness; // linear (perceptual) roughness
+    vec3 position_object; // for motion vectors of animated instances
     vec3 emission;  // already zero on back faces of single-sided materials
     uint material;
 };
@@ -291,6 +274,8 @@ Surface surface_at(HitInfo hit, vec3 ray_dir, float cone_width) {
     s.metallic = clamp(metallic, 0.0, 1.0);
     float r = clamp(roughness, 0.0, 1.0);
     s.alpha = max(r * r, 1e-3);
+    s.roughness = r;
+    s.position_object = p_obj;
     bool emits = s.front_face || (m.flags & MAT_DOUBLE_SIDED) != 0u;
     s.emission = emits ? emission : vec3(0.0);
     s.material = g.material;

@@ -59,6 +59,9 @@ impl BackendArg {
 pub struct SceneArgs {
     /// .gltf or .glb scene; the embedded Cornell box when omitted
     pub scene: Option<PathBuf>,
+    /// A scene built in code instead of a file: cornell, mirror, furnace, checker
+    #[arg(long, conflicts_with = "scene", value_parser = ["cornell", "mirror", "furnace", "checker"])]
+    pub builtin: Option<String>,
     /// Image size, WIDTHxHEIGHT
     #[arg(long, default_value = "512x512", value_parser = parse_size)]
     pub size: (u32, u32),
@@ -155,9 +158,12 @@ pub fn run() -> Result<()> {
 
 /// Loads the scene, env map and camera the arguments describe.
 pub fn load_scene(args: &SceneArgs) -> Result<(Scene, Camera)> {
-    let mut scene = match &args.scene {
-        Some(p) => scene::load_gltf(p)?,
-        None => scene::cornell::cornell_box(),
+    let mut scene = match (&args.scene, args.builtin.as_deref()) {
+        (Some(p), _) => scene::load_gltf(p)?,
+        (None, Some("mirror")) => scene::procedural::mirror_scene(),
+        (None, Some("furnace")) => scene::procedural::furnace(1.0),
+        (None, Some("checker")) => scene::procedural::textured_plane(8),
+        (None, _) => scene::cornell::cornell_box(),
     };
     for w in &scene.report.warnings {
         eprintln!("warning: {w}");

@@ -181,6 +181,10 @@ fn inspect_device(instance: &ash::Instance, physical: vk::PhysicalDevice) -> Gpu
         .push_next(&mut fas);
     unsafe { instance.get_physical_device_features2(physical, &mut f2) };
     let checks = [
+        (
+            f2.features.shader_storage_image_extended_formats,
+            "shaderStorageImageExtendedFormats",
+        ),
         (f12.buffer_device_address, "bufferDeviceAddress"),
         (f12.descriptor_indexing, "descriptorIndexing"),
         (f12.runtime_descriptor_array, "runtimeDescriptorArray"),
@@ -382,7 +386,9 @@ impl GpuContext {
         let mut frq = vk::PhysicalDeviceRayQueryFeaturesKHR::default().ray_query(true);
         let mut frt =
             vk::PhysicalDeviceRayTracingPipelineFeaturesKHR::default().ray_tracing_pipeline(true);
-        let features = vk::PhysicalDeviceFeatures::default();
+        // Storage images in R10G10B10A2 (NRD's normal/roughness packing).
+        let features =
+            vk::PhysicalDeviceFeatures::default().shader_storage_image_extended_formats(true);
         let mut info = vk::DeviceCreateInfo::default()
             .queue_create_infos(&queue_info)
             .enabled_extension_names(&ext_ptrs)

@@ -2,11 +2,14 @@
 //! that derives barriers, and the renderers built on them.
 
 pub mod accel;
+pub mod frame;
 pub mod graph;
 pub mod pipelines;
+pub mod realtime;
 pub mod reference;
 pub mod scene_gpu;
 
+pub use realtime::{FrameState, RealtimeRenderer, RealtimeSettings, Signal, SignalPacking};
 pub use reference::{Kernel, ReferenceRenderer, RenderOutput, RenderSettings};
 pub use scene_gpu::{EnvParams, GpuScene, SceneFeatures};
 

@@ -15,6 +15,9 @@ pub mod binding {
     pub const ACCUM: u32 = 12;
     pub const TEXTURES: u32 = 13;
     pub const RAY_COUNTER: u32 = 14;
+    /// Real-time signals (storage images), in `realtime::Signal` order.
+    pub const SIGNALS: [u32; 7] = [15, 16, 17, 18, 19, 20, 21];
+    pub const COMPOSED: u32 = 23;
 }
 
 pub fn tracing_set_layout(
@@ -56,6 +59,9 @@ pub fn tracing_set_layout(
         vk::DescriptorType::STORAGE_BUFFER,
         1,
     ));
+    for i in binding::SIGNALS.iter().chain([&binding::COMPOSED]) {
+        bindings.push(b(*i, vk::DescriptorType::STORAGE_IMAGE, 1));
+    }
     let mut flags = vec![vk::DescriptorBindingFlags::empty(); bindings.len()];
     if let Some(i) = bindings.iter().position(|x| x.binding == binding::TEXTURES) {
         flags[i] = vk::DescriptorBindingFlags::PARTIALLY_BOUND;
@@ -89,7 +95,7 @@ pub fn tracing_pool(
         },
         vk::DescriptorPoolSize {
             ty: vk::DescriptorType::STORAGE_IMAGE,
-            descriptor_count: sets,
+            descriptor_count: 9 * sets,
         },
         vk::DescriptorPoolSize {
             ty: vk::DescriptorType::COMBINED_IMAGE_SAMPLER,

@@ -1,6 +1,7 @@
 //! The reference renderer: progressive, deterministic path tracing into an
 //! accumulation image, with either tracing backend. Also runs the ray-cast
 //! ceiling kernel used by the benchmark.
+use super::frame::{FrameUniforms, FLAG_NO_ENV_LIGHT_SAMPLING};
 use super::graph::{BufferUse, FrameGraph, ImageUse, Pass, Work};
 use super::pipelines::{self, RtPipeline, RtShaders};
 use super::scene_gpu::{EnvParams, GpuScene};
@@ -15,32 +16,9 @@ use std::sync::Arc;
 
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, bytemuck::Pod, bytemuck::Zeroable)]
-struct FrameUniforms {
-    cam_position: [f32; 3],
-    tan_half_fov_y: f32,
-    cam_right: [f32; 3],
-    aspect: f32,
-    cam_up: [f32; 3],
-    env_intensity: f32,
-    cam_forward: [f32; 3],
-    env_rotation: f32,
-    image_size: [u32; 2],
-    max_bounces: u32,
-    seed: u32,
-    num_lights: u32,
-    num_emissive: u32,
-    env_width: u32,
-    env_height: u32,
-    pixel_spread: f32,
-    flags: u32,
-    pad: [u32; 2],
-}
-
-#[repr(C)]
-#[derive(Clone, Copy, Debug, Default, bytemuck::Pod, bytemuck::Zeroable)]
-struct PassConstants {
-    sample_base: u32,
-    sample_count: u32,
+pub(crate) struct PassConstants {
+    pub sample_base: u32,
+    pub sample_count: u32,
 }
 
 /// What a reference render computes.
@@ -56,6 +34,9 @@ pub struct RenderSettings {
     pub env: EnvParams,
     /// Samples per pixel in one submission; None picks about 512k paths per submission.
     pub samples_per_pass: Option<u32>,
+    /// Next-event estimation of the environment (off: the sky is found by BSDF
+    /// sampling alone; a test of the MIS weights, which must not change the mean).
+    pub env_light_sampling: bool,
 }
 
 impl RenderSettings {
@@ -69,6 +50,7 @@ impl RenderSettings {
             camera,
             env: EnvParams::default(),
             samples_per_pass: None,
+            env_light_sampling: true,
         }
     }
 }
@@ -276,31 +258,13 @@ impl ReferenceRenderer {
     }
 
     fn write_uniforms(&mut self, s: &RenderSettings) {
-        let c = &s.camera;
-        let forward = c.forward.normalize_or(glam::Vec3::Z);
-        let right = forward.cross(c.up).normalize_or(glam::Vec3::X);
-        let up = right.cross(forward);
-        let tan_half = (c.yfov * 0.5).tan();
-        let u = FrameUniforms {
-            cam_position: c.position.to_array(),
-            tan_half_fov_y: tan_half,
-            cam_right: right.to_array(),
-            aspect: s.width as f32 / s.height as f32,
-            cam_up: up.to_array(),
-            env_intensity: s.env.intensity,
-            cam_forward: forward.to_array(),
-            env_rotation: s.env.rotation_deg.to_radians(),
-            image_size: [s.width, s.height],
-            max_bounces: s.max_bounces,
-            seed: s.seed,
-            num_lights: self.scene.num_lights,
-            num_emissive: self.scene.num_emissive,
-            env_width: self.scene.env_size.0,
-            env_height: self.scene.env_size.1,
-            pixel_spread: (2.0 * tan_half / s.height as f32).atan(),
-            flags: 0,
-            pad: [0; 2],
-        };
+        let mut u = FrameUniforms::new(&self.scene, &s.camera, s.width, s.height, s.env);
+        u.max_bounces = s.max_bounces;
+        u.seed = s.seed;
+        u.flags = std::env::var("VKD_DEBUG_FLAGS")
+            .ok()
+            .and_then(|v| v.parse().ok())
+            .unwrap_or(0);
         if let Some(b) = self.uniforms.as_mut() {
             b.write(0, bytemuck::bytes_of(&u));
         }

@@ -23,6 +23,7 @@ struct GeometryRecord {
 struct InstanceRecord {
     object_to_world: [f32; 16],
     normal_to_world: [f32; 16],
+    prev_object_to_world: [f32; 16],
     geometry_base: u32,
     pad: [u32; 3],
 }
@@ -321,6 +322,7 @@ impl GpuScene {
             instance_records.push(InstanceRecord {
                 object_to_world: mat4_cols(inst.transform),
                 normal_to_world: mat4_cols(glam::Mat4::from_mat3(normal)),
+                prev_object_to_world: mat4_cols(inst.transform),
                 geometry_base: base,
                 pad: [0; 3],
             });

@@ -33,6 +33,35 @@ impl EnvMap {
         }
     }
 
+    /// Box-filters the map down by an integer factor (energy-preserving), e.g.
+    /// to remove tiny very bright texels whose variance a short test cannot average out.
+    pub fn downsample(&self, factor: u32) -> Self {
+        let f = factor.max(1);
+        let (w, h) = ((self.width / f).max(1), (self.height / f).max(1));
+        let mut texels = Vec::with_capacity((w * h) as usize);
+        for y in 0..h {
+            for x in 0..w {
+                let mut s = [0f64; 3];
+                let mut n = 0f64;
+                for sy in y * f..((y + 1) * f).min(self.height) {
+                    for sx in x * f..((x + 1) * f).min(self.width) {
+                        let t = self.texels[(sy * self.width + sx) as usize];
+                        for c in 0..3 {
+                            s[c] += t[c] as f64;
+                        }
+                        n += 1.0;
+                    }
+                }
+                texels.push([(s[0] / n) as f32, (s[1] / n) as f32, (s[2] / n) as f32, 1.0]);
+            }
+        }
+        Self {
+            width: w,
+            height: h,
+            texels,
+        }
+    }
+
     pub fn load(path: &Path) -> SceneResult<Self> {
         let err = |reason: String| SceneError::EnvMap {
             path: path.to_path_buf(),

@@ -91,3 +91,139 @@ pub fn furnace(albedo: f32) -> Scene {
         ..Default::default()
     }
 }
+
+/// A floor, a perfect mirror facing the camera and a sphere behind the camera
+/// that is seen only through the mirror; lit by a uniform sky and a point light.
+/// The camera looks along +Z from (0, 1, -3); the mirror is the plane z = 1.
+pub fn mirror_scene() -> Scene {
+    use super::{LightKind, PunctualLight};
+    let mirror = Material {
+        name: "mirror".into(),
+        base_color: Vec3::splat(0.9).extend(1.0),
+        metallic: 1.0,
+        roughness: 0.0,
+        double_sided: true,
+        ..Default::default()
+    };
+    let floor_mesh = plane("floor", 4.0, 0);
+    let mirror_mesh = plane("mirror", 1.5, 1);
+    // Stand the mirror up: the plane's +Y normal becomes -Z (towards the camera).
+    let mirror_transform = Mat4::from_translation(Vec3::new(0.0, 1.5, 1.0))
+        * Mat4::from_rotation_x(-std::f32::consts::FRAC_PI_2);
+    Scene {
+        name: "mirror test scene".into(),
+        meshes: vec![
+            floor_mesh,
+            mirror_mesh,
+            uv_sphere("sphere", 0.5, 32, 64, 2),
+            uv_sphere("ball", 0.35, 32, 64, 3),
+        ],
+        instances: vec![
+            Instance {
+                mesh: 0,
+                transform: Mat4::IDENTITY,
+                name: "floor".into(),
+            },
+            Instance {
+                mesh: 1,
+                transform: mirror_transform,
+                name: "mirror".into(),
+            },
+            Instance {
+                mesh: 2,
+                transform: Mat4::from_translation(Vec3::new(0.0, 1.0, -4.5)),
+                name: "sphere behind the camera".into(),
+            },
+            Instance {
+                mesh: 3,
+                transform: Mat4::from_translation(Vec3::new(-0.9, 0.35, -0.5)),
+                name: "ball".into(),
+            },
+        ],
+        materials: vec![
+            Material::diffuse("floor", Vec3::new(0.6, 0.6, 0.55)),
+            mirror,
+            Material::diffuse("green", Vec3::new(0.1, 0.6, 0.15)),
+            Material {
+                metallic: 0.0,
+                roughness: 0.35,
+                ..Material::diffuse("red plastic", Vec3::new(0.7, 0.1, 0.08))
+            },
+        ],
+        lights: vec![PunctualLight {
+            kind: LightKind::Point,
+            radiance: Vec3::splat(6.0),
+            position: Vec3::new(1.5, 2.5, -1.5),
+            direction: Vec3::NEG_Y,
+            range: None,
+        }],
+        cameras: vec![Camera::look_at(
+            Vec3::new(0.0, 1.0, -3.0),
+            Vec3::new(0.0, 1.0, 0.0),
+            50.0,
+        )],
+        env: Some(EnvMap::constant([0.4, 0.45, 0.5])),
+        ..Default::default()
+    }
+}
+
+/// A diffuse plane with a high-contrast checker texture under a uniform sky,
+/// seen from above (for demodulation tests).
+pub fn textured_plane(checks: u32) -> Scene {
+    use super::{SamplerDesc, Texture, TextureRef, IDENTITY_UV_TRANSFORM};
+    let n = 64u32;
+    let mut rgba8 = Vec::with_capacity((n * n * 4) as usize);
+    for y in 0..n {
+        for x in 0..n {
+            let on = ((x * checks / n) + (y * checks / n)) % 2 == 0;
+            let c = if on {
+                [230u8, 200, 60]
+            } else {
+                [40u8, 60, 200]
+            };
+            rgba8.extend_from_slice(&[c[0], c[1], c[2], 255]);
+        }
+    }
+    let material = Material {
+        base_color_texture: Some(TextureRef {
+            texture: 0,
+            texcoord: 0,
+            transform: IDENTITY_UV_TRANSFORM,
+        }),
+        specular: 0.0,
+        ..Material::diffuse("checker", Vec3::ONE)
+    };
+    Scene {
+        name: "textured plane".into(),
+        meshes: vec![plane("plane", 1.0, 0)],
+        instances: vec![Instance {
+            mesh: 0,
+            transform: Mat4::IDENTITY,
+            name: "plane".into(),
+        }],
+        materials: vec![material],
+        textures: vec![Texture {
+            name: "checker".into(),
+            width: n,
+            height: n,
+            rgba8,
+            srgb: true,
+            sampler: SamplerDesc {
+                mag_linear: false,
+                min_linear: false,
+                mip_linear: false,
+                mipmaps: false,
+                ..Default::default()
+            },
+        }],
+        cameras: vec![Camera {
+            position: Vec3::new(0.0, 2.0, 0.0),
+            forward: Vec3::NEG_Y,
+            up: Vec3::Z,
+            yfov: 40f32.to_radians(),
+            name: "top".into(),
+        }],
+        env: Some(EnvMap::constant([1.0, 1.0, 1.0])),
+        ..Default::default()
+    }
+}

@@ -1,0 +1,198 @@
+// Real-time mode: one frame of NRD's input signals per pixel.
+//   primary ray (jittered) → primary surface replacement through perfect mirrors
+//   → G-buffer (normal+roughness, view Z, motion, base colour + metalness)
+//   → direct image: punctual lights at the primary hit, emission, seen sky (not denoised)
+//   → diffuse and specular signals: lobe-split NEE + one secondary path per lobe,
+//     demodulated, with the first secondary segment's hit distance.
+#ifndef REALTIME_GLSL
+#define REALTIME_GLSL
+
+#include "integrator.glsl"
+#include "nrd_encoding.glsl"
+
+layout(set = 0, binding = 15, rgba16f) uniform writeonly image2D out_diff_radiance_hitdist;
+layout(set = 0, binding = 16, rgba16f) uniform writeonly image2D out_spec_radiance_hitdist;
+layout(set = 0, binding = 17, rgb10_a2) uniform writeonly image2D out_normal_roughness;
+layout(set = 0, binding = 18, r32f) uniform writeonly image2D out_viewz;
+layout(set = 0, binding = 19, rgba16f) uniform writeonly image2D out_mv;
+layout(set = 0, binding = 20, rgba16f) uniform writeonly image2D out_direct;
+layout(set = 0, binding = 21, rgba8) uniform writeonly image2D out_basecolor_metalness;
+
+#define MATERIAL_ID_DEFAULT 0.0
+#define MATERIAL_ID_METAL 1.0
+#define MATERIAL_ID_PSR 2.0
+
+// Projects a world point with a camera basis to [0,1]² uv (row 0 at the top).
+vec2 project_uv(vec3 p, vec3 pos, vec3 right, vec3 up, vec3 fwd, float tan_half, float aspect) {
+    vec3 d = p - pos;
+    float z = max(dot(d, fwd), 1e-6);
+    return vec2(0.5 + 0.5 * dot(d, right) / (z * tan_half * aspect), 0.5 - 0.5 * dot(d, up) / (z * tan_half));
+}
+
+vec2 project_dir_uv(vec3 d, vec3 right, vec3 up, vec3 fwd, float tan_half, float aspect) {
+    float z = max(dot(d, fwd), 1e-6);
+    return vec2(0.5 + 0.5 * dot(d, right) / (z * tan_half * aspect), 0.5 - 0.5 * dot(d, up) / (z * tan_half));
+}
+
+bool is_perfect_mirror(Surface s) {
+    return s.metallic >= 0.99 && s.alpha <= 2e-3;
+}
+
+// The jittered primary-ray direction of a pixel (composition recomputes it).
+vec3 primary_dir(uvec2 pixel) {
+    return camera_ray_dir(vec2(pixel) + 0.5 + frame.jitter);
+}
+
+void realtime_pixel(uvec2 pixel) {
+    ivec2 ip = ivec2(pixel);
+    Rng rng = rng_init(pixel, frame.image_size.x, frame.frame_index * 65536u + pass.sample_base, frame.seed);
+    vec3 dir0 = primary_dir(pixel);
+    vec3 ray_origin = frame.cam_position;
+    vec3 ray_dir = dir0;
+    vec3 direct = vec3(0.0);
+    vec3 throughput = vec3(1.0);
+    mat3 mirror = mat3(1.0);
+    float total_t = 0.0;
+    float cone_width = 0.0;
+    bool psr = false;
+    uint max_hops = (frame.signal_flags & SIGNAL_PSR) != 0u ? frame.psr_max_hops : 0u;
+    HitInfo hit;
+    Surface s;
+    bool found = false;
+    for (uint hop = 0u; hop <= max_hops; ++hop) {
+        rays_traced++;
+        if (!trace_closest(ray_origin, ray_dir, FLT_MAX, pcg_hash(rng.state), hit)) {
+            if (SC_ENV_MAP) {
+                direct += throughput * env_radiance(ray_dir);
+            }
+            break;
+        }
+        total_t += hit.t;
+        cone_width += hit.t * frame.pixel_spread;
+        s = surface_at(hit, ray_dir, cone_width);
+        direct += throughput * s.emission;
+        // The same shading normal the path tracer would use; a reflection that
+        // leaves below it ends the chain here (the path tracer's sample fails too).
+        vec3 n_mirror = shading_normal(s, -ray_dir);
+        vec3 reflected = reflect(ray_dir, n_mirror);
+        if (hop < max_hops && is_perfect_mirror(s) && dot(reflected, n_mirror) > 0.0) {
+            // A perfect mirror's BRDF·cos/pdf is its Fresnel term at the view angle.
+            float n_dot_v = max(dot(n_mirror, -ray_dir), 0.0);
+            throughput *= s.base_color + (1.0 - s.base_color) * schlick_weight(n_dot_v);
+            mat3 reflection = mat3(1.0) - 2.0 * outerProduct(n_mirror, n_mirror);
+            mirror = mirror * reflection;
+            ray_dir = reflected;
+            ray_origin = offset_ray(s.position, dot(reflected, s.ng) > 0.0 ? s.ng : -s.ng);
+            psr = true;
+            continue;
+        }
+        found = true;
+        break;
+    }
+
+    float view_z = NRD_INF;
+    vec2 uv = (vec2(pixel) + 0.5) / vec2(frame.image_size);
+    if (!found) {
+        // Sky (possibly through mirrors): no surface for the denoiser.
+        vec2 uv_now = project_dir_uv(dir0, frame.cam_right, frame.cam_up, frame.cam_forward, frame.tan_half_fov_y, frame.aspect);
+        vec2 uv_prev = project_dir_uv(dir0, frame.prev_cam_right, frame.prev_cam_up, frame.prev_cam_forward,
+                                      frame.prev_tan_half_fov_y, frame.prev_aspect);
+        imageStore(out_direct, ip, vec4(sanitize_radiance(direct), 0.0));
+        imageStore(out_diff_radiance_hitdist, ip, vec4(0.0));
+        imageStore(out_spec_radiance_hitdist, ip, vec4(0.0));
+        imageStore(out_normal_roughness, ip, pack_normal_roughness(-dir0, 1.0, MATERIAL_ID_DEFAULT));
+        imageStore(out_viewz, ip, vec4(NRD_INF));
+        imageStore(out_mv, ip, vec4(uv_prev - uv_now, 0.0, 0.0));
+        imageStore(out_basecolor_metalness, ip, vec4(0.0));
+        atomicAdd(ray_count, rays_traced);
+        return;
+    }
+
+    BsdfParams bp = bsdf_params(s);
+    vec3 v = -ray_dir;
+    vec3 n = shading_normal(s, v);
+
+    // G-buffer in virtual (unfolded) space, quantized exactly as stored.
+    vec3 virtual_pos = frame.cam_position + dir0 * total_t;
+    view_z = dot(virtual_pos - frame.cam_position, frame.cam_forward);
+    vec3 virtual_n = normalize(mirror * n);
+    float material_id = psr ? MATERIAL_ID_PSR : (s.metallic > 0.5 ? MATERIAL_ID_METAL : MATERIAL_ID_DEFAULT);
+    vec4 nr = quantize_rgb10a2(pack_normal_roughness(virtual_n, s.roughness, material_id));
+    vec4 bm = quantize_unorm8(vec4(srgb_encode3(s.base_color * throughput), s.metallic));
+    float q_roughness, q_material;
+    vec3 q_normal = unpack_normal_roughness(nr, q_roughness, q_material);
+    vec3 diffuse_factor, specular_factor;
+    material_factors(srgb_decode3(bm.rgb), bm.a, q_roughness, abs(dot(q_normal, -dir0)), diffuse_factor, specular_factor);
+
+    // Direct lighting from punctual lights (delta: nothing to denoise).
+    vec3 pd = vec3(0.0), ps = vec3(0.0);
+    if (SC_PUNCTUAL_LIGHTS) {
+        for (uint i = 0u; i < frame.num_lights; ++i) {
+            add_light_sample(sample_punctual(i, s.position), s, bp, n, v, true, pcg_hash(rng.state + i), pd, ps);
+        }
+    }
+    direct += throughput * (pd + ps);
+
+    // Noisy lighting: emissive-triangle and environment NEE, split by lobe.
+    vec3 diff = vec3(0.0), spec = vec3(0.0);
+    next_event(s, bp, n, v, false, true, rng, diff, spec);
+
+    // One secondary path per lobe, or one path with a random lobe choice.
+    bool lobe_choice = (frame.signal_flags & SIGNAL_LOBE_CHOICE) != 0u;
+    float p_spec = lobe_choice ? clamp(specular_probability(bp, max(dot(n, v), 0.0)), 0.25, 0.75) : 1.0;
+    bool pick_spec = rng_next(rng) < p_spec;
+    float hit_diff = 0.0, hit_spec = 0.0;
+    for (int lobe = 0; lobe < 2; ++lobe) {
+        bool specular_lobe = lobe == 1;
+        vec2 u = rng_next2(rng);
+        if (lobe_choice && specular_lobe != pick_spec) {
+            continue;
+        }
+        float choice_pdf = lobe_choice ? (specular_lobe ? p_spec : 1.0 - p_spec) : 1.0;
+        vec3 l;
+        if (!sample_lobe(bp, n, v, specular_lobe, u, l)) {
+            continue;
+        }
+        float pdf = specular_lobe ? pdf_specular_lobe(bp, n, v, l) : pdf_diffuse_lobe(n, l);
+        if (!(pdf > 0.0)) {
+            continue;
+        }
+        vec3 fd, fs;
+        bsdf_eval_split(bp, n, v, l, fd, fs);
+        vec3 weight = (specular_lobe ? fs : fd) * (dot(n, l) / (pdf * choice_pdf));
+        vec3 origin = offset_ray(s.position, dot(l, s.ng) > 0.0 ? s.ng : -s.ng);
+        float first_t;
+        vec3 li = trace_path(origin, l, pdf, false, 1u, cone_width, rng, first_t);
+        float hit_t = first_t > 0.0 ? first_t : NRD_INF;
+        if (specular_lobe) {
+            spec += weight * li;
+            hit_spec = hit_t;
+        } else {
+            diff += weight * li;
+            hit_diff = hit_t;
+        }
+    }
+
+    // Motion: where this surface was last frame, seen by last frame's camera.
+    vec3 world_now = psr ? virtual_pos : s.position;
+    vec3 world_prev = world_now;
+    if (!psr) {
+        world_prev = (instances[hit.instance].prev_object_to_world * vec4(s.position_object, 1.0)).xyz;
+    }
+    vec2 uv_now = project_uv(world_now, frame.cam_position, frame.cam_right, frame.cam_up, frame.cam_forward,
+                             frame.tan_half_fov_y, frame.aspect);
+    vec2 uv_prev = project_uv(world_prev, frame.prev_cam_position, frame.prev_cam_right, frame.prev_cam_up,
+                              frame.prev_cam_forward, frame.prev_tan_half_fov_y, frame.prev_aspect);
+    float view_z_prev = dot(world_prev - frame.prev_cam_position, frame.prev_cam_forward);
+
+    imageStore(out_direct, ip, vec4(sanitize_radiance(direct), 1.0));
+    imageStore(out_diff_radiance_hitdist, ip, pack_signal(throughput * diff / diffuse_factor, hit_diff, view_z, 1.0));
+    imageStore(out_spec_radiance_hitdist, ip, pack_signal(throughput * spec / specular_factor, hit_spec, view_z, q_roughness));
+    imageStore(out_normal_roughness, ip, nr);
+    imageStore(out_viewz, ip, vec4(view_z));
+    imageStore(out_mv, ip, vec4(uv_prev - uv_now, view_z_prev - view_z, 0.0));
+    imageStore(out_basecolor_metalness, ip, bm);
+    atomicAdd(ray_count, rays_traced);
+}
+
+#endif

@@ -1,0 +1,123 @@
+//! Per-frame constants shared by every pass (binding 1, shaders/include/frame.glsl).
+use super::scene_gpu::{EnvParams, GpuScene};
+use crate::scene::Camera;
+use glam::Vec3;
+
+/// `flags` bit: no environment next-event estimation (BSDF sampling only).
+pub const FLAG_NO_ENV_LIGHT_SAMPLING: u32 = 1;
+
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, bytemuck::Pod, bytemuck::Zeroable)]
+pub(crate) struct FrameUniforms {
+    pub cam_position: [f32; 3],
+    pub tan_half_fov_y: f32,
+    pub cam_right: [f32; 3],
+    pub aspect: f32,
+    pub cam_up: [f32; 3],
+    pub env_intensity: f32,
+    pub cam_forward: [f32; 3],
+    pub env_rotation: f32,
+    pub image_size: [u32; 2],
+    pub max_bounces: u32,
+    pub seed: u32,
+    pub num_lights: u32,
+    pub num_emissive: u32,
+    pub env_width: u32,
+    pub env_height: u32,
+    pub pixel_spread: f32,
+    pub flags: u32,
+    pub frame_index: u32,
+    pub psr_max_hops: u32,
+    pub prev_cam_position: [f32; 3],
+    pub prev_tan_half_fov_y: f32,
+    pub prev_cam_right: [f32; 3],
+    pub prev_aspect: f32,
+    pub prev_cam_up: [f32; 3],
+    pub hit_dist_a: f32,
+    pub prev_cam_forward: [f32; 3],
+    pub hit_dist_b: f32,
+    pub jitter: [f32; 2],
+    pub hit_dist_c: f32,
+    pub signal_flags: u32,
+}
+
+/// An orthonormal camera frame: image right, image up, forward.
+#[derive(Clone, Copy, Debug)]
+pub struct CameraBasis {
+    pub position: Vec3,
+    pub right: Vec3,
+    pub up: Vec3,
+    pub forward: Vec3,
+    pub tan_half_fov_y: f32,
+    pub aspect: f32,
+}
+
+impl CameraBasis {
+    pub fn new(c: &Camera, width: u32, height: u32) -> Self {
+        let forward = c.forward.normalize_or(Vec3::Z);
+        let right = forward.cross(c.up).normalize_or(Vec3::X);
+        let up = right.cross(forward);
+        Self {
+            position: c.position,
+            right,
+            up,
+            forward,
+            tan_half_fov_y: (c.yfov * 0.5).tan(),
+            aspect: width as f32 / height as f32,
+        }
+    }
+
+    /// Projects a world point to [0,1]² image coordinates (row 0 at the top);
+    /// None behind the camera.
+    pub fn project(&self, p: Vec3) -> Option<glam::Vec2> {
+        let d = p - self.position;
+        let z = d.dot(self.forward);
+        (z > 1e-6).then(|| {
+            glam::Vec2::new(
+                0.5 + 0.5 * d.dot(self.right) / (z * self.tan_half_fov_y * self.aspect),
+                0.5 - 0.5 * d.dot(self.up) / (z * self.tan_half_fov_y),
+            )
+        })
+    }
+}
+
+impl FrameUniforms {
+    pub fn new(scene: &GpuScene, camera: &Camera, width: u32, height: u32, env: EnvParams) -> Self {
+        let b = CameraBasis::new(camera, width, height);
+        let mut u = Self {
+            image_size: [width, height],
+            num_lights: scene.num_lights,
+            num_emissive: scene.num_emissive,
+            env_width: scene.env_size.0,
+            env_height: scene.env_size.1,
+            env_intensity: env.intensity,
+            env_rotation: env.rotation_deg.to_radians(),
+            pixel_spread: (2.0 * b.tan_half_fov_y / height as f32).atan(),
+            hit_dist_a: 3.0,
+            hit_dist_b: 0.1,
+            hit_dist_c: 20.0,
+            ..Default::default()
+        };
+        u.set_camera(&b);
+        u.set_prev_camera(&b);
+        u
+    }
+
+    pub fn set_camera(&mut self, b: &CameraBasis) {
+        self.cam_position = b.position.to_array();
+        self.cam_right = b.right.to_array();
+        self.cam_up = b.up.to_array();
+        self.cam_forward = b.forward.to_array();
+        self.tan_half_fov_y = b.tan_half_fov_y;
+        self.aspect = b.aspect;
+    }
+
+    pub fn set_prev_camera(&mut self, b: &CameraBasis) {
+        self.prev_cam_position = b.position.to_array();
+        self.prev_cam_right = b.right.to_array();
+        self.prev_cam_up = b.up.to_array();
+        self.prev_cam_forward = b.forward.to_array();
+        self.prev_tan_half_fov_y = b.tan_half_fov_y;
+        self.prev_aspect = b.aspect;
+    }
+}

@@ -1,0 +1,609 @@
+//! The real-time renderer: per frame, NRD's input signals (split diffuse and
+//! specular radiance with hit distances, normal+roughness, view Z, motion
+//! vectors), direct lighting and base colour + metalness, then composition.
+//! It owns its images and a frame state (jitter, previous camera).
+use super::frame::{CameraBasis, FrameUniforms};
+use super::graph::{BufferUse, FrameGraph, ImageUse, Pass, Work};
+use super::pipelines::{self, binding, RtPipeline, RtShaders};
+use super::reference::PassConstants;
+use super::scene_gpu::{EnvParams, GpuScene};
+use crate::gpu::{
+    Backend, Buffer, DescriptorWriter, GpuContext, GpuError, GpuResult, GpuTimer, Image, VkContext,
+};
+use crate::scene::Camera;
+use crate::shaders;
+use ash::vk;
+use gpu_allocator::MemoryLocation;
+use std::sync::Arc;
+
+/// The images a real-time frame produces. Names follow NRD's resource names.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Signal {
+    /// IN_DIFF_RADIANCE_HITDIST, RGBA16F: demodulated diffuse radiance + hit distance.
+    DiffRadianceHitDist,
+    /// IN_SPEC_RADIANCE_HITDIST, RGBA16F: demodulated specular radiance + hit distance.
+    SpecRadianceHitDist,
+    /// IN_NORMAL_ROUGHNESS, A2B10G10R10_UNORM: NRD 4.17 packing (linear roughness, 2-bit material ID).
+    NormalRoughness,
+    /// IN_VIEWZ, R32F: linear view depth (positive in front), NRD_INF = 1e6 on the sky.
+    ViewZ,
+    /// IN_MV, RGBA16F: 2.5D motion, xy = uv_prev − uv (uv in [0,1]²), z = viewZ_prev − viewZ.
+    MotionVectors,
+    /// Direct lighting (punctual lights at the primary hit, emission, seen sky), RGBA16F;
+    /// alpha 1 on geometry, 0 on the sky. Not denoised.
+    DirectLighting,
+    /// Base colour (sRGB-encoded, times the PSR throughput) + metalness, RGBA8.
+    BaseColorMetalness,
+    /// Composition of the above (direct + remodulated diffuse and specular), RGBA32F.
+    Composed,
+}
+
+impl Signal {
+    pub const ALL: [Signal; 8] = [
+        Signal::DiffRadianceHitDist,
+        Signal::SpecRadianceHitDist,
+        Signal::NormalRoughness,
+        Signal::ViewZ,
+        Signal::MotionVectors,
+        Signal::DirectLighting,
+        Signal::BaseColorMetalness,
+        Signal::Composed,
+    ];
+
+    /// The file name stem used for AOV dumps.
+    pub fn name(self) -> &'static str {
+        match self {
+            Signal::DiffRadianceHitDist => "IN_DIFF_RADIANCE_HITDIST",
+            Signal::SpecRadianceHitDist => "IN_SPEC_RADIANCE_HITDIST",
+            Signal::NormalRoughness => "IN_NORMAL_ROUGHNESS",
+            Signal::ViewZ => "IN_VIEWZ",
+            Signal::MotionVectors => "IN_MV",
+            Signal::DirectLighting => "DIRECT_LIGHTING",
+            Signal::BaseColorMetalness => "BASECOLOR_METALNESS",
+            Signal::Composed => "COMPOSED",
+        }
+    }
+
+    pub fn format(self) -> vk::Format {
+        match self {
+            Signal::DiffRadianceHitDist
+            | Signal::SpecRadianceHitDist
+            | Signal::MotionVectors
+            | Signal::DirectLighting => vk::Format::R16G16B16A16_SFLOAT,
+            Signal::NormalRoughness => vk::Format::A2B10G10R10_UNORM_PACK32,
+            Signal::ViewZ => vk::Format::R32_SFLOAT,
+            Signal::BaseColorMetalness => vk::Format::R8G8B8A8_UNORM,
+            Signal::Composed => vk::Format::R32G32B32A32_SFLOAT,
+        }
+    }
+
+    fn bytes_per_pixel(self) -> u64 {
+        match self.format() {
+            vk::Format::R16G16B16A16_SFLOAT => 8,
+            vk::Format::R32G32B32A32_SFLOAT => 16,
+            _ => 4,
+        }
+    }
+
+    fn binding(self) -> u32 {
+        match self {
+            Signal::Composed => binding::COMPOSED,
+            s => binding::SIGNALS[s as usize],
+        }
+    }
+
+    /// Decodes raw texels to RGBA floats (unused channels 0).
+    fn decode(self, raw: &[u8]) -> Vec<[f32; 4]> {
+        match self.format() {
+            vk::Format::R16G16B16A16_SFLOAT => raw
+                .chunks_exact(8)
+                .map(|c| {
+                    std::array::from_fn(|i| {
+                        half::f16::from_le_bytes([c[2 * i], c[2 * i + 1]]).to_f32()
+                    })
+                })
+                .collect(),
+            vk::Format::R32G32B32A32_SFLOAT => raw
+                .chunks_exact(16)
+                .map(|c| {
+                    std::array::from_fn(|i| {
+                        f32::from_le_bytes([c[4 * i], c[4 * i + 1], c[4 * i + 2], c[4 * i + 3]])
+                    })
+                })
+                .collect(),
+            vk::Format::R32_SFLOAT => raw
+                .chunks_exact(4)
+                .map(|c| [f32::from_le_bytes([c[0], c[1], c[2], c[3]]), 0.0, 0.0, 0.0])
+                .collect(),
+            vk::Format::A2B10G10R10_UNORM_PACK32 => raw
+                .chunks_exact(4)
+                .map(|c| {
+                    let v = u32::from_le_bytes([c[0], c[1], c[2], c[3]]);
+                    [
+                        (v & 1023) as f32 / 1023.0,
+                        ((v >> 10) & 1023) as f32 / 1023.0,
+                        ((v >> 20) & 1023) as f32 / 1023.0,
+                        (v >> 30) as f32 / 3.0,
+                    ]
+                })
+                .collect(),
+            _ => raw
+                .chunks_exact(4)
+                .map(|c| std::array::from_fn(|i| c[i] as f32 / 255.0))
+                .collect(),
+        }
+    }
+}
+
+/// How the radiance + hit-distance signals are packed.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum SignalPacking {
+    /// REBLUR: YCoCg radiance, normalized hit distance with these parameters (A, B, C).
+    Reblur { a: f32, b: f32, c: f32 },
+    /// RELAX: RGB radiance, hit distance in world units.
+    Relax,
+}
+
+impl SignalPacking {
+    /// REBLUR with NRD 4.17's default hit-distance parameters.
+    pub const REBLUR_DEFAULT: SignalPacking = SignalPacking::Reblur {
+        a: 3.0,
+        b: 0.1,
+        c: 20.0,
+    };
+}
+
+#[derive(Clone, Debug)]
+pub struct RealtimeSettings {
+    pub width: u32,
+    pub height: u32,
+    pub max_bounces: u32,
+    pub seed: u32,
+    pub env: EnvParams,
+    /// Primary surface replacement through perfect mirrors, up to this many hops (0 = off).
+    pub psr_max_hops: u32,
+    /// One secondary path per pixel with a random lobe choice, instead of one per lobe.
+    pub lobe_choice: bool,
+    pub packing: SignalPacking,
+    /// Sub-pixel camera jitter (Halton 2,3).
+    pub jitter: bool,
+    /// Frames before the jitter sequence repeats (TAA uses 16; a long period
+    /// makes the mean over many frames a continuous box filter, as the reference).
+    pub jitter_period: u32,
+}
+
+impl RealtimeSettings {
+    pub fn new(width: u32, height: u32) -> Self {
+        Self {
+            width,
+            height,
+            max_bounces: 64,
+            seed: 0,
+            env: EnvParams::default(),
+            psr_max_hops: 4,
+            lobe_choice: false,
+            packing: SignalPacking::Relax,
+            jitter: true,
+            jitter_period: 16,
+        }
+    }
+}
+
+/// What the denoisers and TAA read about the frame besides its images.
+#[derive(Clone, Debug)]
+pub struct FrameState {
+    pub frame_index: u32,
+    pub camera: CameraBasis,
+    pub prev_camera: CameraBasis,
+    /// Sub-pixel jitter in pixels, in [-0.5, 0.5].
+    pub jitter: [f32; 2],
+    pub prev_jitter: [f32; 2],
+}
+
+/// GPU time per pass of the last frame, ms.
+#[derive(Clone, Debug, Default)]
+pub struct FrameTimings {
+    pub passes: Vec<(&'static str, f64)>,
+    pub rays: u64,
+}
+
+/// Radical inverse in base `b` (Halton sequence).
+pub fn halton(mut i: u32, b: u32) -> f32 {
+    let mut f = 1.0;
+    let mut r = 0.0;
+    while i > 0 {
+        f /= b as f32;
+        r += f * (i % b) as f32;
+        i /= b;
+    }
+    r
+}
+
+struct Kernel {
+    compute: Option<vk::Pipeline>,
+    rt: Option<RtPipeline>,
+}
+
+pub struct RealtimeRenderer {
+    ctx: Arc<GpuContext>,
+    scene: GpuScene,
+    pub backend: Backend,
+    pub settings: RealtimeSettings,
+    set_layout: vk::DescriptorSetLayout,
+    pool: vk::DescriptorPool,
+    set: vk::DescriptorSet,
+    layout: vk::PipelineLayout,
+    trace: Kernel,
+    compose: vk::Pipeline,
+    images: Vec<Image>,
+    uniforms: Buffer,
+    counter: Buffer,
+    graph: FrameGraph,
+    timer: GpuTimer,
+    state: Option<FrameState>,
+    frame_counter: u32,
+}
+
+impl RealtimeRenderer {
+    pub fn new(
+        ctx: Arc<GpuContext>,
+        scene: GpuScene,
+        backend: Option<Backend>,
+        settings: RealtimeSettings,
+    ) -> GpuResult<Self> {
+        if settings.width == 0 || settings.height == 0 {
+            return Err(GpuError::Unsupported("image size must be positive".into()));
+        }
+        let backend = ctx.caps.resolve_backend(backend)?;
+        let set_layout = pipelines::tracing_set_layout(&ctx, scene.texture_count())?;
+        let pool = pipelines::tracing_pool(&ctx, scene.texture_count(), 1)?;
+        let layouts = [set_layout];
+        let alloc = vk::DescriptorSetAllocateInfo::default()
+            .descriptor_pool(pool)
+            .set_layouts(&layouts);
+        let set = unsafe { ctx.device.allocate_descriptor_sets(&alloc) }
+            .vk("vkAllocateDescriptorSets")?[0];
+        let layout = pipelines::pipeline_layout(
+            &ctx,
+            set_layout,
+            std::mem::size_of::<PassConstants>() as u32,
+        )?;
+        let features = scene.features;
+        let trace = match backend {
+            Backend::Query => Kernel {
+                compute: Some(pipelines::compute_pipeline(
+                    &ctx,
+                    layout,
+                    shaders::REALTIME_QUERY_COMP,
+                    features,
+                )?),
+                rt: None,
+            },
+            Backend::Pipeline => Kernel {
+                compute: None,
+                rt: Some(pipelines::rt_pipeline(
+                    &ctx,
+                    layout,
+                    &RtShaders {
+                        raygen: shaders::REALTIME_RGEN,
+                        miss: shaders::MISS_RMISS,
+                        closest_hit: shaders::HIT_RCHIT,
+                        any_hit: shaders::ALPHA_RAHIT,
+                    },
+                    features,
+                )?),
+            },
+        };
+        let compose = pipelines::compute_pipeline(&ctx, layout, shaders::COMPOSE_COMP, features)?;
+        let uniforms = Buffer::new(
+            &ctx,
+            "realtime uniforms",
+            std::mem::size_of::<FrameUniforms>() as u64,
+            vk::BufferUsageFlags::UNIFORM_BUFFER,
+            MemoryLocation::CpuToGpu,
+        )?;
+        let counter = Buffer::new(
+            &ctx,
+            "ray counter",
+            16,
+            vk::BufferUsageFlags::STORAGE_BUFFER | vk::BufferUsageFlags::TRANSFER_DST,
+            MemoryLocation::GpuToCpu,
+        )?;
+        let timer = GpuTimer::new(&ctx, 8)?;
+        let mut r = Self {
+            ctx,
+            scene,
+            backend,
+            settings,
+            set_layout,
+            pool,
+            set,
+            layout,
+            trace,
+            compose,
+            images: Vec::new(),
+            uniforms,
+            counter,
+            graph: FrameGraph::default(),
+            timer,
+            state: None,
+            frame_counter: 0,
+        };
+        r.create_images()?;
+        Ok(r)
+    }
+
+    fn create_images(&mut self) -> GpuResult<()> {
+        let ctx = self.ctx.clone();
+        for img in self.images.drain(..) {
+            self.graph.forget_image(&img);
+            img.free(&ctx);
+        }
+        let extent = vk::Extent2D {
+            width: self.settings.width,
+            height: self.settings.height,
+        };
+        for s in Signal::ALL {
+            self.images.push(Image::new(
+                &ctx,
+                s.name(),
+                extent,
+                s.format(),
+                vk::ImageUsageFlags::STORAGE
+                    | vk::ImageUsageFlags::TRANSFER_SRC
+                    | vk::ImageUsageFlags::SAMPLED,
+                1,
+            )?);
+        }
+        let mut w = self
+            .scene
+            .write_bindings(DescriptorWriter::default())
+            .uniform_buffer(binding::FRAME, self.uniforms.raw)
+            .storage_buffer(binding::RAY_COUNTER, self.counter.raw);
+        for (s, img) in Signal::ALL.iter().zip(&self.images) {
+            w = w.storage_image(s.binding(), img.view);
+        }
+        w.apply(&ctx, self.set);
+        Ok(())
+    }
+
+    /// A resolution change recreates the images and restarts the history.
+    pub fn resize(&mut self, width: u32, height: u32) -> GpuResult<()> {
+        if width == 0 || height == 0 {
+            return Err(GpuError::Unsupported("image size must be positive".into()));
+        }
+        self.ctx.wait_idle();
+        self.settings.width = width;
+        self.settings.height = height;
+        self.state = None;
+        self.create_images()
+    }
+
+    /// Forgets the previous frame (camera cut): the next frame's motion is zero.
+    pub fn reset_history(&mut self) {
+        self.state = None;
+    }
+
+    pub fn frame_state(&self) -> Option<&FrameState> {
+        self.state.as_ref()
+    }
+
+    pub fn scene(&self) -> &GpuScene {
+        &self.scene
+    }
+
+    pub fn scene_mut(&mut self) -> &mut GpuScene {
+        &mut self.scene
+    }
+
+    pub fn image(&self, s: Signal) -> &Image {
+        &self.images[Signal::ALL.iter().position(|x| *x == s).unwrap_or(0)]
+    }
+
+    /// Renders one frame seen from `camera`.
+    pub fn render_frame(&mut self, camera: &Camera) -> GpuResult<FrameTimings> {
+        let (w, h) = (self.settings.width, self.settings.height);
+        let basis = CameraBasis::new(camera, w, h);
+        let index = self.frame_counter;
+        self.frame_counter += 1;
+        let jitter = if self.settings.jitter {
+            let i = index % self.settings.jitter_period.max(1) + 1;
+            [halton(i, 2) - 0.5, halton(i, 3) - 0.5]
+        } else {
+            [0.0, 0.0]
+        };
+        let (prev_camera, prev_jitter) = match &self.state {
+            Some(s) => (s.camera, s.jitter),
+            None => (basis, jitter),
+        };
+        let state = FrameState {
+            frame_index: index,
+            camera: basis,
+            prev_camera,
+            jitter,
+            prev_jitter,
+        };
+
+        let mut u = FrameUniforms::new(&self.scene, camera, w, h, self.settings.env);
+        u.set_prev_camera(&prev_camera);
+        u.max_bounces = self.settings.max_bounces;
+        u.seed = self.settings.seed;
+        u.flags = std::env::var("VKD_DEBUG_FLAGS")
+            .ok()
+            .and_then(|v| v.parse().ok())
+            .unwrap_or(0);
+        u.frame_index = index;
+        u.psr_max_hops = self.settings.psr_max_hops;
+        u.jitter = jitter;
+        u.signal_flags = 0;
+        if let SignalPacking::Reblur { a, b, c } = self.settings.packing {
+            u.signal_flags |= 1;
+            u.hit_dist_a = a;
+            u.hit_dist_b = b;
+            u.hit_dist_c = c;
+        }
+        if self.settings.lobe_choice {
+            u.signal_flags |= 2;
+        }
+        if self.settings.psr_max_hops > 0 {
+            u.signal_flags |= 4;
+        }
+        self.uniforms.write(0, bytemuck::bytes_of(&u));
+
+        let ctx = self.ctx.clone();
+        self.timer.reset();
+        let push = PassConstants {
+            sample_base: 0,
+            sample_count: 1,
+        };
+        let push_bytes = bytemuck::bytes_of(&push);
+        let (layout, set) = (self.layout, self.set);
+        let counter = self.counter.raw;
+        let images = &self.images;
+        let graph = &mut self.graph;
+        let timer = &mut self.timer;
+        let trace = &self.trace;
+        let compose = self.compose;
+        let groups = [w.div_ceil(8), h.div_ceil(8), 1];
+        ctx.submit_and_wait(|cmd| {
+            graph.record(
+                &ctx,
+                cmd,
+                Pass::new(
+                    "clear ray counter",
+                    Work::FillBuffer {
+                        buffer: counter,
+                        value: 0,
+                    },
+                )
+                .buffer(counter, BufferUse::TransferDst),
+                None,
+            );
+            let work = match (trace.compute, trace.rt.as_ref()) {
+                (Some(p), _) => Work::Dispatch {
+                    pipeline: p,
+                    layout,
+                    set,
+                    push: push_bytes,
+                    groups,
+                },
+                (None, Some(rt)) => Work::TraceRays {
+                    pipeline: rt.pipeline,
+                    layout,
+                    set,
+                    push: push_bytes,
+                    regions: &rt.regions,
+                    size: [w, h],
+                },
+                (None, None) => {
+                    return Err(GpuError::Unsupported("no pipeline for this backend".into()))
+                }
+            };
+            let mut pass =
+                Pass::new("trace signals", work).buffer(counter, BufferUse::StorageReadWrite);
+            for img in &images[..7] {
+                pass = pass.image(img, ImageUse::StorageWrite);
+            }
+            graph.record(&ctx, cmd, pass, Some(&mut *timer));
+            let mut pass = Pass::new(
+                "compose",
+                Work::Dispatch {
+                    pipeline: compose,
+                    layout,
+                    set,
+                    push: push_bytes,
+                    groups,
+                },
+            );
+            for s in [
+                Signal::DiffRadianceHitDist,
+                Signal::SpecRadianceHitDist,
+                Signal::NormalRoughness,
+                Signal::DirectLighting,
+                Signal::BaseColorMetalness,
+            ] {
+                pass = pass.image(&images[s as usize], ImageUse::StorageRead);
+            }
+            pass = pass.image(&images[Signal::Composed as usize], ImageUse::StorageWrite);
+            graph.record(&ctx, cmd, pass, Some(&mut *timer));
+            graph.record(
+                &ctx,
+                cmd,
+                Pass::new("host read counter", Work::HostRead).buffer(counter, BufferUse::HostRead),
+                None,
+            );
+            Ok(())
+        })?;
+        self.state = Some(state);
+        let b = self.counter.read();
+        let rays = u32::from_le_bytes([b[0], b[1], b[2], b[3]]) as u64;
+        Ok(FrameTimings {
+            passes: self.timer.read_ms()?,
+            rays,
+        })
+    }
+
+    /// Reads one image of the last frame back, decoded to RGBA floats.
+    pub fn read(&mut self, signal: Signal) -> GpuResult<Vec<[f32; 4]>> {
+        let ctx = self.ctx.clone();
+        let (w, h) = (self.settings.width as u64, self.settings.height as u64);
+        let buffer = Buffer::new(
+            &ctx,
+            "signal readback",
+            w * h * signal.bytes_per_pixel(),
+            vk::BufferUsageFlags::TRANSFER_DST,
+            MemoryLocation::GpuToCpu,
+        )?;
+        let image = &self.images[signal as usize];
+        let graph = &mut self.graph;
+        let result = ctx.submit_and_wait(|cmd| {
+            graph.record(
+                &ctx,
+                cmd,
+                Pass::new(
+                    "readback",
+                    Work::CopyImageToBuffer {
+                        image,
+                        buffer: buffer.raw,
+                    },
+                )
+                .image(image, ImageUse::TransferSrc),
+                None,
+            );
+            graph.record(
+                &ctx,
+                cmd,
+                Pass::new("host read", Work::HostRead).buffer(buffer.raw, BufferUse::HostRead),
+                None,
+            );
+            Ok(())
+        });
+        let out = result.map(|()| signal.decode(buffer.read()));
+        buffer.free(&ctx);
+        out
+    }
+}
+
+impl Drop for RealtimeRenderer {
+    fn drop(&mut self) {
+        let ctx = self.ctx.clone();
+        ctx.wait_idle();
+        unsafe {
+            if let Some(p) = self.trace.compute.take() {
+                ctx.device.destroy_pipeline(p, None);
+            }
+            if let Some(rt) = self.trace.rt.take() {
+                ctx.device.destroy_pipeline(rt.pipeline, None);
+                rt.sbt.free(&ctx);
+            }
+            ctx.device.destroy_pipeline(self.compose, None);
+            ctx.device.destroy_pipeline_layout(self.layout, None);
+            ctx.device.destroy_descriptor_pool(self.pool, None);
+            ctx.device
+                .destroy_descriptor_set_layout(self.set_layout, None);
+        }
+        for img in self.images.drain(..) {
+            img.free(&ctx);
+        }
+    }
+}

@@ -1,0 +1,169 @@
+//! The real-time split is unbiased: the mean over K frames of the composed
+//! signals (direct + remodulated diffuse + remodulated specular, no denoiser,
+//! no TAA) matches the reference path tracer at the same sample count.
+mod common;
+
+use std::sync::Arc;
+use vk_denoise::image_io::RgbImage;
+use vk_denoise::metrics::{mean_rel_diff, psnr_srgb};
+use vk_denoise::render::{
+    render_reference, GpuScene, RealtimeRenderer, RealtimeSettings, RenderSettings, Signal,
+    SignalPacking,
+};
+use vk_denoise::scene::{Camera, Scene};
+
+const SIZE: u32 = 64;
+
+fn realtime_mean(
+    ctx: &Arc<vk_denoise::gpu::GpuContext>,
+    scene: &Scene,
+    camera: &Camera,
+    frames: u32,
+    tweak: impl Fn(&mut RealtimeSettings),
+) -> RgbImage {
+    let gpu_scene = GpuScene::new(ctx.clone(), scene).expect("scene");
+    let mut settings = RealtimeSettings::new(SIZE, SIZE);
+    // A jitter sequence as long as the run, so the frames' mean box-filters
+    // each pixel like the reference (16 phases alias on the light's edges).
+    settings.jitter_period = frames;
+    tweak(&mut settings);
+    let mut r = RealtimeRenderer::new(ctx.clone(), gpu_scene, None, settings).expect("renderer");
+    let mut sum = vec![[0f64; 3]; (SIZE * SIZE) as usize];
+    for _ in 0..frames {
+        r.render_frame(camera).expect("frame");
+        let px = r.read(Signal::Composed).expect("read");
+        for (s, p) in sum.iter_mut().zip(&px) {
+            assert!(p.iter().all(|c| c.is_finite()), "non-finite composed pixel");
+            for c in 0..3 {
+                s[c] += p[c] as f64;
+            }
+        }
+    }
+    let pixels = sum
+        .iter()
+        .map(|s| {
+            [
+                (s[0] / frames as f64) as f32,
+                (s[1] / frames as f64) as f32,
+                (s[2] / frames as f64) as f32,
+            ]
+        })
+        .collect();
+    RgbImage::new(SIZE, SIZE, pixels).unwrap()
+}
+
+fn check(name: &str, scene: &Scene, frames: u32, tweak: impl Fn(&mut RealtimeSettings)) {
+    check_against(name, scene, frames, frames, 1, tweak)
+}
+
+/// Box-filters an image by `f` in each direction.
+fn bin(img: &RgbImage, f: u32) -> RgbImage {
+    let (w, h) = (img.width / f, img.height / f);
+    let mut px = Vec::new();
+    for y in 0..h {
+        for x in 0..w {
+            let mut s = [0f32; 3];
+            for dy in 0..f {
+                for dx in 0..f {
+                    let p = img.get(x * f + dx, y * f + dy);
+                    for c in 0..3 {
+                        s[c] += p[c] / (f * f) as f32;
+                    }
+                }
+            }
+            px.push(s);
+        }
+    }
+    RgbImage::new(w, h, px).unwrap()
+}
+
+/// `reference_spp` above `frames` where the scene's noise is heavy-tailed (tiny,
+/// very bright env-map texels): the sample mean of a short run then sits
+/// below the true mean, so the comparison needs a converged reference.
+/// `binning` > 1 compares f×f pixel blocks: sub-pixel highlights of tiny glossy
+/// spheres make per-pixel anti-aliasing noise dominate at CI sample counts.
+fn check_against(
+    name: &str,
+    scene: &Scene,
+    frames: u32,
+    reference_spp: u32,
+    binning: u32,
+    tweak: impl Fn(&mut RealtimeSettings),
+) {
+    let (_lock, ctx) = common::gpu();
+    let camera = scene.camera(None).unwrap();
+    let rt = realtime_mean(&ctx, scene, &camera, frames, tweak);
+    let settings = RenderSettings::new(SIZE, SIZE, reference_spp, camera);
+    let reference = render_reference(&ctx, scene, &settings, None, &mut |_, _| {})
+        .unwrap()
+        .image();
+    let psnr = psnr_srgb(&bin(&rt, binning), &bin(&reference, binning));
+    let mean = mean_rel_diff(&rt, &reference);
+    println!("{name}: {frames} real-time frames vs {reference_spp} spp reference: PSNR {psnr:.2} dB ({binning}x{binning} blocks), mean difference {:.3} %", mean * 100.0);
+    common::assert_no_validation_errors(&ctx);
+    assert!(psnr >= 38.0, "{name}: PSNR {psnr:.2} dB < 38 dB");
+    assert!(
+        mean < 0.01,
+        "{name}: image means differ by {:.2} %",
+        mean * 100.0
+    );
+}
+
+#[test]
+fn cornell_box_split_is_unbiased() {
+    check(
+        "Cornell box",
+        &vk_denoise::scene::cornell::cornell_box(),
+        512,
+        |_| {},
+    );
+}
+
+#[test]
+fn cornell_box_split_is_unbiased_with_reblur_packing_and_lobe_choice() {
+    check(
+        "Cornell box (REBLUR packing, lobe choice)",
+        &vk_denoise::scene::cornell::cornell_box(),
+        512,
+        |s| {
+            s.packing = SignalPacking::REBLUR_DEFAULT;
+            s.lobe_choice = true;
+        },
+    );
+}
+
+#[test]
+fn mirror_scene_split_is_unbiased() {
+    check(
+        "mirror scene (PSR)",
+        &vk_denoise::scene::procedural::mirror_scene(),
+        512,
+        |_| {},
+    );
+}
+
+#[test]
+fn metal_rough_spheres_under_env_map_split_is_unbiased() {
+    let Some(shared) = common::shared_dir() else {
+        return;
+    };
+    let mut scene = vk_denoise::scene::load_gltf(
+        &shared.join("scenes/MetalRoughSpheresNoTextures/MetalRoughSpheresNoTextures.glb"),
+    )
+    .unwrap();
+    // Box-filtered 64x (16x8 texels): the full map's tiny windows of radiance
+    // ~5e4 make the noise so heavy-tailed that a CI-sized run cannot average it.
+    scene.env = Some(
+        vk_denoise::scene::EnvMap::load(&shared.join("envmaps/royal_esplanade_1k.hdr"))
+            .unwrap()
+            .downsample(64),
+    );
+    check_against(
+        "MetalRoughSpheres + royal_esplanade (64x box-filtered)",
+        &scene,
+        256,
+        1024,
+        2,
+        |_| {},
+    );
+}
