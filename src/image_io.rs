@@ -122,6 +122,36 @@ pub fn write_exr(path: &Path, image: &RgbImage) -> Result<(), ImageIoError> {
     commit(&tmp, path)
 }
 
+/// Writes four float channels (an AOV such as radiance + hit distance) as EXR.
+pub fn write_exr_rgba(
+    path: &Path,
+    width: u32,
+    height: u32,
+    pixels: &[[f32; 4]],
+) -> Result<(), ImageIoError> {
+    if pixels.len() != width as usize * height as usize {
+        return Err(ImageIoError::Size {
+            got: pixels.len(),
+            width,
+            height,
+        });
+    }
+    let tmp = temp_path(path);
+    let w = width as usize;
+    let result = exr::prelude::write_rgba_file(&tmp, w, height as usize, |x, y| {
+        let p = pixels[y * w + x];
+        (p[0], p[1], p[2], p[3])
+    });
+    if let Err(e) = result {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(ImageIoError::Write {
+            path: path.to_path_buf(),
+            reason: e.to_string(),
+        });
+    }
+    commit(&tmp, path)
+}
+
 pub fn write_png(path: &Path, image: &RgbImage, exposure_stops: f32) -> Result<(), ImageIoError> {
     let scale = 2f32.powf(exposure_stops);
     let mut bytes = Vec::with_capacity(image.pixels.len() * 3);

@@ -36,6 +36,7 @@ fn sphere_grid() -> Scene {
             mesh: i + 1,
             transform: glam::Mat4::from_translation(glam::Vec3::new(x, y, 0.0)),
             name: "s".into(),
+            node: None,
         });
     }
     // A sky brighter towards +Y, so importance sampling matters.
@@ -69,6 +70,13 @@ fn environment_mis_preserves_the_mean() {
         .unwrap()
         .image();
     s.env_light_sampling = false;
+    let same_seed = render_reference(&ctx, &scene, &s, None, &mut |_, _| {})
+        .unwrap()
+        .image();
+    assert!(
+        same_seed.pixels != mis.pixels,
+        "turning environment light sampling off changed nothing"
+    );
     s.seed = 1;
     let bsdf_only = render_reference(&ctx, &scene, &s, None, &mut |_, _| {})
         .unwrap()

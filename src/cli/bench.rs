@@ -4,7 +4,7 @@ use super::{context, load_scene, settings, SceneArgs};
 use anyhow::Result;
 use clap::Args;
 use std::sync::Arc;
-use vk_denoise::render::{GpuScene, Kernel, ReferenceRenderer};
+use vk_denoise::render::{GpuScene, Kernel, RealtimeRenderer, ReferenceRenderer};
 
 #[derive(Args)]
 pub struct BenchArgs {
@@ -16,6 +16,11 @@ pub struct BenchArgs {
     /// Camera rays per pixel of the timed ray-cast run
     #[arg(long, default_value_t = 64)]
     cast_rays: u32,
+    /// Also time this many real-time frames (after 2 warm-up frames); 0 = skip
+    #[arg(long, default_value_t = 0)]
+    realtime_frames: u32,
+    #[command(flatten)]
+    realtime: super::RealtimeArgs,
 }
 
 pub fn run(args: BenchArgs) -> Result<()> {
@@ -62,7 +67,7 @@ pub fn run(args: BenchArgs) -> Result<()> {
         wall * 1e3
     );
 
-    let rc = settings(&args.scene, args.cast_rays, camera);
+    let rc = settings(&args.scene, args.cast_rays, camera.clone());
     let t = std::time::Instant::now();
     let cast = renderer.render(&rc, Kernel::RayCast, &mut |_, _| {})?;
     let wall = t.elapsed().as_secs_f64();
@@ -83,5 +88,47 @@ pub fn run(args: BenchArgs) -> Result<()> {
         "path tracer reaches {:.1} % of the ray-cast ceiling",
         100.0 * (out.rays as f64 / secs / 1e6) / ceiling
     );
+    drop(renderer);
+    if args.realtime_frames > 0 {
+        let gpu_scene = GpuScene::new(ctx.clone(), &scene)?;
+        let settings = super::realtime::settings(&args.scene, &args.realtime);
+        let mut rt = RealtimeRenderer::new(
+            ctx.clone(),
+            gpu_scene,
+            args.scene.backend.to_backend(),
+            settings,
+        )?;
+        for _ in 0..2 {
+            rt.render_frame(&camera)?;
+        }
+        let mut per_pass: Vec<(&'static str, f64)> = Vec::new();
+        let mut rays = 0u64;
+        let t = std::time::Instant::now();
+        for _ in 0..args.realtime_frames {
+            let f = rt.render_frame(&camera)?;
+            rays += f.rays;
+            for (name, ms) in f.passes {
+                match per_pass.iter_mut().find(|p| p.0 == name) {
+                    Some(p) => p.1 += ms,
+                    None => per_pass.push((name, ms)),
+                }
+            }
+        }
+        let wall = t.elapsed().as_secs_f64() * 1e3 / args.realtime_frames as f64;
+        let n = args.realtime_frames as f64;
+        let gpu: f64 = per_pass.iter().map(|p| p.1).sum::<f64>() / n;
+        println!(
+            "real-time frame ({} backend, {}x{}): GPU {:.3} ms, wall {:.3} ms, {:.1} Mrays/s",
+            rt.backend.name(),
+            w,
+            h,
+            gpu,
+            wall,
+            rays as f64 / n / (gpu * 1e-3) / 1e6
+        );
+        for (name, ms) in per_pass {
+            println!("  pass {name}: {:.3} ms", ms / n);
+        }
+    }
     Ok(())
 }

@@ -10,6 +10,7 @@ use vk_denoise::render::{EnvParams, GpuScene, Kernel, ReferenceRenderer, RenderS
 use vk_denoise::scene::{self, Camera, EnvMap, Scene};
 
 mod bench;
+mod realtime;
 
 #[derive(Parser)]
 #[command(
@@ -100,10 +101,66 @@ pub struct SceneArgs {
     pub seed: u32,
 }
 
+#[derive(Clone, Copy, ValueEnum, PartialEq, Eq, Debug)]
+pub enum ModeArg {
+    /// Converged path tracing (progressive accumulation)
+    Reference,
+    /// Real-time frames: NRD's signals, composed (denoisers and TAA come next)
+    Realtime,
+}
+
+#[derive(Clone, Copy, ValueEnum, PartialEq, Eq, Debug)]
+pub enum DenoiserArg {
+    None,
+    Reblur,
+    Relax,
+    Nrd,
+}
+
+#[derive(Clone, Copy, ValueEnum, PartialEq, Eq, Debug)]
+pub enum PackingArg {
+    Relax,
+    Reblur,
+}
+
+/// Real-time mode options.
+#[derive(Args, Clone, Debug)]
+pub struct RealtimeArgs {
+    /// Frames to render (real-time mode); the last one is written to --out
+    #[arg(long, default_value_t = 1)]
+    pub frames: u32,
+    /// Frame rate for animation playback, frames per second
+    #[arg(long, default_value_t = 30.0)]
+    pub fps: f32,
+    /// Animation time of the first frame, seconds
+    #[arg(long, default_value_t = 0.0)]
+    pub time: f32,
+    /// Denoiser (real-time mode); only `none` is available so far
+    #[arg(long, value_enum, default_value_t = DenoiserArg::None)]
+    pub denoiser: DenoiserArg,
+    /// Write every signal of every frame as EXR into this directory
+    #[arg(long)]
+    pub aov: Option<PathBuf>,
+    /// Radiance + hit-distance packing of the diffuse/specular signals
+    #[arg(long, value_enum, default_value_t = PackingArg::Relax)]
+    pub packing: PackingArg,
+    /// Primary surface replacement: mirror hops followed (0 = off)
+    #[arg(long, default_value_t = 4)]
+    pub psr_hops: u32,
+    /// One secondary path per pixel with a random lobe choice (instead of one per lobe)
+    #[arg(long)]
+    pub lobe_choice: bool,
+}
+
 #[derive(Args)]
 struct RenderArgs {
     #[command(flatten)]
     scene: SceneArgs,
+    /// Rendering mode
+    #[arg(long, value_enum, default_value_t = ModeArg::Reference)]
+    mode: ModeArg,
+    #[command(flatten)]
+    realtime: RealtimeArgs,
     /// Output file: .exr (linear float RGB) or .png (sRGB, clamped)
     #[arg(long, short, default_value = "render.png")]
     out: PathBuf,
@@ -251,6 +308,9 @@ fn render(args: RenderArgs) -> Result<()> {
         bail!("--spp must be at least 1");
     }
     check_output_path(&args.out)?;
+    if args.mode == ModeArg::Realtime {
+        return realtime::render(&args.scene, &args.realtime, &args.out, args.exposure);
+    }
     let (scene, camera) = load_scene(&args.scene)?;
     let ctx = context(args.scene.device)?;
     let gpu_scene = Arc::new(GpuScene::new(ctx.clone(), &scene)?);

@@ -1,6 +1,6 @@
 //! Acceleration structures: one BLAS per mesh (one geometry per primitive),
 //! one TLAS with an instance per scene instance.
-use crate::gpu::{Buffer, GpuContext, GpuResult, VkContext};
+use crate::gpu::{Buffer, GpuContext, GpuError, GpuResult, VkContext};
 use ash::vk;
 use gpu_allocator::MemoryLocation;
 
@@ -32,13 +32,16 @@ const AS_USAGE: vk::BufferUsageFlags = vk::BufferUsageFlags::from_raw(
         | vk::BufferUsageFlags::SHADER_DEVICE_ADDRESS.as_raw(),
 );
 
+/// Builds an acceleration structure, or rebuilds `existing` in place (its
+/// size must suffice; then every descriptor that names it stays valid).
 fn build(
     ctx: &GpuContext,
     ty: vk::AccelerationStructureTypeKHR,
     geometries: &[vk::AccelerationStructureGeometryKHR],
     primitive_counts: &[u32],
     name: &str,
-) -> GpuResult<AccelStruct> {
+    existing: Option<&AccelStruct>,
+) -> GpuResult<Option<AccelStruct>> {
     let mut info = vk::AccelerationStructureBuildGeometryInfoKHR::default()
         .ty(ty)
         .flags(vk::BuildAccelerationStructureFlagsKHR::PREFER_FAST_TRACE)
@@ -53,30 +56,49 @@ fn build(
             &mut sizes,
         )
     };
-    let buffer = Buffer::new(
-        ctx,
-        name,
-        sizes.acceleration_structure_size,
-        AS_USAGE,
-        MemoryLocation::GpuOnly,
-    )?;
-    let create = vk::AccelerationStructureCreateInfoKHR::default()
-        .buffer(buffer.raw)
-        .size(sizes.acceleration_structure_size)
-        .ty(ty);
-    let raw = match unsafe { ctx.accel.create_acceleration_structure(&create, None) }
-        .vk("vkCreateAccelerationStructureKHR")
-    {
-        Ok(r) => r,
-        Err(e) => {
-            buffer.free(ctx);
-            return Err(e);
+    let created = match existing {
+        Some(e) => {
+            if e.buffer.size < sizes.acceleration_structure_size {
+                return Err(GpuError::Unsupported(format!(
+                    "{name}: in-place rebuild needs more memory"
+                )));
+            }
+            None
+        }
+        None => {
+            let buffer = Buffer::new(
+                ctx,
+                name,
+                sizes.acceleration_structure_size,
+                AS_USAGE,
+                MemoryLocation::GpuOnly,
+            )?;
+            let create = vk::AccelerationStructureCreateInfoKHR::default()
+                .buffer(buffer.raw)
+                .size(sizes.acceleration_structure_size)
+                .ty(ty);
+            match unsafe { ctx.accel.create_acceleration_structure(&create, None) }
+                .vk("vkCreateAccelerationStructureKHR")
+            {
+                Ok(raw) => Some(AccelStruct {
+                    raw,
+                    address: 0,
+                    buffer,
+                }),
+                Err(e) => {
+                    buffer.free(ctx);
+                    return Err(e);
+                }
+            }
         }
     };
-    let accel = AccelStruct {
-        raw,
-        address: 0,
-        buffer,
+    let raw = existing
+        .or(created.as_ref())
+        .map_or(vk::AccelerationStructureKHR::null(), |a| a.raw);
+    let fail = |created: Option<AccelStruct>| {
+        if let Some(a) = created {
+            a.free(ctx);
+        }
     };
     // Scratch offsets must honour the device's alignment (8 on lavapipe, 128 on NVIDIA).
     let align = ctx.caps.scratch_alignment;
@@ -90,7 +112,7 @@ fn build(
     ) {
         Ok(s) => s,
         Err(e) => {
-            accel.free(ctx);
+            fail(created);
             return Err(e);
         }
     };
@@ -128,15 +150,18 @@ fn build(
     });
     scratch.free(ctx);
     if let Err(e) = result {
-        accel.free(ctx);
+        fail(created);
         return Err(e);
     }
-    let address = unsafe {
-        ctx.accel.get_acceleration_structure_device_address(
-            &vk::AccelerationStructureDeviceAddressInfoKHR::default().acceleration_structure(raw),
-        )
-    };
-    Ok(AccelStruct { address, ..accel })
+    Ok(created.map(|a| {
+        let address = unsafe {
+            ctx.accel.get_acceleration_structure_device_address(
+                &vk::AccelerationStructureDeviceAddressInfoKHR::default()
+                    .acceleration_structure(a.raw),
+            )
+        };
+        AccelStruct { address, ..a }
+    }))
 }
 
 pub fn build_blas(
@@ -175,14 +200,19 @@ pub fn build_blas(
         &geos,
         &counts,
         name,
-    )
+        None,
+    )?
+    .ok_or_else(|| GpuError::Unsupported("BLAS build returned nothing".into()))
 }
 
-/// Builds the TLAS; `instances` are (row-major 3x4 transform, BLAS address, custom index).
+/// Builds the TLAS; `instances` are (row-major 3x4 transform, BLAS address,
+/// custom index). With `existing`, rebuilds it in place (same instance count)
+/// and returns None.
 pub fn build_tlas(
     ctx: &GpuContext,
     instances: &[([f32; 12], vk::DeviceAddress, u32)],
-) -> GpuResult<AccelStruct> {
+    existing: Option<&AccelStruct>,
+) -> GpuResult<Option<AccelStruct>> {
     let raw: Vec<vk::AccelerationStructureInstanceKHR> = instances
         .iter()
         .map(|(m, blas, custom)| vk::AccelerationStructureInstanceKHR {
@@ -223,6 +253,7 @@ pub fn build_tlas(
         &geo,
         &[instances.len() as u32],
         "tlas",
+        existing,
     );
     instance_buffer.free(ctx);
     result

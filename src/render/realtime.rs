@@ -428,10 +428,6 @@ impl RealtimeRenderer {
         u.set_prev_camera(&prev_camera);
         u.max_bounces = self.settings.max_bounces;
         u.seed = self.settings.seed;
-        u.flags = std::env::var("VKD_DEBUG_FLAGS")
-            .ok()
-            .and_then(|v| v.parse().ok())
-            .unwrap_or(0);
         u.frame_index = index;
         u.psr_max_hops = self.settings.psr_max_hops;
         u.jitter = jitter;

@@ -261,10 +261,11 @@ impl ReferenceRenderer {
         let mut u = FrameUniforms::new(&self.scene, &s.camera, s.width, s.height, s.env);
         u.max_bounces = s.max_bounces;
         u.seed = s.seed;
-        u.flags = std::env::var("VKD_DEBUG_FLAGS")
-            .ok()
-            .and_then(|v| v.parse().ok())
-            .unwrap_or(0);
+        u.flags = if s.env_light_sampling {
+            0
+        } else {
+            FLAG_NO_ENV_LIGHT_SAMPLING
+        };
         if let Some(b) = self.uniforms.as_mut() {
             b.write(0, bytemuck::bytes_of(&u));
         }

@@ -125,6 +125,20 @@ pub struct GpuScene {
     texture_bindings: Vec<(vk::ImageView, vk::Sampler)>,
     blases: Vec<AccelStruct>,
     tlas: Option<AccelStruct>,
+    /// Per instance: its BLAS address and first geometry record.
+    instance_static: Vec<(vk::DeviceAddress, u32)>,
+    emissive_local: Vec<EmissiveLocal>,
+    transforms: Vec<glam::Mat4>,
+}
+
+/// An emissive triangle in its instance's object space.
+struct EmissiveLocal {
+    instance: u32,
+    geometry: u32,
+    primitive: u32,
+    p: [Vec3; 3],
+    /// Emitted luminance times the number of emitting sides.
+    power_density: f64,
 }
 
 fn address_mode(w: WrapMode) -> vk::SamplerAddressMode {
@@ -184,6 +198,9 @@ impl GpuScene {
             texture_bindings: Vec::new(),
             blases: Vec::new(),
             tlas: None,
+            instance_static: Vec::new(),
+            emissive_local: Vec::new(),
+            transforms: Vec::new(),
         };
         // On error, `s` is dropped and frees what was created so far.
         s.upload(scene)?;
@@ -246,12 +263,9 @@ impl GpuScene {
             self.blases.push(blas);
         }
 
-        // Per-instance records and emissive triangles (world space).
+        // Per-instance geometry records, and the emissive triangles in object
+        // space with their emitted radiance (world positions follow the transforms).
         let mut geometry_records = Vec::new();
-        let mut instance_records = Vec::new();
-        let mut tlas_instances = Vec::new();
-        let mut emissive = Vec::new();
-        let mut emissive_power = Vec::new();
         let texture_average = |t: &Texture| -> Vec3 {
             let mut sum = [0f64; 3];
             let n = (t.rgba8.len() / 4).max(1) as f64;
@@ -273,14 +287,13 @@ impl GpuScene {
         let mut avg_cache: HashMap<u32, Vec3> = HashMap::new();
         for (ii, inst) in scene.instances.iter().enumerate() {
             let base = geometry_records.len() as u32;
-            let mirrored = inst.transform.determinant() < 0.0;
             for (pi, &(voff, _vcount, ioff, icount, mat)) in
                 prim_ranges[inst.mesh].iter().enumerate()
             {
                 let material = &scene.materials[mat as usize];
                 let mut light_offset = -1;
                 if material.is_emissive() {
-                    light_offset = emissive.len() as i32;
+                    light_offset = self.emissive_local.len() as i32;
                     let avg = material.emissive_texture.map_or(Vec3::ONE, |t| {
                         *avg_cache
                             .entry(t.texture)
@@ -290,25 +303,19 @@ impl GpuScene {
                         envmap::luminance((material.emissive * avg).extend(1.0).to_array()) as f64;
                     let sides = if material.double_sided { 2.0 } else { 1.0 };
                     for t in 0..icount / 3 {
-                        let idx = |k: u32| indices[(ioff + t * 3 + k) as usize] + voff;
                         let p = |k: u32| {
-                            inst.transform
-                                .transform_point3(Vec3::from(vertices[idx(k) as usize].position))
+                            Vec3::from(
+                                vertices[(indices[(ioff + t * 3 + k) as usize] + voff) as usize]
+                                    .position,
+                            )
                         };
-                        let (p0, p1, p2) = (p(0), p(1), p(2));
-                        let area = 0.5 * (p1 - p0).cross(p2 - p0).length();
-                        emissive.push(EmissiveTriangle {
-                            p0: p0.to_array(),
+                        self.emissive_local.push(EmissiveLocal {
                             instance: ii as u32,
-                            p1: p1.to_array(),
                             geometry: base + pi as u32,
-                            p2: p2.to_array(),
                             primitive: t,
-                            area,
-                            mirrored: mirrored as u32,
-                            pad: [0; 2],
+                            p: [p(0), p(1), p(2)],
+                            power_density: radiance * sides,
                         });
-                        emissive_power.push(area as f64 * radiance * sides);
                     }
                 }
                 geometry_records.push(GeometryRecord {
@@ -318,56 +325,19 @@ impl GpuScene {
                     light_offset,
                 });
             }
-            let normal = Mat3::from_mat4(inst.transform).inverse().transpose();
-            instance_records.push(InstanceRecord {
-                object_to_world: mat4_cols(inst.transform),
-                normal_to_world: mat4_cols(glam::Mat4::from_mat3(normal)),
-                prev_object_to_world: mat4_cols(inst.transform),
-                geometry_base: base,
-                pad: [0; 3],
-            });
-            let c = inst.transform.to_cols_array_2d();
-            let m = [
-                c[0][0], c[1][0], c[2][0], c[3][0], c[0][1], c[1][1], c[2][1], c[3][1], c[0][2],
-                c[1][2], c[2][2], c[3][2],
-            ];
-            tlas_instances.push((m, self.blases[blas_of_mesh[&inst.mesh]].address, ii as u32));
+            self.instance_static
+                .push((self.blases[blas_of_mesh[&inst.mesh]].address, base));
         }
-        self.tlas = Some(build_tlas(&ctx, &tlas_instances)?);
-        self.features.emissive_triangles = !emissive.is_empty();
-        self.num_emissive = emissive.len() as u32;
-        let emissive_table = AliasTable::new(&emissive_power);
-        if emissive.is_empty() {
-            emissive.push(EmissiveTriangle::default());
-        }
-        let mut alias_entries = emissive_table.entries.clone();
-        if alias_entries.is_empty() {
-            alias_entries.push(Default::default());
-        }
+        self.features.emissive_triangles = !self.emissive_local.is_empty();
+        self.num_emissive = self.emissive_local.len() as u32;
         self.geometries = Some(Buffer::device_local_from_data(
             &ctx,
             "geometries",
             &geometry_records,
             STORAGE,
         )?);
-        self.instances = Some(Buffer::device_local_from_data(
-            &ctx,
-            "instances",
-            &instance_records,
-            STORAGE,
-        )?);
-        self.emissive = Some(Buffer::device_local_from_data(
-            &ctx,
-            "emissive triangles",
-            &emissive,
-            STORAGE,
-        )?);
-        self.emissive_alias = Some(Buffer::device_local_from_data(
-            &ctx,
-            "emissive alias",
-            &alias_entries,
-            STORAGE,
-        )?);
+        let transforms: Vec<glam::Mat4> = scene.instances.iter().map(|i| i.transform).collect();
+        self.write_instance_state(&transforms, &transforms)?;
 
         // Materials.
         let records: Vec<MaterialRecord> = scene
@@ -578,6 +548,116 @@ impl GpuScene {
             STORAGE,
         )?);
         Ok(())
+    }
+
+    /// Writes the instance records (with last frame's transforms for motion
+    /// vectors), the TLAS and the world-space emissive triangles with their
+    /// sampling table. Buffers and the TLAS are updated in place after the
+    /// first call, so descriptors that name them stay valid.
+    fn write_instance_state(
+        &mut self,
+        transforms: &[glam::Mat4],
+        prev: &[glam::Mat4],
+    ) -> GpuResult<()> {
+        let ctx = self.ctx.clone();
+        let mut records = Vec::with_capacity(transforms.len());
+        let mut tlas_instances = Vec::with_capacity(transforms.len());
+        for (ii, (t, p)) in transforms.iter().zip(prev).enumerate() {
+            let (blas, base) = self.instance_static[ii];
+            let normal = Mat3::from_mat4(*t).inverse().transpose();
+            records.push(InstanceRecord {
+                object_to_world: mat4_cols(*t),
+                normal_to_world: mat4_cols(glam::Mat4::from_mat3(normal)),
+                prev_object_to_world: mat4_cols(*p),
+                geometry_base: base,
+                pad: [0; 3],
+            });
+            let c = t.to_cols_array_2d();
+            let m = [
+                c[0][0], c[1][0], c[2][0], c[3][0], c[0][1], c[1][1], c[2][1], c[3][1], c[0][2],
+                c[1][2], c[2][2], c[3][2],
+            ];
+            tlas_instances.push((m, blas, ii as u32));
+        }
+        let mut emissive = Vec::with_capacity(self.emissive_local.len().max(1));
+        let mut power = Vec::with_capacity(self.emissive_local.len());
+        for e in &self.emissive_local {
+            let t = transforms[e.instance as usize];
+            let [p0, p1, p2] = e.p.map(|p| t.transform_point3(p));
+            let area = 0.5 * (p1 - p0).cross(p2 - p0).length();
+            emissive.push(EmissiveTriangle {
+                p0: p0.to_array(),
+                instance: e.instance,
+                p1: p1.to_array(),
+                geometry: e.geometry,
+                p2: p2.to_array(),
+                primitive: e.primitive,
+                area,
+                mirrored: (t.determinant() < 0.0) as u32,
+                pad: [0; 2],
+            });
+            power.push(area as f64 * e.power_density);
+        }
+        if emissive.is_empty() {
+            emissive.push(EmissiveTriangle::default());
+        }
+        let mut alias = AliasTable::new(&power).entries;
+        if alias.is_empty() {
+            alias.push(Default::default());
+        }
+        let put = |slot: &mut Option<Buffer>, name: &str, bytes: &[u8]| -> GpuResult<()> {
+            match slot {
+                Some(b) => b.write(0, bytes),
+                None => *slot = Some(Buffer::from_data(&ctx, name, bytes, STORAGE)?),
+            }
+            Ok(())
+        };
+        put(
+            &mut self.instances,
+            "instances",
+            bytemuck::cast_slice(&records),
+        )?;
+        put(
+            &mut self.emissive,
+            "emissive triangles",
+            bytemuck::cast_slice(&emissive),
+        )?;
+        put(
+            &mut self.emissive_alias,
+            "emissive alias",
+            bytemuck::cast_slice(&alias),
+        )?;
+        match &self.tlas {
+            Some(t) => {
+                build_tlas(&ctx, &tlas_instances, Some(t))?;
+            }
+            None => self.tlas = build_tlas(&ctx, &tlas_instances, None)?,
+        }
+        self.transforms = transforms.to_vec();
+        Ok(())
+    }
+
+    /// Moves the instances (animation). The previous transforms are kept for
+    /// motion vectors; `transforms` has one entry per scene instance.
+    pub fn set_instance_transforms(&mut self, transforms: &[glam::Mat4]) -> GpuResult<()> {
+        if transforms.len() != self.instance_static.len() {
+            return Err(crate::gpu::GpuError::Unsupported(format!(
+                "{} transforms given for {} instances",
+                transforms.len(),
+                self.instance_static.len()
+            )));
+        }
+        self.ctx.wait_idle();
+        let prev = std::mem::take(&mut self.transforms);
+        self.write_instance_state(transforms, &prev)
+    }
+
+    /// Makes the previous transforms equal the current ones (no motion), e.g.
+    /// after a camera cut or when time stands still.
+    pub fn settle_instances(&mut self) -> GpuResult<()> {
+        let t = self.transforms.clone();
+        self.ctx.wait_idle();
+        self.write_instance_state(&t, &t)
     }
 
     pub fn tlas(&self) -> vk::AccelerationStructureKHR {

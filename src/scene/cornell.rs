@@ -204,6 +204,7 @@ pub fn cornell_box_with(colors: CornellColors) -> Scene {
             mesh: i,
             transform: Mat4::IDENTITY,
             name: m.name.clone(),
+            node: None,
         })
         .collect();
     // 35 mm focal length on a 25 mm film: yfov = 2 atan(12.5 / 35).

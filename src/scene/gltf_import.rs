@@ -2,9 +2,9 @@
 //! validation of everything the GPU will index: buffers, accessors, indices,
 //! finite attributes, materials and textures.
 use super::{
-    tangents, AlphaMode, Camera, ImportReport, Instance, LightKind, Material, Mesh, Primitive,
-    PunctualLight, SamplerDesc, Scene, SceneError, SceneResult, Texture, TextureRef, Vertex,
-    WrapMode, IDENTITY_UV_TRANSFORM,
+    animation, tangents, AlphaMode, Camera, ImportReport, Instance, LightKind, Material, Mesh,
+    Primitive, PunctualLight, SamplerDesc, Scene, SceneError, SceneResult, Texture, TextureRef,
+    Vertex, WrapMode, IDENTITY_UV_TRANSFORM,
 };
 use base64::Engine;
 use glam::{Mat4, Vec3, Vec4};
@@ -191,11 +191,96 @@ impl Importer {
             .instances
             .retain(|inst| meshes[inst.mesh].triangle_count() > 0);
         scene.meshes = meshes;
+        scene.nodes = self.nodes(&gltf.document);
+        scene.animations = self.animations(&gltf.document, &buffers)?;
         if scene.instances.is_empty() {
             return Err(SceneError::Empty);
         }
         scene.report = std::mem::take(&mut self.report);
         Ok(scene)
+    }
+
+    fn nodes(&self, doc: &gltf::Document) -> Vec<animation::Node> {
+        let mut nodes: Vec<animation::Node> = doc
+            .nodes()
+            .map(|n| {
+                let (t, r, sc) = n.transform().decomposed();
+                animation::Node {
+                    parent: None,
+                    translation: Vec3::from(t),
+                    rotation: glam::Quat::from_array(r).normalize(),
+                    scale: Vec3::from(sc),
+                }
+            })
+            .collect();
+        for n in doc.nodes() {
+            for c in n.children() {
+                nodes[c.index()].parent = Some(n.index());
+            }
+        }
+        nodes
+    }
+
+    fn animations(
+        &mut self,
+        doc: &gltf::Document,
+        buffers: &[Vec<u8>],
+    ) -> SceneResult<Vec<animation::Animation>> {
+        use gltf::animation::util::ReadOutputs;
+        let mut out = Vec::new();
+        for anim in doc.animations() {
+            let mut channels = Vec::new();
+            for (ci, ch) in anim.channels().enumerate() {
+                let aerr = |reason: String| SceneError::Invalid {
+                    path: self.path.clone(),
+                    reason: format!("animation {} channel {ci}: {reason}", anim.index()),
+                };
+                let reader = ch.reader(|b| buffers.get(b.index()).map(|v| v.as_slice()));
+                let times: Vec<f32> = reader
+                    .read_inputs()
+                    .ok_or_else(|| aerr("no input data".into()))?
+                    .collect();
+                let values = match reader
+                    .read_outputs()
+                    .ok_or_else(|| aerr("no output data".into()))?
+                {
+                    ReadOutputs::Translations(v) => {
+                        animation::Values::Translation(v.map(Vec3::from).collect())
+                    }
+                    ReadOutputs::Scales(v) => animation::Values::Scale(v.map(Vec3::from).collect()),
+                    ReadOutputs::Rotations(v) => animation::Values::Rotation(
+                        v.into_f32().map(glam::Quat::from_array).collect(),
+                    ),
+                    ReadOutputs::MorphTargetWeights(_) => {
+                        self.warn(format!(
+                            "animation {}: morph-target weights are not animated",
+                            anim.index()
+                        ));
+                        continue;
+                    }
+                };
+                let interpolation = match ch.sampler().interpolation() {
+                    gltf::animation::Interpolation::Linear => animation::Interpolation::Linear,
+                    gltf::animation::Interpolation::Step => animation::Interpolation::Step,
+                    gltf::animation::Interpolation::CubicSpline => {
+                        animation::Interpolation::CubicSpline
+                    }
+                };
+                let c = animation::Channel {
+                    node: ch.target().node().index(),
+                    interpolation,
+                    times,
+                    values,
+                };
+                c.validate().map_err(aerr)?;
+                channels.push(c);
+            }
+            out.push(animation::Animation {
+                name: anim.name().unwrap_or("").to_string(),
+                channels,
+            });
+        }
+        Ok(out)
     }
 
     fn load_buffers(&mut self, gltf: &gltf::Gltf) -> SceneResult<Vec<Vec<u8>>> {
@@ -952,6 +1037,7 @@ impl Importer {
                     mesh: mesh.index(),
                     transform: world,
                     name: name.clone(),
+                    node: Some(node.index()),
                 });
             }
         }

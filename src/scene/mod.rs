@@ -3,6 +3,7 @@
 //! Everything here is validated before it can reach the GPU.
 
 pub mod alias;
+pub mod animation;
 pub mod cornell;
 pub mod envmap;
 mod gltf_import;
@@ -111,6 +112,8 @@ pub struct Instance {
     pub mesh: usize,
     pub transform: Mat4,
     pub name: String,
+    /// The glTF node it came from (its animated world transform), if any.
+    pub node: Option<usize>,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -316,6 +319,9 @@ pub struct Scene {
     pub cameras: Vec<Camera>,
     pub env: Option<EnvMap>,
     pub report: ImportReport,
+    /// Node hierarchy (for animation), and the animations.
+    pub nodes: Vec<animation::Node>,
+    pub animations: Vec<animation::Animation>,
 }
 
 impl Scene {
@@ -357,6 +363,27 @@ impl Scene {
                 }
             },
         }
+    }
+
+    /// World transform of every instance at time `t` (seconds) of the first
+    /// animation; instances without a node keep their transform.
+    pub fn instance_transforms_at(&self, t: f32) -> Vec<Mat4> {
+        if !self.is_animated() {
+            return self.instances.iter().map(|i| i.transform).collect();
+        }
+        let world = animation::world_transforms(&self.nodes, self.animations.first(), t);
+        self.instances
+            .iter()
+            .map(|i| {
+                i.node
+                    .and_then(|n| world.get(n).copied())
+                    .unwrap_or(i.transform)
+            })
+            .collect()
+    }
+
+    pub fn is_animated(&self) -> bool {
+        self.animations.iter().any(|a| !a.channels.is_empty())
     }
 
     pub fn has_emissive_triangles(&self) -> bool {
@@ -422,6 +449,15 @@ impl Scene {
             self.lights.len()
         );
         let _ = writeln!(s, "cameras: {}", self.cameras.len());
+        for a in &self.animations {
+            let _ = writeln!(
+                s,
+                "animation '{}': {} channels, {:.2} s",
+                a.name,
+                a.channels.len(),
+                a.duration()
+            );
+        }
         for (i, c) in self.cameras.iter().enumerate() {
             let _ = writeln!(
                 s,

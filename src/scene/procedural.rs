@@ -84,6 +84,7 @@ pub fn furnace(albedo: f32) -> Scene {
             mesh: 0,
             transform: Mat4::IDENTITY,
             name: "sphere".into(),
+            node: None,
         }],
         materials: vec![Material::lambert("lambert", Vec3::splat(albedo))],
         cameras: vec![Camera::look_at(Vec3::new(0.0, 0.0, -3.2), Vec3::ZERO, 45.0)],
@@ -123,21 +124,25 @@ pub fn mirror_scene() -> Scene {
                 mesh: 0,
                 transform: Mat4::IDENTITY,
                 name: "floor".into(),
+                node: None,
             },
             Instance {
                 mesh: 1,
                 transform: mirror_transform,
                 name: "mirror".into(),
+                node: None,
             },
             Instance {
                 mesh: 2,
                 transform: Mat4::from_translation(Vec3::new(0.0, 1.0, -4.5)),
                 name: "sphere behind the camera".into(),
+                node: None,
             },
             Instance {
                 mesh: 3,
                 transform: Mat4::from_translation(Vec3::new(-0.9, 0.35, -0.5)),
                 name: "ball".into(),
+                node: None,
             },
         ],
         materials: vec![
@@ -200,6 +205,7 @@ pub fn textured_plane(checks: u32) -> Scene {
             mesh: 0,
             transform: Mat4::IDENTITY,
             name: "plane".into(),
+            node: None,
         }],
         materials: vec![material],
         textures: vec![Texture {

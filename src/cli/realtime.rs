@@ -1,0 +1,102 @@
+//! `render --mode realtime`: frames of NRD's signals, composed; AOV dumps.
+use super::{context, load_scene, DenoiserArg, PackingArg, RealtimeArgs, SceneArgs};
+use anyhow::{bail, Context, Result};
+use std::path::Path;
+use vk_denoise::image_io::{write_exr_rgba, write_image, RgbImage};
+use vk_denoise::render::{
+    EnvParams, GpuScene, RealtimeRenderer, RealtimeSettings, Signal, SignalPacking,
+};
+
+pub fn settings(scene: &SceneArgs, rt: &RealtimeArgs) -> RealtimeSettings {
+    let mut s = RealtimeSettings::new(scene.size.0, scene.size.1);
+    s.max_bounces = scene.bounces;
+    s.seed = scene.seed;
+    s.env = EnvParams {
+        intensity: scene.env_intensity,
+        rotation_deg: scene.env_rotation,
+    };
+    s.psr_max_hops = rt.psr_hops;
+    s.lobe_choice = rt.lobe_choice;
+    s.packing = match rt.packing {
+        PackingArg::Relax => SignalPacking::Relax,
+        PackingArg::Reblur => SignalPacking::REBLUR_DEFAULT,
+    };
+    s
+}
+
+pub fn render(scene_args: &SceneArgs, rt: &RealtimeArgs, out: &Path, exposure: f32) -> Result<()> {
+    match rt.denoiser {
+        DenoiserArg::None => {}
+        DenoiserArg::Nrd if !nrd_sys::AVAILABLE => {
+            bail!("NRD not available in this build (see README: NRD_DIR)")
+        }
+        other => bail!("denoiser {other:?} is not available yet; use --denoiser none"),
+    }
+    if rt.frames == 0 {
+        bail!("--frames must be at least 1");
+    }
+    if !(rt.fps.is_finite() && rt.fps > 0.0) || !rt.time.is_finite() {
+        bail!("--fps must be positive and --time finite");
+    }
+    if let Some(dir) = &rt.aov {
+        std::fs::create_dir_all(dir)
+            .with_context(|| format!("{}: cannot create AOV directory", dir.display()))?;
+    }
+    let (scene, camera) = load_scene(scene_args)?;
+    let ctx = context(scene_args.device)?;
+    let mut gpu_scene = GpuScene::new(ctx.clone(), &scene)?;
+    if scene.is_animated() {
+        let t = scene.instance_transforms_at(rt.time);
+        gpu_scene.set_instance_transforms(&t)?;
+        gpu_scene.settle_instances()?;
+    }
+    let mut renderer = RealtimeRenderer::new(
+        ctx.clone(),
+        gpu_scene,
+        scene_args.backend.to_backend(),
+        settings(scene_args, rt),
+    )?;
+    eprintln!(
+        "real-time: {} on {} ({} backend), {}x{}, {} frames",
+        scene.name,
+        ctx.caps.device_name,
+        renderer.backend.name(),
+        scene_args.size.0,
+        scene_args.size.1,
+        rt.frames
+    );
+    let bar = indicatif::ProgressBar::new(rt.frames as u64);
+    let mut total_ms = 0.0;
+    for f in 0..rt.frames {
+        if f > 0 && scene.is_animated() {
+            let t = rt.time + f as f32 / rt.fps;
+            renderer
+                .scene_mut()
+                .set_instance_transforms(&scene.instance_transforms_at(t))?;
+        }
+        let timings = renderer.render_frame(&camera)?;
+        total_ms += timings.passes.iter().map(|p| p.1).sum::<f64>();
+        if let Some(dir) = &rt.aov {
+            for s in Signal::ALL {
+                let px = renderer.read(s)?;
+                let path = dir.join(format!("{}_{f:04}.exr", s.name()));
+                write_exr_rgba(&path, scene_args.size.0, scene_args.size.1, &px)?;
+            }
+        }
+        bar.inc(1);
+    }
+    bar.finish_and_clear();
+    let px = renderer.read(Signal::Composed)?;
+    let image = RgbImage::new(
+        scene_args.size.0,
+        scene_args.size.1,
+        px.iter().map(|p| [p[0], p[1], p[2]]).collect(),
+    )?;
+    write_image(out, &image, exposure)?;
+    eprintln!(
+        "wrote {} (GPU {:.2} ms per frame)",
+        out.display(),
+        total_ms / rt.frames as f64
+    );
+    Ok(())
+}
