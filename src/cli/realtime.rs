@@ -35,7 +35,7 @@ pub fn render(scene_args: &SceneArgs, rt: &RealtimeArgs, out: &Path, exposure: f
     if rt.frames == 0 {
         bail!("--frames must be at least 1");
     }
-    if !(rt.fps.is_finite() && rt.fps > 0.0) || !rt.time.is_finite() {
+    if !(rt.fps.is_finite() && rt.fps > 0.0 && rt.time.is_finite()) {
         bail!("--fps must be positive and --time finite");
     }
     if let Some(dir) = &rt.aov {
