@@ -80,13 +80,15 @@ vec3 environment_brdf(vec3 f0, float n_dot_v, float roughness) {
 }
 
 // Demodulation factors: diffuse by albedo, specular by the environment BRDF,
-// each floored so that division is safe. Composition multiplies by the same
+// each floored so that division is safe (0.1 % and 2 %). Composition multiplies by the same
 // factors computed from the same (quantized) G-buffer values.
 void material_factors(vec3 base_color, float metalness, float roughness, float n_dot_v,
                       out vec3 diffuse_factor, out vec3 specular_factor) {
     vec3 f0 = mix(vec3(0.04), base_color, metalness);
     vec3 fenv = environment_brdf(f0, max(n_dot_v, 0.0), roughness);
-    diffuse_factor = mix(vec3(0.02), vec3(1.0), base_color * (1.0 - metalness));
+    // A small floor: the diffuse radiance is proportional to the albedo, so
+    // dividing by it leaves irradiance (flat across textures) down to ~0.1 %.
+    diffuse_factor = mix(vec3(0.001), vec3(1.0), base_color * (1.0 - metalness));
     specular_factor = mix(vec3(0.02), vec3(1.0), fenv);
 }
 

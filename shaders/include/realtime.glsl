@@ -183,14 +183,16 @@ void realtime_pixel(uvec2 pixel) {
                              frame.tan_half_fov_y, frame.aspect);
     vec2 uv_prev = project_uv(world_prev, frame.prev_cam_position, frame.prev_cam_right, frame.prev_cam_up,
                               frame.prev_cam_forward, frame.prev_tan_half_fov_y, frame.prev_aspect);
+    // Both depths from the same formula, so that nothing moving gives exactly zero motion.
     float view_z_prev = dot(world_prev - frame.prev_cam_position, frame.prev_cam_forward);
+    float view_z_now = dot(world_now - frame.cam_position, frame.cam_forward);
 
     imageStore(out_direct, ip, vec4(sanitize_radiance(direct), 1.0));
     imageStore(out_diff_radiance_hitdist, ip, pack_signal(throughput * diff / diffuse_factor, hit_diff, view_z, 1.0));
     imageStore(out_spec_radiance_hitdist, ip, pack_signal(throughput * spec / specular_factor, hit_spec, view_z, q_roughness));
     imageStore(out_normal_roughness, ip, nr);
     imageStore(out_viewz, ip, vec4(view_z));
-    imageStore(out_mv, ip, vec4(uv_prev - uv_now, view_z_prev - view_z, 0.0));
+    imageStore(out_mv, ip, vec4(uv_prev - uv_now, view_z_prev - view_z_now, 0.0));
     imageStore(out_basecolor_metalness, ip, bm);
     atomicAdd(ray_count, rays_traced);
 }

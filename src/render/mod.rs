@@ -8,8 +8,11 @@ pub mod pipelines;
 pub mod realtime;
 pub mod reference;
 pub mod scene_gpu;
+pub mod selftest;
 
-pub use realtime::{FrameState, RealtimeRenderer, RealtimeSettings, Signal, SignalPacking};
+pub use realtime::{
+    unpack_normal_roughness, FrameState, RealtimeRenderer, RealtimeSettings, Signal, SignalPacking,
+};
 pub use reference::{Kernel, ReferenceRenderer, RenderOutput, RenderSettings};
 pub use scene_gpu::{EnvParams, GpuScene, SceneFeatures};
 

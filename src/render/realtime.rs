@@ -603,3 +603,17 @@ impl Drop for RealtimeRenderer {
         }
     }
 }
+
+/// CPU decode of IN_NORMAL_ROUGHNESS (NRD 4.17 R10G10B10A2 packing):
+/// unit normal, linear roughness, material ID.
+pub fn unpack_normal_roughness(p: [f32; 4]) -> (glam::Vec3, f32, u32) {
+    let t = 2.0 * p[2] - 1.0;
+    let x = p[0] - p[1];
+    let y = p[0] + p[1] - 1.0;
+    let z = if t >= 0.0 { 1.0 } else { -1.0 } * (1.0 - x.abs() - y.abs());
+    (
+        glam::Vec3::new(x, y, z).normalize_or_zero(),
+        t.abs(),
+        (p[3] * 3.0).round() as u32,
+    )
+}

@@ -182,9 +182,9 @@ pub fn textured_plane(checks: u32) -> Scene {
         for x in 0..n {
             let on = ((x * checks / n) + (y * checks / n)) % 2 == 0;
             let c = if on {
-                [230u8, 200, 60]
+                [230u8, 200, 120]
             } else {
-                [40u8, 60, 200]
+                [70u8, 90, 200]
             };
             rgba8.extend_from_slice(&[c[0], c[1], c[2], 255]);
         }

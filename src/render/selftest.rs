@@ -1,0 +1,191 @@
+//! GPU self-tests of the shared GLSL (used by the test suite): NRD encodings
+//! packed and unpacked through the real storage-image formats.
+use super::frame::FrameUniforms;
+use super::graph::{BufferUse, FrameGraph, ImageUse, Pass, Work};
+use super::pipelines::{self, binding};
+use super::realtime::SignalPacking;
+use super::scene_gpu::SceneFeatures;
+use crate::gpu::{Buffer, DescriptorWriter, GpuContext, GpuResult, Image, VkContext};
+use crate::shaders;
+use ash::vk;
+use gpu_allocator::MemoryLocation;
+
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, bytemuck::Pod, bytemuck::Zeroable)]
+pub struct EncodingCase {
+    pub normal: [f32; 3],
+    pub roughness: f32,
+    pub radiance: [f32; 3],
+    pub hit_t: f32,
+    pub view_z: f32,
+    pub material_id: f32,
+    pub pad: [f32; 2],
+}
+
+/// What came back: decoded normal, roughness, radiance, the stored hit
+/// distance (.w of the signal), material ID, and the shader's own
+/// normalized hit distance for comparison.
+#[derive(Clone, Copy, Debug)]
+pub struct EncodingResult {
+    pub normal: [f32; 3],
+    pub roughness: f32,
+    pub radiance: [f32; 3],
+    pub stored_hit: f32,
+    pub material_id: f32,
+    pub norm_hit_dist: f32,
+}
+
+pub fn encoding_round_trip(
+    ctx: &GpuContext,
+    cases: &[EncodingCase],
+    packing: SignalPacking,
+) -> GpuResult<Vec<EncodingResult>> {
+    let n = cases.len().clamp(1, 64 * 64) as u32;
+    let set_layout = pipelines::tracing_set_layout(ctx, 1)?;
+    let pool = pipelines::tracing_pool(ctx, 1, 1)?;
+    let layout = pipelines::pipeline_layout(ctx, set_layout, 8)?;
+    let no_features = SceneFeatures {
+        alpha_test: false,
+        env_map: false,
+        emissive_triangles: false,
+        punctual_lights: false,
+        textures: false,
+    };
+    let pipeline =
+        pipelines::compute_pipeline(ctx, layout, shaders::ENCODING_TEST_COMP, no_features)?;
+    let mut u = FrameUniforms::default();
+    if let SignalPacking::Reblur { a, b, c } = packing {
+        u.signal_flags = 1;
+        u.hit_dist_a = a;
+        u.hit_dist_b = b;
+        u.hit_dist_c = c;
+    }
+    let ubo = Buffer::from_data(
+        ctx,
+        "selftest uniforms",
+        bytemuck::bytes_of(&u),
+        vk::BufferUsageFlags::UNIFORM_BUFFER,
+    )?;
+    let input = Buffer::from_data(
+        ctx,
+        "selftest cases",
+        &cases[..n as usize],
+        vk::BufferUsageFlags::STORAGE_BUFFER,
+    )?;
+    let output = Buffer::new(
+        ctx,
+        "selftest results",
+        n as u64 * 48,
+        vk::BufferUsageFlags::STORAGE_BUFFER,
+        MemoryLocation::GpuToCpu,
+    )?;
+    let extent = vk::Extent2D {
+        width: 64,
+        height: 64,
+    };
+    let signal = Image::new(
+        ctx,
+        "selftest signal",
+        extent,
+        vk::Format::R16G16B16A16_SFLOAT,
+        vk::ImageUsageFlags::STORAGE,
+        1,
+    )?;
+    let nr = Image::new(
+        ctx,
+        "selftest normal",
+        extent,
+        vk::Format::A2B10G10R10_UNORM_PACK32,
+        vk::ImageUsageFlags::STORAGE,
+        1,
+    )?;
+    let layouts = [set_layout];
+    let set = unsafe {
+        ctx.device.allocate_descriptor_sets(
+            &vk::DescriptorSetAllocateInfo::default()
+                .descriptor_pool(pool)
+                .set_layouts(&layouts),
+        )
+    }
+    .vk("vkAllocateDescriptorSets")?[0];
+    DescriptorWriter::default()
+        .uniform_buffer(binding::FRAME, ubo.raw)
+        .storage_buffer(2, input.raw)
+        .storage_buffer(3, output.raw)
+        .storage_image(binding::SIGNALS[0], signal.view)
+        .storage_image(binding::SIGNALS[2], nr.view)
+        .apply(ctx, set);
+    let mut graph = FrameGraph::default();
+    let groups = [n.div_ceil(64), 1, 1];
+    let p0 = [0u32, n];
+    let p1 = [1u32, n];
+    let result = ctx.submit_and_wait(|cmd| {
+        graph.record(
+            ctx,
+            cmd,
+            Pass::new(
+                "pack",
+                Work::Dispatch {
+                    pipeline,
+                    layout,
+                    set,
+                    push: bytemuck::cast_slice(&p0),
+                    groups,
+                },
+            )
+            .image(&signal, ImageUse::StorageWrite)
+            .image(&nr, ImageUse::StorageWrite),
+            None,
+        );
+        graph.record(
+            ctx,
+            cmd,
+            Pass::new(
+                "unpack",
+                Work::Dispatch {
+                    pipeline,
+                    layout,
+                    set,
+                    push: bytemuck::cast_slice(&p1),
+                    groups,
+                },
+            )
+            .image(&signal, ImageUse::StorageRead)
+            .image(&nr, ImageUse::StorageRead)
+            .buffer(output.raw, BufferUse::StorageReadWrite),
+            None,
+        );
+        graph.record(
+            ctx,
+            cmd,
+            Pass::new("host read", Work::HostRead).buffer(output.raw, BufferUse::HostRead),
+            None,
+        );
+        Ok(())
+    });
+    let out = result.map(|()| {
+        let v: &[f32] = bytemuck::cast_slice(&output.read()[..n as usize * 48]);
+        v.chunks_exact(12)
+            .map(|r| EncodingResult {
+                normal: [r[0], r[1], r[2]],
+                roughness: r[3],
+                radiance: [r[4], r[5], r[6]],
+                stored_hit: r[7],
+                material_id: r[8],
+                norm_hit_dist: r[9],
+            })
+            .collect()
+    });
+    unsafe {
+        ctx.device.destroy_pipeline(pipeline, None);
+        ctx.device.destroy_pipeline_layout(layout, None);
+        ctx.device.destroy_descriptor_pool(pool, None);
+        ctx.device.destroy_descriptor_set_layout(set_layout, None);
+    }
+    signal.free(ctx);
+    nr.free(ctx);
+    for b in [ubo, input, output] {
+        b.free(ctx);
+    }
+    out
+}

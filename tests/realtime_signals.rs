@@ -1,0 +1,345 @@
+//! Real-time signals: PSR G-buffer, demodulation, motion vectors, NaN-free outputs.
+mod common;
+
+use glam::Vec3;
+use std::sync::Arc;
+use vk_denoise::gpu::GpuContext;
+use vk_denoise::render::{
+    unpack_normal_roughness, GpuScene, RealtimeRenderer, RealtimeSettings, Signal,
+};
+use vk_denoise::scene::animation::{Animation, Channel, Interpolation, Node, Values};
+use vk_denoise::scene::{cornell::cornell_box, procedural, Camera, EnvMap, Scene};
+
+fn renderer(ctx: &Arc<GpuContext>, scene: &Scene, size: u32, jitter: bool) -> RealtimeRenderer {
+    let mut s = RealtimeSettings::new(size, size);
+    s.jitter = jitter;
+    RealtimeRenderer::new(
+        ctx.clone(),
+        GpuScene::new(ctx.clone(), scene).unwrap(),
+        None,
+        s,
+    )
+    .unwrap()
+}
+
+#[test]
+fn psr_records_the_reflected_surface() {
+    let (_lock, ctx) = common::gpu();
+    let scene = procedural::mirror_scene();
+    let size = 64;
+    let mut r = renderer(&ctx, &scene, size, false);
+    r.render_frame(&scene.camera(None).unwrap()).unwrap();
+    let nr = r.read(Signal::NormalRoughness).unwrap();
+    let vz = r.read(Signal::ViewZ).unwrap();
+    let at = |x: u32, y: u32| ((y * size + x) as usize);
+    // Centre: camera → mirror (4 m) → green sphere's front (5 m): view Z 9 m,
+    // the sphere's normal (0,0,+1) reflected by the mirror to (0,0,-1).
+    let (n, _, id) = unpack_normal_roughness(nr[at(32, 32)]);
+    let z = vz[at(32, 32)][0];
+    println!("centre: normal {n:?}, view Z {z}, material {id}");
+    assert_eq!(id, 2, "material ID must mark PSR");
+    assert!(n.dot(Vec3::NEG_Z) > 0.98, "virtual normal {n:?}");
+    assert!(
+        (z - 9.0).abs() < 0.1,
+        "view Z {z} is not the unfolded distance 9"
+    );
+    // Bottom: the floor, seen directly.
+    let (n, r_floor, id) = unpack_normal_roughness(nr[at(32, 62)]);
+    println!("floor: normal {n:?}, roughness {r_floor}, material {id}");
+    assert_eq!(id, 0);
+    assert!(n.dot(Vec3::Y) > 0.99, "floor normal {n:?}");
+    assert!((r_floor - 1.0).abs() < 0.01);
+    common::assert_no_validation_errors(&ctx);
+}
+
+fn spatial_cv(values: &[f64]) -> f64 {
+    let n = values.len() as f64;
+    let mean = values.iter().sum::<f64>() / n;
+    let var = values.iter().map(|v| (v - mean) * (v - mean)).sum::<f64>() / n;
+    var.sqrt() / mean
+}
+
+#[test]
+fn demodulation_removes_the_texture() {
+    let (_lock, ctx) = common::gpu();
+    let scene = procedural::textured_plane(8);
+    let size = 48;
+    let mut r = renderer(&ctx, &scene, size, false);
+    let camera = scene.camera(None).unwrap();
+    let frames = 32;
+    let mut demod = vec![0f64; (size * size) as usize];
+    let mut modulated = vec![0f64; (size * size) as usize];
+    for _ in 0..frames {
+        r.render_frame(&camera).unwrap();
+        let d = r.read(Signal::DiffRadianceHitDist).unwrap();
+        let c = r.read(Signal::Composed).unwrap();
+        for i in 0..demod.len() {
+            demod[i] += (0.2126 * d[i][0] + 0.7152 * d[i][1] + 0.0722 * d[i][2]) as f64;
+            modulated[i] += (0.2126 * c[i][0] + 0.7152 * c[i][1] + 0.0722 * c[i][2]) as f64;
+        }
+    }
+    let (cv_d, cv_m) = (spatial_cv(&demod), spatial_cv(&modulated));
+    // What is left in the demodulated signal is Monte Carlo noise: the mean over
+    // the bright checks equals the mean over the dark ones.
+    let median = {
+        let mut m = modulated.clone();
+        m.sort_by(|a, b| a.partial_cmp(b).unwrap());
+        m[m.len() / 2]
+    };
+    let class_mean = |bright: bool| {
+        let v: Vec<f64> = (0..demod.len())
+            .filter(|&i| (modulated[i] > median) == bright)
+            .map(|i| demod[i])
+            .collect();
+        v.iter().sum::<f64>() / v.len() as f64
+    };
+    let (mb, md) = (class_mean(true), class_mean(false));
+    println!(
+        "spatial variance ratio modulated/demodulated {:.0}x (CV {:.4} vs {:.4}); demodulated mean on bright checks / dark checks = {:.4}",
+        (cv_m * cv_m) / (cv_d * cv_d),
+        cv_m,
+        cv_d,
+        mb / md
+    );
+    common::assert_no_validation_errors(&ctx);
+    assert!(
+        cv_m > 0.3,
+        "the texture should dominate the modulated signal"
+    );
+    assert!(
+        (cv_m * cv_m) / (cv_d * cv_d) > 100.0,
+        "demodulation left texture in the signal"
+    );
+    assert!(
+        (mb / md - 1.0).abs() < 0.02,
+        "demodulated diffuse differs between checks: {:.4}",
+        mb / md
+    );
+}
+
+/// Fraction of pixels visible in both frames whose previous view Z and normal,
+/// fetched through the motion vectors, match the current ones.
+fn reprojection_match(
+    prev_z: &[[f32; 4]],
+    prev_n: &[[f32; 4]],
+    z: &[[f32; 4]],
+    n: &[[f32; 4]],
+    mv: &[[f32; 4]],
+    size: u32,
+) -> (f64, usize) {
+    let (mut ok, mut total) = (0usize, 0usize);
+    let s = size as f32;
+    for y in 0..size {
+        for x in 0..size {
+            let i = (y * size + x) as usize;
+            if z[i][0] > 1e5 {
+                continue; // sky
+            }
+            let q = [
+                (x as f32 + 0.5) / s + mv[i][0],
+                (y as f32 + 0.5) / s + mv[i][1],
+            ];
+            let (px, py) = (q[0] * s - 0.5, q[1] * s - 0.5);
+            if px < 0.0 || py < 0.0 || px > s - 1.0 || py > s - 1.0 {
+                continue; // off-screen last frame
+            }
+            let (x0, y0) = (px.floor() as u32, py.floor() as u32);
+            let (x1, y1) = ((x0 + 1).min(size - 1), (y0 + 1).min(size - 1));
+            let taps = [(x0, y0), (x1, y0), (x0, y1), (x1, y1)]
+                .map(|(a, b)| prev_z[(b * size + a) as usize][0]);
+            let (lo, hi) = taps
+                .iter()
+                .fold((f32::MAX, 0f32), |(l, h), v| (l.min(*v), h.max(*v)));
+            let tap_normals = [(x0, y0), (x1, y0), (x0, y1), (x1, y1)]
+                .map(|(a, b)| unpack_normal_roughness(prev_n[(b * size + a) as usize]).0);
+            let one_surface = tap_normals.iter().all(|t| t.dot(tap_normals[0]) > 0.99);
+            if hi > 1e5 || hi > lo * 1.02 || !one_surface {
+                continue; // an edge in last frame's depth or normals: not a clean reprojection
+            }
+            let (fx, fy) = (px - x0 as f32, py - y0 as f32);
+            let zp = (taps[0] * (1.0 - fx) + taps[1] * fx) * (1.0 - fy)
+                + (taps[2] * (1.0 - fx) + taps[3] * fx) * fy;
+            let expected = z[i][0] + mv[i][2];
+            if zp < expected * 0.98 {
+                continue; // occluded last frame (disocclusion)
+            }
+            total += 1;
+            let normal_ok = tap_normals[0].dot(unpack_normal_roughness(n[i]).0) > 0.99;
+            if (zp - expected).abs() <= 0.005 * expected && normal_ok {
+                ok += 1;
+            }
+        }
+    }
+    (ok as f64 / total.max(1) as f64, total)
+}
+
+fn check_motion(
+    name: &str,
+    scene: &Scene,
+    cam0: &Camera,
+    cam1: &Camera,
+    transforms: Option<(Vec<glam::Mat4>, Vec<glam::Mat4>)>,
+) {
+    let (_lock, ctx) = common::gpu();
+    let size = 96;
+    let mut r = renderer(&ctx, scene, size, false);
+    if let Some((t0, _)) = &transforms {
+        r.scene_mut().set_instance_transforms(t0).unwrap();
+        r.scene_mut().settle_instances().unwrap();
+    }
+    r.render_frame(cam0).unwrap();
+    let (z0, n0) = (
+        r.read(Signal::ViewZ).unwrap(),
+        r.read(Signal::NormalRoughness).unwrap(),
+    );
+    let mv0 = r.read(Signal::MotionVectors).unwrap();
+    assert!(
+        mv0.iter()
+            .all(|m| m[0] == 0.0 && m[1] == 0.0 && m[2] == 0.0),
+        "first frame must have zero motion"
+    );
+    if let Some((_, t1)) = &transforms {
+        r.scene_mut().set_instance_transforms(t1).unwrap();
+    }
+    r.render_frame(cam1).unwrap();
+    let (z1, n1, mv1) = (
+        r.read(Signal::ViewZ).unwrap(),
+        r.read(Signal::NormalRoughness).unwrap(),
+        r.read(Signal::MotionVectors).unwrap(),
+    );
+    let moving = mv1
+        .iter()
+        .filter(|m| m[0].abs() + m[1].abs() > 1e-4)
+        .count();
+    let (fraction, total) = reprojection_match(&z0, &n0, &z1, &n1, &mv1, size);
+    println!("{name}: {:.2} % of {total} pixels visible in both frames reproject correctly ({moving} pixels moved)", fraction * 100.0);
+    common::assert_no_validation_errors(&ctx);
+    assert!(moving > 100, "{name}: nothing moved");
+    assert!(
+        fraction >= 0.99,
+        "{name}: only {:.2} % reproject",
+        fraction * 100.0
+    );
+}
+
+#[test]
+fn motion_vectors_for_camera_translation() {
+    let scene = cornell_box();
+    let c0 = scene.camera(None).unwrap();
+    let mut c1 = c0.clone();
+    c1.position += Vec3::new(0.012, 0.006, 0.02);
+    check_motion("camera translation", &scene, &c0, &c1, None);
+}
+
+#[test]
+fn motion_vectors_for_camera_rotation() {
+    let scene = cornell_box();
+    let c0 = scene.camera(None).unwrap();
+    let mut c1 = c0.clone();
+    c1.forward = glam::Quat::from_rotation_y(1.5f32.to_radians())
+        * glam::Quat::from_rotation_x(0.7f32.to_radians())
+        * c0.forward;
+    check_motion("camera rotation", &scene, &c0, &c1, None);
+}
+
+#[test]
+fn motion_vectors_for_an_animated_node() {
+    // The Cornell box's tall block slides and turns, driven by a glTF-style animation.
+    let mut scene = cornell_box();
+    scene.env = Some(EnvMap::constant([0.0, 0.0, 0.0]));
+    let tall = scene
+        .instances
+        .iter()
+        .position(|i| i.name == "tall_block")
+        .unwrap();
+    let pivot = Vec3::new(0.3685, 0.0, 0.3515);
+    scene.nodes = vec![
+        Node {
+            parent: None,
+            translation: pivot,
+            rotation: glam::Quat::IDENTITY,
+            scale: Vec3::ONE,
+        },
+        Node {
+            parent: Some(0),
+            translation: -pivot,
+            rotation: glam::Quat::IDENTITY,
+            scale: Vec3::ONE,
+        },
+    ];
+    scene.instances[tall].node = Some(1);
+    scene.animations = vec![Animation {
+        name: "slide".into(),
+        channels: vec![
+            Channel {
+                node: 0,
+                interpolation: Interpolation::Linear,
+                times: vec![0.0, 1.0],
+                values: Values::Translation(vec![pivot, pivot + Vec3::new(-0.05, 0.0, 0.0)]),
+            },
+            Channel {
+                node: 0,
+                interpolation: Interpolation::Linear,
+                times: vec![0.0, 1.0],
+                values: Values::Rotation(vec![
+                    glam::Quat::IDENTITY,
+                    glam::Quat::from_rotation_y(0.2),
+                ]),
+            },
+        ],
+    }];
+    let t0 = scene.instance_transforms_at(0.0);
+    let t1 = scene.instance_transforms_at(0.25);
+    assert!(t0[tall] != t1[tall]);
+    let c = scene.camera(None).unwrap();
+    check_motion("animated node", &scene, &c, &c, Some((t0, t1)));
+}
+
+#[test]
+fn no_nan_or_inf_in_any_signal_of_the_shared_scenes() {
+    let Some(shared) = common::shared_dir() else {
+        return;
+    };
+    let env = EnvMap::load(&shared.join("envmaps/venice_sunset_1k.hdr")).unwrap();
+    let (_lock, ctx) = common::gpu();
+    let mut dirs: Vec<_> = std::fs::read_dir(shared.join("scenes"))
+        .unwrap()
+        .flatten()
+        .map(|e| e.path())
+        .filter(|p| p.is_dir())
+        .collect();
+    dirs.sort();
+    for dir in dirs {
+        for file in std::fs::read_dir(&dir).unwrap().flatten().map(|e| e.path()) {
+            if !matches!(
+                file.extension().and_then(|e| e.to_str()),
+                Some("gltf") | Some("glb")
+            ) {
+                continue;
+            }
+            let mut scene = vk_denoise::scene::load_gltf(&file).unwrap();
+            scene.env = Some(env.clone());
+            let camera = scene.camera(None).unwrap();
+            let mut r = renderer(&ctx, &scene, 32, true);
+            for _ in 0..2 {
+                r.render_frame(&camera).unwrap();
+            }
+            for s in Signal::ALL {
+                let px = r.read(s).unwrap();
+                let bad = px
+                    .iter()
+                    .filter(|p| !p.iter().all(|c| c.is_finite()))
+                    .count();
+                assert_eq!(
+                    bad,
+                    0,
+                    "{}: {} has {bad} non-finite texels",
+                    file.display(),
+                    s.name()
+                );
+            }
+            println!("{}: all signals finite", file.display());
+        }
+    }
+    common::assert_no_validation_errors(&ctx);
+}
