@@ -31,7 +31,7 @@ fn psr_records_the_reflected_surface() {
     r.render_frame(&scene.camera(None).unwrap()).unwrap();
     let nr = r.read(Signal::NormalRoughness).unwrap();
     let vz = r.read(Signal::ViewZ).unwrap();
-    let at = |x: u32, y: u32| ((y * size + x) as usize);
+    let at = |x: u32, y: u32| (y * size + x) as usize;
     // Centre: camera → mirror (4 m) → green sphere's front (5 m): view Z 9 m,
     // the sphere's normal (0,0,+1) reflected by the mirror to (0,0,-1).
     let (n, _, id) = unpack_normal_roughness(nr[at(32, 32)]);
