@@ -167,3 +167,18 @@ fn metal_rough_spheres_under_env_map_split_is_unbiased() {
         |_| {},
     );
 }
+
+#[test]
+fn several_paths_per_pixel_keep_the_split_unbiased() {
+    // 128 frames x 4 paths per signal against 512 spp; 2x2 blocks, since the
+    // 128 primary rays alias on edges more than the reference's 512.
+    let scene = vk_denoise::scene::cornell::cornell_box();
+    check_against(
+        "Cornell box, 4 paths per signal",
+        &scene,
+        128,
+        512,
+        2,
+        |s| s.paths_per_pixel = 4,
+    );
+}

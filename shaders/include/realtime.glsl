@@ -133,44 +133,51 @@ void realtime_pixel(uvec2 pixel) {
     }
     direct += throughput * (pd + ps);
 
-    // Noisy lighting: emissive-triangle and environment NEE, split by lobe.
+    // Noisy lighting, `pass.sample_count` paths per signal: emissive-triangle
+    // and environment NEE split by lobe, plus one secondary path per lobe (or
+    // one path with a random lobe choice). Hit distance: the smallest non-zero
+    // first-segment length over the paths.
     vec3 diff = vec3(0.0), spec = vec3(0.0);
-    next_event(s, bp, n, v, false, true, rng, diff, spec);
-
-    // One secondary path per lobe, or one path with a random lobe choice.
-    bool lobe_choice = (frame.signal_flags & SIGNAL_LOBE_CHOICE) != 0u;
-    float p_spec = lobe_choice ? clamp(specular_probability(bp, max(dot(n, v), 0.0)), 0.25, 0.75) : 1.0;
-    bool pick_spec = rng_next(rng) < p_spec;
     float hit_diff = 0.0, hit_spec = 0.0;
-    for (int lobe = 0; lobe < 2; ++lobe) {
-        bool specular_lobe = lobe == 1;
-        vec2 u = rng_next2(rng);
-        if (lobe_choice && specular_lobe != pick_spec) {
-            continue;
+    uint paths = max(pass.sample_count, 1u);
+    for (uint k = 0u; k < paths; ++k) {
+        vec3 d_k = vec3(0.0), s_k = vec3(0.0);
+        next_event(s, bp, n, v, false, true, rng, d_k, s_k);
+        bool lobe_choice = (frame.signal_flags & SIGNAL_LOBE_CHOICE) != 0u;
+        float p_spec = lobe_choice ? clamp(specular_probability(bp, max(dot(n, v), 0.0)), 0.25, 0.75) : 1.0;
+        bool pick_spec = rng_next(rng) < p_spec;
+        for (int lobe = 0; lobe < 2; ++lobe) {
+            bool specular_lobe = lobe == 1;
+            vec2 u = rng_next2(rng);
+            if (lobe_choice && specular_lobe != pick_spec) {
+                continue;
+            }
+            float choice_pdf = lobe_choice ? (specular_lobe ? p_spec : 1.0 - p_spec) : 1.0;
+            vec3 l;
+            if (!sample_lobe(bp, n, v, specular_lobe, u, l)) {
+                continue;
+            }
+            float pdf = specular_lobe ? pdf_specular_lobe(bp, n, v, l) : pdf_diffuse_lobe(n, l);
+            if (!(pdf > 0.0)) {
+                continue;
+            }
+            vec3 fd, fs;
+            bsdf_eval_split(bp, n, v, l, fd, fs);
+            vec3 weight = (specular_lobe ? fs : fd) * (dot(n, l) / (pdf * choice_pdf));
+            vec3 origin = offset_ray(s.position, dot(l, s.ng) > 0.0 ? s.ng : -s.ng);
+            float first_t;
+            vec3 li = trace_path(origin, l, pdf, false, 1u, cone_width, rng, first_t);
+            float hit_t = first_t > 0.0 ? first_t : NRD_INF;
+            if (specular_lobe) {
+                s_k += weight * li;
+                hit_spec = hit_spec > 0.0 ? min(hit_spec, hit_t) : hit_t;
+            } else {
+                d_k += weight * li;
+                hit_diff = hit_diff > 0.0 ? min(hit_diff, hit_t) : hit_t;
+            }
         }
-        float choice_pdf = lobe_choice ? (specular_lobe ? p_spec : 1.0 - p_spec) : 1.0;
-        vec3 l;
-        if (!sample_lobe(bp, n, v, specular_lobe, u, l)) {
-            continue;
-        }
-        float pdf = specular_lobe ? pdf_specular_lobe(bp, n, v, l) : pdf_diffuse_lobe(n, l);
-        if (!(pdf > 0.0)) {
-            continue;
-        }
-        vec3 fd, fs;
-        bsdf_eval_split(bp, n, v, l, fd, fs);
-        vec3 weight = (specular_lobe ? fs : fd) * (dot(n, l) / (pdf * choice_pdf));
-        vec3 origin = offset_ray(s.position, dot(l, s.ng) > 0.0 ? s.ng : -s.ng);
-        float first_t;
-        vec3 li = trace_path(origin, l, pdf, false, 1u, cone_width, rng, first_t);
-        float hit_t = first_t > 0.0 ? first_t : NRD_INF;
-        if (specular_lobe) {
-            spec += weight * li;
-            hit_spec = hit_t;
-        } else {
-            diff += weight * li;
-            hit_diff = hit_t;
-        }
+        diff += d_k / float(paths);
+        spec += s_k / float(paths);
     }
 
     // Motion: where this surface was last frame, seen by last frame's camera.

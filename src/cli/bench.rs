@@ -91,7 +91,7 @@ pub fn run(args: BenchArgs) -> Result<()> {
     drop(renderer);
     if args.realtime_frames > 0 {
         let gpu_scene = GpuScene::new(ctx.clone(), &scene)?;
-        let settings = super::realtime::settings(&args.scene, &args.realtime);
+        let settings = super::realtime::settings(&args.scene, &args.realtime, 1);
         let mut rt = RealtimeRenderer::new(
             ctx.clone(),
             gpu_scene,

@@ -164,9 +164,13 @@ struct RenderArgs {
     /// Output file: .exr (linear float RGB) or .png (sRGB, clamped)
     #[arg(long, short, default_value = "render.png")]
     out: PathBuf,
-    /// Samples per pixel
-    #[arg(long, default_value_t = 256)]
+    /// Samples per pixel (reference mode, default 256); paths per signal per frame (real-time mode, default 1)
+    #[arg(long = "spp")]
+    spp_arg: Option<u32>,
+    #[arg(skip)]
     spp: u32,
+    #[arg(skip)]
+    spp_given: bool,
     /// Exposure in stops applied to PNG output
     #[arg(long, default_value_t = 0.0)]
     exposure: f32,
@@ -303,13 +307,17 @@ fn check_output_path(out: &Path) -> Result<()> {
     Ok(())
 }
 
-fn render(args: RenderArgs) -> Result<()> {
+fn render(mut args: RenderArgs) -> Result<()> {
+    args.spp_given = args.spp_arg.is_some();
+    args.spp = args.spp_arg.unwrap_or(256);
     if args.spp == 0 {
         bail!("--spp must be at least 1");
     }
     check_output_path(&args.out)?;
     if args.mode == ModeArg::Realtime {
-        return realtime::render(&args.scene, &args.realtime, &args.out, args.exposure);
+        // In real-time mode --spp is paths per signal per frame (default 1).
+        let spp = if args.spp_given { args.spp } else { 1 };
+        return realtime::render(&args.scene, &args.realtime, spp, &args.out, args.exposure);
     }
     let (scene, camera) = load_scene(&args.scene)?;
     let ctx = context(args.scene.device)?;

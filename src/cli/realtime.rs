@@ -7,7 +7,7 @@ use vk_denoise::render::{
     EnvParams, GpuScene, RealtimeRenderer, RealtimeSettings, Signal, SignalPacking,
 };
 
-pub fn settings(scene: &SceneArgs, rt: &RealtimeArgs) -> RealtimeSettings {
+pub fn settings(scene: &SceneArgs, rt: &RealtimeArgs, spp: u32) -> RealtimeSettings {
     let mut s = RealtimeSettings::new(scene.size.0, scene.size.1);
     s.max_bounces = scene.bounces;
     s.seed = scene.seed;
@@ -16,6 +16,7 @@ pub fn settings(scene: &SceneArgs, rt: &RealtimeArgs) -> RealtimeSettings {
         rotation_deg: scene.env_rotation,
     };
     s.psr_max_hops = rt.psr_hops;
+    s.paths_per_pixel = spp.max(1);
     s.lobe_choice = rt.lobe_choice;
     s.packing = match rt.packing {
         PackingArg::Relax => SignalPacking::Relax,
@@ -24,7 +25,13 @@ pub fn settings(scene: &SceneArgs, rt: &RealtimeArgs) -> RealtimeSettings {
     s
 }
 
-pub fn render(scene_args: &SceneArgs, rt: &RealtimeArgs, out: &Path, exposure: f32) -> Result<()> {
+pub fn render(
+    scene_args: &SceneArgs,
+    rt: &RealtimeArgs,
+    spp: u32,
+    out: &Path,
+    exposure: f32,
+) -> Result<()> {
     match rt.denoiser {
         DenoiserArg::None => {}
         DenoiserArg::Nrd if !nrd_sys::AVAILABLE => {
@@ -54,7 +61,7 @@ pub fn render(scene_args: &SceneArgs, rt: &RealtimeArgs, out: &Path, exposure: f
         ctx.clone(),
         gpu_scene,
         scene_args.backend.to_backend(),
-        settings(scene_args, rt),
+        settings(scene_args, rt, spp),
     )?;
     eprintln!(
         "real-time: {} on {} ({} backend), {}x{}, {} frames",

@@ -167,6 +167,8 @@ pub struct RealtimeSettings {
     pub packing: SignalPacking,
     /// Sub-pixel camera jitter (Halton 2,3).
     pub jitter: bool,
+    /// Paths per signal per pixel and frame (NEE + secondary path each).
+    pub paths_per_pixel: u32,
     /// Frames before the jitter sequence repeats (TAA uses 16; a long period
     /// makes the mean over many frames a continuous box filter, as the reference).
     pub jitter_period: u32,
@@ -185,6 +187,7 @@ impl RealtimeSettings {
             packing: SignalPacking::Relax,
             jitter: true,
             jitter_period: 16,
+            paths_per_pixel: 1,
         }
     }
 }
