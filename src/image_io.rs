@@ -105,21 +105,31 @@ pub fn write_image(path: &Path, image: &RgbImage, exposure_stops: f32) -> Result
     }
 }
 
-pub fn write_exr(path: &Path, image: &RgbImage) -> Result<(), ImageIoError> {
+/// Writes through a temporary file in the same directory, then renames.
+fn write_atomically(
+    path: &Path,
+    write: impl FnOnce(&Path) -> Result<(), String>,
+) -> Result<(), ImageIoError> {
     let tmp = temp_path(path);
-    let w = image.width as usize;
-    let result = exr::prelude::write_rgb_file(&tmp, w, image.height as usize, |x, y| {
-        let p = image.pixels[y * w + x];
-        (p[0], p[1], p[2])
-    });
-    if let Err(e) = result {
+    if let Err(reason) = write(&tmp) {
         let _ = std::fs::remove_file(&tmp);
         return Err(ImageIoError::Write {
             path: path.to_path_buf(),
-            reason: e.to_string(),
+            reason,
         });
     }
     commit(&tmp, path)
+}
+
+pub fn write_exr(path: &Path, image: &RgbImage) -> Result<(), ImageIoError> {
+    let w = image.width as usize;
+    write_atomically(path, |tmp| {
+        exr::prelude::write_rgb_file(tmp, w, image.height as usize, |x, y| {
+            let p = image.pixels[y * w + x];
+            (p[0], p[1], p[2])
+        })
+        .map_err(|e| e.to_string())
+    })
 }
 
 /// Writes four float channels (an AOV such as radiance + hit distance) as EXR.
@@ -136,20 +146,14 @@ pub fn write_exr_rgba(
             height,
         });
     }
-    let tmp = temp_path(path);
     let w = width as usize;
-    let result = exr::prelude::write_rgba_file(&tmp, w, height as usize, |x, y| {
-        let p = pixels[y * w + x];
-        (p[0], p[1], p[2], p[3])
-    });
-    if let Err(e) = result {
-        let _ = std::fs::remove_file(&tmp);
-        return Err(ImageIoError::Write {
-            path: path.to_path_buf(),
-            reason: e.to_string(),
-        });
-    }
-    commit(&tmp, path)
+    write_atomically(path, |tmp| {
+        exr::prelude::write_rgba_file(tmp, w, height as usize, |x, y| {
+            let p = pixels[y * w + x];
+            (p[0], p[1], p[2], p[3])
+        })
+        .map_err(|e| e.to_string())
+    })
 }
 
 pub fn write_png(path: &Path, image: &RgbImage, exposure_stops: f32) -> Result<(), ImageIoError> {
@@ -160,23 +164,17 @@ pub fn write_png(path: &Path, image: &RgbImage, exposure_stops: f32) -> Result<(
             bytes.push((linear_to_srgb(c * scale) * 255.0 + 0.5) as u8);
         }
     }
-    let tmp = temp_path(path);
-    let result = image::save_buffer_with_format(
-        &tmp,
-        &bytes,
-        image.width,
-        image.height,
-        image::ExtendedColorType::Rgb8,
-        image::ImageFormat::Png,
-    );
-    if let Err(e) = result {
-        let _ = std::fs::remove_file(&tmp);
-        return Err(ImageIoError::Write {
-            path: path.to_path_buf(),
-            reason: e.to_string(),
-        });
-    }
-    commit(&tmp, path)
+    write_atomically(path, |tmp| {
+        image::save_buffer_with_format(
+            tmp,
+            &bytes,
+            image.width,
+            image.height,
+            image::ExtendedColorType::Rgb8,
+            image::ImageFormat::Png,
+        )
+        .map_err(|e| e.to_string())
+    })
 }
 
 pub fn read_exr(path: &Path) -> Result<RgbImage, ImageIoError> {

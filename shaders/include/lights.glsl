@@ -82,12 +82,8 @@ vec3 emission_at(uint geometry_record, uint primitive, vec2 bary) {
     MaterialRecord m = materials[g.material];
     vec3 e = m.emissive;
     if (SC_TEXTURES && m.tex[SLOT_EMISSIVE] >= 0) {
-        uint i0 = indices[g.index_offset + primitive * 3u + 0u] + g.vertex_offset;
-        uint i1 = indices[g.index_offset + primitive * 3u + 1u] + g.vertex_offset;
-        uint i2 = indices[g.index_offset + primitive * 3u + 2u] + g.vertex_offset;
-        vec3 w = vec3(1.0 - bary.x - bary.y, bary.x, bary.y);
-        vec2 uv0 = w.x * vertices[i0].uv0 + w.y * vertices[i1].uv0 + w.z * vertices[i2].uv0;
-        vec2 uv1 = w.x * vertices[i0].uv1 + w.y * vertices[i1].uv1 + w.z * vertices[i2].uv1;
+        vec2 uv0, uv1;
+        interpolate_uvs(g, primitive, bary, uv0, uv1);
         e *= sample_slot(m, SLOT_EMISSIVE, uv0, uv1, 0.0).rgb;
     }
     return e;

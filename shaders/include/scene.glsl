@@ -138,6 +138,16 @@ vec4 sample_slot(MaterialRecord m, int slot, vec2 uv0, vec2 uv1, float lod) {
     return textureLod(textures[nonuniformEXT(t)], transform_uv(m, slot, uv), lod);
 }
 
+// Both texture coordinates of a triangle at barycentrics (b1, b2).
+void interpolate_uvs(GeometryRecord g, uint primitive, vec2 bary, out vec2 uv0, out vec2 uv1) {
+    uint i0 = indices[g.index_offset + primitive * 3u + 0u] + g.vertex_offset;
+    uint i1 = indices[g.index_offset + primitive * 3u + 1u] + g.vertex_offset;
+    uint i2 = indices[g.index_offset + primitive * 3u + 2u] + g.vertex_offset;
+    vec3 w = vec3(1.0 - bary.x - bary.y, bary.x, bary.y);
+    uv0 = w.x * vertices[i0].uv0 + w.y * vertices[i1].uv0 + w.z * vertices[i2].uv0;
+    uv1 = w.x * vertices[i0].uv1 + w.y * vertices[i1].uv1 + w.z * vertices[i2].uv1;
+}
+
 // Coverage of a candidate hit: alpha mask, or stochastic coverage for BLEND.
 // The random number is a hash of the path seed and the hit's texture
 // coordinate, so it does not depend on traversal order.
@@ -152,12 +162,8 @@ bool alpha_test(uint instance, uint geometry, uint primitive, vec2 bary, uint se
     }
     float alpha = m.base_color.a;
     if (SC_TEXTURES && m.tex[SLOT_BASE] >= 0) {
-        uint i0 = indices[g.index_offset + primitive * 3u + 0u] + g.vertex_offset;
-        uint i1 = indices[g.index_offset + primitive * 3u + 1u] + g.vertex_offset;
-        uint i2 = indices[g.index_offset + primitive * 3u + 2u] + g.vertex_offset;
-        vec3 w = vec3(1.0 - bary.x - bary.y, bary.x, bary.y);
-        vec2 uv0 = w.x * vertices[i0].uv0 + w.y * vertices[i1].uv0 + w.z * vertices[i2].uv0;
-        vec2 uv1 = w.x * vertices[i0].uv1 + w.y * vertices[i1].uv1 + w.z * vertices[i2].uv1;
+        vec2 uv0, uv1;
+        interpolate_uvs(g, primitive, bary, uv0, uv1);
         alpha *= sample_slot(m, SLOT_BASE, uv0, uv1, 0.0).a;
     }
     if (m.alpha_mode == ALPHA_MASK) {

@@ -5,9 +5,8 @@
 
 #include "scene.glsl"
 
-bool trace_closest(vec3 origin, vec3 dir, float tmax, uint seed, out HitInfo hit) {
-    rayQueryEXT q;
-    rayQueryInitializeEXT(q, tlas, gl_RayFlagsNoneEXT, 0xFF, origin, 0.0, dir, tmax);
+// Runs the traversal, confirming non-opaque candidates that pass the alpha test.
+void traverse_alpha_tested(rayQueryEXT q, uint seed) {
     while (rayQueryProceedEXT(q)) {
         if (rayQueryGetIntersectionTypeEXT(q, false) == gl_RayQueryCandidateIntersectionTriangleEXT) {
             if (alpha_test(rayQueryGetIntersectionInstanceCustomIndexEXT(q, false),
@@ -18,6 +17,12 @@ bool trace_closest(vec3 origin, vec3 dir, float tmax, uint seed, out HitInfo hit
             }
         }
     }
+}
+
+bool trace_closest(vec3 origin, vec3 dir, float tmax, uint seed, out HitInfo hit) {
+    rayQueryEXT q;
+    rayQueryInitializeEXT(q, tlas, gl_RayFlagsNoneEXT, 0xFF, origin, 0.0, dir, tmax);
+    traverse_alpha_tested(q, seed);
     if (rayQueryGetIntersectionTypeEXT(q, true) != gl_RayQueryCommittedIntersectionTriangleEXT) {
         return false;
     }
@@ -32,16 +37,7 @@ bool trace_closest(vec3 origin, vec3 dir, float tmax, uint seed, out HitInfo hit
 bool trace_visible(vec3 origin, vec3 dir, float tmax, uint seed) {
     rayQueryEXT q;
     rayQueryInitializeEXT(q, tlas, gl_RayFlagsTerminateOnFirstHitEXT, 0xFF, origin, 0.0, dir, tmax);
-    while (rayQueryProceedEXT(q)) {
-        if (rayQueryGetIntersectionTypeEXT(q, false) == gl_RayQueryCandidateIntersectionTriangleEXT) {
-            if (alpha_test(rayQueryGetIntersectionInstanceCustomIndexEXT(q, false),
-                           rayQueryGetIntersectionGeometryIndexEXT(q, false),
-                           rayQueryGetIntersectionPrimitiveIndexEXT(q, false),
-                           rayQueryGetIntersectionBarycentricsEXT(q, false), seed)) {
-                rayQueryConfirmIntersectionEXT(q);
-            }
-        }
-    }
+    traverse_alpha_tested(q, seed);
     return rayQueryGetIntersectionTypeEXT(q, true) == gl_RayQueryCommittedIntersectionNoneEXT;
 }
 

@@ -158,7 +158,8 @@ impl Buffer {
         self.release(ctx);
     }
 
-    fn release(&mut self, ctx: &GpuContext) {
+    /// Frees the buffer in place (for owners that hold it by value).
+    pub fn release(&mut self, ctx: &GpuContext) {
         if let Some(a) = self.allocation.take() {
             unsafe { ctx.device.destroy_buffer(self.raw, None) };
             let _ = ctx.allocator().free(a);

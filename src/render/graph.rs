@@ -150,6 +150,16 @@ impl<'a> Pass<'a> {
             work,
         }
     }
+    /// Fills a buffer with a 32-bit value (e.g. clears a counter).
+    pub fn fill_buffer(name: &'static str, buffer: vk::Buffer, value: u32) -> Self {
+        Self::new(name, Work::FillBuffer { buffer, value }).buffer(buffer, BufferUse::TransferDst)
+    }
+
+    /// Makes a buffer's earlier writes visible to the host once the submission completes.
+    pub fn host_read(name: &'static str, buffer: vk::Buffer) -> Self {
+        Self::new(name, Work::HostRead).buffer(buffer, BufferUse::HostRead)
+    }
+
     pub fn image(mut self, image: &'a Image, usage: ImageUse) -> Self {
         self.images.push((image, usage));
         self

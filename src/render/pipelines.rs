@@ -351,3 +351,75 @@ pub fn rt_pipeline(
         regions,
     })
 }
+
+/// A tracing pass on either backend: a compute pipeline with ray queries, or a
+/// ray-tracing pipeline (ray generation + the shared miss/hit shaders).
+pub enum TraceKernel {
+    Compute(vk::Pipeline),
+    RayTracing(Box<RtPipeline>),
+}
+
+impl TraceKernel {
+    pub fn new(
+        ctx: &GpuContext,
+        layout: vk::PipelineLayout,
+        backend: crate::gpu::Backend,
+        compute: ShaderStage,
+        raygen: ShaderStage,
+        features: SceneFeatures,
+    ) -> GpuResult<Self> {
+        Ok(match backend {
+            crate::gpu::Backend::Query => {
+                TraceKernel::Compute(compute_pipeline(ctx, layout, compute, features)?)
+            }
+            crate::gpu::Backend::Pipeline => TraceKernel::RayTracing(Box::new(rt_pipeline(
+                ctx,
+                layout,
+                &RtShaders {
+                    raygen,
+                    miss: crate::shaders::MISS_RMISS,
+                    closest_hit: crate::shaders::HIT_RCHIT,
+                    any_hit: crate::shaders::ALPHA_RAHIT,
+                },
+                features,
+            )?)),
+        })
+    }
+
+    /// The graph work that runs the kernel over `size` pixels.
+    pub fn work<'a>(
+        &'a self,
+        layout: vk::PipelineLayout,
+        set: vk::DescriptorSet,
+        push: &'a [u8],
+        size: [u32; 2],
+    ) -> super::graph::Work<'a> {
+        match self {
+            TraceKernel::Compute(pipeline) => super::graph::Work::Dispatch {
+                pipeline: *pipeline,
+                layout,
+                set,
+                push,
+                groups: [size[0].div_ceil(8), size[1].div_ceil(8), 1],
+            },
+            TraceKernel::RayTracing(rt) => super::graph::Work::TraceRays {
+                pipeline: rt.pipeline,
+                layout,
+                set,
+                push,
+                regions: &rt.regions,
+                size,
+            },
+        }
+    }
+
+    pub fn destroy(self, ctx: &GpuContext) {
+        match self {
+            TraceKernel::Compute(p) => unsafe { ctx.device.destroy_pipeline(p, None) },
+            TraceKernel::RayTracing(rt) => {
+                unsafe { ctx.device.destroy_pipeline(rt.pipeline, None) };
+                rt.sbt.free(ctx);
+            }
+        }
+    }
+}

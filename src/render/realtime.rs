@@ -4,7 +4,7 @@
 //! It owns its images and a frame state (jitter, previous camera).
 use super::frame::{CameraBasis, FrameUniforms};
 use super::graph::{BufferUse, FrameGraph, ImageUse, Pass, Work};
-use super::pipelines::{self, binding, RtPipeline, RtShaders};
+use super::pipelines::{self, binding, TraceKernel};
 use super::reference::PassConstants;
 use super::scene_gpu::{EnvParams, GpuScene};
 use crate::gpu::{
@@ -222,11 +222,6 @@ pub fn halton(mut i: u32, b: u32) -> f32 {
     r
 }
 
-struct Kernel {
-    compute: Option<vk::Pipeline>,
-    rt: Option<RtPipeline>,
-}
-
 pub struct RealtimeRenderer {
     ctx: Arc<GpuContext>,
     scene: GpuScene,
@@ -236,7 +231,7 @@ pub struct RealtimeRenderer {
     pool: vk::DescriptorPool,
     set: vk::DescriptorSet,
     layout: vk::PipelineLayout,
-    trace: Kernel,
+    trace: Option<TraceKernel>,
     compose: vk::Pipeline,
     images: Vec<Image>,
     uniforms: Buffer,
@@ -272,31 +267,14 @@ impl RealtimeRenderer {
             std::mem::size_of::<PassConstants>() as u32,
         )?;
         let features = scene.features;
-        let trace = match backend {
-            Backend::Query => Kernel {
-                compute: Some(pipelines::compute_pipeline(
-                    &ctx,
-                    layout,
-                    shaders::REALTIME_QUERY_COMP,
-                    features,
-                )?),
-                rt: None,
-            },
-            Backend::Pipeline => Kernel {
-                compute: None,
-                rt: Some(pipelines::rt_pipeline(
-                    &ctx,
-                    layout,
-                    &RtShaders {
-                        raygen: shaders::REALTIME_RGEN,
-                        miss: shaders::MISS_RMISS,
-                        closest_hit: shaders::HIT_RCHIT,
-                        any_hit: shaders::ALPHA_RAHIT,
-                    },
-                    features,
-                )?),
-            },
-        };
+        let trace = Some(TraceKernel::new(
+            &ctx,
+            layout,
+            backend,
+            shaders::REALTIME_QUERY_COMP,
+            shaders::REALTIME_RGEN,
+            features,
+        )?);
         let compose = pipelines::compute_pipeline(&ctx, layout, shaders::COMPOSE_COMP, features)?;
         let uniforms = Buffer::new(
             &ctx,
@@ -468,36 +446,13 @@ impl RealtimeRenderer {
             graph.record(
                 &ctx,
                 cmd,
-                Pass::new(
-                    "clear ray counter",
-                    Work::FillBuffer {
-                        buffer: counter,
-                        value: 0,
-                    },
-                )
-                .buffer(counter, BufferUse::TransferDst),
+                Pass::fill_buffer("clear ray counter", counter, 0),
                 None,
             );
-            let work = match (trace.compute, trace.rt.as_ref()) {
-                (Some(p), _) => Work::Dispatch {
-                    pipeline: p,
-                    layout,
-                    set,
-                    push: push_bytes,
-                    groups,
-                },
-                (None, Some(rt)) => Work::TraceRays {
-                    pipeline: rt.pipeline,
-                    layout,
-                    set,
-                    push: push_bytes,
-                    regions: &rt.regions,
-                    size: [w, h],
-                },
-                (None, None) => {
-                    return Err(GpuError::Unsupported("no pipeline for this backend".into()))
-                }
+            let Some(trace) = trace.as_ref() else {
+                return Err(GpuError::Unsupported("renderer not initialised".into()));
             };
+            let work = trace.work(layout, set, push_bytes, [w, h]);
             let mut pass =
                 Pass::new("trace signals", work).buffer(counter, BufferUse::StorageReadWrite);
             for img in &images[..7] {
@@ -528,7 +483,7 @@ impl RealtimeRenderer {
             graph.record(
                 &ctx,
                 cmd,
-                Pass::new("host read counter", Work::HostRead).buffer(counter, BufferUse::HostRead),
+                Pass::host_read("host read counter", counter),
                 None,
             );
             Ok(())
@@ -569,12 +524,7 @@ impl RealtimeRenderer {
                 .image(image, ImageUse::TransferSrc),
                 None,
             );
-            graph.record(
-                &ctx,
-                cmd,
-                Pass::new("host read", Work::HostRead).buffer(buffer.raw, BufferUse::HostRead),
-                None,
-            );
+            graph.record(&ctx, cmd, Pass::host_read("host read", buffer.raw), None);
             Ok(())
         });
         let out = result.map(|()| signal.decode(buffer.read()));
@@ -588,12 +538,8 @@ impl Drop for RealtimeRenderer {
         let ctx = self.ctx.clone();
         ctx.wait_idle();
         unsafe {
-            if let Some(p) = self.trace.compute.take() {
-                ctx.device.destroy_pipeline(p, None);
-            }
-            if let Some(rt) = self.trace.rt.take() {
-                ctx.device.destroy_pipeline(rt.pipeline, None);
-                rt.sbt.free(&ctx);
+            if let Some(k) = self.trace.take() {
+                k.destroy(&ctx);
             }
             ctx.device.destroy_pipeline(self.compose, None);
             ctx.device.destroy_pipeline_layout(self.layout, None);
@@ -604,6 +550,8 @@ impl Drop for RealtimeRenderer {
         for img in self.images.drain(..) {
             img.free(&ctx);
         }
+        self.uniforms.release(&ctx);
+        self.counter.release(&ctx);
     }
 }
 

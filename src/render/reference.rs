@@ -3,7 +3,7 @@
 //! ceiling kernel used by the benchmark.
 use super::frame::{FrameUniforms, FLAG_NO_ENV_LIGHT_SAMPLING};
 use super::graph::{BufferUse, FrameGraph, ImageUse, Pass, Work};
-use super::pipelines::{self, RtPipeline, RtShaders};
+use super::pipelines::{self, TraceKernel};
 use super::scene_gpu::{EnvParams, GpuScene};
 use crate::gpu::{
     Backend, Buffer, DescriptorWriter, GpuContext, GpuError, GpuResult, GpuTimer, Image, VkContext,
@@ -78,11 +78,6 @@ pub struct RenderOutput {
     pub backend: Backend,
 }
 
-struct Kernels {
-    compute: Option<vk::Pipeline>,
-    rt: Option<RtPipeline>,
-}
-
 pub struct ReferenceRenderer {
     ctx: Arc<GpuContext>,
     scene: Arc<GpuScene>,
@@ -91,8 +86,8 @@ pub struct ReferenceRenderer {
     pool: vk::DescriptorPool,
     set: vk::DescriptorSet,
     layout: vk::PipelineLayout,
-    path_trace: Kernels,
-    ray_cast: Kernels,
+    path_trace: Option<TraceKernel>,
+    ray_cast: Option<TraceKernel>,
     accum: Option<Image>,
     readback: Option<Buffer>,
     uniforms: Option<Buffer>,
@@ -119,14 +114,8 @@ impl ReferenceRenderer {
             pool: vk::DescriptorPool::null(),
             set: vk::DescriptorSet::null(),
             layout: vk::PipelineLayout::null(),
-            path_trace: Kernels {
-                compute: None,
-                rt: None,
-            },
-            ray_cast: Kernels {
-                compute: None,
-                rt: None,
-            },
+            path_trace: None,
+            ray_cast: None,
             accum: None,
             readback: None,
             uniforms: None,
@@ -161,42 +150,22 @@ impl ReferenceRenderer {
             std::mem::size_of::<PassConstants>() as u32,
         )?;
         let features = self.scene.features;
-        match self.backend {
-            Backend::Query => {
-                self.path_trace.compute = Some(pipelines::compute_pipeline(
-                    &ctx,
-                    self.layout,
-                    shaders::PATHTRACE_QUERY_COMP,
-                    features,
-                )?);
-                self.ray_cast.compute = Some(pipelines::compute_pipeline(
-                    &ctx,
-                    self.layout,
-                    shaders::RAYCAST_QUERY_COMP,
-                    features,
-                )?);
-            }
-            Backend::Pipeline => {
-                let mk = |raygen| RtShaders {
-                    raygen,
-                    miss: shaders::MISS_RMISS,
-                    closest_hit: shaders::HIT_RCHIT,
-                    any_hit: shaders::ALPHA_RAHIT,
-                };
-                self.path_trace.rt = Some(pipelines::rt_pipeline(
-                    &ctx,
-                    self.layout,
-                    &mk(shaders::PATHTRACE_RGEN),
-                    features,
-                )?);
-                self.ray_cast.rt = Some(pipelines::rt_pipeline(
-                    &ctx,
-                    self.layout,
-                    &mk(shaders::RAYCAST_RGEN),
-                    features,
-                )?);
-            }
-        }
+        self.path_trace = Some(TraceKernel::new(
+            &ctx,
+            self.layout,
+            self.backend,
+            shaders::PATHTRACE_QUERY_COMP,
+            shaders::PATHTRACE_RGEN,
+            features,
+        )?);
+        self.ray_cast = Some(TraceKernel::new(
+            &ctx,
+            self.layout,
+            self.backend,
+            shaders::RAYCAST_QUERY_COMP,
+            shaders::RAYCAST_RGEN,
+            features,
+        )?);
         self.uniforms = Some(Buffer::new(
             &ctx,
             "frame uniforms",
@@ -312,6 +281,9 @@ impl ReferenceRenderer {
                 Kernel::PathTrace => &self.path_trace,
                 Kernel::RayCast => &self.ray_cast,
             };
+            let Some(kernels) = kernels.as_ref() else {
+                return Err(GpuError::Unsupported("renderer not initialised".into()));
+            };
             let graph = &mut self.graph;
             let timer = &mut self.timer;
             let (layout, set) = (self.layout, self.set);
@@ -320,37 +292,11 @@ impl ReferenceRenderer {
                 graph.record(
                     &ctx,
                     cmd,
-                    Pass::new(
-                        "clear ray counter",
-                        Work::FillBuffer {
-                            buffer: counter,
-                            value: 0,
-                        },
-                    )
-                    .buffer(counter, BufferUse::TransferDst),
+                    Pass::fill_buffer("clear ray counter", counter, 0),
                     None,
                 );
                 let push_bytes = bytemuck::bytes_of(&push);
-                let work = match (kernels.compute, kernels.rt.as_ref()) {
-                    (Some(p), _) => Work::Dispatch {
-                        pipeline: p,
-                        layout,
-                        set,
-                        push: push_bytes,
-                        groups: [extent.width.div_ceil(8), extent.height.div_ceil(8), 1],
-                    },
-                    (None, Some(rt)) => Work::TraceRays {
-                        pipeline: rt.pipeline,
-                        layout,
-                        set,
-                        push: push_bytes,
-                        regions: &rt.regions,
-                        size: [extent.width, extent.height],
-                    },
-                    (None, None) => {
-                        return Err(GpuError::Unsupported("no pipeline for this backend".into()))
-                    }
-                };
+                let work = kernels.work(layout, set, push_bytes, [extent.width, extent.height]);
                 let name = match kernel {
                     Kernel::PathTrace => "path trace",
                     Kernel::RayCast => "ray cast",
@@ -377,19 +323,12 @@ impl ReferenceRenderer {
                         .image(accum, ImageUse::TransferSrc),
                         None,
                     );
-                    graph.record(
-                        &ctx,
-                        cmd,
-                        Pass::new("host read", Work::HostRead)
-                            .buffer(readback, BufferUse::HostRead),
-                        None,
-                    );
+                    graph.record(&ctx, cmd, Pass::host_read("host read", readback), None);
                 }
                 graph.record(
                     &ctx,
                     cmd,
-                    Pass::new("host read counter", Work::HostRead)
-                        .buffer(counter, BufferUse::HostRead),
+                    Pass::host_read("host read counter", counter),
                     None,
                 );
                 Ok(())
@@ -440,14 +379,11 @@ impl Drop for ReferenceRenderer {
         let ctx = self.ctx.clone();
         ctx.wait_idle();
         unsafe {
-            for k in [&mut self.path_trace, &mut self.ray_cast] {
-                if let Some(p) = k.compute.take() {
-                    ctx.device.destroy_pipeline(p, None);
-                }
-                if let Some(rt) = k.rt.take() {
-                    ctx.device.destroy_pipeline(rt.pipeline, None);
-                    rt.sbt.free(&ctx);
-                }
+            for k in [self.path_trace.take(), self.ray_cast.take()]
+                .into_iter()
+                .flatten()
+            {
+                k.destroy(&ctx);
             }
             ctx.device.destroy_pipeline_layout(self.layout, None);
             ctx.device.destroy_descriptor_pool(self.pool, None);

@@ -155,12 +155,7 @@ pub fn encoding_round_trip(
             .buffer(output.raw, BufferUse::StorageReadWrite),
             None,
         );
-        graph.record(
-            ctx,
-            cmd,
-            Pass::new("host read", Work::HostRead).buffer(output.raw, BufferUse::HostRead),
-            None,
-        );
+        graph.record(ctx, cmd, Pass::host_read("host read", output.raw), None);
         Ok(())
     });
     let out = result.map(|()| {
