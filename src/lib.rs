@@ -5,6 +5,7 @@
 //! the binary's CLI; `scene` (import) and `image_io`/`metrics` (files and
 //! numbers) depend on neither GPU module.
 
+pub mod denoise;
 pub mod gpu;
 pub mod image_io;
 pub mod metrics;

@@ -5,6 +5,7 @@
 mod buffer;
 mod context;
 mod debug;
+pub mod graph;
 mod image;
 mod pipeline;
 mod timer;

@@ -9,6 +9,12 @@ pub struct ShaderStage {
     pub spirv: &'static [u8],
 }
 
+impl std::fmt::Debug for ShaderStage {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "ShaderStage({}, {} bytes)", self.name, self.spirv.len())
+    }
+}
+
 pub fn create_shader_module(ctx: &GpuContext, shader: ShaderStage) -> GpuResult<vk::ShaderModule> {
     if shader.spirv.len() % 4 != 0 || shader.spirv.len() < 20 {
         return Err(GpuError::Spirv(shader.name.into()));
@@ -88,6 +94,41 @@ impl DescriptorWriter {
                     image_layout: vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
                 })
                 .collect(),
+        ));
+        self
+    }
+
+    /// Sampled images without a sampler (NRD binds samplers separately), in
+    /// SHADER_READ_ONLY_OPTIMAL, at consecutive array elements of one binding each.
+    pub fn sampled_image(mut self, binding: u32, view: vk::ImageView) -> Self {
+        self.images.push((
+            binding,
+            vk::DescriptorType::SAMPLED_IMAGE,
+            vec![vk::DescriptorImageInfo {
+                sampler: vk::Sampler::null(),
+                image_view: view,
+                image_layout: vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
+            }],
+        ));
+        self
+    }
+
+    /// A uniform buffer range.
+    pub fn uniform_buffer_range(
+        mut self,
+        binding: u32,
+        buffer: vk::Buffer,
+        offset: u64,
+        range: u64,
+    ) -> Self {
+        self.buffers.push((
+            binding,
+            vk::DescriptorType::UNIFORM_BUFFER,
+            vk::DescriptorBufferInfo {
+                buffer,
+                offset,
+                range,
+            },
         ));
         self
     }

@@ -1,9 +1,8 @@
-//! Rendering: acceleration structures, the scene on the GPU, the frame graph
-//! that derives barriers, and the renderers built on them.
+//! Rendering: acceleration structures, the scene on the GPU, and the
+//! renderers built on the frame graph (gpu::graph).
 
 pub mod accel;
 pub mod frame;
-pub mod graph;
 pub mod pipelines;
 pub mod realtime;
 pub mod reference;

@@ -393,16 +393,16 @@ impl TraceKernel {
         set: vk::DescriptorSet,
         push: &'a [u8],
         size: [u32; 2],
-    ) -> super::graph::Work<'a> {
+    ) -> crate::gpu::graph::Work<'a> {
         match self {
-            TraceKernel::Compute(pipeline) => super::graph::Work::Dispatch {
+            TraceKernel::Compute(pipeline) => crate::gpu::graph::Work::Dispatch {
                 pipeline: *pipeline,
                 layout,
                 set,
                 push,
                 groups: [size[0].div_ceil(8), size[1].div_ceil(8), 1],
             },
-            TraceKernel::RayTracing(rt) => super::graph::Work::TraceRays {
+            TraceKernel::RayTracing(rt) => crate::gpu::graph::Work::TraceRays {
                 pipeline: rt.pipeline,
                 layout,
                 set,

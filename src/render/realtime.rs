@@ -3,10 +3,10 @@
 //! vectors), direct lighting and base colour + metalness, then composition.
 //! It owns its images and a frame state (jitter, previous camera).
 use super::frame::{CameraBasis, FrameUniforms};
-use super::graph::{BufferUse, FrameGraph, ImageUse, Pass, Work};
 use super::pipelines::{self, binding, TraceKernel};
 use super::reference::PassConstants;
 use super::scene_gpu::{EnvParams, GpuScene};
+use crate::gpu::graph::{BufferUse, FrameGraph, ImageUse, Pass, Work};
 use crate::gpu::{
     Backend, Buffer, DescriptorWriter, GpuContext, GpuError, GpuResult, GpuTimer, Image, VkContext,
 };

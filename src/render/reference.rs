@@ -2,9 +2,9 @@
 //! accumulation image, with either tracing backend. Also runs the ray-cast
 //! ceiling kernel used by the benchmark.
 use super::frame::{FrameUniforms, FLAG_NO_ENV_LIGHT_SAMPLING};
-use super::graph::{BufferUse, FrameGraph, ImageUse, Pass, Work};
 use super::pipelines::{self, TraceKernel};
 use super::scene_gpu::{EnvParams, GpuScene};
+use crate::gpu::graph::{BufferUse, FrameGraph, ImageUse, Pass, Work};
 use crate::gpu::{
     Backend, Buffer, DescriptorWriter, GpuContext, GpuError, GpuResult, GpuTimer, Image, VkContext,
 };

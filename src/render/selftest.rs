@@ -1,10 +1,10 @@
 //! GPU self-tests of the shared GLSL (used by the test suite): NRD encodings
 //! packed and unpacked through the real storage-image formats.
 use super::frame::FrameUniforms;
-use super::graph::{BufferUse, FrameGraph, ImageUse, Pass, Work};
 use super::pipelines::{self, binding};
 use super::realtime::SignalPacking;
 use super::scene_gpu::SceneFeatures;
+use crate::gpu::graph::{BufferUse, FrameGraph, ImageUse, Pass, Work};
 use crate::gpu::{Buffer, DescriptorWriter, GpuContext, GpuResult, Image, VkContext};
 use crate::shaders;
 use ash::vk;

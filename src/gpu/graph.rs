@@ -2,7 +2,7 @@
 //! and writes, and the graph derives the barriers (read-after-write,
 //! write-after-read, write-after-write, layout transitions) from the tracked
 //! state of each resource. No pass issues a barrier by hand.
-use crate::gpu::{GpuContext, GpuTimer, Image};
+use super::{GpuContext, GpuTimer, Image};
 use ash::vk;
 use std::collections::HashMap;
 
@@ -44,6 +44,7 @@ impl ImageUse {
 /// How a pass uses a buffer.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum BufferUse {
+    UniformRead,
     StorageRead,
     StorageReadWrite,
     TransferDst,
@@ -53,6 +54,7 @@ pub enum BufferUse {
 impl BufferUse {
     fn access(self) -> vk::AccessFlags {
         match self {
+            BufferUse::UniformRead => vk::AccessFlags::UNIFORM_READ,
             BufferUse::StorageRead => vk::AccessFlags::SHADER_READ,
             BufferUse::StorageReadWrite => {
                 vk::AccessFlags::SHADER_READ | vk::AccessFlags::SHADER_WRITE
@@ -108,6 +110,13 @@ pub enum Work<'a> {
         regions: &'a [vk::StridedDeviceAddressRegionKHR; 4],
         size: [u32; 2],
     },
+    /// A compute dispatch with several descriptor sets (no push constants).
+    DispatchSets {
+        pipeline: vk::Pipeline,
+        layout: vk::PipelineLayout,
+        sets: [vk::DescriptorSet; 2],
+        groups: [u32; 3],
+    },
     FillBuffer {
         buffer: vk::Buffer,
         value: u32,
@@ -116,6 +125,10 @@ pub enum Work<'a> {
         image: &'a Image,
         buffer: vk::Buffer,
     },
+    CopyBufferToImage {
+        buffer: vk::Buffer,
+        image: &'a Image,
+    },
     /// Only makes earlier writes visible to the host (after the fence).
     HostRead,
 }
@@ -123,11 +136,13 @@ pub enum Work<'a> {
 impl Work<'_> {
     fn stage(&self) -> vk::PipelineStageFlags {
         match self {
-            Work::Dispatch { .. } => vk::PipelineStageFlags::COMPUTE_SHADER,
-            Work::TraceRays { .. } => vk::PipelineStageFlags::RAY_TRACING_SHADER_KHR,
-            Work::FillBuffer { .. } | Work::CopyImageToBuffer { .. } => {
-                vk::PipelineStageFlags::TRANSFER
+            Work::Dispatch { .. } | Work::DispatchSets { .. } => {
+                vk::PipelineStageFlags::COMPUTE_SHADER
             }
+            Work::TraceRays { .. } => vk::PipelineStageFlags::RAY_TRACING_SHADER_KHR,
+            Work::FillBuffer { .. }
+            | Work::CopyImageToBuffer { .. }
+            | Work::CopyBufferToImage { .. } => vk::PipelineStageFlags::TRANSFER,
             Work::HostRead => vk::PipelineStageFlags::HOST,
         }
     }
@@ -356,6 +371,23 @@ impl FrameGraph {
                         );
                     }
                 }
+                Work::DispatchSets {
+                    pipeline,
+                    layout,
+                    sets,
+                    groups,
+                } => {
+                    d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::COMPUTE, pipeline);
+                    d.cmd_bind_descriptor_sets(
+                        cmd,
+                        vk::PipelineBindPoint::COMPUTE,
+                        layout,
+                        0,
+                        &sets,
+                        &[],
+                    );
+                    d.cmd_dispatch(cmd, groups[0], groups[1], groups[2]);
+                }
                 Work::FillBuffer { buffer, value } => {
                     d.cmd_fill_buffer(cmd, buffer, 0, vk::WHOLE_SIZE, value);
                 }
@@ -377,6 +409,27 @@ impl FrameGraph {
                         image.raw,
                         vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
                         buffer,
+                        &region,
+                    );
+                }
+                Work::CopyBufferToImage { buffer, image } => {
+                    let region = [vk::BufferImageCopy::default()
+                        .image_subresource(vk::ImageSubresourceLayers {
+                            aspect_mask: vk::ImageAspectFlags::COLOR,
+                            mip_level: 0,
+                            base_array_layer: 0,
+                            layer_count: 1,
+                        })
+                        .image_extent(vk::Extent3D {
+                            width: image.extent.width,
+                            height: image.extent.height,
+                            depth: 1,
+                        })];
+                    d.cmd_copy_buffer_to_image(
+                        cmd,
+                        buffer,
+                        image.raw,
+                        vk::ImageLayout::TRANSFER_DST_OPTIMAL,
                         &region,
                     );
                 }

@@ -1,0 +1,536 @@
+//! Runs NRD-shaped denoiser descriptions on Vulkan.
+//!
+//! Binding rules (NRD 4.17's SPIR-V offsets s=0, b=2, u=3, t=20):
+//! set 0 holds a dispatch's resources — storage images at bindings 3.. and
+//! sampled images at 20.., in the order the dispatch lists them (textures
+//! first, then storage textures); set 1 holds the nearest-clamp sampler (0),
+//! the linear-clamp sampler (1) and the constant buffer (2).
+use crate::gpu::graph::{BufferUse, FrameGraph, ImageUse, Pass, Work};
+use crate::gpu::{
+    create_shader_module, Buffer, DescriptorWriter, GpuContext, GpuError, GpuResult, Image,
+    ShaderStage, VkContext,
+};
+use ash::vk;
+use gpu_allocator::MemoryLocation;
+use std::collections::HashMap;
+use std::sync::Arc;
+
+pub const STORAGE_BINDING_OFFSET: u32 = 3;
+pub const TEXTURE_BINDING_OFFSET: u32 = 20;
+pub const CONSTANT_BUFFER_BINDING: u32 = 2;
+
+/// One pipeline of a description.
+#[derive(Clone, Copy, Debug)]
+pub struct PipelineSpec {
+    pub shader: ShaderStage,
+    /// Sampled images the pipeline binds (set 0, from binding 20).
+    pub textures: u32,
+    /// Storage images it binds (set 0, from binding 3).
+    pub storage_textures: u32,
+}
+
+/// A pool texture: format and downsample factor against the render size.
+#[derive(Clone, Copy, Debug)]
+pub struct TextureSpec {
+    pub format: vk::Format,
+    pub downsample: u16,
+}
+
+#[derive(Clone, Debug)]
+pub struct Description {
+    pub pipelines: Vec<PipelineSpec>,
+    pub permanent_pool: Vec<TextureSpec>,
+    pub transient_pool: Vec<TextureSpec>,
+    /// Largest constant-buffer payload of any dispatch, bytes.
+    pub constant_buffer_max_size: u32,
+}
+
+/// Which image a dispatch names.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum ResourceRef {
+    /// History: kept across frames.
+    Permanent(u16),
+    /// Scratch within a frame.
+    Transient(u16),
+    /// An image the caller owns (an IN_* or OUT_* resource), by id.
+    User(u32),
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Access {
+    /// Sampled image (NRD DescriptorType::TEXTURE).
+    Texture,
+    /// Storage image, read and/or written (NRD DescriptorType::STORAGE_TEXTURE).
+    StorageTexture,
+}
+
+#[derive(Clone, Debug)]
+pub struct Dispatch<'a> {
+    pub name: &'static str,
+    pub pipeline: usize,
+    /// Textures first, then storage textures, as NRD lists them.
+    pub resources: Vec<(Access, ResourceRef)>,
+    pub constants: &'a [u8],
+    /// Work groups in x and y.
+    pub grid: [u32; 2],
+}
+
+struct PipelineObjects {
+    set0_layout: vk::DescriptorSetLayout,
+    layout: vk::PipelineLayout,
+    pipeline: vk::Pipeline,
+    spec: PipelineSpec,
+}
+
+pub struct Executor {
+    ctx: Arc<GpuContext>,
+    pipelines: Vec<PipelineObjects>,
+    set1_layout: vk::DescriptorSetLayout,
+    samplers: [vk::Sampler; 2],
+    permanent: Vec<Image>,
+    transient: Vec<Image>,
+    constants: Buffer,
+    constant_stride: u64,
+    max_dispatches: u32,
+    pool: vk::DescriptorPool,
+    graph: FrameGraph,
+    pub width: u32,
+    pub height: u32,
+}
+
+fn pool_extent(width: u32, height: u32, downsample: u16) -> vk::Extent2D {
+    let d = downsample.max(1) as u32;
+    vk::Extent2D {
+        width: width.div_ceil(d),
+        height: height.div_ceil(d),
+    }
+}
+
+impl Executor {
+    pub fn new(
+        ctx: Arc<GpuContext>,
+        desc: &Description,
+        width: u32,
+        height: u32,
+        max_dispatches: u32,
+    ) -> GpuResult<Self> {
+        if width == 0 || height == 0 || max_dispatches == 0 {
+            return Err(GpuError::Unsupported(
+                "executor needs a positive size and dispatch count".into(),
+            ));
+        }
+        let d = &ctx.device;
+        let sampler = |filter: vk::Filter| {
+            let info = vk::SamplerCreateInfo::default()
+                .mag_filter(filter)
+                .min_filter(filter)
+                .address_mode_u(vk::SamplerAddressMode::CLAMP_TO_EDGE)
+                .address_mode_v(vk::SamplerAddressMode::CLAMP_TO_EDGE)
+                .address_mode_w(vk::SamplerAddressMode::CLAMP_TO_EDGE)
+                .max_lod(0.0);
+            unsafe { d.create_sampler(&info, None) }.vk("vkCreateSampler")
+        };
+        let samplers = [sampler(vk::Filter::NEAREST)?, sampler(vk::Filter::LINEAR)?];
+        let immutable = [samplers[0], samplers[1]];
+        let set1_bindings = [
+            vk::DescriptorSetLayoutBinding::default()
+                .binding(0)
+                .descriptor_type(vk::DescriptorType::SAMPLER)
+                .descriptor_count(1)
+                .stage_flags(vk::ShaderStageFlags::COMPUTE)
+                .immutable_samplers(&immutable[0..1]),
+            vk::DescriptorSetLayoutBinding::default()
+                .binding(1)
+                .descriptor_type(vk::DescriptorType::SAMPLER)
+                .descriptor_count(1)
+                .stage_flags(vk::ShaderStageFlags::COMPUTE)
+                .immutable_samplers(&immutable[1..2]),
+            vk::DescriptorSetLayoutBinding::default()
+                .binding(CONSTANT_BUFFER_BINDING)
+                .descriptor_type(vk::DescriptorType::UNIFORM_BUFFER)
+                .descriptor_count(1)
+                .stage_flags(vk::ShaderStageFlags::COMPUTE),
+        ];
+        let set1_layout = unsafe {
+            d.create_descriptor_set_layout(
+                &vk::DescriptorSetLayoutCreateInfo::default().bindings(&set1_bindings),
+                None,
+            )
+        }
+        .vk("vkCreateDescriptorSetLayout")?;
+        let props = unsafe {
+            ctx.instance
+                .get_physical_device_properties(ctx.physical_device)
+        };
+        let align = props.limits.min_uniform_buffer_offset_alignment.max(16);
+        let constant_stride =
+            (desc.constant_buffer_max_size.max(16) as u64).div_ceil(align) * align;
+        let constants = Buffer::new(
+            &ctx,
+            "denoiser constants",
+            constant_stride * max_dispatches as u64,
+            vk::BufferUsageFlags::UNIFORM_BUFFER,
+            MemoryLocation::CpuToGpu,
+        )?;
+        let max_textures: u32 = desc.pipelines.iter().map(|p| p.textures).max().unwrap_or(0);
+        let max_storage: u32 = desc
+            .pipelines
+            .iter()
+            .map(|p| p.storage_textures)
+            .max()
+            .unwrap_or(0);
+        let sizes = [
+            vk::DescriptorPoolSize {
+                ty: vk::DescriptorType::SAMPLED_IMAGE,
+                descriptor_count: (max_textures.max(1)) * max_dispatches,
+            },
+            vk::DescriptorPoolSize {
+                ty: vk::DescriptorType::STORAGE_IMAGE,
+                descriptor_count: (max_storage.max(1)) * max_dispatches,
+            },
+            vk::DescriptorPoolSize {
+                ty: vk::DescriptorType::SAMPLER,
+                descriptor_count: 2 * max_dispatches,
+            },
+            vk::DescriptorPoolSize {
+                ty: vk::DescriptorType::UNIFORM_BUFFER,
+                descriptor_count: max_dispatches,
+            },
+        ];
+        let pool = unsafe {
+            d.create_descriptor_pool(
+                &vk::DescriptorPoolCreateInfo::default()
+                    .max_sets(2 * max_dispatches)
+                    .pool_sizes(&sizes),
+                None,
+            )
+        }
+        .vk("vkCreateDescriptorPool")?;
+        let mut ex = Self {
+            ctx: ctx.clone(),
+            pipelines: Vec::new(),
+            set1_layout,
+            samplers,
+            permanent: Vec::new(),
+            transient: Vec::new(),
+            constants,
+            constant_stride,
+            max_dispatches,
+            pool,
+            graph: FrameGraph::default(),
+            width,
+            height,
+        };
+        for spec in &desc.pipelines {
+            let mut bindings = Vec::new();
+            for i in 0..spec.textures {
+                bindings.push(
+                    vk::DescriptorSetLayoutBinding::default()
+                        .binding(TEXTURE_BINDING_OFFSET + i)
+                        .descriptor_type(vk::DescriptorType::SAMPLED_IMAGE)
+                        .descriptor_count(1)
+                        .stage_flags(vk::ShaderStageFlags::COMPUTE),
+                );
+            }
+            for j in 0..spec.storage_textures {
+                bindings.push(
+                    vk::DescriptorSetLayoutBinding::default()
+                        .binding(STORAGE_BINDING_OFFSET + j)
+                        .descriptor_type(vk::DescriptorType::STORAGE_IMAGE)
+                        .descriptor_count(1)
+                        .stage_flags(vk::ShaderStageFlags::COMPUTE),
+                );
+            }
+            let set0_layout = unsafe {
+                d.create_descriptor_set_layout(
+                    &vk::DescriptorSetLayoutCreateInfo::default().bindings(&bindings),
+                    None,
+                )
+            }
+            .vk("vkCreateDescriptorSetLayout")?;
+            let set_layouts = [set0_layout, set1_layout];
+            let layout = unsafe {
+                d.create_pipeline_layout(
+                    &vk::PipelineLayoutCreateInfo::default().set_layouts(&set_layouts),
+                    None,
+                )
+            }
+            .vk("vkCreatePipelineLayout");
+            let layout = match layout {
+                Ok(l) => l,
+                Err(e) => {
+                    unsafe { d.destroy_descriptor_set_layout(set0_layout, None) };
+                    return Err(e);
+                }
+            };
+            // Pushed before anything else can fail, so Drop cleans up.
+            ex.pipelines.push(PipelineObjects {
+                set0_layout,
+                layout,
+                pipeline: vk::Pipeline::null(),
+                spec: *spec,
+            });
+            let module = create_shader_module(&ctx, spec.shader)?;
+            let stage = vk::PipelineShaderStageCreateInfo::default()
+                .stage(vk::ShaderStageFlags::COMPUTE)
+                .module(module)
+                .name(c"main");
+            let info = [vk::ComputePipelineCreateInfo::default()
+                .stage(stage)
+                .layout(layout)];
+            let result =
+                unsafe { d.create_compute_pipelines(vk::PipelineCache::null(), &info, None) };
+            unsafe { d.destroy_shader_module(module, None) };
+            let pipeline = result.map_err(|(_, e)| GpuError::Vk {
+                call: "vkCreateComputePipelines",
+                result: e,
+            })?[0];
+            if let Some(last) = ex.pipelines.last_mut() {
+                last.pipeline = pipeline;
+            }
+        }
+        let usage = vk::ImageUsageFlags::SAMPLED
+            | vk::ImageUsageFlags::STORAGE
+            | vk::ImageUsageFlags::TRANSFER_SRC;
+        for (i, t) in desc.permanent_pool.iter().enumerate() {
+            let img = Image::new(
+                &ctx,
+                "permanent pool",
+                pool_extent(width, height, t.downsample),
+                t.format,
+                usage,
+                1,
+            )?;
+            ex.permanent.push(img);
+            let _ = i;
+        }
+        for t in &desc.transient_pool {
+            ex.transient.push(Image::new(
+                &ctx,
+                "transient pool",
+                pool_extent(width, height, t.downsample),
+                t.format,
+                usage,
+                1,
+            )?);
+        }
+        Ok(ex)
+    }
+
+    pub fn permanent(&self, i: usize) -> Option<&Image> {
+        self.permanent.get(i)
+    }
+
+    pub fn transient(&self, i: usize) -> Option<&Image> {
+        self.transient.get(i)
+    }
+
+    /// Records and submits one frame's dispatches; `user` resolves IN_*/OUT_*
+    /// ids to the caller's images. Barriers come from each dispatch's
+    /// resource list (sampled read, or storage read-write).
+    pub fn run(&mut self, dispatches: &[Dispatch], user: &HashMap<u32, &Image>) -> GpuResult<()> {
+        if dispatches.len() as u32 > self.max_dispatches {
+            return Err(GpuError::Unsupported(format!(
+                "{} dispatches in a frame, the executor was made for {}",
+                dispatches.len(),
+                self.max_dispatches
+            )));
+        }
+        let ctx = self.ctx.clone();
+        unsafe {
+            ctx.device
+                .reset_descriptor_pool(self.pool, vk::DescriptorPoolResetFlags::empty())
+        }
+        .vk("vkResetDescriptorPool")?;
+        // Resolve every dispatch's images and write its descriptor sets.
+        let mut resolved: Vec<Vec<(Access, &Image)>> = Vec::new();
+        let mut sets = Vec::new();
+        for (k, disp) in dispatches.iter().enumerate() {
+            let p = self.pipelines.get(disp.pipeline).ok_or_else(|| {
+                GpuError::Unsupported(format!("{}: no pipeline {}", disp.name, disp.pipeline))
+            })?;
+            let textures = disp
+                .resources
+                .iter()
+                .filter(|r| r.0 == Access::Texture)
+                .count() as u32;
+            let storage = disp.resources.len() as u32 - textures;
+            if textures != p.spec.textures || storage != p.spec.storage_textures {
+                return Err(GpuError::Unsupported(format!(
+                    "{}: {textures} textures and {storage} storage textures given, pipeline {} binds {} and {}",
+                    disp.name, disp.pipeline, p.spec.textures, p.spec.storage_textures
+                )));
+            }
+            if disp.constants.len() as u64 > self.constant_stride {
+                return Err(GpuError::Unsupported(format!(
+                    "{}: constant data larger than the description's maximum",
+                    disp.name
+                )));
+            }
+            let mut images = Vec::new();
+            for (access, r) in &disp.resources {
+                let img = match r {
+                    ResourceRef::Permanent(i) => self.permanent.get(*i as usize),
+                    ResourceRef::Transient(i) => self.transient.get(*i as usize),
+                    ResourceRef::User(id) => user.get(id).copied(),
+                }
+                .ok_or_else(|| {
+                    GpuError::Unsupported(format!("{}: resource {r:?} is not available", disp.name))
+                })?;
+                images.push((*access, img));
+            }
+            let layouts = [p.set0_layout, self.set1_layout];
+            let pair = unsafe {
+                ctx.device.allocate_descriptor_sets(
+                    &vk::DescriptorSetAllocateInfo::default()
+                        .descriptor_pool(self.pool)
+                        .set_layouts(&layouts),
+                )
+            }
+            .vk("vkAllocateDescriptorSets")?;
+            let mut w0 = DescriptorWriter::default();
+            let (mut t, mut s) = (0u32, 0u32);
+            for (access, img) in &images {
+                match access {
+                    Access::Texture => {
+                        w0 = w0.sampled_image(TEXTURE_BINDING_OFFSET + t, img.view);
+                        t += 1;
+                    }
+                    Access::StorageTexture => {
+                        w0 = w0.storage_image(STORAGE_BINDING_OFFSET + s, img.view);
+                        s += 1;
+                    }
+                }
+            }
+            w0.apply(&ctx, pair[0]);
+            let offset = k as u64 * self.constant_stride;
+            self.constants.write(offset as usize, disp.constants);
+            DescriptorWriter::default()
+                .uniform_buffer_range(
+                    CONSTANT_BUFFER_BINDING,
+                    self.constants.raw,
+                    offset,
+                    self.constant_stride,
+                )
+                .apply(&ctx, pair[1]);
+            sets.push(pair);
+            resolved.push(images);
+        }
+        let graph = &mut self.graph;
+        let pipelines = &self.pipelines;
+        let constants = self.constants.raw;
+        ctx.submit_and_wait(|cmd| {
+            for ((disp, images), pair) in dispatches.iter().zip(&resolved).zip(&sets) {
+                let p = &pipelines[disp.pipeline];
+                let mut pass = Pass::new(
+                    disp.name,
+                    Work::DispatchSets {
+                        pipeline: p.pipeline,
+                        layout: p.layout,
+                        sets: [pair[0], pair[1]],
+                        groups: [disp.grid[0], disp.grid[1], 1],
+                    },
+                )
+                .buffer(constants, BufferUse::UniformRead);
+                for (access, img) in images {
+                    pass = pass.image(
+                        img,
+                        if *access == Access::Texture {
+                            ImageUse::Sampled
+                        } else {
+                            ImageUse::StorageReadWrite
+                        },
+                    );
+                }
+                graph.record(&ctx, cmd, pass, None);
+            }
+            Ok(())
+        })
+    }
+
+    /// Uploads tightly packed texels into a user image (e.g. a test input).
+    pub fn upload(&mut self, image: &Image, bytes: &[u8]) -> GpuResult<()> {
+        let ctx = self.ctx.clone();
+        let staging = Buffer::from_data(&ctx, "upload", bytes, vk::BufferUsageFlags::TRANSFER_SRC)?;
+        let graph = &mut self.graph;
+        let r = ctx.submit_and_wait(|cmd| {
+            graph.record(
+                &ctx,
+                cmd,
+                Pass::new(
+                    "upload",
+                    Work::CopyBufferToImage {
+                        buffer: staging.raw,
+                        image,
+                    },
+                )
+                .image(image, ImageUse::TransferDst),
+                None,
+            );
+            Ok(())
+        });
+        staging.free(&ctx);
+        r
+    }
+
+    /// Reads an image's texels back (tightly packed).
+    pub fn read(&mut self, image: &Image, bytes_per_texel: u64) -> GpuResult<Vec<u8>> {
+        let ctx = self.ctx.clone();
+        let size = image.extent.width as u64 * image.extent.height as u64 * bytes_per_texel;
+        let buffer = Buffer::new(
+            &ctx,
+            "readback",
+            size,
+            vk::BufferUsageFlags::TRANSFER_DST,
+            MemoryLocation::GpuToCpu,
+        )?;
+        let graph = &mut self.graph;
+        let r = ctx.submit_and_wait(|cmd| {
+            graph.record(
+                &ctx,
+                cmd,
+                Pass::new(
+                    "readback",
+                    Work::CopyImageToBuffer {
+                        image,
+                        buffer: buffer.raw,
+                    },
+                )
+                .image(image, ImageUse::TransferSrc),
+                None,
+            );
+            graph.record(&ctx, cmd, Pass::host_read("host read", buffer.raw), None);
+            Ok(())
+        });
+        let out = r.map(|()| buffer.read()[..size as usize].to_vec());
+        buffer.free(&ctx);
+        out
+    }
+}
+
+impl Drop for Executor {
+    fn drop(&mut self) {
+        let ctx = self.ctx.clone();
+        ctx.wait_idle();
+        unsafe {
+            for p in self.pipelines.drain(..) {
+                if p.pipeline != vk::Pipeline::null() {
+                    ctx.device.destroy_pipeline(p.pipeline, None);
+                }
+                ctx.device.destroy_pipeline_layout(p.layout, None);
+                ctx.device
+                    .destroy_descriptor_set_layout(p.set0_layout, None);
+            }
+            ctx.device
+                .destroy_descriptor_set_layout(self.set1_layout, None);
+            ctx.device.destroy_descriptor_pool(self.pool, None);
+            for s in self.samplers {
+                ctx.device.destroy_sampler(s, None);
+            }
+        }
+        for img in self.permanent.drain(..).chain(self.transient.drain(..)) {
+            img.free(&ctx);
+        }
+        self.constants.release(&ctx);
+    }
+}
