@@ -82,6 +82,22 @@ fn bad_arguments_are_reported() {
             "nonexistent.hdr",
         ),
         (&["info", "/nonexistent/scene.glb"], "scene.glb"),
+        (
+            &["render", "--device", "7", "--out", "d.png"],
+            "device index 7 requested",
+        ),
+        (
+            &[
+                "render",
+                "--mode",
+                "realtime",
+                "--denoiser",
+                "nrd",
+                "--out",
+                "n.png",
+            ],
+            "NRD not available in this build",
+        ),
     ];
     for (args, expect) in cases {
         let r = bin().current_dir(&dir).args(*args).output().unwrap();

@@ -594,3 +594,59 @@ impl Drop for GpuContext {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn caps(ray_query: bool, pipeline: bool) -> DeviceCaps {
+        DeviceCaps {
+            device_name: "test GPU".into(),
+            driver_name: String::new(),
+            ray_query,
+            ray_tracing_pipeline: pipeline,
+            scratch_alignment: 128,
+            shader_group_handle_size: 32,
+            shader_group_handle_alignment: 32,
+            shader_group_base_alignment: 64,
+            max_ray_recursion_depth: 1,
+            timestamp_period_ns: 1.0,
+            timestamp_valid_bits: 64,
+            max_sampled_images: 1024,
+        }
+    }
+
+    #[test]
+    fn auto_prefers_ray_queries_and_falls_back_to_the_pipeline() {
+        assert_eq!(
+            caps(true, true).resolve_backend(None).unwrap(),
+            Backend::Query
+        );
+        // An H100: ray-tracing pipelines, no ray queries.
+        assert_eq!(
+            caps(false, true).resolve_backend(None).unwrap(),
+            Backend::Pipeline
+        );
+        let e = caps(false, true)
+            .resolve_backend(Some(Backend::Query))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("VK_KHR_ray_query is missing") && e.contains("test GPU"),
+            "{e}"
+        );
+        let e = caps(true, false)
+            .resolve_backend(Some(Backend::Pipeline))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("VK_KHR_ray_tracing_pipeline is missing"), "{e}");
+        let e = caps(false, false)
+            .resolve_backend(None)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("neither VK_KHR_ray_query nor VK_KHR_ray_tracing_pipeline"),
+            "{e}"
+        );
+    }
+}
