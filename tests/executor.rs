@@ -9,6 +9,7 @@ use std::collections::HashMap;
 use vk_denoise::denoise::executor::{
     Access, Description, Dispatch, Executor, PipelineSpec, ResourceRef, TextureSpec,
 };
+use vk_denoise::gpu::graph::FrameGraph;
 use vk_denoise::gpu::Image;
 use vk_denoise::shaders;
 
@@ -67,6 +68,7 @@ fn hand_written_description_matches_cpu() {
         constant_buffer_max_size: 32,
     };
     let mut ex = Executor::new(ctx.clone(), &desc, W, H, 8).expect("executor");
+    let mut graph = FrameGraph::default();
     assert_eq!(
         ex.transient(1).unwrap().extent,
         vk::Extent2D {
@@ -105,7 +107,8 @@ fn hand_written_description_matches_cpu() {
     let x: Vec<f32> = (0..W * H)
         .map(|i| ((i * 37) % 101) as f32 / 101.0)
         .collect();
-    ex.upload(&input, bytemuck::cast_slice(&x)).unwrap();
+    ex.upload(&mut graph, &input, bytemuck::cast_slice(&x))
+        .unwrap();
 
     let full = [W, H, 0, 0];
     let g = [W.div_ceil(8), H.div_ceil(8)];
@@ -167,8 +170,9 @@ fn hand_written_description_matches_cpu() {
     let user: HashMap<u32, &Image> = [(IN, &input), (OUT, &output)].into_iter().collect();
     // Two frames: the second starts from the first frame's resource states.
     for frame in 0..2 {
-        ex.run(&dispatches, &user).expect("run");
-        let out: Vec<f32> = bytemuck::cast_slice(&ex.read(&output, 4).unwrap()).to_vec();
+        ex.run(&mut graph, &dispatches, &user).expect("run");
+        let out: Vec<f32> =
+            bytemuck::cast_slice(&ex.read(&mut graph, &output, 4).unwrap()).to_vec();
         let p0 = |i: u32, j: u32| {
             let v = x[(j * W + i) as usize];
             10.0 * v + (2.0 * v + 1.0)
@@ -201,7 +205,7 @@ fn hand_written_description_matches_cpu() {
         constants: &c[0],
         grid: g,
     }];
-    assert!(ex.run(&bad, &user).is_err());
+    assert!(ex.run(&mut graph, &bad, &user).is_err());
     drop(ex);
     input.free(&ctx);
     output.free(&ctx);

@@ -93,7 +93,6 @@ pub struct Executor {
     constant_stride: u64,
     max_dispatches: u32,
     pool: vk::DescriptorPool,
-    graph: FrameGraph,
     pub width: u32,
     pub height: u32,
 }
@@ -217,7 +216,6 @@ impl Executor {
             constant_stride,
             max_dispatches,
             pool,
-            graph: FrameGraph::default(),
             width,
             height,
         };
@@ -325,10 +323,17 @@ impl Executor {
         self.transient.get(i)
     }
 
-    /// Records and submits one frame's dispatches; `user` resolves IN_*/OUT_*
-    /// ids to the caller's images. Barriers come from each dispatch's
-    /// resource list (sampled read, or storage read-write).
-    pub fn run(&mut self, dispatches: &[Dispatch], user: &HashMap<u32, &Image>) -> GpuResult<()> {
+    /// Records one frame's dispatches into `cmd`; `user` resolves IN_*/OUT_*
+    /// ids to the caller's images and `graph` is the caller's frame graph (so
+    /// barriers follow from what earlier passes did to those images). The
+    /// dispatches' descriptor sets stay valid until the next call.
+    pub fn record(
+        &mut self,
+        cmd: vk::CommandBuffer,
+        graph: &mut FrameGraph,
+        dispatches: &[Dispatch],
+        user: &HashMap<u32, &Image>,
+    ) -> GpuResult<()> {
         if dispatches.len() as u32 > self.max_dispatches {
             return Err(GpuError::Unsupported(format!(
                 "{} dispatches in a frame, the executor was made for {}",
@@ -416,43 +421,48 @@ impl Executor {
             sets.push(pair);
             resolved.push(images);
         }
-        let graph = &mut self.graph;
-        let pipelines = &self.pipelines;
-        let constants = self.constants.raw;
-        ctx.submit_and_wait(|cmd| {
-            for ((disp, images), pair) in dispatches.iter().zip(&resolved).zip(&sets) {
-                let p = &pipelines[disp.pipeline];
-                let mut pass = Pass::new(
-                    disp.name,
-                    Work::DispatchSets {
-                        pipeline: p.pipeline,
-                        layout: p.layout,
-                        sets: [pair[0], pair[1]],
-                        groups: [disp.grid[0], disp.grid[1], 1],
+        for ((disp, images), pair) in dispatches.iter().zip(&resolved).zip(&sets) {
+            let p = &self.pipelines[disp.pipeline];
+            let mut pass = Pass::new(
+                disp.name,
+                Work::DispatchSets {
+                    pipeline: p.pipeline,
+                    layout: p.layout,
+                    sets: [pair[0], pair[1]],
+                    groups: [disp.grid[0], disp.grid[1], 1],
+                },
+            )
+            .buffer(self.constants.raw, BufferUse::UniformRead);
+            for (access, img) in images {
+                pass = pass.image(
+                    img,
+                    if *access == Access::Texture {
+                        ImageUse::Sampled
+                    } else {
+                        ImageUse::StorageReadWrite
                     },
-                )
-                .buffer(constants, BufferUse::UniformRead);
-                for (access, img) in images {
-                    pass = pass.image(
-                        img,
-                        if *access == Access::Texture {
-                            ImageUse::Sampled
-                        } else {
-                            ImageUse::StorageReadWrite
-                        },
-                    );
-                }
-                graph.record(&ctx, cmd, pass, None);
+                );
             }
-            Ok(())
-        })
+            graph.record(&ctx, cmd, pass, None);
+        }
+        Ok(())
+    }
+
+    /// Records and submits one frame's dispatches (see [`Executor::record`]).
+    pub fn run(
+        &mut self,
+        graph: &mut FrameGraph,
+        dispatches: &[Dispatch],
+        user: &HashMap<u32, &Image>,
+    ) -> GpuResult<()> {
+        let ctx = self.ctx.clone();
+        ctx.submit_and_wait(|cmd| self.record(cmd, graph, dispatches, user))
     }
 
     /// Uploads tightly packed texels into a user image (e.g. a test input).
-    pub fn upload(&mut self, image: &Image, bytes: &[u8]) -> GpuResult<()> {
+    pub fn upload(&self, graph: &mut FrameGraph, image: &Image, bytes: &[u8]) -> GpuResult<()> {
         let ctx = self.ctx.clone();
         let staging = Buffer::from_data(&ctx, "upload", bytes, vk::BufferUsageFlags::TRANSFER_SRC)?;
-        let graph = &mut self.graph;
         let r = ctx.submit_and_wait(|cmd| {
             graph.record(
                 &ctx,
@@ -474,7 +484,12 @@ impl Executor {
     }
 
     /// Reads an image's texels back (tightly packed).
-    pub fn read(&mut self, image: &Image, bytes_per_texel: u64) -> GpuResult<Vec<u8>> {
+    pub fn read(
+        &self,
+        graph: &mut FrameGraph,
+        image: &Image,
+        bytes_per_texel: u64,
+    ) -> GpuResult<Vec<u8>> {
         let ctx = self.ctx.clone();
         let size = image.extent.width as u64 * image.extent.height as u64 * bytes_per_texel;
         let buffer = Buffer::new(
@@ -484,7 +499,6 @@ impl Executor {
             vk::BufferUsageFlags::TRANSFER_DST,
             MemoryLocation::GpuToCpu,
         )?;
-        let graph = &mut self.graph;
         let r = ctx.submit_and_wait(|cmd| {
             graph.record(
                 &ctx,
