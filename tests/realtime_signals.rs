@@ -324,7 +324,7 @@ fn no_nan_or_inf_in_any_signal_of_the_shared_scenes() {
             for _ in 0..2 {
                 r.render_frame(&camera).unwrap();
             }
-            for s in Signal::ALL {
+            for s in r.produced_signals() {
                 let px = r.read(s).unwrap();
                 let bad = px
                     .iter()

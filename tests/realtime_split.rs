@@ -181,4 +181,22 @@ fn several_paths_per_pixel_keep_the_split_unbiased() {
         2,
         |s| s.paths_per_pixel = 4,
     );
+    // And the setting really traces more paths.
+    let (_lock, ctx) = common::gpu();
+    let camera = scene.camera(None).unwrap();
+    let mut rays = [0u64; 2];
+    for (k, paths) in [1u32, 4].iter().enumerate() {
+        let mut settings = RealtimeSettings::new(SIZE, SIZE);
+        settings.paths_per_pixel = *paths;
+        let gpu_scene = GpuScene::new(ctx.clone(), &scene).unwrap();
+        let mut r = RealtimeRenderer::new(ctx.clone(), gpu_scene, None, settings).unwrap();
+        rays[k] = r.render_frame(&camera).unwrap().rays;
+    }
+    println!("rays per frame: 1 path {}, 4 paths {}", rays[0], rays[1]);
+    assert!(
+        rays[1] as f64 > 2.5 * rays[0] as f64,
+        "4 paths traced {} rays vs {}",
+        rays[1],
+        rays[0]
+    );
 }

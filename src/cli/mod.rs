@@ -135,7 +135,7 @@ pub struct RealtimeArgs {
     /// Animation time of the first frame, seconds
     #[arg(long, default_value_t = 0.0)]
     pub time: f32,
-    /// Denoiser (real-time mode); only `none` is available so far
+    /// Denoiser (real-time mode): none, or the built-in relax (reblur and nrd come next)
     #[arg(long, value_enum, default_value_t = DenoiserArg::None)]
     pub denoiser: DenoiserArg,
     /// Write every signal of every frame as EXR into this directory

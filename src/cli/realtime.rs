@@ -17,6 +17,9 @@ pub fn settings(scene: &SceneArgs, rt: &RealtimeArgs, spp: u32) -> RealtimeSetti
     };
     s.psr_max_hops = rt.psr_hops;
     s.paths_per_pixel = spp.max(1);
+    if rt.denoiser == super::DenoiserArg::Relax {
+        s.relax = Some(vk_denoise::denoise::relax::RelaxSettings::default());
+    }
     s.lobe_choice = rt.lobe_choice;
     s.packing = match rt.packing {
         PackingArg::Relax => SignalPacking::Relax,
@@ -33,11 +36,14 @@ pub fn render(
     exposure: f32,
 ) -> Result<()> {
     match rt.denoiser {
-        DenoiserArg::None => {}
+        DenoiserArg::None | DenoiserArg::Relax => {}
         DenoiserArg::Nrd if !nrd_sys::AVAILABLE => {
             bail!("NRD not available in this build (see README: NRD_DIR)")
         }
-        other => bail!("denoiser {other:?} is not available yet; use --denoiser none"),
+        other => bail!("denoiser {other:?} is not available yet; use --denoiser relax or none"),
+    }
+    if rt.denoiser == DenoiserArg::Relax && rt.packing == PackingArg::Reblur {
+        bail!("--denoiser relax needs --packing relax");
     }
     if rt.frames == 0 {
         bail!("--frames must be at least 1");
@@ -84,7 +90,7 @@ pub fn render(
         let timings = renderer.render_frame(&camera)?;
         total_ms += timings.passes.iter().map(|p| p.1).sum::<f64>();
         if let Some(dir) = &rt.aov {
-            for s in Signal::ALL {
+            for s in renderer.produced_signals() {
                 let px = renderer.read(s)?;
                 let path = dir.join(format!("{}_{f:04}.exr", s.name()));
                 write_exr_rgba(&path, scene_args.size.0, scene_args.size.1, &px)?;

@@ -5,3 +5,4 @@
 //! The NRD backend and our own denoisers are both meant to feed it.
 
 pub mod executor;
+pub mod relax;

@@ -18,6 +18,8 @@ pub mod binding {
     /// Real-time signals (storage images), in `realtime::Signal` order.
     pub const SIGNALS: [u32; 7] = [15, 16, 17, 18, 19, 20, 21];
     pub const COMPOSED: u32 = 23;
+    /// The denoiser's outputs (OUT_DIFF/SPEC_RADIANCE_HITDIST), storage images.
+    pub const DENOISED: [u32; 2] = [24, 25];
 }
 
 pub fn tracing_set_layout(
@@ -59,7 +61,11 @@ pub fn tracing_set_layout(
         vk::DescriptorType::STORAGE_BUFFER,
         1,
     ));
-    for i in binding::SIGNALS.iter().chain([&binding::COMPOSED]) {
+    for i in binding::SIGNALS
+        .iter()
+        .chain([&binding::COMPOSED])
+        .chain(binding::DENOISED.iter())
+    {
         bindings.push(b(*i, vk::DescriptorType::STORAGE_IMAGE, 1));
     }
     let mut flags = vec![vk::DescriptorBindingFlags::empty(); bindings.len()];
@@ -95,7 +101,7 @@ pub fn tracing_pool(
         },
         vk::DescriptorPoolSize {
             ty: vk::DescriptorType::STORAGE_IMAGE,
-            descriptor_count: 9 * sets,
+            descriptor_count: 11 * sets,
         },
         vk::DescriptorPoolSize {
             ty: vk::DescriptorType::COMBINED_IMAGE_SAMPLER,

@@ -14,6 +14,7 @@ use crate::scene::Camera;
 use crate::shaders;
 use ash::vk;
 use gpu_allocator::MemoryLocation;
+use std::collections::HashMap;
 use std::sync::Arc;
 
 /// The images a real-time frame produces. Names follow NRD's resource names.
@@ -36,10 +37,14 @@ pub enum Signal {
     BaseColorMetalness,
     /// Composition of the above (direct + remodulated diffuse and specular), RGBA32F.
     Composed,
+    /// OUT_DIFF_RADIANCE_HITDIST, RGBA16F: the denoiser's diffuse output (when one runs).
+    OutDiffRadianceHitDist,
+    /// OUT_SPEC_RADIANCE_HITDIST, RGBA16F: the denoiser's specular output.
+    OutSpecRadianceHitDist,
 }
 
 impl Signal {
-    pub const ALL: [Signal; 8] = [
+    pub const ALL: [Signal; 10] = [
         Signal::DiffRadianceHitDist,
         Signal::SpecRadianceHitDist,
         Signal::NormalRoughness,
@@ -48,6 +53,8 @@ impl Signal {
         Signal::DirectLighting,
         Signal::BaseColorMetalness,
         Signal::Composed,
+        Signal::OutDiffRadianceHitDist,
+        Signal::OutSpecRadianceHitDist,
     ];
 
     /// The file name stem used for AOV dumps.
@@ -61,6 +68,8 @@ impl Signal {
             Signal::DirectLighting => "DIRECT_LIGHTING",
             Signal::BaseColorMetalness => "BASECOLOR_METALNESS",
             Signal::Composed => "COMPOSED",
+            Signal::OutDiffRadianceHitDist => "OUT_DIFF_RADIANCE_HITDIST",
+            Signal::OutSpecRadianceHitDist => "OUT_SPEC_RADIANCE_HITDIST",
         }
     }
 
@@ -69,7 +78,9 @@ impl Signal {
             Signal::DiffRadianceHitDist
             | Signal::SpecRadianceHitDist
             | Signal::MotionVectors
-            | Signal::DirectLighting => vk::Format::R16G16B16A16_SFLOAT,
+            | Signal::DirectLighting
+            | Signal::OutDiffRadianceHitDist
+            | Signal::OutSpecRadianceHitDist => vk::Format::R16G16B16A16_SFLOAT,
             Signal::NormalRoughness => vk::Format::A2B10G10R10_UNORM_PACK32,
             Signal::ViewZ => vk::Format::R32_SFLOAT,
             Signal::BaseColorMetalness => vk::Format::R8G8B8A8_UNORM,
@@ -88,6 +99,8 @@ impl Signal {
     fn binding(self) -> u32 {
         match self {
             Signal::Composed => binding::COMPOSED,
+            Signal::OutDiffRadianceHitDist => binding::DENOISED[0],
+            Signal::OutSpecRadianceHitDist => binding::DENOISED[1],
             s => binding::SIGNALS[s as usize],
         }
     }
@@ -169,6 +182,8 @@ pub struct RealtimeSettings {
     pub jitter: bool,
     /// Paths per signal per pixel and frame (NEE + secondary path each).
     pub paths_per_pixel: u32,
+    /// The built-in RELAX-style denoiser (needs RELAX packing); None composes the noisy signals.
+    pub relax: Option<crate::denoise::relax::RelaxSettings>,
     /// Frames before the jitter sequence repeats (TAA uses 16; a long period
     /// makes the mean over many frames a continuous box filter, as the reference).
     pub jitter_period: u32,
@@ -188,6 +203,7 @@ impl RealtimeSettings {
             jitter: true,
             jitter_period: 16,
             paths_per_pixel: 1,
+            relax: None,
         }
     }
 }
@@ -230,8 +246,11 @@ pub struct RealtimeRenderer {
     set_layout: vk::DescriptorSetLayout,
     pool: vk::DescriptorPool,
     set: vk::DescriptorSet,
+    /// The same bindings, with the signals' slots pointing at the denoiser's outputs (for composition).
+    denoised_set: vk::DescriptorSet,
     layout: vk::PipelineLayout,
     trace: Option<TraceKernel>,
+    denoiser: Option<crate::denoise::relax::RelaxDenoiser>,
     compose: vk::Pipeline,
     images: Vec<Image>,
     uniforms: Buffer,
@@ -254,13 +273,28 @@ impl RealtimeRenderer {
         }
         let backend = ctx.caps.resolve_backend(backend)?;
         let set_layout = pipelines::tracing_set_layout(&ctx, scene.texture_count())?;
-        let pool = pipelines::tracing_pool(&ctx, scene.texture_count(), 1)?;
-        let layouts = [set_layout];
+        if settings.relax.is_some() && settings.packing != SignalPacking::Relax {
+            return Err(GpuError::Unsupported(
+                "the relax denoiser needs RELAX signal packing".into(),
+            ));
+        }
+        let pool = pipelines::tracing_pool(&ctx, scene.texture_count(), 2)?;
+        let layouts = [set_layout, set_layout];
         let alloc = vk::DescriptorSetAllocateInfo::default()
             .descriptor_pool(pool)
             .set_layouts(&layouts);
-        let set = unsafe { ctx.device.allocate_descriptor_sets(&alloc) }
-            .vk("vkAllocateDescriptorSets")?[0];
+        let sets = unsafe { ctx.device.allocate_descriptor_sets(&alloc) }
+            .vk("vkAllocateDescriptorSets")?;
+        let (set, denoised_set) = (sets[0], sets[1]);
+        let denoiser = match settings.relax {
+            Some(rs) => Some(crate::denoise::relax::RelaxDenoiser::new(
+                ctx.clone(),
+                settings.width,
+                settings.height,
+                rs,
+            )?),
+            None => None,
+        };
         let layout = pipelines::pipeline_layout(
             &ctx,
             set_layout,
@@ -299,8 +333,10 @@ impl RealtimeRenderer {
             set_layout,
             pool,
             set,
+            denoised_set,
             layout,
             trace,
+            denoiser,
             compose,
             images: Vec::new(),
             uniforms,
@@ -341,10 +377,27 @@ impl RealtimeRenderer {
             .write_bindings(DescriptorWriter::default())
             .uniform_buffer(binding::FRAME, self.uniforms.raw)
             .storage_buffer(binding::RAY_COUNTER, self.counter.raw);
+        let mut wd = self
+            .scene
+            .write_bindings(DescriptorWriter::default())
+            .uniform_buffer(binding::FRAME, self.uniforms.raw)
+            .storage_buffer(binding::RAY_COUNTER, self.counter.raw);
         for (s, img) in Signal::ALL.iter().zip(&self.images) {
             w = w.storage_image(s.binding(), img.view);
+            // Composition of denoised frames reads the outputs where the inputs were.
+            let slot = match s {
+                Signal::DiffRadianceHitDist => {
+                    &self.images[Signal::OutDiffRadianceHitDist as usize]
+                }
+                Signal::SpecRadianceHitDist => {
+                    &self.images[Signal::OutSpecRadianceHitDist as usize]
+                }
+                _ => img,
+            };
+            wd = wd.storage_image(s.binding(), slot.view);
         }
         w.apply(&ctx, self.set);
+        wd.apply(&ctx, self.denoised_set);
         Ok(())
     }
 
@@ -431,10 +484,16 @@ impl RealtimeRenderer {
         self.timer.reset();
         let push = PassConstants {
             sample_base: 0,
-            sample_count: 1,
+            sample_count: self.settings.paths_per_pixel.max(1),
         };
         let push_bytes = bytemuck::bytes_of(&push);
         let (layout, set) = (self.layout, self.set);
+        let compose_set = if self.denoiser.is_some() {
+            self.denoised_set
+        } else {
+            self.set
+        };
+        let denoiser = &mut self.denoiser;
         let counter = self.counter.raw;
         let images = &self.images;
         let graph = &mut self.graph;
@@ -459,19 +518,58 @@ impl RealtimeRenderer {
                 pass = pass.image(img, ImageUse::StorageWrite);
             }
             graph.record(&ctx, cmd, pass, Some(&mut *timer));
+            let (diff, spec) = match denoiser.as_mut() {
+                Some(d) => {
+                    use crate::denoise::relax::resource as r;
+                    let map: HashMap<u32, &Image> = [
+                        (r::IN_MV, &images[Signal::MotionVectors as usize]),
+                        (
+                            r::IN_NORMAL_ROUGHNESS,
+                            &images[Signal::NormalRoughness as usize],
+                        ),
+                        (r::IN_VIEWZ, &images[Signal::ViewZ as usize]),
+                        (
+                            r::IN_DIFF_RADIANCE_HITDIST,
+                            &images[Signal::DiffRadianceHitDist as usize],
+                        ),
+                        (
+                            r::IN_SPEC_RADIANCE_HITDIST,
+                            &images[Signal::SpecRadianceHitDist as usize],
+                        ),
+                        (
+                            r::OUT_DIFF_RADIANCE_HITDIST,
+                            &images[Signal::OutDiffRadianceHitDist as usize],
+                        ),
+                        (
+                            r::OUT_SPEC_RADIANCE_HITDIST,
+                            &images[Signal::OutSpecRadianceHitDist as usize],
+                        ),
+                    ]
+                    .into_iter()
+                    .collect();
+                    let scope = timer.begin(cmd, "denoise (relax)");
+                    d.record(cmd, graph, &basis, &prev_camera, &map)?;
+                    timer.end(cmd, scope);
+                    (
+                        Signal::OutDiffRadianceHitDist,
+                        Signal::OutSpecRadianceHitDist,
+                    )
+                }
+                None => (Signal::DiffRadianceHitDist, Signal::SpecRadianceHitDist),
+            };
             let mut pass = Pass::new(
                 "compose",
                 Work::Dispatch {
                     pipeline: compose,
                     layout,
-                    set,
+                    set: compose_set,
                     push: push_bytes,
                     groups,
                 },
             );
             for s in [
-                Signal::DiffRadianceHitDist,
-                Signal::SpecRadianceHitDist,
+                diff,
+                spec,
                 Signal::NormalRoughness,
                 Signal::DirectLighting,
                 Signal::BaseColorMetalness,
@@ -497,8 +595,30 @@ impl RealtimeRenderer {
         })
     }
 
+    /// The images a frame writes: the signals and composition, plus the
+    /// denoiser's outputs when one runs.
+    pub fn produced_signals(&self) -> Vec<Signal> {
+        Signal::ALL
+            .iter()
+            .copied()
+            .filter(|s| {
+                self.denoiser.is_some()
+                    || !matches!(
+                        s,
+                        Signal::OutDiffRadianceHitDist | Signal::OutSpecRadianceHitDist
+                    )
+            })
+            .collect()
+    }
+
     /// Reads one image of the last frame back, decoded to RGBA floats.
     pub fn read(&mut self, signal: Signal) -> GpuResult<Vec<[f32; 4]>> {
+        if !self.produced_signals().contains(&signal) {
+            return Err(GpuError::Unsupported(format!(
+                "{} is not produced (no denoiser runs)",
+                signal.name()
+            )));
+        }
         let ctx = self.ctx.clone();
         let (w, h) = (self.settings.width as u64, self.settings.height as u64);
         let buffer = Buffer::new(

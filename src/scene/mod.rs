@@ -301,6 +301,46 @@ impl Camera {
     }
 }
 
+/// An orthonormal camera frame: image right, image up, forward.
+#[derive(Clone, Copy, Debug)]
+pub struct CameraBasis {
+    pub position: Vec3,
+    pub right: Vec3,
+    pub up: Vec3,
+    pub forward: Vec3,
+    pub tan_half_fov_y: f32,
+    pub aspect: f32,
+}
+
+impl CameraBasis {
+    pub fn new(c: &Camera, width: u32, height: u32) -> Self {
+        let forward = c.forward.normalize_or(Vec3::Z);
+        let right = forward.cross(c.up).normalize_or(Vec3::X);
+        let up = right.cross(forward);
+        Self {
+            position: c.position,
+            right,
+            up,
+            forward,
+            tan_half_fov_y: (c.yfov * 0.5).tan(),
+            aspect: width as f32 / height as f32,
+        }
+    }
+
+    /// Projects a world point to [0,1]² image coordinates (row 0 at the top);
+    /// None behind the camera.
+    pub fn project(&self, p: Vec3) -> Option<glam::Vec2> {
+        let d = p - self.position;
+        let z = d.dot(self.forward);
+        (z > 1e-6).then(|| {
+            glam::Vec2::new(
+                0.5 + 0.5 * d.dot(self.right) / (z * self.tan_half_fov_y * self.aspect),
+                0.5 - 0.5 * d.dot(self.up) / (z * self.tan_half_fov_y),
+            )
+        })
+    }
+}
+
 /// A feature found in the file and not rendered (or rendered approximately).
 #[derive(Clone, Debug, Default)]
 pub struct ImportReport {

@@ -1,0 +1,66 @@
+// One a-trous iteration (Dammertz et al. 2010, as in SVGF): a 5x5 B3-spline
+// kernel at stride `step`, stopped by depth, normals and luminance relative
+// to the local standard deviation; variance is filtered with w².
+#ifndef RELAX_ATROUS_GLSL
+#define RELAX_ATROUS_GLSL
+
+#include "relax_common.glsl"
+
+layout(set = 0, binding = 20) uniform texture2D in_diff; // rgb + variance
+layout(set = 0, binding = 21) uniform texture2D in_spec;
+layout(set = 0, binding = 22) uniform texture2D viewz;
+layout(set = 0, binding = 23) uniform texture2D normals;
+
+const float kernel[3] = float[](3.0 / 8.0, 1.0 / 4.0, 1.0 / 16.0);
+
+// Filters pixel p; returns false (outputs untouched) outside the image.
+bool atrous_pixel(ivec2 p, out vec4 out_d, out vec4 out_s) {
+    if (!inside(p)) {
+        return false;
+    }
+    vec4 cd = texelFetch(sampler2D(in_diff, nearest_clamp), p, 0);
+    vec4 cs = texelFetch(sampler2D(in_spec, nearest_clamp), p, 0);
+    float z = texelFetch(sampler2D(viewz, nearest_clamp), p, 0).r;
+    if (z >= 1e5) {
+        out_d = cd;
+        out_s = cs;
+        return true;
+    }
+    vec3 n = texelFetch(sampler2D(normals, nearest_clamp), p, 0).xyz;
+    float plane_scale = 1.0 / (rc.depth_threshold * max(z, 1e-3));
+    float sd = sqrt(max(cd.w, 0.0)) * rc.phi_luminance + 1e-4;
+    float ss = sqrt(max(cs.w, 0.0)) * rc.phi_luminance + 1e-4;
+    float ld = luma(cd.rgb), ls = luma(cs.rgb);
+    vec4 sum_d = vec4(0.0), sum_s = vec4(0.0);
+    float wd_sum = 0.0, ws_sum = 0.0;
+    for (int y = -2; y <= 2; ++y) {
+        for (int x = -2; x <= 2; ++x) {
+            ivec2 q = p + ivec2(x, y) * int(rc.step);
+            if (!inside(q)) {
+                continue;
+            }
+            float k = kernel[abs(x)] * kernel[abs(y)];
+            float qz = texelFetch(sampler2D(viewz, nearest_clamp), q, 0).r;
+            vec3 qn = texelFetch(sampler2D(normals, nearest_clamp), q, 0).xyz;
+            // Relative depth difference, widened with the stride (the plane-distance
+            // form over-blurs lighting gradients on large planes at this radius).
+            float w_geo = k * exp(-abs(qz - z) * plane_scale / float(rc.step)) * pow(max(dot(qn, n), 0.0), rc.phi_normal);
+            if (qz >= 1e5) {
+                w_geo = 0.0;
+            }
+            vec4 qd = texelFetch(sampler2D(in_diff, nearest_clamp), q, 0);
+            vec4 qs = texelFetch(sampler2D(in_spec, nearest_clamp), q, 0);
+            float wd = w_geo * exp(-abs(luma(qd.rgb) - ld) / sd);
+            float ws = w_geo * exp(-abs(luma(qs.rgb) - ls) / ss);
+            sum_d += vec4(wd * qd.rgb, wd * wd * qd.w);
+            sum_s += vec4(ws * qs.rgb, ws * ws * qs.w);
+            wd_sum += wd;
+            ws_sum += ws;
+        }
+    }
+    out_d = vec4(sum_d.rgb / wd_sum, sum_d.w / (wd_sum * wd_sum));
+    out_s = vec4(sum_s.rgb / ws_sum, sum_s.w / (ws_sum * ws_sum));
+    return true;
+}
+
+#endif

@@ -1,0 +1,54 @@
+#version 460
+// Variance of the accumulated signals: temporal (moments) once the history is
+// long enough, else estimated spatially over 5x5 with edge stopping.
+layout(local_size_x = 8, local_size_y = 8, local_size_z = 1) in;
+
+#include "include/relax_common.glsl"
+
+layout(set = 0, binding = 20) uniform texture2D acc_diff;
+layout(set = 0, binding = 21) uniform texture2D acc_spec;
+layout(set = 0, binding = 22) uniform texture2D moments;
+layout(set = 0, binding = 23) uniform texture2D viewz;
+layout(set = 0, binding = 24) uniform texture2D normals;
+layout(set = 0, binding = 3, rgba16f) uniform writeonly image2D out_diff; // rgb + variance
+layout(set = 0, binding = 4, rgba16f) uniform writeonly image2D out_spec;
+
+void main() {
+    ivec2 p = ivec2(gl_GlobalInvocationID.xy);
+    if (!inside(p)) {
+        return;
+    }
+    vec4 d = texelFetch(sampler2D(acc_diff, nearest_clamp), p, 0);
+    vec4 s = texelFetch(sampler2D(acc_spec, nearest_clamp), p, 0);
+    vec4 m = texelFetch(sampler2D(moments, nearest_clamp), p, 0);
+    float len = d.w;
+    // The accumulated colour averages `len` frames: its noise is the samples'
+    // variance over len, so edge stopping tightens as the history converges.
+    vec2 var = max(vec2(m.y - m.x * m.x, m.w - m.z * m.z), vec2(0.0)) / max(len, 1.0);
+    if (len < rc.variance_history_threshold) {
+        float z = texelFetch(sampler2D(viewz, nearest_clamp), p, 0).r;
+        vec3 n = texelFetch(sampler2D(normals, nearest_clamp), p, 0).xyz;
+        vec3 xp = world_position(p, z);
+        vec4 sum = vec4(0.0);
+        float wsum = 0.0;
+        for (int y = -2; y <= 2; ++y) {
+            for (int x = -2; x <= 2; ++x) {
+                ivec2 q = p + ivec2(x, y);
+                if (!inside(q)) {
+                    continue;
+                }
+                float qz = texelFetch(sampler2D(viewz, nearest_clamp), q, 0).r;
+                vec3 qn = texelFetch(sampler2D(normals, nearest_clamp), q, 0).xyz;
+                float plane = abs(dot(n, world_position(q, qz) - xp)) / (rc.depth_threshold * max(z, 1e-3));
+                float w = (qz < 1e5 ? exp(-plane) : 0.0) * pow(max(dot(qn, n), 0.0), rc.phi_normal);
+                sum += w * texelFetch(sampler2D(moments, nearest_clamp), q, 0);
+                wsum += w;
+            }
+        }
+        sum /= max(wsum, 1e-6);
+        // Boost short histories' variance: few samples underestimate it.
+        var = max(vec2(sum.y - sum.x * sum.x, sum.w - sum.z * sum.z), vec2(0.0)) * (4.0 / max(len, 1.0));
+    }
+    imageStore(out_diff, p, vec4(d.rgb, var.x));
+    imageStore(out_spec, p, vec4(s.rgb, var.y));
+}

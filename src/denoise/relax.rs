@@ -1,0 +1,291 @@
+//! `relax`: our RELAX-style denoiser, written from SVGF (Schied et al. 2017):
+//! temporal accumulation with reprojection and luminance moments, variance
+//! estimation (spatial for short histories), then à-trous iterations with
+//! plane-distance, normal and luminance edge stopping. It eats NRD's inputs in
+//! RELAX packing (RGB radiance + hit distance) and writes OUT_DIFF/SPEC_RADIANCE_HITDIST,
+//! and it is described in the executor's NRD-shaped form.
+use super::executor::{
+    Access, Description, Dispatch, Executor, PipelineSpec, ResourceRef, TextureSpec,
+};
+use crate::gpu::graph::FrameGraph;
+use crate::gpu::{GpuContext, GpuResult, Image};
+use crate::shaders;
+use ash::vk;
+use std::collections::HashMap;
+use std::sync::Arc;
+
+/// User resource ids (NRD 4.17 ResourceType values).
+pub mod resource {
+    pub const IN_MV: u32 = 0;
+    pub const IN_NORMAL_ROUGHNESS: u32 = 1;
+    pub const IN_VIEWZ: u32 = 2;
+    pub const IN_DIFF_RADIANCE_HITDIST: u32 = 6;
+    pub const IN_SPEC_RADIANCE_HITDIST: u32 = 7;
+    pub const OUT_DIFF_RADIANCE_HITDIST: u32 = 18;
+    pub const OUT_SPEC_RADIANCE_HITDIST: u32 = 19;
+}
+
+/// Settings, named after NRD's RelaxSettings where they mean the same.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RelaxSettings {
+    /// History length cap (NRD: diffuse/specularMaxAccumulatedFrameNum, 30).
+    pub max_accumulated_frames: u32,
+    /// Luminance edge stopping in units of the local standard deviation (NRD: phiLuminance).
+    pub phi_luminance: f32,
+    /// Normal edge-stopping exponent.
+    pub phi_normal: f32,
+    /// Relative plane-distance threshold for disocclusion and edge stopping (NRD: depthThreshold).
+    pub depth_threshold: f32,
+    /// Below this history length the variance is estimated spatially (NRD: spatialVarianceEstimationHistoryThreshold, 3).
+    pub variance_history_threshold: u32,
+    /// À-trous iterations (NRD: atrousIterationNum, 5; 2..=8).
+    pub atrous_iterations: u32,
+}
+
+impl Default for RelaxSettings {
+    fn default() -> Self {
+        Self {
+            max_accumulated_frames: 30,
+            phi_luminance: 2.0,
+            phi_normal: 64.0,
+            depth_threshold: 0.02,
+            variance_history_threshold: 3,
+            atrous_iterations: 4,
+        }
+    }
+}
+
+#[repr(C)]
+#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+struct Constants {
+    size: [u32; 2],
+    step: u32,
+    reset: u32,
+    max_accumulated_frames: f32,
+    phi_luminance: f32,
+    phi_normal: f32,
+    depth_threshold: f32,
+    variance_history_threshold: f32,
+    tan_half_fov_y: f32,
+    aspect: f32,
+    pad: f32,
+    cam_position: [f32; 4],
+    cam_right: [f32; 4],
+    cam_up: [f32; 4],
+    cam_forward: [f32; 4],
+    prev_cam_position: [f32; 4],
+    prev_cam_right: [f32; 4],
+    prev_cam_up: [f32; 4],
+    prev_cam_forward: [f32; 4],
+}
+
+const TEMPORAL: usize = 0;
+const VARIANCE: usize = 1;
+const ATROUS: usize = 2;
+const ATROUS_FEEDBACK: usize = 3;
+
+// Permanent pool: ping-pong pairs (index + frame parity).
+const P_DIFF: u16 = 0;
+const P_SPEC: u16 = 2;
+const P_MOMENTS: u16 = 4;
+const P_VIEWZ: u16 = 6;
+const P_NORMAL: u16 = 8;
+
+pub struct RelaxDenoiser {
+    executor: Executor,
+    pub settings: RelaxSettings,
+    frame: u32,
+    reset: bool,
+}
+
+impl RelaxDenoiser {
+    pub fn description() -> Description {
+        let f16 = vk::Format::R16G16B16A16_SFLOAT;
+        let t = |format| TextureSpec {
+            format,
+            downsample: 1,
+        };
+        Description {
+            pipelines: vec![
+                PipelineSpec {
+                    shader: shaders::RELAX_TEMPORAL_COMP,
+                    textures: 10,
+                    storage_textures: 5,
+                },
+                PipelineSpec {
+                    shader: shaders::RELAX_VARIANCE_COMP,
+                    textures: 5,
+                    storage_textures: 2,
+                },
+                PipelineSpec {
+                    shader: shaders::RELAX_ATROUS_COMP,
+                    textures: 4,
+                    storage_textures: 2,
+                },
+                PipelineSpec {
+                    shader: shaders::RELAX_ATROUS_FEEDBACK_COMP,
+                    textures: 4,
+                    storage_textures: 4,
+                },
+            ],
+            permanent_pool: vec![
+                t(f16),
+                t(f16),
+                t(f16),
+                t(f16),
+                t(f16),
+                t(f16),
+                t(vk::Format::R32_SFLOAT),
+                t(vk::Format::R32_SFLOAT),
+                t(f16),
+                t(f16),
+            ],
+            transient_pool: vec![t(f16), t(f16), t(f16), t(f16)],
+            constant_buffer_max_size: std::mem::size_of::<Constants>() as u32,
+        }
+    }
+
+    pub fn new(
+        ctx: Arc<GpuContext>,
+        width: u32,
+        height: u32,
+        settings: RelaxSettings,
+    ) -> GpuResult<Self> {
+        let executor = Executor::new(ctx, &Self::description(), width, height, 16)?;
+        Ok(Self {
+            executor,
+            settings,
+            frame: 0,
+            reset: true,
+        })
+    }
+
+    /// Forget the history (camera cut); the next frame starts from its input.
+    pub fn reset_history(&mut self) {
+        self.reset = true;
+    }
+
+    /// Records one frame seen by `camera` (last frame's: `prev_camera`). `images` maps the resource ids in
+    /// [`resource`] to the caller's images.
+    pub fn record(
+        &mut self,
+        cmd: vk::CommandBuffer,
+        graph: &mut FrameGraph,
+        camera: &crate::scene::CameraBasis,
+        prev_camera: &crate::scene::CameraBasis,
+        images: &HashMap<u32, &Image>,
+    ) -> GpuResult<()> {
+        use resource::*;
+        use Access::{StorageTexture as S, Texture as T};
+        use ResourceRef::{Permanent as P, Transient as Tr, User as U};
+        let (w, h) = (self.executor.width, self.executor.height);
+        let cur = (self.frame % 2) as u16;
+        let prev = 1 - cur;
+        let s = &self.settings;
+        let c = |step: u32, reset: bool| Constants {
+            size: [w, h],
+            step,
+            reset: reset as u32,
+            max_accumulated_frames: s.max_accumulated_frames.max(1) as f32,
+            phi_luminance: s.phi_luminance,
+            phi_normal: s.phi_normal,
+            depth_threshold: s.depth_threshold,
+            variance_history_threshold: s.variance_history_threshold as f32,
+            tan_half_fov_y: camera.tan_half_fov_y,
+            aspect: camera.aspect,
+            pad: 0.0,
+            cam_position: camera.position.extend(1.0).to_array(),
+            cam_right: camera.right.extend(0.0).to_array(),
+            cam_up: camera.up.extend(0.0).to_array(),
+            cam_forward: camera.forward.extend(0.0).to_array(),
+            prev_cam_position: prev_camera.position.extend(1.0).to_array(),
+            prev_cam_right: prev_camera.right.extend(0.0).to_array(),
+            prev_cam_up: prev_camera.up.extend(0.0).to_array(),
+            prev_cam_forward: prev_camera.forward.extend(0.0).to_array(),
+        };
+        let iterations = s.atrous_iterations.clamp(1, 8);
+        let mut constants: Vec<Constants> = vec![c(1, self.reset), c(1, false)];
+        for i in 0..iterations {
+            constants.push(c(1 << i, false));
+        }
+        let grid = [w.div_ceil(8), h.div_ceil(8)];
+        let mut dispatches = vec![
+            Dispatch {
+                name: "relax temporal accumulation",
+                pipeline: TEMPORAL,
+                resources: vec![
+                    (T, U(IN_DIFF_RADIANCE_HITDIST)),
+                    (T, U(IN_SPEC_RADIANCE_HITDIST)),
+                    (T, U(IN_MV)),
+                    (T, U(IN_VIEWZ)),
+                    (T, U(IN_NORMAL_ROUGHNESS)),
+                    (T, P(P_DIFF + prev)),
+                    (T, P(P_SPEC + prev)),
+                    (T, P(P_MOMENTS + prev)),
+                    (T, P(P_VIEWZ + prev)),
+                    (T, P(P_NORMAL + prev)),
+                    (S, P(P_DIFF + cur)),
+                    (S, P(P_SPEC + cur)),
+                    (S, P(P_MOMENTS + cur)),
+                    (S, P(P_VIEWZ + cur)),
+                    (S, P(P_NORMAL + cur)),
+                ],
+                constants: bytemuck::bytes_of(&constants[0]),
+                grid,
+            },
+            Dispatch {
+                name: "relax variance",
+                pipeline: VARIANCE,
+                resources: vec![
+                    (T, P(P_DIFF + cur)),
+                    (T, P(P_SPEC + cur)),
+                    (T, P(P_MOMENTS + cur)),
+                    (T, P(P_VIEWZ + cur)),
+                    (T, P(P_NORMAL + cur)),
+                    (S, Tr(0)),
+                    (S, Tr(1)),
+                ],
+                constants: bytemuck::bytes_of(&constants[1]),
+                grid,
+            },
+        ];
+        for i in 0..iterations as usize {
+            let (src, dst) = if i % 2 == 0 { (0u16, 2u16) } else { (2, 0) };
+            let last = i + 1 == iterations as usize;
+            let (out_d, out_s) = if last {
+                (U(OUT_DIFF_RADIANCE_HITDIST), U(OUT_SPEC_RADIANCE_HITDIST))
+            } else {
+                (Tr(dst), Tr(dst + 1))
+            };
+            let mut resources = vec![
+                (T, Tr(src)),
+                (T, Tr(src + 1)),
+                (T, P(P_VIEWZ + cur)),
+                (T, P(P_NORMAL + cur)),
+                (S, out_d),
+                (S, out_s),
+            ];
+            // The first iteration's result becomes next frame's history (SVGF).
+            let feedback = i == 0;
+            if feedback {
+                resources.push((S, P(P_DIFF + cur)));
+                resources.push((S, P(P_SPEC + cur)));
+            }
+            dispatches.push(Dispatch {
+                name: if feedback {
+                    "relax a-trous (history feedback)"
+                } else {
+                    "relax a-trous"
+                },
+                pipeline: if feedback { ATROUS_FEEDBACK } else { ATROUS },
+                resources,
+                constants: bytemuck::bytes_of(&constants[2 + i]),
+                grid,
+            });
+        }
+        self.executor.record(cmd, graph, &dispatches, images)?;
+        self.frame += 1;
+        self.reset = false;
+        Ok(())
+    }
+}
