@@ -490,35 +490,7 @@ impl Executor {
         image: &Image,
         bytes_per_texel: u64,
     ) -> GpuResult<Vec<u8>> {
-        let ctx = self.ctx.clone();
-        let size = image.extent.width as u64 * image.extent.height as u64 * bytes_per_texel;
-        let buffer = Buffer::new(
-            &ctx,
-            "readback",
-            size,
-            vk::BufferUsageFlags::TRANSFER_DST,
-            MemoryLocation::GpuToCpu,
-        )?;
-        let r = ctx.submit_and_wait(|cmd| {
-            graph.record(
-                &ctx,
-                cmd,
-                Pass::new(
-                    "readback",
-                    Work::CopyImageToBuffer {
-                        image,
-                        buffer: buffer.raw,
-                    },
-                )
-                .image(image, ImageUse::TransferSrc),
-                None,
-            );
-            graph.record(&ctx, cmd, Pass::host_read("host read", buffer.raw), None);
-            Ok(())
-        });
-        let out = r.map(|()| buffer.read()[..size as usize].to_vec());
-        buffer.free(&ctx);
-        out
+        graph.read_image(&self.ctx, image, bytes_per_texel)
     }
 }
 

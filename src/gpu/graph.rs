@@ -243,6 +243,41 @@ fn transition(
 }
 
 impl FrameGraph {
+    /// Copies an image back to the host (its own submission) and returns the
+    /// tightly packed texels.
+    pub fn read_image(
+        &mut self,
+        ctx: &GpuContext,
+        image: &Image,
+        bytes_per_texel: u64,
+    ) -> super::GpuResult<Vec<u8>> {
+        let size = image.extent.width as u64 * image.extent.height as u64 * bytes_per_texel;
+        let buffer = super::Buffer::new(
+            ctx,
+            "readback",
+            size,
+            vk::BufferUsageFlags::TRANSFER_DST,
+            gpu_allocator::MemoryLocation::GpuToCpu,
+        )?;
+        let r = ctx.submit_and_wait(|cmd| {
+            let copy = Work::CopyImageToBuffer {
+                image,
+                buffer: buffer.raw,
+            };
+            self.record(
+                ctx,
+                cmd,
+                Pass::new("readback", copy).image(image, ImageUse::TransferSrc),
+                None,
+            );
+            self.record(ctx, cmd, Pass::host_read("host read", buffer.raw), None);
+            Ok(())
+        });
+        let out = r.map(|()| buffer.read()[..size as usize].to_vec());
+        buffer.free(ctx);
+        out
+    }
+
     /// Forgets an image (it was destroyed or will be fully overwritten).
     pub fn forget_image(&mut self, image: &Image) {
         self.images.remove(&image.raw);

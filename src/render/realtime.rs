@@ -620,36 +620,11 @@ impl RealtimeRenderer {
             )));
         }
         let ctx = self.ctx.clone();
-        let (w, h) = (self.settings.width as u64, self.settings.height as u64);
-        let buffer = Buffer::new(
-            &ctx,
-            "signal readback",
-            w * h * signal.bytes_per_pixel(),
-            vk::BufferUsageFlags::TRANSFER_DST,
-            MemoryLocation::GpuToCpu,
-        )?;
         let image = &self.images[signal as usize];
-        let graph = &mut self.graph;
-        let result = ctx.submit_and_wait(|cmd| {
-            graph.record(
-                &ctx,
-                cmd,
-                Pass::new(
-                    "readback",
-                    Work::CopyImageToBuffer {
-                        image,
-                        buffer: buffer.raw,
-                    },
-                )
-                .image(image, ImageUse::TransferSrc),
-                None,
-            );
-            graph.record(&ctx, cmd, Pass::host_read("host read", buffer.raw), None);
-            Ok(())
-        });
-        let out = result.map(|()| signal.decode(buffer.read()));
-        buffer.free(&ctx);
-        out
+        let raw = self
+            .graph
+            .read_image(&ctx, image, signal.bytes_per_pixel())?;
+        Ok(signal.decode(&raw))
     }
 }
 
