@@ -290,7 +290,7 @@ impl Executor {
         let usage = vk::ImageUsageFlags::SAMPLED
             | vk::ImageUsageFlags::STORAGE
             | vk::ImageUsageFlags::TRANSFER_SRC;
-        for (i, t) in desc.permanent_pool.iter().enumerate() {
+        for t in &desc.permanent_pool {
             let img = Image::new(
                 &ctx,
                 "permanent pool",
@@ -300,7 +300,6 @@ impl Executor {
                 1,
             )?;
             ex.permanent.push(img);
-            let _ = i;
         }
         for t in &desc.transient_pool {
             ex.transient.push(Image::new(
