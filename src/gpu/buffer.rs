@@ -146,6 +146,13 @@ impl Buffer {
         }
     }
 
+    /// Reads a little-endian u32 at `offset` of a host-visible buffer (e.g. a counter).
+    pub fn read_u32(&self, offset: usize) -> u32 {
+        let b = self.read();
+        b.get(offset..offset + 4)
+            .map_or(0, |c| u32::from_le_bytes([c[0], c[1], c[2], c[3]]))
+    }
+
     /// Reads a host-visible buffer.
     pub fn read(&self) -> &[u8] {
         self.allocation

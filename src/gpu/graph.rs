@@ -427,18 +427,7 @@ impl FrameGraph {
                     d.cmd_fill_buffer(cmd, buffer, 0, vk::WHOLE_SIZE, value);
                 }
                 Work::CopyImageToBuffer { image, buffer } => {
-                    let region = [vk::BufferImageCopy::default()
-                        .image_subresource(vk::ImageSubresourceLayers {
-                            aspect_mask: vk::ImageAspectFlags::COLOR,
-                            mip_level: 0,
-                            base_array_layer: 0,
-                            layer_count: 1,
-                        })
-                        .image_extent(vk::Extent3D {
-                            width: image.extent.width,
-                            height: image.extent.height,
-                            depth: 1,
-                        })];
+                    let region = [Image::copy_region_of(image.extent)];
                     d.cmd_copy_image_to_buffer(
                         cmd,
                         image.raw,
@@ -448,18 +437,7 @@ impl FrameGraph {
                     );
                 }
                 Work::CopyBufferToImage { buffer, image } => {
-                    let region = [vk::BufferImageCopy::default()
-                        .image_subresource(vk::ImageSubresourceLayers {
-                            aspect_mask: vk::ImageAspectFlags::COLOR,
-                            mip_level: 0,
-                            base_array_layer: 0,
-                            layer_count: 1,
-                        })
-                        .image_extent(vk::Extent3D {
-                            width: image.extent.width,
-                            height: image.extent.height,
-                            depth: 1,
-                        })];
+                    let region = [Image::copy_region_of(image.extent)];
                     d.cmd_copy_buffer_to_image(
                         cmd,
                         buffer,

@@ -88,6 +88,22 @@ impl Image {
         }
     }
 
+    /// A buffer <-> image copy of the whole of mip 0, tightly packed.
+    pub fn copy_region_of(extent: vk::Extent2D) -> vk::BufferImageCopy {
+        vk::BufferImageCopy::default()
+            .image_subresource(vk::ImageSubresourceLayers {
+                aspect_mask: vk::ImageAspectFlags::COLOR,
+                mip_level: 0,
+                base_array_layer: 0,
+                layer_count: 1,
+            })
+            .image_extent(vk::Extent3D {
+                width: extent.width,
+                height: extent.height,
+                depth: 1,
+            })
+    }
+
     pub fn full_range(&self) -> vk::ImageSubresourceRange {
         Self::full_range_of(self.mip_levels)
     }
@@ -188,18 +204,7 @@ pub fn upload_image(
             vk::PipelineStageFlags::TRANSFER,
             mip_levels,
         );
-        let region = [vk::BufferImageCopy::default()
-            .image_subresource(vk::ImageSubresourceLayers {
-                aspect_mask: vk::ImageAspectFlags::COLOR,
-                mip_level: 0,
-                base_array_layer: 0,
-                layer_count: 1,
-            })
-            .image_extent(vk::Extent3D {
-                width: extent.width,
-                height: extent.height,
-                depth: 1,
-            })];
+        let region = [Image::copy_region_of(extent)];
         unsafe {
             d.cmd_copy_buffer_to_image(
                 cmd,

@@ -587,8 +587,7 @@ impl RealtimeRenderer {
             Ok(())
         })?;
         self.state = Some(state);
-        let b = self.counter.read();
-        let rays = u32::from_le_bytes([b[0], b[1], b[2], b[3]]) as u64;
+        let rays = self.counter.read_u32(0) as u64;
         Ok(FrameTimings {
             passes: self.timer.read_ms()?,
             rays,

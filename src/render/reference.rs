@@ -334,8 +334,7 @@ impl ReferenceRenderer {
                 Ok(())
             })?;
             if let Some(c) = &self.counter {
-                let b = c.read();
-                rays += u32::from_le_bytes([b[0], b[1], b[2], b[3]]) as u64;
+                rays += c.read_u32(0) as u64;
             }
             gpu_ms += self.timer.read_ms()?.iter().map(|(_, ms)| ms).sum::<f64>();
             done += count;
