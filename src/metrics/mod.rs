@@ -1,4 +1,8 @@
 //! Image-comparison metrics used by tests and benchmarks.
+mod flip;
+
+pub use flip::{hdr_flip, hdr_flip_map, ldr_flip, ldr_flip_map};
+
 use crate::image_io::{linear_to_srgb, RgbImage};
 
 fn check(a: &RgbImage, b: &RgbImage) {
