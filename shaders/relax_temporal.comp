@@ -27,16 +27,14 @@ void main() {
     if (!inside(p)) {
         return;
     }
-    vec4 d = texelFetch(sampler2D(in_diff, nearest_clamp), p, 0);
-    vec4 s = texelFetch(sampler2D(in_spec, nearest_clamp), p, 0);
-    float z = texelFetch(sampler2D(in_viewz, nearest_clamp), p, 0).r;
-    vec3 n = decode_normal(texelFetch(sampler2D(in_normal_roughness, nearest_clamp), p, 0));
-    vec3 mv = texelFetch(sampler2D(in_mv, nearest_clamp), p, 0).xyz;
+    vec4 d = load_signal(in_diff, p);
+    vec4 s = load_signal(in_spec, p);
+    float z = load_view_z(in_viewz, p);
+    vec4 nr = load_normal_roughness(in_normal_roughness, p);
+    vec3 n = nr.xyz;
+    vec3 mv = load_motion(in_mv, p);
     imageStore(out_viewz, p, vec4(z));
-    imageStore(out_normal, p, vec4(n, 0.0));
-    // Non-finite inputs never enter the history.
-    if (any(isnan(d.rgb)) || any(isinf(d.rgb))) d.rgb = vec3(0.0);
-    if (any(isnan(s.rgb)) || any(isinf(s.rgb))) s.rgb = vec3(0.0);
+    imageStore(out_normal, p, nr);
     float ld = luma(d.rgb), ls = luma(s.rgb);
 
     vec3 hd = vec3(0.0), hs = vec3(0.0);
@@ -54,7 +52,7 @@ void main() {
                 continue;
             }
             float w = ((k & 1) == 1 ? f.x : 1.0 - f.x) * ((k >> 1) == 1 ? f.y : 1.0 - f.y);
-            float pz = texelFetch(sampler2D(prev_viewz, nearest_clamp), q, 0).r;
+            float pz = load_view_z(prev_viewz, q);
             vec3 pn = texelFetch(sampler2D(prev_normal, nearest_clamp), q, 0).xyz;
             // Disocclusion: the tap lies off this surface's plane (a plane-distance
             // test, so jitter and slanted surfaces keep their history), or faces elsewhere.

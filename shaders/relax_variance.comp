@@ -13,6 +13,8 @@ layout(set = 0, binding = 24) uniform texture2D normals;
 layout(set = 0, binding = 3, rgba16f) uniform writeonly image2D out_diff; // rgb + variance
 layout(set = 0, binding = 4, rgba16f) uniform writeonly image2D out_spec;
 
+const float YOUNG_HISTORY_FRAMES = 12.0;
+
 void main() {
     ivec2 p = ivec2(gl_GlobalInvocationID.xy);
     if (!inside(p)) {
@@ -49,6 +51,9 @@ void main() {
         // Boost short histories' variance: few samples underestimate it.
         var = max(vec2(sum.y - sum.x * sum.x, sum.w - sum.z * sum.z), vec2(0.0)) * (4.0 / max(len, 1.0));
     }
+    // Young histories (a disocclusion, a camera cut) get a looser luminance
+    // stop, so the a-trous blur does what the missing frames cannot.
+    var *= 1.0 + 3.0 * max(1.0 - len / YOUNG_HISTORY_FRAMES, 0.0);
     imageStore(out_diff, p, vec4(d.rgb, var.x));
     imageStore(out_spec, p, vec4(s.rgb, var.y));
 }

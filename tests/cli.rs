@@ -83,6 +83,20 @@ fn bad_arguments_are_reported() {
         ),
         (&["info", "/nonexistent/scene.glb"], "scene.glb"),
         (
+            &[
+                "render",
+                "--mode",
+                "realtime",
+                "--denoiser",
+                "relax",
+                "--packing",
+                "reblur",
+                "--out",
+                "p.png",
+            ],
+            "--denoiser relax needs --packing relax",
+        ),
+        (
             &["render", "--device", "7", "--out", "d.png"],
             "device index 7 requested",
         ),
@@ -139,5 +153,40 @@ fn info_summarises_a_scene() {
         "cameras: 0",
     ] {
         assert!(stdout.contains(line), "missing '{line}' in:\n{stdout}");
+    }
+}
+
+#[test]
+fn realtime_denoised_render_dumps_the_denoiser_outputs() {
+    let dir = common::temp_dir("cli-denoise");
+    let aov = dir.join("aov");
+    for denoiser in ["reblur", "relax"] {
+        let out = dir.join(format!("{denoiser}.png"));
+        let r = bin()
+            .args([
+                "render",
+                "--builtin",
+                "cornell",
+                "--mode",
+                "realtime",
+                "--size",
+                "32x32",
+            ])
+            .args(["--frames", "3", "--denoiser", denoiser, "--aov"])
+            .arg(&aov)
+            .arg("--out")
+            .arg(&out)
+            .output()
+            .unwrap();
+        assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+        assert!(out.exists());
+        for name in [
+            "OUT_DIFF_RADIANCE_HITDIST_0002.exr",
+            "OUT_SPEC_RADIANCE_HITDIST_0002.exr",
+        ] {
+            let p = aov.join(name);
+            let img = vk_denoise::image_io::read_exr(&p).expect("denoiser output EXR");
+            assert!(vk_denoise::metrics::all_finite(&img), "{}", p.display());
+        }
     }
 }

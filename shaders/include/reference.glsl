@@ -14,6 +14,9 @@ void render_pixel(uvec2 pixel) {
     for (uint k = 0u; k < pass.sample_count; ++k) {
         Rng rng = rng_init(pixel, frame.image_size.x, pass.sample_base + k, frame.seed);
         vec2 jitter = rng_next2(rng);
+        if ((frame.flags & FLAG_PIXEL_CENTRE) != 0u) {
+            jitter = vec2(0.5);
+        }
         vec3 dir = camera_ray_dir(vec2(pixel) + jitter);
         float first_t;
         vec3 l = trace_path(frame.cam_position, dir, 0.0, true, 0u, 0.0, rng, first_t);

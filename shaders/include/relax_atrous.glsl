@@ -26,7 +26,8 @@ bool atrous_pixel(ivec2 p, out vec4 out_d, out vec4 out_s) {
         out_s = cs;
         return true;
     }
-    vec3 n = texelFetch(sampler2D(normals, nearest_clamp), p, 0).xyz;
+    vec4 nr = texelFetch(sampler2D(normals, nearest_clamp), p, 0);
+    vec3 n = nr.xyz;
     float plane_scale = 1.0 / (rc.depth_threshold * max(z, 1e-3));
     float sd = sqrt(max(cd.w, 0.0)) * rc.phi_luminance + 1e-4;
     float ss = sqrt(max(cs.w, 0.0)) * rc.phi_luminance + 1e-4;
@@ -41,7 +42,8 @@ bool atrous_pixel(ivec2 p, out vec4 out_d, out vec4 out_s) {
             }
             float k = kernel[abs(x)] * kernel[abs(y)];
             float qz = texelFetch(sampler2D(viewz, nearest_clamp), q, 0).r;
-            vec3 qn = texelFetch(sampler2D(normals, nearest_clamp), q, 0).xyz;
+            vec4 qnr = texelFetch(sampler2D(normals, nearest_clamp), q, 0);
+            vec3 qn = qnr.xyz;
             // Relative depth difference, widened with the stride (the plane-distance
             // form over-blurs lighting gradients on large planes at this radius).
             float w_geo = k * exp(-abs(qz - z) * plane_scale / float(rc.step)) * pow(max(dot(qn, n), 0.0), rc.phi_normal);
@@ -51,7 +53,9 @@ bool atrous_pixel(ivec2 p, out vec4 out_d, out vec4 out_s) {
             vec4 qd = texelFetch(sampler2D(in_diff, nearest_clamp), q, 0);
             vec4 qs = texelFetch(sampler2D(in_spec, nearest_clamp), q, 0);
             float wd = w_geo * exp(-abs(luma(qd.rgb) - ld) / sd);
-            float ws = w_geo * exp(-abs(luma(qs.rgb) - ls) / ss);
+            // Specular also stops at roughness changes (relative to this pixel's roughness).
+            float w_rough = clamp(1.0 - abs(qnr.w - nr.w) / (rc.roughness_fraction * max(nr.w, 0.05) + 0.01), 0.0, 1.0);
+            float ws = w_geo * w_rough * exp(-abs(luma(qs.rgb) - ls) / ss);
             sum_d += vec4(wd * qd.rgb, wd * wd * qd.w);
             sum_s += vec4(ws * qs.rgb, ws * ws * qs.w);
             wd_sum += wd;

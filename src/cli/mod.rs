@@ -135,15 +135,15 @@ pub struct RealtimeArgs {
     /// Animation time of the first frame, seconds
     #[arg(long, default_value_t = 0.0)]
     pub time: f32,
-    /// Denoiser (real-time mode): none, or the built-in relax (reblur and nrd come next)
+    /// Denoiser (real-time mode): none, the built-in reblur or relax, or NVIDIA's NRD (when linked)
     #[arg(long, value_enum, default_value_t = DenoiserArg::None)]
     pub denoiser: DenoiserArg,
     /// Write every signal of every frame as EXR into this directory
     #[arg(long)]
     pub aov: Option<PathBuf>,
-    /// Radiance + hit-distance packing of the diffuse/specular signals
-    #[arg(long, value_enum, default_value_t = PackingArg::Relax)]
-    pub packing: PackingArg,
+    /// Radiance + hit-distance packing of the diffuse/specular signals (default: the denoiser's)
+    #[arg(long, value_enum)]
+    pub packing: Option<PackingArg>,
     /// Primary surface replacement: mirror hops followed (0 = off)
     #[arg(long, default_value_t = 4)]
     pub psr_hops: u32,

@@ -2,6 +2,7 @@
 use super::{context, load_scene, DenoiserArg, PackingArg, RealtimeArgs, SceneArgs};
 use anyhow::{bail, Context, Result};
 use std::path::Path;
+use vk_denoise::denoise::DenoiserSettings;
 use vk_denoise::image_io::{write_exr_rgba, write_image, RgbImage};
 use vk_denoise::render::{
     EnvParams, GpuScene, RealtimeRenderer, RealtimeSettings, Signal, SignalPacking,
@@ -17,15 +18,25 @@ pub fn settings(scene: &SceneArgs, rt: &RealtimeArgs, spp: u32) -> RealtimeSetti
     };
     s.psr_max_hops = rt.psr_hops;
     s.paths_per_pixel = spp.max(1);
-    if rt.denoiser == super::DenoiserArg::Relax {
-        s.relax = Some(vk_denoise::denoise::relax::RelaxSettings::default());
-    }
     s.lobe_choice = rt.lobe_choice;
-    s.packing = match rt.packing {
+    s.packing = match packing(rt) {
         PackingArg::Relax => SignalPacking::Relax,
         PackingArg::Reblur => SignalPacking::REBLUR_DEFAULT,
     };
+    s.denoiser = match rt.denoiser {
+        DenoiserArg::Reblur => Some(DenoiserSettings::Reblur(Default::default())),
+        DenoiserArg::Relax => Some(DenoiserSettings::Relax(Default::default())),
+        DenoiserArg::None | DenoiserArg::Nrd => None,
+    };
     s
+}
+
+/// The packing asked for, else the one the denoiser eats.
+fn packing(rt: &RealtimeArgs) -> PackingArg {
+    rt.packing.unwrap_or(match rt.denoiser {
+        DenoiserArg::Reblur => PackingArg::Reblur,
+        _ => PackingArg::Relax,
+    })
 }
 
 pub fn render(
@@ -35,15 +46,16 @@ pub fn render(
     out: &Path,
     exposure: f32,
 ) -> Result<()> {
-    match rt.denoiser {
-        DenoiserArg::None | DenoiserArg::Relax => {}
-        DenoiserArg::Nrd if !nrd_sys::AVAILABLE => {
+    match (rt.denoiser, packing(rt)) {
+        (DenoiserArg::Nrd, _) if !nrd_sys::AVAILABLE => {
             bail!("NRD not available in this build (see README: NRD_DIR)")
         }
-        other => bail!("denoiser {other:?} is not available yet; use --denoiser relax or none"),
-    }
-    if rt.denoiser == DenoiserArg::Relax && rt.packing == PackingArg::Reblur {
-        bail!("--denoiser relax needs --packing relax");
+        (DenoiserArg::Nrd, _) => bail!("the NRD backend is not wired into real-time mode yet"),
+        (DenoiserArg::Relax, PackingArg::Reblur) => bail!("--denoiser relax needs --packing relax"),
+        (DenoiserArg::Reblur, PackingArg::Relax) => {
+            bail!("--denoiser reblur needs --packing reblur")
+        }
+        _ => {}
     }
     if rt.frames == 0 {
         bail!("--frames must be at least 1");

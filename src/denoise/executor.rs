@@ -314,6 +314,15 @@ impl Executor {
         Ok(ex)
     }
 
+    /// Device memory of the permanent and transient pools.
+    pub fn memory_bytes(&self) -> u64 {
+        self.permanent
+            .iter()
+            .chain(&self.transient)
+            .map(Image::memory_bytes)
+            .sum()
+    }
+
     pub fn permanent(&self, i: usize) -> Option<&Image> {
         self.permanent.get(i)
     }
@@ -460,26 +469,7 @@ impl Executor {
 
     /// Uploads tightly packed texels into a user image (e.g. a test input).
     pub fn upload(&self, graph: &mut FrameGraph, image: &Image, bytes: &[u8]) -> GpuResult<()> {
-        let ctx = self.ctx.clone();
-        let staging = Buffer::from_data(&ctx, "upload", bytes, vk::BufferUsageFlags::TRANSFER_SRC)?;
-        let r = ctx.submit_and_wait(|cmd| {
-            graph.record(
-                &ctx,
-                cmd,
-                Pass::new(
-                    "upload",
-                    Work::CopyBufferToImage {
-                        buffer: staging.raw,
-                        image,
-                    },
-                )
-                .image(image, ImageUse::TransferDst),
-                None,
-            );
-            Ok(())
-        });
-        staging.free(&ctx);
-        r
+        graph.write_image(&self.ctx, image, bytes)
     }
 
     /// Reads an image's texels back (tightly packed).

@@ -2,7 +2,155 @@
 //! permanent and transient texture pools, per-frame dispatch lists naming
 //! resources); [`executor::Executor`] turns such a description into Vulkan
 //! objects and runs its dispatches with barriers derived by the frame graph.
-//! The NRD backend and our own denoisers are both meant to feed it.
+//! Our own denoisers ([`relax`], [`reblur`]) describe themselves the same way
+//! and share NRD's inputs and outputs ([`resource`]).
 
 pub mod executor;
+pub mod reblur;
 pub mod relax;
+
+use crate::gpu::graph::FrameGraph;
+use crate::gpu::{GpuContext, GpuResult, Image};
+use crate::scene::CameraBasis;
+use ash::vk;
+use std::collections::HashMap;
+use std::sync::Arc;
+
+pub use reblur::{ReblurDenoiser, ReblurSettings};
+pub use relax::{RelaxDenoiser, RelaxSettings};
+
+/// User resource ids (NRD 4.17 ResourceType values).
+pub mod resource {
+    pub const IN_MV: u32 = 0;
+    pub const IN_NORMAL_ROUGHNESS: u32 = 1;
+    pub const IN_VIEWZ: u32 = 2;
+    pub const IN_DIFF_RADIANCE_HITDIST: u32 = 6;
+    pub const IN_SPEC_RADIANCE_HITDIST: u32 = 7;
+    pub const OUT_DIFF_RADIANCE_HITDIST: u32 = 18;
+    pub const OUT_SPEC_RADIANCE_HITDIST: u32 = 19;
+}
+
+/// Which built-in denoiser runs, with its settings.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum DenoiserSettings {
+    /// ReBLUR-style recurrent blur; eats REBLUR packing (YCoCg, normalized hit distance).
+    Reblur(ReblurSettings),
+    /// SVGF-style; eats RELAX packing (RGB, hit distance in world units).
+    Relax(RelaxSettings),
+}
+
+impl DenoiserSettings {
+    pub fn name(&self) -> &'static str {
+        match self {
+            DenoiserSettings::Reblur(_) => "reblur",
+            DenoiserSettings::Relax(_) => "relax",
+        }
+    }
+}
+
+/// The frame a denoiser sees besides its images.
+#[derive(Clone, Copy, Debug)]
+pub struct DenoiseFrame<'a> {
+    pub camera: &'a CameraBasis,
+    pub prev_camera: &'a CameraBasis,
+    pub frame_index: u32,
+    /// REBLUR's hit-distance normalization (A, B, C) the signals were packed with.
+    pub hit_dist_params: [f32; 3],
+}
+
+/// A built-in denoiser, ready to record frames.
+pub enum BuiltinDenoiser {
+    Reblur(ReblurDenoiser),
+    Relax(RelaxDenoiser),
+}
+
+impl BuiltinDenoiser {
+    pub fn new(
+        ctx: Arc<GpuContext>,
+        width: u32,
+        height: u32,
+        settings: DenoiserSettings,
+    ) -> GpuResult<Self> {
+        Ok(match settings {
+            DenoiserSettings::Reblur(s) => {
+                BuiltinDenoiser::Reblur(ReblurDenoiser::new(ctx, width, height, s)?)
+            }
+            DenoiserSettings::Relax(s) => {
+                BuiltinDenoiser::Relax(RelaxDenoiser::new(ctx, width, height, s)?)
+            }
+        })
+    }
+
+    pub fn name(&self) -> &'static str {
+        match self {
+            BuiltinDenoiser::Reblur(_) => "reblur",
+            BuiltinDenoiser::Relax(_) => "relax",
+        }
+    }
+
+    /// Forget the history (camera cut); the next frame starts from its input.
+    pub fn reset_history(&mut self) {
+        match self {
+            BuiltinDenoiser::Reblur(d) => d.reset_history(),
+            BuiltinDenoiser::Relax(d) => d.reset_history(),
+        }
+    }
+
+    /// Device memory of the denoiser's own images (permanent + transient pools).
+    pub fn memory_bytes(&self) -> u64 {
+        match self {
+            BuiltinDenoiser::Reblur(d) => d.memory_bytes(),
+            BuiltinDenoiser::Relax(d) => d.memory_bytes(),
+        }
+    }
+
+    /// Records one frame; `images` maps the ids in [`resource`] to the caller's images.
+    pub fn record(
+        &mut self,
+        cmd: vk::CommandBuffer,
+        graph: &mut FrameGraph,
+        frame: &DenoiseFrame,
+        images: &HashMap<u32, &Image>,
+    ) -> GpuResult<()> {
+        match self {
+            BuiltinDenoiser::Reblur(d) => d.record(cmd, graph, frame, images),
+            BuiltinDenoiser::Relax(d) => d.record(cmd, graph, frame, images),
+        }
+    }
+}
+
+/// The camera block every built-in denoiser's constants end with
+/// (shaders/include/denoise_camera.glsl, std140).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, bytemuck::Pod, bytemuck::Zeroable)]
+pub struct CameraConstants {
+    tan_half_fov_y: f32,
+    aspect: f32,
+    pad: [f32; 2],
+    position: [f32; 4],
+    right: [f32; 4],
+    up: [f32; 4],
+    forward: [f32; 4],
+    prev_position: [f32; 4],
+    prev_right: [f32; 4],
+    prev_up: [f32; 4],
+    prev_forward: [f32; 4],
+}
+
+impl CameraConstants {
+    pub fn new(camera: &CameraBasis, prev: &CameraBasis) -> Self {
+        Self {
+            tan_half_fov_y: camera.tan_half_fov_y,
+            aspect: camera.aspect,
+            pad: [0.0; 2],
+            position: camera.position.extend(1.0).to_array(),
+            right: camera.right.extend(0.0).to_array(),
+            up: camera.up.extend(0.0).to_array(),
+            forward: camera.forward.extend(0.0).to_array(),
+            prev_position: prev.position.extend(1.0).to_array(),
+            prev_right: prev.right.extend(0.0).to_array(),
+            prev_up: prev.up.extend(0.0).to_array(),
+            prev_forward: prev.forward.extend(0.0).to_array(),
+        }
+    }
+}

@@ -7,6 +7,7 @@
 use super::executor::{
     Access, Description, Dispatch, Executor, PipelineSpec, ResourceRef, TextureSpec,
 };
+use super::{resource, CameraConstants, DenoiseFrame};
 use crate::gpu::graph::FrameGraph;
 use crate::gpu::{GpuContext, GpuResult, Image};
 use crate::shaders;
@@ -14,23 +15,13 @@ use ash::vk;
 use std::collections::HashMap;
 use std::sync::Arc;
 
-/// User resource ids (NRD 4.17 ResourceType values).
-pub mod resource {
-    pub const IN_MV: u32 = 0;
-    pub const IN_NORMAL_ROUGHNESS: u32 = 1;
-    pub const IN_VIEWZ: u32 = 2;
-    pub const IN_DIFF_RADIANCE_HITDIST: u32 = 6;
-    pub const IN_SPEC_RADIANCE_HITDIST: u32 = 7;
-    pub const OUT_DIFF_RADIANCE_HITDIST: u32 = 18;
-    pub const OUT_SPEC_RADIANCE_HITDIST: u32 = 19;
-}
-
 /// Settings, named after NRD's RelaxSettings where they mean the same.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct RelaxSettings {
     /// History length cap (NRD: diffuse/specularMaxAccumulatedFrameNum, 30).
     pub max_accumulated_frames: u32,
-    /// Luminance edge stopping in units of the local standard deviation (NRD: phiLuminance).
+    /// Luminance edge stopping in units of the local standard deviation (NRD: phiLuminance;
+    /// 4 measured best here, NRD's default is 2).
     pub phi_luminance: f32,
     /// Normal edge-stopping exponent.
     pub phi_normal: f32,
@@ -40,17 +31,32 @@ pub struct RelaxSettings {
     pub variance_history_threshold: u32,
     /// À-trous iterations (NRD: atrousIterationNum, 5; 2..=8).
     pub atrous_iterations: u32,
+    /// Length of the fast history the slow one is clamped to (NRD: diffuse/specularMaxFastAccumulatedFrameNum, 6).
+    pub max_fast_accumulated_frames: u32,
+    /// Width of the clamp around the fast history, in its standard deviations (NRD: historyClampingColorBoxSigmaScale, 2).
+    pub history_clamp_sigma: f32,
+    /// Specular roughness edge stopping, relative (NRD: roughnessFraction, 0.15).
+    pub roughness_fraction: f32,
+    /// Feed the first à-trous iteration back as the history, as SVGF does. Off by
+    /// default: it lowers the noise, but the luminance-stopped filter darkens
+    /// fireflies' surroundings less than the fireflies themselves, and fed back
+    /// that energy loss compounds (Cornell box, 48 frames: −3.7 % with, −1.9 % without).
+    pub history_feedback: bool,
 }
 
 impl Default for RelaxSettings {
     fn default() -> Self {
         Self {
             max_accumulated_frames: 30,
-            phi_luminance: 2.0,
+            phi_luminance: 4.0,
             phi_normal: 64.0,
             depth_threshold: 0.02,
             variance_history_threshold: 3,
             atrous_iterations: 4,
+            max_fast_accumulated_frames: 6,
+            history_clamp_sigma: 2.0,
+            roughness_fraction: 0.15,
+            history_feedback: false,
         }
     }
 }
@@ -66,17 +72,10 @@ struct Constants {
     phi_normal: f32,
     depth_threshold: f32,
     variance_history_threshold: f32,
-    tan_half_fov_y: f32,
-    aspect: f32,
-    pad: f32,
-    cam_position: [f32; 4],
-    cam_right: [f32; 4],
-    cam_up: [f32; 4],
-    cam_forward: [f32; 4],
-    prev_cam_position: [f32; 4],
-    prev_cam_right: [f32; 4],
-    prev_cam_up: [f32; 4],
-    prev_cam_forward: [f32; 4],
+    max_fast_accumulated_frames: f32,
+    roughness_fraction: f32,
+    history_clamp_sigma: f32,
+    camera: CameraConstants,
 }
 
 const TEMPORAL: usize = 0;
@@ -165,14 +164,16 @@ impl RelaxDenoiser {
         self.reset = true;
     }
 
-    /// Records one frame seen by `camera` (last frame's: `prev_camera`). `images` maps the resource ids in
-    /// [`resource`] to the caller's images.
+    pub fn memory_bytes(&self) -> u64 {
+        self.executor.memory_bytes()
+    }
+
+    /// Records one frame. `images` maps the ids in [`resource`] to the caller's images.
     pub fn record(
         &mut self,
         cmd: vk::CommandBuffer,
         graph: &mut FrameGraph,
-        camera: &crate::scene::CameraBasis,
-        prev_camera: &crate::scene::CameraBasis,
+        frame: &DenoiseFrame,
         images: &HashMap<u32, &Image>,
     ) -> GpuResult<()> {
         use resource::*;
@@ -182,6 +183,7 @@ impl RelaxDenoiser {
         let cur = (self.frame % 2) as u16;
         let prev = 1 - cur;
         let s = &self.settings;
+        let camera = CameraConstants::new(frame.camera, frame.prev_camera);
         let c = |step: u32, reset: bool| Constants {
             size: [w, h],
             step,
@@ -191,17 +193,10 @@ impl RelaxDenoiser {
             phi_normal: s.phi_normal,
             depth_threshold: s.depth_threshold,
             variance_history_threshold: s.variance_history_threshold as f32,
-            tan_half_fov_y: camera.tan_half_fov_y,
-            aspect: camera.aspect,
-            pad: 0.0,
-            cam_position: camera.position.extend(1.0).to_array(),
-            cam_right: camera.right.extend(0.0).to_array(),
-            cam_up: camera.up.extend(0.0).to_array(),
-            cam_forward: camera.forward.extend(0.0).to_array(),
-            prev_cam_position: prev_camera.position.extend(1.0).to_array(),
-            prev_cam_right: prev_camera.right.extend(0.0).to_array(),
-            prev_cam_up: prev_camera.up.extend(0.0).to_array(),
-            prev_cam_forward: prev_camera.forward.extend(0.0).to_array(),
+            max_fast_accumulated_frames: s.max_fast_accumulated_frames.max(1) as f32,
+            roughness_fraction: s.roughness_fraction,
+            history_clamp_sigma: s.history_clamp_sigma,
+            camera,
         };
         let iterations = s.atrous_iterations.clamp(1, 8);
         let mut constants: Vec<Constants> = vec![c(1, self.reset), c(1, false)];
@@ -265,8 +260,8 @@ impl RelaxDenoiser {
                 (S, out_d),
                 (S, out_s),
             ];
-            // The first iteration's result becomes next frame's history (SVGF).
-            let feedback = i == 0;
+            // SVGF feeds the first iteration's result back as next frame's history.
+            let feedback = i == 0 && s.history_feedback;
             if feedback {
                 resources.push((S, P(P_DIFF + cur)));
                 resources.push((S, P(P_SPEC + cur)));

@@ -278,6 +278,32 @@ impl FrameGraph {
         out
     }
 
+    /// Uploads tightly packed texels into an image (its own submission).
+    pub fn write_image(
+        &mut self,
+        ctx: &GpuContext,
+        image: &Image,
+        bytes: &[u8],
+    ) -> super::GpuResult<()> {
+        let staging =
+            super::Buffer::from_data(ctx, "upload", bytes, vk::BufferUsageFlags::TRANSFER_SRC)?;
+        let r = ctx.submit_and_wait(|cmd| {
+            let copy = Work::CopyBufferToImage {
+                buffer: staging.raw,
+                image,
+            };
+            self.record(
+                ctx,
+                cmd,
+                Pass::new("upload", copy).image(image, ImageUse::TransferDst),
+                None,
+            );
+            Ok(())
+        });
+        staging.free(ctx);
+        r
+    }
+
     /// Forgets an image (it was destroyed or will be fully overwritten).
     pub fn forget_image(&mut self, image: &Image) {
         self.images.remove(&image.raw);

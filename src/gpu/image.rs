@@ -15,6 +15,11 @@ pub struct Image {
 }
 
 impl Image {
+    /// Bytes of device memory behind the image (its allocation's size).
+    pub fn memory_bytes(&self) -> u64 {
+        self.allocation.as_ref().map_or(0, |a| a.size())
+    }
+
     pub fn new(
         ctx: &GpuContext,
         name: &str,

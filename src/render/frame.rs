@@ -4,6 +4,8 @@ use crate::scene::Camera;
 
 /// `flags` bit: no environment next-event estimation (BSDF sampling only).
 pub const FLAG_NO_ENV_LIGHT_SAMPLING: u32 = 1;
+/// `flags` bit: every camera ray through the pixel centre (no pixel filter).
+pub const FLAG_PIXEL_CENTRE: u32 = 2;
 
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, bytemuck::Pod, bytemuck::Zeroable)]

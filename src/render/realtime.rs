@@ -6,6 +6,7 @@ use super::frame::{CameraBasis, FrameUniforms};
 use super::pipelines::{self, binding, TraceKernel};
 use super::reference::PassConstants;
 use super::scene_gpu::{EnvParams, GpuScene};
+use crate::denoise::{BuiltinDenoiser, DenoiseFrame, DenoiserSettings};
 use crate::gpu::graph::{BufferUse, FrameGraph, ImageUse, Pass, Work};
 use crate::gpu::{
     Backend, Buffer, DescriptorWriter, GpuContext, GpuError, GpuResult, GpuTimer, Image, VkContext,
@@ -88,7 +89,7 @@ impl Signal {
         }
     }
 
-    fn bytes_per_pixel(self) -> u64 {
+    pub fn bytes_per_pixel(self) -> u64 {
         match self.format() {
             vk::Format::R16G16B16A16_SFLOAT => 8,
             vk::Format::R32G32B32A32_SFLOAT => 16,
@@ -182,8 +183,9 @@ pub struct RealtimeSettings {
     pub jitter: bool,
     /// Paths per signal per pixel and frame (NEE + secondary path each).
     pub paths_per_pixel: u32,
-    /// The built-in RELAX-style denoiser (needs RELAX packing); None composes the noisy signals.
-    pub relax: Option<crate::denoise::relax::RelaxSettings>,
+    /// The built-in denoiser (its packing must match: see [`RealtimeSettings::with_denoiser`]);
+    /// None composes the noisy signals.
+    pub denoiser: Option<DenoiserSettings>,
     /// Frames before the jitter sequence repeats (TAA uses 16; a long period
     /// makes the mean over many frames a continuous box filter, as the reference).
     pub jitter_period: u32,
@@ -203,8 +205,23 @@ impl RealtimeSettings {
             jitter: true,
             jitter_period: 16,
             paths_per_pixel: 1,
-            relax: None,
+            denoiser: None,
         }
+    }
+
+    /// Runs `denoiser` and packs the signals the way it eats them.
+    pub fn with_denoiser(mut self, denoiser: Option<DenoiserSettings>) -> Self {
+        match denoiser {
+            Some(DenoiserSettings::Reblur(_))
+                if !matches!(self.packing, SignalPacking::Reblur { .. }) =>
+            {
+                self.packing = SignalPacking::REBLUR_DEFAULT
+            }
+            Some(DenoiserSettings::Relax(_)) => self.packing = SignalPacking::Relax,
+            _ => {}
+        }
+        self.denoiser = denoiser;
+        self
     }
 }
 
@@ -250,7 +267,7 @@ pub struct RealtimeRenderer {
     denoised_set: vk::DescriptorSet,
     layout: vk::PipelineLayout,
     trace: Option<TraceKernel>,
-    denoiser: Option<crate::denoise::relax::RelaxDenoiser>,
+    denoiser: Option<BuiltinDenoiser>,
     compose: vk::Pipeline,
     images: Vec<Image>,
     uniforms: Buffer,
@@ -273,10 +290,18 @@ impl RealtimeRenderer {
         }
         let backend = ctx.caps.resolve_backend(backend)?;
         let set_layout = pipelines::tracing_set_layout(&ctx, scene.texture_count())?;
-        if settings.relax.is_some() && settings.packing != SignalPacking::Relax {
-            return Err(GpuError::Unsupported(
-                "the relax denoiser needs RELAX signal packing".into(),
-            ));
+        match (settings.denoiser, settings.packing) {
+            (Some(DenoiserSettings::Relax(_)), SignalPacking::Reblur { .. }) => {
+                return Err(GpuError::Unsupported(
+                    "the relax denoiser needs RELAX signal packing".into(),
+                ))
+            }
+            (Some(DenoiserSettings::Reblur(_)), SignalPacking::Relax) => {
+                return Err(GpuError::Unsupported(
+                    "the reblur denoiser needs REBLUR signal packing".into(),
+                ))
+            }
+            _ => {}
         }
         let pool = pipelines::tracing_pool(&ctx, scene.texture_count(), 2)?;
         let layouts = [set_layout, set_layout];
@@ -286,15 +311,10 @@ impl RealtimeRenderer {
         let sets = unsafe { ctx.device.allocate_descriptor_sets(&alloc) }
             .vk("vkAllocateDescriptorSets")?;
         let (set, denoised_set) = (sets[0], sets[1]);
-        let denoiser = match settings.relax {
-            Some(rs) => Some(crate::denoise::relax::RelaxDenoiser::new(
-                ctx.clone(),
-                settings.width,
-                settings.height,
-                rs,
-            )?),
-            None => None,
-        };
+        let denoiser = settings
+            .denoiser
+            .map(|d| BuiltinDenoiser::new(ctx.clone(), settings.width, settings.height, d))
+            .transpose()?;
         let layout = pipelines::pipeline_layout(
             &ctx,
             set_layout,
@@ -410,12 +430,28 @@ impl RealtimeRenderer {
         self.settings.width = width;
         self.settings.height = height;
         self.state = None;
+        // The denoiser's pools have the render size: make them anew.
+        if let Some(d) = self.settings.denoiser {
+            self.denoiser = None;
+            self.denoiser = Some(BuiltinDenoiser::new(self.ctx.clone(), width, height, d)?);
+        }
         self.create_images()
     }
 
-    /// Forgets the previous frame (camera cut): the next frame's motion is zero.
+    /// Forgets the previous frame (camera cut): the next frame's motion is zero
+    /// and the denoiser starts from its input.
     pub fn reset_history(&mut self) {
         self.state = None;
+        if let Some(d) = self.denoiser.as_mut() {
+            d.reset_history();
+        }
+    }
+
+    /// Device memory of the denoiser's own images, bytes (0 without one).
+    pub fn denoiser_memory_bytes(&self) -> u64 {
+        self.denoiser
+            .as_ref()
+            .map_or(0, BuiltinDenoiser::memory_bytes)
     }
 
     pub fn frame_state(&self) -> Option<&FrameState> {
@@ -487,6 +523,10 @@ impl RealtimeRenderer {
             sample_count: self.settings.paths_per_pixel.max(1),
         };
         let push_bytes = bytemuck::bytes_of(&push);
+        let hit_dist_params = match self.settings.packing {
+            SignalPacking::Reblur { a, b, c } => [a, b, c],
+            SignalPacking::Relax => [0.0; 3],
+        };
         let (layout, set) = (self.layout, self.set);
         let compose_set = if self.denoiser.is_some() {
             self.denoised_set
@@ -520,7 +560,7 @@ impl RealtimeRenderer {
             graph.record(&ctx, cmd, pass, Some(&mut *timer));
             let (diff, spec) = match denoiser.as_mut() {
                 Some(d) => {
-                    use crate::denoise::relax::resource as r;
+                    use crate::denoise::resource as r;
                     let map: HashMap<u32, &Image> = [
                         (r::IN_MV, &images[Signal::MotionVectors as usize]),
                         (
@@ -547,8 +587,14 @@ impl RealtimeRenderer {
                     ]
                     .into_iter()
                     .collect();
-                    let scope = timer.begin(cmd, "denoise (relax)");
-                    d.record(cmd, graph, &basis, &prev_camera, &map)?;
+                    let scope = timer.begin(cmd, d.name());
+                    let frame = DenoiseFrame {
+                        camera: &basis,
+                        prev_camera: &prev_camera,
+                        frame_index: index,
+                        hit_dist_params,
+                    };
+                    d.record(cmd, graph, &frame, &map)?;
                     timer.end(cmd, scope);
                     (
                         Signal::OutDiffRadianceHitDist,
@@ -608,6 +654,14 @@ impl RealtimeRenderer {
                     )
             })
             .collect()
+    }
+
+    /// Reads one image of the last frame back as stored (tightly packed texels
+    /// of [`Signal::format`]).
+    pub fn read_raw(&mut self, signal: Signal) -> GpuResult<Vec<u8>> {
+        let ctx = self.ctx.clone();
+        let image = &self.images[signal as usize];
+        self.graph.read_image(&ctx, image, signal.bytes_per_pixel())
     }
 
     /// Reads one image of the last frame back, decoded to RGBA floats.

@@ -1,7 +1,7 @@
 //! The reference renderer: progressive, deterministic path tracing into an
 //! accumulation image, with either tracing backend. Also runs the ray-cast
 //! ceiling kernel used by the benchmark.
-use super::frame::{FrameUniforms, FLAG_NO_ENV_LIGHT_SAMPLING};
+use super::frame::{FrameUniforms, FLAG_NO_ENV_LIGHT_SAMPLING, FLAG_PIXEL_CENTRE};
 use super::pipelines::{self, TraceKernel};
 use super::scene_gpu::{EnvParams, GpuScene};
 use crate::gpu::graph::{BufferUse, FrameGraph, ImageUse, Pass, Work};
@@ -37,6 +37,9 @@ pub struct RenderSettings {
     /// Next-event estimation of the environment (off: the sky is found by BSDF
     /// sampling alone; a test of the MIS weights, which must not change the mean).
     pub env_light_sampling: bool,
+    /// Camera rays through pixel centres only, as real-time frames without
+    /// jitter see the scene (the converged image of the denoisers' input).
+    pub pixel_centre: bool,
 }
 
 impl RenderSettings {
@@ -51,6 +54,7 @@ impl RenderSettings {
             env: EnvParams::default(),
             samples_per_pass: None,
             env_light_sampling: true,
+            pixel_centre: false,
         }
     }
 }
@@ -230,11 +234,13 @@ impl ReferenceRenderer {
         let mut u = FrameUniforms::new(&self.scene, &s.camera, s.width, s.height, s.env);
         u.max_bounces = s.max_bounces;
         u.seed = s.seed;
-        u.flags = if s.env_light_sampling {
-            0
-        } else {
-            FLAG_NO_ENV_LIGHT_SAMPLING
-        };
+        u.flags = 0;
+        if !s.env_light_sampling {
+            u.flags |= FLAG_NO_ENV_LIGHT_SAMPLING;
+        }
+        if s.pixel_centre {
+            u.flags |= FLAG_PIXEL_CENTRE;
+        }
         if let Some(b) = self.uniforms.as_mut() {
             b.write(0, bytemuck::bytes_of(&u));
         }

@@ -33,6 +33,53 @@ impl EnvMap {
         }
     }
 
+    /// A procedural sky: a horizon-to-zenith gradient, a darker ground and a
+    /// soft sun of bounded brightness at (`sun_dir`), so tests get a lit,
+    /// directional environment whose variance a short run can average.
+    pub fn sky(sun_dir: [f32; 3], sun_radiance: f32) -> Self {
+        let (width, height) = (128u32, 64u32);
+        let l = (sun_dir[0] * sun_dir[0] + sun_dir[1] * sun_dir[1] + sun_dir[2] * sun_dir[2])
+            .sqrt()
+            .max(1e-6);
+        let sun = sun_dir.map(|c| c / l);
+        let mut texels = Vec::with_capacity((width * height) as usize);
+        for y in 0..height {
+            for x in 0..width {
+                let (u, v) = (
+                    (x as f32 + 0.5) / width as f32,
+                    (y as f32 + 0.5) / height as f32,
+                );
+                let (phi, theta) = (
+                    2.0 * std::f32::consts::PI * (u - 0.5),
+                    std::f32::consts::PI * v,
+                );
+                let d = [
+                    -theta.sin() * phi.sin(),
+                    theta.cos(),
+                    theta.sin() * phi.cos(),
+                ];
+                let up = d[1];
+                let mut c = if up >= 0.0 {
+                    let t = up.powf(0.5);
+                    [0.9 - 0.6 * t, 1.0 - 0.5 * t, 1.1 - 0.2 * t]
+                } else {
+                    [0.25, 0.22, 0.2]
+                };
+                let cos_sun = d[0] * sun[0] + d[1] * sun[1] + d[2] * sun[2];
+                // A sun about 10 degrees wide with a smooth falloff.
+                let s = ((cos_sun - 0.985) / 0.015).clamp(0.0, 1.0);
+                let glow = s * s * sun_radiance;
+                c = [c[0] + glow, c[1] + 0.95 * glow, c[2] + 0.85 * glow];
+                texels.push([c[0], c[1], c[2], 1.0]);
+            }
+        }
+        Self {
+            width,
+            height,
+            texels,
+        }
+    }
+
     /// Box-filters the map down by an integer factor (energy-preserving), e.g.
     /// to remove tiny very bright texels whose variance a short test cannot average out.
     pub fn downsample(&self, factor: u32) -> Self {

@@ -172,6 +172,61 @@ pub fn mirror_scene() -> Scene {
     }
 }
 
+/// Glossy spheres (rough gold, a smoother copper, glossy plastic) on a glossy
+/// floor under a procedural sky with a sun: the denoisers' specular test scene.
+pub fn glossy_scene() -> Scene {
+    let metal = |name: &str, color: Vec3, roughness: f32| Material {
+        metallic: 1.0,
+        roughness,
+        ..Material::diffuse(name, color)
+    };
+    let sphere = |mesh: usize, x: f32, r: f32, name: &str| Instance {
+        mesh,
+        transform: Mat4::from_translation(Vec3::new(x, r, 0.0)),
+        name: name.into(),
+        node: None,
+    };
+    Scene {
+        name: "glossy test scene".into(),
+        meshes: vec![
+            plane("floor", 4.0, 0),
+            uv_sphere("gold", 0.5, 32, 64, 1),
+            uv_sphere("copper", 0.4, 32, 64, 2),
+            uv_sphere("plastic", 0.45, 32, 64, 3),
+        ],
+        instances: vec![
+            Instance {
+                mesh: 0,
+                transform: Mat4::IDENTITY,
+                name: "floor".into(),
+                node: None,
+            },
+            sphere(1, -1.1, 0.5, "gold sphere"),
+            sphere(2, 0.0, 0.4, "copper sphere"),
+            sphere(3, 1.05, 0.45, "plastic sphere"),
+        ],
+        materials: vec![
+            Material {
+                roughness: 0.45,
+                ..Material::diffuse("glossy floor", Vec3::new(0.35, 0.35, 0.38))
+            },
+            metal("rough gold", Vec3::new(1.0, 0.78, 0.34), 0.5),
+            metal("copper", Vec3::new(0.95, 0.64, 0.54), 0.3),
+            Material {
+                roughness: 0.25,
+                ..Material::diffuse("blue plastic", Vec3::new(0.1, 0.2, 0.6))
+            },
+        ],
+        cameras: vec![Camera::look_at(
+            Vec3::new(0.0, 1.2, -3.2),
+            Vec3::new(0.0, 0.35, 0.0),
+            45.0,
+        )],
+        env: Some(EnvMap::sky([0.5, 0.6, -0.6], 40.0)),
+        ..Default::default()
+    }
+}
+
 /// A diffuse plane with a high-contrast checker texture under a uniform sky,
 /// seen from above (for demodulation tests).
 pub fn textured_plane(checks: u32) -> Scene {

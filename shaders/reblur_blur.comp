@@ -1,0 +1,50 @@
+#version 460
+// ReBLUR-style blur and post-blur (one shader, two dispatches): a rotated
+// Poisson-disk blur whose radius follows the hit-distance factor and the
+// specular lobe, and shrinks as the history grows (the history already
+// averages many frames). The post-blur's output is next frame's history,
+// which makes the blur recurrent.
+layout(local_size_x = 8, local_size_y = 8, local_size_z = 1) in;
+
+#include "include/reblur_common.glsl"
+
+layout(set = 0, binding = 20) uniform texture2D in_diff;
+layout(set = 0, binding = 21) uniform texture2D in_spec;
+layout(set = 0, binding = 22) uniform texture2D in_viewz;
+layout(set = 0, binding = 23) uniform texture2D in_normal_roughness;
+layout(set = 0, binding = 24) uniform texture2D data;
+layout(set = 0, binding = 3, rgba16f) uniform writeonly image2D out_diff;
+layout(set = 0, binding = 4, rgba16f) uniform writeonly image2D out_spec;
+
+void main() {
+    ivec2 p = ivec2(gl_GlobalInvocationID.xy);
+    if (!inside(p)) {
+        return;
+    }
+    float z = load_view_z(in_viewz, p);
+    vec4 cd = load_signal(in_diff, p);
+    vec4 cs = load_signal(in_spec, p);
+    if (z >= VIEWZ_SKY) {
+        imageStore(out_diff, p, cd);
+        imageStore(out_spec, p, cs);
+        return;
+    }
+    vec4 nr = load_normal_roughness(in_normal_roughness, p);
+    vec3 x = world_position(p, z);
+    vec2 len = max(texelFetch(sampler2D(data, nearest_clamp), p, 0).xy, vec2(1.0));
+    vec2 shrink = 1.0 / sqrt(len);
+    float angle = hash_pixel(p, rc.frame_index * 3u + rc.pass_kind) * 6.2831853;
+
+    float hd = hit_dist_world(cd.w, z, 1.0);
+    float rd = rc.max_blur_radius * rc.radius_scale * hit_distance_factor(hd, z) * shrink.x;
+    rd = max(rd, rc.min_blur_radius);
+    vec4 d = poisson_blur(in_diff, in_viewz, in_normal_roughness, p, x, nr, z, rd, false, angle);
+
+    float lobe = min(specular_lobe_tan(nr.w), 1.0);
+    float hs = hit_dist_world(cs.w, z, nr.w);
+    float rs = rc.max_blur_radius * rc.radius_scale * hit_distance_factor(hs, z) * lobe * shrink.y;
+    rs = max(rs, rc.min_blur_radius * smoothstep(0.0, 0.25, nr.w));
+    vec4 s = poisson_blur(in_spec, in_viewz, in_normal_roughness, p, x, nr, z, rs, true, angle);
+    imageStore(out_diff, p, d);
+    imageStore(out_spec, p, s);
+}

@@ -1,0 +1,94 @@
+#version 460
+// ReBLUR-style temporal accumulation: last frame's (post-blurred) history is
+// reprojected through the surface motion (diffuse) and, for specular, also
+// through the virtual image's motion, blended by roughness. Each tap must pass
+// the plane-distance and normal tests; the per-pixel history length grows by
+// one per frame up to the cap and restarts where the history is disoccluded.
+layout(local_size_x = 8, local_size_y = 8, local_size_z = 1) in;
+
+#include "include/reblur_common.glsl"
+
+layout(set = 0, binding = 20) uniform texture2D cur_diff;
+layout(set = 0, binding = 21) uniform texture2D cur_spec;
+layout(set = 0, binding = 22) uniform texture2D in_mv;
+layout(set = 0, binding = 23) uniform texture2D in_viewz;
+layout(set = 0, binding = 24) uniform texture2D in_normal_roughness;
+layout(set = 0, binding = 25) uniform texture2D prev_diff;
+layout(set = 0, binding = 26) uniform texture2D prev_spec;
+layout(set = 0, binding = 27) uniform texture2D prev_data;
+layout(set = 0, binding = 28) uniform texture2D prev_viewz;
+layout(set = 0, binding = 29) uniform texture2D prev_normal;
+layout(set = 0, binding = 3, rgba16f) uniform writeonly image2D out_diff;
+layout(set = 0, binding = 4, rgba16f) uniform writeonly image2D out_spec;
+layout(set = 0, binding = 5, rgba16f) uniform writeonly image2D out_data;   // x: diffuse, y: specular history length
+layout(set = 0, binding = 6, r32f) uniform writeonly image2D out_viewz;     // this frame's guides, for the next
+layout(set = 0, binding = 7, rgba16f) uniform writeonly image2D out_normal; // normal, roughness
+
+// Hit distances converge faster than radiance: they shape the blur, and a
+// lagging hit distance would blur new detail.
+const float HIT_DIST_MAX_FRAMES = 8.0;
+
+void main() {
+    ivec2 p = ivec2(gl_GlobalInvocationID.xy);
+    if (!inside(p)) {
+        return;
+    }
+    float z = load_view_z(in_viewz, p);
+    vec4 nr = load_normal_roughness(in_normal_roughness, p);
+    vec3 mv = load_motion(in_mv, p);
+    imageStore(out_viewz, p, vec4(z));
+    imageStore(out_normal, p, nr);
+    vec4 d = load_signal(cur_diff, p);
+    vec4 s = load_signal(cur_spec, p);
+    if (z >= VIEWZ_SKY) {
+        imageStore(out_diff, p, d);
+        imageStore(out_spec, p, s);
+        imageStore(out_data, p, vec4(0.0));
+        return;
+    }
+    vec3 x = world_position(p, z);
+    vec2 uv = (vec2(p) + 0.5) / vec2(rc.size);
+    vec4 hd = vec4(0.0), hs = vec4(0.0);
+    vec2 len = vec2(0.0);
+    if (rc.reset == 0u) {
+        Taps t = reprojection_taps(uv + mv.xy, x, nr.xyz, z, prev_viewz, prev_normal);
+        vec4 hs_surface = vec4(0.0);
+        float len_surface = 0.0;
+        if (t.sum > 1e-3) {
+            hd = gather_taps(prev_diff, t);
+            hs_surface = gather_taps(prev_spec, t);
+            vec2 l = gather_taps(prev_data, t).xy;
+            len.x = l.x;
+            len_surface = l.y;
+        }
+        float va = virtual_motion_amount(nr.w);
+        vec4 hs_virtual = vec4(0.0);
+        float len_virtual = 0.0;
+        if (va > 0.0) {
+            float hit = hit_dist_world(s.w, z, nr.w);
+            Taps tv = reprojection_taps(virtual_prev_uv(x, hit), x, nr.xyz, z, prev_viewz, prev_normal);
+            if (tv.sum > 1e-3) {
+                hs_virtual = gather_taps(prev_spec, tv);
+                len_virtual = gather_taps(prev_data, tv).y;
+            }
+        }
+        if (len_surface > 0.0 && len_virtual > 0.0) {
+            hs = mix(hs_surface, hs_virtual, va);
+            len.y = mix(len_surface, len_virtual, va);
+        } else if (len_virtual > 0.0) {
+            hs = hs_virtual;
+            len.y = len_virtual * va;
+        } else {
+            // The surface's history of a mirror-like reflection is the wrong image
+            // once the camera moves: trust it by how rough the surface is.
+            hs = hs_surface;
+            len.y = len_surface * (1.0 - va);
+        }
+    }
+    len = min(len + 1.0, vec2(rc.max_accumulated_frames));
+    vec2 a = 1.0 / len;
+    vec2 ah = 1.0 / min(len, vec2(HIT_DIST_MAX_FRAMES));
+    imageStore(out_diff, p, vec4(mix(hd.rgb, d.rgb, a.x), mix(hd.w, d.w, ah.x)));
+    imageStore(out_spec, p, vec4(mix(hs.rgb, s.rgb, a.y), mix(hs.w, s.w, ah.y)));
+    imageStore(out_data, p, vec4(len, 0.0, 0.0));
+}

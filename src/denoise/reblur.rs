@@ -1,0 +1,333 @@
+//! `reblur`: our ReBLUR-style recurrent denoiser, written from Zhdan, "ReBLUR:
+//! A Hierarchical Recurrent Denoiser" (Ray Tracing Gems II, ch. 49) and the
+//! pass structure NRD documents. It eats REBLUR-packed signals (YCoCg
+//! radiance + normalized hit distance) and writes OUT_DIFF/SPEC_RADIANCE_HITDIST
+//! in the same packing.
+//!
+//! Passes: pre-pass blur → temporal accumulation (surface and virtual-motion
+//! reprojection, per-pixel history length, plane-distance/normal disocclusion)
+//! → history fix (short histories) → blur → post-blur (next frame's history)
+//! → temporal stabilization with anti-lag. Blur radii follow the hit-distance
+//! factor and the specular lobe and shrink as the history grows.
+use super::executor::{
+    Access, Description, Dispatch, Executor, PipelineSpec, ResourceRef, TextureSpec,
+};
+use super::{resource, CameraConstants, DenoiseFrame};
+use crate::gpu::graph::FrameGraph;
+use crate::gpu::{GpuContext, GpuResult, Image};
+use crate::shaders;
+use ash::vk;
+use std::collections::HashMap;
+use std::sync::Arc;
+
+/// Settings, named after NRD's ReblurSettings where they mean the same.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ReblurSettings {
+    /// History length cap (NRD: maxAccumulatedFrameNum, 30).
+    pub max_accumulated_frames: u32,
+    /// Histories shorter than this get the history fix (NRD: historyFixFrameNum, 3).
+    pub history_fix_frames: u32,
+    /// Blur radius at a full hit-distance factor and a one-frame history (NRD: maxBlurRadius, 30).
+    /// All radii are pixels at 1080p and scale with the render height.
+    pub max_blur_radius: f32,
+    /// Smallest diffuse blur radius, pixels (NRD: minBlurRadius, 1).
+    pub min_blur_radius: f32,
+    /// Pre-pass radii, pixels (NRD: diffusePrepassBlurRadius 30, specularPrepassBlurRadius 50).
+    pub diffuse_prepass_radius: f32,
+    pub specular_prepass_radius: f32,
+    /// Post-blur radius relative to the blur's.
+    pub post_blur_radius_scale: f32,
+    /// Relative plane-distance tolerance of the disocclusion test and the blur weights
+    /// (NRD: disocclusionThreshold, 0.01).
+    pub plane_distance: f32,
+    /// Stabilized history cap (NRD: maxStabilizedFrameNum, 31; 0 turns stabilization off).
+    pub max_stabilized_frames: u32,
+    /// Neighbourhood clamp of the stabilized history, in standard deviations.
+    pub antilag_sigma: f32,
+    /// Allowed normal deviation as a fraction of the lobe's half-angle (NRD: lobeAngleFraction, 0.5).
+    pub lobe_angle_fraction: f32,
+    /// Specular roughness edge stopping, relative (NRD: roughnessFraction, 0.15).
+    pub roughness_fraction: f32,
+}
+
+impl Default for ReblurSettings {
+    fn default() -> Self {
+        Self {
+            max_accumulated_frames: 30,
+            history_fix_frames: 3,
+            max_blur_radius: 30.0,
+            min_blur_radius: 1.0,
+            diffuse_prepass_radius: 30.0,
+            specular_prepass_radius: 50.0,
+            post_blur_radius_scale: 0.5,
+            plane_distance: 0.02,
+            max_stabilized_frames: 31,
+            antilag_sigma: 1.5,
+            lobe_angle_fraction: 0.5,
+            roughness_fraction: 0.15,
+        }
+    }
+}
+
+#[repr(C)]
+#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+struct Constants {
+    size: [u32; 2],
+    frame_index: u32,
+    reset: u32,
+    max_accumulated_frames: f32,
+    history_fix_frames: f32,
+    max_blur_radius: f32,
+    min_blur_radius: f32,
+    diff_prepass_radius: f32,
+    spec_prepass_radius: f32,
+    plane_distance: f32,
+    max_stabilized_frames: f32,
+    antilag_sigma: f32,
+    hit_a: f32,
+    hit_b: f32,
+    hit_c: f32,
+    radius_scale: f32,
+    pass_kind: u32,
+    lobe_angle_fraction: f32,
+    roughness_fraction: f32,
+    camera: CameraConstants,
+}
+
+/// The render height the radii are given for.
+const REFERENCE_HEIGHT: f32 = 1080.0;
+
+const PREPASS: usize = 0;
+const TEMPORAL: usize = 1;
+const HISTORY_FIX: usize = 2;
+const BLUR: usize = 3;
+const STABILIZE: usize = 4;
+
+// Permanent pool: ping-pong pairs (index + frame parity).
+const P_HIST_DIFF: u16 = 0;
+const P_HIST_SPEC: u16 = 2;
+const P_STAB_DIFF: u16 = 4;
+const P_STAB_SPEC: u16 = 6;
+const P_DATA: u16 = 8;
+const P_VIEWZ: u16 = 10;
+const P_NORMAL: u16 = 12;
+
+pub struct ReblurDenoiser {
+    executor: Executor,
+    pub settings: ReblurSettings,
+    frame: u32,
+    reset: bool,
+}
+
+impl ReblurDenoiser {
+    pub fn description() -> Description {
+        let t = |format| TextureSpec {
+            format,
+            downsample: 1,
+        };
+        let f16 = t(vk::Format::R16G16B16A16_SFLOAT);
+        let p = |shader, textures, storage_textures| PipelineSpec {
+            shader,
+            textures,
+            storage_textures,
+        };
+        let mut permanent_pool = vec![f16; 10];
+        permanent_pool.extend([t(vk::Format::R32_SFLOAT); 2]);
+        permanent_pool.extend([f16; 2]);
+        Description {
+            pipelines: vec![
+                p(shaders::REBLUR_PREPASS_COMP, 4, 2),
+                p(shaders::REBLUR_TEMPORAL_COMP, 10, 5),
+                p(shaders::REBLUR_HISTORY_FIX_COMP, 5, 2),
+                p(shaders::REBLUR_BLUR_COMP, 5, 2),
+                p(shaders::REBLUR_STABILIZE_COMP, 9, 4),
+            ],
+            permanent_pool,
+            transient_pool: vec![f16; 4],
+            constant_buffer_max_size: std::mem::size_of::<Constants>() as u32,
+        }
+    }
+
+    pub fn new(
+        ctx: Arc<GpuContext>,
+        width: u32,
+        height: u32,
+        settings: ReblurSettings,
+    ) -> GpuResult<Self> {
+        let executor = Executor::new(ctx, &Self::description(), width, height, 8)?;
+        Ok(Self {
+            executor,
+            settings,
+            frame: 0,
+            reset: true,
+        })
+    }
+
+    /// Forget the history (camera cut); the next frame starts from its input.
+    pub fn reset_history(&mut self) {
+        self.reset = true;
+    }
+
+    pub fn memory_bytes(&self) -> u64 {
+        self.executor.memory_bytes()
+    }
+
+    /// Records one frame. `images` maps the ids in [`resource`] to the caller's images.
+    pub fn record(
+        &mut self,
+        cmd: vk::CommandBuffer,
+        graph: &mut FrameGraph,
+        frame: &DenoiseFrame,
+        images: &HashMap<u32, &Image>,
+    ) -> GpuResult<()> {
+        use resource::*;
+        use Access::{StorageTexture as S, Texture as T};
+        use ResourceRef::{Permanent as P, Transient as Tr, User as U};
+        let (w, h) = (self.executor.width, self.executor.height);
+        let cur = (self.frame % 2) as u16;
+        let prev = 1 - cur;
+        let s = &self.settings;
+        let [hit_a, hit_b, hit_c] = frame.hit_dist_params;
+        // Radii are pixels at 1080p: the same screen fraction at any size. (NRD
+        // keeps pixels; a recurrent blur at NRD's radii over-blurs small images,
+        // e.g. the Cornell box at 64²: FLIP 0.33 at 30 px against 0.13 at 2 px.)
+        let px = h as f32 / REFERENCE_HEIGHT;
+        let c = |pass_kind: u32, radius_scale: f32| Constants {
+            size: [w, h],
+            frame_index: frame.frame_index,
+            reset: self.reset as u32,
+            max_accumulated_frames: s.max_accumulated_frames.max(1) as f32,
+            history_fix_frames: s.history_fix_frames as f32,
+            max_blur_radius: s.max_blur_radius.max(0.0) * px,
+            min_blur_radius: s.min_blur_radius.max(0.0) * px,
+            diff_prepass_radius: s.diffuse_prepass_radius.max(0.0) * px,
+            spec_prepass_radius: s.specular_prepass_radius.max(0.0) * px,
+            plane_distance: s.plane_distance.max(1e-4),
+            max_stabilized_frames: s.max_stabilized_frames.max(1) as f32,
+            antilag_sigma: s.antilag_sigma.max(0.0),
+            hit_a,
+            hit_b,
+            hit_c,
+            radius_scale,
+            pass_kind,
+            lobe_angle_fraction: s.lobe_angle_fraction.clamp(0.01, 1.0),
+            roughness_fraction: s.roughness_fraction.max(0.01),
+            camera: CameraConstants::new(frame.camera, frame.prev_camera),
+        };
+        let prepass = c(0, 1.0);
+        let blur = c(1, 1.0);
+        let post_blur = c(2, s.post_blur_radius_scale);
+        let grid = [w.div_ceil(8), h.div_ceil(8)];
+        let guides = [(T, U(IN_VIEWZ)), (T, U(IN_NORMAL_ROUGHNESS))];
+        let dispatches = vec![
+            Dispatch {
+                name: "reblur pre-pass",
+                pipeline: PREPASS,
+                resources: vec![
+                    (T, U(IN_DIFF_RADIANCE_HITDIST)),
+                    (T, U(IN_SPEC_RADIANCE_HITDIST)),
+                    guides[0],
+                    guides[1],
+                    (S, Tr(0)),
+                    (S, Tr(1)),
+                ],
+                constants: bytemuck::bytes_of(&prepass),
+                grid,
+            },
+            Dispatch {
+                name: "reblur temporal accumulation",
+                pipeline: TEMPORAL,
+                resources: vec![
+                    (T, Tr(0)),
+                    (T, Tr(1)),
+                    (T, U(IN_MV)),
+                    guides[0],
+                    guides[1],
+                    (T, P(P_HIST_DIFF + prev)),
+                    (T, P(P_HIST_SPEC + prev)),
+                    (T, P(P_DATA + prev)),
+                    (T, P(P_VIEWZ + prev)),
+                    (T, P(P_NORMAL + prev)),
+                    (S, Tr(2)),
+                    (S, Tr(3)),
+                    (S, P(P_DATA + cur)),
+                    (S, P(P_VIEWZ + cur)),
+                    (S, P(P_NORMAL + cur)),
+                ],
+                constants: bytemuck::bytes_of(&blur),
+                grid,
+            },
+            Dispatch {
+                name: "reblur history fix",
+                pipeline: HISTORY_FIX,
+                resources: vec![
+                    (T, Tr(2)),
+                    (T, Tr(3)),
+                    guides[0],
+                    guides[1],
+                    (T, P(P_DATA + cur)),
+                    (S, Tr(0)),
+                    (S, Tr(1)),
+                ],
+                constants: bytemuck::bytes_of(&blur),
+                grid,
+            },
+            Dispatch {
+                name: "reblur blur",
+                pipeline: BLUR,
+                resources: vec![
+                    (T, Tr(0)),
+                    (T, Tr(1)),
+                    guides[0],
+                    guides[1],
+                    (T, P(P_DATA + cur)),
+                    (S, Tr(2)),
+                    (S, Tr(3)),
+                ],
+                constants: bytemuck::bytes_of(&blur),
+                grid,
+            },
+            // The post-blur's output is next frame's history (recurrent).
+            Dispatch {
+                name: "reblur post-blur",
+                pipeline: BLUR,
+                resources: vec![
+                    (T, Tr(2)),
+                    (T, Tr(3)),
+                    guides[0],
+                    guides[1],
+                    (T, P(P_DATA + cur)),
+                    (S, P(P_HIST_DIFF + cur)),
+                    (S, P(P_HIST_SPEC + cur)),
+                ],
+                constants: bytemuck::bytes_of(&post_blur),
+                grid,
+            },
+            Dispatch {
+                name: "reblur temporal stabilization",
+                pipeline: STABILIZE,
+                resources: vec![
+                    (T, P(P_HIST_DIFF + cur)),
+                    (T, P(P_HIST_SPEC + cur)),
+                    (T, U(IN_MV)),
+                    guides[0],
+                    guides[1],
+                    (T, P(P_STAB_DIFF + prev)),
+                    (T, P(P_STAB_SPEC + prev)),
+                    (T, P(P_VIEWZ + prev)),
+                    (T, P(P_NORMAL + prev)),
+                    (S, U(OUT_DIFF_RADIANCE_HITDIST)),
+                    (S, U(OUT_SPEC_RADIANCE_HITDIST)),
+                    (S, P(P_STAB_DIFF + cur)),
+                    (S, P(P_STAB_SPEC + cur)),
+                ],
+                constants: bytemuck::bytes_of(&blur),
+                grid,
+            },
+        ];
+        self.executor.record(cmd, graph, &dispatches, images)?;
+        self.frame += 1;
+        self.reset = false;
+        Ok(())
+    }
+}

@@ -1,0 +1,241 @@
+//! Robustness of the built-in denoisers, run the way an embedding engine runs
+//! them (its own images, its own command buffer): a NaN or Inf texel in any
+//! input never reaches the outputs; resizing and history resets keep working.
+mod common;
+
+use ash::vk;
+use half::f16;
+use std::collections::HashMap;
+use vk_denoise::denoise::{resource, BuiltinDenoiser, DenoiseFrame, DenoiserSettings};
+use vk_denoise::gpu::graph::FrameGraph;
+use vk_denoise::gpu::Image;
+use vk_denoise::metrics::rel_mse;
+use vk_denoise::render::{GpuScene, RealtimeRenderer, RealtimeSettings, Signal, SignalPacking};
+use vk_denoise::scene::CameraBasis;
+
+const SIZE: u32 = 64;
+
+const INPUTS: [(u32, Signal); 5] = [
+    (
+        resource::IN_DIFF_RADIANCE_HITDIST,
+        Signal::DiffRadianceHitDist,
+    ),
+    (
+        resource::IN_SPEC_RADIANCE_HITDIST,
+        Signal::SpecRadianceHitDist,
+    ),
+    (resource::IN_MV, Signal::MotionVectors),
+    (resource::IN_VIEWZ, Signal::ViewZ),
+    (resource::IN_NORMAL_ROUGHNESS, Signal::NormalRoughness),
+];
+
+/// Overwrites texel `i` with `bad` (NaN or Inf) in every channel. The
+/// normal+roughness format is UNORM and cannot hold either: it gets all bits set.
+fn poison(signal: Signal, raw: &mut [u8], i: usize, bad: f32) {
+    match signal.bytes_per_pixel() {
+        8 => {
+            let h = f16::from_f32(bad).to_bits().to_le_bytes();
+            for c in 0..4 {
+                raw[i * 8 + c * 2..i * 8 + c * 2 + 2].copy_from_slice(&h);
+            }
+        }
+        4 if signal == Signal::ViewZ => raw[i * 4..i * 4 + 4].copy_from_slice(&bad.to_le_bytes()),
+        4 => raw[i * 4..i * 4 + 4].copy_from_slice(&[0xff; 4]),
+        n => panic!("unexpected texel size {n}"),
+    }
+}
+
+fn all_finite_f16(raw: &[u8]) -> bool {
+    raw.chunks_exact(2)
+        .all(|b| f16::from_le_bytes([b[0], b[1]]).to_f32().is_finite())
+}
+
+#[test]
+fn non_finite_inputs_do_not_reach_the_outputs() {
+    let (_lock, ctx) = common::gpu();
+    let scene = vk_denoise::scene::cornell::cornell_box();
+    let camera = scene.camera(None).unwrap();
+    let basis = CameraBasis::new(&camera, SIZE, SIZE);
+    let extent = vk::Extent2D {
+        width: SIZE,
+        height: SIZE,
+    };
+    let usage = vk::ImageUsageFlags::STORAGE
+        | vk::ImageUsageFlags::SAMPLED
+        | vk::ImageUsageFlags::TRANSFER_SRC
+        | vk::ImageUsageFlags::TRANSFER_DST;
+    for settings in [
+        DenoiserSettings::Reblur(Default::default()),
+        DenoiserSettings::Relax(Default::default()),
+    ] {
+        // Real signals of one frame, in the packing this denoiser eats.
+        let s = RealtimeSettings::new(SIZE, SIZE).with_denoiser(None);
+        let mut s = s;
+        s.packing = match settings {
+            DenoiserSettings::Reblur(_) => SignalPacking::REBLUR_DEFAULT,
+            DenoiserSettings::Relax(_) => SignalPacking::Relax,
+        };
+        let mut r = RealtimeRenderer::new(
+            ctx.clone(),
+            GpuScene::new(ctx.clone(), &scene).unwrap(),
+            None,
+            s,
+        )
+        .unwrap();
+        r.render_frame(&camera).unwrap();
+        let clean: Vec<Vec<u8>> = INPUTS
+            .iter()
+            .map(|(_, s)| r.read_raw(*s).unwrap())
+            .collect();
+        drop(r);
+        let mut cases = 0;
+        for (k, (_, signal)) in INPUTS.iter().enumerate() {
+            for bad in [f32::NAN, f32::INFINITY, f32::NEG_INFINITY] {
+                let mut graph = FrameGraph::default();
+                let images: Vec<Image> = INPUTS
+                    .iter()
+                    .map(|(_, s)| Image::new(&ctx, s.name(), extent, s.format(), usage, 1).unwrap())
+                    .chain((0..2).map(|_| {
+                        Image::new(
+                            &ctx,
+                            "out",
+                            extent,
+                            vk::Format::R16G16B16A16_SFLOAT,
+                            usage,
+                            1,
+                        )
+                        .unwrap()
+                    }))
+                    .collect();
+                for (j, img) in images[..INPUTS.len()].iter().enumerate() {
+                    let mut raw = clean[j].clone();
+                    if j == k {
+                        // The centre, a corner and an edge texel.
+                        for i in [
+                            (SIZE / 2 * SIZE + SIZE / 2) as usize,
+                            0,
+                            (SIZE * 7) as usize,
+                        ] {
+                            poison(*signal, &mut raw, i, bad);
+                        }
+                    }
+                    graph.write_image(&ctx, img, &raw).unwrap();
+                }
+                let mut map: HashMap<u32, &Image> =
+                    INPUTS.iter().map(|(id, _)| *id).zip(&images).collect();
+                map.insert(resource::OUT_DIFF_RADIANCE_HITDIST, &images[5]);
+                map.insert(resource::OUT_SPEC_RADIANCE_HITDIST, &images[6]);
+                let mut d = BuiltinDenoiser::new(ctx.clone(), SIZE, SIZE, settings).unwrap();
+                for f in 0..6 {
+                    let frame = DenoiseFrame {
+                        camera: &basis,
+                        prev_camera: &basis,
+                        frame_index: f,
+                        hit_dist_params: [3.0, 0.1, 20.0],
+                    };
+                    ctx.submit_and_wait(|cmd| d.record(cmd, &mut graph, &frame, &map))
+                        .unwrap();
+                }
+                for (out, name) in [(&images[5], "diffuse"), (&images[6], "specular")] {
+                    let raw = graph.read_image(&ctx, out, 8).unwrap();
+                    assert!(
+                        all_finite_f16(&raw),
+                        "{}: {bad} in {} reached the {name} output",
+                        settings.name(),
+                        signal.name()
+                    );
+                }
+                drop(d);
+                for img in images {
+                    img.free(&ctx);
+                }
+                cases += 1;
+            }
+        }
+        println!(
+            "{}: {cases} poisoned inputs, outputs finite",
+            settings.name()
+        );
+    }
+    common::assert_no_validation_errors(&ctx);
+}
+
+#[test]
+fn resize_and_history_reset_keep_denoising() {
+    let (_lock, ctx) = common::gpu();
+    let scene = vk_denoise::scene::cornell::cornell_box();
+    let camera = scene.camera(None).unwrap();
+    for d in [
+        DenoiserSettings::Reblur(Default::default()),
+        DenoiserSettings::Relax(Default::default()),
+    ] {
+        let mut s = RealtimeSettings::new(SIZE, SIZE).with_denoiser(Some(d));
+        s.jitter = false;
+        let mut r = RealtimeRenderer::new(
+            ctx.clone(),
+            GpuScene::new(ctx.clone(), &scene).unwrap(),
+            None,
+            s.clone(),
+        )
+        .unwrap();
+        for _ in 0..4 {
+            r.render_frame(&camera).unwrap();
+        }
+        let (w, h) = (40u32, 48u32);
+        r.resize(w, h).unwrap();
+        for _ in 0..12 {
+            r.render_frame(&camera).unwrap();
+        }
+        let image = |r: &mut RealtimeRenderer| {
+            let px = r.read(Signal::Composed).unwrap();
+            assert_eq!(px.len(), (w * h) as usize);
+            vk_denoise::image_io::RgbImage::new(
+                w,
+                h,
+                px.iter().map(|p| [p[0], p[1], p[2]]).collect(),
+            )
+            .unwrap()
+        };
+        let resized = image(&mut r);
+        r.reset_history();
+        r.render_frame(&camera).unwrap();
+        let after_reset = image(&mut r);
+        // A renderer made at the new size from the start sees the same picture.
+        s.width = w;
+        s.height = h;
+        let mut fresh = RealtimeRenderer::new(
+            ctx.clone(),
+            GpuScene::new(ctx.clone(), &scene).unwrap(),
+            None,
+            s,
+        )
+        .unwrap();
+        for _ in 0..12 {
+            fresh.render_frame(&camera).unwrap();
+        }
+        let fresh_image = image(&mut fresh);
+        let e = rel_mse(&resized, &fresh_image);
+        let e_reset = rel_mse(&after_reset, &fresh_image);
+        println!(
+            "{}: after resize relMSE {e:.5} against a fresh renderer; one frame after a reset {e_reset:.5}",
+            d.name()
+        );
+        assert!(
+            vk_denoise::metrics::all_finite(&resized)
+                && vk_denoise::metrics::all_finite(&after_reset)
+        );
+        assert!(
+            e < 0.02,
+            "{}: resized output differs from a fresh renderer's (relMSE {e})",
+            d.name()
+        );
+        // One frame after a reset has a one-frame history: noisier than the
+        // converged picture, but the same picture.
+        assert!(
+            e_reset > e,
+            "{}: a reset did not restart the history",
+            d.name()
+        );
+    }
+    common::assert_no_validation_errors(&ctx);
+}
