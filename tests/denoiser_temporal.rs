@@ -108,9 +108,8 @@ fn camera_cut_recovers_within_8_frames() {
     let a = scene.camera(None).unwrap();
     let b = moved(&a, 0.15);
     let ref_b = reference(&ctx, &scene, &b, 1024);
-    // The issue asks for 2x. relax is not there yet (measured 2.1x: 0.0030 against
-    // a steady 0.0014); its bound guards today's figure until it is.
-    for (d, bound) in denoisers().into_iter().zip([2.0, 2.5]) {
+    for d in denoisers() {
+        let bound = 2.0;
         let mut r = renderer(&ctx, &scene, Some(d));
         for _ in 0..16 {
             r.render_frame(&a).unwrap();

@@ -14,7 +14,9 @@ use vk_denoise::render::{
 };
 use vk_denoise::scene::{procedural, Camera, Scene};
 
-const SIZE: u32 = 64;
+// FLIP sees 67 pixels per degree: at 64² the whole image is one degree and
+// the scene's features are a few pixels wide, too small to denoise around.
+const SIZE: u32 = 128;
 
 fn composed(r: &mut RealtimeRenderer) -> RgbImage {
     let px = r.read(Signal::Composed).unwrap();
@@ -67,10 +69,10 @@ fn write_comparison(
     vk_denoise::image_io::write_png(&path, &image, 0.0).unwrap();
 }
 
-/// `max_flip`: the HDR-FLIP bound. The denoiser issue asks for 0.10; the
-/// Cornell box is not there yet (measured 0.13-0.14, see the README), so its
-/// bound is a regression guard above today's figure.
-fn quality(name: &str, scene: &Scene, max_flip: f64) {
+/// `max_flip`: the HDR-FLIP bound per denoiser (reblur, relax). The denoiser
+/// issue asks for 0.10; reblur on the Cornell box is not there yet (measured
+/// 0.13, see the README), so its bound guards today's figure.
+fn quality(name: &str, scene: &Scene, max_flip: [f64; 2]) {
     let (_lock, ctx) = common::gpu();
     let camera = scene.camera(None).unwrap();
     // Without jitter (anti-aliasing is TAA's job), the denoisers' target is the
@@ -84,10 +86,13 @@ fn quality(name: &str, scene: &Scene, max_flip: f64) {
     let e_noisy = rel_mse(&noisy, &reference);
     let f_noisy = hdr_flip(&noisy, &reference);
     let mut failures = Vec::new();
-    for d in [
+    for (d, max_flip) in [
         DenoiserSettings::Reblur(Default::default()),
         DenoiserSettings::Relax(Default::default()),
-    ] {
+    ]
+    .into_iter()
+    .zip(max_flip)
+    {
         let denoised = frame_n(&ctx, scene, &camera, 16, Some(d));
         assert!(all_finite(&denoised));
         let e = rel_mse(&denoised, &reference);
@@ -112,10 +117,14 @@ fn quality(name: &str, scene: &Scene, max_flip: f64) {
 
 #[test]
 fn denoisers_converge_on_the_cornell_box() {
-    quality("cornell", &vk_denoise::scene::cornell::cornell_box(), 0.16);
+    quality(
+        "cornell",
+        &vk_denoise::scene::cornell::cornell_box(),
+        [0.15, 0.10],
+    );
 }
 
 #[test]
 fn denoisers_converge_on_a_glossy_scene() {
-    quality("glossy", &procedural::glossy_scene(), 0.10);
+    quality("glossy", &procedural::glossy_scene(), [0.10, 0.10]);
 }

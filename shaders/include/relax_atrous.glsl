@@ -29,8 +29,6 @@ bool atrous_pixel(ivec2 p, out vec4 out_d, out vec4 out_s) {
     vec4 nr = texelFetch(sampler2D(normals, nearest_clamp), p, 0);
     vec3 n = nr.xyz;
     float plane_scale = 1.0 / (rc.depth_threshold * max(z, 1e-3));
-    float sd = sqrt(max(cd.w, 0.0)) * rc.phi_luminance + 1e-4;
-    float ss = sqrt(max(cs.w, 0.0)) * rc.phi_luminance + 1e-4;
     float ld = luma(cd.rgb), ls = luma(cs.rgb);
     vec4 sum_d = vec4(0.0), sum_s = vec4(0.0);
     float wd_sum = 0.0, ws_sum = 0.0;
@@ -52,6 +50,11 @@ bool atrous_pixel(ivec2 p, out vec4 out_d, out vec4 out_s) {
             }
             vec4 qd = texelFetch(sampler2D(in_diff, nearest_clamp), q, 0);
             vec4 qs = texelFetch(sampler2D(in_spec, nearest_clamp), q, 0);
+            // The luminance stop uses the larger of the two variances: a pixel
+            // whose few samples were all black has no variance of its own and
+            // would otherwise reject every neighbour and stay black.
+            float sd = sqrt(max(max(cd.w, qd.w), 0.0)) * rc.phi_luminance + 1e-4;
+            float ss = sqrt(max(max(cs.w, qs.w), 0.0)) * rc.phi_luminance + 1e-4;
             float wd = w_geo * exp(-abs(luma(qd.rgb) - ld) / sd);
             // Specular also stops at roughness changes (relative to this pixel's roughness).
             float w_rough = clamp(1.0 - abs(qnr.w - nr.w) / (rc.roughness_fraction * max(nr.w, 0.05) + 0.01), 0.0, 1.0);

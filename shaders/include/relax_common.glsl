@@ -17,9 +17,18 @@ layout(set = 1, binding = 2) uniform RelaxConstants {
     float max_fast_accumulated_frames;
     float roughness_fraction;
     float history_clamp_sigma;
+    float diff_prepass_radius; // pixels (scaled to the render size)
+    float spec_prepass_radius;
+    float lobe_angle_fraction;
+    uint frame_index;
     DENOISE_CAMERA_FIELDS
 } rc;
 
 #include "denoise_common.glsl"
+
+#define DENOISE_PLANE_DISTANCE rc.depth_threshold
+#define DENOISE_LOBE_ANGLE_FRACTION rc.lobe_angle_fraction
+#define DENOISE_ROUGHNESS_FRACTION rc.roughness_fraction
+#include "denoise_filters.glsl"
 
 #endif

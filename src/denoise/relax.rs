@@ -20,8 +20,7 @@ use std::sync::Arc;
 pub struct RelaxSettings {
     /// History length cap (NRD: diffuse/specularMaxAccumulatedFrameNum, 30).
     pub max_accumulated_frames: u32,
-    /// Luminance edge stopping in units of the local standard deviation (NRD: phiLuminance;
-    /// 4 measured best here, NRD's default is 2).
+    /// Luminance edge stopping in units of the local standard deviation (NRD: phiLuminance, 2).
     pub phi_luminance: f32,
     /// Normal edge-stopping exponent.
     pub phi_normal: f32,
@@ -29,7 +28,8 @@ pub struct RelaxSettings {
     pub depth_threshold: f32,
     /// Below this history length the variance is estimated spatially (NRD: spatialVarianceEstimationHistoryThreshold, 3).
     pub variance_history_threshold: u32,
-    /// À-trous iterations (NRD: atrousIterationNum, 5; 2..=8).
+    /// À-trous iterations (NRD: atrousIterationNum, 5; 1..=8). 3 measured best at
+    /// 64²-128² (Cornell box HDR-FLIP 0.107 against 0.128 with 4 and 0.138 with 5).
     pub atrous_iterations: u32,
     /// Length of the fast history the slow one is clamped to (NRD: diffuse/specularMaxFastAccumulatedFrameNum, 6).
     pub max_fast_accumulated_frames: u32,
@@ -42,21 +42,33 @@ pub struct RelaxSettings {
     /// fireflies' surroundings less than the fireflies themselves, and fed back
     /// that energy loss compounds (Cornell box, 48 frames: −3.7 % with, −1.9 % without).
     pub history_feedback: bool,
+    /// Pre-pass blur radii, pixels at 1080p, scaled with the render height
+    /// (NRD: diffuse/specularPrepassBlurRadius); 0 skips the pre-pass's blur. The
+    /// diffuse one is off: a geometry-only blur of 1-path input turns per-pixel noise
+    /// into blotches that the luminance-stopped à-trous cannot tell from lighting
+    /// (Cornell box, 128², HDR-FLIP 0.096 without, 0.111 with 30 px).
+    pub diffuse_prepass_radius: f32,
+    pub specular_prepass_radius: f32,
+    /// Allowed normal deviation in the pre-pass as a fraction of the lobe's half-angle.
+    pub lobe_angle_fraction: f32,
 }
 
 impl Default for RelaxSettings {
     fn default() -> Self {
         Self {
             max_accumulated_frames: 30,
-            phi_luminance: 4.0,
+            phi_luminance: 2.0,
             phi_normal: 64.0,
             depth_threshold: 0.02,
             variance_history_threshold: 3,
-            atrous_iterations: 4,
+            atrous_iterations: 3,
             max_fast_accumulated_frames: 6,
             history_clamp_sigma: 2.0,
             roughness_fraction: 0.15,
             history_feedback: false,
+            diffuse_prepass_radius: 0.0,
+            specular_prepass_radius: 50.0,
+            lobe_angle_fraction: 0.5,
         }
     }
 }
@@ -75,6 +87,10 @@ struct Constants {
     max_fast_accumulated_frames: f32,
     roughness_fraction: f32,
     history_clamp_sigma: f32,
+    diff_prepass_radius: f32,
+    spec_prepass_radius: f32,
+    lobe_angle_fraction: f32,
+    frame_index: u32,
     camera: CameraConstants,
 }
 
@@ -82,6 +98,7 @@ const TEMPORAL: usize = 0;
 const VARIANCE: usize = 1;
 const ATROUS: usize = 2;
 const ATROUS_FEEDBACK: usize = 3;
+const PREPASS: usize = 4;
 
 // Permanent pool: ping-pong pairs (index + frame parity).
 const P_DIFF: u16 = 0;
@@ -125,6 +142,11 @@ impl RelaxDenoiser {
                     shader: shaders::RELAX_ATROUS_FEEDBACK_COMP,
                     textures: 4,
                     storage_textures: 4,
+                },
+                PipelineSpec {
+                    shader: shaders::RELAX_PREPASS_COMP,
+                    textures: 4,
+                    storage_textures: 2,
                 },
             ],
             permanent_pool: vec![
@@ -184,6 +206,8 @@ impl RelaxDenoiser {
         let prev = 1 - cur;
         let s = &self.settings;
         let camera = CameraConstants::new(frame.camera, frame.prev_camera);
+        // Radii are pixels at 1080p, as reblur's.
+        let px = h as f32 / 1080.0;
         let c = |step: u32, reset: bool| Constants {
             size: [w, h],
             step,
@@ -196,6 +220,10 @@ impl RelaxDenoiser {
             max_fast_accumulated_frames: s.max_fast_accumulated_frames.max(1) as f32,
             roughness_fraction: s.roughness_fraction,
             history_clamp_sigma: s.history_clamp_sigma,
+            diff_prepass_radius: s.diffuse_prepass_radius.max(0.0) * px,
+            spec_prepass_radius: s.specular_prepass_radius.max(0.0) * px,
+            lobe_angle_fraction: s.lobe_angle_fraction.clamp(0.01, 1.0),
+            frame_index: frame.frame_index,
             camera,
         };
         let iterations = s.atrous_iterations.clamp(1, 8);
@@ -206,11 +234,25 @@ impl RelaxDenoiser {
         let grid = [w.div_ceil(8), h.div_ceil(8)];
         let mut dispatches = vec![
             Dispatch {
-                name: "relax temporal accumulation",
-                pipeline: TEMPORAL,
+                name: "relax pre-pass",
+                pipeline: PREPASS,
                 resources: vec![
                     (T, U(IN_DIFF_RADIANCE_HITDIST)),
                     (T, U(IN_SPEC_RADIANCE_HITDIST)),
+                    (T, U(IN_VIEWZ)),
+                    (T, U(IN_NORMAL_ROUGHNESS)),
+                    (S, Tr(2)),
+                    (S, Tr(3)),
+                ],
+                constants: bytemuck::bytes_of(&constants[0]),
+                grid,
+            },
+            Dispatch {
+                name: "relax temporal accumulation",
+                pipeline: TEMPORAL,
+                resources: vec![
+                    (T, Tr(2)),
+                    (T, Tr(3)),
                     (T, U(IN_MV)),
                     (T, U(IN_VIEWZ)),
                     (T, U(IN_NORMAL_ROUGHNESS)),

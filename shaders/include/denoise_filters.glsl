@@ -1,0 +1,140 @@
+// Reprojection taps and the Poisson-disk blur shared by the built-in
+// denoisers. The including file defines DENOISE_PLANE_DISTANCE,
+// DENOISE_LOBE_ANGLE_FRACTION and DENOISE_ROUGHNESS_FRACTION (its constants)
+// and includes denoise_common.glsl first.
+#ifndef DENOISE_FILTERS_GLSL
+#define DENOISE_FILTERS_GLSL
+
+// Tangent of the half-angle holding 75 % of a GGX lobe's energy (α = r²):
+// tan θ = α·sqrt(E / (1 − E)).
+float specular_lobe_tan(float roughness) {
+    return roughness * roughness * 1.7320508;
+}
+
+// Fraction of the view frustum the lobe's footprint at the hit covers: the
+// hit-distance factor that scales blur radii (short hits = contact detail).
+float hit_distance_factor(float hit_world, float view_z) {
+    float frustum = 2.0 * rc.tan_half_fov_y * view_z;
+    return clamp(hit_world / max(frustum, 1e-6), 0.0, 1.0);
+}
+
+// --- Reprojection -----------------------------------------------------------
+// The four bilinear taps around last frame's position, each kept only if last
+// frame's surface there lies on this pixel's plane and faces the same way.
+struct Taps {
+    ivec2 base;
+    vec4 w;
+    float sum;
+};
+
+Taps reprojection_taps(vec2 uv_prev, vec3 x, vec3 n, float z, texture2D prev_viewz,
+                       texture2D prev_normal) {
+    Taps t;
+    t.w = vec4(0.0);
+    t.sum = 0.0;
+    vec2 pos = uv_prev * vec2(rc.size) - 0.5;
+    t.base = ivec2(floor(pos));
+    if (!(all(greaterThan(uv_prev, vec2(-0.5))) && all(lessThan(uv_prev, vec2(1.5))))) {
+        return t;
+    }
+    vec2 f = pos - vec2(t.base);
+    for (int k = 0; k < 4; ++k) {
+        ivec2 q = t.base + ivec2(k & 1, k >> 1);
+        if (!inside(q)) {
+            continue;
+        }
+        float pz = load_view_z(prev_viewz, q);
+        vec4 pn = texelFetch(sampler2D(prev_normal, nearest_clamp), q, 0);
+        float plane = abs(dot(n, prev_world_position(q, pz) - x));
+        if (pz >= VIEWZ_SKY || plane > DENOISE_PLANE_DISTANCE * max(z, 1e-3) || dot(pn.xyz, n) < 0.9) {
+            continue;
+        }
+        float w = ((k & 1) == 1 ? f.x : 1.0 - f.x) * ((k >> 1) == 1 ? f.y : 1.0 - f.y);
+        t.w[k] = w;
+        t.sum += w;
+    }
+    return t;
+}
+
+vec4 gather_taps(texture2D t, Taps taps) {
+    vec4 s = vec4(0.0);
+    for (int k = 0; k < 4; ++k) {
+        if (taps.w[k] > 0.0) {
+            s += taps.w[k] * load_signal(t, taps.base + ivec2(k & 1, k >> 1));
+        }
+    }
+    return taps.sum > 0.0 ? s / taps.sum : vec4(0.0);
+}
+
+// Specular reflections move with the reflected point, not the surface: the
+// virtual image of a hit at distance d lies d further along the view ray.
+vec2 virtual_prev_uv(vec3 x, float hit_world) {
+    vec3 v = normalize(x - rc.cam_position.xyz);
+    return prev_uv(x + v * hit_world);
+}
+
+// How much specular follows the virtual image instead of the surface: all
+// of it for mirrors, none for wide lobes.
+float virtual_motion_amount(float roughness) {
+    return 1.0 - smoothstep(0.15, 0.6, roughness);
+}
+
+// --- Spatial filter ---------------------------------------------------------
+const vec2 POISSON8[8] = vec2[](
+    vec2(-0.4706069, -0.4427112), vec2(-0.9057375, 0.3003471), vec2(-0.3487388, 0.4037880),
+    vec2(0.1023042, 0.6439373), vec2(0.5699277, 0.3513750), vec2(0.2939128, -0.1131226),
+    vec2(0.7836658, -0.4208784), vec2(0.1564120, -0.8198990));
+
+// Geometry weight: distance of the tap from this pixel's plane, relative to depth.
+float plane_weight(vec3 n, vec3 x, vec3 xq, float z) {
+    return clamp(1.0 - abs(dot(n, xq - x)) / (DENOISE_PLANE_DISTANCE * max(z, 1e-3)), 0.0, 1.0);
+}
+
+float normal_weight(vec3 n, vec3 nq, float max_angle) {
+    float a = acos(clamp(dot(n, nq), -1.0, 1.0));
+    return clamp(1.0 - a / max_angle, 0.0, 1.0);
+}
+
+// Allowed normal deviation: a fraction of the lobe's half-angle (diffuse: 45°).
+float lobe_angle(bool specular, float roughness) {
+    float half_angle = specular ? atan(specular_lobe_tan(roughness)) : 0.7853982;
+    return max(half_angle * DENOISE_LOBE_ANGLE_FRACTION, 0.05);
+}
+
+// Poisson-disk blur of `src` around p with radius `radius_px`, rotated by
+// `angle`; weights: plane distance, normal (lobe), roughness (specular) and a
+// Gaussian falloff. Sky taps and taps off the image are skipped.
+vec4 poisson_blur(texture2D src, texture2D viewz, texture2D normal_roughness, ivec2 p, vec3 x,
+                  vec4 nr, float z, float radius_px, bool specular, float angle) {
+    vec4 c = load_signal(src, p);
+    if (radius_px < 0.5) {
+        return c;
+    }
+    vec4 sum = c;
+    float wsum = 1.0;
+    float max_angle = lobe_angle(specular, nr.w);
+    float cs = cos(angle), sn = sin(angle);
+    for (int i = 0; i < 8; ++i) {
+        vec2 o = POISSON8[i];
+        o = vec2(o.x * cs - o.y * sn, o.x * sn + o.y * cs) * radius_px;
+        ivec2 q = p + ivec2(round(o));
+        if (!inside(q) || q == p) {
+            continue;
+        }
+        float qz = load_view_z(viewz, q);
+        if (qz >= VIEWZ_SKY) {
+            continue;
+        }
+        vec4 qnr = load_normal_roughness(normal_roughness, q);
+        float w = plane_weight(nr.xyz, x, world_position(q, qz), z) * normal_weight(nr.xyz, qnr.xyz, max_angle);
+        if (specular) {
+            w *= clamp(1.0 - abs(qnr.w - nr.w) / (DENOISE_ROUGHNESS_FRACTION * max(nr.w, 0.05) + 0.01), 0.0, 1.0);
+        }
+        w *= exp(-2.0 * dot(POISSON8[i], POISSON8[i]));
+        sum += w * load_signal(src, q);
+        wsum += w;
+    }
+    return sum / wsum;
+}
+
+#endif
