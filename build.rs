@@ -6,6 +6,12 @@ use std::process::Command;
 const STAGES: &[&str] = &["comp", "rgen", "rchit", "rahit", "rmiss"];
 
 fn main() {
+    // nrd-sys tells us (through its `links` metadata) whether it linked NRD;
+    // the NRD backend compiles only then.
+    println!("cargo::rustc-check-cfg=cfg(nrd_linked)");
+    if std::env::var_os("DEP_NRD_LINKED").is_some() {
+        println!("cargo:rustc-cfg=nrd_linked");
+    }
     let out = PathBuf::from(std::env::var("OUT_DIR").expect("cargo sets OUT_DIR"));
     let src = Path::new("shaders");
     println!("cargo:rerun-if-changed=shaders");

@@ -13,6 +13,7 @@ fn main() {
             println!("cargo:rustc-link-search=native={}", dir.display());
             println!("cargo:rustc-link-lib=dylib=NRD");
             println!("cargo:rustc-cfg=nrd_linked");
+            println!("cargo:linked=1");
         }
         Some(dir) => {
             println!(

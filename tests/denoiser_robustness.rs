@@ -6,7 +6,7 @@ mod common;
 use ash::vk;
 use half::f16;
 use std::collections::HashMap;
-use vk_denoise::denoise::{resource, BuiltinDenoiser, DenoiseFrame, DenoiserSettings};
+use vk_denoise::denoise::{resource, DenoiseFrame, Denoiser, DenoiserSettings};
 use vk_denoise::gpu::graph::FrameGraph;
 use vk_denoise::gpu::Image;
 use vk_denoise::metrics::rel_mse;
@@ -71,9 +71,10 @@ fn non_finite_inputs_do_not_reach_the_outputs() {
         // Real signals of one frame, in the packing this denoiser eats.
         let s = RealtimeSettings::new(SIZE, SIZE).with_denoiser(None);
         let mut s = s;
-        s.packing = match settings {
-            DenoiserSettings::Reblur(_) => SignalPacking::REBLUR_DEFAULT,
-            DenoiserSettings::Relax(_) => SignalPacking::Relax,
+        s.packing = if settings.wants_reblur_packing() {
+            SignalPacking::REBLUR_DEFAULT
+        } else {
+            SignalPacking::Relax
         };
         let mut r = RealtimeRenderer::new(
             ctx.clone(),
@@ -125,12 +126,14 @@ fn non_finite_inputs_do_not_reach_the_outputs() {
                     INPUTS.iter().map(|(id, _)| *id).zip(&images).collect();
                 map.insert(resource::OUT_DIFF_RADIANCE_HITDIST, &images[5]);
                 map.insert(resource::OUT_SPEC_RADIANCE_HITDIST, &images[6]);
-                let mut d = BuiltinDenoiser::new(ctx.clone(), SIZE, SIZE, settings).unwrap();
+                let mut d = Denoiser::new(ctx.clone(), SIZE, SIZE, settings).unwrap();
                 for f in 0..6 {
                     let frame = DenoiseFrame {
                         camera: &basis,
                         prev_camera: &basis,
                         frame_index: f,
+                        jitter: [0.0; 2],
+                        prev_jitter: [0.0; 2],
                         hit_dist_params: [3.0, 0.1, 20.0],
                     };
                     ctx.submit_and_wait(|cmd| d.record(cmd, &mut graph, &frame, &map))
@@ -238,4 +241,33 @@ fn resize_and_history_reset_keep_denoising() {
         );
     }
     common::assert_no_validation_errors(&ctx);
+}
+
+#[test]
+fn nrd_without_the_library_is_a_clear_error() {
+    if nrd_sys::AVAILABLE {
+        println!("NRD is linked in this build; nothing to check");
+        return;
+    }
+    let (_lock, ctx) = common::gpu();
+    let scene = vk_denoise::scene::cornell::cornell_box();
+    let s = RealtimeSettings::new(16, 16).with_denoiser(Some(DenoiserSettings::Nrd(
+        vk_denoise::denoise::NrdKind::Reblur,
+    )));
+    assert!(
+        s.packing != SignalPacking::Relax,
+        "NRD's REBLUR eats REBLUR packing"
+    );
+    match RealtimeRenderer::new(
+        ctx.clone(),
+        GpuScene::new(ctx.clone(), &scene).unwrap(),
+        None,
+        s,
+    ) {
+        Ok(_) => panic!("an NRD denoiser was made without NRD"),
+        Err(e) => assert!(
+            e.to_string().contains("NRD not available in this build"),
+            "{e}"
+        ),
+    }
 }

@@ -35,21 +35,9 @@ fn hand_written_description_matches_cpu() {
     let r32 = vk::Format::R32_SFLOAT;
     let desc = Description {
         pipelines: vec![
-            PipelineSpec {
-                shader: shaders::EXECUTOR_TEST_SCALE_COMP,
-                textures: 1,
-                storage_textures: 1,
-            },
-            PipelineSpec {
-                shader: shaders::EXECUTOR_TEST_ACCUMULATE_COMP,
-                textures: 1,
-                storage_textures: 1,
-            },
-            PipelineSpec {
-                shader: shaders::EXECUTOR_TEST_DOWNSAMPLE_COMP,
-                textures: 1,
-                storage_textures: 1,
-            },
+            PipelineSpec::new(shaders::EXECUTOR_TEST_SCALE_COMP, 1, 1),
+            PipelineSpec::new(shaders::EXECUTOR_TEST_ACCUMULATE_COMP, 1, 1),
+            PipelineSpec::new(shaders::EXECUTOR_TEST_DOWNSAMPLE_COMP, 1, 1),
         ],
         permanent_pool: vec![TextureSpec {
             format: r32,

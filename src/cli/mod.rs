@@ -141,6 +141,9 @@ pub struct RealtimeArgs {
     /// Write every signal of every frame as EXR into this directory
     #[arg(long)]
     pub aov: Option<PathBuf>,
+    /// Which NRD denoiser `--denoiser nrd` runs (REBLUR_ or RELAX_DIFFUSE_SPECULAR)
+    #[arg(long, value_enum, default_value_t = PackingArg::Reblur)]
+    pub nrd_denoiser: PackingArg,
     /// Radiance + hit-distance packing of the diffuse/specular signals (default: the denoiser's)
     #[arg(long, value_enum)]
     pub packing: Option<PackingArg>,

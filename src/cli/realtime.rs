@@ -2,7 +2,7 @@
 use super::{context, load_scene, DenoiserArg, PackingArg, RealtimeArgs, SceneArgs};
 use anyhow::{bail, Context, Result};
 use std::path::Path;
-use vk_denoise::denoise::DenoiserSettings;
+use vk_denoise::denoise::{DenoiserSettings, NrdKind};
 use vk_denoise::image_io::{write_exr_rgba, write_image, RgbImage};
 use vk_denoise::render::{
     EnvParams, GpuScene, RealtimeRenderer, RealtimeSettings, Signal, SignalPacking,
@@ -23,18 +23,26 @@ pub fn settings(scene: &SceneArgs, rt: &RealtimeArgs, spp: u32) -> RealtimeSetti
         PackingArg::Relax => SignalPacking::Relax,
         PackingArg::Reblur => SignalPacking::REBLUR_DEFAULT,
     };
-    s.denoiser = match rt.denoiser {
+    s.denoiser = denoiser(rt);
+    s
+}
+
+fn denoiser(rt: &RealtimeArgs) -> Option<DenoiserSettings> {
+    match rt.denoiser {
         DenoiserArg::Reblur => Some(DenoiserSettings::Reblur(Default::default())),
         DenoiserArg::Relax => Some(DenoiserSettings::Relax(Default::default())),
-        DenoiserArg::None | DenoiserArg::Nrd => None,
-    };
-    s
+        DenoiserArg::Nrd => Some(DenoiserSettings::Nrd(match rt.nrd_denoiser {
+            PackingArg::Reblur => NrdKind::Reblur,
+            PackingArg::Relax => NrdKind::Relax,
+        })),
+        DenoiserArg::None => None,
+    }
 }
 
 /// The packing asked for, else the one the denoiser eats.
 fn packing(rt: &RealtimeArgs) -> PackingArg {
-    rt.packing.unwrap_or(match rt.denoiser {
-        DenoiserArg::Reblur => PackingArg::Reblur,
+    rt.packing.unwrap_or(match denoiser(rt) {
+        Some(d) if d.wants_reblur_packing() => PackingArg::Reblur,
         _ => PackingArg::Relax,
     })
 }
@@ -46,16 +54,18 @@ pub fn render(
     out: &Path,
     exposure: f32,
 ) -> Result<()> {
-    match (rt.denoiser, packing(rt)) {
-        (DenoiserArg::Nrd, _) if !nrd_sys::AVAILABLE => {
-            bail!("NRD not available in this build (see README: NRD_DIR)")
+    if rt.denoiser == DenoiserArg::Nrd && !nrd_sys::AVAILABLE {
+        bail!("NRD not available in this build (see README: NRD_DIR)")
+    }
+    if let Some(d) = denoiser(rt) {
+        let reblur = packing(rt) == PackingArg::Reblur;
+        if d.wants_reblur_packing() != reblur {
+            bail!(
+                "--denoiser {} needs --packing {}",
+                d.name(),
+                if reblur { "relax" } else { "reblur" }
+            );
         }
-        (DenoiserArg::Nrd, _) => bail!("the NRD backend is not wired into real-time mode yet"),
-        (DenoiserArg::Relax, PackingArg::Reblur) => bail!("--denoiser relax needs --packing relax"),
-        (DenoiserArg::Reblur, PackingArg::Relax) => {
-            bail!("--denoiser reblur needs --packing reblur")
-        }
-        _ => {}
     }
     if rt.frames == 0 {
         bail!("--frames must be at least 1");

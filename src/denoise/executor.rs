@@ -7,11 +7,12 @@
 //! the linear-clamp sampler (1) and the constant buffer (2).
 use crate::gpu::graph::{BufferUse, FrameGraph, ImageUse, Pass, Work};
 use crate::gpu::{
-    create_shader_module, Buffer, DescriptorWriter, GpuContext, GpuError, GpuResult, Image,
+    create_shader_module_from, Buffer, DescriptorWriter, GpuContext, GpuError, GpuResult, Image,
     ShaderStage, VkContext,
 };
 use ash::vk;
 use gpu_allocator::MemoryLocation;
+use std::borrow::Cow;
 use std::collections::HashMap;
 use std::sync::Arc;
 
@@ -19,14 +20,28 @@ pub const STORAGE_BINDING_OFFSET: u32 = 3;
 pub const TEXTURE_BINDING_OFFSET: u32 = 20;
 pub const CONSTANT_BUFFER_BINDING: u32 = 2;
 
-/// One pipeline of a description.
-#[derive(Clone, Copy, Debug)]
+/// One pipeline of a description: its SPIR-V (ours are compiled in; NRD's
+/// belong to its instance, so they are copied) and its resource counts.
+#[derive(Clone, Debug)]
 pub struct PipelineSpec {
-    pub shader: ShaderStage,
+    pub name: Cow<'static, str>,
+    pub spirv: Cow<'static, [u8]>,
     /// Sampled images the pipeline binds (set 0, from binding 20).
     pub textures: u32,
     /// Storage images it binds (set 0, from binding 3).
     pub storage_textures: u32,
+}
+
+impl PipelineSpec {
+    /// A pipeline of one of our compiled-in shaders.
+    pub fn new(shader: ShaderStage, textures: u32, storage_textures: u32) -> Self {
+        Self {
+            name: Cow::Borrowed(shader.name),
+            spirv: Cow::Borrowed(shader.spirv),
+            textures,
+            storage_textures,
+        }
+    }
 }
 
 /// A pool texture: format and downsample factor against the render size.
@@ -79,7 +94,8 @@ struct PipelineObjects {
     set0_layout: vk::DescriptorSetLayout,
     layout: vk::PipelineLayout,
     pipeline: vk::Pipeline,
-    spec: PipelineSpec,
+    textures: u32,
+    storage_textures: u32,
 }
 
 pub struct Executor {
@@ -266,9 +282,10 @@ impl Executor {
                 set0_layout,
                 layout,
                 pipeline: vk::Pipeline::null(),
-                spec: *spec,
+                textures: spec.textures,
+                storage_textures: spec.storage_textures,
             });
-            let module = create_shader_module(&ctx, spec.shader)?;
+            let module = create_shader_module_from(&ctx, &spec.name, &spec.spirv)?;
             let stage = vk::PipelineShaderStageCreateInfo::default()
                 .stage(vk::ShaderStageFlags::COMPUTE)
                 .module(module)
@@ -368,10 +385,10 @@ impl Executor {
                 .filter(|r| r.0 == Access::Texture)
                 .count() as u32;
             let storage = disp.resources.len() as u32 - textures;
-            if textures != p.spec.textures || storage != p.spec.storage_textures {
+            if textures != p.textures || storage != p.storage_textures {
                 return Err(GpuError::Unsupported(format!(
                     "{}: {textures} textures and {storage} storage textures given, pipeline {} binds {} and {}",
-                    disp.name, disp.pipeline, p.spec.textures, p.spec.storage_textures
+                    disp.name, disp.pipeline, p.textures, p.storage_textures
                 )));
             }
             if disp.constants.len() as u64 > self.constant_stride {

@@ -6,6 +6,7 @@
 //! and share NRD's inputs and outputs ([`resource`]).
 
 pub mod executor;
+pub mod nrd;
 pub mod reblur;
 pub mod relax;
 
@@ -16,6 +17,7 @@ use ash::vk;
 use std::collections::HashMap;
 use std::sync::Arc;
 
+pub use nrd::{NrdDenoiser, NrdKind};
 pub use reblur::{ReblurDenoiser, ReblurSettings};
 pub use relax::{RelaxDenoiser, RelaxSettings};
 
@@ -30,13 +32,15 @@ pub mod resource {
     pub const OUT_SPEC_RADIANCE_HITDIST: u32 = 19;
 }
 
-/// Which built-in denoiser runs, with its settings.
+/// Which denoiser runs, with its settings.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum DenoiserSettings {
-    /// ReBLUR-style recurrent blur; eats REBLUR packing (YCoCg, normalized hit distance).
+    /// Our ReBLUR-style recurrent blur; eats REBLUR packing (YCoCg, normalized hit distance).
     Reblur(ReblurSettings),
-    /// SVGF-style; eats RELAX packing (RGB, hit distance in world units).
+    /// Our SVGF-style RELAX; eats RELAX packing (RGB, hit distance in world units).
     Relax(RelaxSettings),
+    /// NVIDIA's NRD, where the build linked it (NRD's default settings).
+    Nrd(NrdKind),
 }
 
 impl DenoiserSettings {
@@ -44,7 +48,16 @@ impl DenoiserSettings {
         match self {
             DenoiserSettings::Reblur(_) => "reblur",
             DenoiserSettings::Relax(_) => "relax",
+            DenoiserSettings::Nrd(k) => k.name(),
         }
+    }
+
+    /// Whether the denoiser eats REBLUR packing (else RELAX packing).
+    pub fn wants_reblur_packing(&self) -> bool {
+        matches!(
+            self,
+            DenoiserSettings::Reblur(_) | DenoiserSettings::Nrd(NrdKind::Reblur)
+        )
     }
 }
 
@@ -54,17 +67,21 @@ pub struct DenoiseFrame<'a> {
     pub camera: &'a CameraBasis,
     pub prev_camera: &'a CameraBasis,
     pub frame_index: u32,
+    /// Sub-pixel camera jitter of this and last frame, pixels in [-0.5, 0.5].
+    pub jitter: [f32; 2],
+    pub prev_jitter: [f32; 2],
     /// REBLUR's hit-distance normalization (A, B, C) the signals were packed with.
     pub hit_dist_params: [f32; 3],
 }
 
-/// A built-in denoiser, ready to record frames.
-pub enum BuiltinDenoiser {
+/// A denoiser, ready to record frames.
+pub enum Denoiser {
     Reblur(ReblurDenoiser),
     Relax(RelaxDenoiser),
+    Nrd(NrdDenoiser),
 }
 
-impl BuiltinDenoiser {
+impl Denoiser {
     pub fn new(
         ctx: Arc<GpuContext>,
         width: u32,
@@ -73,34 +90,38 @@ impl BuiltinDenoiser {
     ) -> GpuResult<Self> {
         Ok(match settings {
             DenoiserSettings::Reblur(s) => {
-                BuiltinDenoiser::Reblur(ReblurDenoiser::new(ctx, width, height, s)?)
+                Denoiser::Reblur(ReblurDenoiser::new(ctx, width, height, s)?)
             }
             DenoiserSettings::Relax(s) => {
-                BuiltinDenoiser::Relax(RelaxDenoiser::new(ctx, width, height, s)?)
+                Denoiser::Relax(RelaxDenoiser::new(ctx, width, height, s)?)
             }
+            DenoiserSettings::Nrd(k) => Denoiser::Nrd(NrdDenoiser::new(ctx, width, height, k)?),
         })
     }
 
     pub fn name(&self) -> &'static str {
         match self {
-            BuiltinDenoiser::Reblur(_) => "reblur",
-            BuiltinDenoiser::Relax(_) => "relax",
+            Denoiser::Reblur(_) => "reblur",
+            Denoiser::Relax(_) => "relax",
+            Denoiser::Nrd(_) => "nrd",
         }
     }
 
     /// Forget the history (camera cut); the next frame starts from its input.
     pub fn reset_history(&mut self) {
         match self {
-            BuiltinDenoiser::Reblur(d) => d.reset_history(),
-            BuiltinDenoiser::Relax(d) => d.reset_history(),
+            Denoiser::Reblur(d) => d.reset_history(),
+            Denoiser::Relax(d) => d.reset_history(),
+            Denoiser::Nrd(d) => d.reset_history(),
         }
     }
 
     /// Device memory of the denoiser's own images (permanent + transient pools).
     pub fn memory_bytes(&self) -> u64 {
         match self {
-            BuiltinDenoiser::Reblur(d) => d.memory_bytes(),
-            BuiltinDenoiser::Relax(d) => d.memory_bytes(),
+            Denoiser::Reblur(d) => d.memory_bytes(),
+            Denoiser::Relax(d) => d.memory_bytes(),
+            Denoiser::Nrd(d) => d.memory_bytes(),
         }
     }
 
@@ -113,8 +134,9 @@ impl BuiltinDenoiser {
         images: &HashMap<u32, &Image>,
     ) -> GpuResult<()> {
         match self {
-            BuiltinDenoiser::Reblur(d) => d.record(cmd, graph, frame, images),
-            BuiltinDenoiser::Relax(d) => d.record(cmd, graph, frame, images),
+            Denoiser::Reblur(d) => d.record(cmd, graph, frame, images),
+            Denoiser::Relax(d) => d.record(cmd, graph, frame, images),
+            Denoiser::Nrd(d) => d.record(cmd, graph, frame, images),
         }
     }
 }

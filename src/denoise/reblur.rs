@@ -126,11 +126,7 @@ impl ReblurDenoiser {
             downsample: 1,
         };
         let f16 = t(vk::Format::R16G16B16A16_SFLOAT);
-        let p = |shader, textures, storage_textures| PipelineSpec {
-            shader,
-            textures,
-            storage_textures,
-        };
+        let p = PipelineSpec::new;
         let mut permanent_pool = vec![f16; 10];
         permanent_pool.extend([t(vk::Format::R32_SFLOAT); 2]);
         permanent_pool.extend([f16; 2]);

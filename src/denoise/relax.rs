@@ -123,31 +123,11 @@ impl RelaxDenoiser {
         };
         Description {
             pipelines: vec![
-                PipelineSpec {
-                    shader: shaders::RELAX_TEMPORAL_COMP,
-                    textures: 10,
-                    storage_textures: 5,
-                },
-                PipelineSpec {
-                    shader: shaders::RELAX_VARIANCE_COMP,
-                    textures: 5,
-                    storage_textures: 2,
-                },
-                PipelineSpec {
-                    shader: shaders::RELAX_ATROUS_COMP,
-                    textures: 4,
-                    storage_textures: 2,
-                },
-                PipelineSpec {
-                    shader: shaders::RELAX_ATROUS_FEEDBACK_COMP,
-                    textures: 4,
-                    storage_textures: 4,
-                },
-                PipelineSpec {
-                    shader: shaders::RELAX_PREPASS_COMP,
-                    textures: 4,
-                    storage_textures: 2,
-                },
+                PipelineSpec::new(shaders::RELAX_TEMPORAL_COMP, 10, 5),
+                PipelineSpec::new(shaders::RELAX_VARIANCE_COMP, 5, 2),
+                PipelineSpec::new(shaders::RELAX_ATROUS_COMP, 4, 2),
+                PipelineSpec::new(shaders::RELAX_ATROUS_FEEDBACK_COMP, 4, 4),
+                PipelineSpec::new(shaders::RELAX_PREPASS_COMP, 4, 2),
             ],
             permanent_pool: vec![
                 t(f16),

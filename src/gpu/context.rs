@@ -63,6 +63,10 @@ pub struct DeviceCaps {
     pub timestamp_period_ns: f32,
     pub timestamp_valid_bits: u32,
     pub max_sampled_images: u32,
+    /// shaderStorageImageRead/WriteWithoutFormat: NRD's shaders declare storage
+    /// images without a format. Enabled on our own devices where supported; an
+    /// embedding engine must enable them itself for the NRD backend.
+    pub storage_image_without_format: bool,
 }
 
 impl DeviceCaps {
@@ -386,9 +390,17 @@ impl GpuContext {
         let mut frq = vk::PhysicalDeviceRayQueryFeaturesKHR::default().ray_query(true);
         let mut frt =
             vk::PhysicalDeviceRayTracingPipelineFeaturesKHR::default().ray_tracing_pipeline(true);
-        // Storage images in R10G10B10A2 (NRD's normal/roughness packing).
-        let features =
-            vk::PhysicalDeviceFeatures::default().shader_storage_image_extended_formats(true);
+        // Storage images in R10G10B10A2 (NRD's normal/roughness packing), and
+        // unformatted storage images where supported (NRD's shaders use them).
+        let supported = unsafe { instance.get_physical_device_features(cand.physical) };
+        let features = vk::PhysicalDeviceFeatures::default()
+            .shader_storage_image_extended_formats(true)
+            .shader_storage_image_read_without_format(
+                supported.shader_storage_image_read_without_format == vk::TRUE,
+            )
+            .shader_storage_image_write_without_format(
+                supported.shader_storage_image_write_without_format == vk::TRUE,
+            );
         let mut info = vk::DeviceCreateInfo::default()
             .queue_create_infos(&queue_info)
             .enabled_extension_names(&ext_ptrs)
@@ -452,6 +464,7 @@ impl GpuContext {
         let props = p2.properties;
         let families =
             unsafe { instance.get_physical_device_queue_family_properties(physical_device) };
+        let features = unsafe { instance.get_physical_device_features(physical_device) };
         let caps = DeviceCaps {
             device_name: props
                 .device_name_as_c_str()
@@ -475,6 +488,9 @@ impl GpuContext {
                 .get(queue_family_index as usize)
                 .map_or(0, |f| f.timestamp_valid_bits),
             max_sampled_images: props.limits.max_per_stage_descriptor_sampled_images,
+            storage_image_without_format: features.shader_storage_image_read_without_format
+                == vk::TRUE
+                && features.shader_storage_image_write_without_format == vk::TRUE,
         };
         let accel = ash::khr::acceleration_structure::Device::new(&instance, &device);
         let rt_pipeline = ray_tracing_pipeline
@@ -613,6 +629,7 @@ mod tests {
             timestamp_period_ns: 1.0,
             timestamp_valid_bits: 64,
             max_sampled_images: 1024,
+            storage_image_without_format: true,
         }
     }
 

@@ -13,7 +13,9 @@ mod timer;
 pub use buffer::Buffer;
 pub use context::{Backend, ContextDesc, DeviceCaps, GpuContext, HostHandles};
 pub use image::{upload_image, Image};
-pub use pipeline::{create_shader_module, DescriptorWriter, ShaderStage};
+pub use pipeline::{
+    create_shader_module, create_shader_module_from, DescriptorWriter, ShaderStage,
+};
 pub use timer::GpuTimer;
 
 /// Errors of the Vulkan layer.

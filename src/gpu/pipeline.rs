@@ -16,16 +16,24 @@ impl std::fmt::Debug for ShaderStage {
 }
 
 pub fn create_shader_module(ctx: &GpuContext, shader: ShaderStage) -> GpuResult<vk::ShaderModule> {
-    if shader.spirv.len() % 4 != 0 || shader.spirv.len() < 20 {
-        return Err(GpuError::Spirv(shader.name.into()));
+    create_shader_module_from(ctx, shader.name, shader.spirv)
+}
+
+/// A shader module from SPIR-V bytes (checked for size and magic number).
+pub fn create_shader_module_from(
+    ctx: &GpuContext,
+    name: &str,
+    spirv: &[u8],
+) -> GpuResult<vk::ShaderModule> {
+    if spirv.len() % 4 != 0 || spirv.len() < 20 {
+        return Err(GpuError::Spirv(name.into()));
     }
-    let words: Vec<u32> = shader
-        .spirv
+    let words: Vec<u32> = spirv
         .chunks_exact(4)
         .map(|c| u32::from_le_bytes([c[0], c[1], c[2], c[3]]))
         .collect();
     if words[0] != 0x0723_0203 {
-        return Err(GpuError::Spirv(shader.name.into()));
+        return Err(GpuError::Spirv(name.into()));
     }
     let info = vk::ShaderModuleCreateInfo::default().code(&words);
     unsafe { ctx.device.create_shader_module(&info, None) }.vk("vkCreateShaderModule")

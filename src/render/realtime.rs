@@ -6,7 +6,7 @@ use super::frame::{CameraBasis, FrameUniforms};
 use super::pipelines::{self, binding, TraceKernel};
 use super::reference::PassConstants;
 use super::scene_gpu::{EnvParams, GpuScene};
-use crate::denoise::{BuiltinDenoiser, DenoiseFrame, DenoiserSettings};
+use crate::denoise::{DenoiseFrame, Denoiser, DenoiserSettings};
 use crate::gpu::graph::{BufferUse, FrameGraph, ImageUse, Pass, Work};
 use crate::gpu::{
     Backend, Buffer, DescriptorWriter, GpuContext, GpuError, GpuResult, GpuTimer, Image, VkContext,
@@ -211,13 +211,12 @@ impl RealtimeSettings {
 
     /// Runs `denoiser` and packs the signals the way it eats them.
     pub fn with_denoiser(mut self, denoiser: Option<DenoiserSettings>) -> Self {
+        let reblur_packed = matches!(self.packing, SignalPacking::Reblur { .. });
         match denoiser {
-            Some(DenoiserSettings::Reblur(_))
-                if !matches!(self.packing, SignalPacking::Reblur { .. }) =>
-            {
+            Some(d) if d.wants_reblur_packing() && !reblur_packed => {
                 self.packing = SignalPacking::REBLUR_DEFAULT
             }
-            Some(DenoiserSettings::Relax(_)) => self.packing = SignalPacking::Relax,
+            Some(d) if !d.wants_reblur_packing() => self.packing = SignalPacking::Relax,
             _ => {}
         }
         self.denoiser = denoiser;
@@ -267,7 +266,7 @@ pub struct RealtimeRenderer {
     denoised_set: vk::DescriptorSet,
     layout: vk::PipelineLayout,
     trace: Option<TraceKernel>,
-    denoiser: Option<BuiltinDenoiser>,
+    denoiser: Option<Denoiser>,
     compose: vk::Pipeline,
     images: Vec<Image>,
     uniforms: Buffer,
@@ -290,18 +289,15 @@ impl RealtimeRenderer {
         }
         let backend = ctx.caps.resolve_backend(backend)?;
         let set_layout = pipelines::tracing_set_layout(&ctx, scene.texture_count())?;
-        match (settings.denoiser, settings.packing) {
-            (Some(DenoiserSettings::Relax(_)), SignalPacking::Reblur { .. }) => {
-                return Err(GpuError::Unsupported(
-                    "the relax denoiser needs RELAX signal packing".into(),
-                ))
+        if let Some(d) = settings.denoiser {
+            let reblur_packed = matches!(settings.packing, SignalPacking::Reblur { .. });
+            if d.wants_reblur_packing() != reblur_packed {
+                return Err(GpuError::Unsupported(format!(
+                    "the {} denoiser needs {} signal packing",
+                    d.name(),
+                    if reblur_packed { "RELAX" } else { "REBLUR" }
+                )));
             }
-            (Some(DenoiserSettings::Reblur(_)), SignalPacking::Relax) => {
-                return Err(GpuError::Unsupported(
-                    "the reblur denoiser needs REBLUR signal packing".into(),
-                ))
-            }
-            _ => {}
         }
         let pool = pipelines::tracing_pool(&ctx, scene.texture_count(), 2)?;
         let layouts = [set_layout, set_layout];
@@ -313,7 +309,7 @@ impl RealtimeRenderer {
         let (set, denoised_set) = (sets[0], sets[1]);
         let denoiser = settings
             .denoiser
-            .map(|d| BuiltinDenoiser::new(ctx.clone(), settings.width, settings.height, d))
+            .map(|d| Denoiser::new(ctx.clone(), settings.width, settings.height, d))
             .transpose()?;
         let layout = pipelines::pipeline_layout(
             &ctx,
@@ -433,7 +429,7 @@ impl RealtimeRenderer {
         // The denoiser's pools have the render size: make them anew.
         if let Some(d) = self.settings.denoiser {
             self.denoiser = None;
-            self.denoiser = Some(BuiltinDenoiser::new(self.ctx.clone(), width, height, d)?);
+            self.denoiser = Some(Denoiser::new(self.ctx.clone(), width, height, d)?);
         }
         self.create_images()
     }
@@ -449,9 +445,7 @@ impl RealtimeRenderer {
 
     /// Device memory of the denoiser's own images, bytes (0 without one).
     pub fn denoiser_memory_bytes(&self) -> u64 {
-        self.denoiser
-            .as_ref()
-            .map_or(0, BuiltinDenoiser::memory_bytes)
+        self.denoiser.as_ref().map_or(0, Denoiser::memory_bytes)
     }
 
     pub fn frame_state(&self) -> Option<&FrameState> {
@@ -592,6 +586,8 @@ impl RealtimeRenderer {
                         camera: &basis,
                         prev_camera: &prev_camera,
                         frame_index: index,
+                        jitter,
+                        prev_jitter,
                         hit_dist_params,
                     };
                     d.record(cmd, graph, &frame, &map)?;
