@@ -15,38 +15,6 @@ layout(set = 0, binding = 24) uniform texture2D data;
 layout(set = 0, binding = 3, rgba16f) uniform writeonly image2D out_diff;
 layout(set = 0, binding = 4, rgba16f) uniform writeonly image2D out_spec;
 
-vec4 fix_signal(texture2D src, ivec2 p, vec3 x, vec4 nr, float z, float len, bool specular, int channel) {
-    vec4 c = load_signal(src, p);
-    if (len >= rc.history_fix_frames) {
-        return c;
-    }
-    float stride = max(1.0, rc.max_blur_radius * 0.2 * (rc.history_fix_frames - len + 1.0) / rc.history_fix_frames);
-    float max_angle = lobe_angle(specular, nr.w);
-    vec4 sum = c * len;
-    float wsum = len;
-    for (int y = -2; y <= 2; ++y) {
-        for (int xo = -2; xo <= 2; ++xo) {
-            ivec2 q = p + ivec2(round(vec2(xo, y) * stride));
-            if ((xo == 0 && y == 0) || !inside(q)) {
-                continue;
-            }
-            float qz = load_view_z(in_viewz, q);
-            if (qz >= VIEWZ_SKY) {
-                continue;
-            }
-            vec4 qnr = load_normal_roughness(in_normal_roughness, q);
-            float w = plane_weight(nr.xyz, x, world_position(q, qz), z) * normal_weight(nr.xyz, qnr.xyz, max_angle);
-            if (specular) {
-                w *= clamp(1.0 - abs(qnr.w - nr.w) / (rc.roughness_fraction * max(nr.w, 0.05) + 0.01), 0.0, 1.0);
-            }
-            w *= texelFetch(sampler2D(data, nearest_clamp), q, 0)[channel];
-            sum += w * load_signal(src, q);
-            wsum += w;
-        }
-    }
-    return wsum > 0.0 ? sum / wsum : c;
-}
-
 void main() {
     ivec2 p = ivec2(gl_GlobalInvocationID.xy);
     if (!inside(p)) {
@@ -61,6 +29,9 @@ void main() {
     vec4 nr = load_normal_roughness(in_normal_roughness, p);
     vec3 x = world_position(p, z);
     vec2 len = texelFetch(sampler2D(data, nearest_clamp), p, 0).xy;
-    imageStore(out_diff, p, fix_signal(in_diff, p, x, nr, z, len.x, false, 0));
-    imageStore(out_spec, p, fix_signal(in_spec, p, x, nr, z, len.y, true, 1));
+    float stride = rc.max_blur_radius * 0.2;
+    imageStore(out_diff, p, history_fix_gather(in_diff, in_viewz, in_normal_roughness, data, 0, p, x, nr, z,
+                                               len.x, rc.history_fix_frames, stride, false));
+    imageStore(out_spec, p, history_fix_gather(in_spec, in_viewz, in_normal_roughness, data, 1, p, x, nr, z,
+                                               len.y, rc.history_fix_frames, stride, true));
 }

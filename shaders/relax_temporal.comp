@@ -1,7 +1,10 @@
 #version 460
 // RELAX-style temporal accumulation (SVGF, Schied et al. 2017): reproject the
-// history through the motion vectors with per-tap plane-distance and normal
-// tests, blend with 1/(history length + 1), accumulate luminance moments.
+// history through the motion vectors (specular also through the virtual
+// image's motion, blended by roughness) with per-tap plane-distance and normal
+// tests, blend with 1/(history length), accumulate luminance moments. A fast
+// history (a few frames) is kept beside the slow one; the history-clamp pass
+// holds the slow one to it, so lighting changes do not lag.
 layout(local_size_x = 8, local_size_y = 8, local_size_z = 1) in;
 
 #include "include/relax_common.glsl"
@@ -16,11 +19,15 @@ layout(set = 0, binding = 26) uniform texture2D prev_spec;
 layout(set = 0, binding = 27) uniform texture2D prev_moments;
 layout(set = 0, binding = 28) uniform texture2D prev_viewz;
 layout(set = 0, binding = 29) uniform texture2D prev_normal;
+layout(set = 0, binding = 30) uniform texture2D prev_fast_diff;
+layout(set = 0, binding = 31) uniform texture2D prev_fast_spec;
 layout(set = 0, binding = 3, rgba16f) uniform writeonly image2D out_diff;   // rgb + history length
 layout(set = 0, binding = 4, rgba16f) uniform writeonly image2D out_spec;   // rgb + history length
 layout(set = 0, binding = 5, rgba16f) uniform writeonly image2D out_moments; // diff m1, m2, spec m1, m2
 layout(set = 0, binding = 6, r32f) uniform writeonly image2D out_viewz;     // this frame's guides, for the next
 layout(set = 0, binding = 7, rgba16f) uniform writeonly image2D out_normal;
+layout(set = 0, binding = 8, rgba16f) uniform writeonly image2D out_fast_diff; // rgb + fast length
+layout(set = 0, binding = 9, rgba16f) uniform writeonly image2D out_fast_spec;
 
 void main() {
     ivec2 p = ivec2(gl_GlobalInvocationID.xy);
@@ -31,57 +38,64 @@ void main() {
     vec4 s = load_signal(in_spec, p);
     float z = load_view_z(in_viewz, p);
     vec4 nr = load_normal_roughness(in_normal_roughness, p);
-    vec3 n = nr.xyz;
     vec3 mv = load_motion(in_mv, p);
     imageStore(out_viewz, p, vec4(z));
     imageStore(out_normal, p, nr);
     float ld = luma(d.rgb), ls = luma(s.rgb);
 
-    vec3 hd = vec3(0.0), hs = vec3(0.0);
-    vec4 hm = vec4(0.0);
-    float hlen = 0.0, wsum = 0.0;
-    if (rc.reset == 0u && z < 1e5) {
-        vec2 uv_prev = (vec2(p) + 0.5) / vec2(rc.size) + mv.xy;
-        vec2 pos = uv_prev * vec2(rc.size) - 0.5;
-        ivec2 base = ivec2(floor(pos));
-        vec2 f = pos - vec2(base);
+    vec4 hd = vec4(0.0), hs = vec4(0.0), fd = vec4(0.0), fs = vec4(0.0);
+    vec2 md = vec2(0.0), ms = vec2(0.0);
+    vec2 len = vec2(0.0); // diffuse, specular
+    if (rc.reset == 0u && z < VIEWZ_SKY) {
         vec3 x = world_position(p, z);
-        for (int k = 0; k < 4; ++k) {
-            ivec2 q = base + ivec2(k & 1, k >> 1);
-            if (!inside(q)) {
-                continue;
+        vec2 uv = (vec2(p) + 0.5) / vec2(rc.size);
+        Taps t = reprojection_taps(uv + mv.xy, x, nr.xyz, z, prev_viewz, prev_normal);
+        vec4 hs_surface = vec4(0.0), fs_surface = vec4(0.0);
+        vec2 ms_surface = vec2(0.0);
+        if (t.sum > 1e-3) {
+            hd = gather_taps(prev_diff, t);
+            fd = gather_taps(prev_fast_diff, t);
+            vec4 m = gather_taps(prev_moments, t);
+            md = m.xy;
+            ms_surface = m.zw;
+            hs_surface = gather_taps(prev_spec, t);
+            fs_surface = gather_taps(prev_fast_spec, t);
+            len.x = hd.w;
+        }
+        // Specular: blend in the virtual image's history by roughness.
+        float va = virtual_motion_amount(nr.w);
+        float len_surface = hs_surface.w;
+        hs = hs_surface;
+        fs = fs_surface;
+        ms = ms_surface;
+        len.y = len_surface * (1.0 - va);
+        if (va > 0.0) {
+            Taps tv = reprojection_taps(virtual_prev_uv(x, s.w), x, nr.xyz, z, prev_viewz, prev_normal);
+            if (tv.sum > 1e-3) {
+                vec4 hv = gather_taps(prev_spec, tv);
+                vec4 fv = gather_taps(prev_fast_spec, tv);
+                vec2 mvv = gather_taps(prev_moments, tv).zw;
+                if (len_surface > 0.0) {
+                    hs = mix(hs_surface, hv, va);
+                    fs = mix(fs_surface, fv, va);
+                    ms = mix(ms_surface, mvv, va);
+                    len.y = mix(len_surface, hv.w, va);
+                } else {
+                    hs = hv;
+                    fs = fv;
+                    ms = mvv;
+                    len.y = hv.w * va;
+                }
             }
-            float w = ((k & 1) == 1 ? f.x : 1.0 - f.x) * ((k >> 1) == 1 ? f.y : 1.0 - f.y);
-            float pz = load_view_z(prev_viewz, q);
-            vec3 pn = texelFetch(sampler2D(prev_normal, nearest_clamp), q, 0).xyz;
-            // Disocclusion: the tap lies off this surface's plane (a plane-distance
-            // test, so jitter and slanted surfaces keep their history), or faces elsewhere.
-            float plane = abs(dot(n, prev_world_position(q, pz) - x));
-            if (pz >= 1e5 || plane > rc.depth_threshold * max(z, 1e-3) || dot(pn, n) < 0.9) {
-                continue;
-            }
-            vec4 pd = texelFetch(sampler2D(prev_diff, nearest_clamp), q, 0);
-            vec4 ps = texelFetch(sampler2D(prev_spec, nearest_clamp), q, 0);
-            hd += w * pd.rgb;
-            hs += w * ps.rgb;
-            hm += w * texelFetch(sampler2D(prev_moments, nearest_clamp), q, 0);
-            hlen += w * pd.w;
-            wsum += w;
         }
     }
-    float len = 0.0;
-    if (wsum > 1e-3) {
-        hd /= wsum;
-        hs /= wsum;
-        hm /= wsum;
-        len = hlen / wsum;
-    }
-    len = min(len + 1.0, rc.max_accumulated_frames);
-    float a = 1.0 / len;
-    vec3 cd = mix(hd, d.rgb, a);
-    vec3 cs = mix(hs, s.rgb, a);
-    vec4 m = mix(hm, vec4(ld, ld * ld, ls, ls * ls), a);
-    imageStore(out_diff, p, vec4(cd, len));
-    imageStore(out_spec, p, vec4(cs, len));
-    imageStore(out_moments, p, m);
+    vec2 fast_len = min(vec2(fd.w, fs.w) + 1.0, vec2(rc.max_fast_accumulated_frames));
+    len = min(len + 1.0, vec2(rc.max_accumulated_frames));
+    fast_len = min(fast_len, len);
+    vec2 a = 1.0 / len, af = 1.0 / fast_len;
+    imageStore(out_diff, p, vec4(mix(hd.rgb, d.rgb, a.x), len.x));
+    imageStore(out_spec, p, vec4(mix(hs.rgb, s.rgb, a.y), len.y));
+    imageStore(out_fast_diff, p, vec4(mix(fd.rgb, d.rgb, af.x), fast_len.x));
+    imageStore(out_fast_spec, p, vec4(mix(fs.rgb, s.rgb, af.y), fast_len.y));
+    imageStore(out_moments, p, vec4(mix(md, vec2(ld, ld * ld), a.x), mix(ms, vec2(ls, ls * ls), a.y)));
 }

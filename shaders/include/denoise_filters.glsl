@@ -137,4 +137,42 @@ vec4 poisson_blur(texture2D src, texture2D viewz, texture2D normal_roughness, iv
     return sum / wsum;
 }
 
+// History fix: where the history is shorter than `fix_frames`, a sparse 5x5
+// gather at a stride that widens as the history shortens, weighted by the
+// neighbours' history lengths (channel `channel` of `lengths`), so newly
+// revealed regions borrow from converged neighbours on the same surface.
+vec4 history_fix_gather(texture2D src, texture2D viewz, texture2D normal_roughness,
+                        texture2D lengths, int channel, ivec2 p, vec3 x, vec4 nr, float z,
+                        float len, float fix_frames, float base_stride, bool specular) {
+    vec4 c = load_signal(src, p);
+    if (len >= fix_frames) {
+        return c;
+    }
+    float stride = max(1.0, base_stride * (fix_frames - len + 1.0) / fix_frames);
+    float max_angle = lobe_angle(specular, nr.w);
+    vec4 sum = c * len;
+    float wsum = len;
+    for (int y = -2; y <= 2; ++y) {
+        for (int xo = -2; xo <= 2; ++xo) {
+            ivec2 q = p + ivec2(round(vec2(xo, y) * stride));
+            if ((xo == 0 && y == 0) || !inside(q)) {
+                continue;
+            }
+            float qz = load_view_z(viewz, q);
+            if (qz >= VIEWZ_SKY) {
+                continue;
+            }
+            vec4 qnr = load_normal_roughness(normal_roughness, q);
+            float w = plane_weight(nr.xyz, x, world_position(q, qz), z) * normal_weight(nr.xyz, qnr.xyz, max_angle);
+            if (specular) {
+                w *= clamp(1.0 - abs(qnr.w - nr.w) / (DENOISE_ROUGHNESS_FRACTION * max(nr.w, 0.05) + 0.01), 0.0, 1.0);
+            }
+            w *= texelFetch(sampler2D(lengths, nearest_clamp), q, 0)[channel];
+            sum += w * load_signal(src, q);
+            wsum += w;
+        }
+    }
+    return wsum > 0.0 ? sum / wsum : c;
+}
+
 #endif

@@ -21,6 +21,10 @@ layout(set = 1, binding = 2) uniform RelaxConstants {
     float spec_prepass_radius;
     float lobe_angle_fraction;
     uint frame_index;
+    float history_fix_frames;
+    float history_fix_stride;  // pixels (scaled to the render size)
+    float pad0;
+    float pad1;
     DENOISE_CAMERA_FIELDS
 } rc;
 

@@ -51,6 +51,10 @@ pub struct RelaxSettings {
     pub specular_prepass_radius: f32,
     /// Allowed normal deviation in the pre-pass as a fraction of the lobe's half-angle.
     pub lobe_angle_fraction: f32,
+    /// Histories shorter than this get the disocclusion fix (NRD: historyFixFrameNum, 3).
+    pub history_fix_frames: u32,
+    /// The fix's tap spacing at a one-frame history, pixels at 1080p (NRD: historyFixStrideBetweenSamples, 14).
+    pub history_fix_stride: f32,
 }
 
 impl Default for RelaxSettings {
@@ -63,12 +67,14 @@ impl Default for RelaxSettings {
             variance_history_threshold: 3,
             atrous_iterations: 3,
             max_fast_accumulated_frames: 6,
-            history_clamp_sigma: 2.0,
+            history_clamp_sigma: 3.0,
             roughness_fraction: 0.15,
             history_feedback: false,
             diffuse_prepass_radius: 0.0,
             specular_prepass_radius: 50.0,
             lobe_angle_fraction: 0.5,
+            history_fix_frames: 3,
+            history_fix_stride: 14.0,
         }
     }
 }
@@ -91,6 +97,9 @@ struct Constants {
     spec_prepass_radius: f32,
     lobe_angle_fraction: f32,
     frame_index: u32,
+    history_fix_frames: f32,
+    history_fix_stride: f32,
+    pad: [f32; 2],
     camera: CameraConstants,
 }
 
@@ -99,6 +108,8 @@ const VARIANCE: usize = 1;
 const ATROUS: usize = 2;
 const ATROUS_FEEDBACK: usize = 3;
 const PREPASS: usize = 4;
+const HISTORY_CLAMP: usize = 5;
+const HISTORY_FIX: usize = 6;
 
 // Permanent pool: ping-pong pairs (index + frame parity).
 const P_DIFF: u16 = 0;
@@ -106,6 +117,8 @@ const P_SPEC: u16 = 2;
 const P_MOMENTS: u16 = 4;
 const P_VIEWZ: u16 = 6;
 const P_NORMAL: u16 = 8;
+const P_FAST_DIFF: u16 = 10;
+const P_FAST_SPEC: u16 = 12;
 
 pub struct RelaxDenoiser {
     executor: Executor,
@@ -123,11 +136,13 @@ impl RelaxDenoiser {
         };
         Description {
             pipelines: vec![
-                PipelineSpec::new(shaders::RELAX_TEMPORAL_COMP, 10, 5),
+                PipelineSpec::new(shaders::RELAX_TEMPORAL_COMP, 12, 7),
                 PipelineSpec::new(shaders::RELAX_VARIANCE_COMP, 5, 2),
                 PipelineSpec::new(shaders::RELAX_ATROUS_COMP, 4, 2),
                 PipelineSpec::new(shaders::RELAX_ATROUS_FEEDBACK_COMP, 4, 4),
                 PipelineSpec::new(shaders::RELAX_PREPASS_COMP, 4, 2),
+                PipelineSpec::new(shaders::RELAX_HISTORY_CLAMP_COMP, 5, 2),
+                PipelineSpec::new(shaders::RELAX_HISTORY_FIX_COMP, 4, 4),
             ],
             permanent_pool: vec![
                 t(f16),
@@ -138,6 +153,10 @@ impl RelaxDenoiser {
                 t(f16),
                 t(vk::Format::R32_SFLOAT),
                 t(vk::Format::R32_SFLOAT),
+                t(f16),
+                t(f16),
+                t(f16),
+                t(f16),
                 t(f16),
                 t(f16),
             ],
@@ -204,6 +223,9 @@ impl RelaxDenoiser {
             spec_prepass_radius: s.specular_prepass_radius.max(0.0) * px,
             lobe_angle_fraction: s.lobe_angle_fraction.clamp(0.01, 1.0),
             frame_index: frame.frame_index,
+            history_fix_frames: s.history_fix_frames as f32,
+            history_fix_stride: s.history_fix_stride.max(0.0) * px,
+            pad: [0.0; 2],
             camera,
         };
         let iterations = s.atrous_iterations.clamp(1, 8);
@@ -241,33 +263,69 @@ impl RelaxDenoiser {
                     (T, P(P_MOMENTS + prev)),
                     (T, P(P_VIEWZ + prev)),
                     (T, P(P_NORMAL + prev)),
+                    (T, P(P_FAST_DIFF + prev)),
+                    (T, P(P_FAST_SPEC + prev)),
                     (S, P(P_DIFF + cur)),
                     (S, P(P_SPEC + cur)),
                     (S, P(P_MOMENTS + cur)),
                     (S, P(P_VIEWZ + cur)),
                     (S, P(P_NORMAL + cur)),
+                    (S, P(P_FAST_DIFF + cur)),
+                    (S, P(P_FAST_SPEC + cur)),
                 ],
                 constants: bytemuck::bytes_of(&constants[0]),
                 grid,
             },
             Dispatch {
-                name: "relax variance",
-                pipeline: VARIANCE,
+                name: "relax history clamp",
+                pipeline: HISTORY_CLAMP,
                 resources: vec![
                     (T, P(P_DIFF + cur)),
                     (T, P(P_SPEC + cur)),
-                    (T, P(P_MOMENTS + cur)),
-                    (T, P(P_VIEWZ + cur)),
-                    (T, P(P_NORMAL + cur)),
+                    (T, P(P_FAST_DIFF + cur)),
+                    (T, P(P_FAST_SPEC + cur)),
+                    (T, U(IN_VIEWZ)),
+                    (S, Tr(2)),
+                    (S, Tr(3)),
+                ],
+                constants: bytemuck::bytes_of(&constants[1]),
+                grid,
+            },
+            // Writes the clamped history back and the fixed signal on.
+            Dispatch {
+                name: "relax disocclusion fix",
+                pipeline: HISTORY_FIX,
+                resources: vec![
+                    (T, Tr(2)),
+                    (T, Tr(3)),
+                    (T, U(IN_VIEWZ)),
+                    (T, U(IN_NORMAL_ROUGHNESS)),
+                    (S, P(P_DIFF + cur)),
+                    (S, P(P_SPEC + cur)),
                     (S, Tr(0)),
                     (S, Tr(1)),
                 ],
                 constants: bytemuck::bytes_of(&constants[1]),
                 grid,
             },
+            Dispatch {
+                name: "relax variance",
+                pipeline: VARIANCE,
+                resources: vec![
+                    (T, Tr(0)),
+                    (T, Tr(1)),
+                    (T, P(P_MOMENTS + cur)),
+                    (T, P(P_VIEWZ + cur)),
+                    (T, P(P_NORMAL + cur)),
+                    (S, Tr(2)),
+                    (S, Tr(3)),
+                ],
+                constants: bytemuck::bytes_of(&constants[1]),
+                grid,
+            },
         ];
         for i in 0..iterations as usize {
-            let (src, dst) = if i % 2 == 0 { (0u16, 2u16) } else { (2, 0) };
+            let (src, dst) = if i % 2 == 0 { (2u16, 0u16) } else { (0, 2) };
             let last = i + 1 == iterations as usize;
             let (out_d, out_s) = if last {
                 (U(OUT_DIFF_RADIANCE_HITDIST), U(OUT_SPEC_RADIANCE_HITDIST))
