@@ -164,12 +164,29 @@ pub fn write_png(path: &Path, image: &RgbImage, exposure_stops: f32) -> Result<(
             bytes.push((linear_to_srgb(c * scale) * 255.0 + 0.5) as u8);
         }
     }
+    write_png_srgb8(path, image.width, image.height, &bytes)
+}
+
+/// Writes display-ready 8-bit sRGB RGB texels (3 bytes each, row-major) as PNG.
+pub fn write_png_srgb8(
+    path: &Path,
+    width: u32,
+    height: u32,
+    bytes: &[u8],
+) -> Result<(), ImageIoError> {
+    if bytes.len() != width as usize * height as usize * 3 {
+        return Err(ImageIoError::Size {
+            got: bytes.len() / 3,
+            width,
+            height,
+        });
+    }
     write_atomically(path, |tmp| {
         image::save_buffer_with_format(
             tmp,
-            &bytes,
-            image.width,
-            image.height,
+            bytes,
+            width,
+            height,
             image::ExtendedColorType::Rgb8,
             image::ImageFormat::Png,
         )

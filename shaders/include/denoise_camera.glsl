@@ -15,6 +15,7 @@
     vec4 prev_cam_position;   \
     vec4 prev_cam_right;      \
     vec4 prev_cam_up;         \
-    vec4 prev_cam_forward;
+    vec4 prev_cam_forward;    \
+    vec4 jitter; /* xy: this frame's sub-pixel offset (pixels), zw: last frame's */
 
 #endif

@@ -23,13 +23,15 @@ vec3 world_position(vec2 uv, float view_z) {
     return rc.cam_position.xyz + d * view_z;
 }
 
+// The sample a pixel holds was taken at its jittered position: reconstruct
+// that point, so plane tests are exact on slanted surfaces.
 vec3 world_position(ivec2 p, float view_z) {
-    return world_position((vec2(p) + 0.5) / vec2(rc.size), view_z);
+    return world_position((vec2(p) + 0.5 + rc.jitter.xy) / vec2(rc.size), view_z);
 }
 
-// The same with last frame's camera.
+// The same with last frame's camera and jitter.
 vec3 prev_world_position(ivec2 p, float view_z) {
-    vec2 ndc = (vec2(p) + 0.5) / vec2(rc.size) * 2.0 - 1.0;
+    vec2 ndc = (vec2(p) + 0.5 + rc.jitter.zw) / vec2(rc.size) * 2.0 - 1.0;
     vec3 d = rc.prev_cam_forward.xyz + ndc.x * rc.tan_half_fov_y * rc.aspect * rc.prev_cam_right.xyz
         - ndc.y * rc.tan_half_fov_y * rc.prev_cam_up.xyz;
     return rc.prev_cam_position.xyz + d * view_z;

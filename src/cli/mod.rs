@@ -105,7 +105,7 @@ pub struct SceneArgs {
 pub enum ModeArg {
     /// Converged path tracing (progressive accumulation)
     Reference,
-    /// Real-time frames: NRD's signals, composed (denoisers and TAA come next)
+    /// Real-time frames: NRD's signals, denoised, composed, TAA, tonemapped (the default)
     Realtime,
 }
 
@@ -118,6 +118,34 @@ pub enum DenoiserArg {
 }
 
 #[derive(Clone, Copy, ValueEnum, PartialEq, Eq, Debug)]
+pub enum OnOff {
+    On,
+    Off,
+}
+
+#[derive(Clone, Copy, ValueEnum, PartialEq, Eq, Debug)]
+pub enum TonemapArg {
+    Aces,
+    Agx,
+    Neutral,
+    Reinhard,
+    Clip,
+}
+
+impl TonemapArg {
+    pub fn to_tonemapper(self) -> vk_denoise::render::Tonemapper {
+        use vk_denoise::render::Tonemapper as T;
+        match self {
+            TonemapArg::Aces => T::Aces,
+            TonemapArg::Agx => T::Agx,
+            TonemapArg::Neutral => T::Neutral,
+            TonemapArg::Reinhard => T::Reinhard,
+            TonemapArg::Clip => T::Clip,
+        }
+    }
+}
+
+#[derive(Clone, Copy, ValueEnum, PartialEq, Eq, Debug)]
 pub enum PackingArg {
     Relax,
     Reblur,
@@ -127,7 +155,7 @@ pub enum PackingArg {
 #[derive(Args, Clone, Debug)]
 pub struct RealtimeArgs {
     /// Frames to render (real-time mode); the last one is written to --out
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = 32)]
     pub frames: u32,
     /// Frame rate for animation playback, frames per second
     #[arg(long, default_value_t = 30.0)]
@@ -136,11 +164,17 @@ pub struct RealtimeArgs {
     #[arg(long, default_value_t = 0.0)]
     pub time: f32,
     /// Denoiser (real-time mode): none, the built-in reblur or relax, or NVIDIA's NRD (when linked)
-    #[arg(long, value_enum, default_value_t = DenoiserArg::None)]
+    #[arg(long, value_enum, default_value_t = DenoiserArg::Relax)]
     pub denoiser: DenoiserArg,
     /// Write every signal of every frame as EXR into this directory
     #[arg(long)]
     pub aov: Option<PathBuf>,
+    /// Temporal anti-aliasing (real-time mode)
+    #[arg(long, value_enum, default_value_t = OnOff::On)]
+    pub taa: OnOff,
+    /// Display transform of the PNG output (real-time mode; EXR keeps linear HDR)
+    #[arg(long, value_enum, default_value_t = TonemapArg::Aces)]
+    pub tonemap: TonemapArg,
     /// Which NRD denoiser `--denoiser nrd` runs (REBLUR_ or RELAX_DIFFUSE_SPECULAR)
     #[arg(long, value_enum, default_value_t = PackingArg::Reblur)]
     pub nrd_denoiser: PackingArg,
@@ -160,7 +194,7 @@ struct RenderArgs {
     #[command(flatten)]
     scene: SceneArgs,
     /// Rendering mode
-    #[arg(long, value_enum, default_value_t = ModeArg::Reference)]
+    #[arg(long, value_enum, default_value_t = ModeArg::Realtime)]
     mode: ModeArg,
     #[command(flatten)]
     realtime: RealtimeArgs,

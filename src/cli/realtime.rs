@@ -1,11 +1,11 @@
 //! `render --mode realtime`: frames of NRD's signals, composed; AOV dumps.
-use super::{context, load_scene, DenoiserArg, PackingArg, RealtimeArgs, SceneArgs};
+use super::{context, load_scene, DenoiserArg, OnOff, PackingArg, RealtimeArgs, SceneArgs};
 use anyhow::{bail, Context, Result};
 use std::path::Path;
 use vk_denoise::denoise::{DenoiserSettings, NrdKind};
-use vk_denoise::image_io::{write_exr_rgba, write_image, RgbImage};
+use vk_denoise::image_io::{write_exr_rgba, write_image, write_png_srgb8, RgbImage};
 use vk_denoise::render::{
-    EnvParams, GpuScene, RealtimeRenderer, RealtimeSettings, Signal, SignalPacking,
+    EnvParams, GpuScene, PostSettings, RealtimeRenderer, RealtimeSettings, Signal, SignalPacking,
 };
 
 pub fn settings(scene: &SceneArgs, rt: &RealtimeArgs, spp: u32) -> RealtimeSettings {
@@ -24,6 +24,8 @@ pub fn settings(scene: &SceneArgs, rt: &RealtimeArgs, spp: u32) -> RealtimeSetti
         PackingArg::Reblur => SignalPacking::REBLUR_DEFAULT,
     };
     s.denoiser = denoiser(rt);
+    s.post.taa = rt.taa == OnOff::On;
+    s.post.tonemapper = rt.tonemap.to_tonemapper();
     s
 }
 
@@ -89,7 +91,13 @@ pub fn render(
         ctx.clone(),
         gpu_scene,
         scene_args.backend.to_backend(),
-        settings(scene_args, rt, spp),
+        RealtimeSettings {
+            post: PostSettings {
+                exposure_stops: exposure,
+                ..settings(scene_args, rt, spp).post
+            },
+            ..settings(scene_args, rt, spp)
+        },
     )?;
     eprintln!(
         "real-time: {} on {} ({} backend), {}x{}, {} frames",
@@ -121,13 +129,25 @@ pub fn render(
         bar.inc(1);
     }
     bar.finish_and_clear();
-    let px = renderer.read(Signal::Composed)?;
-    let image = RgbImage::new(
-        scene_args.size.0,
-        scene_args.size.1,
-        px.iter().map(|p| [p[0], p[1], p[2]]).collect(),
-    )?;
-    write_image(out, &image, exposure)?;
+    // EXR: linear HDR after TAA, before the display transform; PNG: the
+    // tonemapped frame as the GPU made it.
+    let (w, h) = scene_args.size;
+    let is_exr = out
+        .extension()
+        .and_then(|e| e.to_str())
+        .is_some_and(|e| e.eq_ignore_ascii_case("exr"));
+    if is_exr {
+        let px = renderer.read(Signal::Taa)?;
+        let image = RgbImage::new(w, h, px.iter().map(|p| [p[0], p[1], p[2]]).collect())?;
+        write_image(out, &image, 0.0)?;
+    } else {
+        let raw = renderer.read_raw(Signal::Final)?;
+        let rgb: Vec<u8> = raw
+            .chunks_exact(4)
+            .flat_map(|p| [p[0], p[1], p[2]])
+            .collect();
+        write_png_srgb8(out, w, h, &rgb)?;
+    }
     eprintln!(
         "wrote {} (GPU {:.2} ms per frame)",
         out.display(),

@@ -157,10 +157,13 @@ pub struct CameraConstants {
     prev_right: [f32; 4],
     prev_up: [f32; 4],
     prev_forward: [f32; 4],
+    /// xy: this frame's jitter, zw: last frame's (pixels).
+    jitter: [f32; 4],
 }
 
 impl CameraConstants {
-    pub fn new(camera: &CameraBasis, prev: &CameraBasis) -> Self {
+    pub fn new(frame: &DenoiseFrame) -> Self {
+        let (camera, prev) = (frame.camera, frame.prev_camera);
         Self {
             tan_half_fov_y: camera.tan_half_fov_y,
             aspect: camera.aspect,
@@ -173,6 +176,12 @@ impl CameraConstants {
             prev_right: prev.right.extend(0.0).to_array(),
             prev_up: prev.up.extend(0.0).to_array(),
             prev_forward: prev.forward.extend(0.0).to_array(),
+            jitter: [
+                frame.jitter[0],
+                frame.jitter[1],
+                frame.prev_jitter[0],
+                frame.prev_jitter[1],
+            ],
         }
     }
 }

@@ -208,7 +208,7 @@ impl ReblurDenoiser {
             pass_kind,
             lobe_angle_fraction: s.lobe_angle_fraction.clamp(0.01, 1.0),
             roughness_fraction: s.roughness_fraction.max(0.01),
-            camera: CameraConstants::new(frame.camera, frame.prev_camera),
+            camera: CameraConstants::new(frame),
         };
         let prepass = c(0, 1.0);
         let blur = c(1, 1.0);

@@ -204,7 +204,7 @@ impl RelaxDenoiser {
         let cur = (self.frame % 2) as u16;
         let prev = 1 - cur;
         let s = &self.settings;
-        let camera = CameraConstants::new(frame.camera, frame.prev_camera);
+        let camera = CameraConstants::new(frame);
         // Radii are pixels at 1080p, as reblur's.
         let px = h as f32 / 1080.0;
         let c = |step: u32, reset: bool| Constants {

@@ -129,6 +129,11 @@ pub enum Work<'a> {
         buffer: vk::Buffer,
         image: &'a Image,
     },
+    /// Whole-image copy between two images of the same size and format.
+    CopyImage {
+        src: &'a Image,
+        dst: &'a Image,
+    },
     /// Only makes earlier writes visible to the host (after the fence).
     HostRead,
 }
@@ -142,7 +147,8 @@ impl Work<'_> {
             Work::TraceRays { .. } => vk::PipelineStageFlags::RAY_TRACING_SHADER_KHR,
             Work::FillBuffer { .. }
             | Work::CopyImageToBuffer { .. }
-            | Work::CopyBufferToImage { .. } => vk::PipelineStageFlags::TRANSFER,
+            | Work::CopyBufferToImage { .. }
+            | Work::CopyImage { .. } => vk::PipelineStageFlags::TRANSFER,
             Work::HostRead => vk::PipelineStageFlags::HOST,
         }
     }
@@ -468,6 +474,32 @@ impl FrameGraph {
                         cmd,
                         buffer,
                         image.raw,
+                        vk::ImageLayout::TRANSFER_DST_OPTIMAL,
+                        &region,
+                    );
+                }
+                Work::CopyImage { src, dst } => {
+                    let subresource = vk::ImageSubresourceLayers {
+                        aspect_mask: vk::ImageAspectFlags::COLOR,
+                        mip_level: 0,
+                        base_array_layer: 0,
+                        layer_count: 1,
+                    };
+                    let region = [vk::ImageCopy {
+                        src_subresource: subresource,
+                        dst_subresource: subresource,
+                        extent: vk::Extent3D {
+                            width: src.extent.width,
+                            height: src.extent.height,
+                            depth: 1,
+                        },
+                        ..Default::default()
+                    }];
+                    d.cmd_copy_image(
+                        cmd,
+                        src.raw,
+                        vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
+                        dst.raw,
                         vk::ImageLayout::TRANSFER_DST_OPTIMAL,
                         &region,
                     );

@@ -4,11 +4,13 @@
 pub mod accel;
 pub mod frame;
 pub mod pipelines;
+pub mod post;
 pub mod realtime;
 pub mod reference;
 pub mod scene_gpu;
 pub mod selftest;
 
+pub use post::{PostSettings, Tonemapper};
 pub use realtime::{
     unpack_normal_roughness, FrameState, RealtimeRenderer, RealtimeSettings, Signal, SignalPacking,
 };

@@ -4,6 +4,7 @@
 //! It owns its images and a frame state (jitter, previous camera).
 use super::frame::{CameraBasis, FrameUniforms};
 use super::pipelines::{self, binding, TraceKernel};
+use super::post::{PostImages, PostPasses, PostSettings};
 use super::reference::PassConstants;
 use super::scene_gpu::{EnvParams, GpuScene};
 use crate::denoise::{DenoiseFrame, Denoiser, DenoiserSettings};
@@ -42,10 +43,15 @@ pub enum Signal {
     OutDiffRadianceHitDist,
     /// OUT_SPEC_RADIANCE_HITDIST, RGBA16F: the denoiser's specular output.
     OutSpecRadianceHitDist,
+    /// The frame after TAA (or the composition when TAA is off): linear HDR RGB,
+    /// view Z in alpha, RGBA32F. What an EXR output holds.
+    Taa,
+    /// The display-referred frame: exposure, tonemapper, sRGB OETF; RGBA8.
+    Final,
 }
 
 impl Signal {
-    pub const ALL: [Signal; 10] = [
+    pub const ALL: [Signal; 12] = [
         Signal::DiffRadianceHitDist,
         Signal::SpecRadianceHitDist,
         Signal::NormalRoughness,
@@ -56,6 +62,8 @@ impl Signal {
         Signal::Composed,
         Signal::OutDiffRadianceHitDist,
         Signal::OutSpecRadianceHitDist,
+        Signal::Taa,
+        Signal::Final,
     ];
 
     /// The file name stem used for AOV dumps.
@@ -71,6 +79,8 @@ impl Signal {
             Signal::Composed => "COMPOSED",
             Signal::OutDiffRadianceHitDist => "OUT_DIFF_RADIANCE_HITDIST",
             Signal::OutSpecRadianceHitDist => "OUT_SPEC_RADIANCE_HITDIST",
+            Signal::Taa => "TAA",
+            Signal::Final => "FINAL",
         }
     }
 
@@ -84,8 +94,8 @@ impl Signal {
             | Signal::OutSpecRadianceHitDist => vk::Format::R16G16B16A16_SFLOAT,
             Signal::NormalRoughness => vk::Format::A2B10G10R10_UNORM_PACK32,
             Signal::ViewZ => vk::Format::R32_SFLOAT,
-            Signal::BaseColorMetalness => vk::Format::R8G8B8A8_UNORM,
-            Signal::Composed => vk::Format::R32G32B32A32_SFLOAT,
+            Signal::BaseColorMetalness | Signal::Final => vk::Format::R8G8B8A8_UNORM,
+            Signal::Composed | Signal::Taa => vk::Format::R32G32B32A32_SFLOAT,
         }
     }
 
@@ -97,12 +107,14 @@ impl Signal {
         }
     }
 
-    fn binding(self) -> u32 {
+    /// Its binding in the tracing set (the post passes have their own set).
+    fn binding(self) -> Option<u32> {
         match self {
-            Signal::Composed => binding::COMPOSED,
-            Signal::OutDiffRadianceHitDist => binding::DENOISED[0],
-            Signal::OutSpecRadianceHitDist => binding::DENOISED[1],
-            s => binding::SIGNALS[s as usize],
+            Signal::Composed => Some(binding::COMPOSED),
+            Signal::OutDiffRadianceHitDist => Some(binding::DENOISED[0]),
+            Signal::OutSpecRadianceHitDist => Some(binding::DENOISED[1]),
+            Signal::Taa | Signal::Final => None,
+            s => binding::SIGNALS.get(s as usize).copied(),
         }
     }
 
@@ -186,6 +198,8 @@ pub struct RealtimeSettings {
     /// The built-in denoiser (its packing must match: see [`RealtimeSettings::with_denoiser`]);
     /// None composes the noisy signals.
     pub denoiser: Option<DenoiserSettings>,
+    /// TAA and the display transform.
+    pub post: PostSettings,
     /// Frames before the jitter sequence repeats (TAA uses 16; a long period
     /// makes the mean over many frames a continuous box filter, as the reference).
     pub jitter_period: u32,
@@ -206,6 +220,7 @@ impl RealtimeSettings {
             jitter_period: 16,
             paths_per_pixel: 1,
             denoiser: None,
+            post: PostSettings::default(),
         }
     }
 
@@ -268,6 +283,7 @@ pub struct RealtimeRenderer {
     trace: Option<TraceKernel>,
     denoiser: Option<Denoiser>,
     compose: vk::Pipeline,
+    post: PostPasses,
     images: Vec<Image>,
     uniforms: Buffer,
     counter: Buffer,
@@ -341,6 +357,7 @@ impl RealtimeRenderer {
             MemoryLocation::GpuToCpu,
         )?;
         let timer = GpuTimer::new(&ctx, 8)?;
+        let post = PostPasses::new(ctx.clone(), features)?;
         let mut r = Self {
             ctx,
             scene,
@@ -354,6 +371,7 @@ impl RealtimeRenderer {
             trace,
             denoiser,
             compose,
+            post,
             images: Vec::new(),
             uniforms,
             counter,
@@ -399,7 +417,10 @@ impl RealtimeRenderer {
             .uniform_buffer(binding::FRAME, self.uniforms.raw)
             .storage_buffer(binding::RAY_COUNTER, self.counter.raw);
         for (s, img) in Signal::ALL.iter().zip(&self.images) {
-            w = w.storage_image(s.binding(), img.view);
+            let Some(b) = s.binding() else {
+                continue;
+            };
+            w = w.storage_image(b, img.view);
             // Composition of denoised frames reads the outputs where the inputs were.
             let slot = match s {
                 Signal::DiffRadianceHitDist => {
@@ -410,10 +431,21 @@ impl RealtimeRenderer {
                 }
                 _ => img,
             };
-            wd = wd.storage_image(s.binding(), slot.view);
+            wd = wd.storage_image(b, slot.view);
         }
         w.apply(&ctx, self.set);
         wd.apply(&ctx, self.denoised_set);
+        let img = |s: Signal| &self.images[s as usize];
+        self.post.bind(
+            &mut self.graph,
+            &PostImages {
+                composed: img(Signal::Composed),
+                motion: img(Signal::MotionVectors),
+                view_z: img(Signal::ViewZ),
+                taa: img(Signal::Taa),
+                final_image: img(Signal::Final),
+            },
+        )?;
         Ok(())
     }
 
@@ -438,6 +470,7 @@ impl RealtimeRenderer {
     /// and the denoiser starts from its input.
     pub fn reset_history(&mut self) {
         self.state = None;
+        self.post.reset_history();
         if let Some(d) = self.denoiser.as_mut() {
             d.reset_history();
         }
@@ -528,6 +561,8 @@ impl RealtimeRenderer {
             self.set
         };
         let denoiser = &mut self.denoiser;
+        let post = &mut self.post;
+        let post_settings = self.settings.post;
         let counter = self.counter.raw;
         let images = &self.images;
         let graph = &mut self.graph;
@@ -620,6 +655,21 @@ impl RealtimeRenderer {
             }
             pass = pass.image(&images[Signal::Composed as usize], ImageUse::StorageWrite);
             graph.record(&ctx, cmd, pass, Some(&mut *timer));
+            let img = |s: Signal| &images[s as usize];
+            post.record(
+                cmd,
+                graph,
+                timer,
+                &PostImages {
+                    composed: img(Signal::Composed),
+                    motion: img(Signal::MotionVectors),
+                    view_z: img(Signal::ViewZ),
+                    taa: img(Signal::Taa),
+                    final_image: img(Signal::Final),
+                },
+                jitter,
+                &post_settings,
+            )?;
             graph.record(
                 &ctx,
                 cmd,

@@ -35,24 +35,125 @@ pub struct EncodingResult {
     pub norm_hit_dist: f32,
 }
 
+/// A compute kernel on the tracing set layout, for the self-tests.
+struct TestKernel {
+    set_layout: vk::DescriptorSetLayout,
+    pool: vk::DescriptorPool,
+    layout: vk::PipelineLayout,
+    pipeline: vk::Pipeline,
+    set: vk::DescriptorSet,
+}
+
+impl TestKernel {
+    fn new(ctx: &GpuContext, shader: crate::gpu::ShaderStage, push_bytes: u32) -> GpuResult<Self> {
+        let set_layout = pipelines::tracing_set_layout(ctx, 1)?;
+        let pool = pipelines::tracing_pool(ctx, 1, 1)?;
+        let layout = pipelines::pipeline_layout(ctx, set_layout, push_bytes)?;
+        let no_features = SceneFeatures {
+            alpha_test: false,
+            env_map: false,
+            emissive_triangles: false,
+            punctual_lights: false,
+            textures: false,
+        };
+        let pipeline = pipelines::compute_pipeline(ctx, layout, shader, no_features)?;
+        let layouts = [set_layout];
+        let set = unsafe {
+            ctx.device.allocate_descriptor_sets(
+                &vk::DescriptorSetAllocateInfo::default()
+                    .descriptor_pool(pool)
+                    .set_layouts(&layouts),
+            )
+        }
+        .vk("vkAllocateDescriptorSets")?[0];
+        Ok(Self {
+            set_layout,
+            pool,
+            layout,
+            pipeline,
+            set,
+        })
+    }
+
+    fn destroy(self, ctx: &GpuContext) {
+        unsafe {
+            ctx.device.destroy_pipeline(self.pipeline, None);
+            ctx.device.destroy_pipeline_layout(self.layout, None);
+            ctx.device.destroy_descriptor_pool(self.pool, None);
+            ctx.device
+                .destroy_descriptor_set_layout(self.set_layout, None);
+        }
+    }
+}
+
+/// Applies display transform `op` (shaders/include/tonemap.glsl index) to
+/// each linear RGB input on the GPU.
+pub fn tonemap_curve(ctx: &GpuContext, inputs: &[[f32; 3]], op: u32) -> GpuResult<Vec<[f32; 3]>> {
+    let n = inputs.len().max(1) as u32;
+    let k = TestKernel::new(ctx, shaders::TONEMAP_TEST_COMP, 8)?;
+    let padded: Vec<[f32; 4]> = (0..n as usize)
+        .map(|i| {
+            let c = inputs.get(i).copied().unwrap_or([0.0; 3]);
+            [c[0], c[1], c[2], 0.0]
+        })
+        .collect();
+    let input = Buffer::from_data(
+        ctx,
+        "tonemap inputs",
+        &padded,
+        vk::BufferUsageFlags::STORAGE_BUFFER,
+    )?;
+    let output = Buffer::new(
+        ctx,
+        "tonemap outputs",
+        n as u64 * 16,
+        vk::BufferUsageFlags::STORAGE_BUFFER,
+        MemoryLocation::GpuToCpu,
+    )?;
+    DescriptorWriter::default()
+        .storage_buffer(2, input.raw)
+        .storage_buffer(3, output.raw)
+        .apply(ctx, k.set);
+    let mut graph = FrameGraph::default();
+    let push = [n, op];
+    let result = ctx.submit_and_wait(|cmd| {
+        let work = Work::Dispatch {
+            pipeline: k.pipeline,
+            layout: k.layout,
+            set: k.set,
+            push: bytemuck::cast_slice(&push),
+            groups: [n.div_ceil(64), 1, 1],
+        };
+        graph.record(
+            ctx,
+            cmd,
+            Pass::new("tonemap test", work).buffer(output.raw, BufferUse::StorageReadWrite),
+            None,
+        );
+        graph.record(ctx, cmd, Pass::host_read("host read", output.raw), None);
+        Ok(())
+    });
+    let out = result.map(|()| {
+        let v: &[f32] = bytemuck::cast_slice(&output.read()[..n as usize * 16]);
+        v.chunks_exact(4)
+            .take(inputs.len())
+            .map(|r| [r[0], r[1], r[2]])
+            .collect()
+    });
+    k.destroy(ctx);
+    input.free(ctx);
+    output.free(ctx);
+    out
+}
+
 pub fn encoding_round_trip(
     ctx: &GpuContext,
     cases: &[EncodingCase],
     packing: SignalPacking,
 ) -> GpuResult<Vec<EncodingResult>> {
     let n = cases.len().clamp(1, 64 * 64) as u32;
-    let set_layout = pipelines::tracing_set_layout(ctx, 1)?;
-    let pool = pipelines::tracing_pool(ctx, 1, 1)?;
-    let layout = pipelines::pipeline_layout(ctx, set_layout, 8)?;
-    let no_features = SceneFeatures {
-        alpha_test: false,
-        env_map: false,
-        emissive_triangles: false,
-        punctual_lights: false,
-        textures: false,
-    };
-    let pipeline =
-        pipelines::compute_pipeline(ctx, layout, shaders::ENCODING_TEST_COMP, no_features)?;
+    let k = TestKernel::new(ctx, shaders::ENCODING_TEST_COMP, 8)?;
+    let (pipeline, layout, set) = (k.pipeline, k.layout, k.set);
     let mut u = FrameUniforms::default();
     if let SignalPacking::Reblur { a, b, c } = packing {
         u.signal_flags = 1;
@@ -99,15 +200,6 @@ pub fn encoding_round_trip(
         vk::ImageUsageFlags::STORAGE,
         1,
     )?;
-    let layouts = [set_layout];
-    let set = unsafe {
-        ctx.device.allocate_descriptor_sets(
-            &vk::DescriptorSetAllocateInfo::default()
-                .descriptor_pool(pool)
-                .set_layouts(&layouts),
-        )
-    }
-    .vk("vkAllocateDescriptorSets")?[0];
     DescriptorWriter::default()
         .uniform_buffer(binding::FRAME, ubo.raw)
         .storage_buffer(2, input.raw)
@@ -171,12 +263,7 @@ pub fn encoding_round_trip(
             })
             .collect()
     });
-    unsafe {
-        ctx.device.destroy_pipeline(pipeline, None);
-        ctx.device.destroy_pipeline_layout(layout, None);
-        ctx.device.destroy_descriptor_pool(pool, None);
-        ctx.device.destroy_descriptor_set_layout(set_layout, None);
-    }
+    k.destroy(ctx);
     signal.free(ctx);
     nr.free(ctx);
     for b in [ubo, input, output] {

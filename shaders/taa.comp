@@ -1,0 +1,111 @@
+#version 460
+// Temporal anti-aliasing in HDR, before tonemapping. The current frame is
+// resolved at the pixel centre from its jittered 3x3 neighbourhood (a
+// Blackman-Harris-like Gaussian of each sample's offset); last frame's output
+// is reprojected through the motion vectors (bilinear), rejected where its
+// stored view Z disagrees with this surface's (disocclusion) or it falls off
+// screen, and clipped towards the neighbourhood's YCoCg mean within ±γσ
+// (variance clipping). Samples are weighted by 1/(1 + luma) so fireflies do
+// not dominate the blend (Karis 2014).
+layout(local_size_x = 8, local_size_y = 8, local_size_z = 1) in;
+
+#include "include/post.glsl"
+
+vec3 load_color(ivec2 q) {
+    return finite_or_zero(imageLoad(in_composed, clamp(q, ivec2(0), ivec2(pc.size) - 1)).rgb);
+}
+
+// Last frame's output at a continuous pixel position, bilinear over taps
+// whose stored view Z lies within this pixel's 3x3 depth range (±2 %): the
+// range, not this sample's own depth, because last frame's sample sat at
+// another sub-pixel offset, which on a slanted surface is another depth.
+// w = 0 where no tap does (disocclusion).
+vec4 history_at(vec2 pos, vec2 z_range) {
+    vec2 f = pos - 0.5;
+    ivec2 base = ivec2(floor(f));
+    vec2 t = f - vec2(base);
+    vec3 sum = vec3(0.0);
+    float wsum = 0.0;
+    for (int k = 0; k < 4; ++k) {
+        ivec2 q = base + ivec2(k & 1, k >> 1);
+        if (!post_inside(q)) {
+            continue;
+        }
+        vec4 h = imageLoad(taa_history, q);
+        float w = ((k & 1) == 1 ? t.x : 1.0 - t.x) * ((k >> 1) == 1 ? t.y : 1.0 - t.y);
+        if (z_range.x < 1e5 && (h.w < z_range.x * 0.98 || h.w > z_range.y * 1.02)) {
+            continue;
+        }
+        sum += w * finite_or_zero(h.rgb);
+        wsum += w;
+    }
+    return vec4(wsum > 1e-3 ? sum / wsum : vec3(0.0), wsum);
+}
+
+float luma(vec3 c) {
+    return dot(c, vec3(0.2126, 0.7152, 0.0722));
+}
+
+void main() {
+    ivec2 p = ivec2(gl_GlobalInvocationID.xy);
+    if (!post_inside(p)) {
+        return;
+    }
+    float z = imageLoad(in_viewz, p).r;
+    if (isnan(z) || isinf(z)) {
+        z = 1e6;
+    }
+    if ((pc.flags & POST_TAA) == 0u) {
+        imageStore(taa_out, p, vec4(load_color(p), z));
+        return;
+    }
+    // Resolve the jittered samples at the pixel centre; gather moments in YCoCg.
+    vec3 resolved = vec3(0.0), m1 = vec3(0.0), m2 = vec3(0.0);
+    float wsum = 0.0;
+    vec2 z_range = vec2(z, z);
+    for (int y = -1; y <= 1; ++y) {
+        for (int x = -1; x <= 1; ++x) {
+            ivec2 q = clamp(p + ivec2(x, y), ivec2(0), ivec2(pc.size) - 1);
+            float qz = imageLoad(in_viewz, q).r;
+            if (!(isnan(qz) || isinf(qz))) {
+                z_range = vec2(min(z_range.x, qz), max(z_range.y, qz));
+            }
+            vec3 c = load_color(p + ivec2(x, y));
+            vec2 d = vec2(x, y) + pc.jitter;
+            float w = exp(-2.29 * dot(d, d)) / (1.0 + luma(c));
+            resolved += w * c;
+            wsum += w;
+            vec3 ycc = rgb_to_ycocg_post(c);
+            m1 += ycc;
+            m2 += ycc * ycc;
+        }
+    }
+    resolved /= wsum;
+    m1 /= 9.0;
+    vec3 sigma = sqrt(max(m2 / 9.0 - m1 * m1, vec3(0.0)));
+
+    vec3 out_color = resolved;
+    vec3 mv = imageLoad(in_mv, p).xyz;
+    bool finite_mv = !(any(isnan(mv)) || any(isinf(mv)));
+    if ((pc.flags & POST_RESET) == 0u && finite_mv) {
+        vec2 uv_prev = (vec2(p) + 0.5) / vec2(pc.size) + mv.xy;
+        vec4 h = history_at(uv_prev * vec2(pc.size), z_range + mv.z);
+        if (h.w > 1e-3) {
+            // Clip the history towards the mean, into the ±γσ box.
+            vec3 hy = rgb_to_ycocg_post(h.rgb);
+            vec3 ext = pc.clip_gamma * sigma + 1e-6;
+            vec3 off = hy - m1;
+            vec3 ratio = abs(off) / ext;
+            float m = max(ratio.x, max(ratio.y, ratio.z));
+            if (m > 1.0) {
+                hy = m1 + off / m;
+            }
+            vec3 hist = max(ycocg_to_rgb_post(hy), vec3(0.0));
+            float a = pc.taa_blend;
+            float wc = a / (1.0 + luma(resolved));
+            float wh = (1.0 - a) / (1.0 + luma(hist));
+            out_color = (wc * resolved + wh * hist) / (wc + wh);
+        }
+    }
+    imageStore(taa_out, p, vec4(out_color, z));
+}

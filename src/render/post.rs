@@ -1,0 +1,315 @@
+//! The frame's last passes: TAA in HDR (shaders/taa.comp) and the display
+//! transform (shaders/tonemap.comp). This module owns the TAA history; the
+//! images it reads and writes are the real-time renderer's.
+use super::pipelines;
+use super::scene_gpu::SceneFeatures;
+use crate::gpu::graph::{FrameGraph, ImageUse, Pass, Work};
+use crate::gpu::{DescriptorWriter, GpuContext, GpuResult, GpuTimer, Image, VkContext};
+use crate::shaders;
+use ash::vk;
+use std::sync::Arc;
+
+/// The display transform applied after exposure (shaders/include/tonemap.glsl).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Tonemapper {
+    /// Clamp to [0, 1].
+    Clip,
+    /// Stephen Hill's fit of ACES (RRT + sRGB ODT).
+    #[default]
+    Aces,
+    /// Troy Sobotka's AgX (polynomial contrast fit).
+    Agx,
+    /// Khronos PBR Neutral.
+    Neutral,
+    /// x / (1 + x).
+    Reinhard,
+}
+
+impl Tonemapper {
+    pub const ALL: [Tonemapper; 5] = [
+        Tonemapper::Clip,
+        Tonemapper::Aces,
+        Tonemapper::Agx,
+        Tonemapper::Neutral,
+        Tonemapper::Reinhard,
+    ];
+
+    /// The shader's operator index (TONEMAP_* in tonemap.glsl).
+    pub fn index(self) -> u32 {
+        match self {
+            Tonemapper::Clip => 0,
+            Tonemapper::Aces => 1,
+            Tonemapper::Agx => 2,
+            Tonemapper::Neutral => 3,
+            Tonemapper::Reinhard => 4,
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Tonemapper::Clip => "clip",
+            Tonemapper::Aces => "aces",
+            Tonemapper::Agx => "agx",
+            Tonemapper::Neutral => "neutral",
+            Tonemapper::Reinhard => "reinhard",
+        }
+    }
+}
+
+/// TAA and display settings.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PostSettings {
+    pub taa: bool,
+    /// Weight of the current frame once the history is valid (0.1: about ten frames).
+    pub taa_blend: f32,
+    /// Half-width of the variance-clipping box, in standard deviations.
+    pub taa_clip_gamma: f32,
+    pub tonemapper: Tonemapper,
+    /// Exposure in stops, applied before the display transform.
+    pub exposure_stops: f32,
+}
+
+impl Default for PostSettings {
+    fn default() -> Self {
+        Self {
+            taa: true,
+            taa_blend: 0.05,
+            taa_clip_gamma: 2.0,
+            tonemapper: Tonemapper::Aces,
+            exposure_stops: 0.0,
+        }
+    }
+}
+
+#[repr(C)]
+#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+struct PostConstants {
+    size: [u32; 2],
+    jitter: [f32; 2],
+    flags: u32,
+    tonemapper: u32,
+    exposure: f32,
+    taa_blend: f32,
+    clip_gamma: f32,
+}
+
+const FLAG_TAA: u32 = 1;
+const FLAG_RESET: u32 = 2;
+
+/// The images the post passes touch (the renderer's, except the history).
+pub struct PostImages<'a> {
+    pub composed: &'a Image,
+    pub motion: &'a Image,
+    pub view_z: &'a Image,
+    /// TAA output: HDR RGB, view Z in alpha (next frame's disocclusion test).
+    pub taa: &'a Image,
+    /// Display-referred sRGB, 8 bits.
+    pub final_image: &'a Image,
+}
+
+pub struct PostPasses {
+    ctx: Arc<GpuContext>,
+    set_layout: vk::DescriptorSetLayout,
+    pool: vk::DescriptorPool,
+    set: vk::DescriptorSet,
+    layout: vk::PipelineLayout,
+    taa: vk::Pipeline,
+    tonemap: vk::Pipeline,
+    history: Option<Image>,
+    history_valid: bool,
+}
+
+impl PostPasses {
+    pub fn new(ctx: Arc<GpuContext>, features: SceneFeatures) -> GpuResult<Self> {
+        let bindings: Vec<vk::DescriptorSetLayoutBinding> = (0..6)
+            .map(|i| {
+                vk::DescriptorSetLayoutBinding::default()
+                    .binding(i)
+                    .descriptor_type(vk::DescriptorType::STORAGE_IMAGE)
+                    .descriptor_count(1)
+                    .stage_flags(vk::ShaderStageFlags::COMPUTE)
+            })
+            .collect();
+        let d = &ctx.device;
+        let set_layout = unsafe {
+            d.create_descriptor_set_layout(
+                &vk::DescriptorSetLayoutCreateInfo::default().bindings(&bindings),
+                None,
+            )
+        }
+        .vk("vkCreateDescriptorSetLayout")?;
+        let sizes = [vk::DescriptorPoolSize {
+            ty: vk::DescriptorType::STORAGE_IMAGE,
+            descriptor_count: 6,
+        }];
+        let pool = unsafe {
+            d.create_descriptor_pool(
+                &vk::DescriptorPoolCreateInfo::default()
+                    .max_sets(1)
+                    .pool_sizes(&sizes),
+                None,
+            )
+        }
+        .vk("vkCreateDescriptorPool")?;
+        let mut post = Self {
+            ctx: ctx.clone(),
+            set_layout,
+            pool,
+            set: vk::DescriptorSet::null(),
+            layout: vk::PipelineLayout::null(),
+            taa: vk::Pipeline::null(),
+            tonemap: vk::Pipeline::null(),
+            history: None,
+            history_valid: false,
+        };
+        let layouts = [set_layout];
+        post.set = unsafe {
+            d.allocate_descriptor_sets(
+                &vk::DescriptorSetAllocateInfo::default()
+                    .descriptor_pool(pool)
+                    .set_layouts(&layouts),
+            )
+        }
+        .vk("vkAllocateDescriptorSets")?[0];
+        post.layout = pipelines::pipeline_layout(
+            &ctx,
+            set_layout,
+            std::mem::size_of::<PostConstants>() as u32,
+        )?;
+        post.taa = pipelines::compute_pipeline(&ctx, post.layout, shaders::TAA_COMP, features)?;
+        post.tonemap =
+            pipelines::compute_pipeline(&ctx, post.layout, shaders::TONEMAP_COMP, features)?;
+        Ok(post)
+    }
+
+    /// Points the passes at the renderer's images (after they are made or remade)
+    /// and makes a history of their size.
+    pub fn bind(&mut self, graph: &mut FrameGraph, images: &PostImages) -> GpuResult<()> {
+        let ctx = self.ctx.clone();
+        if let Some(h) = self.history.take() {
+            graph.forget_image(&h);
+            h.free(&ctx);
+        }
+        let history = Image::new(
+            &ctx,
+            "TAA history",
+            images.taa.extent,
+            images.taa.format,
+            vk::ImageUsageFlags::STORAGE | vk::ImageUsageFlags::TRANSFER_DST,
+            1,
+        )?;
+        DescriptorWriter::default()
+            .storage_image(0, images.composed.view)
+            .storage_image(1, images.motion.view)
+            .storage_image(2, images.view_z.view)
+            .storage_image(3, history.view)
+            .storage_image(4, images.taa.view)
+            .storage_image(5, images.final_image.view)
+            .apply(&ctx, self.set);
+        self.history = Some(history);
+        self.history_valid = false;
+        Ok(())
+    }
+
+    /// The next frame starts TAA from its own samples.
+    pub fn reset_history(&mut self) {
+        self.history_valid = false;
+    }
+
+    pub fn memory_bytes(&self) -> u64 {
+        self.history.as_ref().map_or(0, Image::memory_bytes)
+    }
+
+    /// Records TAA, the history copy and the display transform.
+    #[allow(clippy::too_many_arguments)]
+    pub fn record(
+        &mut self,
+        cmd: vk::CommandBuffer,
+        graph: &mut FrameGraph,
+        timer: &mut GpuTimer,
+        images: &PostImages,
+        jitter: [f32; 2],
+        settings: &PostSettings,
+    ) -> GpuResult<()> {
+        let ctx = self.ctx.clone();
+        let Some(history) = self.history.as_ref() else {
+            return Err(crate::gpu::GpuError::Unsupported(
+                "post passes used before bind".into(),
+            ));
+        };
+        let (w, h) = (images.taa.extent.width, images.taa.extent.height);
+        let mut flags = 0;
+        if settings.taa {
+            flags |= FLAG_TAA;
+        }
+        if !self.history_valid {
+            flags |= FLAG_RESET;
+        }
+        let constants = PostConstants {
+            size: [w, h],
+            jitter,
+            flags,
+            tonemapper: settings.tonemapper.index(),
+            exposure: settings.exposure_stops.exp2(),
+            taa_blend: 0.05,
+            clip_gamma: settings.taa_clip_gamma.max(0.0),
+        };
+        let push = bytemuck::bytes_of(&constants);
+        let groups = [w.div_ceil(8), h.div_ceil(8), 1];
+        let dispatch = |pipeline| Work::Dispatch {
+            pipeline,
+            layout: self.layout,
+            set: self.set,
+            push,
+            groups,
+        };
+        let pass = Pass::new("taa", dispatch(self.taa))
+            .image(images.composed, ImageUse::StorageRead)
+            .image(images.motion, ImageUse::StorageRead)
+            .image(images.view_z, ImageUse::StorageRead)
+            .image(history, ImageUse::StorageRead)
+            .image(images.taa, ImageUse::StorageWrite)
+            // Bound in the same set: it must be in GENERAL too.
+            .image(images.final_image, ImageUse::StorageWrite);
+        graph.record(&ctx, cmd, pass, Some(&mut *timer));
+        let copy = Pass::new(
+            "taa history copy",
+            Work::CopyImage {
+                src: images.taa,
+                dst: history,
+            },
+        )
+        .image(images.taa, ImageUse::TransferSrc)
+        .image(history, ImageUse::TransferDst);
+        graph.record(&ctx, cmd, copy, None);
+        // Descriptors name every image: each must be in GENERAL while bound.
+        let pass = Pass::new("tonemap", dispatch(self.tonemap))
+            .image(images.composed, ImageUse::StorageRead)
+            .image(images.motion, ImageUse::StorageRead)
+            .image(images.view_z, ImageUse::StorageRead)
+            .image(history, ImageUse::StorageRead)
+            .image(images.taa, ImageUse::StorageRead)
+            .image(images.final_image, ImageUse::StorageWrite);
+        graph.record(&ctx, cmd, pass, Some(&mut *timer));
+        self.history_valid = true;
+        Ok(())
+    }
+}
+
+impl Drop for PostPasses {
+    fn drop(&mut self) {
+        let ctx = self.ctx.clone();
+        ctx.wait_idle();
+        unsafe {
+            ctx.device.destroy_pipeline(self.taa, None);
+            ctx.device.destroy_pipeline(self.tonemap, None);
+            ctx.device.destroy_pipeline_layout(self.layout, None);
+            ctx.device.destroy_descriptor_pool(self.pool, None);
+            ctx.device
+                .destroy_descriptor_set_layout(self.set_layout, None);
+        }
+        if let Some(h) = self.history.take() {
+            h.free(&ctx);
+        }
+    }
+}
