@@ -101,6 +101,22 @@ float lobe_angle(bool specular, float roughness) {
     return max(half_angle * DENOISE_LOBE_ANGLE_FRACTION, 0.05);
 }
 
+// How much tap q belongs to this pixel's surface: plane distance, normal
+// within the lobe's angle, and (specular) roughness; 0 on the sky.
+float surface_weight(texture2D viewz, texture2D normal_roughness, ivec2 q, vec3 x, vec4 nr, float z,
+                     float max_angle, bool specular) {
+    float qz = load_view_z(viewz, q);
+    if (qz >= VIEWZ_SKY) {
+        return 0.0;
+    }
+    vec4 qnr = load_normal_roughness(normal_roughness, q);
+    float w = plane_weight(nr.xyz, x, world_position(q, qz), z) * normal_weight(nr.xyz, qnr.xyz, max_angle);
+    if (specular) {
+        w *= clamp(1.0 - abs(qnr.w - nr.w) / (DENOISE_ROUGHNESS_FRACTION * max(nr.w, 0.05) + 0.01), 0.0, 1.0);
+    }
+    return w;
+}
+
 // Poisson-disk blur of `src` around p with radius `radius_px`, rotated by
 // `angle`; weights: plane distance, normal (lobe), roughness (specular) and a
 // Gaussian falloff. Sky taps and taps off the image are skipped.
@@ -121,15 +137,7 @@ vec4 poisson_blur(texture2D src, texture2D viewz, texture2D normal_roughness, iv
         if (!inside(q) || q == p) {
             continue;
         }
-        float qz = load_view_z(viewz, q);
-        if (qz >= VIEWZ_SKY) {
-            continue;
-        }
-        vec4 qnr = load_normal_roughness(normal_roughness, q);
-        float w = plane_weight(nr.xyz, x, world_position(q, qz), z) * normal_weight(nr.xyz, qnr.xyz, max_angle);
-        if (specular) {
-            w *= clamp(1.0 - abs(qnr.w - nr.w) / (DENOISE_ROUGHNESS_FRACTION * max(nr.w, 0.05) + 0.01), 0.0, 1.0);
-        }
+        float w = surface_weight(viewz, normal_roughness, q, x, nr, z, max_angle, specular);
         w *= exp(-2.0 * dot(POISSON8[i], POISSON8[i]));
         sum += w * load_signal(src, q);
         wsum += w;
@@ -158,15 +166,7 @@ vec4 history_fix_gather(texture2D src, texture2D viewz, texture2D normal_roughne
             if ((xo == 0 && y == 0) || !inside(q)) {
                 continue;
             }
-            float qz = load_view_z(viewz, q);
-            if (qz >= VIEWZ_SKY) {
-                continue;
-            }
-            vec4 qnr = load_normal_roughness(normal_roughness, q);
-            float w = plane_weight(nr.xyz, x, world_position(q, qz), z) * normal_weight(nr.xyz, qnr.xyz, max_angle);
-            if (specular) {
-                w *= clamp(1.0 - abs(qnr.w - nr.w) / (DENOISE_ROUGHNESS_FRACTION * max(nr.w, 0.05) + 0.01), 0.0, 1.0);
-            }
+            float w = surface_weight(viewz, normal_roughness, q, x, nr, z, max_angle, specular);
             w *= texelFetch(sampler2D(lengths, nearest_clamp), q, 0)[channel];
             sum += w * load_signal(src, q);
             wsum += w;

@@ -14,6 +14,7 @@ use crate::gpu::graph::FrameGraph;
 use crate::gpu::{GpuContext, GpuResult, Image};
 use crate::scene::CameraBasis;
 use ash::vk;
+use executor::Executor;
 use std::collections::HashMap;
 use std::sync::Arc;
 
@@ -74,12 +75,25 @@ pub struct DenoiseFrame<'a> {
     pub hit_dist_params: [f32; 3],
 }
 
-/// A denoiser, ready to record frames.
-pub enum Denoiser {
-    Reblur(ReblurDenoiser),
-    Relax(RelaxDenoiser),
-    Nrd(NrdDenoiser),
+/// What every denoiser (ours and NRD's) does for the renderer.
+pub trait DenoiserBackend {
+    fn name(&self) -> &'static str;
+    /// Forget the history (camera cut); the next frame starts from its input.
+    fn reset_history(&mut self);
+    /// Device memory of the denoiser's own images (permanent + transient pools).
+    fn memory_bytes(&self) -> u64;
+    /// Records one frame; `images` maps the ids in [`resource`] to the caller's images.
+    fn record(
+        &mut self,
+        cmd: vk::CommandBuffer,
+        graph: &mut FrameGraph,
+        frame: &DenoiseFrame,
+        images: &HashMap<u32, &Image>,
+    ) -> GpuResult<()>;
 }
+
+/// A denoiser, ready to record frames.
+pub struct Denoiser(Box<dyn DenoiserBackend>);
 
 impl Denoiser {
     pub fn new(
@@ -88,56 +102,77 @@ impl Denoiser {
         height: u32,
         settings: DenoiserSettings,
     ) -> GpuResult<Self> {
-        Ok(match settings {
-            DenoiserSettings::Reblur(s) => {
-                Denoiser::Reblur(ReblurDenoiser::new(ctx, width, height, s)?)
-            }
-            DenoiserSettings::Relax(s) => {
-                Denoiser::Relax(RelaxDenoiser::new(ctx, width, height, s)?)
-            }
-            DenoiserSettings::Nrd(k) => Denoiser::Nrd(NrdDenoiser::new(ctx, width, height, k)?),
+        Ok(Denoiser(match settings {
+            DenoiserSettings::Reblur(s) => Box::new(ReblurDenoiser::new(ctx, width, height, s)?),
+            DenoiserSettings::Relax(s) => Box::new(RelaxDenoiser::new(ctx, width, height, s)?),
+            DenoiserSettings::Nrd(k) => Box::new(NrdDenoiser::new(ctx, width, height, k)?),
+        }))
+    }
+}
+
+impl std::ops::Deref for Denoiser {
+    type Target = dyn DenoiserBackend;
+    fn deref(&self) -> &Self::Target {
+        self.0.as_ref()
+    }
+}
+
+impl std::ops::DerefMut for Denoiser {
+    fn deref_mut(&mut self) -> &mut Self::Target {
+        self.0.as_mut()
+    }
+}
+
+/// The executor of one of our denoisers with its frame parity and reset flag:
+/// ping-pong pool images are `base + cur` (written) and `base + prev` (read).
+pub(crate) struct FrameHistory {
+    pub executor: Executor,
+    frame: u32,
+    reset: bool,
+}
+
+impl FrameHistory {
+    pub fn new(
+        ctx: Arc<GpuContext>,
+        desc: &executor::Description,
+        width: u32,
+        height: u32,
+        max_dispatches: u32,
+    ) -> GpuResult<Self> {
+        Ok(Self {
+            executor: Executor::new(ctx, desc, width, height, max_dispatches)?,
+            frame: 0,
+            reset: true,
         })
     }
 
-    pub fn name(&self) -> &'static str {
-        match self {
-            Denoiser::Reblur(_) => "reblur",
-            Denoiser::Relax(_) => "relax",
-            Denoiser::Nrd(_) => "nrd",
-        }
+    /// (current, previous) ping-pong offsets.
+    pub fn parity(&self) -> (u16, u16) {
+        let cur = (self.frame % 2) as u16;
+        (cur, 1 - cur)
     }
 
-    /// Forget the history (camera cut); the next frame starts from its input.
-    pub fn reset_history(&mut self) {
-        match self {
-            Denoiser::Reblur(d) => d.reset_history(),
-            Denoiser::Relax(d) => d.reset_history(),
-            Denoiser::Nrd(d) => d.reset_history(),
-        }
+    /// Whether this frame ignores the history.
+    pub fn resetting(&self) -> bool {
+        self.reset
     }
 
-    /// Device memory of the denoiser's own images (permanent + transient pools).
-    pub fn memory_bytes(&self) -> u64 {
-        match self {
-            Denoiser::Reblur(d) => d.memory_bytes(),
-            Denoiser::Relax(d) => d.memory_bytes(),
-            Denoiser::Nrd(d) => d.memory_bytes(),
-        }
+    pub fn request_reset(&mut self) {
+        self.reset = true;
     }
 
-    /// Records one frame; `images` maps the ids in [`resource`] to the caller's images.
+    /// Records the frame's dispatches and moves on to the next frame.
     pub fn record(
         &mut self,
         cmd: vk::CommandBuffer,
         graph: &mut FrameGraph,
-        frame: &DenoiseFrame,
+        dispatches: &[executor::Dispatch],
         images: &HashMap<u32, &Image>,
     ) -> GpuResult<()> {
-        match self {
-            Denoiser::Reblur(d) => d.record(cmd, graph, frame, images),
-            Denoiser::Relax(d) => d.record(cmd, graph, frame, images),
-            Denoiser::Nrd(d) => d.record(cmd, graph, frame, images),
-        }
+        self.executor.record(cmd, graph, dispatches, images)?;
+        self.frame += 1;
+        self.reset = false;
+        Ok(())
     }
 }
 

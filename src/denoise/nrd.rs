@@ -7,7 +7,7 @@
 //!
 //! Compiled only when nrd-sys linked NRD (`cfg(nrd_linked)`); otherwise
 //! [`NrdDenoiser::new`] answers "NRD not available in this build".
-use super::DenoiseFrame;
+use super::{DenoiseFrame, DenoiserBackend};
 use crate::gpu::graph::FrameGraph;
 use crate::gpu::{GpuContext, GpuError, GpuResult, Image};
 use ash::vk;
@@ -45,14 +45,21 @@ impl NrdDenoiser {
                 .into(),
         ))
     }
+}
 
-    pub fn reset_history(&mut self) {}
+#[cfg(not(nrd_linked))]
+impl DenoiserBackend for NrdDenoiser {
+    fn name(&self) -> &'static str {
+        "nrd"
+    }
 
-    pub fn memory_bytes(&self) -> u64 {
+    fn reset_history(&mut self) {}
+
+    fn memory_bytes(&self) -> u64 {
         0
     }
 
-    pub fn record(
+    fn record(
         &mut self,
         _: vk::CommandBuffer,
         _: &mut FrameGraph,
@@ -368,21 +375,27 @@ mod linked {
             ))
         }
 
-        pub fn reset_history(&mut self) {
+        pub fn kind(&self) -> NrdKind {
+            self.kind
+        }
+    }
+
+    impl DenoiserBackend for NrdDenoiser {
+        fn name(&self) -> &'static str {
+            self.kind.name()
+        }
+
+        fn reset_history(&mut self) {
             self.reset = true;
         }
 
-        pub fn memory_bytes(&self) -> u64 {
+        fn memory_bytes(&self) -> u64 {
             self.executor.memory_bytes()
-        }
-
-        pub fn kind(&self) -> NrdKind {
-            self.kind
         }
 
         /// SetCommonSettings for this frame, GetComputeDispatches, then the
         /// dispatches through the executor.
-        pub fn record(
+        fn record(
             &mut self,
             cmd: vk::CommandBuffer,
             graph: &mut FrameGraph,

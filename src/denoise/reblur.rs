@@ -9,10 +9,8 @@
 //! → history fix (short histories) → blur → post-blur (next frame's history)
 //! → temporal stabilization with anti-lag. Blur radii follow the hit-distance
 //! factor and the specular lobe and shrink as the history grows.
-use super::executor::{
-    Access, Description, Dispatch, Executor, PipelineSpec, ResourceRef, TextureSpec,
-};
-use super::{resource, CameraConstants, DenoiseFrame};
+use super::executor::{Access, Description, Dispatch, PipelineSpec, ResourceRef, TextureSpec};
+use super::{resource, CameraConstants, DenoiseFrame, DenoiserBackend, FrameHistory};
 use crate::gpu::graph::FrameGraph;
 use crate::gpu::{GpuContext, GpuResult, Image};
 use crate::shaders;
@@ -113,10 +111,8 @@ const P_VIEWZ: u16 = 10;
 const P_NORMAL: u16 = 12;
 
 pub struct ReblurDenoiser {
-    executor: Executor,
+    history: FrameHistory,
     pub settings: ReblurSettings,
-    frame: u32,
-    reset: bool,
 }
 
 impl ReblurDenoiser {
@@ -150,26 +146,27 @@ impl ReblurDenoiser {
         height: u32,
         settings: ReblurSettings,
     ) -> GpuResult<Self> {
-        let executor = Executor::new(ctx, &Self::description(), width, height, 8)?;
         Ok(Self {
-            executor,
+            history: FrameHistory::new(ctx, &Self::description(), width, height, 8)?,
             settings,
-            frame: 0,
-            reset: true,
         })
     }
+}
 
-    /// Forget the history (camera cut); the next frame starts from its input.
-    pub fn reset_history(&mut self) {
-        self.reset = true;
+impl DenoiserBackend for ReblurDenoiser {
+    fn name(&self) -> &'static str {
+        "reblur"
     }
 
-    pub fn memory_bytes(&self) -> u64 {
-        self.executor.memory_bytes()
+    fn reset_history(&mut self) {
+        self.history.request_reset();
     }
 
-    /// Records one frame. `images` maps the ids in [`resource`] to the caller's images.
-    pub fn record(
+    fn memory_bytes(&self) -> u64 {
+        self.history.executor.memory_bytes()
+    }
+
+    fn record(
         &mut self,
         cmd: vk::CommandBuffer,
         graph: &mut FrameGraph,
@@ -179,9 +176,9 @@ impl ReblurDenoiser {
         use resource::*;
         use Access::{StorageTexture as S, Texture as T};
         use ResourceRef::{Permanent as P, Transient as Tr, User as U};
-        let (w, h) = (self.executor.width, self.executor.height);
-        let cur = (self.frame % 2) as u16;
-        let prev = 1 - cur;
+        let (w, h) = (self.history.executor.width, self.history.executor.height);
+        let (cur, prev) = self.history.parity();
+        let reset = self.history.resetting();
         let s = &self.settings;
         let [hit_a, hit_b, hit_c] = frame.hit_dist_params;
         // Radii are pixels at 1080p: the same screen fraction at any size. (NRD
@@ -191,7 +188,7 @@ impl ReblurDenoiser {
         let c = |pass_kind: u32, radius_scale: f32| Constants {
             size: [w, h],
             frame_index: frame.frame_index,
-            reset: self.reset as u32,
+            reset: reset as u32,
             max_accumulated_frames: s.max_accumulated_frames.max(1) as f32,
             history_fix_frames: s.history_fix_frames as f32,
             max_blur_radius: s.max_blur_radius.max(0.0) * px,
@@ -215,6 +212,23 @@ impl ReblurDenoiser {
         let post_blur = c(2, s.post_blur_radius_scale);
         let grid = [w.div_ceil(8), h.div_ceil(8)];
         let guides = [(T, U(IN_VIEWZ)), (T, U(IN_NORMAL_ROUGHNESS))];
+        // A spatial pass: diffuse and specular transients `input`, `input + 1`
+        // in, with the guides and history lengths, two images out.
+        let filter = |name, pipeline, input: u16, out: [ResourceRef; 2], constants| Dispatch {
+            name,
+            pipeline,
+            resources: vec![
+                (T, Tr(input)),
+                (T, Tr(input + 1)),
+                guides[0],
+                guides[1],
+                (T, P(P_DATA + cur)),
+                (S, out[0]),
+                (S, out[1]),
+            ],
+            constants: bytemuck::bytes_of::<Constants>(constants),
+            grid,
+        };
         let dispatches = vec![
             Dispatch {
                 name: "reblur pre-pass",
@@ -253,52 +267,16 @@ impl ReblurDenoiser {
                 constants: bytemuck::bytes_of(&blur),
                 grid,
             },
-            Dispatch {
-                name: "reblur history fix",
-                pipeline: HISTORY_FIX,
-                resources: vec![
-                    (T, Tr(2)),
-                    (T, Tr(3)),
-                    guides[0],
-                    guides[1],
-                    (T, P(P_DATA + cur)),
-                    (S, Tr(0)),
-                    (S, Tr(1)),
-                ],
-                constants: bytemuck::bytes_of(&blur),
-                grid,
-            },
-            Dispatch {
-                name: "reblur blur",
-                pipeline: BLUR,
-                resources: vec![
-                    (T, Tr(0)),
-                    (T, Tr(1)),
-                    guides[0],
-                    guides[1],
-                    (T, P(P_DATA + cur)),
-                    (S, Tr(2)),
-                    (S, Tr(3)),
-                ],
-                constants: bytemuck::bytes_of(&blur),
-                grid,
-            },
+            filter("reblur history fix", HISTORY_FIX, 2, [Tr(0), Tr(1)], &blur),
+            filter("reblur blur", BLUR, 0, [Tr(2), Tr(3)], &blur),
             // The post-blur's output is next frame's history (recurrent).
-            Dispatch {
-                name: "reblur post-blur",
-                pipeline: BLUR,
-                resources: vec![
-                    (T, Tr(2)),
-                    (T, Tr(3)),
-                    guides[0],
-                    guides[1],
-                    (T, P(P_DATA + cur)),
-                    (S, P(P_HIST_DIFF + cur)),
-                    (S, P(P_HIST_SPEC + cur)),
-                ],
-                constants: bytemuck::bytes_of(&post_blur),
-                grid,
-            },
+            filter(
+                "reblur post-blur",
+                BLUR,
+                2,
+                [P(P_HIST_DIFF + cur), P(P_HIST_SPEC + cur)],
+                &post_blur,
+            ),
             Dispatch {
                 name: "reblur temporal stabilization",
                 pipeline: STABILIZE,
@@ -321,9 +299,6 @@ impl ReblurDenoiser {
                 grid,
             },
         ];
-        self.executor.record(cmd, graph, &dispatches, images)?;
-        self.frame += 1;
-        self.reset = false;
-        Ok(())
+        self.history.record(cmd, graph, &dispatches, images)
     }
 }

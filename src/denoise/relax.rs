@@ -4,10 +4,8 @@
 //! plane-distance, normal and luminance edge stopping. It eats NRD's inputs in
 //! RELAX packing (RGB radiance + hit distance) and writes OUT_DIFF/SPEC_RADIANCE_HITDIST,
 //! and it is described in the executor's NRD-shaped form.
-use super::executor::{
-    Access, Description, Dispatch, Executor, PipelineSpec, ResourceRef, TextureSpec,
-};
-use super::{resource, CameraConstants, DenoiseFrame};
+use super::executor::{Access, Description, Dispatch, PipelineSpec, ResourceRef, TextureSpec};
+use super::{resource, CameraConstants, DenoiseFrame, DenoiserBackend, FrameHistory};
 use crate::gpu::graph::FrameGraph;
 use crate::gpu::{GpuContext, GpuResult, Image};
 use crate::shaders;
@@ -121,10 +119,8 @@ const P_FAST_DIFF: u16 = 10;
 const P_FAST_SPEC: u16 = 12;
 
 pub struct RelaxDenoiser {
-    executor: Executor,
+    history: FrameHistory,
     pub settings: RelaxSettings,
-    frame: u32,
-    reset: bool,
 }
 
 impl RelaxDenoiser {
@@ -171,26 +167,27 @@ impl RelaxDenoiser {
         height: u32,
         settings: RelaxSettings,
     ) -> GpuResult<Self> {
-        let executor = Executor::new(ctx, &Self::description(), width, height, 16)?;
         Ok(Self {
-            executor,
+            history: FrameHistory::new(ctx, &Self::description(), width, height, 16)?,
             settings,
-            frame: 0,
-            reset: true,
         })
     }
+}
 
-    /// Forget the history (camera cut); the next frame starts from its input.
-    pub fn reset_history(&mut self) {
-        self.reset = true;
+impl DenoiserBackend for RelaxDenoiser {
+    fn name(&self) -> &'static str {
+        "relax"
     }
 
-    pub fn memory_bytes(&self) -> u64 {
-        self.executor.memory_bytes()
+    fn reset_history(&mut self) {
+        self.history.request_reset();
     }
 
-    /// Records one frame. `images` maps the ids in [`resource`] to the caller's images.
-    pub fn record(
+    fn memory_bytes(&self) -> u64 {
+        self.history.executor.memory_bytes()
+    }
+
+    fn record(
         &mut self,
         cmd: vk::CommandBuffer,
         graph: &mut FrameGraph,
@@ -200,9 +197,9 @@ impl RelaxDenoiser {
         use resource::*;
         use Access::{StorageTexture as S, Texture as T};
         use ResourceRef::{Permanent as P, Transient as Tr, User as U};
-        let (w, h) = (self.executor.width, self.executor.height);
-        let cur = (self.frame % 2) as u16;
-        let prev = 1 - cur;
+        let (w, h) = (self.history.executor.width, self.history.executor.height);
+        let (cur, prev) = self.history.parity();
+        let reset = self.history.resetting();
         let s = &self.settings;
         let camera = CameraConstants::new(frame);
         // Radii are pixels at 1080p, as reblur's.
@@ -229,7 +226,7 @@ impl RelaxDenoiser {
             camera,
         };
         let iterations = s.atrous_iterations.clamp(1, 8);
-        let mut constants: Vec<Constants> = vec![c(1, self.reset), c(1, false)];
+        let mut constants: Vec<Constants> = vec![c(1, reset), c(1, false)];
         for i in 0..iterations {
             constants.push(c(1 << i, false));
         }
@@ -358,9 +355,6 @@ impl RelaxDenoiser {
                 grid,
             });
         }
-        self.executor.record(cmd, graph, &dispatches, images)?;
-        self.frame += 1;
-        self.reset = false;
-        Ok(())
+        self.history.record(cmd, graph, &dispatches, images)
     }
 }

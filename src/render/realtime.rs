@@ -478,7 +478,7 @@ impl RealtimeRenderer {
 
     /// Device memory of the denoiser's own images, bytes (0 without one).
     pub fn denoiser_memory_bytes(&self) -> u64 {
-        self.denoiser.as_ref().map_or(0, Denoiser::memory_bytes)
+        self.denoiser.as_ref().map_or(0, |d| d.memory_bytes())
     }
 
     pub fn frame_state(&self) -> Option<&FrameState> {
