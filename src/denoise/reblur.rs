@@ -30,7 +30,11 @@ pub struct ReblurSettings {
     pub max_blur_radius: f32,
     /// Smallest diffuse blur radius, pixels (NRD: minBlurRadius, 1).
     pub min_blur_radius: f32,
-    /// Pre-pass radii, pixels (NRD: diffusePrepassBlurRadius 30, specularPrepassBlurRadius 50).
+    /// Pre-pass radii (NRD: diffusePrepassBlurRadius 30, specularPrepassBlurRadius 50). The
+    /// diffuse one is off by default: the pre-pass sizes its blur by the pixel's own 1-path
+    /// hit distance, which correlates with its radiance (long hits find the light), so it
+    /// blurs bright pixels more than dark ones and darkens the image (Cornell box, 128²:
+    /// mean −1.1 % with 30 px, −0.3 % without; HDR-FLIP 0.132 against 0.124).
     pub diffuse_prepass_radius: f32,
     pub specular_prepass_radius: f32,
     /// Post-blur radius relative to the blur's.
@@ -55,7 +59,7 @@ impl Default for ReblurSettings {
             history_fix_frames: 3,
             max_blur_radius: 30.0,
             min_blur_radius: 1.0,
-            diffuse_prepass_radius: 30.0,
+            diffuse_prepass_radius: 0.0,
             specular_prepass_radius: 50.0,
             post_blur_radius_scale: 0.5,
             plane_distance: 0.02,
