@@ -435,17 +435,8 @@ impl RealtimeRenderer {
         }
         w.apply(&ctx, self.set);
         wd.apply(&ctx, self.denoised_set);
-        let img = |s: Signal| &self.images[s as usize];
-        self.post.bind(
-            &mut self.graph,
-            &PostImages {
-                composed: img(Signal::Composed),
-                motion: img(Signal::MotionVectors),
-                view_z: img(Signal::ViewZ),
-                taa: img(Signal::Taa),
-                final_image: img(Signal::Final),
-            },
-        )?;
+        self.post
+            .bind(&mut self.graph, &post_images(&self.images))?;
         Ok(())
     }
 
@@ -655,18 +646,11 @@ impl RealtimeRenderer {
             }
             pass = pass.image(&images[Signal::Composed as usize], ImageUse::StorageWrite);
             graph.record(&ctx, cmd, pass, Some(&mut *timer));
-            let img = |s: Signal| &images[s as usize];
             post.record(
                 cmd,
                 graph,
                 timer,
-                &PostImages {
-                    composed: img(Signal::Composed),
-                    motion: img(Signal::MotionVectors),
-                    view_z: img(Signal::ViewZ),
-                    taa: img(Signal::Taa),
-                    final_image: img(Signal::Final),
-                },
+                &post_images(images),
                 jitter,
                 &post_settings,
             )?;
@@ -746,6 +730,18 @@ impl Drop for RealtimeRenderer {
         }
         self.uniforms.release(&ctx);
         self.counter.release(&ctx);
+    }
+}
+
+/// The renderer's images the post passes touch (`images` in [`Signal::ALL`] order).
+fn post_images(images: &[Image]) -> PostImages<'_> {
+    let img = |s: Signal| &images[s as usize];
+    PostImages {
+        composed: img(Signal::Composed),
+        motion: img(Signal::MotionVectors),
+        view_z: img(Signal::ViewZ),
+        taa: img(Signal::Taa),
+        final_image: img(Signal::Final),
     }
 }
 
