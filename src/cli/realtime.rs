@@ -5,7 +5,7 @@ use std::path::Path;
 use vk_denoise::denoise::{DenoiserSettings, NrdKind};
 use vk_denoise::image_io::{write_exr_rgba, write_image, write_png_srgb8, RgbImage};
 use vk_denoise::render::{
-    EnvParams, GpuScene, PostSettings, RealtimeRenderer, RealtimeSettings, Signal, SignalPacking,
+    EnvParams, GpuScene, RealtimeRenderer, RealtimeSettings, Signal, SignalPacking,
 };
 
 pub fn settings(scene: &SceneArgs, rt: &RealtimeArgs, spp: u32) -> RealtimeSettings {
@@ -87,17 +87,13 @@ pub fn render(
         gpu_scene.set_instance_transforms(&t)?;
         gpu_scene.settle_instances()?;
     }
+    let mut rt_settings = settings(scene_args, rt, spp);
+    rt_settings.post.exposure_stops = exposure;
     let mut renderer = RealtimeRenderer::new(
         ctx.clone(),
         gpu_scene,
         scene_args.backend.to_backend(),
-        RealtimeSettings {
-            post: PostSettings {
-                exposure_stops: exposure,
-                ..settings(scene_args, rt, spp).post
-            },
-            ..settings(scene_args, rt, spp)
-        },
+        rt_settings,
     )?;
     eprintln!(
         "real-time: {} on {} ({} backend), {}x{}, {} frames",

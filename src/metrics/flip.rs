@@ -110,22 +110,12 @@ impl Plane {
 
     /// Separable convolution with `kx` along x and `ky` along y (centred kernels).
     fn convolve(&self, kx: &[f32], ky: &[f32]) -> Plane {
-        let (rx, ry) = ((kx.len() / 2) as isize, (ky.len() / 2) as isize);
-        let mut tmp = Plane {
-            w: self.w,
-            h: self.h,
-            v: vec![0.0; self.v.len()],
-        };
-        for y in 0..self.h as isize {
-            for x in 0..self.w as isize {
-                let s: f32 = kx
-                    .iter()
-                    .enumerate()
-                    .map(|(i, k)| k * self.at(x + i as isize - rx, y))
-                    .sum();
-                tmp.v[y as usize * self.w + x as usize] = s;
-            }
-        }
+        self.convolve_axis(kx, (1, 0)).convolve_axis(ky, (0, 1))
+    }
+
+    /// Convolution with a centred 1D kernel along `axis` ((1, 0): x, (0, 1): y).
+    fn convolve_axis(&self, k: &[f32], axis: (isize, isize)) -> Plane {
+        let r = (k.len() / 2) as isize;
         let mut out = Plane {
             w: self.w,
             h: self.h,
@@ -133,12 +123,14 @@ impl Plane {
         };
         for y in 0..self.h as isize {
             for x in 0..self.w as isize {
-                let s: f32 = ky
+                out.v[y as usize * self.w + x as usize] = k
                     .iter()
                     .enumerate()
-                    .map(|(i, k)| k * tmp.at(x, y + i as isize - ry))
+                    .map(|(i, k)| {
+                        let o = i as isize - r;
+                        k * self.at(x + o * axis.0, y + o * axis.1)
+                    })
                     .sum();
-                out.v[y as usize * self.w + x as usize] = s;
             }
         }
         out
@@ -305,30 +297,26 @@ pub fn ldr_flip(test: &RgbImage, reference: &RgbImage) -> f64 {
     mean(&ldr_flip_map(test, reference, default_pixels_per_degree()))
 }
 
-/// Narkowicz's ACES fit with its pre-exposure folded in, clamped to [0, 1].
+/// Narkowicz's ACES fit with its pre-exposure folded in: (k0 x² + k1 x + k2) / (k3 x² + k4 x + k5).
+const ACES: [f32; 6] = [
+    0.6 * 0.6 * 2.51,
+    0.6 * 0.03,
+    0.0,
+    0.6 * 0.6 * 2.43,
+    0.6 * 0.59,
+    0.14,
+];
+
+/// The ACES fit, clamped to [0, 1].
 fn aces(x: f32) -> f32 {
-    let k = [
-        0.6 * 0.6 * 2.51,
-        0.6 * 0.03,
-        0.0,
-        0.6 * 0.6 * 2.43,
-        0.6 * 0.59,
-        0.14,
-    ];
+    let k = ACES;
     ((k[0] * x * x + k[1] * x + k[2]) / (k[3] * x * x + k[4] * x + k[5])).clamp(0.0, 1.0)
 }
 
 /// The exposure range: the brightest reference luminance maps to 0.85 at the
 /// first exposure, the median at the last.
 fn exposure_range(reference: &RgbImage) -> (f32, f32) {
-    let k = [
-        0.6 * 0.6 * 2.51f32,
-        0.6 * 0.03,
-        0.0,
-        0.6 * 0.6 * 2.43,
-        0.6 * 0.59,
-        0.14,
-    ];
+    let k = ACES;
     let t = 0.85f32;
     let (a, b, c) = (k[0] - t * k[3], k[1] - t * k[4], k[2] - t * k[5]);
     let x_max = (-b + (b * b - 4.0 * a * c).sqrt()) / (2.0 * a);
