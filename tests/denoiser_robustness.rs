@@ -190,14 +190,10 @@ fn resize_and_history_reset_keep_denoising() {
             r.render_frame(&camera).unwrap();
         }
         let image = |r: &mut RealtimeRenderer| {
-            let px = r.read(Signal::Composed).unwrap();
-            assert_eq!(px.len(), (w * h) as usize);
-            vk_denoise::image_io::RgbImage::new(
-                w,
-                h,
-                px.iter().map(|p| [p[0], p[1], p[2]]).collect(),
-            )
-            .unwrap()
+            // read_rgb checks that the readback holds width × height pixels.
+            let img = common::read_rgb(r, Signal::Composed);
+            assert_eq!((img.width, img.height), (w, h));
+            img
         };
         let resized = image(&mut r);
         r.reset_history();

@@ -36,8 +36,7 @@ fn renderer(ctx: &Arc<GpuContext>, scene: &Scene, d: Option<DenoiserSettings>) -
 }
 
 fn composed(r: &mut RealtimeRenderer) -> RgbImage {
-    let px = r.read(Signal::Composed).unwrap();
-    RgbImage::new(SIZE, SIZE, px.iter().map(|p| [p[0], p[1], p[2]]).collect()).unwrap()
+    common::read_rgb(r, Signal::Composed)
 }
 
 fn reference(ctx: &Arc<GpuContext>, scene: &Scene, camera: &Camera, spp: u32) -> RgbImage {

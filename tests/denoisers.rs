@@ -19,8 +19,7 @@ use vk_denoise::scene::{procedural, Camera, Scene};
 const SIZE: u32 = 128;
 
 fn composed(r: &mut RealtimeRenderer) -> RgbImage {
-    let px = r.read(Signal::Composed).unwrap();
-    RgbImage::new(SIZE, SIZE, px.iter().map(|p| [p[0], p[1], p[2]]).collect()).unwrap()
+    common::read_rgb(r, Signal::Composed)
 }
 
 fn frame_n(

@@ -40,8 +40,7 @@ fn render(ctx: &Arc<GpuContext>, scene: &Scene, seed: u32, taa: bool) -> RgbImag
     for _ in 0..FRAMES {
         r.render_frame(&camera).unwrap();
     }
-    let px = r.read(Signal::Taa).unwrap();
-    RgbImage::new(SIZE, SIZE, px.iter().map(|p| [p[0], p[1], p[2]]).collect()).unwrap()
+    common::read_rgb(&mut r, Signal::Taa)
 }
 
 #[test]
