@@ -108,13 +108,42 @@ fn panning_across_an_edge_leaves_no_ghost_trail_beyond_4_frames() {
         still.render_frame(&at(pan)).unwrap();
     }
     let truth = luminance(&mut still);
+    let worst = ghost_profile(&panned, &truth);
+    // The measurement sees a ghost when there is one: the converged frame from
+    // 8 px back along the pan, standing in for a history that never let go.
+    let mut stale = renderer(&ctx, &scene, true);
+    for _ in 0..24 {
+        stale.render_frame(&at(pan - 8.0)).unwrap();
+    }
+    let stale_worst = ghost_profile(&luminance(&mut stale), &truth);
+    println!("the same measured on an 8-px-old image: {stale_worst:.3?}");
+    assert!(
+        stale_worst[5..8].iter().all(|e| *e > 0.3),
+        "the ghost measurement misses an 8-px-old image: {stale_worst:.3?}"
+    );
+    println!(
+        "pan of {pan} px at 1 px/frame: worst |error| / contrast by distance from the edge (px 0..9+): {:.3?}",
+        worst
+    );
+    for (d, e) in worst.iter().enumerate().skip(5) {
+        assert!(
+            *e < 0.1,
+            "ghost {d} px behind the edge: {:.1} % of the contrast",
+            e * 100.0
+        );
+    }
+    common::assert_no_validation_errors(&ctx);
+}
+
+/// Worst |error| / contrast of `panned` against `truth`, by chessboard distance
+/// (0..9+ px) from the nearest checker edge of `truth`, away from the image
+/// border (where the pan reveals new ground: a disocclusion, not a ghost).
+fn ghost_profile(panned: &[f64], truth: &[f64]) -> [f64; 10] {
     let (lo, hi) = truth
         .iter()
         .fold((f64::MAX, f64::MIN), |(a, b), v| (a.min(*v), b.max(*v)));
     let contrast = hi - lo;
-    // Checker edges in the truth image (both directions), and the worst error
-    // at each (chessboard) distance from the nearest one, away from the image
-    // border (where the pan reveals new ground: a disocclusion, not a ghost).
+    // Checker edges in the truth image, both directions.
     let n = SIZE as i64;
     let l = |x: i64, y: i64| truth[(y * n + x) as usize];
     let mut edges = Vec::new();
@@ -140,16 +169,5 @@ fn panning_across_an_edge_leaves_no_ghost_trail_beyond_4_frames() {
             worst[d] = worst[d].max((panned[i] - truth[i]).abs() / contrast);
         }
     }
-    println!(
-        "pan of {pan} px at 1 px/frame: worst |error| / contrast by distance from the edge (px 0..9+): {:.3?}",
-        worst
-    );
-    for (d, e) in worst.iter().enumerate().skip(5) {
-        assert!(
-            *e < 0.1,
-            "ghost {d} px behind the edge: {:.1} % of the contrast",
-            e * 100.0
-        );
-    }
-    common::assert_no_validation_errors(&ctx);
+    worst
 }

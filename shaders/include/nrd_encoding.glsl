@@ -4,7 +4,11 @@
 #ifndef NRD_ENCODING_GLSL
 #define NRD_ENCODING_GLSL
 
+// Passes without the frame uniforms (the display pass) define
+// NRD_ENCODING_NO_FRAME and get the frame-independent decoders only.
+#ifndef NRD_ENCODING_NO_FRAME
 #include "frame.glsl"
+#endif
 
 #define NRD_INF 1e6
 #define FP16_MAX 65504.0
@@ -34,12 +38,14 @@ vec3 unpack_normal_roughness(vec4 p, out float roughness, out float material_id)
     return normalize(n);
 }
 
+#ifndef NRD_ENCODING_NO_FRAME
 // REBLUR's normalized hit distance (v4.17 form), r = linear roughness (1 for diffuse).
 float reblur_norm_hit_dist(float hit_t, float view_z, float r) {
     float smc = (1.0 - exp2(-200.0 * r * r)) * sqrt(r);
     float f = (frame.hit_dist_a + abs(view_z) * frame.hit_dist_b) * mix(frame.hit_dist_c, 1.0, smc);
     return clamp(hit_t / f, 0.0, 1.0);
 }
+#endif
 
 vec3 rgb_to_ycocg(vec3 c) {
     return vec3((c.r + 2.0 * c.g + c.b) * 0.25, (c.r - c.b) * 0.5, (-c.r + 2.0 * c.g - c.b) * 0.25);
@@ -56,6 +62,7 @@ vec3 sanitize_radiance(vec3 c) {
     return clamp(vec3(bad.x ? 0.0 : c.x, bad.y ? 0.0 : c.y, bad.z ? 0.0 : c.z), 0.0, FP16_MAX);
 }
 
+#ifndef NRD_ENCODING_NO_FRAME
 vec4 pack_signal(vec3 radiance, float hit_t, float view_z, float roughness) {
     radiance = sanitize_radiance(radiance);
     if ((frame.signal_flags & SIGNAL_REBLUR_PACKING) != 0u) {
@@ -67,6 +74,7 @@ vec4 pack_signal(vec3 radiance, float hit_t, float view_z, float roughness) {
 vec3 unpack_signal_radiance(vec4 s) {
     return (frame.signal_flags & SIGNAL_REBLUR_PACKING) != 0u ? ycocg_to_rgb(s.rgb) : s.rgb;
 }
+#endif
 
 // Split-sum environment BRDF, analytic fit (Karis 2014, "Physically Based
 // Shading on Mobile"): the fraction of light a GGX specular lobe reflects.

@@ -82,6 +82,11 @@ pub trait DenoiserBackend {
     fn reset_history(&mut self);
     /// Device memory of the denoiser's own images (permanent + transient pools).
     fn memory_bytes(&self) -> u64;
+    /// The per-pixel history lengths the last recorded frame wrote, for debug
+    /// views; None where the denoiser keeps none we can read (NRD's are internal).
+    fn history_length(&self) -> Option<HistoryLength<'_>> {
+        None
+    }
     /// Records one frame; `images` maps the ids in [`resource`] to the caller's images.
     fn record(
         &mut self,
@@ -90,6 +95,18 @@ pub trait DenoiserBackend {
         frame: &DenoiseFrame,
         images: &HashMap<u32, &Image>,
     ) -> GpuResult<()>;
+}
+
+/// Where a denoiser keeps its history lengths (frames): a channel of an
+/// RGBA16F pool image for each signal.
+#[derive(Clone, Copy)]
+pub struct HistoryLength<'a> {
+    pub diffuse: &'a Image,
+    pub diffuse_channel: u32,
+    pub specular: &'a Image,
+    pub specular_channel: u32,
+    /// The cap (maxAccumulatedFrameNum): a full history.
+    pub max_frames: f32,
 }
 
 /// A denoiser, ready to record frames.
@@ -159,6 +176,13 @@ impl FrameHistory {
 
     pub fn request_reset(&mut self) {
         self.reset = true;
+    }
+
+    /// The permanent image of ping-pong pair `base` that the last recorded frame wrote.
+    pub fn last_written(&self, base: u16) -> Option<&Image> {
+        // `record` flipped the parity: what was `cur` is now `prev`.
+        let (_, prev) = self.parity();
+        self.executor.permanent((base + prev) as usize)
     }
 
     /// Records the frame's dispatches and moves on to the next frame.

@@ -10,7 +10,9 @@
 //! → temporal stabilization with anti-lag. Blur radii follow the hit-distance
 //! factor and the specular lobe and shrink as the history grows.
 use super::executor::{Access, Description, Dispatch, PipelineSpec, ResourceRef, TextureSpec};
-use super::{resource, CameraConstants, DenoiseFrame, DenoiserBackend, FrameHistory};
+use super::{
+    resource, CameraConstants, DenoiseFrame, DenoiserBackend, FrameHistory, HistoryLength,
+};
 use crate::gpu::graph::FrameGraph;
 use crate::gpu::{GpuContext, GpuResult, Image};
 use crate::shaders;
@@ -168,6 +170,18 @@ impl DenoiserBackend for ReblurDenoiser {
 
     fn memory_bytes(&self) -> u64 {
         self.history.executor.memory_bytes()
+    }
+
+    fn history_length(&self) -> Option<HistoryLength<'_>> {
+        // The temporal pass writes both lengths into P_DATA (x diffuse, y specular).
+        let data = self.history.last_written(P_DATA)?;
+        Some(HistoryLength {
+            diffuse: data,
+            diffuse_channel: 0,
+            specular: data,
+            specular_channel: 1,
+            max_frames: self.settings.max_accumulated_frames.max(1) as f32,
+        })
     }
 
     fn record(

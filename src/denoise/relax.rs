@@ -5,7 +5,9 @@
 //! RELAX packing (RGB radiance + hit distance) and writes OUT_DIFF/SPEC_RADIANCE_HITDIST,
 //! and it is described in the executor's NRD-shaped form.
 use super::executor::{Access, Description, Dispatch, PipelineSpec, ResourceRef, TextureSpec};
-use super::{resource, CameraConstants, DenoiseFrame, DenoiserBackend, FrameHistory};
+use super::{
+    resource, CameraConstants, DenoiseFrame, DenoiserBackend, FrameHistory, HistoryLength,
+};
 use crate::gpu::graph::FrameGraph;
 use crate::gpu::{GpuContext, GpuResult, Image};
 use crate::shaders;
@@ -185,6 +187,17 @@ impl DenoiserBackend for RelaxDenoiser {
 
     fn memory_bytes(&self) -> u64 {
         self.history.executor.memory_bytes()
+    }
+
+    fn history_length(&self) -> Option<HistoryLength<'_>> {
+        // The temporal pass keeps each history's length in its alpha.
+        Some(HistoryLength {
+            diffuse: self.history.last_written(P_DIFF)?,
+            diffuse_channel: 3,
+            specular: self.history.last_written(P_SPEC)?,
+            specular_channel: 3,
+            max_frames: self.settings.max_accumulated_frames.max(1) as f32,
+        })
     }
 
     fn record(

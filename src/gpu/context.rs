@@ -37,6 +37,10 @@ pub struct ContextDesc {
     pub validation: bool,
     /// Index into the list of physical devices; `None` picks the first suitable one.
     pub device_index: Option<usize>,
+    /// Extra instance extensions (a window's surface extensions, say).
+    pub instance_extensions: Vec<&'static CStr>,
+    /// Extra device extensions (VK_KHR_swapchain for a window).
+    pub device_extensions: Vec<&'static CStr>,
 }
 
 impl Default for ContextDesc {
@@ -44,6 +48,8 @@ impl Default for ContextDesc {
         Self {
             validation: std::env::var("VK_DENOISE_VALIDATION").map_or(true, |v| v != "0"),
             device_index: None,
+            instance_extensions: Vec::new(),
+            device_extensions: Vec::new(),
         }
     }
 }
@@ -151,7 +157,11 @@ struct Candidate {
     missing: Vec<String>,
 }
 
-fn inspect_device(instance: &ash::Instance, physical: vk::PhysicalDevice) -> GpuResult<Candidate> {
+fn inspect_device(
+    instance: &ash::Instance,
+    physical: vk::PhysicalDevice,
+    extra_extensions: &[&'static CStr],
+) -> GpuResult<Candidate> {
     let props = unsafe { instance.get_physical_device_properties(physical) };
     let name = props
         .device_name_as_c_str()
@@ -167,7 +177,10 @@ fn inspect_device(instance: &ash::Instance, physical: vk::PhysicalDevice) -> Gpu
     for n in [
         ash::khr::acceleration_structure::NAME,
         ash::khr::deferred_host_operations::NAME,
-    ] {
+    ]
+    .iter()
+    .chain(extra_extensions)
+    {
         if !has(n) {
             missing.push(n.to_string_lossy().into_owned());
         }
@@ -246,6 +259,18 @@ impl GpuContext {
             vec![]
         };
         let mut ext_ptrs: Vec<*const c_char> = Vec::new();
+        for e in &desc.instance_extensions {
+            if !inst_exts
+                .iter()
+                .any(|x| x.extension_name_as_c_str() == Ok(*e))
+            {
+                return Err(GpuError::Unsupported(format!(
+                    "the Vulkan instance lacks {}",
+                    e.to_string_lossy()
+                )));
+            }
+            ext_ptrs.push(e.as_ptr());
+        }
         let use_debug = validation && debug_utils_available;
         if use_debug {
             ext_ptrs.push(ash::ext::debug_utils::NAME.as_ptr());
@@ -328,7 +353,7 @@ impl GpuContext {
                     index: i,
                     count: physicals.len(),
                 })?;
-                let c = inspect_device(instance, p)?;
+                let c = inspect_device(instance, p, &desc.device_extensions)?;
                 if !c.missing.is_empty() {
                     return Err(GpuError::Unsupported(format!(
                         "device {i} ({}) lacks: {}",
@@ -342,7 +367,7 @@ impl GpuContext {
                 let mut report = Vec::new();
                 let mut chosen = None;
                 for (i, p) in physicals.iter().enumerate() {
-                    let c = inspect_device(instance, *p)?;
+                    let c = inspect_device(instance, *p, &desc.device_extensions)?;
                     if c.missing.is_empty() {
                         chosen = Some(c);
                         break;
@@ -375,7 +400,8 @@ impl GpuContext {
         let queue_info = [vk::DeviceQueueCreateInfo::default()
             .queue_family_index(family)
             .queue_priorities(&priorities)];
-        let ext_names = required_device_extensions(cand.ray_query, cand.pipeline);
+        let mut ext_names = required_device_extensions(cand.ray_query, cand.pipeline);
+        ext_names.extend(desc.device_extensions.iter().copied());
         let ext_ptrs: Vec<*const c_char> = ext_names.iter().map(|n| n.as_ptr()).collect();
         let mut f12 = vk::PhysicalDeviceVulkan12Features::default()
             .buffer_device_address(true)

@@ -15,6 +15,10 @@ pub enum ImageUse {
     Sampled,
     TransferSrc,
     TransferDst,
+    /// Drawn to in a render pass whose attachment keeps this layout.
+    ColorAttachment,
+    /// Handed to the presentation engine (a swapchain image, last use in a frame).
+    Present,
 }
 
 impl ImageUse {
@@ -26,6 +30,8 @@ impl ImageUse {
             ImageUse::Sampled => vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
             ImageUse::TransferSrc => vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
             ImageUse::TransferDst => vk::ImageLayout::TRANSFER_DST_OPTIMAL,
+            ImageUse::ColorAttachment => vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL,
+            ImageUse::Present => vk::ImageLayout::PRESENT_SRC_KHR,
         }
     }
     fn access(self) -> vk::AccessFlags {
@@ -37,6 +43,11 @@ impl ImageUse {
             }
             ImageUse::TransferSrc => vk::AccessFlags::TRANSFER_READ,
             ImageUse::TransferDst => vk::AccessFlags::TRANSFER_WRITE,
+            ImageUse::ColorAttachment => {
+                vk::AccessFlags::COLOR_ATTACHMENT_READ | vk::AccessFlags::COLOR_ATTACHMENT_WRITE
+            }
+            // Presentation needs no access mask: the semaphore orders it.
+            ImageUse::Present => vk::AccessFlags::empty(),
         }
     }
 }
@@ -67,6 +78,7 @@ impl BufferUse {
 
 const WRITES: vk::AccessFlags = vk::AccessFlags::from_raw(
     vk::AccessFlags::SHADER_WRITE.as_raw()
+        | vk::AccessFlags::COLOR_ATTACHMENT_WRITE.as_raw()
         | vk::AccessFlags::TRANSFER_WRITE.as_raw()
         | vk::AccessFlags::HOST_WRITE.as_raw()
         | vk::AccessFlags::MEMORY_WRITE.as_raw(),
@@ -134,6 +146,18 @@ pub enum Work<'a> {
         src: &'a Image,
         dst: &'a Image,
     },
+    /// Scaled whole-image blit (colour conversion included), e.g. onto a swapchain image.
+    Blit {
+        src: &'a Image,
+        dst: &'a Image,
+        filter: vk::Filter,
+    },
+    /// Commands the graph does not know (a render pass drawing a UI); the
+    /// pass's declared uses still get their barriers first.
+    Commands {
+        stage: vk::PipelineStageFlags,
+        record: Box<dyn FnOnce(vk::CommandBuffer) + 'a>,
+    },
     /// Only makes earlier writes visible to the host (after the fence).
     HostRead,
 }
@@ -148,7 +172,9 @@ impl Work<'_> {
             Work::FillBuffer { .. }
             | Work::CopyImageToBuffer { .. }
             | Work::CopyBufferToImage { .. }
-            | Work::CopyImage { .. } => vk::PipelineStageFlags::TRANSFER,
+            | Work::CopyImage { .. }
+            | Work::Blit { .. } => vk::PipelineStageFlags::TRANSFER,
+            Work::Commands { stage, .. } => *stage,
             Work::HostRead => vk::PipelineStageFlags::HOST,
         }
     }
@@ -504,6 +530,35 @@ impl FrameGraph {
                         &region,
                     );
                 }
+                Work::Blit { src, dst, filter } => {
+                    let subresource = vk::ImageSubresourceLayers {
+                        aspect_mask: vk::ImageAspectFlags::COLOR,
+                        mip_level: 0,
+                        base_array_layer: 0,
+                        layer_count: 1,
+                    };
+                    let corner = |e: vk::Extent2D| vk::Offset3D {
+                        x: e.width as i32,
+                        y: e.height as i32,
+                        z: 1,
+                    };
+                    let region = [vk::ImageBlit {
+                        src_subresource: subresource,
+                        src_offsets: [vk::Offset3D::default(), corner(src.extent)],
+                        dst_subresource: subresource,
+                        dst_offsets: [vk::Offset3D::default(), corner(dst.extent)],
+                    }];
+                    d.cmd_blit_image(
+                        cmd,
+                        src.raw,
+                        vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
+                        dst.raw,
+                        vk::ImageLayout::TRANSFER_DST_OPTIMAL,
+                        &region,
+                        filter,
+                    );
+                }
+                Work::Commands { record, .. } => record(cmd),
                 Work::HostRead => {}
             }
         }

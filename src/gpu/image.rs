@@ -83,6 +83,26 @@ impl Image {
         Ok(image)
     }
 
+    /// Wraps an image someone else owns (a swapchain's), with a view the
+    /// caller owns too: freeing or dropping it destroys neither.
+    pub fn external(
+        ctx: &GpuContext,
+        raw: vk::Image,
+        view: vk::ImageView,
+        format: vk::Format,
+        extent: vk::Extent2D,
+    ) -> Self {
+        Self {
+            raw,
+            view,
+            format,
+            extent,
+            mip_levels: 1,
+            allocation: None,
+            device: ctx.device.clone(),
+        }
+    }
+
     pub fn full_range_of(mip_levels: u32) -> vk::ImageSubresourceRange {
         vk::ImageSubresourceRange {
             aspect_mask: vk::ImageAspectFlags::COLOR,

@@ -2,6 +2,7 @@
 //! renderers built on the frame graph (gpu::graph).
 
 pub mod accel;
+pub mod display;
 pub mod frame;
 pub mod pipelines;
 pub mod post;
@@ -10,6 +11,7 @@ pub mod reference;
 pub mod scene_gpu;
 pub mod selftest;
 
+pub use display::{DisplayPass, DisplaySettings, DisplayView};
 pub use post::{PostSettings, Tonemapper};
 pub use realtime::{
     unpack_normal_roughness, FrameState, RealtimeRenderer, RealtimeSettings, Signal, SignalPacking,

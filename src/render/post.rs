@@ -251,7 +251,7 @@ impl PostPasses {
             flags,
             tonemapper: settings.tonemapper.index(),
             exposure: settings.exposure_stops.exp2(),
-            taa_blend: 0.05,
+            taa_blend: settings.taa_blend.clamp(0.0, 1.0),
             clip_gamma: settings.taa_clip_gamma.max(0.0),
         };
         let push = bytemuck::bytes_of(&constants);

@@ -48,10 +48,13 @@ pub enum Signal {
     Taa,
     /// The display-referred frame: exposure, tonemapper, sRGB OETF; RGBA8.
     Final,
+    /// Composition of the noisy signals while a denoiser runs (split-screen
+    /// views), RGBA32F; written only with [`RealtimeSettings::compose_noisy`].
+    ComposedNoisy,
 }
 
 impl Signal {
-    pub const ALL: [Signal; 12] = [
+    pub const ALL: [Signal; 13] = [
         Signal::DiffRadianceHitDist,
         Signal::SpecRadianceHitDist,
         Signal::NormalRoughness,
@@ -64,6 +67,7 @@ impl Signal {
         Signal::OutSpecRadianceHitDist,
         Signal::Taa,
         Signal::Final,
+        Signal::ComposedNoisy,
     ];
 
     /// The file name stem used for AOV dumps.
@@ -81,6 +85,7 @@ impl Signal {
             Signal::OutSpecRadianceHitDist => "OUT_SPEC_RADIANCE_HITDIST",
             Signal::Taa => "TAA",
             Signal::Final => "FINAL",
+            Signal::ComposedNoisy => "COMPOSED_NOISY",
         }
     }
 
@@ -95,7 +100,9 @@ impl Signal {
             Signal::NormalRoughness => vk::Format::A2B10G10R10_UNORM_PACK32,
             Signal::ViewZ => vk::Format::R32_SFLOAT,
             Signal::BaseColorMetalness | Signal::Final => vk::Format::R8G8B8A8_UNORM,
-            Signal::Composed | Signal::Taa => vk::Format::R32G32B32A32_SFLOAT,
+            Signal::Composed | Signal::Taa | Signal::ComposedNoisy => {
+                vk::Format::R32G32B32A32_SFLOAT
+            }
         }
     }
 
@@ -113,7 +120,7 @@ impl Signal {
             Signal::Composed => Some(binding::COMPOSED),
             Signal::OutDiffRadianceHitDist => Some(binding::DENOISED[0]),
             Signal::OutSpecRadianceHitDist => Some(binding::DENOISED[1]),
-            Signal::Taa | Signal::Final => None,
+            Signal::Taa | Signal::Final | Signal::ComposedNoisy => None,
             s => binding::SIGNALS.get(s as usize).copied(),
         }
     }
@@ -203,6 +210,9 @@ pub struct RealtimeSettings {
     /// Frames before the jitter sequence repeats (TAA uses 16; a long period
     /// makes the mean over many frames a continuous box filter, as the reference).
     pub jitter_period: u32,
+    /// While a denoiser runs, also compose the noisy signals into
+    /// [`Signal::ComposedNoisy`] (the viewer's split screen).
+    pub compose_noisy: bool,
 }
 
 impl RealtimeSettings {
@@ -221,6 +231,7 @@ impl RealtimeSettings {
             paths_per_pixel: 1,
             denoiser: None,
             post: PostSettings::default(),
+            compose_noisy: false,
         }
     }
 
@@ -279,6 +290,8 @@ pub struct RealtimeRenderer {
     set: vk::DescriptorSet,
     /// The same bindings, with the signals' slots pointing at the denoiser's outputs (for composition).
     denoised_set: vk::DescriptorSet,
+    /// The noisy signals again, composed into [`Signal::ComposedNoisy`].
+    noisy_set: vk::DescriptorSet,
     layout: vk::PipelineLayout,
     trace: Option<TraceKernel>,
     denoiser: Option<Denoiser>,
@@ -315,14 +328,14 @@ impl RealtimeRenderer {
                 )));
             }
         }
-        let pool = pipelines::tracing_pool(&ctx, scene.texture_count(), 2)?;
-        let layouts = [set_layout, set_layout];
+        let pool = pipelines::tracing_pool(&ctx, scene.texture_count(), 3)?;
+        let layouts = [set_layout, set_layout, set_layout];
         let alloc = vk::DescriptorSetAllocateInfo::default()
             .descriptor_pool(pool)
             .set_layouts(&layouts);
         let sets = unsafe { ctx.device.allocate_descriptor_sets(&alloc) }
             .vk("vkAllocateDescriptorSets")?;
-        let (set, denoised_set) = (sets[0], sets[1]);
+        let (set, denoised_set, noisy_set) = (sets[0], sets[1], sets[2]);
         let denoiser = settings
             .denoiser
             .map(|d| Denoiser::new(ctx.clone(), settings.width, settings.height, d))
@@ -367,6 +380,7 @@ impl RealtimeRenderer {
             pool,
             set,
             denoised_set,
+            noisy_set,
             layout,
             trace,
             denoiser,
@@ -416,6 +430,11 @@ impl RealtimeRenderer {
             .write_bindings(DescriptorWriter::default())
             .uniform_buffer(binding::FRAME, self.uniforms.raw)
             .storage_buffer(binding::RAY_COUNTER, self.counter.raw);
+        let mut wn = self
+            .scene
+            .write_bindings(DescriptorWriter::default())
+            .uniform_buffer(binding::FRAME, self.uniforms.raw)
+            .storage_buffer(binding::RAY_COUNTER, self.counter.raw);
         for (s, img) in Signal::ALL.iter().zip(&self.images) {
             let Some(b) = s.binding() else {
                 continue;
@@ -432,9 +451,15 @@ impl RealtimeRenderer {
                 _ => img,
             };
             wd = wd.storage_image(b, slot.view);
+            let slot = match s {
+                Signal::Composed => &self.images[Signal::ComposedNoisy as usize],
+                _ => img,
+            };
+            wn = wn.storage_image(b, slot.view);
         }
         w.apply(&ctx, self.set);
         wd.apply(&ctx, self.denoised_set);
+        wn.apply(&ctx, self.noisy_set);
         self.post
             .bind(&mut self.graph, &post_images(&self.images))?;
         Ok(())
@@ -457,6 +482,30 @@ impl RealtimeRenderer {
         self.create_images()
     }
 
+    /// Switches the denoiser (None: compose the noisy signals), with the signal
+    /// packing it eats, and restarts the history.
+    pub fn set_denoiser(&mut self, denoiser: Option<DenoiserSettings>) -> GpuResult<()> {
+        self.ctx.wait_idle();
+        let settings = self.settings.clone().with_denoiser(denoiser);
+        self.denoiser = None;
+        self.reset_history();
+        match denoiser
+            .map(|d| Denoiser::new(self.ctx.clone(), settings.width, settings.height, d))
+            .transpose()
+        {
+            Ok(d) => {
+                self.denoiser = d;
+                self.settings = settings;
+                Ok(())
+            }
+            Err(e) => {
+                // Left without one, consistently.
+                self.settings = self.settings.clone().with_denoiser(None);
+                Err(e)
+            }
+        }
+    }
+
     /// Forgets the previous frame (camera cut): the next frame's motion is zero
     /// and the denoiser starts from its input.
     pub fn reset_history(&mut self) {
@@ -465,6 +514,29 @@ impl RealtimeRenderer {
         if let Some(d) = self.denoiser.as_mut() {
             d.reset_history();
         }
+    }
+
+    /// The denoiser's history lengths after the last frame (debug views).
+    pub fn denoiser_history_length(&self) -> Option<crate::denoise::HistoryLength<'_>> {
+        self.denoiser.as_ref().and_then(|d| d.history_length())
+    }
+
+    /// The frame graph that tracks this renderer's images, with a lookup of
+    /// those images: passes recorded after a frame (a display, a blit to a
+    /// window) go through it so their barriers are derived like the frame's.
+    pub fn images_and_graph(&mut self) -> (SignalImages<'_>, &mut FrameGraph) {
+        let history = self.denoiser.as_ref().and_then(|d| d.history_length());
+        (
+            SignalImages {
+                images: &self.images,
+                history,
+            },
+            &mut self.graph,
+        )
+    }
+
+    pub fn graph_mut(&mut self) -> &mut FrameGraph {
+        &mut self.graph
     }
 
     /// Device memory of the denoiser's own images, bytes (0 without one).
@@ -545,7 +617,8 @@ impl RealtimeRenderer {
             SignalPacking::Reblur { a, b, c } => [a, b, c],
             SignalPacking::Relax => [0.0; 3],
         };
-        let (layout, set) = (self.layout, self.set);
+        let (layout, set, noisy_set) = (self.layout, self.set, self.noisy_set);
+        let compose_noisy = self.settings.compose_noisy && self.denoiser.is_some();
         let compose_set = if self.denoiser.is_some() {
             self.denoised_set
         } else {
@@ -646,6 +719,32 @@ impl RealtimeRenderer {
             }
             pass = pass.image(&images[Signal::Composed as usize], ImageUse::StorageWrite);
             graph.record(&ctx, cmd, pass, Some(&mut *timer));
+            if compose_noisy {
+                let mut pass = Pass::new(
+                    "compose noisy",
+                    Work::Dispatch {
+                        pipeline: compose,
+                        layout,
+                        set: noisy_set,
+                        push: push_bytes,
+                        groups,
+                    },
+                );
+                for s in [
+                    Signal::DiffRadianceHitDist,
+                    Signal::SpecRadianceHitDist,
+                    Signal::NormalRoughness,
+                    Signal::DirectLighting,
+                    Signal::BaseColorMetalness,
+                ] {
+                    pass = pass.image(&images[s as usize], ImageUse::StorageRead);
+                }
+                pass = pass.image(
+                    &images[Signal::ComposedNoisy as usize],
+                    ImageUse::StorageWrite,
+                );
+                graph.record(&ctx, cmd, pass, Some(&mut *timer));
+            }
             post.record(
                 cmd,
                 graph,
@@ -676,12 +775,12 @@ impl RealtimeRenderer {
         Signal::ALL
             .iter()
             .copied()
-            .filter(|s| {
-                self.denoiser.is_some()
-                    || !matches!(
-                        s,
-                        Signal::OutDiffRadianceHitDist | Signal::OutSpecRadianceHitDist
-                    )
+            .filter(|s| match s {
+                Signal::OutDiffRadianceHitDist | Signal::OutSpecRadianceHitDist => {
+                    self.denoiser.is_some()
+                }
+                Signal::ComposedNoisy => self.denoiser.is_some() && self.settings.compose_noisy,
+                _ => true,
             })
             .collect()
     }
@@ -730,6 +829,19 @@ impl Drop for RealtimeRenderer {
         }
         self.uniforms.release(&ctx);
         self.counter.release(&ctx);
+    }
+}
+
+/// The renderer's images, looked up by signal, and the denoiser's history lengths.
+#[derive(Clone, Copy)]
+pub struct SignalImages<'a> {
+    images: &'a [Image],
+    pub history: Option<crate::denoise::HistoryLength<'a>>,
+}
+
+impl<'a> SignalImages<'a> {
+    pub fn get(&self, s: Signal) -> &'a Image {
+        &self.images[s as usize]
     }
 }
 

@@ -1,0 +1,435 @@
+//! The display pass (shaders/display.comp): turns one of the real-time frame's
+//! images into a displayable 8-bit picture: the final frame, any signal or
+//! guide, the denoiser's history lengths, or a reference accumulation, with an
+//! optional split screen against the noisy composition. The viewer blits its
+//! output to the swapchain; anything else can read it back.
+use super::pipelines;
+use super::post::Tonemapper;
+use super::realtime::{RealtimeRenderer, Signal, SignalPacking};
+use super::scene_gpu::SceneFeatures;
+use crate::gpu::graph::{ImageUse, Pass, Work};
+use crate::gpu::{DescriptorWriter, GpuContext, GpuResult, Image, VkContext};
+use crate::shaders;
+use ash::vk;
+use std::sync::Arc;
+
+/// What the display shows (VIEW_* in display.comp, same order).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum DisplayView {
+    /// The frame as the headless renderer writes it to PNG.
+    #[default]
+    Final,
+    Taa,
+    Composed,
+    ComposedNoisy,
+    Reference,
+    DiffRadiance,
+    DiffHitDist,
+    SpecRadiance,
+    SpecHitDist,
+    OutDiffRadiance,
+    OutDiffHitDist,
+    OutSpecRadiance,
+    OutSpecHitDist,
+    Normals,
+    Roughness,
+    ViewZ,
+    MotionVectors,
+    DirectLighting,
+    BaseColor,
+    Metalness,
+    HistoryLengthDiff,
+    HistoryLengthSpec,
+}
+
+impl DisplayView {
+    pub const ALL: [DisplayView; 22] = [
+        DisplayView::Final,
+        DisplayView::Taa,
+        DisplayView::Composed,
+        DisplayView::ComposedNoisy,
+        DisplayView::Reference,
+        DisplayView::DiffRadiance,
+        DisplayView::DiffHitDist,
+        DisplayView::SpecRadiance,
+        DisplayView::SpecHitDist,
+        DisplayView::OutDiffRadiance,
+        DisplayView::OutDiffHitDist,
+        DisplayView::OutSpecRadiance,
+        DisplayView::OutSpecHitDist,
+        DisplayView::Normals,
+        DisplayView::Roughness,
+        DisplayView::ViewZ,
+        DisplayView::MotionVectors,
+        DisplayView::DirectLighting,
+        DisplayView::BaseColor,
+        DisplayView::Metalness,
+        DisplayView::HistoryLengthDiff,
+        DisplayView::HistoryLengthSpec,
+    ];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            DisplayView::Final => "final (tonemapped)",
+            DisplayView::Taa => "after TAA (HDR)",
+            DisplayView::Composed => "composed (before TAA)",
+            DisplayView::ComposedNoisy => "composed, undenoised",
+            DisplayView::Reference => "reference accumulation",
+            DisplayView::DiffRadiance => "IN_DIFF radiance",
+            DisplayView::DiffHitDist => "IN_DIFF hit distance",
+            DisplayView::SpecRadiance => "IN_SPEC radiance",
+            DisplayView::SpecHitDist => "IN_SPEC hit distance",
+            DisplayView::OutDiffRadiance => "OUT_DIFF radiance",
+            DisplayView::OutDiffHitDist => "OUT_DIFF hit distance",
+            DisplayView::OutSpecRadiance => "OUT_SPEC radiance",
+            DisplayView::OutSpecHitDist => "OUT_SPEC hit distance",
+            DisplayView::Normals => "IN_NORMAL_ROUGHNESS normals",
+            DisplayView::Roughness => "IN_NORMAL_ROUGHNESS roughness",
+            DisplayView::ViewZ => "IN_VIEWZ",
+            DisplayView::MotionVectors => "IN_MV",
+            DisplayView::DirectLighting => "direct lighting",
+            DisplayView::BaseColor => "base colour",
+            DisplayView::Metalness => "metalness",
+            DisplayView::HistoryLengthDiff => "history length, diffuse",
+            DisplayView::HistoryLengthSpec => "history length, specular",
+        }
+    }
+
+    fn index(self) -> u32 {
+        DisplayView::ALL
+            .iter()
+            .position(|v| *v == self)
+            .unwrap_or(0) as u32
+    }
+
+    /// Whether the view needs [`Signal::ComposedNoisy`].
+    pub fn needs_noisy_composition(self) -> bool {
+        self == DisplayView::ComposedNoisy
+    }
+}
+
+/// How the display pass draws.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct DisplaySettings {
+    pub view: DisplayView,
+    /// Split screen: the undenoised composition left of this fraction of the width.
+    pub split: Option<f32>,
+    /// For the HDR views (the final frame has its own, from the post settings).
+    pub tonemapper: Tonemapper,
+    pub exposure_stops: f32,
+    /// World distance that maps to 63 % grey in hit-distance and depth views.
+    pub distance_scale: f32,
+    /// Pixels of motion that saturate the motion-vector view.
+    pub motion_scale: f32,
+    /// Write linear values (for an sRGB swapchain, which encodes on write).
+    pub linear_output: bool,
+}
+
+impl Default for DisplaySettings {
+    fn default() -> Self {
+        Self {
+            view: DisplayView::Final,
+            split: None,
+            tonemapper: Tonemapper::Aces,
+            exposure_stops: 0.0,
+            distance_scale: 2.0,
+            motion_scale: 8.0,
+            linear_output: false,
+        }
+    }
+}
+
+#[repr(C)]
+#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+struct DisplayConstants {
+    size: [u32; 2],
+    view: u32,
+    flags: u32,
+    split_x: u32,
+    tonemapper: u32,
+    exposure: f32,
+    hit_scale: f32,
+    depth_scale: f32,
+    motion_scale: f32,
+    history_max: f32,
+    history_channels: u32,
+}
+
+const FLAG_REBLUR_PACKING: u32 = 1;
+const FLAG_LINEAR: u32 = 2;
+const FLAG_HAS_HISTORY: u32 = 4;
+const FLAG_SPLIT: u32 = 8;
+
+/// The signals bound at bindings 0..=12, in order.
+const BOUND_SIGNALS: [Signal; 13] = [
+    Signal::Composed,
+    Signal::ComposedNoisy,
+    Signal::DiffRadianceHitDist,
+    Signal::SpecRadianceHitDist,
+    Signal::NormalRoughness,
+    Signal::ViewZ,
+    Signal::MotionVectors,
+    Signal::DirectLighting,
+    Signal::BaseColorMetalness,
+    Signal::OutDiffRadianceHitDist,
+    Signal::OutSpecRadianceHitDist,
+    Signal::Taa,
+    Signal::Final,
+];
+const BINDING_HISTORY_DIFF: u32 = 13;
+const BINDING_HISTORY_SPEC: u32 = 14;
+const BINDING_REFERENCE: u32 = 15;
+const BINDING_OUTPUT: u32 = 16;
+
+pub struct DisplayPass {
+    ctx: Arc<GpuContext>,
+    set_layout: vk::DescriptorSetLayout,
+    pool: vk::DescriptorPool,
+    set: vk::DescriptorSet,
+    layout: vk::PipelineLayout,
+    pipeline: vk::Pipeline,
+    /// Bound where no history (RGBA16F, [0]) or reference (RGBA32F, [1]) exists; 1×1.
+    placeholders: Vec<Image>,
+    output: Option<Image>,
+}
+
+impl DisplayPass {
+    pub fn new(ctx: Arc<GpuContext>) -> GpuResult<Self> {
+        let count = BINDING_OUTPUT + 1;
+        let bindings: Vec<vk::DescriptorSetLayoutBinding> = (0..count)
+            .map(|i| {
+                vk::DescriptorSetLayoutBinding::default()
+                    .binding(i)
+                    .descriptor_type(vk::DescriptorType::STORAGE_IMAGE)
+                    .descriptor_count(1)
+                    .stage_flags(vk::ShaderStageFlags::COMPUTE)
+            })
+            .collect();
+        let d = &ctx.device;
+        let set_layout = unsafe {
+            d.create_descriptor_set_layout(
+                &vk::DescriptorSetLayoutCreateInfo::default().bindings(&bindings),
+                None,
+            )
+        }
+        .vk("vkCreateDescriptorSetLayout")?;
+        let sizes = [vk::DescriptorPoolSize {
+            ty: vk::DescriptorType::STORAGE_IMAGE,
+            descriptor_count: count,
+        }];
+        let pool = unsafe {
+            d.create_descriptor_pool(
+                &vk::DescriptorPoolCreateInfo::default()
+                    .max_sets(1)
+                    .pool_sizes(&sizes),
+                None,
+            )
+        }
+        .vk("vkCreateDescriptorPool");
+        let pool = match pool {
+            Ok(p) => p,
+            Err(e) => {
+                unsafe { d.destroy_descriptor_set_layout(set_layout, None) };
+                return Err(e);
+            }
+        };
+        let one = vk::Extent2D {
+            width: 1,
+            height: 1,
+        };
+        let usage = vk::ImageUsageFlags::STORAGE;
+        let placeholder = |format| Image::new(&ctx, "display placeholder", one, format, usage, 1);
+        let mut pass = Self {
+            ctx: ctx.clone(),
+            set_layout,
+            pool,
+            set: vk::DescriptorSet::null(),
+            layout: vk::PipelineLayout::null(),
+            pipeline: vk::Pipeline::null(),
+            placeholders: Vec::new(),
+            output: None,
+        };
+        pass.placeholders
+            .push(placeholder(vk::Format::R16G16B16A16_SFLOAT)?);
+        pass.placeholders
+            .push(placeholder(vk::Format::R32G32B32A32_SFLOAT)?);
+        let layouts = [set_layout];
+        pass.set = unsafe {
+            d.allocate_descriptor_sets(
+                &vk::DescriptorSetAllocateInfo::default()
+                    .descriptor_pool(pool)
+                    .set_layouts(&layouts),
+            )
+        }
+        .vk("vkAllocateDescriptorSets")?[0];
+        pass.layout = pipelines::pipeline_layout(
+            &ctx,
+            set_layout,
+            std::mem::size_of::<DisplayConstants>() as u32,
+        )?;
+        let features = SceneFeatures {
+            alpha_test: false,
+            env_map: false,
+            emissive_triangles: false,
+            punctual_lights: false,
+            textures: false,
+        };
+        pass.pipeline =
+            pipelines::compute_pipeline(&ctx, pass.layout, shaders::DISPLAY_COMP, features)?;
+        Ok(pass)
+    }
+
+    /// The last picture drawn (RGBA8, the renderer's size).
+    pub fn output(&self) -> Option<&Image> {
+        self.output.as_ref()
+    }
+
+    /// Records the display pass of `renderer`'s last frame into `cmd` (on the
+    /// renderer's frame graph). `reference` is an RGBA32F image of the
+    /// renderer's size for [`DisplayView::Reference`].
+    pub fn record(
+        &mut self,
+        cmd: vk::CommandBuffer,
+        renderer: &mut RealtimeRenderer,
+        settings: &DisplaySettings,
+        reference: Option<&Image>,
+    ) -> GpuResult<()> {
+        let ctx = self.ctx.clone();
+        let (w, h) = (renderer.settings.width, renderer.settings.height);
+        let stale = self
+            .output
+            .as_ref()
+            .is_none_or(|o| o.extent.width != w || o.extent.height != h);
+        if stale {
+            ctx.wait_idle();
+            if let Some(old) = self.output.take() {
+                renderer.graph_mut().forget_image(&old);
+                old.free(&ctx);
+            }
+            self.output = Some(Image::new(
+                &ctx,
+                "display",
+                vk::Extent2D {
+                    width: w,
+                    height: h,
+                },
+                vk::Format::R8G8B8A8_UNORM,
+                vk::ImageUsageFlags::STORAGE | vk::ImageUsageFlags::TRANSFER_SRC,
+                1,
+            )?);
+        }
+        let (Some(output), [placeholder_f16, placeholder_f32]) =
+            (self.output.as_ref(), self.placeholders.as_slice())
+        else {
+            return Err(crate::gpu::GpuError::Unsupported(
+                "display images missing".into(),
+            ));
+        };
+        let reference = reference.filter(|r| {
+            r.extent.width == w
+                && r.extent.height == h
+                && r.format == vk::Format::R32G32B32A32_SFLOAT
+        });
+        let reblur_packed = matches!(renderer.settings.packing, SignalPacking::Reblur { .. });
+        let (images, graph) = renderer.images_and_graph();
+        let history = images.history;
+        let mut writer = DescriptorWriter::default();
+        for (b, s) in BOUND_SIGNALS.iter().enumerate() {
+            writer = writer.storage_image(b as u32, images.get(*s).view);
+        }
+        let (hd, hs) = match &history {
+            Some(hl) => (hl.diffuse, hl.specular),
+            None => (placeholder_f16, placeholder_f16),
+        };
+        let reference_image = reference.unwrap_or(placeholder_f32);
+        writer
+            .storage_image(BINDING_HISTORY_DIFF, hd.view)
+            .storage_image(BINDING_HISTORY_SPEC, hs.view)
+            .storage_image(BINDING_REFERENCE, reference_image.view)
+            .storage_image(BINDING_OUTPUT, output.view)
+            .apply(&ctx, self.set);
+
+        let mut flags = 0;
+        if reblur_packed {
+            flags |= FLAG_REBLUR_PACKING;
+        }
+        if settings.linear_output {
+            flags |= FLAG_LINEAR;
+        }
+        if history.is_some() {
+            flags |= FLAG_HAS_HISTORY;
+        }
+        let split_x = settings
+            .split
+            .map(|f| (f.clamp(0.0, 1.0) * w as f32) as u32);
+        if split_x.is_some() {
+            flags |= FLAG_SPLIT;
+        }
+        let distance = if settings.distance_scale.is_finite() && settings.distance_scale > 0.0 {
+            settings.distance_scale
+        } else {
+            1.0
+        };
+        let constants = DisplayConstants {
+            size: [w, h],
+            view: settings.view.index(),
+            flags,
+            split_x: split_x.unwrap_or(0),
+            tonemapper: settings.tonemapper.index(),
+            exposure: settings.exposure_stops.exp2(),
+            hit_scale: distance,
+            depth_scale: distance,
+            motion_scale: settings.motion_scale.max(1e-3),
+            history_max: history.as_ref().map_or(1.0, |hl| hl.max_frames),
+            history_channels: history.as_ref().map_or(0, |hl| {
+                (hl.diffuse_channel & 255) | ((hl.specular_channel & 255) << 8)
+            }),
+        };
+        let push = bytemuck::bytes_of(&constants);
+        let mut pass = Pass::new(
+            "display",
+            Work::Dispatch {
+                pipeline: self.pipeline,
+                layout: self.layout,
+                set: self.set,
+                push,
+                groups: [w.div_ceil(8), h.div_ceil(8), 1],
+            },
+        );
+        // Every bound image must be in GENERAL while the set is used.
+        for s in BOUND_SIGNALS {
+            pass = pass.image(images.get(s), ImageUse::StorageRead);
+        }
+        pass = pass
+            .image(hd, ImageUse::StorageRead)
+            .image(reference_image, ImageUse::StorageRead)
+            .image(output, ImageUse::StorageWrite);
+        if !std::ptr::eq(hs, hd) {
+            pass = pass.image(hs, ImageUse::StorageRead);
+        }
+        graph.record(&ctx, cmd, pass, None);
+        Ok(())
+    }
+}
+
+impl Drop for DisplayPass {
+    fn drop(&mut self) {
+        let ctx = self.ctx.clone();
+        ctx.wait_idle();
+        unsafe {
+            ctx.device.destroy_pipeline(self.pipeline, None);
+            ctx.device.destroy_pipeline_layout(self.layout, None);
+            ctx.device.destroy_descriptor_pool(self.pool, None);
+            ctx.device
+                .destroy_descriptor_set_layout(self.set_layout, None);
+        }
+        for img in self
+            .output
+            .take()
+            .into_iter()
+            .chain(self.placeholders.drain(..))
+        {
+            img.free(&ctx);
+        }
+    }
+}
