@@ -2,7 +2,7 @@
 # Installs what vk-denoise needs on Debian 12 (bookworm) when it is missing:
 # Mesa lavapipe 25 from bookworm-backports (ray queries and ray-tracing pipelines;
 # bookworm's own Mesa 22 has neither), glslc, the Khronos validation layer and the
-# Vulkan loader. Idempotent: does nothing when everything is already present.
+# Vulkan loader, and Xvfb with the X libraries the viewer test needs. Idempotent: does nothing when everything is already present.
 set -euo pipefail
 
 if ! command -v cargo >/dev/null 2>&1; then
@@ -22,6 +22,11 @@ dpkg-query -W -f='${Status}' vulkan-validationlayers 2>/dev/null | grep -q "ok i
 dpkg-query -W -f='${Status}' libvulkan1 2>/dev/null | grep -q "ok installed" || need+=(libvulkan1)
 dpkg-query -W -f='${Status}' libvulkan-dev 2>/dev/null | grep -q "ok installed" || need+=(libvulkan-dev)
 command -v vulkaninfo >/dev/null 2>&1 || need+=(vulkan-tools)
+# The viewer test runs the window under Xvfb; winit loads these X libraries at run time.
+command -v Xvfb >/dev/null 2>&1 || need+=(xvfb)
+for lib in libxkbcommon-x11-0 libxcursor1 libxrandr2 libxi6 libx11-xcb1; do
+  dpkg-query -W -f='${Status}' "$lib" 2>/dev/null | grep -q "ok installed" || need+=("$lib")
+done
 
 if lvp_ok && [ ${#need[@]} -eq 0 ]; then
   exit 0

@@ -12,6 +12,9 @@ pub mod metrics;
 pub mod render;
 pub mod scene;
 
+#[cfg(feature = "viewer")]
+pub mod viewer;
+
 /// SPIR-V of every shader in `shaders/`, compiled by build.rs.
 pub mod shaders {
     include!(concat!(env!("OUT_DIR"), "/shaders.rs"));

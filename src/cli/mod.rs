@@ -11,6 +11,8 @@ use vk_denoise::scene::{self, Camera, EnvMap, Scene};
 
 mod bench;
 mod realtime;
+#[cfg(feature = "viewer")]
+mod view;
 
 #[derive(Parser)]
 #[command(
@@ -36,6 +38,9 @@ enum Command {
     Bench(bench::BenchArgs),
     /// List Vulkan devices and what they support.
     Devices,
+    /// Open the interactive viewer on a scene (needs the `viewer` feature).
+    #[cfg(feature = "viewer")]
+    View(view::ViewArgs),
 }
 
 #[derive(Clone, Copy, ValueEnum, PartialEq, Eq, Debug)]
@@ -251,6 +256,8 @@ pub fn run() -> Result<()> {
         }
         Command::Bench(args) => bench::run(args),
         Command::Devices => devices(),
+        #[cfg(feature = "viewer")]
+        Command::View(args) => view::run(args),
     }
 }
 

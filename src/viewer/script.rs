@@ -1,0 +1,111 @@
+//! Scripted control of the viewer (`view --script FILE`), for tests and demos.
+//! Each line is one command, run in order once the previous one is done:
+//!
+//! ```text
+//! frames N            wait until N more frames have been shown
+//! screenshot STEM     write STEM.png and STEM.exr, as the screenshot key does
+//! window-shot FILE    write the next presented window image, UI included, as PNG
+//! panel on|off        show or hide the settings panel (F1)
+//! resize W H          ask the window for W×H pixels; done when the picture has that size
+//! open PATH           open a scene or environment map, as dropping the file does
+//! expect-error        fail unless an error dialog is up; then dismiss it
+//! view NAME           show a debug view (names as in the panel, e.g. IN_VIEWZ)
+//! split on|off        split screen against the noisy composition
+//! quit                close the viewer
+//! ```
+//! `#` starts a comment.
+use super::ViewerError;
+use std::path::{Path, PathBuf};
+
+#[derive(Clone, Debug, PartialEq)]
+pub enum Command {
+    Frames(u32),
+    Screenshot(PathBuf),
+    WindowShot(PathBuf),
+    Panel(bool),
+    Resize(u32, u32),
+    Open(PathBuf),
+    ExpectError,
+    View(String),
+    Split(bool),
+    Quit,
+}
+
+pub fn parse(text: &str, origin: &Path) -> Result<Vec<Command>, ViewerError> {
+    let mut out = Vec::new();
+    for (n, raw) in text.lines().enumerate() {
+        let line = raw.split('#').next().unwrap_or("").trim();
+        if line.is_empty() {
+            continue;
+        }
+        let bad = |why: &str| {
+            ViewerError::Script(format!("{}:{}: {why}: '{line}'", origin.display(), n + 1))
+        };
+        let (word, rest) = line.split_once(char::is_whitespace).unwrap_or((line, ""));
+        let rest = rest.trim();
+        let number = |s: &str| s.parse::<u32>().map_err(|_| bad("expected a whole number"));
+        let cmd = match word {
+            "frames" => Command::Frames(number(rest)?),
+            "screenshot" if !rest.is_empty() => Command::Screenshot(PathBuf::from(rest)),
+            "resize" => {
+                let mut it = rest.split_whitespace();
+                let (Some(w), Some(h), None) = (it.next(), it.next(), it.next()) else {
+                    return Err(bad("expected: resize WIDTH HEIGHT"));
+                };
+                let (w, h) = (number(w)?, number(h)?);
+                if w == 0 || h == 0 || w > 16384 || h > 16384 {
+                    return Err(bad("size must be within 1..=16384"));
+                }
+                Command::Resize(w, h)
+            }
+            "window-shot" if !rest.is_empty() => Command::WindowShot(PathBuf::from(rest)),
+            "panel" => match rest {
+                "on" => Command::Panel(true),
+                "off" => Command::Panel(false),
+                _ => return Err(bad("expected: panel on|off")),
+            },
+            "open" if !rest.is_empty() => Command::Open(PathBuf::from(rest)),
+            "expect-error" => Command::ExpectError,
+            "view" if !rest.is_empty() => Command::View(rest.to_string()),
+            "split" => match rest {
+                "on" => Command::Split(true),
+                "off" => Command::Split(false),
+                _ => return Err(bad("expected: split on|off")),
+            },
+            "quit" => Command::Quit,
+            _ => return Err(bad("unknown command or missing argument")),
+        };
+        out.push(cmd);
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn parses_every_command_and_names_the_bad_line() {
+        let s = "frames 4\n# comment\nscreenshot out/a  # trailing\nresize 200 100\nopen x.glb\nexpect-error\nview IN_VIEWZ\nsplit on\nquit\n";
+        let c = parse(s, Path::new("t.txt")).unwrap();
+        assert_eq!(
+            c,
+            vec![
+                Command::Frames(4),
+                Command::Screenshot("out/a".into()),
+                Command::Resize(200, 100),
+                Command::Open("x.glb".into()),
+                Command::ExpectError,
+                Command::View("IN_VIEWZ".into()),
+                Command::Split(true),
+                Command::Quit
+            ]
+        );
+        let e = parse("frames 2\nresize 0 10\n", Path::new("t.txt"))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("t.txt:2") && e.contains("resize 0 10"), "{e}");
+        assert!(parse("fly away", Path::new("t")).is_err());
+        assert!(parse("frames -1", Path::new("t")).is_err());
+    }
+}

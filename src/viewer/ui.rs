@@ -1,0 +1,306 @@
+//! The settings panel, the statistics and the error dialog (egui). The panel
+//! edits a [`UiState`]; the app compares it with what runs and applies the
+//! difference, so every control has one path into the renderer.
+use super::camera::CameraMode;
+use crate::denoise::{NrdKind, ReblurSettings, RelaxSettings};
+use crate::render::{DisplayView, Tonemapper};
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RenderMode {
+    /// Real-time frames: signals, denoiser, TAA, tonemapping.
+    Realtime,
+    /// Progressive path-traced accumulation (the reference renderer).
+    Reference,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum DenoiserChoice {
+    None,
+    Reblur,
+    Relax,
+    Nrd,
+}
+
+/// Everything the panel can change.
+#[derive(Clone, Debug, PartialEq)]
+pub struct UiState {
+    pub show_panel: bool,
+    pub mode: RenderMode,
+    pub denoiser: DenoiserChoice,
+    pub nrd_kind: NrdKind,
+    pub reblur: ReblurSettings,
+    pub relax: RelaxSettings,
+    pub max_bounces: u32,
+    pub psr_max_hops: u32,
+    pub lobe_choice: bool,
+    pub jitter: bool,
+    pub paths_per_pixel: u32,
+    pub taa: bool,
+    pub tonemapper: Tonemapper,
+    pub exposure_stops: f32,
+    pub env_intensity: f32,
+    pub env_rotation_deg: f32,
+    pub view: DisplayView,
+    pub split: bool,
+    pub split_position: f32,
+    pub vsync: bool,
+    /// Render resolution relative to the window (the picture is blitted up).
+    pub render_scale: f32,
+    pub camera_mode: CameraMode,
+    pub fly_speed: f32,
+}
+
+/// What the panel shows besides the settings.
+pub struct FrameInfo<'a> {
+    pub device: &'a str,
+    pub backend: &'a str,
+    pub scene: &'a str,
+    pub render_size: [u32; 2],
+    pub window_size: [u32; 2],
+    pub frame_ms: f64,
+    pub passes: &'a [(&'static str, f64)],
+    pub denoiser_mb: f64,
+    pub accumulated: u32,
+    pub nrd_available: bool,
+    pub has_env_map: bool,
+    pub last_screenshot: Option<&'a str>,
+}
+
+/// One-off requests from the panel.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum UiAction {
+    Screenshot,
+    ResetHistory,
+    ResetCamera,
+    DismissError,
+}
+
+pub fn draw(
+    ctx: &egui::Context,
+    state: &mut UiState,
+    info: &FrameInfo,
+    error: Option<&str>,
+) -> Vec<UiAction> {
+    let mut actions = Vec::new();
+    if let Some(message) = error {
+        egui::Window::new("Could not open the file")
+            .collapsible(false)
+            .resizable(false)
+            .anchor(egui::Align2::CENTER_CENTER, egui::Vec2::ZERO)
+            .show(ctx, |ui| {
+                ui.label(message);
+                ui.label("The viewer keeps the scene it had.");
+                if ui.button("OK").clicked() {
+                    actions.push(UiAction::DismissError);
+                }
+            });
+    }
+    if !state.show_panel {
+        return actions;
+    }
+    egui::Window::new("vk-denoise")
+        .default_pos([8.0, 8.0])
+        .default_width(260.0)
+        .show(ctx, |ui| {
+            egui::ScrollArea::vertical().show(ui, |ui| panel(ui, state, info, &mut actions));
+        });
+    actions
+}
+
+fn panel(ui: &mut egui::Ui, s: &mut UiState, info: &FrameInfo, actions: &mut Vec<UiAction>) {
+    ui.label(format!(
+        "{} — {} ({} backend)",
+        info.scene, info.device, info.backend
+    ));
+    ui.label(format!(
+        "{}×{} (window {}×{}), {:.1} ms/frame ({:.1} fps)",
+        info.render_size[0],
+        info.render_size[1],
+        info.window_size[0],
+        info.window_size[1],
+        info.frame_ms,
+        if info.frame_ms > 0.0 {
+            1000.0 / info.frame_ms
+        } else {
+            0.0
+        }
+    ));
+    ui.horizontal(|ui| {
+        if ui.button("Screenshot (F12)").clicked() {
+            actions.push(UiAction::Screenshot);
+        }
+        if ui.button("Reset history").clicked() {
+            actions.push(UiAction::ResetHistory);
+        }
+        if ui.button("Reset camera").clicked() {
+            actions.push(UiAction::ResetCamera);
+        }
+    });
+    if let Some(p) = info.last_screenshot {
+        ui.small(format!("saved {p}"));
+    }
+
+    egui::CollapsingHeader::new("Rendering")
+        .default_open(true)
+        .show(ui, |ui| {
+            ui.horizontal(|ui| {
+                ui.selectable_value(&mut s.mode, RenderMode::Realtime, "real-time");
+                ui.selectable_value(&mut s.mode, RenderMode::Reference, "reference");
+            });
+            if s.mode == RenderMode::Reference {
+                ui.label(format!("{} samples per pixel", info.accumulated));
+            }
+            egui::ComboBox::from_label("denoiser")
+                .selected_text(denoiser_name(s.denoiser))
+                .show_ui(ui, |ui| {
+                    for d in [
+                        DenoiserChoice::None,
+                        DenoiserChoice::Reblur,
+                        DenoiserChoice::Relax,
+                    ] {
+                        ui.selectable_value(&mut s.denoiser, d, denoiser_name(d));
+                    }
+                    if info.nrd_available {
+                        ui.selectable_value(&mut s.denoiser, DenoiserChoice::Nrd, "NRD");
+                    }
+                });
+            if s.denoiser == DenoiserChoice::Nrd {
+                ui.horizontal(|ui| {
+                    ui.selectable_value(&mut s.nrd_kind, NrdKind::Reblur, "REBLUR");
+                    ui.selectable_value(&mut s.nrd_kind, NrdKind::Relax, "RELAX");
+                });
+            }
+            ui.add(egui::Slider::new(&mut s.max_bounces, 1..=64).text("bounces"));
+            ui.add(egui::Slider::new(&mut s.paths_per_pixel, 1..=16).text("paths per signal"));
+            ui.add(egui::Slider::new(&mut s.psr_max_hops, 0..=8).text("PSR mirror hops (0 off)"));
+            ui.checkbox(&mut s.lobe_choice, "one path, random lobe");
+            ui.checkbox(&mut s.jitter, "sub-pixel jitter");
+            ui.add(egui::Slider::new(&mut s.render_scale, 0.25..=1.0).text("resolution scale"));
+            ui.checkbox(&mut s.vsync, "vsync");
+        });
+
+    egui::CollapsingHeader::new("Frame").show(ui, |ui| {
+        ui.checkbox(&mut s.taa, "TAA");
+        egui::ComboBox::from_label("tonemapper")
+            .selected_text(s.tonemapper.name())
+            .show_ui(ui, |ui| {
+                for t in Tonemapper::ALL {
+                    ui.selectable_value(&mut s.tonemapper, t, t.name());
+                }
+            });
+        ui.add(egui::Slider::new(&mut s.exposure_stops, -8.0..=8.0).text("exposure (stops)"));
+        ui.add_enabled(
+            info.has_env_map,
+            egui::Slider::new(&mut s.env_intensity, 0.0..=8.0).text("env intensity"),
+        );
+        ui.add_enabled(
+            info.has_env_map,
+            egui::Slider::new(&mut s.env_rotation_deg, -180.0..=180.0).text("env rotation (°)"),
+        );
+    });
+
+    egui::CollapsingHeader::new("Debug view").show(ui, |ui| {
+        egui::ComboBox::from_label("show")
+            .selected_text(s.view.name())
+            .show_ui(ui, |ui| {
+                for v in DisplayView::ALL {
+                    ui.selectable_value(&mut s.view, v, v.name());
+                }
+            });
+        ui.checkbox(&mut s.split, "split screen: undenoised | view");
+        if s.split {
+            ui.add(egui::Slider::new(&mut s.split_position, 0.0..=1.0).text("split"));
+        }
+    });
+
+    match s.denoiser {
+        DenoiserChoice::Reblur => {
+            egui::CollapsingHeader::new("reblur settings").show(ui, |ui| reblur(ui, &mut s.reblur));
+        }
+        DenoiserChoice::Relax => {
+            egui::CollapsingHeader::new("relax settings").show(ui, |ui| relax(ui, &mut s.relax));
+        }
+        _ => {}
+    }
+
+    egui::CollapsingHeader::new("Camera").show(ui, |ui| {
+        ui.horizontal(|ui| {
+            ui.selectable_value(&mut s.camera_mode, CameraMode::Orbit, "orbit");
+            ui.selectable_value(&mut s.camera_mode, CameraMode::Fly, "fly");
+        });
+        ui.add(
+            egui::Slider::new(&mut s.fly_speed, 0.001..=100.0)
+                .logarithmic(true)
+                .text("fly speed (units/s)"),
+        );
+        ui.small("orbit: drag to orbit, right/middle drag to pan, wheel to dolly");
+        ui.small("fly: WASD move, Q/E down/up, Shift faster, drag to look");
+        ui.small("Tab: orbit/fly · F1: panel · F12: screenshot · drop .gltf/.glb/.hdr/.exr");
+    });
+
+    egui::CollapsingHeader::new("GPU timings")
+        .default_open(true)
+        .show(ui, |ui| {
+            egui::Grid::new("timings").striped(true).show(ui, |ui| {
+                let mut total = 0.0;
+                for (name, ms) in info.passes {
+                    ui.label(*name);
+                    ui.label(format!("{ms:.2} ms"));
+                    ui.end_row();
+                    total += ms;
+                }
+                ui.label("GPU total");
+                ui.label(format!("{total:.2} ms"));
+                ui.end_row();
+            });
+            if info.denoiser_mb > 0.0 {
+                ui.label(format!("denoiser memory {:.1} MB", info.denoiser_mb));
+            }
+        });
+}
+
+fn denoiser_name(d: DenoiserChoice) -> &'static str {
+    match d {
+        DenoiserChoice::None => "none",
+        DenoiserChoice::Reblur => "reblur",
+        DenoiserChoice::Relax => "relax",
+        DenoiserChoice::Nrd => "NRD",
+    }
+}
+
+fn reblur(ui: &mut egui::Ui, r: &mut ReblurSettings) {
+    ui.add(egui::Slider::new(&mut r.max_accumulated_frames, 1..=60).text("max accumulated frames"));
+    ui.add(egui::Slider::new(&mut r.history_fix_frames, 0..=8).text("history fix frames"));
+    ui.add(
+        egui::Slider::new(&mut r.max_blur_radius, 0.0..=60.0).text("max blur radius (px @1080p)"),
+    );
+    ui.add(egui::Slider::new(&mut r.min_blur_radius, 0.0..=10.0).text("min blur radius"));
+    ui.add(
+        egui::Slider::new(&mut r.diffuse_prepass_radius, 0.0..=60.0)
+            .text("diffuse pre-pass radius"),
+    );
+    ui.add(
+        egui::Slider::new(&mut r.specular_prepass_radius, 0.0..=60.0)
+            .text("specular pre-pass radius"),
+    );
+    ui.add(
+        egui::Slider::new(&mut r.max_stabilized_frames, 0..=63).text("stabilized frames (0 off)"),
+    );
+    ui.add(egui::Slider::new(&mut r.antilag_sigma, 0.5..=8.0).text("anti-lag sigma"));
+}
+
+fn relax(ui: &mut egui::Ui, r: &mut RelaxSettings) {
+    ui.add(egui::Slider::new(&mut r.max_accumulated_frames, 1..=60).text("max accumulated frames"));
+    ui.add(
+        egui::Slider::new(&mut r.max_fast_accumulated_frames, 1..=30).text("fast history frames"),
+    );
+    ui.add(egui::Slider::new(&mut r.atrous_iterations, 1..=8).text("à-trous iterations"));
+    ui.add(egui::Slider::new(&mut r.phi_luminance, 0.1..=10.0).text("phi luminance"));
+    ui.add(egui::Slider::new(&mut r.phi_normal, 1.0..=256.0).text("phi normal"));
+    ui.add(egui::Slider::new(&mut r.history_clamp_sigma, 0.5..=8.0).text("history clamp sigma"));
+    ui.add(
+        egui::Slider::new(&mut r.specular_prepass_radius, 0.0..=60.0)
+            .text("specular pre-pass radius"),
+    );
+    ui.checkbox(&mut r.history_feedback, "feed à-trous back as history");
+}
