@@ -14,9 +14,9 @@ B=.devbin/vk-denoise
 H=".devbin/DamagedHelmet.glb --envmap .devbin/royal_esplanade_1k.hdr"
 for size in 1920x1080 2560x1440; do
   for d in reblur relax; do
-    $B bench --size $size --spp 4 --cast-rays 4 --realtime-frames 32 --denoiser $d
+    $B bench --size $size --spp 4 --cast-rays 4 --realtime-frames 200 --denoiser $d
     # shellcheck disable=SC2086
-    $B bench $H --size $size --spp 4 --cast-rays 4 --realtime-frames 32 --denoiser $d
+    $B bench $H --size $size --spp 4 --cast-rays 4 --realtime-frames 200 --denoiser $d
   done
 done
 # shellcheck disable=SC2086
