@@ -3,12 +3,12 @@
 //! guide, the denoiser's history lengths, or a reference accumulation, with an
 //! optional split screen against the noisy composition. The viewer blits its
 //! output to the swapchain; anything else can read it back.
-use super::pipelines;
+use super::pipelines::StorageImageKernels;
 use super::post::Tonemapper;
 use super::realtime::{RealtimeRenderer, Signal, SignalPacking};
 use super::scene_gpu::SceneFeatures;
 use crate::gpu::graph::{ImageUse, Pass, Work};
-use crate::gpu::{DescriptorWriter, GpuContext, GpuResult, Image, VkContext};
+use crate::gpu::{DescriptorWriter, GpuContext, GpuResult, Image};
 use crate::shaders;
 use ash::vk;
 use std::sync::Arc;
@@ -183,11 +183,7 @@ const BINDING_OUTPUT: u32 = 16;
 
 pub struct DisplayPass {
     ctx: Arc<GpuContext>,
-    set_layout: vk::DescriptorSetLayout,
-    pool: vk::DescriptorPool,
-    set: vk::DescriptorSet,
-    layout: vk::PipelineLayout,
-    pipeline: vk::Pipeline,
+    kernels: StorageImageKernels,
     /// Bound where no history (RGBA16F, [0]) or reference (RGBA32F, [1]) exists; 1×1.
     placeholders: Vec<Image>,
     output: Option<Image>,
@@ -195,78 +191,6 @@ pub struct DisplayPass {
 
 impl DisplayPass {
     pub fn new(ctx: Arc<GpuContext>) -> GpuResult<Self> {
-        let count = BINDING_OUTPUT + 1;
-        let bindings: Vec<vk::DescriptorSetLayoutBinding> = (0..count)
-            .map(|i| {
-                vk::DescriptorSetLayoutBinding::default()
-                    .binding(i)
-                    .descriptor_type(vk::DescriptorType::STORAGE_IMAGE)
-                    .descriptor_count(1)
-                    .stage_flags(vk::ShaderStageFlags::COMPUTE)
-            })
-            .collect();
-        let d = &ctx.device;
-        let set_layout = unsafe {
-            d.create_descriptor_set_layout(
-                &vk::DescriptorSetLayoutCreateInfo::default().bindings(&bindings),
-                None,
-            )
-        }
-        .vk("vkCreateDescriptorSetLayout")?;
-        let sizes = [vk::DescriptorPoolSize {
-            ty: vk::DescriptorType::STORAGE_IMAGE,
-            descriptor_count: count,
-        }];
-        let pool = unsafe {
-            d.create_descriptor_pool(
-                &vk::DescriptorPoolCreateInfo::default()
-                    .max_sets(1)
-                    .pool_sizes(&sizes),
-                None,
-            )
-        }
-        .vk("vkCreateDescriptorPool");
-        let pool = match pool {
-            Ok(p) => p,
-            Err(e) => {
-                unsafe { d.destroy_descriptor_set_layout(set_layout, None) };
-                return Err(e);
-            }
-        };
-        let one = vk::Extent2D {
-            width: 1,
-            height: 1,
-        };
-        let usage = vk::ImageUsageFlags::STORAGE;
-        let placeholder = |format| Image::new(&ctx, "display placeholder", one, format, usage, 1);
-        let mut pass = Self {
-            ctx: ctx.clone(),
-            set_layout,
-            pool,
-            set: vk::DescriptorSet::null(),
-            layout: vk::PipelineLayout::null(),
-            pipeline: vk::Pipeline::null(),
-            placeholders: Vec::new(),
-            output: None,
-        };
-        pass.placeholders
-            .push(placeholder(vk::Format::R16G16B16A16_SFLOAT)?);
-        pass.placeholders
-            .push(placeholder(vk::Format::R32G32B32A32_SFLOAT)?);
-        let layouts = [set_layout];
-        pass.set = unsafe {
-            d.allocate_descriptor_sets(
-                &vk::DescriptorSetAllocateInfo::default()
-                    .descriptor_pool(pool)
-                    .set_layouts(&layouts),
-            )
-        }
-        .vk("vkAllocateDescriptorSets")?[0];
-        pass.layout = pipelines::pipeline_layout(
-            &ctx,
-            set_layout,
-            std::mem::size_of::<DisplayConstants>() as u32,
-        )?;
         let features = SceneFeatures {
             alpha_test: false,
             env_map: false,
@@ -274,8 +198,31 @@ impl DisplayPass {
             punctual_lights: false,
             textures: false,
         };
-        pass.pipeline =
-            pipelines::compute_pipeline(&ctx, pass.layout, shaders::DISPLAY_COMP, features)?;
+        let kernels = StorageImageKernels::new(
+            &ctx,
+            BINDING_OUTPUT + 1,
+            std::mem::size_of::<DisplayConstants>() as u32,
+            &[shaders::DISPLAY_COMP],
+            features,
+        )?;
+        let mut pass = Self {
+            ctx: ctx.clone(),
+            kernels,
+            placeholders: Vec::new(),
+            output: None,
+        };
+        let one = vk::Extent2D {
+            width: 1,
+            height: 1,
+        };
+        let usage = vk::ImageUsageFlags::STORAGE;
+        for format in [
+            vk::Format::R16G16B16A16_SFLOAT,
+            vk::Format::R32G32B32A32_SFLOAT,
+        ] {
+            let image = Image::new(&ctx, "display placeholder", one, format, usage, 1)?;
+            pass.placeholders.push(image);
+        }
         Ok(pass)
     }
 
@@ -347,7 +294,7 @@ impl DisplayPass {
             .storage_image(BINDING_HISTORY_SPEC, hs.view)
             .storage_image(BINDING_REFERENCE, reference_image.view)
             .storage_image(BINDING_OUTPUT, output.view)
-            .apply(&ctx, self.set);
+            .apply(&ctx, self.kernels.set);
 
         let mut flags = 0;
         if reblur_packed {
@@ -389,9 +336,9 @@ impl DisplayPass {
         let mut pass = Pass::new(
             "display",
             Work::Dispatch {
-                pipeline: self.pipeline,
-                layout: self.layout,
-                set: self.set,
+                pipeline: self.kernels.pipelines[0],
+                layout: self.kernels.layout,
+                set: self.kernels.set,
                 push,
                 groups: [w.div_ceil(8), h.div_ceil(8), 1],
             },
@@ -416,13 +363,7 @@ impl Drop for DisplayPass {
     fn drop(&mut self) {
         let ctx = self.ctx.clone();
         ctx.wait_idle();
-        unsafe {
-            ctx.device.destroy_pipeline(self.pipeline, None);
-            ctx.device.destroy_pipeline_layout(self.layout, None);
-            ctx.device.destroy_descriptor_pool(self.pool, None);
-            ctx.device
-                .destroy_descriptor_set_layout(self.set_layout, None);
-        }
+        self.kernels.destroy(&ctx);
         for img in self
             .output
             .take()

@@ -429,3 +429,111 @@ impl TraceKernel {
         }
     }
 }
+
+/// Compute passes that share one descriptor set of storage images (bindings
+/// `0..count`) and one push-constant block: the post and display passes.
+pub struct StorageImageKernels {
+    pub set_layout: vk::DescriptorSetLayout,
+    pub pool: vk::DescriptorPool,
+    pub set: vk::DescriptorSet,
+    pub layout: vk::PipelineLayout,
+    /// One per shader given to `new`, in that order.
+    pub pipelines: Vec<vk::Pipeline>,
+}
+
+impl StorageImageKernels {
+    pub fn new(
+        ctx: &GpuContext,
+        count: u32,
+        push_bytes: u32,
+        shaders: &[ShaderStage],
+        features: SceneFeatures,
+    ) -> GpuResult<Self> {
+        let mut k = Self {
+            set_layout: vk::DescriptorSetLayout::null(),
+            pool: vk::DescriptorPool::null(),
+            set: vk::DescriptorSet::null(),
+            layout: vk::PipelineLayout::null(),
+            pipelines: Vec::new(),
+        };
+        // On failure, what was made is destroyed (null handles are ignored).
+        match k.build(ctx, count, push_bytes, shaders, features) {
+            Ok(()) => Ok(k),
+            Err(e) => {
+                k.destroy(ctx);
+                Err(e)
+            }
+        }
+    }
+
+    fn build(
+        &mut self,
+        ctx: &GpuContext,
+        count: u32,
+        push_bytes: u32,
+        shaders: &[ShaderStage],
+        features: SceneFeatures,
+    ) -> GpuResult<()> {
+        let d = &ctx.device;
+        let bindings: Vec<vk::DescriptorSetLayoutBinding> = (0..count)
+            .map(|i| {
+                vk::DescriptorSetLayoutBinding::default()
+                    .binding(i)
+                    .descriptor_type(vk::DescriptorType::STORAGE_IMAGE)
+                    .descriptor_count(1)
+                    .stage_flags(vk::ShaderStageFlags::COMPUTE)
+            })
+            .collect();
+        self.set_layout = unsafe {
+            d.create_descriptor_set_layout(
+                &vk::DescriptorSetLayoutCreateInfo::default().bindings(&bindings),
+                None,
+            )
+        }
+        .vk("vkCreateDescriptorSetLayout")?;
+        let sizes = [vk::DescriptorPoolSize {
+            ty: vk::DescriptorType::STORAGE_IMAGE,
+            descriptor_count: count,
+        }];
+        self.pool = unsafe {
+            d.create_descriptor_pool(
+                &vk::DescriptorPoolCreateInfo::default()
+                    .max_sets(1)
+                    .pool_sizes(&sizes),
+                None,
+            )
+        }
+        .vk("vkCreateDescriptorPool")?;
+        let layouts = [self.set_layout];
+        self.set = unsafe {
+            d.allocate_descriptor_sets(
+                &vk::DescriptorSetAllocateInfo::default()
+                    .descriptor_pool(self.pool)
+                    .set_layouts(&layouts),
+            )
+        }
+        .vk("vkAllocateDescriptorSets")?[0];
+        self.layout = pipeline_layout(ctx, self.set_layout, push_bytes)?;
+        for shader in shaders {
+            let p = compute_pipeline(ctx, self.layout, *shader, features)?;
+            self.pipelines.push(p);
+        }
+        Ok(())
+    }
+
+    /// The caller waits for the GPU first.
+    pub fn destroy(&mut self, ctx: &GpuContext) {
+        unsafe {
+            for p in self.pipelines.drain(..) {
+                ctx.device.destroy_pipeline(p, None);
+            }
+            ctx.device.destroy_pipeline_layout(self.layout, None);
+            ctx.device.destroy_descriptor_pool(self.pool, None);
+            ctx.device
+                .destroy_descriptor_set_layout(self.set_layout, None);
+        }
+        self.layout = vk::PipelineLayout::null();
+        self.pool = vk::DescriptorPool::null();
+        self.set_layout = vk::DescriptorSetLayout::null();
+    }
+}

@@ -1,10 +1,10 @@
 //! The frame's last passes: TAA in HDR (shaders/taa.comp) and the display
 //! transform (shaders/tonemap.comp). This module owns the TAA history; the
 //! images it reads and writes are the real-time renderer's.
-use super::pipelines;
+use super::pipelines::StorageImageKernels;
 use super::scene_gpu::SceneFeatures;
 use crate::gpu::graph::{FrameGraph, ImageUse, Pass, Work};
-use crate::gpu::{DescriptorWriter, GpuContext, GpuResult, GpuTimer, Image, VkContext};
+use crate::gpu::{DescriptorWriter, GpuContext, GpuResult, GpuTimer, Image};
 use crate::shaders;
 use ash::vk;
 use std::sync::Arc;
@@ -109,77 +109,27 @@ pub struct PostImages<'a> {
 
 pub struct PostPasses {
     ctx: Arc<GpuContext>,
-    set_layout: vk::DescriptorSetLayout,
-    pool: vk::DescriptorPool,
-    set: vk::DescriptorSet,
-    layout: vk::PipelineLayout,
-    taa: vk::Pipeline,
-    tonemap: vk::Pipeline,
+    /// TAA, then the display transform.
+    kernels: StorageImageKernels,
     history: Option<Image>,
     history_valid: bool,
 }
 
 impl PostPasses {
     pub fn new(ctx: Arc<GpuContext>, features: SceneFeatures) -> GpuResult<Self> {
-        let bindings: Vec<vk::DescriptorSetLayoutBinding> = (0..6)
-            .map(|i| {
-                vk::DescriptorSetLayoutBinding::default()
-                    .binding(i)
-                    .descriptor_type(vk::DescriptorType::STORAGE_IMAGE)
-                    .descriptor_count(1)
-                    .stage_flags(vk::ShaderStageFlags::COMPUTE)
-            })
-            .collect();
-        let d = &ctx.device;
-        let set_layout = unsafe {
-            d.create_descriptor_set_layout(
-                &vk::DescriptorSetLayoutCreateInfo::default().bindings(&bindings),
-                None,
-            )
-        }
-        .vk("vkCreateDescriptorSetLayout")?;
-        let sizes = [vk::DescriptorPoolSize {
-            ty: vk::DescriptorType::STORAGE_IMAGE,
-            descriptor_count: 6,
-        }];
-        let pool = unsafe {
-            d.create_descriptor_pool(
-                &vk::DescriptorPoolCreateInfo::default()
-                    .max_sets(1)
-                    .pool_sizes(&sizes),
-                None,
-            )
-        }
-        .vk("vkCreateDescriptorPool")?;
-        let mut post = Self {
-            ctx: ctx.clone(),
-            set_layout,
-            pool,
-            set: vk::DescriptorSet::null(),
-            layout: vk::PipelineLayout::null(),
-            taa: vk::Pipeline::null(),
-            tonemap: vk::Pipeline::null(),
+        let kernels = StorageImageKernels::new(
+            &ctx,
+            6,
+            std::mem::size_of::<PostConstants>() as u32,
+            &[shaders::TAA_COMP, shaders::TONEMAP_COMP],
+            features,
+        )?;
+        Ok(Self {
+            ctx,
+            kernels,
             history: None,
             history_valid: false,
-        };
-        let layouts = [set_layout];
-        post.set = unsafe {
-            d.allocate_descriptor_sets(
-                &vk::DescriptorSetAllocateInfo::default()
-                    .descriptor_pool(pool)
-                    .set_layouts(&layouts),
-            )
-        }
-        .vk("vkAllocateDescriptorSets")?[0];
-        post.layout = pipelines::pipeline_layout(
-            &ctx,
-            set_layout,
-            std::mem::size_of::<PostConstants>() as u32,
-        )?;
-        post.taa = pipelines::compute_pipeline(&ctx, post.layout, shaders::TAA_COMP, features)?;
-        post.tonemap =
-            pipelines::compute_pipeline(&ctx, post.layout, shaders::TONEMAP_COMP, features)?;
-        Ok(post)
+        })
     }
 
     /// Points the passes at the renderer's images (after they are made or remade)
@@ -205,7 +155,7 @@ impl PostPasses {
             .storage_image(3, history.view)
             .storage_image(4, images.taa.view)
             .storage_image(5, images.final_image.view)
-            .apply(&ctx, self.set);
+            .apply(&ctx, self.kernels.set);
         self.history = Some(history);
         self.history_valid = false;
         Ok(())
@@ -258,12 +208,12 @@ impl PostPasses {
         let groups = [w.div_ceil(8), h.div_ceil(8), 1];
         let dispatch = |pipeline| Work::Dispatch {
             pipeline,
-            layout: self.layout,
-            set: self.set,
+            layout: self.kernels.layout,
+            set: self.kernels.set,
             push,
             groups,
         };
-        let pass = Pass::new("taa", dispatch(self.taa))
+        let pass = Pass::new("taa", dispatch(self.kernels.pipelines[0]))
             .image(images.composed, ImageUse::StorageRead)
             .image(images.motion, ImageUse::StorageRead)
             .image(images.view_z, ImageUse::StorageRead)
@@ -283,7 +233,7 @@ impl PostPasses {
         .image(history, ImageUse::TransferDst);
         graph.record(&ctx, cmd, copy, None);
         // Descriptors name every image: each must be in GENERAL while bound.
-        let pass = Pass::new("tonemap", dispatch(self.tonemap))
+        let pass = Pass::new("tonemap", dispatch(self.kernels.pipelines[1]))
             .image(images.composed, ImageUse::StorageRead)
             .image(images.motion, ImageUse::StorageRead)
             .image(images.view_z, ImageUse::StorageRead)
@@ -300,14 +250,7 @@ impl Drop for PostPasses {
     fn drop(&mut self) {
         let ctx = self.ctx.clone();
         ctx.wait_idle();
-        unsafe {
-            ctx.device.destroy_pipeline(self.taa, None);
-            ctx.device.destroy_pipeline(self.tonemap, None);
-            ctx.device.destroy_pipeline_layout(self.layout, None);
-            ctx.device.destroy_descriptor_pool(self.pool, None);
-            ctx.device
-                .destroy_descriptor_set_layout(self.set_layout, None);
-        }
+        self.kernels.destroy(&ctx);
         if let Some(h) = self.history.take() {
             h.free(&ctx);
         }
