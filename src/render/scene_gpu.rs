@@ -149,15 +149,6 @@ fn address_mode(w: WrapMode) -> vk::SamplerAddressMode {
     }
 }
 
-fn srgb_to_linear(c: u8) -> f32 {
-    let c = c as f32 / 255.0;
-    if c <= 0.04045 {
-        c / 12.92
-    } else {
-        ((c + 0.055) / 1.055).powf(2.4)
-    }
-}
-
 fn mat4_cols(m: glam::Mat4) -> [f32; 16] {
     m.to_cols_array()
 }
@@ -272,7 +263,7 @@ impl GpuScene {
             for px in t.rgba8.chunks_exact(4) {
                 for c in 0..3 {
                     sum[c] += if t.srgb {
-                        srgb_to_linear(px[c]) as f64
+                        crate::image_io::srgb_to_linear(px[c] as f32 / 255.0) as f64
                     } else {
                         px[c] as f64 / 255.0
                     };

@@ -44,12 +44,7 @@ pub fn convert(diffuse: Vec3, specular: Vec3, glossiness: f32) -> (Vec3, f32, f3
 }
 
 pub fn srgb_decode(c: u8) -> f32 {
-    let c = c as f32 / 255.0;
-    if c <= 0.04045 {
-        c / 12.92
-    } else {
-        ((c + 0.055) / 1.055).powf(2.4)
-    }
+    crate::image_io::srgb_to_linear(c as f32 / 255.0)
 }
 
 pub fn srgb_encode(v: f32) -> u8 {
