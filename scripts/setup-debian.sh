@@ -2,7 +2,8 @@
 # Installs what vk-denoise needs on Debian 12 (bookworm) when it is missing:
 # Mesa lavapipe 25 from bookworm-backports (ray queries and ray-tracing pipelines;
 # bookworm's own Mesa 22 has neither), glslc, the Khronos validation layer and the
-# Vulkan loader, and Xvfb with the X libraries the viewer test needs. Idempotent: does nothing when everything is already present.
+# Vulkan loader, and Xvfb with the X libraries the viewer test needs. Idempotent: does
+# nothing when everything is already present.
 set -euo pipefail
 
 if ! command -v cargo >/dev/null 2>&1; then

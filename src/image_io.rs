@@ -57,7 +57,6 @@ impl RgbImage {
     }
 }
 
-/// sRGB OETF of a linear value clamped to [0, 1].
 /// The sRGB EOTF: an encoded value in [0, 1] to linear.
 pub fn srgb_to_linear(v: f32) -> f32 {
     if v <= 0.04045 {
@@ -67,6 +66,7 @@ pub fn srgb_to_linear(v: f32) -> f32 {
     }
 }
 
+/// sRGB OETF of a linear value clamped to [0, 1].
 pub fn linear_to_srgb(v: f32) -> f32 {
     let v = if v.is_finite() {
         v.clamp(0.0, 1.0)

@@ -505,12 +505,7 @@ impl FrameGraph {
                     );
                 }
                 Work::CopyImage { src, dst } => {
-                    let subresource = vk::ImageSubresourceLayers {
-                        aspect_mask: vk::ImageAspectFlags::COLOR,
-                        mip_level: 0,
-                        base_array_layer: 0,
-                        layer_count: 1,
-                    };
+                    let subresource = Image::color_layers(0);
                     let region = [vk::ImageCopy {
                         src_subresource: subresource,
                         dst_subresource: subresource,
@@ -531,12 +526,7 @@ impl FrameGraph {
                     );
                 }
                 Work::Blit { src, dst, filter } => {
-                    let subresource = vk::ImageSubresourceLayers {
-                        aspect_mask: vk::ImageAspectFlags::COLOR,
-                        mip_level: 0,
-                        base_array_layer: 0,
-                        layer_count: 1,
-                    };
+                    let subresource = Image::color_layers(0);
                     let corner = |e: vk::Extent2D| vk::Offset3D {
                         x: e.width as i32,
                         y: e.height as i32,

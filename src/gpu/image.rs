@@ -113,15 +113,20 @@ impl Image {
         }
     }
 
+    /// The colour aspect of one mip level (layer 0), for copies and blits.
+    pub fn color_layers(mip_level: u32) -> vk::ImageSubresourceLayers {
+        vk::ImageSubresourceLayers {
+            aspect_mask: vk::ImageAspectFlags::COLOR,
+            mip_level,
+            base_array_layer: 0,
+            layer_count: 1,
+        }
+    }
+
     /// A buffer <-> image copy of the whole of mip 0, tightly packed.
     pub fn copy_region_of(extent: vk::Extent2D) -> vk::BufferImageCopy {
         vk::BufferImageCopy::default()
-            .image_subresource(vk::ImageSubresourceLayers {
-                aspect_mask: vk::ImageAspectFlags::COLOR,
-                mip_level: 0,
-                base_array_layer: 0,
-                layer_count: 1,
-            })
+            .image_subresource(Self::color_layers(0))
             .image_extent(vk::Extent3D {
                 width: extent.width,
                 height: extent.height,
@@ -253,19 +258,9 @@ pub fn upload_image(
             );
             let (nw, nh) = ((w / 2).max(1), (h / 2).max(1));
             let blit = [vk::ImageBlit::default()
-                .src_subresource(vk::ImageSubresourceLayers {
-                    aspect_mask: vk::ImageAspectFlags::COLOR,
-                    mip_level: level - 1,
-                    base_array_layer: 0,
-                    layer_count: 1,
-                })
+                .src_subresource(Image::color_layers(level - 1))
                 .src_offsets([vk::Offset3D::default(), vk::Offset3D { x: w, y: h, z: 1 }])
-                .dst_subresource(vk::ImageSubresourceLayers {
-                    aspect_mask: vk::ImageAspectFlags::COLOR,
-                    mip_level: level,
-                    base_array_layer: 0,
-                    layer_count: 1,
-                })
+                .dst_subresource(Image::color_layers(level))
                 .dst_offsets([vk::Offset3D::default(), vk::Offset3D { x: nw, y: nh, z: 1 }])];
             unsafe {
                 d.cmd_blit_image(
