@@ -33,8 +33,7 @@ layout(push_constant, std430) uniform DisplayConstants {
     uint split_x;         // columns left of it show the noisy composition
     uint tonemapper;
     float exposure;       // linear multiplier
-    float hit_scale;      // world-space hit distances map through 1 - exp(-d / hit_scale)
-    float depth_scale;    // view Z likewise
+    float distance_scale; // world distances (hit distances, view Z) map through 1 - exp(-d / scale)
     float motion_scale;   // pixels of motion for a fully saturated colour
     float history_max;    // a full history
     uint history_channels; // diffuse channel | specular channel << 8
@@ -78,13 +77,13 @@ vec3 show_hdr(vec3 c) {
     return srgb_encode3(t);
 }
 
-vec3 signal_radiance(vec4 s) {
-    return (pc.flags & DISPLAY_REBLUR_PACKING) != 0u ? ycocg_to_rgb(s.rgb) : s.rgb;
+vec3 radiance_of(vec4 s) {
+    return signal_radiance(s, (pc.flags & DISPLAY_REBLUR_PACKING) != 0u);
 }
 
 // REBLUR's hit distances are normalized already; RELAX's are world units.
 vec3 show_hit(float h) {
-    float v = (pc.flags & DISPLAY_REBLUR_PACKING) != 0u ? h : 1.0 - exp(-max(h, 0.0) / pc.hit_scale);
+    float v = (pc.flags & DISPLAY_REBLUR_PACKING) != 0u ? h : 1.0 - exp(-max(h, 0.0) / pc.distance_scale);
     return vec3(clamp(v, 0.0, 1.0));
 }
 
@@ -105,13 +104,13 @@ vec3 view_color(ivec2 p, uint view) {
     case VIEW_COMPOSED: return show_hdr(imageLoad(composed, p).rgb);
     case VIEW_COMPOSED_NOISY: return show_hdr(imageLoad(composed_noisy, p).rgb);
     case VIEW_REFERENCE: return show_hdr(imageLoad(reference, p).rgb);
-    case VIEW_IN_DIFF: return show_hdr(signal_radiance(imageLoad(in_diff, p)));
+    case VIEW_IN_DIFF: return show_hdr(radiance_of(imageLoad(in_diff, p)));
     case VIEW_IN_DIFF_HIT: return show_hit(imageLoad(in_diff, p).w);
-    case VIEW_IN_SPEC: return show_hdr(signal_radiance(imageLoad(in_spec, p)));
+    case VIEW_IN_SPEC: return show_hdr(radiance_of(imageLoad(in_spec, p)));
     case VIEW_IN_SPEC_HIT: return show_hit(imageLoad(in_spec, p).w);
-    case VIEW_OUT_DIFF: return show_hdr(signal_radiance(imageLoad(out_diff, p)));
+    case VIEW_OUT_DIFF: return show_hdr(radiance_of(imageLoad(out_diff, p)));
     case VIEW_OUT_DIFF_HIT: return show_hit(imageLoad(out_diff, p).w);
-    case VIEW_OUT_SPEC: return show_hdr(signal_radiance(imageLoad(out_spec, p)));
+    case VIEW_OUT_SPEC: return show_hdr(radiance_of(imageLoad(out_spec, p)));
     case VIEW_OUT_SPEC_HIT: return show_hit(imageLoad(out_spec, p).w);
     case VIEW_NORMALS: {
         float roughness, material_id;
@@ -126,13 +125,13 @@ vec3 view_color(ivec2 p, uint view) {
     case VIEW_VIEWZ: {
         float z = imageLoad(in_viewz, p).r;
         // The sky (NRD_INF) in dark blue, so it is not confused with far geometry.
-        return z >= 0.5 * NRD_INF ? vec3(0.05, 0.05, 0.2) : vec3(1.0 - exp(-abs(z) / pc.depth_scale));
+        return z >= 0.5 * NRD_INF ? vec3(0.05, 0.05, 0.2) : vec3(1.0 - exp(-abs(z) / pc.distance_scale));
     }
     case VIEW_MOTION: {
         // Pixels of motion, signed: x in red, y in green around mid-grey; view-Z change in blue.
         vec4 mv = imageLoad(in_mv, p);
         vec2 px = mv.xy * vec2(pc.size) / pc.motion_scale;
-        return clamp(vec3(0.5 + 0.5 * px, 0.5 + 0.5 * mv.z / pc.depth_scale), 0.0, 1.0);
+        return clamp(vec3(0.5 + 0.5 * px, 0.5 + 0.5 * mv.z / pc.distance_scale), 0.0, 1.0);
     }
     case VIEW_DIRECT: return show_hdr(imageLoad(direct, p).rgb);
     case VIEW_BASECOLOR: return imageLoad(basecolor_metalness, p).rgb;

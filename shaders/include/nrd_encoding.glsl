@@ -62,6 +62,11 @@ vec3 sanitize_radiance(vec3 c) {
     return clamp(vec3(bad.x ? 0.0 : c.x, bad.y ? 0.0 : c.y, bad.z ? 0.0 : c.z), 0.0, FP16_MAX);
 }
 
+// A packed signal's radiance: REBLUR packs YCoCg, RELAX plain RGB.
+vec3 signal_radiance(vec4 s, bool reblur_packing) {
+    return reblur_packing ? ycocg_to_rgb(s.rgb) : s.rgb;
+}
+
 #ifndef NRD_ENCODING_NO_FRAME
 vec4 pack_signal(vec3 radiance, float hit_t, float view_z, float roughness) {
     radiance = sanitize_radiance(radiance);
@@ -72,7 +77,7 @@ vec4 pack_signal(vec3 radiance, float hit_t, float view_z, float roughness) {
 }
 
 vec3 unpack_signal_radiance(vec4 s) {
-    return (frame.signal_flags & SIGNAL_REBLUR_PACKING) != 0u ? ycocg_to_rgb(s.rgb) : s.rgb;
+    return signal_radiance(s, (frame.signal_flags & SIGNAL_REBLUR_PACKING) != 0u);
 }
 #endif
 

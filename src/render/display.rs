@@ -96,10 +96,7 @@ impl DisplayView {
     }
 
     fn index(self) -> u32 {
-        DisplayView::ALL
-            .iter()
-            .position(|v| *v == self)
-            .unwrap_or(0) as u32
+        self as u32
     }
 
     /// Whether the view needs [`Signal::ComposedNoisy`].
@@ -148,8 +145,7 @@ struct DisplayConstants {
     split_x: u32,
     tonemapper: u32,
     exposure: f32,
-    hit_scale: f32,
-    depth_scale: f32,
+    distance_scale: f32,
     motion_scale: f32,
     history_max: f32,
     history_channels: u32,
@@ -191,19 +187,12 @@ pub struct DisplayPass {
 
 impl DisplayPass {
     pub fn new(ctx: Arc<GpuContext>) -> GpuResult<Self> {
-        let features = SceneFeatures {
-            alpha_test: false,
-            env_map: false,
-            emissive_triangles: false,
-            punctual_lights: false,
-            textures: false,
-        };
         let kernels = StorageImageKernels::new(
             &ctx,
             BINDING_OUTPUT + 1,
             std::mem::size_of::<DisplayConstants>() as u32,
             &[shaders::DISPLAY_COMP],
-            features,
+            SceneFeatures::NONE,
         )?;
         let mut pass = Self {
             ctx: ctx.clone(),
@@ -324,8 +313,7 @@ impl DisplayPass {
             split_x: split_x.unwrap_or(0),
             tonemapper: settings.tonemapper.index(),
             exposure: settings.exposure_stops.exp2(),
-            hit_scale: distance,
-            depth_scale: distance,
+            distance_scale: distance,
             motion_scale: settings.motion_scale.max(1e-3),
             history_max: history.as_ref().map_or(1.0, |hl| hl.max_frames),
             history_channels: history.as_ref().map_or(0, |hl| {

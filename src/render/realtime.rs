@@ -420,46 +420,32 @@ impl RealtimeRenderer {
                 1,
             )?);
         }
-        let mut w = self
-            .scene
-            .write_bindings(DescriptorWriter::default())
-            .uniform_buffer(binding::FRAME, self.uniforms.raw)
-            .storage_buffer(binding::RAY_COUNTER, self.counter.raw);
-        let mut wd = self
-            .scene
-            .write_bindings(DescriptorWriter::default())
-            .uniform_buffer(binding::FRAME, self.uniforms.raw)
-            .storage_buffer(binding::RAY_COUNTER, self.counter.raw);
-        let mut wn = self
-            .scene
-            .write_bindings(DescriptorWriter::default())
-            .uniform_buffer(binding::FRAME, self.uniforms.raw)
-            .storage_buffer(binding::RAY_COUNTER, self.counter.raw);
-        for (s, img) in Signal::ALL.iter().zip(&self.images) {
-            let Some(b) = s.binding() else {
-                continue;
-            };
-            w = w.storage_image(b, img.view);
-            // Composition of denoised frames reads the outputs where the inputs were.
-            let slot = match s {
-                Signal::DiffRadianceHitDist => {
-                    &self.images[Signal::OutDiffRadianceHitDist as usize]
+        // The three sets differ only in which image sits in some signals' slots.
+        let write_set = |set, slot: &dyn Fn(Signal) -> Signal| {
+            let mut w = self
+                .scene
+                .write_bindings(DescriptorWriter::default())
+                .uniform_buffer(binding::FRAME, self.uniforms.raw)
+                .storage_buffer(binding::RAY_COUNTER, self.counter.raw);
+            for s in Signal::ALL {
+                if let Some(b) = s.binding() {
+                    w = w.storage_image(b, self.images[slot(s) as usize].view);
                 }
-                Signal::SpecRadianceHitDist => {
-                    &self.images[Signal::OutSpecRadianceHitDist as usize]
-                }
-                _ => img,
-            };
-            wd = wd.storage_image(b, slot.view);
-            let slot = match s {
-                Signal::Composed => &self.images[Signal::ComposedNoisy as usize],
-                _ => img,
-            };
-            wn = wn.storage_image(b, slot.view);
-        }
-        w.apply(&ctx, self.set);
-        wd.apply(&ctx, self.denoised_set);
-        wn.apply(&ctx, self.noisy_set);
+            }
+            w.apply(&ctx, set);
+        };
+        write_set(self.set, &|s| s);
+        // Composition of denoised frames reads the outputs where the inputs were.
+        write_set(self.denoised_set, &|s| match s {
+            Signal::DiffRadianceHitDist => Signal::OutDiffRadianceHitDist,
+            Signal::SpecRadianceHitDist => Signal::OutSpecRadianceHitDist,
+            s => s,
+        });
+        // The noisy composition writes its own image.
+        write_set(self.noisy_set, &|s| match s {
+            Signal::Composed => Signal::ComposedNoisy,
+            s => s,
+        });
         self.post
             .bind(&mut self.graph, &post_images(&self.images))?;
         Ok(())
@@ -514,11 +500,6 @@ impl RealtimeRenderer {
         if let Some(d) = self.denoiser.as_mut() {
             d.reset_history();
         }
-    }
-
-    /// The denoiser's history lengths after the last frame (debug views).
-    pub fn denoiser_history_length(&self) -> Option<crate::denoise::HistoryLength<'_>> {
-        self.denoiser.as_ref().and_then(|d| d.history_length())
     }
 
     /// The frame graph that tracks this renderer's images, with a lookup of
@@ -698,50 +679,38 @@ impl RealtimeRenderer {
                 }
                 None => (Signal::DiffRadianceHitDist, Signal::SpecRadianceHitDist),
             };
-            let mut pass = Pass::new(
-                "compose",
-                Work::Dispatch {
-                    pipeline: compose,
-                    layout,
-                    set: compose_set,
-                    push: push_bytes,
-                    groups,
-                },
-            );
-            for s in [
-                diff,
-                spec,
-                Signal::NormalRoughness,
-                Signal::DirectLighting,
-                Signal::BaseColorMetalness,
-            ] {
-                pass = pass.image(&images[s as usize], ImageUse::StorageRead);
-            }
-            pass = pass.image(&images[Signal::Composed as usize], ImageUse::StorageWrite);
-            graph.record(&ctx, cmd, pass, Some(&mut *timer));
-            if compose_noisy {
+            // Composition: the (denoised or noisy) signals remodulated into `out`.
+            let compose_pass = |name, set, diff: Signal, spec: Signal, out: Signal| {
                 let mut pass = Pass::new(
-                    "compose noisy",
+                    name,
                     Work::Dispatch {
                         pipeline: compose,
                         layout,
-                        set: noisy_set,
+                        set,
                         push: push_bytes,
                         groups,
                     },
                 );
                 for s in [
-                    Signal::DiffRadianceHitDist,
-                    Signal::SpecRadianceHitDist,
+                    diff,
+                    spec,
                     Signal::NormalRoughness,
                     Signal::DirectLighting,
                     Signal::BaseColorMetalness,
                 ] {
                     pass = pass.image(&images[s as usize], ImageUse::StorageRead);
                 }
-                pass = pass.image(
-                    &images[Signal::ComposedNoisy as usize],
-                    ImageUse::StorageWrite,
+                pass.image(&images[out as usize], ImageUse::StorageWrite)
+            };
+            let pass = compose_pass("compose", compose_set, diff, spec, Signal::Composed);
+            graph.record(&ctx, cmd, pass, Some(&mut *timer));
+            if compose_noisy {
+                let pass = compose_pass(
+                    "compose noisy",
+                    noisy_set,
+                    Signal::DiffRadianceHitDist,
+                    Signal::SpecRadianceHitDist,
+                    Signal::ComposedNoisy,
                 );
                 graph.record(&ctx, cmd, pass, Some(&mut *timer));
             }

@@ -86,6 +86,17 @@ pub struct SceneFeatures {
     pub textures: bool,
 }
 
+impl SceneFeatures {
+    /// All off: for kernels that trace nothing (the display pass, self-tests).
+    pub const NONE: SceneFeatures = SceneFeatures {
+        alpha_test: false,
+        env_map: false,
+        emissive_triangles: false,
+        punctual_lights: false,
+        textures: false,
+    };
+}
+
 /// Environment parameters that can change without re-uploading the scene.
 #[derive(Clone, Copy, Debug)]
 pub struct EnvParams {

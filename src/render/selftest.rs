@@ -49,14 +49,7 @@ impl TestKernel {
         let set_layout = pipelines::tracing_set_layout(ctx, 1)?;
         let pool = pipelines::tracing_pool(ctx, 1, 1)?;
         let layout = pipelines::pipeline_layout(ctx, set_layout, push_bytes)?;
-        let no_features = SceneFeatures {
-            alpha_test: false,
-            env_map: false,
-            emissive_triangles: false,
-            punctual_lights: false,
-            textures: false,
-        };
-        let pipeline = pipelines::compute_pipeline(ctx, layout, shader, no_features)?;
+        let pipeline = pipelines::compute_pipeline(ctx, layout, shader, SceneFeatures::NONE)?;
         let layouts = [set_layout];
         let set = unsafe {
             ctx.device.allocate_descriptor_sets(
