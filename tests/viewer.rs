@@ -132,7 +132,7 @@ fn viewer_shows_the_scene_survives_resize_and_bad_files() {
     let flip = ldr_flip(&a, &h);
     eprintln!("viewer screenshot vs headless render: LDR-FLIP {flip:.4}");
     assert!(
-        flip <= 0.02,
+        flip <= 0.01,
         "the screenshot is not the headless frame: FLIP {flip}"
     );
     let hdr = vk_denoise::image_io::read_exr(&p("a.exr")).expect("EXR screenshot");

@@ -9,7 +9,7 @@ use super::ui::{self, DenoiserChoice, FrameInfo, RenderMode, UiAction, UiState};
 use super::{ViewerError, ViewerOptions};
 use crate::denoise::{DenoiserSettings, NrdKind};
 use crate::gpu::graph::{ImageUse, Pass, Work};
-use crate::gpu::{Buffer, ContextDesc, GpuContext, Image};
+use crate::gpu::{Buffer, ContextDesc, GpuContext, Image, VkContext};
 use crate::image_io::{linear_to_srgb, write_image, write_png_srgb8, RgbImage};
 use crate::render::{
     DisplayPass, DisplaySettings, DisplayView, GpuScene, Kernel, RealtimeRenderer,
@@ -145,6 +145,14 @@ struct Reference {
     image: Image,
 }
 
+impl Reference {
+    /// The mean of the samples so far, per pixel.
+    fn mean(&self) -> impl Iterator<Item = [f32; 3]> + '_ {
+        let inv = 1.0 / self.samples.max(1) as f32;
+        self.sum.iter().map(move |p| p.map(|c| c * inv))
+    }
+}
+
 struct Input {
     left: bool,
     pan: bool,
@@ -192,10 +200,6 @@ struct Viewer {
     script_mark: Option<(u64, Instant)>,
     /// A window capture asked for: written after the next present.
     window_shot: Option<PathBuf>,
-}
-
-fn vk_err(call: &'static str) -> impl Fn(vk::Result) -> ViewerError {
-    move |result| ViewerError::Vulkan { call, result }
 }
 
 fn ui_err(e: egui_ash_renderer::RendererError) -> ViewerError {
@@ -249,7 +253,7 @@ impl Viewer {
                 None,
             )
         }
-        .map_err(vk_err("vkCreateSurfaceKHR"))?;
+        .vk("vkCreateSurfaceKHR")?;
         let size = window.inner_size();
         let swapchain = Swapchain::new(ctx.clone(), surface, [size.width, size.height], o.vsync)?;
 
@@ -279,7 +283,7 @@ impl Viewer {
                 None,
             )
         }
-        .map_err(vk_err("vkCreateCommandPool"))?;
+        .vk("vkCreateCommandPool")?;
         let cmd = unsafe {
             d.allocate_command_buffers(
                 &vk::CommandBufferAllocateInfo::default()
@@ -288,11 +292,11 @@ impl Viewer {
                     .command_buffer_count(1),
             )
         }
-        .map_err(vk_err("vkAllocateCommandBuffers"))?[0];
-        let fence = unsafe { d.create_fence(&vk::FenceCreateInfo::default(), None) }
-            .map_err(vk_err("vkCreateFence"))?;
+        .vk("vkAllocateCommandBuffers")?[0];
+        let fence =
+            unsafe { d.create_fence(&vk::FenceCreateInfo::default(), None) }.vk("vkCreateFence")?;
         let acquired = unsafe { d.create_semaphore(&vk::SemaphoreCreateInfo::default(), None) }
-            .map_err(vk_err("vkCreateSemaphore"))?;
+            .vk("vkCreateSemaphore")?;
 
         let egui_ctx = egui::Context::default();
         let egui_state = egui_winit::State::new(
@@ -316,9 +320,8 @@ impl Viewer {
         )
         .map_err(ui_err)?;
 
-        let ui = ui_state_from(&settings, o.vsync);
+        let mut ui = ui_state_from(&settings, o.vsync);
         let controller = CameraController::new(&o.camera, o.scene.bounds());
-        let mut ui = ui;
         ui.fly_speed = controller.speed;
         let scene_name = o.scene.name.clone();
         let mut viewer = Self {
@@ -372,7 +375,7 @@ impl Viewer {
         let d = &self.ctx.device;
         while self.rendered.len() < self.swapchain.images.len() {
             let s = unsafe { d.create_semaphore(&vk::SemaphoreCreateInfo::default(), None) }
-                .map_err(vk_err("vkCreateSemaphore"))?;
+                .vk("vkCreateSemaphore")?;
             self.rendered.push(s);
         }
         Ok(())
@@ -452,6 +455,14 @@ impl Viewer {
         }
         self.applied = self.ui.clone();
         Ok(())
+    }
+
+    /// Puts the camera at `camera`, orbiting the scene's centre, in the panel's
+    /// camera mode (the fly speed stays the panel's).
+    fn place_camera(&mut self, camera: Camera) {
+        self.controller = CameraController::new(&camera, self.scene.bounds());
+        self.controller.mode = self.ui.camera_mode;
+        self.camera = camera;
     }
 
     /// Camera moved or lighting changed: restart the histories and the reference.
@@ -592,18 +603,17 @@ impl Viewer {
                 .map_err(|e| e.to_string())?;
         self.renderer = renderer;
         self.reference = None;
+        self.scene = scene;
         if let Some(c) = new_camera {
-            self.controller = CameraController::new(&c, scene.bounds());
+            self.place_camera(c.clone());
+            // A new scene brings its own scale: the fly speed follows it.
             self.ui.fly_speed = self.controller.speed;
             self.applied.fly_speed = self.controller.speed;
-            self.controller.mode = self.ui.camera_mode;
-            self.camera = c.clone();
             self.initial_camera = c;
-            self.scene_name = scene.name.clone();
+            self.scene_name = self.scene.name.clone();
             self.window
                 .set_title(&format!("vk-denoise — {}", path.display()));
         }
-        self.scene = scene;
         Ok(())
     }
 
@@ -674,11 +684,9 @@ impl Viewer {
             }
         }
         r.samples += 1;
-        let inv = 1.0 / r.samples as f32;
         let bytes: Vec<u8> = r
-            .sum
-            .iter()
-            .flat_map(|p| [p[0] * inv, p[1] * inv, p[2] * inv, 1.0])
+            .mean()
+            .flat_map(|[r, g, b]| [r, g, b, 1.0])
             .flat_map(f32::to_le_bytes)
             .collect();
         let ctx = self.ctx.clone();
@@ -702,11 +710,9 @@ impl Viewer {
             || self.swapchain.extent.width != size.width
             || self.swapchain.extent.height != size.height
         {
-            let ctx = self.ctx.clone();
             for img in &self.swapchain.images {
                 self.renderer.graph_mut().forget_image(img);
             }
-            let _ = &ctx;
             if !self.swapchain.recreate([size.width, size.height])? {
                 return Ok(());
             }
@@ -776,13 +782,13 @@ impl Viewer {
         let d = self.ctx.device.clone();
         unsafe {
             d.reset_command_buffer(self.cmd, vk::CommandBufferResetFlags::empty())
-                .map_err(vk_err("vkResetCommandBuffer"))?;
+                .vk("vkResetCommandBuffer")?;
             d.begin_command_buffer(
                 self.cmd,
                 &vk::CommandBufferBeginInfo::default()
                     .flags(vk::CommandBufferUsageFlags::ONE_TIME_SUBMIT),
             )
-            .map_err(vk_err("vkBeginCommandBuffer"))?;
+            .vk("vkBeginCommandBuffer")?;
         }
         let capture = match (&self.window_shot, self.swapchain.readable) {
             (Some(_), true) => {
@@ -911,8 +917,7 @@ impl Viewer {
         ui_result.map_err(ui_err)?;
         let rendered = self.rendered[index as usize];
         unsafe {
-            d.end_command_buffer(self.cmd)
-                .map_err(vk_err("vkEndCommandBuffer"))?;
+            d.end_command_buffer(self.cmd).vk("vkEndCommandBuffer")?;
             let cmds = [self.cmd];
             let waits = [self.acquired];
             // The whole submission waits for the image: it holds only display work.
@@ -924,14 +929,13 @@ impl Viewer {
                 .command_buffers(&cmds)
                 .signal_semaphores(&signals)];
             d.queue_submit(self.ctx.queue, &submit, self.fence)
-                .map_err(vk_err("vkQueueSubmit"))?;
+                .vk("vkQueueSubmit")?;
         }
         let presented = self.swapchain.present(index, rendered)?;
         unsafe {
             d.wait_for_fences(&[self.fence], true, u64::MAX)
-                .map_err(vk_err("vkWaitForFences"))?;
-            d.reset_fences(&[self.fence])
-                .map_err(vk_err("vkResetFences"))?;
+                .vk("vkWaitForFences")?;
+            d.reset_fences(&[self.fence]).vk("vkResetFences")?;
         }
         if !presented {
             self.swapchain_stale = true;
@@ -971,9 +975,7 @@ impl Viewer {
                 UiAction::Screenshot => self.screenshot_key(),
                 UiAction::ResetHistory => self.restart(),
                 UiAction::ResetCamera => {
-                    self.camera = self.initial_camera.clone();
-                    self.controller = CameraController::new(&self.camera, self.scene.bounds());
-                    self.controller.mode = self.ui.camera_mode;
+                    self.place_camera(self.initial_camera.clone());
                     self.restart();
                 }
                 UiAction::DismissError => self.error = None,
@@ -1030,13 +1032,7 @@ impl Viewer {
         let io = |e: crate::image_io::ImageIoError| ViewerError::Io(e.to_string());
         write_png_srgb8(&png, w, h, &rgb).map_err(io)?;
         let hdr: Vec<[f32; 3]> = match (&self.reference, self.ui.mode) {
-            (Some(r), RenderMode::Reference) if r.samples > 0 => {
-                let inv = 1.0 / r.samples as f32;
-                r.sum
-                    .iter()
-                    .map(|p| [p[0] * inv, p[1] * inv, p[2] * inv])
-                    .collect()
-            }
+            (Some(r), RenderMode::Reference) if r.samples > 0 => r.mean().collect(),
             _ => self
                 .renderer
                 .read(Signal::Taa)?

@@ -19,11 +19,6 @@ pub enum ViewerError {
     Window(String),
     #[error(transparent)]
     Gpu(#[from] GpuError),
-    #[error("Vulkan call {call} failed: {result}")]
-    Vulkan {
-        call: &'static str,
-        result: ash::vk::Result,
-    },
     #[error("{0}")]
     Unsupported(String),
     #[error("UI renderer: {0}")]

@@ -2,7 +2,7 @@
 //! the presentation engine says it is out of date, and the render pass and
 //! framebuffers the UI draws into.
 use super::ViewerError;
-use crate::gpu::{GpuContext, Image};
+use crate::gpu::{GpuContext, GpuError, Image, VkContext};
 use ash::vk;
 use std::sync::Arc;
 
@@ -18,16 +18,12 @@ pub struct Swapchain {
     /// Whether the images can be read back (window captures).
     pub readable: bool,
     /// The swapchain's images, wrapped so the frame graph can track them.
+    /// Their views are ours (destroyed with them); the images are the swapchain's.
     pub images: Vec<Image>,
-    views: Vec<vk::ImageView>,
     /// Loads the blitted picture and draws the UI over it; colour attachment
     /// layout in and out (the frame graph does the transitions around it).
     pub ui_pass: vk::RenderPass,
     pub framebuffers: Vec<vk::Framebuffer>,
-}
-
-fn vk_err(call: &'static str) -> impl Fn(vk::Result) -> ViewerError {
-    move |result| ViewerError::Vulkan { call, result }
 }
 
 impl Swapchain {
@@ -45,7 +41,7 @@ impl Swapchain {
                 surface,
             )
         }
-        .map_err(vk_err("vkGetPhysicalDeviceSurfaceSupportKHR"))?;
+        .vk("vkGetPhysicalDeviceSurfaceSupportKHR")?;
         if !supported {
             unsafe { surface_loader.destroy_surface(surface, None) };
             return Err(ViewerError::Unsupported(format!(
@@ -56,7 +52,7 @@ impl Swapchain {
         let formats = unsafe {
             surface_loader.get_physical_device_surface_formats(ctx.physical_device, surface)
         }
-        .map_err(vk_err("vkGetPhysicalDeviceSurfaceFormatsKHR"))?;
+        .vk("vkGetPhysicalDeviceSurfaceFormatsKHR")?;
         // UNORM first: the display pass writes sRGB-encoded values and egui
         // blends in gamma space, as it expects on a non-sRGB target.
         let preferred = [vk::Format::B8G8R8A8_UNORM, vk::Format::R8G8B8A8_UNORM];
@@ -79,7 +75,6 @@ impl Swapchain {
             vsync,
             readable: false,
             images: Vec::new(),
-            views: Vec::new(),
             ui_pass,
             framebuffers: Vec::new(),
         };
@@ -106,7 +101,7 @@ impl Swapchain {
             self.surface_loader
                 .get_physical_device_surface_capabilities(ctx.physical_device, self.surface)
         }
-        .map_err(vk_err("vkGetPhysicalDeviceSurfaceCapabilitiesKHR"))?;
+        .vk("vkGetPhysicalDeviceSurfaceCapabilitiesKHR")?;
         let extent = if caps.current_extent.width != u32::MAX {
             caps.current_extent
         } else {
@@ -123,7 +118,7 @@ impl Swapchain {
             self.surface_loader
                 .get_physical_device_surface_present_modes(ctx.physical_device, self.surface)
         }
-        .map_err(vk_err("vkGetPhysicalDeviceSurfacePresentModesKHR"))?;
+        .vk("vkGetPhysicalDeviceSurfacePresentModesKHR")?;
         // FIFO is always there (vsync); without vsync prefer mailbox, then immediate.
         let present_mode = if self.vsync {
             vk::PresentModeKHR::FIFO
@@ -165,15 +160,15 @@ impl Swapchain {
             .present_mode(present_mode)
             .clipped(true)
             .old_swapchain(old);
-        let raw = unsafe { self.loader.create_swapchain(&info, None) }
-            .map_err(vk_err("vkCreateSwapchainKHR"))?;
+        let raw =
+            unsafe { self.loader.create_swapchain(&info, None) }.vk("vkCreateSwapchainKHR")?;
         if old != vk::SwapchainKHR::null() {
             unsafe { self.loader.destroy_swapchain(old, None) };
         }
         self.raw = raw;
         self.extent = extent;
-        let raw_images = unsafe { self.loader.get_swapchain_images(raw) }
-            .map_err(vk_err("vkGetSwapchainImagesKHR"))?;
+        let raw_images =
+            unsafe { self.loader.get_swapchain_images(raw) }.vk("vkGetSwapchainImagesKHR")?;
         for image in raw_images {
             let view_info = vk::ImageViewCreateInfo::default()
                 .image(image)
@@ -181,8 +176,7 @@ impl Swapchain {
                 .format(self.format.format)
                 .subresource_range(Image::full_range_of(1));
             let view = unsafe { ctx.device.create_image_view(&view_info, None) }
-                .map_err(vk_err("vkCreateImageView"))?;
-            self.views.push(view);
+                .vk("vkCreateImageView")?;
             self.images.push(Image::external(
                 &ctx,
                 image,
@@ -198,7 +192,7 @@ impl Swapchain {
                 .height(extent.height)
                 .layers(1);
             let fb = unsafe { ctx.device.create_framebuffer(&fb_info, None) }
-                .map_err(vk_err("vkCreateFramebuffer"))?;
+                .vk("vkCreateFramebuffer")?;
             self.framebuffers.push(fb);
         }
         Ok(true)
@@ -210,11 +204,10 @@ impl Swapchain {
             for fb in self.framebuffers.drain(..) {
                 d.destroy_framebuffer(fb, None);
             }
-            for v in self.views.drain(..) {
-                d.destroy_image_view(v, None);
+            for image in self.images.drain(..) {
+                d.destroy_image_view(image.view, None);
             }
         }
-        self.images.clear();
     }
 
     /// The next image to draw into; None when the swapchain must be recreated.
@@ -226,14 +219,14 @@ impl Swapchain {
             self.loader
                 .acquire_next_image(self.raw, u64::MAX, signal, vk::Fence::null())
         } {
-            Ok((i, false)) => Ok(Some(i)),
             // Suboptimal still signals the semaphore: draw this one, recreate after.
-            Ok((i, true)) => Ok(Some(i)),
+            Ok((i, _suboptimal)) => Ok(Some(i)),
             Err(vk::Result::ERROR_OUT_OF_DATE_KHR) => Ok(None),
-            Err(e) => Err(ViewerError::Vulkan {
+            Err(e) => Err(GpuError::Vk {
                 call: "vkAcquireNextImageKHR",
                 result: e,
-            }),
+            }
+            .into()),
         }
     }
 
@@ -249,10 +242,11 @@ impl Swapchain {
         match unsafe { self.loader.queue_present(self.ctx.queue, &info) } {
             Ok(false) => Ok(true),
             Ok(true) | Err(vk::Result::ERROR_OUT_OF_DATE_KHR) => Ok(false),
-            Err(e) => Err(ViewerError::Vulkan {
+            Err(e) => Err(GpuError::Vk {
                 call: "vkQueuePresentKHR",
                 result: e,
-            }),
+            }
+            .into()),
         }
     }
 }
@@ -277,7 +271,7 @@ fn create_ui_pass(ctx: &GpuContext, format: vk::Format) -> Result<vk::RenderPass
     let info = vk::RenderPassCreateInfo::default()
         .attachments(&attachments)
         .subpasses(&subpasses);
-    unsafe { ctx.device.create_render_pass(&info, None) }.map_err(vk_err("vkCreateRenderPass"))
+    Ok(unsafe { ctx.device.create_render_pass(&info, None) }.vk("vkCreateRenderPass")?)
 }
 
 impl Drop for Swapchain {
