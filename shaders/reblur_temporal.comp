@@ -20,9 +20,7 @@ layout(set = 0, binding = 28) uniform texture2D prev_viewz;
 layout(set = 0, binding = 29) uniform texture2D prev_normal;
 layout(set = 0, binding = 3, rgba16f) uniform writeonly image2D out_diff;
 layout(set = 0, binding = 4, rgba16f) uniform writeonly image2D out_spec;
-layout(set = 0, binding = 5, rgba16f) uniform writeonly image2D out_data;   // x: diffuse, y: specular history length
-layout(set = 0, binding = 6, r32f) uniform writeonly image2D out_viewz;     // this frame's guides, for the next
-layout(set = 0, binding = 7, rgba16f) uniform writeonly image2D out_normal; // normal, roughness
+layout(set = 0, binding = 5, rg16f) uniform writeonly image2D out_data;   // x: diffuse, y: specular history length
 
 // Hit distances converge faster than radiance: they shape the blur, and a
 // lagging hit distance would blur new detail.
@@ -36,8 +34,6 @@ void main() {
     float z = load_view_z(in_viewz, p);
     vec4 nr = load_normal_roughness(in_normal_roughness, p);
     vec3 mv = load_motion(in_mv, p);
-    imageStore(out_viewz, p, vec4(z));
-    imageStore(out_normal, p, nr);
     vec4 d = load_signal(cur_diff, p);
     vec4 s = load_signal(cur_spec, p);
     if (z >= VIEWZ_SKY) {

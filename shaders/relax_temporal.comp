@@ -25,7 +25,7 @@ layout(set = 0, binding = 3, rgba16f) uniform writeonly image2D out_diff;   // r
 layout(set = 0, binding = 4, rgba16f) uniform writeonly image2D out_spec;   // rgb + history length
 layout(set = 0, binding = 5, rgba16f) uniform writeonly image2D out_moments; // diff m1, m2, spec m1, m2
 layout(set = 0, binding = 6, r32f) uniform writeonly image2D out_viewz;     // this frame's guides, for the next
-layout(set = 0, binding = 7, rgba16f) uniform writeonly image2D out_normal;
+layout(set = 0, binding = 7, rgb10_a2) uniform writeonly image2D out_normal; // IN_NORMAL_ROUGHNESS, as packed
 layout(set = 0, binding = 8, rgba16f) uniform writeonly image2D out_fast_diff; // rgb + fast length
 layout(set = 0, binding = 9, rgba16f) uniform writeonly image2D out_fast_spec;
 
@@ -40,7 +40,9 @@ void main() {
     vec4 nr = load_normal_roughness(in_normal_roughness, p);
     vec3 mv = load_motion(in_mv, p);
     imageStore(out_viewz, p, vec4(z));
-    imageStore(out_normal, p, nr);
+    // Kept in the input's own 10:10:10:2 packing (half an RGBA16F texel);
+    // readers decode it as they decode the input.
+    imageStore(out_normal, p, texelFetch(sampler2D(in_normal_roughness, nearest_clamp), p, 0));
     float ld = luma(d.rgb), ls = luma(s.rgb);
 
     vec4 hd = vec4(0.0), hs = vec4(0.0), fd = vec4(0.0), fs = vec4(0.0);

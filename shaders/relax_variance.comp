@@ -29,7 +29,7 @@ void main() {
     vec2 var = max(vec2(m.y - m.x * m.x, m.w - m.z * m.z), vec2(0.0)) / max(len, 1.0);
     if (len < rc.variance_history_threshold) {
         float z = texelFetch(sampler2D(viewz, nearest_clamp), p, 0).r;
-        vec3 n = texelFetch(sampler2D(normals, nearest_clamp), p, 0).xyz;
+        vec3 n = load_normal_roughness(normals, p).xyz;
         vec3 xp = world_position(p, z);
         vec4 sum = vec4(0.0);
         float wsum = 0.0;
@@ -40,7 +40,7 @@ void main() {
                     continue;
                 }
                 float qz = texelFetch(sampler2D(viewz, nearest_clamp), q, 0).r;
-                vec3 qn = texelFetch(sampler2D(normals, nearest_clamp), q, 0).xyz;
+                vec3 qn = load_normal_roughness(normals, q).xyz;
                 float plane = abs(dot(n, world_position(q, qz) - xp)) / (rc.depth_threshold * max(z, 1e-3));
                 float w = (qz < 1e5 ? exp(-plane) : 0.0) * pow(max(dot(qn, n), 0.0), rc.phi_normal);
                 sum += w * texelFetch(sampler2D(moments, nearest_clamp), q, 0);

@@ -44,9 +44,9 @@ Taps reprojection_taps(vec2 uv_prev, vec3 x, vec3 n, float z, texture2D prev_vie
             continue;
         }
         float pz = load_view_z(prev_viewz, q);
-        vec4 pn = texelFetch(sampler2D(prev_normal, nearest_clamp), q, 0);
+        vec3 pn = load_normal_roughness(prev_normal, q).xyz;
         float plane = abs(dot(n, prev_world_position(q, pz) - x));
-        if (pz >= VIEWZ_SKY || plane > DENOISE_PLANE_DISTANCE * max(z, 1e-3) || dot(pn.xyz, n) < 0.9) {
+        if (pz >= VIEWZ_SKY || plane > DENOISE_PLANE_DISTANCE * max(z, 1e-3) || dot(pn, n) < 0.9) {
             continue;
         }
         float w = ((k & 1) == 1 ? f.x : 1.0 - f.x) * ((k >> 1) == 1 ? f.y : 1.0 - f.y);

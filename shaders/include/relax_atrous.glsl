@@ -26,7 +26,7 @@ bool atrous_pixel(ivec2 p, out vec4 out_d, out vec4 out_s) {
         out_s = cs;
         return true;
     }
-    vec4 nr = texelFetch(sampler2D(normals, nearest_clamp), p, 0);
+    vec4 nr = load_normal_roughness(normals, p);
     vec3 n = nr.xyz;
     float plane_scale = 1.0 / (rc.depth_threshold * max(z, 1e-3));
     float ld = luma(cd.rgb), ls = luma(cs.rgb);
@@ -40,7 +40,7 @@ bool atrous_pixel(ivec2 p, out vec4 out_d, out vec4 out_s) {
             }
             float k = kernel[abs(x)] * kernel[abs(y)];
             float qz = texelFetch(sampler2D(viewz, nearest_clamp), q, 0).r;
-            vec4 qnr = texelFetch(sampler2D(normals, nearest_clamp), q, 0);
+            vec4 qnr = load_normal_roughness(normals, q);
             vec3 qn = qnr.xyz;
             // Relative depth difference, widened with the stride (the plane-distance
             // form over-blurs lighting gradients on large planes at this radius).

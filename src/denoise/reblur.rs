@@ -7,7 +7,8 @@
 //! Passes: pre-pass blur → temporal accumulation (surface and virtual-motion
 //! reprojection, per-pixel history length, plane-distance/normal disocclusion)
 //! → history fix (short histories) → blur → post-blur (next frame's history)
-//! → temporal stabilization with anti-lag. Blur radii follow the hit-distance
+//! → temporal stabilization with anti-lag → keep history (the stabilized
+//! history and this frame's guides, for the next). Blur radii follow the hit-distance
 //! factor and the specular lobe and shrink as the history grows.
 use super::executor::{Access, Description, Dispatch, PipelineSpec, ResourceRef, TextureSpec};
 use super::{
@@ -106,15 +107,21 @@ const TEMPORAL: usize = 1;
 const HISTORY_FIX: usize = 2;
 const BLUR: usize = 3;
 const STABILIZE: usize = 4;
+const KEEP_HISTORY: usize = 5;
 
-// Permanent pool: ping-pong pairs (index + frame parity).
+// Permanent pool, one image each where a later pass can overwrite what an
+// earlier one read: the history (read by the temporal pass, overwritten by
+// the post-blur), the stabilized history and last frame's guides (read by the
+// temporal and stabilization passes, overwritten by the keep-history pass at
+// the end). The history lengths are read at reprojected positions by the
+// pass that writes them, so they are a ping-pong pair (index + frame parity).
 const P_HIST_DIFF: u16 = 0;
-const P_HIST_SPEC: u16 = 2;
-const P_STAB_DIFF: u16 = 4;
-const P_STAB_SPEC: u16 = 6;
-const P_DATA: u16 = 8;
-const P_VIEWZ: u16 = 10;
-const P_NORMAL: u16 = 12;
+const P_HIST_SPEC: u16 = 1;
+const P_STAB_DIFF: u16 = 2;
+const P_STAB_SPEC: u16 = 3;
+const P_DATA: u16 = 4;
+const P_VIEWZ: u16 = 6;
+const P_NORMAL: u16 = 7;
 
 pub struct ReblurDenoiser {
     history: FrameHistory,
@@ -129,16 +136,27 @@ impl ReblurDenoiser {
         };
         let f16 = t(vk::Format::R16G16B16A16_SFLOAT);
         let p = PipelineSpec::new;
-        let mut permanent_pool = vec![f16; 10];
-        permanent_pool.extend([t(vk::Format::R32_SFLOAT); 2]);
-        permanent_pool.extend([f16; 2]);
+        // History and stabilized history (RGBA16F), history lengths (RG16F), and
+        // last frame's guides: view Z (R32F) and normal + roughness in the
+        // input's own packing (A2B10G10R10).
+        let permanent_pool = vec![
+            f16,
+            f16,
+            f16,
+            f16,
+            t(vk::Format::R16G16_SFLOAT),
+            t(vk::Format::R16G16_SFLOAT),
+            t(vk::Format::R32_SFLOAT),
+            t(vk::Format::A2B10G10R10_UNORM_PACK32),
+        ];
         Description {
             pipelines: vec![
                 p(shaders::REBLUR_PREPASS_COMP, 4, 2),
-                p(shaders::REBLUR_TEMPORAL_COMP, 10, 5),
+                p(shaders::REBLUR_TEMPORAL_COMP, 10, 3),
                 p(shaders::REBLUR_HISTORY_FIX_COMP, 5, 2),
                 p(shaders::REBLUR_BLUR_COMP, 5, 2),
                 p(shaders::REBLUR_STABILIZE_COMP, 9, 4),
+                p(shaders::REBLUR_KEEP_HISTORY_COMP, 4, 4),
             ],
             permanent_pool,
             transient_pool: vec![f16; 4],
@@ -271,16 +289,14 @@ impl DenoiserBackend for ReblurDenoiser {
                     (T, U(IN_MV)),
                     guides[0],
                     guides[1],
-                    (T, P(P_HIST_DIFF + prev)),
-                    (T, P(P_HIST_SPEC + prev)),
+                    (T, P(P_HIST_DIFF)),
+                    (T, P(P_HIST_SPEC)),
                     (T, P(P_DATA + prev)),
-                    (T, P(P_VIEWZ + prev)),
-                    (T, P(P_NORMAL + prev)),
+                    (T, P(P_VIEWZ)),
+                    (T, P(P_NORMAL)),
                     (S, Tr(2)),
                     (S, Tr(3)),
                     (S, P(P_DATA + cur)),
-                    (S, P(P_VIEWZ + cur)),
-                    (S, P(P_NORMAL + cur)),
                 ],
                 constants: bytemuck::bytes_of(&blur),
                 grid,
@@ -292,26 +308,42 @@ impl DenoiserBackend for ReblurDenoiser {
                 "reblur post-blur",
                 BLUR,
                 2,
-                [P(P_HIST_DIFF + cur), P(P_HIST_SPEC + cur)],
+                [P(P_HIST_DIFF), P(P_HIST_SPEC)],
                 &post_blur,
             ),
             Dispatch {
                 name: "reblur temporal stabilization",
                 pipeline: STABILIZE,
                 resources: vec![
-                    (T, P(P_HIST_DIFF + cur)),
-                    (T, P(P_HIST_SPEC + cur)),
+                    (T, P(P_HIST_DIFF)),
+                    (T, P(P_HIST_SPEC)),
                     (T, U(IN_MV)),
                     guides[0],
                     guides[1],
-                    (T, P(P_STAB_DIFF + prev)),
-                    (T, P(P_STAB_SPEC + prev)),
-                    (T, P(P_VIEWZ + prev)),
-                    (T, P(P_NORMAL + prev)),
+                    (T, P(P_STAB_DIFF)),
+                    (T, P(P_STAB_SPEC)),
+                    (T, P(P_VIEWZ)),
+                    (T, P(P_NORMAL)),
                     (S, U(OUT_DIFF_RADIANCE_HITDIST)),
                     (S, U(OUT_SPEC_RADIANCE_HITDIST)),
-                    (S, P(P_STAB_DIFF + cur)),
-                    (S, P(P_STAB_SPEC + cur)),
+                    (S, Tr(0)),
+                    (S, Tr(1)),
+                ],
+                constants: bytemuck::bytes_of(&blur),
+                grid,
+            },
+            Dispatch {
+                name: "reblur keep history",
+                pipeline: KEEP_HISTORY,
+                resources: vec![
+                    (T, Tr(0)),
+                    (T, Tr(1)),
+                    guides[0],
+                    guides[1],
+                    (S, P(P_STAB_DIFF)),
+                    (S, P(P_STAB_SPEC)),
+                    (S, P(P_VIEWZ)),
+                    (S, P(P_NORMAL)),
                 ],
                 constants: bytemuck::bytes_of(&blur),
                 grid,

@@ -151,8 +151,9 @@ impl RelaxDenoiser {
                 t(f16),
                 t(vk::Format::R32_SFLOAT),
                 t(vk::Format::R32_SFLOAT),
-                t(f16),
-                t(f16),
+                // Normal + roughness in the input's own packing.
+                t(vk::Format::A2B10G10R10_UNORM_PACK32),
+                t(vk::Format::A2B10G10R10_UNORM_PACK32),
                 t(f16),
                 t(f16),
                 t(f16),

@@ -1,0 +1,28 @@
+#version 460
+// ReBLUR-style end of frame: keeps what the next frame reprojects from — the
+// stabilized history (written to transients by the stabilization, which reads
+// the kept one at reprojected positions) and this frame's guides. One copy
+// each instead of ping-pong pairs: 24 bytes a pixel less.
+layout(local_size_x = 8, local_size_y = 8, local_size_z = 1) in;
+
+#include "include/reblur_common.glsl"
+
+layout(set = 0, binding = 20) uniform texture2D stab_diff;
+layout(set = 0, binding = 21) uniform texture2D stab_spec;
+layout(set = 0, binding = 22) uniform texture2D in_viewz;
+layout(set = 0, binding = 23) uniform texture2D in_normal_roughness;
+layout(set = 0, binding = 3, rgba16f) uniform writeonly image2D kept_stab_diff;
+layout(set = 0, binding = 4, rgba16f) uniform writeonly image2D kept_stab_spec;
+layout(set = 0, binding = 5, r32f) uniform writeonly image2D kept_viewz;
+layout(set = 0, binding = 6, rgb10_a2) uniform writeonly image2D kept_normal; // the input's packing
+
+void main() {
+    ivec2 p = ivec2(gl_GlobalInvocationID.xy);
+    if (!inside(p)) {
+        return;
+    }
+    imageStore(kept_stab_diff, p, texelFetch(sampler2D(stab_diff, nearest_clamp), p, 0));
+    imageStore(kept_stab_spec, p, texelFetch(sampler2D(stab_spec, nearest_clamp), p, 0));
+    imageStore(kept_viewz, p, vec4(load_view_z(in_viewz, p)));
+    imageStore(kept_normal, p, texelFetch(sampler2D(in_normal_roughness, nearest_clamp), p, 0));
+}
