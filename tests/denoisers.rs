@@ -70,7 +70,7 @@ fn write_comparison(
 
 /// `max_flip`: the HDR-FLIP bound per denoiser (reblur, relax). The denoiser
 /// issue asks for 0.10; reblur on the Cornell box is not there yet (measured
-/// 0.13, see the README), so its bound guards today's figure.
+/// 0.111, see the README), so its bound guards today's figure.
 fn quality(name: &str, scene: &Scene, max_flip: [f64; 2]) {
     let (_lock, ctx) = common::gpu();
     let camera = scene.camera(None).unwrap();
@@ -119,7 +119,7 @@ fn denoisers_converge_on_the_cornell_box() {
     quality(
         "cornell",
         &vk_denoise::scene::cornell::cornell_box(),
-        [0.15, 0.10],
+        [0.12, 0.10],
     );
 }
 

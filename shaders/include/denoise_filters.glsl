@@ -117,23 +117,45 @@ float surface_weight(texture2D viewz, texture2D normal_roughness, ivec2 q, vec3 
     return w;
 }
 
-// Poisson-disk blur of `src` around p with radius `radius_px`, rotated by
-// `angle`; weights: plane distance, normal (lobe), roughness (specular) and a
-// Gaussian falloff. Sky taps and taps off the image are skipped.
+// This frame's pixel whose sample lies nearest world point y (the inverse of
+// world_position(ivec2, z), jitter included); off the image behind the camera.
+ivec2 pixel_of(vec3 y) {
+    vec3 v = y - rc.cam_position.xyz;
+    float z = dot(v, rc.cam_forward.xyz);
+    if (z <= 1e-6) {
+        return ivec2(-1);
+    }
+    vec2 ndc = vec2(dot(v, rc.cam_right.xyz) / (z * rc.tan_half_fov_y * rc.aspect),
+                    -dot(v, rc.cam_up.xyz) / (z * rc.tan_half_fov_y));
+    return ivec2(floor((ndc * 0.5 + 0.5) * vec2(rc.size) - rc.jitter.xy));
+}
+
+// Poisson-disk blur of `src` around p, rotated by `angle`; weights: plane
+// distance, normal (lobe), roughness (specular) and a Gaussian falloff. Sky
+// taps and taps off the image are skipped. The disk lies on the surface's
+// tangent plane, `radius_px` pixels at this depth across, so a surface seen
+// at a grazing angle (the Cornell box's floor and ceiling) is blurred over
+// the same world distance as one facing the camera, not over one stretched
+// by 1/cos along its slope, which smeared soft shadows into their
+// surroundings (reblur, Cornell box 128²: HDR-FLIP 0.124 with a screen-space
+// disk, 0.117 with this one, 0.112 with it at a 45-px radius).
 vec4 poisson_blur(texture2D src, texture2D viewz, texture2D normal_roughness, ivec2 p, vec3 x,
                   vec4 nr, float z, float radius_px, bool specular, float angle) {
     vec4 c = load_signal(src, p);
     if (radius_px < 0.5) {
         return c;
     }
+    vec3 t = normalize(cross(nr.xyz, abs(nr.y) < 0.99 ? vec3(0.0, 1.0, 0.0) : vec3(1.0, 0.0, 0.0)));
+    vec3 b = cross(nr.xyz, t);
+    float world_radius = radius_px * pixel_world_size(z);
     vec4 sum = c;
     float wsum = 1.0;
     float max_angle = lobe_angle(specular, nr.w);
     float cs = cos(angle), sn = sin(angle);
     for (int i = 0; i < 8; ++i) {
         vec2 o = POISSON8[i];
-        o = vec2(o.x * cs - o.y * sn, o.x * sn + o.y * cs) * radius_px;
-        ivec2 q = p + ivec2(round(o));
+        o = vec2(o.x * cs - o.y * sn, o.x * sn + o.y * cs) * world_radius;
+        ivec2 q = pixel_of(x + t * o.x + b * o.y);
         if (!inside(q) || q == p) {
             continue;
         }

@@ -28,8 +28,10 @@ pub struct ReblurSettings {
     pub max_accumulated_frames: u32,
     /// Histories shorter than this get the history fix (NRD: historyFixFrameNum, 3).
     pub history_fix_frames: u32,
-    /// Blur radius at a full hit-distance factor and a one-frame history (NRD: maxBlurRadius, 30).
-    /// All radii are pixels at 1080p and scale with the render height.
+    /// Blur radius at a full hit-distance factor and a one-frame history (NRD: maxBlurRadius, 30;
+    /// ours is wider because its disk lies on the surface, which narrows it on screen wherever a
+    /// surface is seen at an angle: Cornell box 128², HDR-FLIP 0.116 at 30 px, 0.111 at 45, 0.113
+    /// at 60). All radii are pixels at 1080p and scale with the render height.
     pub max_blur_radius: f32,
     /// Smallest diffuse blur radius, pixels (NRD: minBlurRadius, 1).
     pub min_blur_radius: f32,
@@ -60,7 +62,7 @@ impl Default for ReblurSettings {
         Self {
             max_accumulated_frames: 30,
             history_fix_frames: 3,
-            max_blur_radius: 30.0,
+            max_blur_radius: 45.0,
             min_blur_radius: 1.0,
             diffuse_prepass_radius: 0.0,
             specular_prepass_radius: 50.0,
