@@ -5,7 +5,7 @@
 use super::camera::{CameraController, CameraMode, MoveKeys};
 use super::script::{self, Command};
 use super::swapchain::Swapchain;
-use super::ui::{self, DenoiserChoice, FrameInfo, RenderMode, UiAction, UiState};
+use super::ui::{self, DenoiserChoice, ErrorDialog, FrameInfo, RenderMode, UiAction, UiState};
 use super::{ViewerError, ViewerOptions};
 use crate::denoise::{DenoiserSettings, NrdKind};
 use crate::gpu::graph::{ImageUse, Pass, Work};
@@ -188,7 +188,7 @@ struct Viewer {
     ui: UiState,
     applied: UiState,
     input: Input,
-    error: Option<String>,
+    error: Option<ErrorDialog>,
     screenshot_dir: PathBuf,
     last_screenshot: Option<String>,
     screenshot_count: u32,
@@ -441,7 +441,11 @@ impl Viewer {
         if denoiser_changed {
             let d = self.denoiser_settings();
             if let Err(e) = self.renderer.set_denoiser(d) {
-                self.show_error(format!("cannot switch the denoiser: {e}"));
+                self.show_error(
+                    "Could not switch the denoiser",
+                    format!("cannot switch the denoiser: {e}"),
+                    "The viewer renders without one.",
+                );
                 self.ui.denoiser = DenoiserChoice::None;
             }
         }
@@ -473,9 +477,13 @@ impl Viewer {
         }
     }
 
-    fn show_error(&mut self, message: String) {
+    fn show_error(&mut self, title: &'static str, message: String, consequence: &'static str) {
         eprintln!("viewer: error: {message}");
-        self.error = Some(message);
+        self.error = Some(ErrorDialog {
+            title,
+            message,
+            consequence,
+        });
     }
 
     fn input(&mut self, event: &WindowEvent) {
@@ -560,7 +568,11 @@ impl Viewer {
             } else {
                 format!("{}: {e}", path.display())
             };
-            self.show_error(message);
+            self.show_error(
+                "Could not open the file",
+                message,
+                "The viewer keeps the scene it had.",
+            );
         }
     }
 
@@ -756,7 +768,7 @@ impl Viewer {
             last_screenshot: self.last_screenshot.as_deref(),
         };
         let ui_state = &mut self.ui;
-        let error = self.error.as_deref();
+        let error = self.error.as_ref();
         let output = self.egui_ctx.run(raw_input, |ctx| {
             actions = ui::draw(ctx, ui_state, &info, error);
         });
@@ -803,7 +815,11 @@ impl Viewer {
             }
             (Some(_), false) => {
                 self.window_shot = None;
-                self.show_error("this surface's images cannot be read back".into());
+                self.show_error(
+                    "Could not capture the window",
+                    "this surface's images cannot be read back".into(),
+                    "F12 screenshots of the rendered frame still work.",
+                );
                 None
             }
             _ => None,
@@ -998,7 +1014,11 @@ impl Viewer {
                 eprintln!("viewer: saved {s}");
                 self.last_screenshot = Some(s);
             }
-            Err(e) => self.show_error(format!("screenshot failed: {e}")),
+            Err(e) => self.show_error(
+                "Could not save the screenshot",
+                format!("screenshot failed: {e}"),
+                "Nothing was written.",
+            ),
         }
     }
 
@@ -1090,8 +1110,8 @@ impl Viewer {
                     true
                 }
                 Command::ExpectError => match self.error.take() {
-                    Some(message) => {
-                        eprintln!("viewer: script saw the error dialog: {message}");
+                    Some(ErrorDialog { title, message, .. }) => {
+                        eprintln!("viewer: script saw the error dialog: {title}: {message}");
                         true
                     }
                     None => {

@@ -75,21 +75,29 @@ pub enum UiAction {
     DismissError,
 }
 
+/// What the error dialog shows: what failed (its title), why, and what the
+/// viewer kept instead.
+pub struct ErrorDialog {
+    pub title: &'static str,
+    pub message: String,
+    pub consequence: &'static str,
+}
+
 pub fn draw(
     ctx: &egui::Context,
     state: &mut UiState,
     info: &FrameInfo,
-    error: Option<&str>,
+    error: Option<&ErrorDialog>,
 ) -> Vec<UiAction> {
     let mut actions = Vec::new();
-    if let Some(message) = error {
-        egui::Window::new("Could not open the file")
+    if let Some(error) = error {
+        egui::Window::new(error.title)
             .collapsible(false)
             .resizable(false)
             .anchor(egui::Align2::CENTER_CENTER, egui::Vec2::ZERO)
             .show(ctx, |ui| {
-                ui.label(message);
-                ui.label("The viewer keeps the scene it had.");
+                ui.label(&error.message);
+                ui.label(error.consequence);
                 if ui.button("OK").clicked() {
                     actions.push(UiAction::DismissError);
                 }
