@@ -37,16 +37,21 @@ vec3 prev_world_position(ivec2 p, float view_z) {
     return rc.prev_cam_position.xyz + d * view_z;
 }
 
-// Last frame's UV of a world point (x < 0 when it was behind the camera).
-vec2 prev_uv(vec3 x) {
-    vec3 v = x - rc.prev_cam_position.xyz;
-    float z = dot(v, rc.prev_cam_forward.xyz);
+// UV of a world point through a camera (x < 0 when it is behind it).
+vec2 camera_uv(vec3 x, vec4 position, vec4 right, vec4 up, vec4 forward) {
+    vec3 v = x - position.xyz;
+    float z = dot(v, forward.xyz);
     if (z <= 1e-6) {
         return vec2(-1.0);
     }
-    vec2 ndc = vec2(dot(v, rc.prev_cam_right.xyz) / (z * rc.tan_half_fov_y * rc.aspect),
-                    -dot(v, rc.prev_cam_up.xyz) / (z * rc.tan_half_fov_y));
+    vec2 ndc = vec2(dot(v, right.xyz) / (z * rc.tan_half_fov_y * rc.aspect),
+                    -dot(v, up.xyz) / (z * rc.tan_half_fov_y));
     return ndc * 0.5 + 0.5;
+}
+
+// Last frame's UV of a world point.
+vec2 prev_uv(vec3 x) {
+    return camera_uv(x, rc.prev_cam_position, rc.prev_cam_right, rc.prev_cam_up, rc.prev_cam_forward);
 }
 
 // World size of one pixel at view depth z.

@@ -118,16 +118,11 @@ float surface_weight(texture2D viewz, texture2D normal_roughness, ivec2 q, vec3 
 }
 
 // This frame's pixel whose sample lies nearest world point y (the inverse of
-// world_position(ivec2, z), jitter included); off the image behind the camera.
+// world_position(ivec2, z), jitter included); behind the camera the UV is
+// (−1, −1), off the image.
 ivec2 pixel_of(vec3 y) {
-    vec3 v = y - rc.cam_position.xyz;
-    float z = dot(v, rc.cam_forward.xyz);
-    if (z <= 1e-6) {
-        return ivec2(-1);
-    }
-    vec2 ndc = vec2(dot(v, rc.cam_right.xyz) / (z * rc.tan_half_fov_y * rc.aspect),
-                    -dot(v, rc.cam_up.xyz) / (z * rc.tan_half_fov_y));
-    return ivec2(floor((ndc * 0.5 + 0.5) * vec2(rc.size) - rc.jitter.xy));
+    vec2 uv = camera_uv(y, rc.cam_position, rc.cam_right, rc.cam_up, rc.cam_forward);
+    return ivec2(floor(uv * vec2(rc.size) - rc.jitter.xy));
 }
 
 // Poisson-disk blur of `src` around p, rotated by `angle`; weights: plane
