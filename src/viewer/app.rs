@@ -171,12 +171,7 @@ struct Viewer {
     renderer: RealtimeRenderer,
     swapchain: Swapchain,
     window: Arc<Window>,
-    command_pool: vk::CommandPool,
-    cmd: vk::CommandBuffer,
-    fence: vk::Fence,
-    acquired: vk::Semaphore,
-    /// One per swapchain image: presentation may still wait on the last one.
-    rendered: Vec<vk::Semaphore>,
+    sync: FrameSync,
     swapchain_stale: bool,
 
     scene: Scene,
@@ -200,6 +195,90 @@ struct Viewer {
     script_mark: Option<(u64, Instant)>,
     /// A window capture asked for: written after the next present.
     window_shot: Option<PathBuf>,
+}
+
+/// The frame's command buffer and its synchronisation, released together
+/// (also when the viewer fails half-way through its creation).
+struct FrameSync {
+    ctx: Arc<GpuContext>,
+    command_pool: vk::CommandPool,
+    cmd: vk::CommandBuffer,
+    fence: vk::Fence,
+    acquired: vk::Semaphore,
+    /// One per swapchain image: presentation may still wait on the last one.
+    rendered: Vec<vk::Semaphore>,
+}
+
+impl FrameSync {
+    fn new(ctx: Arc<GpuContext>) -> Result<Self, ViewerError> {
+        let d = &ctx.device;
+        let command_pool = unsafe {
+            d.create_command_pool(
+                &vk::CommandPoolCreateInfo::default()
+                    .queue_family_index(ctx.queue_family_index)
+                    .flags(vk::CommandPoolCreateFlags::RESET_COMMAND_BUFFER),
+                None,
+            )
+        }
+        .vk("vkCreateCommandPool")?;
+        // Null handles are skipped by Drop, so each step can fail on its own.
+        let mut sync = Self {
+            ctx: ctx.clone(),
+            command_pool,
+            cmd: vk::CommandBuffer::null(),
+            fence: vk::Fence::null(),
+            acquired: vk::Semaphore::null(),
+            rendered: Vec::new(),
+        };
+        sync.cmd = unsafe {
+            d.allocate_command_buffers(
+                &vk::CommandBufferAllocateInfo::default()
+                    .command_pool(command_pool)
+                    .level(vk::CommandBufferLevel::PRIMARY)
+                    .command_buffer_count(1),
+            )
+        }
+        .vk("vkAllocateCommandBuffers")?[0];
+        sync.fence =
+            unsafe { d.create_fence(&vk::FenceCreateInfo::default(), None) }.vk("vkCreateFence")?;
+        sync.acquired = unsafe { d.create_semaphore(&vk::SemaphoreCreateInfo::default(), None) }
+            .vk("vkCreateSemaphore")?;
+        Ok(sync)
+    }
+
+    /// One `rendered` semaphore per swapchain image.
+    fn ensure_semaphores(&mut self, images: usize) -> Result<(), ViewerError> {
+        while self.rendered.len() < images {
+            let s = unsafe {
+                self.ctx
+                    .device
+                    .create_semaphore(&vk::SemaphoreCreateInfo::default(), None)
+            }
+            .vk("vkCreateSemaphore")?;
+            self.rendered.push(s);
+        }
+        Ok(())
+    }
+}
+
+impl Drop for FrameSync {
+    fn drop(&mut self) {
+        self.ctx.wait_idle();
+        let d = &self.ctx.device;
+        unsafe {
+            for s in self.rendered.drain(..) {
+                d.destroy_semaphore(s, None);
+            }
+            if self.acquired != vk::Semaphore::null() {
+                d.destroy_semaphore(self.acquired, None);
+            }
+            if self.fence != vk::Fence::null() {
+                d.destroy_fence(self.fence, None);
+            }
+            // Frees the command buffer with it.
+            d.destroy_command_pool(self.command_pool, None);
+        }
+    }
 }
 
 fn ui_err(e: egui_ash_renderer::RendererError) -> ViewerError {
@@ -274,29 +353,8 @@ impl Viewer {
             }
         );
 
-        let d = &ctx.device;
-        let command_pool = unsafe {
-            d.create_command_pool(
-                &vk::CommandPoolCreateInfo::default()
-                    .queue_family_index(ctx.queue_family_index)
-                    .flags(vk::CommandPoolCreateFlags::RESET_COMMAND_BUFFER),
-                None,
-            )
-        }
-        .vk("vkCreateCommandPool")?;
-        let cmd = unsafe {
-            d.allocate_command_buffers(
-                &vk::CommandBufferAllocateInfo::default()
-                    .command_pool(command_pool)
-                    .level(vk::CommandBufferLevel::PRIMARY)
-                    .command_buffer_count(1),
-            )
-        }
-        .vk("vkAllocateCommandBuffers")?[0];
-        let fence =
-            unsafe { d.create_fence(&vk::FenceCreateInfo::default(), None) }.vk("vkCreateFence")?;
-        let acquired = unsafe { d.create_semaphore(&vk::SemaphoreCreateInfo::default(), None) }
-            .vk("vkCreateSemaphore")?;
+        let mut sync = FrameSync::new(ctx.clone())?;
+        sync.ensure_semaphores(swapchain.images.len())?;
 
         let egui_ctx = egui::Context::default();
         let egui_state = egui_winit::State::new(
@@ -324,7 +382,7 @@ impl Viewer {
         let controller = CameraController::new(&o.camera, o.scene.bounds());
         ui.fly_speed = controller.speed;
         let scene_name = o.scene.name.clone();
-        let mut viewer = Self {
+        let viewer = Self {
             ctx,
             egui_renderer,
             egui_state,
@@ -334,11 +392,7 @@ impl Viewer {
             renderer,
             swapchain,
             window,
-            command_pool,
-            cmd,
-            fence,
-            acquired,
-            rendered: Vec::new(),
+            sync,
             swapchain_stale: false,
             scene: o.scene,
             scene_name,
@@ -367,18 +421,7 @@ impl Viewer {
             script_mark: Some((0, Instant::now())),
             window_shot: None,
         };
-        viewer.make_semaphores()?;
         Ok(viewer)
-    }
-
-    fn make_semaphores(&mut self) -> Result<(), ViewerError> {
-        let d = &self.ctx.device;
-        while self.rendered.len() < self.swapchain.images.len() {
-            let s = unsafe { d.create_semaphore(&vk::SemaphoreCreateInfo::default(), None) }
-                .vk("vkCreateSemaphore")?;
-            self.rendered.push(s);
-        }
-        Ok(())
     }
 
     /// The render size for the window's current size and the resolution scale.
@@ -728,7 +771,7 @@ impl Viewer {
             if !self.swapchain.recreate([size.width, size.height])? {
                 return Ok(());
             }
-            self.make_semaphores()?;
+            self.sync.ensure_semaphores(self.swapchain.images.len())?;
             self.swapchain_stale = false;
         }
         self.apply_settings()?;
@@ -780,23 +823,23 @@ impl Viewer {
         self.egui_renderer
             .set_textures(
                 self.ctx.queue,
-                self.command_pool,
+                self.sync.command_pool,
                 &output.textures_delta.set,
             )
             .map_err(ui_err)?;
 
         // Display, blit, UI, present.
-        let Some(index) = self.swapchain.acquire(self.acquired)? else {
+        let Some(index) = self.swapchain.acquire(self.sync.acquired)? else {
             self.swapchain_stale = true;
             return Ok(());
         };
         let display_settings = self.display_settings();
         let d = self.ctx.device.clone();
         unsafe {
-            d.reset_command_buffer(self.cmd, vk::CommandBufferResetFlags::empty())
+            d.reset_command_buffer(self.sync.cmd, vk::CommandBufferResetFlags::empty())
                 .vk("vkResetCommandBuffer")?;
             d.begin_command_buffer(
-                self.cmd,
+                self.sync.cmd,
                 &vk::CommandBufferBeginInfo::default()
                     .flags(vk::CommandBufferUsageFlags::ONE_TIME_SUBMIT),
             )
@@ -826,7 +869,7 @@ impl Viewer {
         };
         let reference_image = self.reference.as_ref().map(|r| &r.image);
         self.display.record(
-            self.cmd,
+            self.sync.cmd,
             &mut self.renderer,
             &display_settings,
             reference_image,
@@ -850,7 +893,7 @@ impl Viewer {
             let scaled = picture.extent != extent;
             graph.record(
                 &ctx,
-                self.cmd,
+                self.sync.cmd,
                 Pass::new(
                     "blit to window",
                     Work::Blit {
@@ -873,7 +916,7 @@ impl Viewer {
             let result = &mut ui_result;
             graph.record(
                 &ctx,
-                self.cmd,
+                self.sync.cmd,
                 Pass::new(
                     "ui",
                     Work::Commands {
@@ -898,7 +941,7 @@ impl Viewer {
             if let (Some(_), Some(buffer)) = (&self.window_shot, capture.as_ref()) {
                 graph.record(
                     &ctx,
-                    self.cmd,
+                    self.sync.cmd,
                     Pass::new(
                         "window capture",
                         Work::CopyImageToBuffer {
@@ -911,14 +954,14 @@ impl Viewer {
                 );
                 graph.record(
                     &ctx,
-                    self.cmd,
+                    self.sync.cmd,
                     Pass::host_read("host read capture", buffer.raw),
                     None,
                 );
             }
             graph.record(
                 &ctx,
-                self.cmd,
+                self.sync.cmd,
                 Pass::new(
                     "present",
                     Work::Commands {
@@ -931,11 +974,12 @@ impl Viewer {
             );
         }
         ui_result.map_err(ui_err)?;
-        let rendered = self.rendered[index as usize];
+        let rendered = self.sync.rendered[index as usize];
         unsafe {
-            d.end_command_buffer(self.cmd).vk("vkEndCommandBuffer")?;
-            let cmds = [self.cmd];
-            let waits = [self.acquired];
+            d.end_command_buffer(self.sync.cmd)
+                .vk("vkEndCommandBuffer")?;
+            let cmds = [self.sync.cmd];
+            let waits = [self.sync.acquired];
             // The whole submission waits for the image: it holds only display work.
             let stages = [vk::PipelineStageFlags::ALL_COMMANDS];
             let signals = [rendered];
@@ -944,14 +988,14 @@ impl Viewer {
                 .wait_dst_stage_mask(&stages)
                 .command_buffers(&cmds)
                 .signal_semaphores(&signals)];
-            d.queue_submit(self.ctx.queue, &submit, self.fence)
+            d.queue_submit(self.ctx.queue, &submit, self.sync.fence)
                 .vk("vkQueueSubmit")?;
         }
         let presented = self.swapchain.present(index, rendered)?;
         unsafe {
-            d.wait_for_fences(&[self.fence], true, u64::MAX)
+            d.wait_for_fences(&[self.sync.fence], true, u64::MAX)
                 .vk("vkWaitForFences")?;
-            d.reset_fences(&[self.fence]).vk("vkResetFences")?;
+            d.reset_fences(&[self.sync.fence]).vk("vkResetFences")?;
         }
         if !presented {
             self.swapchain_stale = true;
@@ -1205,16 +1249,8 @@ fn ui_state_from(s: &RealtimeSettings, vsync: bool) -> UiState {
 
 impl Drop for Viewer {
     fn drop(&mut self) {
+        // The fields release the rest (FrameSync, Swapchain, the renderers).
         self.ctx.wait_idle();
-        unsafe {
-            let d = &self.ctx.device;
-            for s in self.rendered.drain(..) {
-                d.destroy_semaphore(s, None);
-            }
-            d.destroy_semaphore(self.acquired, None);
-            d.destroy_fence(self.fence, None);
-            d.destroy_command_pool(self.command_pool, None);
-        }
         if let Some(r) = self.reference.take() {
             r.image.free(&self.ctx);
         }

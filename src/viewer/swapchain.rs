@@ -27,6 +27,8 @@ pub struct Swapchain {
 }
 
 impl Swapchain {
+    /// Takes ownership of `surface`: it is destroyed with the swapchain, or
+    /// here when creation fails.
     pub fn new(
         ctx: Arc<GpuContext>,
         surface: vk::SurfaceKHR,
@@ -34,6 +36,40 @@ impl Swapchain {
         vsync: bool,
     ) -> Result<Self, ViewerError> {
         let surface_loader = ash::khr::surface::Instance::new(&ctx.entry, &ctx.instance);
+        let (format, ui_pass) = match Self::choose_format(&ctx, &surface_loader, surface) {
+            Ok(chosen) => chosen,
+            Err(e) => {
+                unsafe { surface_loader.destroy_surface(surface, None) };
+                return Err(e);
+            }
+        };
+        let loader = ash::khr::swapchain::Device::new(&ctx.instance, &ctx.device);
+        // From here on Drop releases the surface and the render pass.
+        let mut s = Self {
+            ctx,
+            surface_loader,
+            loader,
+            surface,
+            raw: vk::SwapchainKHR::null(),
+            format,
+            extent: vk::Extent2D::default(),
+            vsync,
+            readable: false,
+            images: Vec::new(),
+            ui_pass,
+            framebuffers: Vec::new(),
+        };
+        s.recreate(size)?;
+        Ok(s)
+    }
+
+    /// Checks that the queue can present to `surface`, picks its format and
+    /// makes the UI render pass for it.
+    fn choose_format(
+        ctx: &GpuContext,
+        surface_loader: &ash::khr::surface::Instance,
+        surface: vk::SurfaceKHR,
+    ) -> Result<(vk::SurfaceFormatKHR, vk::RenderPass), ViewerError> {
         let supported = unsafe {
             surface_loader.get_physical_device_surface_support(
                 ctx.physical_device,
@@ -43,7 +79,6 @@ impl Swapchain {
         }
         .vk("vkGetPhysicalDeviceSurfaceSupportKHR")?;
         if !supported {
-            unsafe { surface_loader.destroy_surface(surface, None) };
             return Err(ViewerError::Unsupported(format!(
                 "{}: its queue cannot present to this window",
                 ctx.caps.device_name
@@ -62,24 +97,7 @@ impl Swapchain {
             .or_else(|| formats.first())
             .copied()
             .ok_or_else(|| ViewerError::Unsupported("the surface offers no format".into()))?;
-        let loader = ash::khr::swapchain::Device::new(&ctx.instance, &ctx.device);
-        let ui_pass = create_ui_pass(&ctx, format.format)?;
-        let mut s = Self {
-            ctx,
-            surface_loader,
-            loader,
-            surface,
-            raw: vk::SwapchainKHR::null(),
-            format,
-            extent: vk::Extent2D::default(),
-            vsync,
-            readable: false,
-            images: Vec::new(),
-            ui_pass,
-            framebuffers: Vec::new(),
-        };
-        s.recreate(size)?;
-        Ok(s)
+        Ok((format, create_ui_pass(ctx, format.format)?))
     }
 
     /// Whether the picture must be written linear (the surface only takes sRGB formats).
