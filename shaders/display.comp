@@ -8,19 +8,20 @@ layout(local_size_x = 8, local_size_y = 8, local_size_z = 1) in;
 #include "include/nrd_encoding.glsl"
 #include "include/tonemap.glsl"
 
-layout(set = 0, binding = 0, rgba32f) uniform readonly image2D composed;
-layout(set = 0, binding = 1, rgba32f) uniform readonly image2D composed_noisy;
-layout(set = 0, binding = 2, rgba16f) uniform readonly image2D in_diff;
-layout(set = 0, binding = 3, rgba16f) uniform readonly image2D in_spec;
-layout(set = 0, binding = 4, rgb10_a2) uniform readonly image2D in_normal_roughness;
-layout(set = 0, binding = 5, r32f) uniform readonly image2D in_viewz;
-layout(set = 0, binding = 6, rgba16f) uniform readonly image2D in_mv;
-layout(set = 0, binding = 7, rgba16f) uniform readonly image2D direct;
-layout(set = 0, binding = 8, rgba8) uniform readonly image2D basecolor_metalness;
-layout(set = 0, binding = 9, rgba16f) uniform readonly image2D out_diff;
-layout(set = 0, binding = 10, rgba16f) uniform readonly image2D out_spec;
-layout(set = 0, binding = 11, rgba32f) uniform readonly image2D taa;
-layout(set = 0, binding = 12, rgba8) uniform readonly image2D final_frame;   // sRGB-encoded
+// Bindings 0..=12: the renderer's signals in the order of Signal::ALL.
+layout(set = 0, binding = 0, rgba16f) uniform readonly image2D in_diff;
+layout(set = 0, binding = 1, rgba16f) uniform readonly image2D in_spec;
+layout(set = 0, binding = 2, rgb10_a2) uniform readonly image2D in_normal_roughness;
+layout(set = 0, binding = 3, r32f) uniform readonly image2D in_viewz;
+layout(set = 0, binding = 4, rgba16f) uniform readonly image2D in_mv;
+layout(set = 0, binding = 5, rgba16f) uniform readonly image2D direct;
+layout(set = 0, binding = 6, rgba8) uniform readonly image2D basecolor_metalness;
+layout(set = 0, binding = 7, rgba32f) uniform readonly image2D composed;
+layout(set = 0, binding = 8, rgba16f) uniform readonly image2D out_diff;
+layout(set = 0, binding = 9, rgba16f) uniform readonly image2D out_spec;
+layout(set = 0, binding = 10, rgba32f) uniform readonly image2D taa;
+layout(set = 0, binding = 11, rgba8) uniform readonly image2D final_frame;   // sRGB-encoded
+layout(set = 0, binding = 12, rgba32f) uniform readonly image2D composed_noisy;
 layout(set = 0, binding = 13, rgba16f) uniform readonly image2D history_diff;
 layout(set = 0, binding = 14, rgba16f) uniform readonly image2D history_spec;
 layout(set = 0, binding = 15, rgba32f) uniform readonly image2D reference;

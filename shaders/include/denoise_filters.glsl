@@ -133,7 +133,7 @@ ivec2 pixel_of(vec3 y) {
 // the same world distance as one facing the camera, not over one stretched
 // by 1/cos along its slope, which smeared soft shadows into their
 // surroundings (reblur, Cornell box 128²: HDR-FLIP 0.124 with a screen-space
-// disk, 0.117 with this one, 0.112 with it at a 45-px radius).
+// disk, 0.116 with this one, 0.111 with it at a 45-px radius).
 vec4 poisson_blur(texture2D src, texture2D viewz, texture2D normal_roughness, ivec2 p, vec3 x,
                   vec4 nr, float z, float radius_px, bool specular, float angle) {
     vec4 c = load_signal(src, p);

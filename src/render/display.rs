@@ -156,22 +156,7 @@ const FLAG_LINEAR: u32 = 2;
 const FLAG_HAS_HISTORY: u32 = 4;
 const FLAG_SPLIT: u32 = 8;
 
-/// The signals bound at bindings 0..=12, in order.
-const BOUND_SIGNALS: [Signal; 13] = [
-    Signal::Composed,
-    Signal::ComposedNoisy,
-    Signal::DiffRadianceHitDist,
-    Signal::SpecRadianceHitDist,
-    Signal::NormalRoughness,
-    Signal::ViewZ,
-    Signal::MotionVectors,
-    Signal::DirectLighting,
-    Signal::BaseColorMetalness,
-    Signal::OutDiffRadianceHitDist,
-    Signal::OutSpecRadianceHitDist,
-    Signal::Taa,
-    Signal::Final,
-];
+// The signals are bound at bindings 0..=12 in the order of `Signal::ALL`.
 const BINDING_HISTORY_DIFF: u32 = 13;
 const BINDING_HISTORY_SPEC: u32 = 14;
 const BINDING_REFERENCE: u32 = 15;
@@ -270,7 +255,7 @@ impl DisplayPass {
         let (images, graph) = renderer.images_and_graph();
         let history = images.history;
         let mut writer = DescriptorWriter::default();
-        for (b, s) in BOUND_SIGNALS.iter().enumerate() {
+        for (b, s) in Signal::ALL.iter().enumerate() {
             writer = writer.storage_image(b as u32, images.get(*s).view);
         }
         let (hd, hs) = match &history {
@@ -332,7 +317,7 @@ impl DisplayPass {
             },
         );
         // Every bound image must be in GENERAL while the set is used.
-        for s in BOUND_SIGNALS {
+        for s in Signal::ALL {
             pass = pass.image(images.get(s), ImageUse::StorageRead);
         }
         pass = pass
