@@ -5,8 +5,12 @@
 // is reprojected through the motion vectors (bilinear), rejected where its
 // stored view Z disagrees with this surface's (disocclusion) or it falls off
 // screen, and clipped towards the neighbourhood's YCoCg mean within ±γσ
-// (variance clipping). Samples are weighted by 1/(1 + luma) so fireflies do
-// not dominate the blend (Karis 2014).
+// (variance clipping). The resolve and the blend are linear in radiance: a
+// 1/(1 + luma) weight (Karis 2014) keeps fireflies out but pulls every pixel
+// that flickers between a bright and a dark sample towards the dark one, and
+// cost a directly seen light (the Cornell box's) about 7 % of the frame's
+// energy; here weights and clipping decide how much history to keep, never
+// which samples count, so the output's mean is the input's.
 layout(local_size_x = 8, local_size_y = 8, local_size_z = 1) in;
 
 #include "include/post.glsl"
@@ -72,7 +76,7 @@ void main() {
             }
             vec3 c = load_color(p + ivec2(x, y));
             vec2 d = vec2(x, y) + pc.jitter;
-            float w = exp(-2.29 * dot(d, d)) / (1.0 + luma(c));
+            float w = exp(-2.29 * dot(d, d));
             resolved += w * c;
             wsum += w;
             vec3 ycc = rgb_to_ycocg_post(c);
@@ -101,10 +105,7 @@ void main() {
                 hy = m1 + off / m;
             }
             vec3 hist = max(ycocg_to_rgb_post(hy), vec3(0.0));
-            float a = pc.taa_blend;
-            float wc = a / (1.0 + luma(resolved));
-            float wh = (1.0 - a) / (1.0 + luma(hist));
-            out_color = (wc * resolved + wh * hist) / (wc + wh);
+            out_color = mix(hist, resolved, pc.taa_blend);
         }
     }
     imageStore(taa_out, p, vec4(out_color, z));

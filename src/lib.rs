@@ -2,9 +2,10 @@
 //! for glTF scenes, built to feed real-time denoisers.
 //!
 //! Modules depend one way: `gpu` (Vulkan plumbing) ← `render` (passes) ←
-//! the binary's CLI; `scene` (import) and `image_io`/`metrics` (files and
+//! `accuracy` (error-versus-time sweeps) ← the binary's CLI; `scene` (import) and `image_io`/`metrics` (files and
 //! numbers) depend on neither GPU module.
 
+pub mod accuracy;
 pub mod denoise;
 pub mod gpu;
 pub mod image_io;

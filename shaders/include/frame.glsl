@@ -38,6 +38,8 @@ layout(set = 0, binding = 1, scalar) uniform FrameUniforms {
     vec2 jitter;
     float hit_dist_c;
     uint signal_flags;
+    // Russian roulette starts after this many bounces.
+    uint rr_start;
 } frame;
 
 // flags bits

@@ -20,8 +20,6 @@ layout(push_constant) uniform PassConstants {
     uint sample_count;
 } pass;
 
-// Russian roulette starts after this many bounces.
-const uint RR_START = 3u;
 
 uint rays_traced = 0u;
 
@@ -242,7 +240,7 @@ vec3 trace_path(vec3 ray_origin, vec3 ray_dir, float prev_pdf, bool from_camera,
         prev_pdf = pdf;
         from_camera = false;
 
-        if (depth + 1u >= RR_START) {
+        if (depth + 1u >= frame.rr_start) {
             float q = clamp(max3(throughput), 0.05, 0.95);
             if (rng_next(rng) >= q) {
                 break;

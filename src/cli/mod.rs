@@ -9,6 +9,7 @@ use vk_denoise::image_io::{write_image, RgbImage};
 use vk_denoise::render::{EnvParams, GpuScene, Kernel, ReferenceRenderer, RenderSettings};
 use vk_denoise::scene::{self, Camera, EnvMap, Scene};
 
+mod accuracy;
 mod bench;
 mod realtime;
 #[cfg(feature = "viewer")]
@@ -36,6 +37,9 @@ enum Command {
     },
     /// Measure path-tracing throughput beside the device's ray-cast ceiling.
     Bench(bench::BenchArgs),
+    /// Measure what accuracy costs in time: error against a converged reference
+    /// beside GPU time, over sweeps of the settings (CSV, JSON, Markdown, plots).
+    Accuracy(accuracy::AccuracyArgs),
     /// List Vulkan devices and what they support.
     Devices,
     /// Open the interactive viewer on a scene (needs the `viewer` feature).
@@ -104,6 +108,10 @@ pub struct SceneArgs {
     /// Random seed
     #[arg(long, default_value_t = 0)]
     pub seed: u32,
+    /// Texture mip level from the ray cone's footprint (default: off in reference
+    /// mode, which then converges to the pixel's true integral; on in real-time mode)
+    #[arg(long, value_enum)]
+    pub texture_prefilter: Option<OnOff>,
 }
 
 #[derive(Clone, Copy, ValueEnum, PartialEq, Eq, Debug)]
@@ -255,6 +263,7 @@ pub fn run() -> Result<()> {
             Ok(())
         }
         Command::Bench(args) => bench::run(args),
+        Command::Accuracy(args) => accuracy::run(args),
         Command::Devices => devices(),
         #[cfg(feature = "viewer")]
         Command::View(args) => view::run(args),
@@ -314,6 +323,9 @@ pub fn settings(args: &SceneArgs, spp: u32, camera: Camera) -> RenderSettings {
         intensity: args.env_intensity,
         rotation_deg: args.env_rotation,
     };
+    if let Some(p) = args.texture_prefilter {
+        s.texture_prefilter = p == OnOff::On;
+    }
     s
 }
 

@@ -24,6 +24,9 @@ pub fn settings(scene: &SceneArgs, rt: &RealtimeArgs, spp: u32) -> RealtimeSetti
         PackingArg::Reblur => SignalPacking::REBLUR_DEFAULT,
     };
     s.denoiser = denoiser(rt);
+    if let Some(p) = scene.texture_prefilter {
+        s.texture_prefilter = p == OnOff::On;
+    }
     s.post.taa = rt.taa == OnOff::On;
     s.post.tonemapper = rt.tonemap.to_tonemapper();
     s

@@ -7,6 +7,9 @@ pub const FLAG_NO_ENV_LIGHT_SAMPLING: u32 = 1;
 /// `flags` bit: every camera ray through the pixel centre (no pixel filter).
 pub const FLAG_PIXEL_CENTRE: u32 = 2;
 
+/// Bounces before Russian roulette may end a path (the integrator's default).
+pub const DEFAULT_RR_START: u32 = 3;
+
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, bytemuck::Pod, bytemuck::Zeroable)]
 pub(crate) struct FrameUniforms {
@@ -40,6 +43,8 @@ pub(crate) struct FrameUniforms {
     pub jitter: [f32; 2],
     pub hit_dist_c: f32,
     pub signal_flags: u32,
+    /// Russian roulette starts after this many bounces.
+    pub rr_start: u32,
 }
 
 pub use crate::scene::CameraBasis;
@@ -59,6 +64,7 @@ impl FrameUniforms {
             hit_dist_a: 3.0,
             hit_dist_b: 0.1,
             hit_dist_c: 20.0,
+            rr_start: DEFAULT_RR_START,
             ..Default::default()
         };
         u.set_camera(&b);

@@ -16,7 +16,7 @@ pub use post::{PostSettings, Tonemapper};
 pub use realtime::{
     unpack_normal_roughness, FrameState, RealtimeRenderer, RealtimeSettings, Signal, SignalPacking,
 };
-pub use reference::{Kernel, ReferenceRenderer, RenderOutput, RenderSettings};
+pub use reference::{Checkpoint, Kernel, ReferenceRenderer, RenderOutput, RenderSettings};
 pub use scene_gpu::{EnvParams, GpuScene, SceneFeatures};
 
 use crate::gpu::{Backend, GpuContext, GpuResult};

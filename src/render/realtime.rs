@@ -213,6 +213,12 @@ pub struct RealtimeSettings {
     /// While a denoiser runs, also compose the noisy signals into
     /// [`Signal::ComposedNoisy`] (the viewer's split screen).
     pub compose_noisy: bool,
+    /// Bounces before Russian roulette may end a path.
+    pub rr_start: u32,
+    /// Texture mip level from the ray cone's footprint (on by default here:
+    /// less noise per frame on minified textures, for a small bias; see
+    /// [`crate::render::RenderSettings::texture_prefilter`]).
+    pub texture_prefilter: bool,
 }
 
 impl RealtimeSettings {
@@ -232,6 +238,8 @@ impl RealtimeSettings {
             denoiser: None,
             post: PostSettings::default(),
             compose_noisy: false,
+            rr_start: super::frame::DEFAULT_RR_START,
+            texture_prefilter: true,
         }
     }
 
@@ -571,6 +579,10 @@ impl RealtimeRenderer {
         u.seed = self.settings.seed;
         u.frame_index = index;
         u.psr_max_hops = self.settings.psr_max_hops;
+        u.rr_start = self.settings.rr_start;
+        if !self.settings.texture_prefilter {
+            u.pixel_spread = 0.0;
+        }
         u.jitter = jitter;
         u.signal_flags = 0;
         if let SignalPacking::Reblur { a, b, c } = self.settings.packing {

@@ -1,7 +1,9 @@
 //! The reference renderer: progressive, deterministic path tracing into an
 //! accumulation image, with either tracing backend. Also runs the ray-cast
 //! ceiling kernel used by the benchmark.
-use super::frame::{FrameUniforms, FLAG_NO_ENV_LIGHT_SAMPLING, FLAG_PIXEL_CENTRE};
+use super::frame::{
+    FrameUniforms, DEFAULT_RR_START, FLAG_NO_ENV_LIGHT_SAMPLING, FLAG_PIXEL_CENTRE,
+};
 use super::pipelines::{self, TraceKernel};
 use super::scene_gpu::{EnvParams, GpuScene};
 use crate::gpu::graph::{BufferUse, FrameGraph, ImageUse, Pass, Work};
@@ -40,6 +42,15 @@ pub struct RenderSettings {
     /// Camera rays through pixel centres only, as real-time frames without
     /// jitter see the scene (the converged image of the denoisers' input).
     pub pixel_centre: bool,
+    /// Bounces before Russian roulette may end a path.
+    pub rr_start: u32,
+    /// Texture mip level from the ray cone's footprint. Off (the default), every
+    /// texture is sampled at its full resolution, so the image converges to the
+    /// pixel's true integral: the BRDF is not linear in roughness, metalness or
+    /// the normal, so shading a prefiltered (averaged) texel is not the average
+    /// of shading the texels. On, it converges faster on minified textures and
+    /// to a slightly different image (see the accuracy report).
+    pub texture_prefilter: bool,
 }
 
 impl RenderSettings {
@@ -55,8 +66,24 @@ impl RenderSettings {
             samples_per_pass: None,
             env_light_sampling: true,
             pixel_centre: false,
+            rr_start: DEFAULT_RR_START,
+            texture_prefilter: false,
         }
     }
+}
+
+/// A progressive render's state at one of the sample counts asked for.
+pub struct Checkpoint<'a> {
+    /// Samples per pixel accumulated so far.
+    pub spp: u32,
+    /// GPU time of all tracing passes so far (timestamps), ms.
+    pub gpu_ms: f64,
+    /// Rays traced so far.
+    pub rays: u64,
+    /// Non-finite samples dropped so far.
+    pub dropped_samples: u64,
+    /// The mean of the samples so far: linear RGB, row-major from the top row.
+    pub pixels: &'a [[f32; 3]],
 }
 
 /// Which kernel runs.
@@ -234,6 +261,11 @@ impl ReferenceRenderer {
         let mut u = FrameUniforms::new(&self.scene, &s.camera, s.width, s.height, s.env);
         u.max_bounces = s.max_bounces;
         u.seed = s.seed;
+        u.rr_start = s.rr_start;
+        if !s.texture_prefilter {
+            // A zero cone: every texture lookup at the base level.
+            u.pixel_spread = 0.0;
+        }
         u.flags = 0;
         if !s.env_light_sampling {
             u.flags |= FLAG_NO_ENV_LIGHT_SAMPLING;
@@ -254,6 +286,23 @@ impl ReferenceRenderer {
         kernel: Kernel,
         progress: &mut dyn FnMut(u32, u32),
     ) -> GpuResult<RenderOutput> {
+        self.render_progressive(settings, kernel, &[], progress, &mut |_| Ok(()))
+    }
+
+    /// Renders `settings.spp` samples per pixel as one progressive run and hands
+    /// `at_checkpoint` the mean image each time the sample count reaches one of
+    /// `checkpoints` (those above `settings.spp` are ignored; the last pass
+    /// always ends at `settings.spp`, which is a checkpoint too). Passes are cut
+    /// at the checkpoints, so each image is read back exactly there. Returns
+    /// the final image, as [`ReferenceRenderer::render`] does.
+    pub fn render_progressive(
+        &mut self,
+        settings: &RenderSettings,
+        kernel: Kernel,
+        checkpoints: &[u32],
+        progress: &mut dyn FnMut(u32, u32),
+        at_checkpoint: &mut dyn FnMut(Checkpoint<'_>) -> GpuResult<()>,
+    ) -> GpuResult<RenderOutput> {
         if settings.width == 0 || settings.height == 0 || settings.spp == 0 {
             return Err(GpuError::Unsupported(
                 "image size and spp must be positive".into(),
@@ -261,6 +310,14 @@ impl ReferenceRenderer {
         }
         self.ensure_size(settings.width, settings.height)?;
         self.write_uniforms(settings);
+        let mut stops: Vec<u32> = checkpoints
+            .iter()
+            .copied()
+            .filter(|&c| c > 0 && c < settings.spp)
+            .chain([settings.spp])
+            .collect();
+        stops.sort_unstable();
+        stops.dedup();
         let pixels = settings.width as u64 * settings.height as u64;
         let per_pass = settings
             .samples_per_pass
@@ -270,14 +327,17 @@ impl ReferenceRenderer {
         let mut rays = 0u64;
         let mut gpu_ms = 0.0;
         let mut passes = 0u32;
+        let mut dropped = 0u64;
+        let mut next_stop = 0usize;
+        let mut final_pixels = Vec::new();
         let ctx = self.ctx.clone();
         while done < settings.spp {
-            let count = per_pass.min(settings.spp - done);
+            let count = per_pass.min(stops[next_stop] - done);
             let push = PassConstants {
                 sample_base: done,
                 sample_count: count,
             };
-            let last = done + count == settings.spp;
+            let at_stop = done + count == stops[next_stop];
             self.timer.reset();
             let (accum, counter, readback) = match (&self.accum, &self.counter, &self.readback) {
                 (Some(a), Some(c), Some(r)) => (a, c.raw, r.raw),
@@ -315,7 +375,7 @@ impl ReferenceRenderer {
                         .buffer(counter, BufferUse::StorageReadWrite),
                     Some(timer),
                 );
-                if last {
+                if at_stop {
                     graph.record(
                         &ctx,
                         cmd,
@@ -346,31 +406,43 @@ impl ReferenceRenderer {
             done += count;
             passes += 1;
             progress(done, settings.spp);
+            if at_stop {
+                let data: &[f32] = match &self.readback {
+                    Some(r) => bytemuck::cast_slice(&r.read()[..(pixels * 16) as usize]),
+                    None => &[],
+                };
+                let inv = 1.0 / done as f32;
+                // Dropped (non-finite) samples count as zero radiance; they
+                // are reported, and the tests assert there are none.
+                let mut dropped_now = 0u64;
+                let mean: Vec<[f32; 3]> = data
+                    .chunks_exact(4)
+                    .map(|p| {
+                        dropped_now += p[3] as u64;
+                        [p[0] * inv, p[1] * inv, p[2] * inv]
+                    })
+                    .collect();
+                if kernel == Kernel::PathTrace {
+                    dropped = dropped_now;
+                }
+                at_checkpoint(Checkpoint {
+                    spp: done,
+                    gpu_ms,
+                    rays,
+                    dropped_samples: dropped,
+                    pixels: &mean,
+                })?;
+                next_stop += 1;
+                if done == settings.spp {
+                    final_pixels = mean;
+                }
+            }
         }
-        let data: &[f32] = match &self.readback {
-            Some(r) => bytemuck::cast_slice(&r.read()[..(pixels * 16) as usize]),
-            None => &[],
-        };
-        let inv = 1.0 / settings.spp as f32;
-        let mut dropped = 0u64;
-        // Dropped (non-finite) samples count as zero radiance over the full
-        // spp; they are reported, and the tests assert there are none.
-        let pixels_out = data
-            .chunks_exact(4)
-            .map(|p| {
-                dropped += p[3] as u64;
-                [p[0] * inv, p[1] * inv, p[2] * inv]
-            })
-            .collect();
         Ok(RenderOutput {
             width: settings.width,
             height: settings.height,
-            pixels: pixels_out,
-            dropped_samples: if kernel == Kernel::PathTrace {
-                dropped
-            } else {
-                0
-            },
+            pixels: final_pixels,
+            dropped_samples: dropped,
             rays,
             gpu_ms,
             passes,

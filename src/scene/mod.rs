@@ -364,7 +364,74 @@ pub struct Scene {
     pub animations: Vec<animation::Animation>,
 }
 
+/// 64-bit FNV-1a, fed in pieces (a cache key, not a cryptographic hash).
+#[derive(Clone, Copy, Debug)]
+pub struct Fnv1a(pub u64);
+
+impl Default for Fnv1a {
+    fn default() -> Self {
+        Self(0xcbf2_9ce4_8422_2325)
+    }
+}
+
+impl Fnv1a {
+    /// Feeds `bytes`, then their length (so that pieces cannot run together).
+    pub fn write(&mut self, bytes: &[u8]) {
+        for &b in bytes.iter().chain(&(bytes.len() as u64).to_le_bytes()) {
+            self.0 ^= b as u64;
+            self.0 = self.0.wrapping_mul(0x0100_0000_01b3);
+        }
+    }
+}
+
 impl Scene {
+    /// A hash of everything that decides what the scene looks like: geometry,
+    /// instances, materials, textures, lights, cameras and the environment
+    /// map (not its name or import warnings). Two scenes with equal hashes
+    /// render the same image for the same settings.
+    pub fn content_hash(&self) -> u64 {
+        let mut h = Fnv1a::default();
+        for m in &self.meshes {
+            for p in &m.primitives {
+                h.write(bytemuck::cast_slice(&p.vertices));
+                h.write(bytemuck::cast_slice(&p.indices));
+                h.write(&p.material.to_le_bytes());
+            }
+        }
+        for i in &self.instances {
+            h.write(&i.mesh.to_le_bytes());
+            h.write(bytemuck::cast_slice(&i.transform.to_cols_array()));
+        }
+        for m in &self.materials {
+            h.write(
+                format!(
+                    "{:?}",
+                    Material {
+                        name: String::new(),
+                        ..m.clone()
+                    }
+                )
+                .as_bytes(),
+            );
+        }
+        for t in &self.textures {
+            h.write(&t.width.to_le_bytes());
+            h.write(&t.height.to_le_bytes());
+            h.write(&t.rgba8);
+            h.write(format!("{:?} {:?}", t.srgb, t.sampler).as_bytes());
+        }
+        h.write(format!("{:?}", self.lights).as_bytes());
+        for c in &self.cameras {
+            h.write(format!("{:?} {:?} {:?} {}", c.position, c.forward, c.up, c.yfov).as_bytes());
+        }
+        if let Some(env) = &self.env {
+            h.write(&env.width.to_le_bytes());
+            h.write(&env.height.to_le_bytes());
+            h.write(bytemuck::cast_slice(&env.texels));
+        }
+        h.0
+    }
+
     pub fn triangle_count(&self) -> usize {
         self.instances
             .iter()

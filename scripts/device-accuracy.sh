@@ -1,0 +1,25 @@
+#!/bin/bash
+# The accuracy report (`vk-denoise accuracy`, default sweep) on the device tool's NVIDIA GPU at
+# 1920x1080: the shared Cornell box (camera 0) and DamagedHelmet under royal_esplanade, each against
+# our own 4096-spp reference rendered there. Prepare as for scripts/device-bench.sh (.gl/ with the
+# loader debs, .devbin/ with target/release/vk-denoise, DamagedHelmet.glb, royal_esplanade_1k.hdr,
+# cornell_box.gltf and cornell_box.bin from ../shared), run through the device tool with carry
+# [".gl", ".devbin"]; the reports come back as $OUT/accuracy_h100_{cornell,helmet}_1080.tar.
+set -e
+for f in .gl/*.deb; do dpkg -x "$f" /; done
+ldconfig
+export VK_DRIVER_FILES=/usr/local/nvidia/share/vulkan/icd.d/nvidia_icd.json
+export LD_LIBRARY_PATH=/usr/local/nvidia/lib64:${LD_LIBRARY_PATH:-}
+B=.devbin/vk-denoise
+R=/tmp/accuracy-reports
+mkdir -p "$R"
+# Each report, less its reference (a large EXR), in one file as soon as it is done.
+report() {
+  local name=$1
+  shift
+  time $B accuracy "$@" --size 1920x1080 --out "$R/$name"
+  tar -C "$R" --exclude='*.exr' -cf "${OUT:-.}/accuracy_h100_$name.tar" "$name"
+}
+report cornell_1080 .devbin/cornell_box.gltf --camera 0
+report helmet_1080 .devbin/DamagedHelmet.glb --envmap .devbin/royal_esplanade_1k.hdr \
+  --look-from 0,0,3 --look-at 0,0,0 --fov 45

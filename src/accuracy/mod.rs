@@ -1,0 +1,1020 @@
+//! What accuracy costs in time: sweeps over the settings that trade one for the
+//! other (samples per pixel, bounces, Russian roulette, texture prefiltering,
+//! denoiser, frames, paths per signal, TAA, PSR, lobe choice, resolution), each
+//! point's error against a converged reference (relMSE, PSNR, HDR-FLIP, mean
+//! luminance bias) beside its GPU time, and a report (CSV, JSON, Markdown and
+//! plots) with the Pareto front and the time each mode takes to reach a target
+//! error. `vk-denoise accuracy` is its command line.
+//!
+//! Sweeps that read the error of one progressive run at several sample counts
+//! (reference-mode spp, real-time frames) time each point by the GPU time of
+//! everything rendered up to it, so a point's time is what its image cost.
+
+mod plot;
+mod report;
+
+pub use report::{pareto_front, time_to_target, TargetTime, TARGETS};
+
+use crate::denoise::{DenoiserSettings, NrdKind};
+use crate::gpu::{Backend, GpuContext, GpuError};
+use crate::image_io::{ImageIoError, RgbImage};
+use crate::metrics;
+use crate::render::{
+    Checkpoint, EnvParams, GpuScene, Kernel, RealtimeRenderer, RealtimeSettings, ReferenceRenderer,
+    RenderSettings, Signal, SignalPacking,
+};
+use crate::scene::{Camera, Scene};
+use serde::Serialize;
+use std::path::PathBuf;
+use std::str::FromStr;
+use std::sync::Arc;
+use std::time::Instant;
+
+/// What can go wrong while measuring or writing a report.
+#[derive(Debug, thiserror::Error)]
+pub enum AccuracyError {
+    #[error("malformed --sweep '{spec}': {why}")]
+    BadSweep { spec: String, why: String },
+    #[error("reference {path}: {why}")]
+    Reference { path: PathBuf, why: String },
+    #[error("{0}")]
+    Settings(String),
+    #[error(transparent)]
+    Gpu(#[from] GpuError),
+    #[error(transparent)]
+    Image(#[from] ImageIoError),
+    #[error("{path}: {source}")]
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("cannot draw {name}: {why}")]
+    Plot { name: String, why: String },
+    #[error("cannot encode the report as JSON: {0}")]
+    Json(#[from] serde_json::Error),
+}
+
+/// The real-time denoiser of a point (None: the noisy signals composed).
+pub type DenoiserChoice = Option<DenoiserSettings>;
+
+fn parse_denoiser(s: &str) -> Result<DenoiserChoice, String> {
+    let d = match s {
+        "none" => None,
+        "reblur" => Some(DenoiserSettings::Reblur(Default::default())),
+        "relax" => Some(DenoiserSettings::Relax(Default::default())),
+        "nrd" | "nrd-reblur" => Some(DenoiserSettings::Nrd(NrdKind::Reblur)),
+        "nrd-relax" => Some(DenoiserSettings::Nrd(NrdKind::Relax)),
+        _ => {
+            return Err(format!(
+                "unknown denoiser '{s}' (none, reblur, relax, nrd-reblur, nrd-relax)"
+            ))
+        }
+    };
+    if matches!(d, Some(DenoiserSettings::Nrd(_))) && !nrd_sys::AVAILABLE {
+        return Err("NRD not available in this build (see README: NRD_DIR)".into());
+    }
+    Ok(d)
+}
+
+fn denoiser_name(d: &DenoiserChoice) -> &'static str {
+    d.as_ref().map_or("none", |d| d.name())
+}
+
+/// One swept setting and its values: `--sweep NAME=VALUES`.
+#[derive(Clone, Debug)]
+pub enum Axis {
+    /// Reference mode, one progressive run read at each sample count.
+    Spp(Vec<u32>),
+    /// Reference mode at the fixed spp: maximum path length in bounces.
+    Bounces(Vec<u32>),
+    /// Reference mode at the fixed spp: bounces before Russian roulette starts.
+    RrStart(Vec<u32>),
+    /// Reference mode at the fixed spp: ray-cone texture prefiltering.
+    Prefilter(Vec<bool>),
+    /// Real-time mode: one run per denoiser, read at each of the frames values.
+    Denoiser(Vec<DenoiserChoice>),
+    /// Real-time mode: the frame counts at which each denoiser's run is read.
+    Frames(Vec<u32>),
+    /// Real-time mode at the fixed frames: paths per signal per pixel and frame.
+    Paths(Vec<u32>),
+    /// Real-time mode at the fixed frames: TAA on or off.
+    Taa(Vec<bool>),
+    /// Real-time mode at the fixed frames: primary-surface-replacement hops.
+    Psr(Vec<u32>),
+    /// Real-time mode at the fixed frames: one path with a random lobe choice.
+    Lobe(Vec<bool>),
+    /// Both modes at their fixed settings: render size as a fraction of the
+    /// reference's, upsampled (bilinear) to it for the error.
+    Scale(Vec<f32>),
+}
+
+/// The names `--sweep` accepts, with what each means (for `--help`).
+pub const AXIS_HELP: &str = "\
+spp=1..1024          reference mode, one progressive run read at each value
+bounces=1,2,4,8,64   reference mode at --fixed-spp: maximum bounces
+rr=1,2,3,5,8         reference mode at --fixed-spp: bounces before Russian roulette
+prefilter=off,on     reference mode at --fixed-spp: ray-cone texture prefiltering
+denoiser=none,reblur,relax[,nrd-reblur,nrd-relax]
+                     real-time mode: one run per denoiser, read at each `frames` value
+frames=1..64         real-time mode: the frame counts each denoiser run is read at
+paths=1,2,4          real-time mode (relax) at --fixed-frames: paths per signal
+taa=on,off           real-time mode (relax) at --fixed-frames: TAA
+psr=0,4              real-time mode (relax) at --fixed-frames: PSR mirror hops
+lobe=off,on          real-time mode (relax) at --fixed-frames: random lobe choice
+scale=0.25,0.5,1     both modes at their fixed settings: render size / reference size
+A..B is A, 2A, 4A, ... up to B (B included); otherwise a comma-separated list.";
+
+fn parse_u32_list(values: &str, min: u32) -> Result<Vec<u32>, String> {
+    let out: Vec<u32> = if let Some((a, b)) = values.split_once("..") {
+        let a: u32 = a.trim().parse().map_err(|_| format!("bad number '{a}'"))?;
+        let b: u32 = b.trim().parse().map_err(|_| format!("bad number '{b}'"))?;
+        if a == 0 {
+            return Err("a range must start at 1 or more (it doubles)".into());
+        }
+        if b < a {
+            return Err(format!("range {a}..{b} is empty"));
+        }
+        let mut v = Vec::new();
+        let mut x = a as u64;
+        while x < b as u64 {
+            v.push(x as u32);
+            x *= 2;
+        }
+        v.push(b);
+        v
+    } else {
+        values
+            .split(',')
+            .map(|c| {
+                c.trim()
+                    .parse::<u32>()
+                    .map_err(|_| format!("bad number '{}'", c.trim()))
+            })
+            .collect::<Result<_, _>>()?
+    };
+    if let Some(v) = out.iter().find(|&&v| v < min) {
+        return Err(format!("value {v} is below the smallest allowed, {min}"));
+    }
+    Ok(out)
+}
+
+fn parse_bools(values: &str) -> Result<Vec<bool>, String> {
+    values
+        .split(',')
+        .map(|c| match c.trim() {
+            "on" | "true" | "1" => Ok(true),
+            "off" | "false" | "0" => Ok(false),
+            o => Err(format!("'{o}' is not on or off")),
+        })
+        .collect()
+}
+
+impl FromStr for Axis {
+    type Err = AccuracyError;
+
+    fn from_str(spec: &str) -> Result<Self, Self::Err> {
+        let bad = |why: String| AccuracyError::BadSweep {
+            spec: spec.to_string(),
+            why,
+        };
+        let (name, values) = spec
+            .split_once('=')
+            .ok_or_else(|| bad("expected NAME=VALUES, e.g. spp=1..1024".into()))?;
+        let values = values.trim();
+        if values.is_empty() {
+            return Err(bad("no values".into()));
+        }
+        let axis = match name.trim() {
+            "spp" => Axis::Spp(parse_u32_list(values, 1).map_err(bad)?),
+            "bounces" => Axis::Bounces(parse_u32_list(values, 1).map_err(bad)?),
+            "rr" => Axis::RrStart(parse_u32_list(values, 1).map_err(bad)?),
+            "prefilter" => Axis::Prefilter(parse_bools(values).map_err(bad)?),
+            "denoiser" => Axis::Denoiser(
+                values
+                    .split(',')
+                    .map(|d| parse_denoiser(d.trim()))
+                    .collect::<Result<_, _>>()
+                    .map_err(bad)?,
+            ),
+            "frames" => Axis::Frames(parse_u32_list(values, 1).map_err(bad)?),
+            "paths" => Axis::Paths(parse_u32_list(values, 1).map_err(bad)?),
+            "taa" => Axis::Taa(parse_bools(values).map_err(bad)?),
+            "psr" => Axis::Psr(parse_u32_list(values, 0).map_err(bad)?),
+            "lobe" => Axis::Lobe(parse_bools(values).map_err(bad)?),
+            "scale" => Axis::Scale(
+                values
+                    .split(',')
+                    .map(|c| match c.trim().parse::<f32>() {
+                        Ok(v) if v > 0.0 && v <= 1.0 => Ok(v),
+                        _ => Err(format!("scale '{}' must be in (0, 1]", c.trim())),
+                    })
+                    .collect::<Result<_, _>>()
+                    .map_err(bad)?,
+            ),
+            other => return Err(bad(format!("unknown axis '{other}'; one of:\n{AXIS_HELP}"))),
+        };
+        Ok(axis)
+    }
+}
+
+impl Axis {
+    /// The default sweep: every axis with the values the issue's report shows.
+    pub fn default_sweep() -> Vec<Axis> {
+        let relax = Some(DenoiserSettings::Relax(Default::default()));
+        let reblur = Some(DenoiserSettings::Reblur(Default::default()));
+        vec![
+            Axis::Spp((0..=10).map(|i| 1 << i).collect()),
+            Axis::Bounces(vec![1, 2, 4, 8, 64]),
+            Axis::RrStart(vec![1, 2, 3, 5, 8]),
+            Axis::Prefilter(vec![false, true]),
+            Axis::Denoiser(vec![None, reblur, relax]),
+            Axis::Frames((0..=6).map(|i| 1 << i).collect()),
+            Axis::Paths(vec![1, 2, 4]),
+            Axis::Taa(vec![true, false]),
+            Axis::Psr(vec![0, 4]),
+            Axis::Lobe(vec![false, true]),
+            Axis::Scale(vec![0.25, 0.5, 1.0]),
+        ]
+    }
+}
+
+/// What every point shares, and the fixed values of the axes a point does not sweep.
+#[derive(Clone, Debug)]
+pub struct SweepOptions {
+    pub width: u32,
+    pub height: u32,
+    pub camera: Camera,
+    pub env: EnvParams,
+    pub backend: Option<Backend>,
+    pub seed: u32,
+    /// Maximum bounces of every point off the bounces axis.
+    pub max_bounces: u32,
+    /// Samples per pixel of reference-mode points off the spp axis.
+    pub fixed_spp: u32,
+    /// Frames of real-time points off the frames axis.
+    pub fixed_frames: u32,
+    /// Keep every point's image in the report (`--keep-images`).
+    pub keep_images: bool,
+}
+
+/// Every setting of one point (a CSV row's settings columns).
+#[derive(Clone, Debug, Serialize)]
+pub struct PointSettings {
+    /// "reference" or "realtime".
+    pub mode: &'static str,
+    pub width: u32,
+    pub height: u32,
+    /// Reference mode: samples per pixel; real-time mode: paths per signal per frame.
+    pub spp: u32,
+    /// Real-time frames rendered (0 in reference mode).
+    pub frames: u32,
+    pub max_bounces: u32,
+    pub rr_start: u32,
+    pub texture_prefilter: bool,
+    /// "none", "reblur", "relax", "nrd-reblur", "nrd-relax" ("-" in reference mode).
+    pub denoiser: &'static str,
+    pub taa: bool,
+    pub psr_hops: u32,
+    pub lobe_choice: bool,
+}
+
+/// One measured point.
+#[derive(Clone, Debug, Serialize)]
+pub struct Point {
+    pub id: usize,
+    /// The curve the point belongs to, e.g. "reference spp", "realtime relax".
+    pub family: String,
+    /// The swept axis and its value at this point.
+    pub axis: &'static str,
+    pub value: String,
+    pub settings: PointSettings,
+    pub rel_mse: f64,
+    /// On sRGB display values clamped to [0, 1].
+    pub psnr_db: f64,
+    pub hdr_flip: f64,
+    /// Mean luminance against the reference's, in percent (+ brighter).
+    pub bias_percent: f64,
+    /// GPU time of everything that made this image (timestamps), ms.
+    pub gpu_ms: f64,
+    /// Real-time: mean GPU time of one frame; reference: of one sample per pixel.
+    pub unit_ms: f64,
+    /// Wall time of the same work (submission and waiting included), ms.
+    pub wall_ms: f64,
+    /// Mean GPU ms per pass (real-time: per frame; reference: the tracing pass in all).
+    pub passes: Vec<(String, f64)>,
+    pub dropped_samples: u64,
+    /// On the Pareto front of (gpu_ms, hdr_flip) over all points.
+    pub pareto: bool,
+    /// On the Pareto front of (gpu_ms, rel_mse).
+    pub pareto_rel_mse: bool,
+    /// The image, when asked for (`keep_images`).
+    #[serde(skip)]
+    pub image: Option<RgbImage>,
+}
+
+/// Where the reference came from.
+#[derive(Clone, Debug, Serialize)]
+pub struct ReferenceInfo {
+    /// "file" (given), "rendered" (this run) or "cached" (an earlier run's).
+    pub source: &'static str,
+    pub path: PathBuf,
+    /// Our own reference mode's spp (None for a given file).
+    pub spp: Option<u32>,
+    pub mean_luminance: f64,
+}
+
+/// The whole measurement.
+#[derive(Clone, Debug, Serialize)]
+pub struct Report {
+    pub scene: String,
+    pub scene_hash: String,
+    pub triangles: usize,
+    pub device: String,
+    pub driver: String,
+    pub backend: &'static str,
+    pub width: u32,
+    pub height: u32,
+    pub fixed_spp: u32,
+    pub fixed_frames: u32,
+    pub reference: ReferenceInfo,
+    pub points: Vec<Point>,
+    /// Time to each target error per curve.
+    pub targets: Vec<TargetTime>,
+    /// Wall time of the whole sweep, s.
+    pub wall_s: f64,
+}
+
+/// Progress of a sweep: work done and in all (sample-per-pixel equivalents), and what runs.
+pub type Progress<'a> = dyn FnMut(u64, u64, &str) + 'a;
+
+fn luminance_mean(img: &RgbImage) -> f64 {
+    let m = img.mean();
+    0.2126 * m[0] + 0.7152 * m[1] + 0.0722 * m[2]
+}
+
+/// The metrics of `test` against `reference` (equal sizes).
+pub fn measure(test: &RgbImage, reference: &RgbImage) -> (f64, f64, f64, f64) {
+    let rel = metrics::rel_mse(test, reference);
+    let psnr = metrics::psnr_srgb(test, reference);
+    let flip = metrics::hdr_flip(test, reference);
+    let lr = luminance_mean(reference);
+    let bias = if lr > 0.0 {
+        (luminance_mean(test) / lr - 1.0) * 100.0
+    } else {
+        0.0
+    };
+    (rel, psnr, flip, bias)
+}
+
+/// Bilinear resampling to `width`×`height` (pixel centres aligned).
+pub fn resample(img: &RgbImage, width: u32, height: u32) -> RgbImage {
+    if img.width == width && img.height == height {
+        return img.clone();
+    }
+    let (sx, sy) = (
+        img.width as f32 / width as f32,
+        img.height as f32 / height as f32,
+    );
+    let at = |x: i64, y: i64| {
+        img.get(
+            x.clamp(0, img.width as i64 - 1) as u32,
+            y.clamp(0, img.height as i64 - 1) as u32,
+        )
+    };
+    let mut pixels = Vec::with_capacity(width as usize * height as usize);
+    for y in 0..height {
+        let fy = (y as f32 + 0.5) * sy - 0.5;
+        let (y0, ty) = (fy.floor() as i64, fy - fy.floor());
+        for x in 0..width {
+            let fx = (x as f32 + 0.5) * sx - 0.5;
+            let (x0, tx) = (fx.floor() as i64, fx - fx.floor());
+            let (a, b, c, d) = (
+                at(x0, y0),
+                at(x0 + 1, y0),
+                at(x0, y0 + 1),
+                at(x0 + 1, y0 + 1),
+            );
+            pixels.push(std::array::from_fn(|k| {
+                (a[k] * (1.0 - tx) + b[k] * tx) * (1.0 - ty) + (c[k] * (1.0 - tx) + d[k] * tx) * ty
+            }));
+        }
+    }
+    RgbImage {
+        width,
+        height,
+        pixels,
+    }
+}
+
+/// A reference-mode run: its settings and the sample counts it is read at.
+struct ReferenceRun {
+    family: String,
+    axis: &'static str,
+    /// The value label per checkpoint (None: the spp itself).
+    value: Option<String>,
+    settings: RenderSettings,
+    checkpoints: Vec<u32>,
+}
+
+/// A real-time run: its settings and the frame counts it is read at.
+struct RealtimeRun {
+    family: String,
+    axis: &'static str,
+    value: Option<String>,
+    settings: RealtimeSettings,
+    frames: Vec<u32>,
+}
+
+/// An image waiting for its metrics.
+struct Measured {
+    point: Point,
+    image: RgbImage,
+}
+
+fn on_off(b: bool) -> String {
+    if b { "on" } else { "off" }.to_string()
+}
+
+/// Plans the runs of `axes` (empty: the default sweep).
+fn plan(
+    axes: &[Axis],
+    o: &SweepOptions,
+) -> Result<(Vec<ReferenceRun>, Vec<RealtimeRun>), AccuracyError> {
+    let default_axes;
+    let axes = if axes.is_empty() {
+        default_axes = Axis::default_sweep();
+        &default_axes[..]
+    } else {
+        axes
+    };
+    let reference = |w: u32, h: u32, spp: u32| {
+        let mut s = RenderSettings::new(w, h, spp, o.camera.clone());
+        s.max_bounces = o.max_bounces;
+        s.seed = o.seed;
+        s.env = o.env;
+        s
+    };
+    let realtime = |w: u32, h: u32, d: DenoiserChoice| {
+        let mut s = RealtimeSettings::new(w, h);
+        s.max_bounces = o.max_bounces;
+        s.seed = o.seed;
+        s.env = o.env;
+        s.packing = SignalPacking::Relax;
+        s.with_denoiser(d)
+    };
+    let relax = || Some(DenoiserSettings::Relax(Default::default()));
+    let (w, h) = (o.width, o.height);
+    let frames_axis: Vec<u32> = axes
+        .iter()
+        .find_map(|a| match a {
+            Axis::Frames(f) => Some(f.clone()),
+            _ => None,
+        })
+        .unwrap_or_else(|| (0..=6).map(|i| 1 << i).collect());
+    let mut refs = Vec::new();
+    let mut rts = Vec::new();
+    let fixed = |family: &str, axis, value: String, settings| ReferenceRun {
+        family: family.into(),
+        axis,
+        value: Some(value),
+        settings,
+        checkpoints: vec![o.fixed_spp],
+    };
+    let fixed_rt = |family: &str, axis, value: String, settings| RealtimeRun {
+        family: family.into(),
+        axis,
+        value: Some(value),
+        settings,
+        frames: vec![o.fixed_frames],
+    };
+    let mut denoisers_given = false;
+    for axis in axes {
+        match axis {
+            Axis::Spp(v) => {
+                let max = v.iter().copied().max().unwrap_or(1);
+                refs.push(ReferenceRun {
+                    family: "reference spp".into(),
+                    axis: "spp",
+                    value: None,
+                    settings: reference(w, h, max),
+                    checkpoints: v.clone(),
+                });
+            }
+            Axis::Bounces(v) => {
+                for &b in v {
+                    let mut s = reference(w, h, o.fixed_spp);
+                    s.max_bounces = b;
+                    refs.push(fixed("reference bounces", "bounces", b.to_string(), s));
+                }
+            }
+            Axis::RrStart(v) => {
+                for &r in v {
+                    let mut s = reference(w, h, o.fixed_spp);
+                    s.rr_start = r;
+                    refs.push(fixed("reference rr start", "rr", r.to_string(), s));
+                }
+            }
+            Axis::Prefilter(v) => {
+                for &p in v {
+                    let mut s = reference(w, h, o.fixed_spp);
+                    s.texture_prefilter = p;
+                    refs.push(fixed("reference prefilter", "prefilter", on_off(p), s));
+                }
+            }
+            Axis::Denoiser(v) => {
+                denoisers_given = true;
+                for d in v {
+                    rts.push(RealtimeRun {
+                        family: format!("realtime {}", denoiser_name(d)),
+                        axis: "frames",
+                        value: None,
+                        settings: realtime(w, h, *d),
+                        frames: frames_axis.clone(),
+                    });
+                }
+            }
+            Axis::Frames(_) => {}
+            Axis::Paths(v) => {
+                for &p in v {
+                    let mut s = realtime(w, h, relax());
+                    s.paths_per_pixel = p;
+                    rts.push(fixed_rt("realtime paths", "paths", p.to_string(), s));
+                }
+            }
+            Axis::Taa(v) => {
+                for &t in v {
+                    let mut s = realtime(w, h, relax());
+                    s.post.taa = t;
+                    rts.push(fixed_rt("realtime taa", "taa", on_off(t), s));
+                }
+            }
+            Axis::Psr(v) => {
+                for &p in v {
+                    let mut s = realtime(w, h, relax());
+                    s.psr_max_hops = p;
+                    rts.push(fixed_rt("realtime psr", "psr", p.to_string(), s));
+                }
+            }
+            Axis::Lobe(v) => {
+                for &l in v {
+                    let mut s = realtime(w, h, relax());
+                    s.lobe_choice = l;
+                    rts.push(fixed_rt("realtime lobe choice", "lobe", on_off(l), s));
+                }
+            }
+            Axis::Scale(v) => {
+                for &f in v {
+                    let sw = ((w as f32 * f).round() as u32).max(1);
+                    let sh = ((h as f32 * f).round() as u32).max(1);
+                    refs.push(fixed(
+                        "reference resolution",
+                        "scale",
+                        format!("{f}"),
+                        reference(sw, sh, o.fixed_spp),
+                    ));
+                    rts.push(fixed_rt(
+                        "realtime resolution",
+                        "scale",
+                        format!("{f}"),
+                        realtime(sw, sh, relax()),
+                    ));
+                }
+            }
+        }
+    }
+    // A frames axis alone reads the default denoisers.
+    if !denoisers_given && axes.iter().any(|a| matches!(a, Axis::Frames(_))) {
+        for d in [
+            None,
+            Some(DenoiserSettings::Reblur(Default::default())),
+            relax(),
+        ] {
+            rts.push(RealtimeRun {
+                family: format!("realtime {}", denoiser_name(&d)),
+                axis: "frames",
+                value: None,
+                settings: realtime(w, h, d),
+                frames: frames_axis.clone(),
+            });
+        }
+    }
+    if refs.is_empty() && rts.is_empty() {
+        return Err(AccuracyError::Settings("the sweep has no points".into()));
+    }
+    Ok((refs, rts))
+}
+
+/// The runs a sweep makes, one line each (for a dry run or `--help`-like listing).
+pub fn describe_plan(axes: &[Axis], o: &SweepOptions) -> Result<Vec<String>, AccuracyError> {
+    let (refs, rts) = plan(axes, o)?;
+    let mut out: Vec<String> = refs
+        .iter()
+        .map(|r| {
+            format!(
+                "{} {}: {}x{}, read at spp {:?}",
+                r.family,
+                r.value.as_deref().unwrap_or(""),
+                r.settings.width,
+                r.settings.height,
+                r.checkpoints
+            )
+        })
+        .collect();
+    out.extend(rts.iter().map(|r| {
+        format!(
+            "{} {}: {}x{}, read at frames {:?}",
+            r.family,
+            r.value.as_deref().unwrap_or(""),
+            r.settings.width,
+            r.settings.height,
+            r.frames
+        )
+    }));
+    Ok(out)
+}
+
+/// Runs the sweep `axes` (empty: the default sweep) of `scene` against
+/// `reference`, computing every point's metrics.
+pub fn run_sweep(
+    ctx: &Arc<GpuContext>,
+    scene: &Scene,
+    reference: &RgbImage,
+    reference_info: ReferenceInfo,
+    axes: &[Axis],
+    options: &SweepOptions,
+    progress: &mut Progress<'_>,
+) -> Result<Report, AccuracyError> {
+    let o = options;
+    if (reference.width, reference.height) != (o.width, o.height) {
+        return Err(AccuracyError::Reference {
+            path: reference_info.path.clone(),
+            why: format!(
+                "it is {}x{}, but the sweep renders {}x{}",
+                reference.width, reference.height, o.width, o.height
+            ),
+        });
+    }
+    if !metrics::all_finite(reference) {
+        return Err(AccuracyError::Reference {
+            path: reference_info.path.clone(),
+            why: "it holds NaN or infinite pixels".into(),
+        });
+    }
+    let (refs, rts) = plan(axes, o)?;
+    let start = Instant::now();
+    let full_pixels = (o.width as u64 * o.height as u64).max(1);
+    let units = |w: u32, h: u32, spp: u64| spp * (w as u64 * h as u64) / full_pixels;
+    let total: u64 = refs
+        .iter()
+        .map(|r| units(r.settings.width, r.settings.height, r.settings.spp as u64))
+        .chain(rts.iter().map(|r| {
+            let frames = r.frames.iter().copied().max().unwrap_or(0) as u64 + 2;
+            units(
+                r.settings.width,
+                r.settings.height,
+                frames * 2 * r.settings.paths_per_pixel as u64,
+            )
+        }))
+        .sum::<u64>()
+        .max(1);
+    let mut done = 0u64;
+    let mut measured: Vec<Measured> = Vec::new();
+    let mut backend_name = "";
+
+    if !refs.is_empty() {
+        let gpu_scene = Arc::new(GpuScene::new(ctx.clone(), scene)?);
+        let mut renderer = ReferenceRenderer::new(ctx.clone(), gpu_scene, o.backend)?;
+        backend_name = renderer.backend.name();
+        // Warm-up: drivers (lavapipe especially) compile at the first dispatch.
+        let warm = RenderSettings::new(8, 8, 1, o.camera.clone());
+        renderer.render(&warm, Kernel::PathTrace, &mut |_, _| {})?;
+        for run in &refs {
+            let (w, h) = (run.settings.width, run.settings.height);
+            let what = format!("{} {}", run.family, run.value.as_deref().unwrap_or(""));
+            let t0 = Instant::now();
+            let mut paused = 0.0f64;
+            let mut last_spp = 0u32;
+            let s = &run.settings;
+            renderer.render_progressive(
+                s,
+                Kernel::PathTrace,
+                &run.checkpoints,
+                &mut |spp, _| {
+                    done += units(w, h, (spp - last_spp) as u64);
+                    last_spp = spp;
+                    progress(done, total, &what);
+                },
+                &mut |c: Checkpoint<'_>| {
+                    let wall = t0.elapsed().as_secs_f64() * 1e3 - paused;
+                    let t = Instant::now();
+                    if run.value.is_some() && c.spp != s.spp {
+                        return Ok(());
+                    }
+                    let image = RgbImage {
+                        width: w,
+                        height: h,
+                        pixels: c.pixels.to_vec(),
+                    };
+                    let trace_ms = c.gpu_ms;
+                    measured.push(Measured {
+                        point: Point {
+                            id: 0,
+                            family: run.family.clone(),
+                            axis: run.axis,
+                            value: run.value.clone().unwrap_or_else(|| c.spp.to_string()),
+                            settings: PointSettings {
+                                mode: "reference",
+                                width: w,
+                                height: h,
+                                spp: c.spp,
+                                frames: 0,
+                                max_bounces: s.max_bounces,
+                                rr_start: s.rr_start,
+                                texture_prefilter: s.texture_prefilter,
+                                denoiser: "-",
+                                taa: false,
+                                psr_hops: 0,
+                                lobe_choice: false,
+                            },
+                            rel_mse: 0.0,
+                            psnr_db: 0.0,
+                            hdr_flip: 0.0,
+                            bias_percent: 0.0,
+                            gpu_ms: trace_ms,
+                            unit_ms: trace_ms / c.spp as f64,
+                            wall_ms: wall,
+                            passes: vec![("path trace".into(), trace_ms)],
+                            dropped_samples: c.dropped_samples,
+                            pareto: false,
+                            pareto_rel_mse: false,
+                            image: None,
+                        },
+                        image,
+                    });
+                    paused += t.elapsed().as_secs_f64() * 1e3;
+                    Ok(())
+                },
+            )?;
+        }
+    }
+
+    if !rts.is_empty() {
+        let mut gpu_scene = GpuScene::new(ctx.clone(), scene)?;
+        if scene.is_animated() {
+            gpu_scene.set_instance_transforms(&scene.instance_transforms_at(0.0))?;
+            gpu_scene.settle_instances()?;
+        }
+        let first = rts[0].settings.clone();
+        let mut renderer = RealtimeRenderer::new(ctx.clone(), gpu_scene, o.backend, first)?;
+        backend_name = renderer.backend.name();
+        for run in &rts {
+            let s = &run.settings;
+            let what = format!("{} {}", run.family, run.value.as_deref().unwrap_or(""));
+            if (renderer.settings.width, renderer.settings.height) != (s.width, s.height) {
+                renderer.resize(s.width, s.height)?;
+            }
+            renderer.settings = RealtimeSettings {
+                denoiser: renderer.settings.denoiser,
+                ..s.clone()
+            };
+            renderer.set_denoiser(s.denoiser)?;
+            // Warm-up (pipelines compile at their first dispatch), then a cut.
+            for _ in 0..2 {
+                renderer.render_frame(&o.camera)?;
+            }
+            renderer.reset_history();
+            done += units(s.width, s.height, 4 * s.paths_per_pixel as u64);
+            let max_frames = run.frames.iter().copied().max().unwrap_or(1);
+            let (mut gpu_ms, mut wall_ms) = (0.0f64, 0.0f64);
+            let mut passes: Vec<(String, f64)> = Vec::new();
+            for f in 1..=max_frames {
+                let t = Instant::now();
+                let timings = renderer.render_frame(&o.camera)?;
+                wall_ms += t.elapsed().as_secs_f64() * 1e3;
+                for (name, ms) in timings.passes {
+                    gpu_ms += ms;
+                    match passes.iter_mut().find(|p| p.0 == name) {
+                        Some(p) => p.1 += ms,
+                        None => passes.push((name.to_string(), ms)),
+                    }
+                }
+                done += units(s.width, s.height, 2 * s.paths_per_pixel as u64);
+                progress(done, total, &what);
+                if !run.frames.contains(&f) {
+                    continue;
+                }
+                let px = renderer.read(Signal::Taa)?;
+                let image = RgbImage::new(
+                    s.width,
+                    s.height,
+                    px.iter().map(|p| [p[0], p[1], p[2]]).collect(),
+                )?;
+                measured.push(Measured {
+                    point: Point {
+                        id: 0,
+                        family: run.family.clone(),
+                        axis: run.axis,
+                        value: run.value.clone().unwrap_or_else(|| f.to_string()),
+                        settings: PointSettings {
+                            mode: "realtime",
+                            width: s.width,
+                            height: s.height,
+                            spp: s.paths_per_pixel,
+                            frames: f,
+                            max_bounces: s.max_bounces,
+                            rr_start: s.rr_start,
+                            texture_prefilter: s.texture_prefilter,
+                            denoiser: denoiser_name(&s.denoiser),
+                            taa: s.post.taa,
+                            psr_hops: s.psr_max_hops,
+                            lobe_choice: s.lobe_choice,
+                        },
+                        rel_mse: 0.0,
+                        psnr_db: 0.0,
+                        hdr_flip: 0.0,
+                        bias_percent: 0.0,
+                        gpu_ms,
+                        unit_ms: gpu_ms / f as f64,
+                        wall_ms,
+                        passes: passes
+                            .iter()
+                            .map(|(n, ms)| (n.clone(), ms / f as f64))
+                            .collect(),
+                        dropped_samples: 0,
+                        pareto: false,
+                        pareto_rel_mse: false,
+                        image: None,
+                    },
+                    image,
+                });
+            }
+        }
+    }
+
+    // Metrics after all rendering: on lavapipe the GPU is these CPU cores, so
+    // measuring while it renders would slow the timed work.
+    progress(total, total, "measuring");
+    let mut points = compute_metrics(measured, reference, o.keep_images);
+    for (i, p) in points.iter_mut().enumerate() {
+        p.id = i;
+    }
+    let flip: Vec<(f64, f64)> = points.iter().map(|p| (p.gpu_ms, p.hdr_flip)).collect();
+    let rel: Vec<(f64, f64)> = points.iter().map(|p| (p.gpu_ms, p.rel_mse)).collect();
+    for i in pareto_front(&flip) {
+        points[i].pareto = true;
+    }
+    for i in pareto_front(&rel) {
+        points[i].pareto_rel_mse = true;
+    }
+    let targets = report::targets(&points);
+    Ok(Report {
+        scene: scene.name.clone(),
+        scene_hash: format!("{:016x}", scene.content_hash()),
+        triangles: scene.triangle_count(),
+        device: ctx.caps.device_name.clone(),
+        driver: ctx.caps.driver_name.clone(),
+        backend: backend_name,
+        width: o.width,
+        height: o.height,
+        fixed_spp: o.fixed_spp,
+        fixed_frames: o.fixed_frames,
+        reference: reference_info,
+        points,
+        targets,
+        wall_s: start.elapsed().as_secs_f64(),
+    })
+}
+
+/// Every point's metrics against `reference`, on all CPU cores.
+fn compute_metrics(measured: Vec<Measured>, reference: &RgbImage, keep: bool) -> Vec<Point> {
+    let threads = std::thread::available_parallelism()
+        .map(|n| n.get())
+        .unwrap_or(1)
+        .clamp(1, 16);
+    let mut slots: Vec<Option<Point>> = vec![None; measured.len()];
+    let work: Vec<(usize, Measured)> = measured.into_iter().enumerate().collect();
+    let chunks: Vec<Vec<(usize, Measured)>> = {
+        let mut c: Vec<Vec<(usize, Measured)>> = (0..threads).map(|_| Vec::new()).collect();
+        for (k, item) in work.into_iter().enumerate() {
+            c[k % threads].push(item);
+        }
+        c
+    };
+    let results: Vec<Vec<(usize, Point)>> = std::thread::scope(|scope| {
+        let handles: Vec<_> = chunks
+            .into_iter()
+            .map(|chunk| {
+                scope.spawn(move || {
+                    chunk
+                        .into_iter()
+                        .map(|(i, m)| {
+                            let mut p = m.point;
+                            let full = resample(&m.image, reference.width, reference.height);
+                            let (rel, psnr, flip, bias) = measure(&full, reference);
+                            p.rel_mse = rel;
+                            p.psnr_db = psnr;
+                            p.hdr_flip = flip;
+                            p.bias_percent = bias;
+                            if keep {
+                                p.image = Some(m.image);
+                            }
+                            (i, p)
+                        })
+                        .collect::<Vec<_>>()
+                })
+            })
+            .collect();
+        handles
+            .into_iter()
+            .map(|h| h.join().unwrap_or_else(|e| std::panic::resume_unwind(e)))
+            .collect()
+    });
+    for (i, p) in results.into_iter().flatten() {
+        slots[i] = Some(p);
+    }
+    slots.into_iter().flatten().collect()
+}
+
+pub use report::write_report;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sweep_specs_parse_and_refuse() {
+        match "spp=1..1024".parse::<Axis>() {
+            Ok(Axis::Spp(v)) => assert_eq!(v, (0..=10).map(|i| 1 << i).collect::<Vec<u32>>()),
+            other => panic!("{other:?}"),
+        }
+        match "frames=3..20".parse::<Axis>() {
+            Ok(Axis::Frames(v)) => assert_eq!(v, vec![3, 6, 12, 20]),
+            other => panic!("{other:?}"),
+        }
+        match "psr=0,4".parse::<Axis>() {
+            Ok(Axis::Psr(v)) => assert_eq!(v, vec![0, 4]),
+            other => panic!("{other:?}"),
+        }
+        match "taa=on,off".parse::<Axis>() {
+            Ok(Axis::Taa(v)) => assert_eq!(v, vec![true, false]),
+            other => panic!("{other:?}"),
+        }
+        for bad in [
+            "spp",
+            "spp=",
+            "spp=0",
+            "spp=4..2",
+            "bounces=0,1",
+            "frames=x",
+            "scale=0",
+            "scale=1.5",
+            "lobe=yes",
+            "denoiser=oidn",
+            "nope=1",
+        ] {
+            assert!(bad.parse::<Axis>().is_err(), "{bad} was accepted");
+        }
+    }
+
+    #[test]
+    fn pareto_front_is_the_non_dominated_set() {
+        let pts = [
+            (1.0, 0.5),
+            (2.0, 0.6),
+            (2.0, 0.4),
+            (3.0, 0.4),
+            (4.0, 0.1),
+            (0.5, 0.9),
+        ];
+        assert_eq!(pareto_front(&pts), vec![5, 0, 2, 4]);
+        assert_eq!(pareto_front(&[(1.0, f64::NAN), (2.0, 1.0)]), vec![1]);
+    }
+
+    #[test]
+    fn time_to_target_interpolates_log_log() {
+        // error ∝ 1/t: from (10, 0.2) to (40, 0.05), 0.1 is reached at t = 20.
+        let curve = [(10.0, 0.2), (40.0, 0.05)];
+        let (t, first) = time_to_target(&curve, 0.1).unwrap();
+        assert!((t - 20.0).abs() < 1e-9 && !first);
+        assert_eq!(time_to_target(&curve, 0.3), Some((10.0, true)));
+        assert_eq!(time_to_target(&curve, 0.01), None);
+    }
+
+    #[test]
+    fn resample_keeps_a_constant_and_the_mean_of_a_ramp() {
+        let img = RgbImage {
+            width: 4,
+            height: 2,
+            pixels: (0..8).map(|i| [(i % 4) as f32; 3]).collect(),
+        };
+        let up = resample(&img, 8, 4);
+        assert_eq!((up.width, up.height), (8, 4));
+        assert!((up.mean()[0] - img.mean()[0]).abs() < 1e-6);
+        let flat = RgbImage {
+            width: 3,
+            height: 3,
+            pixels: vec![[0.25; 3]; 9],
+        };
+        assert!(resample(&flat, 7, 5).pixels.iter().all(|p| p[0] == 0.25));
+    }
+}
