@@ -6,10 +6,8 @@
 # cornell_box.gltf and cornell_box.bin from ../shared), run through the device tool with carry
 # [".gl", ".devbin"]; the reports come back as $OUT/accuracy_h100_{cornell,helmet}_1080.tar.
 set -e
-for f in .gl/*.deb; do dpkg -x "$f" /; done
-ldconfig
-export VK_DRIVER_FILES=/usr/local/nvidia/share/vulkan/icd.d/nvidia_icd.json
-export LD_LIBRARY_PATH=/usr/local/nvidia/lib64:${LD_LIBRARY_PATH:-}
+# shellcheck source=scripts/device-env.sh
+. scripts/device-env.sh
 B=.devbin/vk-denoise
 R=/tmp/accuracy-reports
 mkdir -p "$R"

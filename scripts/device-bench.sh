@@ -6,10 +6,8 @@
 #   .devbin/ target/release/vk-denoise, DamagedHelmet.glb and royal_esplanade_1k.hdr from ../shared
 # then run this script through the device tool with carry [".gl", ".devbin"].
 set -e
-for f in .gl/*.deb; do dpkg -x "$f" /; done
-ldconfig
-export VK_DRIVER_FILES=/usr/local/nvidia/share/vulkan/icd.d/nvidia_icd.json
-export LD_LIBRARY_PATH=/usr/local/nvidia/lib64:${LD_LIBRARY_PATH:-}
+# shellcheck source=scripts/device-env.sh
+. scripts/device-env.sh
 B=.devbin/vk-denoise
 H=".devbin/DamagedHelmet.glb --envmap .devbin/royal_esplanade_1k.hdr"
 for size in 1920x1080 2560x1440; do

@@ -70,45 +70,87 @@ fn positive(x: f64, y: f64) -> bool {
 
 type DrawResult<DB> = Result<(), DrawingAreaErrorKind<<DB as DrawingBackend>::ErrorType>>;
 
-fn error_vs_time<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, r: &Report) -> DrawResult<DB> {
-    root.fill(&WHITE)?;
-    let (x0, x1) = bounds(r.points.iter().map(|p| p.gpu_ms));
-    let (y0, y1) = bounds(r.points.iter().map(|p| p.hdr_flip));
+type LogChart<'a, DB> = ChartContext<
+    'a,
+    DB,
+    Cartesian2d<
+        plotters::coord::combinators::LogCoord<f64>,
+        plotters::coord::combinators::LogCoord<f64>,
+    >,
+>;
+
+/// A log-log chart with its caption, axes and mesh drawn.
+fn log_chart<'a, DB: DrawingBackend>(
+    root: &'a DrawingArea<DB, Shift>,
+    caption: String,
+    (x0, x1): (f64, f64),
+    (y0, y1): (f64, f64),
+    x_desc: &str,
+    y_desc: &str,
+) -> Result<LogChart<'a, DB>, DrawingAreaErrorKind<DB::ErrorType>> {
     let mut chart = ChartBuilder::on(root)
-        .caption(
-            format!(
-                "HDR-FLIP against GPU time: {}, {}x{}, {}",
-                r.scene, r.width, r.height, r.device
-            ),
-            (FONT, 20),
-        )
+        .caption(caption, (FONT, 20))
         .margin(12)
         .x_label_area_size(45)
         .y_label_area_size(70)
         .build_cartesian_2d((x0..x1).log_scale(), (y0..y1).log_scale())?;
     chart
         .configure_mesh()
-        .x_desc("GPU time of the image (ms, log)")
-        .y_desc("HDR-FLIP (log)")
+        .x_desc(x_desc)
+        .y_desc(y_desc)
         .x_label_formatter(&|x| significant(*x, 3))
         .y_label_formatter(&|y| significant(*y, 3))
         .label_style((FONT, 13))
         .draw()?;
+    Ok(chart)
+}
+
+/// One family's points as a line with dots, in the legend as `name`.
+fn draw_curve<'a, DB: DrawingBackend + 'a>(
+    chart: &mut LogChart<'a, DB>,
+    k: usize,
+    name: String,
+    mut xy: Vec<(f64, f64)>,
+) -> DrawResult<DB> {
+    let colour = COLOURS[k % COLOURS.len()];
+    xy.retain(|&(x, y)| positive(x, y));
+    xy.sort_by(|a, b| a.0.total_cmp(&b.0));
+    chart
+        .draw_series(LineSeries::new(xy.clone(), colour.stroke_width(2)))?
+        .label(name)
+        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], colour.stroke_width(3)));
+    chart.draw_series(xy.iter().map(|&p| Circle::new(p, 4, colour.filled())))?;
+    Ok(())
+}
+
+fn draw_legend<'a, DB: DrawingBackend + 'a>(chart: &mut LogChart<'a, DB>) -> DrawResult<DB> {
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .label_font((FONT, 13))
+        .position(SeriesLabelPosition::UpperRight)
+        .draw()
+}
+
+fn error_vs_time<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, r: &Report) -> DrawResult<DB> {
+    root.fill(&WHITE)?;
+    let (x0, x1) = bounds(r.points.iter().map(|p| p.gpu_ms));
+    let (y0, y1) = bounds(r.points.iter().map(|p| p.hdr_flip));
+    let mut chart = log_chart(
+        root,
+        format!(
+            "HDR-FLIP against GPU time: {}, {}x{}, {}",
+            r.scene, r.width, r.height, r.device
+        ),
+        (x0, x1),
+        (y0, y1),
+        "GPU time of the image (ms, log)",
+        "HDR-FLIP (log)",
+    )?;
     for (k, (family, pts)) in families(&r.points).into_iter().enumerate() {
-        let colour = COLOURS[k % COLOURS.len()];
-        let mut xy: Vec<(f64, f64)> = pts
-            .iter()
-            .map(|p| (p.gpu_ms, p.hdr_flip))
-            .filter(|&(x, y)| positive(x, y))
-            .collect();
-        xy.sort_by(|a, b| a.0.total_cmp(&b.0));
-        chart
-            .draw_series(LineSeries::new(xy.clone(), colour.stroke_width(2)))?
-            .label(family)
-            .legend(move |(x, y)| {
-                PathElement::new(vec![(x, y), (x + 18, y)], colour.stroke_width(3))
-            });
-        chart.draw_series(xy.iter().map(|&p| Circle::new(p, 4, colour.filled())))?;
+        let xy = pts.iter().map(|p| (p.gpu_ms, p.hdr_flip)).collect();
+        draw_curve(&mut chart, k, family, xy)?;
     }
     // The Pareto front: a thick black line through its points, each labelled.
     let mut front: Vec<&Point> = r
@@ -127,13 +169,7 @@ fn error_vs_time<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, r: &Report) 
             + Circle::new((0, 0), 6, BLACK.stroke_width(2))
             + Text::new(label(p), (7, -16), (FONT, 12))
     }))?;
-    chart
-        .configure_series_labels()
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .label_font((FONT, 13))
-        .position(SeriesLabelPosition::UpperRight)
-        .draw()?;
+    draw_legend(&mut chart)?;
     root.present()
 }
 
@@ -153,41 +189,20 @@ fn error_vs_samples<DB: DrawingBackend>(
     let all: Vec<&Point> = curves.iter().flat_map(|c| c.1.iter().copied()).collect();
     let (x0, x1) = bounds(all.iter().map(|p| n(p)));
     let (y0, y1) = bounds(all.iter().map(|p| p.rel_mse));
-    let mut chart = ChartBuilder::on(root)
-        .caption(
-            format!(
-                "relMSE against samples per pixel (reference) or frames (real-time): {}",
-                r.scene
-            ),
-            (FONT, 20),
-        )
-        .margin(12)
-        .x_label_area_size(45)
-        .y_label_area_size(70)
-        .build_cartesian_2d((x0..x1).log_scale(), (y0..y1).log_scale())?;
-    chart
-        .configure_mesh()
-        .x_desc("spp or frames (log)")
-        .y_desc("relMSE (log)")
-        .x_label_formatter(&|x| significant(*x, 3))
-        .y_label_formatter(&|y| significant(*y, 3))
-        .label_style((FONT, 13))
-        .draw()?;
+    let mut chart = log_chart(
+        root,
+        format!(
+            "relMSE against samples per pixel (reference) or frames (real-time): {}",
+            r.scene
+        ),
+        (x0, x1),
+        (y0, y1),
+        "spp or frames (log)",
+        "relMSE (log)",
+    )?;
     for (k, (family, pts)) in curves.iter().enumerate() {
-        let colour = COLOURS[k % COLOURS.len()];
-        let mut xy: Vec<(f64, f64)> = pts
-            .iter()
-            .map(|p| (n(p), p.rel_mse))
-            .filter(|&(x, y)| positive(x, y))
-            .collect();
-        xy.sort_by(|a, b| a.0.total_cmp(&b.0));
-        chart
-            .draw_series(LineSeries::new(xy.clone(), colour.stroke_width(2)))?
-            .label(family.clone())
-            .legend(move |(x, y)| {
-                PathElement::new(vec![(x, y), (x + 18, y)], colour.stroke_width(3))
-            });
-        chart.draw_series(xy.iter().map(|&p| Circle::new(p, 4, colour.filled())))?;
+        let xy = pts.iter().map(|p| (n(p), p.rel_mse)).collect();
+        draw_curve(&mut chart, k, family.clone(), xy)?;
     }
     // The ideal Monte-Carlo slope through the reference curve's first point.
     let anchor = curves
@@ -210,13 +225,7 @@ fn error_vs_samples<DB: DrawingBackend>(
                 PathElement::new(vec![(x, y), (x + 18, y)], grey.stroke_width(2))
             });
     }
-    chart
-        .configure_series_labels()
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .label_font((FONT, 13))
-        .position(SeriesLabelPosition::UpperRight)
-        .draw()?;
+    draw_legend(&mut chart)?;
     root.present()
 }
 

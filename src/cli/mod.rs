@@ -108,8 +108,8 @@ pub struct SceneArgs {
     /// Random seed
     #[arg(long, default_value_t = 0)]
     pub seed: u32,
-    /// Texture mip level from the ray cone's footprint (default: off in reference
-    /// mode, which then converges to the pixel's true integral; on in real-time mode)
+    /// Texture mip level from the ray cone's footprint (default on; off samples every
+    /// texture at full resolution, the pixel's true integral: see README)
     #[arg(long, value_enum)]
     pub texture_prefilter: Option<OnOff>,
 }

@@ -215,8 +215,8 @@ pub struct RealtimeSettings {
     pub compose_noisy: bool,
     /// Bounces before Russian roulette may end a path.
     pub rr_start: u32,
-    /// Texture mip level from the ray cone's footprint (on by default here:
-    /// less noise per frame on minified textures, for a small bias; see
+    /// Texture mip level from the ray cone's footprint (on by default: less
+    /// noise per frame on minified textures, for a small bias; see
     /// [`crate::render::RenderSettings::texture_prefilter`]).
     pub texture_prefilter: bool,
 }

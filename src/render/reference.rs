@@ -44,12 +44,14 @@ pub struct RenderSettings {
     pub pixel_centre: bool,
     /// Bounces before Russian roulette may end a path.
     pub rr_start: u32,
-    /// Texture mip level from the ray cone's footprint. Off (the default), every
-    /// texture is sampled at its full resolution, so the image converges to the
-    /// pixel's true integral: the BRDF is not linear in roughness, metalness or
-    /// the normal, so shading a prefiltered (averaged) texel is not the average
-    /// of shading the texels. On, it converges faster on minified textures and
-    /// to a slightly different image (see the accuracy report).
+    /// Texture mip level from the ray cone's footprint (on by default). Off,
+    /// every texture is sampled at its full resolution, as Mitsuba does, which
+    /// is the pixel's true integral: the BRDF is not linear in roughness,
+    /// metalness or the normal, so shading an averaged texel is not averaging
+    /// the shading. Today full-resolution normal maps gain energy here
+    /// (DamagedHelmet: +18 % against Mitsuba; +2 % with no normal maps in
+    /// either renderer, +1 % prefiltered), so off is not yet the default; the
+    /// accuracy report's `prefilter` axis measures both.
     pub texture_prefilter: bool,
 }
 
@@ -67,7 +69,7 @@ impl RenderSettings {
             env_light_sampling: true,
             pixel_centre: false,
             rr_start: DEFAULT_RR_START,
-            texture_prefilter: false,
+            texture_prefilter: true,
         }
     }
 }
