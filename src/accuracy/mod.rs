@@ -347,7 +347,8 @@ pub struct Report {
 /// Progress of a sweep: work done and in all (sample-per-pixel equivalents), and what runs.
 pub type Progress<'a> = dyn FnMut(u64, u64, &str) + 'a;
 
-fn luminance_mean(img: &RgbImage) -> f64 {
+/// The image's mean Rec. 709 luminance.
+pub fn luminance_mean(img: &RgbImage) -> f64 {
     let m = img.mean();
     0.2126 * m[0] + 0.7152 * m[1] + 0.0722 * m[2]
 }
@@ -707,9 +708,6 @@ pub fn run_sweep(
                 &mut |c: Checkpoint<'_>| {
                     let wall = t0.elapsed().as_secs_f64() * 1e3 - paused;
                     let t = Instant::now();
-                    if run.value.is_some() && c.spp != s.spp {
-                        return Ok(());
-                    }
                     let image = RgbImage {
                         width: w,
                         height: h,

@@ -140,7 +140,7 @@ pub fn run(args: AccuracyArgs) -> Result<()> {
                 source: "file",
                 path,
                 spp: None,
-                mean_luminance: luminance(&img),
+                mean_luminance: accuracy::luminance_mean(&img),
             };
             (img, info)
         }
@@ -205,11 +205,6 @@ pub fn run(args: AccuracyArgs) -> Result<()> {
     Ok(())
 }
 
-fn luminance(img: &RgbImage) -> f64 {
-    let m = img.mean();
-    0.2126 * m[0] + 0.7152 * m[1] + 0.0722 * m[2]
-}
-
 /// Our own converged reference: reused from --out when an earlier run made it
 /// with the same scene and settings, else rendered and cached there.
 fn own_reference(
@@ -227,7 +222,7 @@ fn own_reference(
     if path.is_file() {
         if let Ok(img) = read_exr(&path) {
             if (img.width, img.height) == (s.width, s.height) {
-                let mean_luminance = luminance(&img);
+                let mean_luminance = accuracy::luminance_mean(&img);
                 return Ok((
                     img,
                     ReferenceInfo {
@@ -281,7 +276,7 @@ fn own_reference(
     let json = path.with_extension("json");
     std::fs::write(&json, serde_json::to_string_pretty(&meta)?)
         .with_context(|| format!("{}: cannot write", json.display()))?;
-    let mean_luminance = luminance(&img);
+    let mean_luminance = accuracy::luminance_mean(&img);
     Ok((
         img,
         ReferenceInfo {

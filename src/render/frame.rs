@@ -72,6 +72,15 @@ impl FrameUniforms {
         u
     }
 
+    /// Russian roulette's start and texture prefiltering, which both renderers set.
+    pub fn set_path_options(&mut self, rr_start: u32, texture_prefilter: bool) {
+        self.rr_start = rr_start;
+        if !texture_prefilter {
+            // A zero cone: every texture lookup at the base level.
+            self.pixel_spread = 0.0;
+        }
+    }
+
     pub fn set_camera(&mut self, b: &CameraBasis) {
         self.cam_position = b.position.to_array();
         self.cam_right = b.right.to_array();

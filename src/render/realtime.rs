@@ -579,10 +579,7 @@ impl RealtimeRenderer {
         u.seed = self.settings.seed;
         u.frame_index = index;
         u.psr_max_hops = self.settings.psr_max_hops;
-        u.rr_start = self.settings.rr_start;
-        if !self.settings.texture_prefilter {
-            u.pixel_spread = 0.0;
-        }
+        u.set_path_options(self.settings.rr_start, self.settings.texture_prefilter);
         u.jitter = jitter;
         u.signal_flags = 0;
         if let SignalPacking::Reblur { a, b, c } = self.settings.packing {

@@ -263,11 +263,7 @@ impl ReferenceRenderer {
         let mut u = FrameUniforms::new(&self.scene, &s.camera, s.width, s.height, s.env);
         u.max_bounces = s.max_bounces;
         u.seed = s.seed;
-        u.rr_start = s.rr_start;
-        if !s.texture_prefilter {
-            // A zero cone: every texture lookup at the base level.
-            u.pixel_spread = 0.0;
-        }
+        u.set_path_options(s.rr_start, s.texture_prefilter);
         u.flags = 0;
         if !s.env_light_sampling {
             u.flags |= FLAG_NO_ENV_LIGHT_SAMPLING;
