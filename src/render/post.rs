@@ -60,7 +60,8 @@ impl Tonemapper {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PostSettings {
     pub taa: bool,
-    /// Weight of the current frame once the history is valid (0.1: about ten frames).
+    /// Weight of the current frame in a long history (0.05: about twenty frames);
+    /// younger histories average their frames equally.
     pub taa_blend: f32,
     /// Half-width of the variance-clipping box, in standard deviations.
     pub taa_clip_gamma: f32,
@@ -113,6 +114,8 @@ pub struct PostPasses {
     kernels: StorageImageKernels,
     history: Option<Image>,
     history_valid: bool,
+    /// Frames blended into the history since its last reset.
+    history_frames: u32,
 }
 
 impl PostPasses {
@@ -129,6 +132,7 @@ impl PostPasses {
             kernels,
             history: None,
             history_valid: false,
+            history_frames: 0,
         })
     }
 
@@ -195,13 +199,18 @@ impl PostPasses {
         if !self.history_valid {
             flags |= FLAG_RESET;
         }
+        self.history_frames = if self.history_valid {
+            self.history_frames.saturating_add(1)
+        } else {
+            0
+        };
         let constants = PostConstants {
             size: [w, h],
             jitter,
             flags,
             tonemapper: settings.tonemapper.index(),
             exposure: settings.exposure_stops.exp2(),
-            taa_blend: settings.taa_blend.clamp(0.0, 1.0),
+            taa_blend: taa_blend(settings.taa_blend, self.history_frames),
             clip_gamma: settings.taa_clip_gamma.max(0.0),
         };
         let push = bytemuck::bytes_of(&constants);
@@ -246,6 +255,15 @@ impl PostPasses {
     }
 }
 
+/// The current frame's weight when `history_frames` frames are in the history:
+/// an equal-weight running mean until that weight falls to `blend`, then the
+/// exponential blend. A fixed blend from the first frame would keep the first,
+/// noisiest frames for long (0.95^15: 46 % of frame 16 is still frame 1).
+fn taa_blend(blend: f32, history_frames: u32) -> f32 {
+    let blend = blend.clamp(0.0, 1.0);
+    blend.max(1.0 / (history_frames as f32 + 1.0))
+}
+
 impl Drop for PostPasses {
     fn drop(&mut self) {
         let ctx = self.ctx.clone();
@@ -254,5 +272,24 @@ impl Drop for PostPasses {
         if let Some(h) = self.history.take() {
             h.free(&ctx);
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::taa_blend;
+
+    #[test]
+    fn young_histories_average_their_frames_equally() {
+        // Weights 1, 1/2, 1/3, ... give every frame so far the same share.
+        let mut mean = 0.0f32;
+        for (n, x) in [4.0f32, 8.0, 0.0, 2.0].iter().enumerate() {
+            mean += (x - mean) * taa_blend(0.05, n as u32);
+        }
+        assert!((mean - 3.5).abs() < 1e-6, "{mean}");
+        // Once 1/(n+1) is below the blend, the blend holds.
+        assert_eq!(taa_blend(0.05, 19), 0.05);
+        assert_eq!(taa_blend(0.05, 1000), 0.05);
+        assert_eq!(taa_blend(2.0, 5), 1.0);
     }
 }
