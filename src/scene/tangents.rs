@@ -19,13 +19,14 @@ impl mikktspace::Geometry for Unwelded<'_> {
     fn normal(&self, face: usize, vert: usize) -> [f32; 3] {
         self.vertices[face * 3 + vert].normal
     }
+    // glTF's v runs down the image; MikkTSpace, and the tools that bake normal
+    // maps with it, take v up. Given glTF's v, every generated handedness sign
+    // came out inverted (Khronos' NormalTangentTest: the normal-mapped tiles
+    // reflected another way than the geometric ones beside them).
     fn tex_coord(&self, face: usize, vert: usize) -> [f32; 2] {
         let v = &self.vertices[face * 3 + vert];
-        if self.texcoord == 1 {
-            v.uv1
-        } else {
-            v.uv0
-        }
+        let [s, t] = if self.texcoord == 1 { v.uv1 } else { v.uv0 };
+        [s, 1.0 - t]
     }
     fn set_tangent_encoded(&mut self, tangent: [f32; 4], face: usize, vert: usize) {
         self.vertices[face * 3 + vert].tangent = tangent;
