@@ -48,9 +48,9 @@ pub struct RenderSettings {
     /// every texture is sampled at its full resolution, as Mitsuba does, which
     /// is the pixel's true integral: the BRDF is not linear in roughness,
     /// metalness or the normal, so shading an averaged texel is not averaging
-    /// the shading. Today full-resolution normal maps gain energy here
-    /// (DamagedHelmet: +18 % against Mitsuba; +2 % with no normal maps in
-    /// either renderer, +1 % prefiltered), so off is not yet the default; the
+    /// the shading. Off is not yet the default: on DamagedHelmet it is +2 %
+    /// against Mitsuba, whose normal-map tangent frame differs from glTF's
+    /// (see README), so full resolution is not yet checked per block; the
     /// accuracy report's `prefilter` axis measures both.
     pub texture_prefilter: bool,
 }
