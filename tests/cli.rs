@@ -20,11 +20,23 @@ fn render_default_scene_to_exr_and_png() {
     for name in ["out.exr", "out.png"] {
         let out = dir.join(name);
         let r = bin()
-            .args(["render", "--size", "32x24", "--spp", "4", "--out"])
+            .args([
+                "--validate",
+                "render",
+                "--size",
+                "32x24",
+                "--spp",
+                "4",
+                "--out",
+            ])
             .arg(&out)
             .output()
             .expect("run vk-denoise");
         let stderr = String::from_utf8_lossy(&r.stderr);
+        if stderr.contains("validation layer is not installed") && !common::ci() {
+            eprintln!("skipped: Khronos validation layer not installed");
+            return;
+        }
         assert!(r.status.success(), "render failed:\n{stderr}");
         assert_no_validation_output(&stderr);
         assert!(out.is_file(), "{name} was not written");
@@ -189,4 +201,52 @@ fn realtime_denoised_render_dumps_the_denoiser_outputs() {
             assert!(vk_denoise::metrics::all_finite(&img), "{}", p.display());
         }
     }
+}
+
+#[test]
+fn validate_fails_the_run_on_a_validation_error() {
+    let dir = common::temp_dir("cli-validate");
+    let out = dir.join("out.exr");
+    let r = bin()
+        .args([
+            "--validate",
+            "render",
+            "--size",
+            "8x8",
+            "--spp",
+            "1",
+            "--out",
+        ])
+        .arg(&out)
+        .env("VK_DENOISE_TEST_INVALID_CALL", "1")
+        .output()
+        .expect("run vk-denoise");
+    let stderr = String::from_utf8_lossy(&r.stderr);
+    if stderr.contains("validation layer is not installed") && !common::ci() {
+        eprintln!("skipped: Khronos validation layer not installed");
+        return;
+    }
+    assert!(
+        !r.status.success(),
+        "a run with a validation error exited 0:\n{stderr}"
+    );
+    assert!(
+        stderr.contains("validation layer reported 1 error"),
+        "the error is not named:\n{stderr}"
+    );
+    // The same run without the deliberate error passes.
+    let r = bin()
+        .args([
+            "--validate",
+            "render",
+            "--size",
+            "8x8",
+            "--spp",
+            "1",
+            "--out",
+        ])
+        .arg(&out)
+        .output()
+        .expect("run vk-denoise");
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
 }

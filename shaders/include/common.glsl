@@ -7,6 +7,10 @@
 #define TWO_PI 6.28318530717958647692
 #define FLT_MAX 3.402823466e+38
 
+bool all_finite(vec3 v) {
+    return !(any(isnan(v)) || any(isinf(v)));
+}
+
 // PCG hash (Jarzynski & Olano, "Hash Functions for GPU Rendering", JCGT 2020).
 uint pcg_hash(uint v) {
     uint state = v * 747796405u + 2891336453u;
@@ -58,9 +62,11 @@ void branchless_onb(vec3 n, out vec3 t, out vec3 b) {
 
 // Moves a ray origin off the surface along the geometric normal, scaled to the
 // magnitude of the position (Wächter & Binder, Ray Tracing Gems ch. 6).
-vec3 offset_ray(vec3 p, vec3 n) {
-    const float origin = 1.0 / 32.0;
-    const float float_scale = 1.0 / 65536.0;
+// `scale` (the scene's size, at most 1) shrinks the near-origin offsets, which
+// are absolute: 1/65536 m would carry a ray through a scene 1e-4 m across.
+vec3 offset_ray(vec3 p, vec3 n, float scale) {
+    float origin = scale / 32.0;
+    float float_scale = scale / 65536.0;
     const float int_scale = 256.0;
     ivec3 of_i = ivec3(int_scale * n);
     vec3 p_i = vec3(

@@ -40,6 +40,8 @@ layout(set = 0, binding = 1, scalar) uniform FrameUniforms {
     uint signal_flags;
     // Russian roulette starts after this many bounces.
     uint rr_start;
+    // Self-intersection offsets near the origin scale with the scene (<= 1).
+    float ray_offset_scale;
 } frame;
 
 // flags bits

@@ -13,7 +13,9 @@
 #include "bsdf.glsl"
 #include "lights.glsl"
 
-layout(set = 0, binding = 14, scalar) buffer RayCounter { uint ray_count; };
+// ray_count: rays traced; sanitized_count: real-time texels whose radiance was
+// NaN/Inf and written as 0 (reported, so a hidden NaN is still seen).
+layout(set = 0, binding = 14, scalar) buffer RayCounter { uint ray_count; uint sanitized_count; };
 
 layout(push_constant) uniform PassConstants {
     uint sample_base;
@@ -124,7 +126,7 @@ void add_light_sample(LightSample ls, Surface s, BsdfParams bp, vec3 n, vec3 v, 
     if (max3(fd + fs) <= 0.0) {
         return;
     }
-    vec3 o = offset_ray(s.position, dot(ls.wi, s.ng) > 0.0 ? s.ng : -s.ng);
+    vec3 o = offset_ray(s.position, dot(ls.wi, s.ng) > 0.0 ? s.ng : -s.ng, frame.ray_offset_scale);
     rays_traced++;
     if (!trace_visible(o, ls.wi, ls.dist, seed)) {
         return;
@@ -235,7 +237,7 @@ vec3 trace_path(vec3 ray_origin, vec3 ray_dir, float prev_pdf, bool from_camera,
             break;
         }
         throughput *= bsdf_eval(bp, n, v, l) * (dot(n, l) / pdf);
-        ray_origin = offset_ray(s.position, dot(l, s.ng) > 0.0 ? s.ng : -s.ng);
+        ray_origin = offset_ray(s.position, dot(l, s.ng) > 0.0 ? s.ng : -s.ng, frame.ray_offset_scale);
         ray_dir = l;
         prev_pdf = pdf;
         from_camera = false;

@@ -82,7 +82,7 @@ void realtime_pixel(uvec2 pixel) {
             mat3 reflection = mat3(1.0) - 2.0 * outerProduct(n_mirror, n_mirror);
             mirror = mirror * reflection;
             ray_dir = reflected;
-            ray_origin = offset_ray(s.position, dot(reflected, s.ng) > 0.0 ? s.ng : -s.ng);
+            ray_origin = offset_ray(s.position, dot(reflected, s.ng) > 0.0 ? s.ng : -s.ng, frame.ray_offset_scale);
             psr = true;
             continue;
         }
@@ -97,6 +97,9 @@ void realtime_pixel(uvec2 pixel) {
         vec2 uv_now = project_dir_uv(dir0, frame.cam_right, frame.cam_up, frame.cam_forward, frame.tan_half_fov_y, frame.aspect);
         vec2 uv_prev = project_dir_uv(dir0, frame.prev_cam_right, frame.prev_cam_up, frame.prev_cam_forward,
                                       frame.prev_tan_half_fov_y, frame.prev_aspect);
+        if (!all_finite(direct)) {
+            atomicAdd(sanitized_count, 1u);
+        }
         imageStore(out_direct, ip, vec4(sanitize_radiance(direct), 0.0));
         imageStore(out_diff_radiance_hitdist, ip, vec4(0.0));
         imageStore(out_spec_radiance_hitdist, ip, vec4(0.0));
@@ -164,7 +167,7 @@ void realtime_pixel(uvec2 pixel) {
             vec3 fd, fs;
             bsdf_eval_split(bp, n, v, l, fd, fs);
             vec3 weight = (specular_lobe ? fs : fd) * (dot(n, l) / (pdf * choice_pdf));
-            vec3 origin = offset_ray(s.position, dot(l, s.ng) > 0.0 ? s.ng : -s.ng);
+            vec3 origin = offset_ray(s.position, dot(l, s.ng) > 0.0 ? s.ng : -s.ng, frame.ray_offset_scale);
             float first_t;
             vec3 li = trace_path(origin, l, pdf, false, 1u, cone_width, rng, first_t);
             float hit_t = first_t > 0.0 ? first_t : NRD_INF;
@@ -194,9 +197,15 @@ void realtime_pixel(uvec2 pixel) {
     float view_z_prev = dot(world_prev - frame.prev_cam_position, frame.prev_cam_forward);
     float view_z_now = dot(world_now - frame.cam_position, frame.cam_forward);
 
+    vec3 diff_demod = throughput * diff / diffuse_factor;
+    vec3 spec_demod = throughput * spec / specular_factor;
+    uint bad = (all_finite(direct) ? 0u : 1u) + (all_finite(diff_demod) ? 0u : 1u) + (all_finite(spec_demod) ? 0u : 1u);
+    if (bad > 0u) {
+        atomicAdd(sanitized_count, bad);
+    }
     imageStore(out_direct, ip, vec4(sanitize_radiance(direct), 1.0));
-    imageStore(out_diff_radiance_hitdist, ip, pack_signal(throughput * diff / diffuse_factor, hit_diff, view_z, 1.0));
-    imageStore(out_spec_radiance_hitdist, ip, pack_signal(throughput * spec / specular_factor, hit_spec, view_z, q_roughness));
+    imageStore(out_diff_radiance_hitdist, ip, pack_signal(diff_demod, hit_diff, view_z, 1.0));
+    imageStore(out_spec_radiance_hitdist, ip, pack_signal(spec_demod, hit_spec, view_z, q_roughness));
     imageStore(out_normal_roughness, ip, nr);
     imageStore(out_viewz, ip, vec4(view_z));
     imageStore(out_mv, ip, vec4(uv_prev - uv_now, view_z_prev - view_z_now, 0.0));

@@ -22,9 +22,21 @@ mod view;
     about = "Vulkan path tracer with real-time denoising"
 )]
 struct Cli {
+    /// Run under the Khronos validation layer with synchronization validation
+    /// (an error when the layer is not installed) and exit non-zero when it
+    /// reported any error. Without it, validation is off unless
+    /// VK_DENOISE_VALIDATION=1.
+    #[arg(long, global = true)]
+    validate: bool,
     #[command(subcommand)]
     command: Command,
 }
+
+/// Set once from `--validate` before any context exists.
+static VALIDATE: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
+/// Counts of every context the command created, read when it is done.
+static VALIDATION_COUNTERS: std::sync::Mutex<Vec<vk_denoise::gpu::ValidationCounter>> =
+    std::sync::Mutex::new(Vec::new());
 
 #[derive(Subcommand)]
 enum Command {
@@ -200,6 +212,10 @@ pub struct RealtimeArgs {
     /// One secondary path per pixel with a random lobe choice (instead of one per lobe)
     #[arg(long)]
     pub lobe_choice: bool,
+    /// Count NaN, Inf and negative texels after every pass and report them
+    /// (real-time mode; also VK_DENOISE_NAN_WATCH=1)
+    #[arg(long)]
+    pub nan_watch: bool,
 }
 
 #[derive(Args)]
@@ -255,7 +271,29 @@ fn parse_vec3(s: &str) -> Result<Vec3, String> {
 
 pub fn run() -> Result<()> {
     let cli = Cli::parse();
-    match cli.command {
+    let _ = VALIDATE.set(cli.validate);
+    let result = run_command(cli.command);
+    // Contexts are dropped by now, so the counts include their destruction.
+    let counters = VALIDATION_COUNTERS
+        .lock()
+        .map(|c| c.clone())
+        .unwrap_or_default();
+    let errors: u32 = counters.iter().map(|c| c.errors()).sum();
+    let warnings: u32 = counters.iter().map(|c| c.warnings()).sum();
+    if cli.validate && warnings > 0 {
+        eprintln!("validation: {warnings} warning(s) reported (see above)");
+    }
+    match result {
+        Err(e) => Err(e),
+        Ok(()) if errors > 0 => bail!(
+            "the Vulkan validation layer reported {errors} error(s) during the run (see above)"
+        ),
+        Ok(()) => Ok(()),
+    }
+}
+
+fn run_command(command: Command) -> Result<()> {
+    match command {
         Command::Render(args) => render(args),
         Command::Info { scene } => {
             let s = scene::load_gltf(&scene)?;
@@ -306,13 +344,48 @@ pub fn load_scene(args: &SceneArgs) -> Result<(Scene, Camera)> {
     Ok((scene, camera))
 }
 
+/// Whether this run validates: `--validate`, or VK_DENOISE_VALIDATION=1.
+pub fn validating() -> bool {
+    VALIDATE.get().copied().unwrap_or(false)
+        || std::env::var("VK_DENOISE_VALIDATION").is_ok_and(|v| v == "1")
+}
+
 pub fn context(device: Option<usize>) -> Result<Arc<GpuContext>> {
+    let validate = validating();
     let ctx = GpuContext::new(&ContextDesc {
         device_index: device,
+        validation: validate,
         ..Default::default()
     })
     .context("cannot initialise Vulkan")?;
+    register_validation(&ctx)?;
     Ok(Arc::new(ctx))
+}
+
+/// Counts `ctx`'s validation messages toward the run's exit status; with
+/// `--validate`, a missing layer is an error rather than a quiet pass.
+pub fn register_validation(ctx: &GpuContext) -> Result<()> {
+    if VALIDATE.get().copied().unwrap_or(false) {
+        if !ctx.validation_enabled() {
+            bail!("--validate: the Khronos validation layer is not installed (Debian: vulkan-validationlayers)");
+        }
+        if !ctx.synchronization_validation_enabled() {
+            eprintln!("validation: this layer cannot enable synchronization validation");
+        }
+    }
+    if let Ok(mut c) = VALIDATION_COUNTERS.lock() {
+        c.push(ctx.validation_counter());
+    }
+    // A deliberate invalid call, so the tests can see that errors fail the run.
+    if validating() && std::env::var("VK_DENOISE_TEST_INVALID_CALL").is_ok_and(|v| v == "1") {
+        let info = ash::vk::BufferCreateInfo::default()
+            .size(0)
+            .usage(ash::vk::BufferUsageFlags::STORAGE_BUFFER);
+        if let Ok(b) = unsafe { ctx.device.create_buffer(&info, None) } {
+            unsafe { ctx.device.destroy_buffer(b, None) };
+        }
+    }
+    Ok(())
 }
 
 pub fn settings(args: &SceneArgs, spp: u32, camera: Camera) -> RenderSettings {

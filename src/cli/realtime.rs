@@ -29,7 +29,12 @@ pub fn settings(scene: &SceneArgs, rt: &RealtimeArgs, spp: u32) -> RealtimeSetti
     }
     s.post.taa = rt.taa == OnOff::On;
     s.post.tonemapper = rt.tonemap.to_tonemapper();
+    s.nan_watch |= rt.nan_watch;
     s
+}
+
+fn settings_nan_watch(r: &RealtimeRenderer) -> bool {
+    r.settings.nan_watch
 }
 
 fn denoiser(rt: &RealtimeArgs) -> Option<DenoiserSettings> {
@@ -109,6 +114,7 @@ pub fn render(
     );
     let bar = indicatif::ProgressBar::new(rt.frames as u64);
     let mut total_ms = 0.0;
+    let (mut sanitized, mut problems) = (0u64, Vec::new());
     for f in 0..rt.frames {
         if f > 0 && scene.is_animated() {
             let t = rt.time + f as f32 / rt.fps;
@@ -118,6 +124,10 @@ pub fn render(
         }
         let timings = renderer.render_frame(&camera)?;
         total_ms += timings.passes.iter().map(|p| p.1).sum::<f64>();
+        sanitized += timings.sanitized;
+        for c in timings.nan_problems() {
+            problems.push(format!("frame {f}: {c}"));
+        }
         if let Some(dir) = &rt.aov {
             for s in renderer.produced_signals() {
                 let px = renderer.read(s)?;
@@ -128,6 +138,21 @@ pub fn render(
         bar.inc(1);
     }
     bar.finish_and_clear();
+    if sanitized > 0 {
+        eprintln!(
+            "warning: {sanitized} texel(s) of non-finite radiance were written as 0 by the trace pass"
+        );
+    }
+    if !problems.is_empty() {
+        let shown = problems.len().min(20);
+        eprintln!(
+            "warning: the NaN watch saw non-finite or negative values {} time(s):\n  {}",
+            problems.len(),
+            problems[..shown].join("\n  ")
+        );
+    } else if settings_nan_watch(&renderer) {
+        eprintln!("nan watch: every watched pass was clean");
+    }
     // EXR: linear HDR after TAA, before the display transform; PNG: the
     // tonemapped frame as the GPU made it.
     let (w, h) = scene_args.size;

@@ -7,7 +7,7 @@ use ash::vk;
 use gpu_allocator::vulkan::{Allocator, AllocatorCreateDesc};
 use std::ffi::{c_char, CStr};
 use std::sync::atomic::Ordering;
-use std::sync::Mutex;
+use std::sync::{Arc, Mutex};
 
 const VALIDATION_LAYER: &CStr = c"VK_LAYER_KHRONOS_validation";
 
@@ -29,12 +29,33 @@ impl Backend {
     }
 }
 
+/// Validation counts of a context, readable after it is dropped; see
+/// [`GpuContext::validation_counter`].
+#[derive(Clone)]
+pub struct ValidationCounter(Arc<ValidationStats>);
+
+impl ValidationCounter {
+    /// Validation errors reported so far.
+    pub fn errors(&self) -> u32 {
+        self.0.errors.load(Ordering::SeqCst)
+    }
+
+    /// Validation warnings reported so far.
+    pub fn warnings(&self) -> u32 {
+        self.0.warnings.load(Ordering::SeqCst)
+    }
+}
+
 /// How to create an owned context.
 #[derive(Debug, Clone)]
 pub struct ContextDesc {
     /// Enable the Khronos validation layer when it is installed.
     /// `VK_DENOISE_VALIDATION=0` in the environment turns it off.
     pub validation: bool,
+    /// With validation on, also enable the layer's synchronization validation
+    /// (read/write hazards between commands: a missing or wrong barrier).
+    /// `VK_DENOISE_SYNC_VALIDATION=0` in the environment turns it off.
+    pub synchronization_validation: bool,
     /// Index into the list of physical devices; `None` picks the first suitable one.
     pub device_index: Option<usize>,
     /// Extra instance extensions (a window's surface extensions, say).
@@ -47,6 +68,8 @@ impl Default for ContextDesc {
     fn default() -> Self {
         Self {
             validation: std::env::var("VK_DENOISE_VALIDATION").map_or(true, |v| v != "0"),
+            synchronization_validation: std::env::var("VK_DENOISE_SYNC_VALIDATION")
+                .map_or(true, |v| v != "0"),
             device_index: None,
             instance_extensions: Vec::new(),
             device_extensions: Vec::new(),
@@ -130,7 +153,7 @@ pub struct GpuContext {
     allocator: Option<Mutex<Allocator>>,
     command_pool: vk::CommandPool,
     debug: Option<(ash::ext::debug_utils::Instance, vk::DebugUtilsMessengerEXT)>,
-    stats: Box<ValidationStats>,
+    stats: Arc<ValidationStats>,
     validation_enabled: bool,
     owns_device: bool,
 }
@@ -248,6 +271,16 @@ impl GpuContext {
         let debug_utils_available = inst_exts
             .iter()
             .any(|e| e.extension_name_as_c_str() == Ok(ash::ext::debug_utils::NAME));
+        // VK_EXT_validation_features is provided by the layer itself.
+        let validation_features_available = validation
+            && unsafe { entry.enumerate_instance_extension_properties(Some(VALIDATION_LAYER)) }
+                .map(|exts| {
+                    exts.iter().any(|e| {
+                        e.extension_name_as_c_str() == Ok(ash::ext::validation_features::NAME)
+                    })
+                })
+                .unwrap_or(false);
+        let synchronization = desc.synchronization_validation && validation_features_available;
 
         let app_info = vk::ApplicationInfo::default()
             .application_name(c"vk-denoise")
@@ -275,7 +308,16 @@ impl GpuContext {
         if use_debug {
             ext_ptrs.push(ash::ext::debug_utils::NAME.as_ptr());
         }
-        let stats = Box::new(ValidationStats::default());
+        if synchronization {
+            ext_ptrs.push(ash::ext::validation_features::NAME.as_ptr());
+        }
+        let stats = Arc::new(ValidationStats {
+            synchronization,
+            ..Default::default()
+        });
+        let enabled_features = [vk::ValidationFeatureEnableEXT::SYNCHRONIZATION_VALIDATION];
+        let mut validation_features =
+            vk::ValidationFeaturesEXT::default().enabled_validation_features(&enabled_features);
         let mut messenger_info = vk::DebugUtilsMessengerCreateInfoEXT::default()
             .message_severity(
                 vk::DebugUtilsMessageSeverityFlagsEXT::ERROR
@@ -295,6 +337,9 @@ impl GpuContext {
         if use_debug {
             // Also catches messages from vkCreateInstance/vkDestroyInstance.
             instance_info = instance_info.push_next(&mut messenger_info);
+        }
+        if synchronization {
+            instance_info = instance_info.push_next(&mut validation_features);
         }
         let instance =
             unsafe { entry.create_instance(&instance_info, None) }.vk("vkCreateInstance")?;
@@ -458,7 +503,7 @@ impl GpuContext {
             host.ray_query_enabled,
             host.ray_tracing_pipeline_enabled,
             None,
-            Box::default(),
+            Arc::default(),
             false,
             false,
         )
@@ -475,7 +520,7 @@ impl GpuContext {
         ray_query: bool,
         ray_tracing_pipeline: bool,
         debug: Option<(ash::ext::debug_utils::Instance, vk::DebugUtilsMessengerEXT)>,
-        stats: Box<ValidationStats>,
+        stats: Arc<ValidationStats>,
         validation_enabled: bool,
         owns_device: bool,
     ) -> GpuResult<Self> {
@@ -566,9 +611,28 @@ impl GpuContext {
         self.stats.errors.load(Ordering::SeqCst)
     }
 
+    /// Validation warnings reported so far (0 when validation is off).
+    pub fn validation_warnings(&self) -> u32 {
+        self.stats.warnings.load(Ordering::SeqCst)
+    }
+
+    /// A handle on this context's validation counts that outlives it, so a
+    /// caller can read the final counts (destruction included) after the
+    /// context is dropped.
+    pub fn validation_counter(&self) -> ValidationCounter {
+        ValidationCounter(self.stats.clone())
+    }
+
     /// Whether the Khronos validation layer is active on this context.
     pub fn validation_enabled(&self) -> bool {
         self.validation_enabled
+    }
+
+    /// Whether the layer's synchronization validation is on as well (an
+    /// owned context with validation, where the layer offers
+    /// VK_EXT_validation_features).
+    pub fn synchronization_validation_enabled(&self) -> bool {
+        self.validation_enabled && self.stats.synchronization
     }
 
     /// Records commands into a fresh command buffer, submits and waits.

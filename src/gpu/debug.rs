@@ -8,6 +8,9 @@ use std::sync::atomic::{AtomicU32, Ordering};
 pub(crate) struct ValidationStats {
     pub errors: AtomicU32,
     pub warnings: AtomicU32,
+    /// Whether the layer was asked for synchronization validation (hazards
+    /// between passes), which the frame graph's derived barriers are checked by.
+    pub synchronization: bool,
 }
 
 pub(crate) unsafe extern "system" fn messenger_callback(

@@ -2,7 +2,7 @@
 //! and writes, and the graph derives the barriers (read-after-write,
 //! write-after-read, write-after-write, layout transitions) from the tracked
 //! state of each resource. No pass issues a barrier by hand.
-use super::{GpuContext, GpuTimer, Image};
+use super::{GpuContext, GpuResult, GpuTimer, Image, NanCount, NanWatch};
 use ash::vk;
 use std::collections::HashMap;
 
@@ -222,6 +222,9 @@ impl<'a> Pass<'a> {
 pub struct FrameGraph {
     images: HashMap<vk::Image, State>,
     buffers: HashMap<vk::Buffer, State>,
+    /// When on, every storage write to a watched image is followed by a count
+    /// of its NaN/Inf/negative texels (see [`NanWatch`]).
+    nan_watch: Option<NanWatch>,
 }
 
 fn transition(
@@ -334,6 +337,78 @@ impl FrameGraph {
         });
         staging.free(ctx);
         r
+    }
+
+    /// Turns the NaN watch on (idempotent).
+    pub fn enable_nan_watch(&mut self, ctx: &std::sync::Arc<GpuContext>) -> GpuResult<()> {
+        if self.nan_watch.is_none() {
+            self.nan_watch = Some(NanWatch::new(ctx)?);
+        }
+        Ok(())
+    }
+
+    /// The NaN watch, when on.
+    pub fn nan_watch_mut(&mut self) -> Option<&mut NanWatch> {
+        self.nan_watch.as_mut()
+    }
+
+    /// The NaN watch's counts since the last call (empty when it is off); call
+    /// after the frame's fence.
+    pub fn take_nan_counts(&mut self) -> GpuResult<Vec<NanCount>> {
+        match self.nan_watch.as_mut() {
+            Some(w) => w.take_counts(),
+            None => Ok(Vec::new()),
+        }
+    }
+
+    /// After a pass, the watch's dispatches over the images it wrote (and,
+    /// under the test hook, a NaN injected into the first of them first).
+    fn watch_writes(
+        &mut self,
+        ctx: &GpuContext,
+        cmd: vk::CommandBuffer,
+        pass_name: &'static str,
+        images: &[(&Image, ImageUse)],
+    ) {
+        let Some(mut watch) = self.nan_watch.take() else {
+            return;
+        };
+        let counts = watch.counts_buffer();
+        let mut inject = watch.injects_after(pass_name);
+        for (image, usage) in images {
+            let written = matches!(usage, ImageUse::StorageWrite | ImageUse::StorageReadWrite);
+            if !written || !NanWatch::watches(image) {
+                continue;
+            }
+            if inject {
+                inject = false;
+                if let Some(w) = watch.inject_work(image) {
+                    let work = Work::Dispatch {
+                        pipeline: w.pipeline,
+                        layout: w.layout,
+                        set: w.set,
+                        push: &w.push,
+                        groups: w.groups,
+                    };
+                    let pass = Pass::new("nan inject", work).image(image, ImageUse::StorageWrite);
+                    self.record(ctx, cmd, pass, None);
+                }
+            }
+            if let Some(w) = watch.watch_work(pass_name, image) {
+                let work = Work::Dispatch {
+                    pipeline: w.pipeline,
+                    layout: w.layout,
+                    set: w.set,
+                    push: &w.push,
+                    groups: w.groups,
+                };
+                let pass = Pass::new("nan watch", work)
+                    .image(image, ImageUse::StorageRead)
+                    .buffer(counts, BufferUse::StorageReadWrite);
+                self.record(ctx, cmd, pass, None);
+            }
+        }
+        self.nan_watch = Some(watch);
     }
 
     /// Forgets an image (it was destroyed or will be fully overwritten).
@@ -554,6 +629,9 @@ impl FrameGraph {
         }
         if let Some(t) = timer {
             t.end(cmd, scope);
+        }
+        if self.nan_watch.is_some() {
+            self.watch_writes(ctx, cmd, pass.name, &pass.images);
         }
     }
 }

@@ -10,11 +10,50 @@ pub struct Image {
     pub format: vk::Format,
     pub extent: vk::Extent2D,
     pub mip_levels: u32,
+    /// The name it was created with (allocations, NaN-watch reports).
+    pub name: String,
+    pub usage: vk::ImageUsageFlags,
+    /// What its texels may hold, for the NaN watch ([`crate::gpu::NanWatch`]).
+    pub values: ValueRange,
     allocation: Option<Allocation>,
     device: ash::Device,
 }
 
+/// What an image's texels may legitimately hold, which the NaN watch checks
+/// after every pass that writes it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ValueRange {
+    /// Not checked (integer and normalised formats cannot hold NaN).
+    Unchecked,
+    /// Any finite value (guides, motion, YCoCg-packed signals).
+    Finite,
+    /// Finite and not negative (radiance, colour).
+    NonNegative,
+}
+
+impl ValueRange {
+    /// Floating-point formats are checked for finiteness by default.
+    pub fn of_format(format: vk::Format) -> Self {
+        match format {
+            vk::Format::R16_SFLOAT
+            | vk::Format::R16G16_SFLOAT
+            | vk::Format::R16G16B16A16_SFLOAT
+            | vk::Format::R32_SFLOAT
+            | vk::Format::R32G32_SFLOAT
+            | vk::Format::R32G32B32A32_SFLOAT
+            | vk::Format::B10G11R11_UFLOAT_PACK32 => ValueRange::Finite,
+            _ => ValueRange::Unchecked,
+        }
+    }
+}
+
 impl Image {
+    /// Declares what the texels may hold (see [`ValueRange`]).
+    pub fn with_values(mut self, values: ValueRange) -> Self {
+        self.values = values;
+        self
+    }
+
     /// Bytes of device memory behind the image (its allocation's size).
     pub fn memory_bytes(&self) -> u64 {
         self.allocation.as_ref().map_or(0, |a| a.size())
@@ -63,6 +102,9 @@ impl Image {
             format,
             extent,
             mip_levels,
+            name: name.to_string(),
+            usage,
+            values: ValueRange::of_format(format),
             allocation: Some(allocation),
             device: ctx.device.clone(),
         };
@@ -98,6 +140,9 @@ impl Image {
             format,
             extent,
             mip_levels: 1,
+            name: "external".into(),
+            usage: vk::ImageUsageFlags::empty(),
+            values: ValueRange::Unchecked,
             allocation: None,
             device: ctx.device.clone(),
         }

@@ -7,12 +7,14 @@ mod context;
 mod debug;
 pub mod graph;
 mod image;
+mod nan_watch;
 mod pipeline;
 mod timer;
 
 pub use buffer::Buffer;
-pub use context::{Backend, ContextDesc, DeviceCaps, GpuContext, HostHandles};
-pub use image::{upload_image, Image};
+pub use context::{Backend, ContextDesc, DeviceCaps, GpuContext, HostHandles, ValidationCounter};
+pub use image::{upload_image, Image, ValueRange};
+pub use nan_watch::{NanCount, NanWatch};
 pub use pipeline::{
     create_shader_module, create_shader_module_from, DescriptorWriter, ShaderStage,
 };

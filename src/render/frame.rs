@@ -45,6 +45,9 @@ pub(crate) struct FrameUniforms {
     pub signal_flags: u32,
     /// Russian roulette starts after this many bounces.
     pub rr_start: u32,
+    /// Scale of the self-intersection offsets near the origin (see
+    /// [`GpuScene::ray_offset_scale`]).
+    pub ray_offset_scale: f32,
 }
 
 pub use crate::scene::CameraBasis;
@@ -65,6 +68,7 @@ impl FrameUniforms {
             hit_dist_b: 0.1,
             hit_dist_c: 20.0,
             rr_start: DEFAULT_RR_START,
+            ray_offset_scale: scene.ray_offset_scale,
             ..Default::default()
         };
         u.set_camera(&b);

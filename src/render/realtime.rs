@@ -219,6 +219,16 @@ pub struct RealtimeSettings {
     /// noise per frame on minified textures, for a small bias; see
     /// [`crate::render::RenderSettings::texture_prefilter`]).
     pub texture_prefilter: bool,
+    /// Count NaN, ±Inf and negative texels after every pass (see
+    /// [`crate::gpu::NanWatch`]); on in debug builds and under
+    /// `VK_DENOISE_NAN_WATCH=1`, off otherwise (it costs a dispatch per
+    /// written image).
+    pub nan_watch: bool,
+}
+
+/// The NaN watch's default: debug builds, or `VK_DENOISE_NAN_WATCH=1`.
+pub fn nan_watch_default() -> bool {
+    cfg!(debug_assertions) || std::env::var("VK_DENOISE_NAN_WATCH").is_ok_and(|v| v == "1")
 }
 
 impl RealtimeSettings {
@@ -240,6 +250,7 @@ impl RealtimeSettings {
             compose_noisy: false,
             rr_start: super::frame::DEFAULT_RR_START,
             texture_prefilter: true,
+            nan_watch: nan_watch_default(),
         }
     }
 
@@ -269,11 +280,25 @@ pub struct FrameState {
     pub prev_jitter: [f32; 2],
 }
 
-/// GPU time per pass of the last frame, ms.
+/// GPU time per pass of the last frame (ms) and its numerical health.
 #[derive(Clone, Debug, Default)]
 pub struct FrameTimings {
     pub passes: Vec<(&'static str, f64)>,
     pub rays: u64,
+    /// Texels whose radiance the trace pass found NaN or infinite and wrote
+    /// as 0 (NRD's front-end sanitising): hidden from the denoisers, but
+    /// counted, so "no NaN" and "NaN hidden" can be told apart.
+    pub sanitized: u64,
+    /// With the NaN watch on: every (pass, image) it looked at this frame,
+    /// clean ones included (empty when the watch is off).
+    pub nan_watch: Vec<crate::gpu::NanCount>,
+}
+
+impl FrameTimings {
+    /// The watched (pass, image) pairs that held a NaN, Inf or negative value.
+    pub fn nan_problems(&self) -> Vec<&crate::gpu::NanCount> {
+        self.nan_watch.iter().filter(|c| c.any()).collect()
+    }
 }
 
 /// Radical inverse in base `b` (Halton sequence).
@@ -379,6 +404,7 @@ impl RealtimeRenderer {
         )?;
         let timer = GpuTimer::new(&ctx, 8)?;
         let post = PostPasses::new(ctx.clone(), features)?;
+        let nan_watch = settings.nan_watch;
         let mut r = Self {
             ctx,
             scene,
@@ -402,8 +428,17 @@ impl RealtimeRenderer {
             state: None,
             frame_counter: 0,
         };
+        if nan_watch {
+            let ctx = r.ctx.clone();
+            r.graph.enable_nan_watch(&ctx)?;
+        }
         r.create_images()?;
         Ok(r)
+    }
+
+    /// The NaN watch, when [`RealtimeSettings::nan_watch`] turned it on.
+    pub fn nan_watch_mut(&mut self) -> Option<&mut crate::gpu::NanWatch> {
+        self.graph.nan_watch_mut()
     }
 
     fn create_images(&mut self) -> GpuResult<()> {
@@ -416,8 +451,20 @@ impl RealtimeRenderer {
             width: self.settings.width,
             height: self.settings.height,
         };
+        let relax_packed = matches!(self.settings.packing, SignalPacking::Relax);
         for s in Signal::ALL {
-            self.images.push(Image::new(
+            // Radiance is never negative; REBLUR's YCoCg packing can be.
+            let non_negative = match s {
+                Signal::DirectLighting | Signal::Composed | Signal::ComposedNoisy | Signal::Taa => {
+                    true
+                }
+                Signal::DiffRadianceHitDist
+                | Signal::SpecRadianceHitDist
+                | Signal::OutDiffRadianceHitDist
+                | Signal::OutSpecRadianceHitDist => relax_packed,
+                _ => false,
+            };
+            let image = Image::new(
                 &ctx,
                 s.name(),
                 extent,
@@ -426,7 +473,12 @@ impl RealtimeRenderer {
                     | vk::ImageUsageFlags::TRANSFER_SRC
                     | vk::ImageUsageFlags::SAMPLED,
                 1,
-            )?);
+            )?;
+            self.images.push(if non_negative {
+                image.with_values(crate::gpu::ValueRange::NonNegative)
+            } else {
+                image
+            });
         }
         // The three sets differ only in which image sits in some signals' slots.
         let write_set = |set, slot: &dyn Fn(Signal) -> Signal| {
@@ -741,9 +793,12 @@ impl RealtimeRenderer {
         })?;
         self.state = Some(state);
         let rays = self.counter.read_u32(0) as u64;
+        let sanitized = self.counter.read_u32(4) as u64;
         Ok(FrameTimings {
             passes: self.timer.read_ms()?,
             rays,
+            sanitized,
+            nan_watch: self.graph.take_nan_counts()?,
         })
     }
 

@@ -120,6 +120,10 @@ pub struct GpuScene {
     pub num_emissive: u32,
     pub env_size: (u32, u32),
     pub triangle_count: u64,
+    /// The scene's size in metres, at most 1: self-intersection offsets near
+    /// the origin scale with it, so a scene 1e-4 m across is not offset
+    /// through (larger scenes keep the unit-scale offsets).
+    pub ray_offset_scale: f32,
     vertices: Option<Buffer>,
     indices: Option<Buffer>,
     geometries: Option<Buffer>,
@@ -184,6 +188,10 @@ impl GpuScene {
             num_emissive: 0,
             env_size: (1, 1),
             triangle_count: scene.triangle_count() as u64,
+            ray_offset_scale: scene
+                .bounds()
+                .map_or(1.0, |(min, max)| (max - min).max_element())
+                .clamp(1e-12, 1.0),
             vertices: None,
             indices: None,
             geometries: None,

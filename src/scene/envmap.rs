@@ -9,6 +9,10 @@ use super::alias::AliasTable;
 use super::{SceneError, SceneResult};
 use std::path::Path;
 
+/// The largest environment map accepted, in texels (16384 × 8192: 2 GiB as
+/// RGBA f32), so a hostile header cannot make the loader allocate more.
+pub const MAX_ENV_TEXELS: usize = 16384 * 8192;
+
 #[derive(Clone, Debug)]
 pub struct EnvMap {
     pub width: u32,
@@ -109,17 +113,28 @@ impl EnvMap {
         }
     }
 
+    /// Loads a Radiance .hdr or OpenEXR .exr environment map.
     pub fn load(path: &Path) -> SceneResult<Self> {
+        let bytes = std::fs::read(path).map_err(|source| SceneError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        Self::from_bytes(&bytes, path)
+    }
+
+    /// Decodes an environment map already in memory; `path` names it in
+    /// errors and its extension (.hdr or .exr) gives the format. Maps over
+    /// [`MAX_ENV_TEXELS`] are refused before their texels are allocated.
+    pub fn from_bytes(bytes: &[u8], path: &Path) -> SceneResult<Self> {
         let err = |reason: String| SceneError::EnvMap {
             path: path.to_path_buf(),
             reason,
         };
-        if !path.exists() {
-            return Err(SceneError::Io {
-                path: path.to_path_buf(),
-                source: std::io::Error::new(std::io::ErrorKind::NotFound, "file not found"),
-            });
-        }
+        let too_large = |w: usize, h: usize| {
+            err(format!(
+                "{w}x{h} texels is over the limit of {MAX_ENV_TEXELS} (16384x8192)"
+            ))
+        };
         let ext = path
             .extension()
             .and_then(|e| e.to_str())
@@ -128,42 +143,77 @@ impl EnvMap {
         let map = match ext.as_str() {
             "exr" => {
                 use exr::prelude::*;
-                let image = read_first_rgba_layer_from_file(
-                    path,
-                    |resolution, _| {
-                        (
-                            resolution.width(),
-                            vec![[0f32; 4]; resolution.width() * resolution.height()],
-                        )
-                    },
-                    |(width, texels), pos, (r, g, b, _a): (f32, f32, f32, f32)| {
-                        texels[pos.y() * *width + pos.x()] = [r, g, b, 1.0];
-                    },
-                )
-                .map_err(|e| err(format!("cannot decode EXR: {e}")))?;
-                let size = image.layer_data.size;
-                let (_, texels) = image.layer_data.channel_data.pixels;
+                // The header first: the decoder sizes its buffers from the data
+                // window and the tile size, which a hostile file sets at will.
+                let meta =
+                    exr::meta::MetaData::read_from_buffered(std::io::Cursor::new(bytes), false)
+                        .map_err(|e| err(format!("cannot decode EXR: {e}")))?;
+                for header in &meta.headers {
+                    let (w, h) = (header.layer_size.x(), header.layer_size.y());
+                    if w.saturating_mul(h) > MAX_ENV_TEXELS {
+                        return Err(too_large(w, h));
+                    }
+                    if let exr::meta::BlockDescription::Tiles(tiles) = &header.blocks {
+                        let (tw, th) = (tiles.tile_size.x(), tiles.tile_size.y());
+                        // Real files use 32² to 256²; 4096² bounds the decoder's buffer.
+                        if tw.saturating_mul(th) > 4096 * 4096 {
+                            return Err(err(format!(
+                                "EXR tiles of {tw}x{th} texels are over the limit of 4096x4096"
+                            )));
+                        }
+                    }
+                    if header.chunk_count > MAX_ENV_TEXELS {
+                        return Err(err(format!("EXR claims {} chunks", header.chunk_count)));
+                    }
+                }
+                let image = read()
+                    .no_deep_data()
+                    .largest_resolution_level()
+                    .rgba_channels(
+                        |resolution, _| {
+                            let (w, h) = (resolution.width(), resolution.height());
+                            // An over-large header gets no storage; it is refused below.
+                            let n = w.checked_mul(h).filter(|n| *n <= MAX_ENV_TEXELS);
+                            (w, h, vec![[0f32; 4]; n.unwrap_or(0)])
+                        },
+                        |(width, _, texels), pos, (r, g, b, _a): (f32, f32, f32, f32)| {
+                            if let Some(t) = texels.get_mut(pos.y() * *width + pos.x()) {
+                                *t = [r, g, b, 1.0];
+                            }
+                        },
+                    )
+                    .first_valid_layer()
+                    .all_attributes()
+                    .from_buffered(std::io::Cursor::new(bytes))
+                    .map_err(|e| err(format!("cannot decode EXR: {e}")))?;
+                let (w, h, texels) = image.layer_data.channel_data.pixels;
+                if texels.len() != w * h {
+                    return Err(too_large(w, h));
+                }
                 Self {
-                    width: size.width() as u32,
-                    height: size.height() as u32,
+                    width: w as u32,
+                    height: h as u32,
                     texels,
                 }
             }
             "hdr" => {
-                let reader = image::ImageReader::open(path)
-                    .map_err(|e| SceneError::Io {
-                        path: path.to_path_buf(),
-                        source: e,
-                    })?
-                    .with_guessed_format()
-                    .map_err(|e| SceneError::Io {
-                        path: path.to_path_buf(),
-                        source: e,
-                    })?;
-                let img = reader
-                    .decode()
-                    .map_err(|e| err(format!("cannot decode Radiance HDR: {e}")))?
-                    .into_rgb32f();
+                let reader = image::ImageReader::with_format(
+                    std::io::Cursor::new(bytes),
+                    image::ImageFormat::Hdr,
+                );
+                let (w, h) = reader
+                    .into_dimensions()
+                    .map_err(|e| err(format!("cannot decode Radiance HDR: {e}")))?;
+                if (w as usize).saturating_mul(h as usize) > MAX_ENV_TEXELS {
+                    return Err(too_large(w as usize, h as usize));
+                }
+                let img = image::ImageReader::with_format(
+                    std::io::Cursor::new(bytes),
+                    image::ImageFormat::Hdr,
+                )
+                .decode()
+                .map_err(|e| err(format!("cannot decode Radiance HDR: {e}")))?
+                .into_rgb32f();
                 Self {
                     width: img.width(),
                     height: img.height(),

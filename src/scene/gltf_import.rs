@@ -36,12 +36,36 @@ pub fn load_gltf(path: &Path) -> SceneResult<Scene> {
         path: path.to_path_buf(),
         source,
     })?;
+    load_gltf_from_bytes(&bytes, path)
+}
+
+/// Loads and validates glTF or GLB bytes already in memory. `path` names the
+/// source in error messages, and its folder is where relative URIs resolve.
+///
+/// Hostile input gets a typed error, never a panic: what the `gltf` crate
+/// could panic on is refused before it sees it, and a panic inside it that
+/// this validation missed is contained and reported as
+/// [`SceneError::ReaderPanic`] (a bug worth reporting, with the file).
+pub fn load_gltf_from_bytes(bytes: &[u8], path: &Path) -> SceneResult<Scene> {
     let mut imp = Importer {
         path: path.to_path_buf(),
         base_dir: path.parent().map(Path::to_path_buf).unwrap_or_default(),
         report: ImportReport::default(),
     };
-    imp.import(&bytes)
+    match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| imp.import(bytes))) {
+        Ok(result) => result,
+        Err(payload) => {
+            let what = payload
+                .downcast_ref::<&str>()
+                .map(|s| s.to_string())
+                .or_else(|| payload.downcast_ref::<String>().cloned())
+                .unwrap_or_else(|| "unknown panic".into());
+            Err(SceneError::ReaderPanic {
+                path: path.to_path_buf(),
+                reason: what,
+            })
+        }
+    }
 }
 
 fn wrap(mode: gltf::texture::WrappingMode) -> WrapMode {
@@ -130,9 +154,14 @@ impl Importer {
                 self.warn("KHR_materials_pbrSpecularGlossiness is converted to metallic-roughness (approximation)".into());
             }
         }
+        // The gltf crate's own validation indexes some references before it
+        // range-checks them; those are checked here first.
+        self.prevalidate(gltf.document.as_json())?;
         // Validation (index ranges of every reference) after the extension check,
         // so an unsupported required extension is reported as such.
         let gltf = gltf::Gltf::from_slice(bytes).map_err(|e| self.invalid(format!("{e}")))?;
+        self.validate_images_and_cameras(gltf.document.as_json())?;
+        self.validate_accessor_formats(gltf.document.as_json())?;
         let buffers = self.load_buffers(&gltf)?;
         self.validate_accessors(&gltf.document, &buffers)?;
 
@@ -228,6 +257,7 @@ impl Importer {
     ) -> SceneResult<Vec<animation::Animation>> {
         use gltf::animation::util::ReadOutputs;
         let mut out = Vec::new();
+        let json = doc.as_json();
         for anim in doc.animations() {
             let mut channels = Vec::new();
             for (ci, ch) in anim.channels().enumerate() {
@@ -235,6 +265,22 @@ impl Importer {
                     path: self.path.clone(),
                     reason: format!("animation {} channel {ci}: {reason}", anim.index()),
                 };
+                // The gltf crate's accessors for these two unwrap without checking.
+                let target = &json.animations[anim.index()].channels[ci].target;
+                if target.node.value() >= json.nodes.len() {
+                    return Err(aerr(format!(
+                        "targets node {}, but the file has {}",
+                        target.node.value(),
+                        json.nodes.len()
+                    )));
+                }
+                if matches!(target.path, gltf::json::validation::Checked::Invalid) {
+                    self.warn(format!(
+                        "animation {} channel {ci}: unknown target path; the channel is ignored",
+                        anim.index()
+                    ));
+                    continue;
+                }
                 let reader = ch.reader(|b| buffers.get(b.index()).map(|v| v.as_slice()));
                 let times: Vec<f32> = reader
                     .read_inputs()
@@ -281,6 +327,191 @@ impl Importer {
             });
         }
         Ok(out)
+    }
+
+    /// What `gltf::Gltf::from_slice` would panic on instead of reporting: a
+    /// mesh attribute or morph target naming an accessor that does not exist.
+    fn prevalidate(&self, root: &gltf::json::Root) -> SceneResult<()> {
+        let accessors = root.accessors.len();
+        for (m, mesh) in root.meshes.iter().enumerate() {
+            for (p, prim) in mesh.primitives.iter().enumerate() {
+                let targets = prim.targets.iter().flatten();
+                let target_refs = targets.flat_map(|t| {
+                    [&t.positions, &t.normals, &t.tangents]
+                        .into_iter()
+                        .flatten()
+                        .map(|i| i.value())
+                });
+                let refs = prim
+                    .attributes
+                    .values()
+                    .map(|i| i.value())
+                    .chain(prim.indices.iter().map(|i| i.value()))
+                    .chain(target_refs);
+                for a in refs {
+                    if a >= accessors {
+                        return Err(SceneError::Primitive {
+                            path: self.path.clone(),
+                            mesh: m,
+                            name: mesh.name.clone().unwrap_or_default(),
+                            primitive: p,
+                            reason: format!("refers to accessor {a}, but the file has {accessors}"),
+                        });
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Requirements of the spec that the gltf crate does not validate (and
+    /// would panic on, for images): an image has a bufferView with a
+    /// mimeType, or a uri; a perspective camera has 0 < yfov < π, a positive
+    /// aspect ratio when given, 0 < znear < zfar.
+    fn validate_images_and_cameras(&self, root: &gltf::json::Root) -> SceneResult<()> {
+        for (i, image) in root.images.iter().enumerate() {
+            let reason = match (&image.buffer_view, &image.mime_type, &image.uri) {
+                (Some(_), Some(_), None) | (None, _, Some(_)) => continue,
+                (Some(_), None, _) => "has a bufferView but no mimeType",
+                (Some(_), Some(_), Some(_)) => "has both a bufferView and a uri",
+                (None, _, None) => "has neither a uri nor a bufferView",
+            };
+            return Err(SceneError::Image {
+                path: self.path.clone(),
+                index: i,
+                reason: reason.into(),
+            });
+        }
+        for (i, cam) in root.cameras.iter().enumerate() {
+            let Some(p) = &cam.perspective else { continue };
+            let mut bad = Vec::new();
+            if !(p.yfov.is_finite() && p.yfov > 0.0 && p.yfov < std::f32::consts::PI) {
+                bad.push(format!("yfov {} is not in (0, π)", p.yfov));
+            }
+            if let Some(a) = p.aspect_ratio {
+                if !(a.is_finite() && a > 0.0) {
+                    bad.push(format!("aspectRatio {a} is not positive"));
+                }
+            }
+            if !(p.znear.is_finite() && p.znear > 0.0) {
+                bad.push(format!("znear {} is not positive", p.znear));
+            }
+            if let Some(f) = p.zfar {
+                if f.is_nan() || f <= p.znear {
+                    bad.push(format!("zfar {f} is not beyond znear {}", p.znear));
+                }
+            }
+            if !bad.is_empty() {
+                return Err(SceneError::Camera {
+                    path: self.path.clone(),
+                    index: i,
+                    name: cam.name.clone().unwrap_or_default(),
+                    reason: bad.join(", "),
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// Each accessor has a component type and element type its use allows
+    /// (the spec's attribute, index, animation and sparse tables): the gltf
+    /// crate's readers assume these and hit `unreachable!` or read the wrong
+    /// element size otherwise.
+    fn validate_accessor_formats(&self, root: &gltf::json::Root) -> SceneResult<()> {
+        use gltf::json::accessor::{ComponentType as C, Type as T};
+        use gltf::json::animation::Property;
+        use gltf::json::mesh::Semantic;
+        use gltf::json::validation::Checked;
+        const FLOAT: &[C] = &[C::F32];
+        const FLOAT_OR_UNORM: &[C] = &[C::F32, C::U8, C::U16];
+        const FLOAT_OR_NORM: &[C] = &[C::F32, C::I8, C::U8, C::I16, C::U16];
+        const UINT: &[C] = &[C::U8, C::U16, C::U32];
+        let check = |index: usize, components: &[C], types: &[T], what: &dyn Fn() -> String| {
+            let Some(a) = root.accessors.get(index) else {
+                return Err(self.invalid(format!("{}: accessor {index} does not exist", what())));
+            };
+            let (Checked::Valid(c), Checked::Valid(t)) = (&a.component_type, &a.type_) else {
+                return Err(
+                    self.invalid(format!("{}: accessor {index} has an invalid type", what()))
+                );
+            };
+            if !components.contains(&c.0) || !types.contains(t) {
+                return Err(self.invalid(format!(
+                    "{}: accessor {index} holds {:?} {:?}; allowed are {components:?} {types:?}",
+                    what(),
+                    c.0,
+                    t
+                )));
+            }
+            Ok(())
+        };
+        for (m, mesh) in root.meshes.iter().enumerate() {
+            for (p, prim) in mesh.primitives.iter().enumerate() {
+                for (semantic, index) in &prim.attributes {
+                    let (components, types): (&[C], &[T]) = match semantic {
+                        Checked::Valid(Semantic::Positions) | Checked::Valid(Semantic::Normals) => {
+                            (FLOAT, &[T::Vec3])
+                        }
+                        Checked::Valid(Semantic::Tangents) => (FLOAT, &[T::Vec4]),
+                        Checked::Valid(Semantic::TexCoords(_)) => (FLOAT_OR_UNORM, &[T::Vec2]),
+                        Checked::Valid(Semantic::Colors(_)) => {
+                            (FLOAT_OR_UNORM, &[T::Vec3, T::Vec4])
+                        }
+                        Checked::Valid(Semantic::Joints(_)) => (&[C::U8, C::U16], &[T::Vec4]),
+                        Checked::Valid(Semantic::Weights(_)) => (FLOAT_OR_UNORM, &[T::Vec4]),
+                        _ => continue,
+                    };
+                    check(index.value(), components, types, &|| {
+                        format!("mesh {m} primitive {p} attribute {semantic:?}")
+                    })?;
+                }
+                if let Some(i) = &prim.indices {
+                    check(i.value(), UINT, &[T::Scalar], &|| {
+                        format!("mesh {m} primitive {p} indices")
+                    })?;
+                }
+                for (t, target) in prim.targets.iter().flatten().enumerate() {
+                    let vec3 = [&target.positions, &target.normals, &target.tangents];
+                    for i in vec3.into_iter().flatten() {
+                        check(i.value(), FLOAT, &[T::Vec3], &|| {
+                            format!("mesh {m} primitive {p} morph target {t}")
+                        })?;
+                    }
+                }
+            }
+        }
+        for (a, anim) in root.animations.iter().enumerate() {
+            for (c, ch) in anim.channels.iter().enumerate() {
+                let Some(sampler) = anim.samplers.get(ch.sampler.value()) else {
+                    continue; // reported by the gltf crate's validation
+                };
+                let what = || format!("animation {a} channel {c}");
+                check(sampler.input.value(), FLOAT, &[T::Scalar], &what)?;
+                let (components, types): (&[C], &[T]) = match ch.target.path {
+                    Checked::Valid(Property::Translation) | Checked::Valid(Property::Scale) => {
+                        (FLOAT, &[T::Vec3])
+                    }
+                    Checked::Valid(Property::Rotation) => (FLOAT_OR_NORM, &[T::Vec4]),
+                    Checked::Valid(Property::MorphTargetWeights) => (FLOAT_OR_NORM, &[T::Scalar]),
+                    Checked::Invalid => continue,
+                };
+                check(sampler.output.value(), components, types, &what)?;
+            }
+        }
+        for (i, a) in root.accessors.iter().enumerate() {
+            if let Some(sparse) = &a.sparse {
+                let ok = matches!(
+                    &sparse.indices.component_type,
+                    Checked::Valid(t) if UINT.contains(&t.0)
+                );
+                if !ok {
+                    return Err(self.invalid(format!(
+                        "accessor {i}: sparse indices must be unsigned byte, short or int"
+                    )));
+                }
+            }
+        }
+        Ok(())
     }
 
     fn load_buffers(&mut self, gltf: &gltf::Gltf) -> SceneResult<Vec<Vec<u8>>> {
@@ -485,8 +716,19 @@ impl Importer {
         };
         let bytes: Vec<u8> = match image.source() {
             gltf::image::Source::View { view, .. } => {
-                let buf = &buffers[view.buffer().index()];
-                buf[view.offset()..view.offset() + view.length()].to_vec()
+                let range = view.offset()..view.offset().saturating_add(view.length());
+                buffers
+                    .get(view.buffer().index())
+                    .and_then(|b| b.get(range))
+                    .ok_or_else(|| {
+                        ierr(format!(
+                            "bufferView {} (offset {}, length {}) lies outside its buffer",
+                            view.index(),
+                            view.offset(),
+                            view.length()
+                        ))
+                    })?
+                    .to_vec()
             }
             gltf::image::Source::Uri { uri, .. } => self
                 .read_uri(uri)

@@ -13,7 +13,7 @@ mod tangents;
 
 pub use alias::AliasTable;
 pub use envmap::EnvMap;
-pub use gltf_import::load_gltf;
+pub use gltf_import::{load_gltf, load_gltf_from_bytes};
 
 use glam::{Mat4, Vec3, Vec4};
 use std::path::PathBuf;
@@ -66,6 +66,17 @@ pub enum SceneError {
         index: usize,
         reason: String,
     },
+    #[error("{path}: camera {index} ('{name}'): {reason}")]
+    Camera {
+        path: PathBuf,
+        index: usize,
+        name: String,
+        reason: String,
+    },
+    #[error(
+        "{path}: the glTF reader failed on malformed input ({reason}); please report this file"
+    )]
+    ReaderPanic { path: PathBuf, reason: String },
     #[error("{path}: environment map: {reason}")]
     EnvMap { path: PathBuf, reason: String },
     #[error("camera {index} requested, but the scene has {count} camera(s)")]

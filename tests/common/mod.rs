@@ -14,7 +14,18 @@ pub fn gpu() -> (std::sync::MutexGuard<'static, ()>, Arc<GpuContext>) {
         .get_or_init(|| {
             let ctx = GpuContext::new(&ContextDesc::default()).expect("a Vulkan device with ray tracing (lavapipe: mesa-vulkan-drivers from bookworm-backports)");
             if !ctx.validation_enabled() {
+                // In CI the layer is part of the set-up: its absence fails the run.
+                assert!(
+                    !ci(),
+                    "CI=true but the Khronos validation layer is not installed (vulkan-validationlayers)"
+                );
                 eprintln!("note: Khronos validation layer not installed; validation checks are skipped");
+            } else if !ctx.synchronization_validation_enabled() {
+                assert!(
+                    !ci(),
+                    "CI=true but the validation layer cannot enable synchronization validation"
+                );
+                eprintln!("note: synchronization validation unavailable; hazards are not checked");
             }
             Arc::new(ctx)
         })
@@ -22,12 +33,24 @@ pub fn gpu() -> (std::sync::MutexGuard<'static, ()>, Arc<GpuContext>) {
     (guard, ctx)
 }
 
-/// Fails the test when the validation layer reported any error so far.
+/// Whether this is a CI run (`CI=true`, as GitHub Actions, GitLab and most
+/// others set it): there a missing validation layer fails instead of skipping.
+pub fn ci() -> bool {
+    std::env::var("CI").is_ok_and(|v| v == "true" || v == "1")
+}
+
+/// Fails the test when the validation layer (synchronization validation
+/// included) reported any error or warning so far.
 pub fn assert_no_validation_errors(ctx: &GpuContext) {
     assert_eq!(
         ctx.validation_errors(),
         0,
         "Vulkan validation errors were reported (see stderr)"
+    );
+    assert_eq!(
+        ctx.validation_warnings(),
+        0,
+        "Vulkan validation warnings were reported (see stderr)"
     );
 }
 
