@@ -89,3 +89,120 @@ fn furnace_albedo_one() {
 fn furnace_albedo_half() {
     check(0.5, 1024);
 }
+
+/// Single-scattering albedo E(μ) of a white GGX metal (F = 1) with separable
+/// Smith masking, by quadrature on the CPU, from the textbook formulas
+/// (Walter et al. 2007), independent of the GLSL.
+fn ggx_albedo(mu: f64, alpha: f64) -> f64 {
+    let d = |nh: f64| {
+        let a2 = alpha * alpha;
+        let t = nh * nh * (a2 - 1.0) + 1.0;
+        a2 / (std::f64::consts::PI * t * t)
+    };
+    let g1 = |nx: f64| {
+        let a2 = alpha * alpha;
+        2.0 * nx / (nx + (a2 + (1.0 - a2) * nx * nx).sqrt())
+    };
+    let v = [(1.0 - mu * mu).max(0.0).sqrt(), 0.0, mu];
+    let (nc, np) = (160usize, 320usize);
+    let mut sum = 0.0;
+    for i in 0..nc {
+        let c = (i as f64 + 0.5) / nc as f64;
+        let s = (1.0 - c * c).sqrt();
+        for j in 0..np {
+            let phi = std::f64::consts::TAU * (j as f64 + 0.5) / np as f64;
+            let l = [s * phi.cos(), s * phi.sin(), c];
+            let h = [v[0] + l[0], v[1] + l[1], v[2] + l[2]];
+            let hn = (h[0] * h[0] + h[1] * h[1] + h[2] * h[2]).sqrt();
+            let f = d(h[2] / hn) * g1(mu) * g1(c) / (4.0 * mu * c);
+            sum += f * c;
+        }
+    }
+    sum / nc as f64 * std::f64::consts::TAU / np as f64
+}
+
+/// A white GGX metal sphere under the uniform white sky: each pixel sees the
+/// sky through one reflection (a convex sphere has no interreflection), so
+/// it converges to E(μ) of its view angle, which the GGX layer keeps below 1
+/// (single scattering loses energy). 8×8 block means are checked against the
+/// CPU table within 1 %.
+fn check_ggx(roughness: f32) {
+    use glam::Vec3;
+    let (_lock, ctx) = common::gpu();
+    let mut scene = furnace(1.0);
+    scene.materials[0] = vk_denoise::scene::Material {
+        name: "white metal".into(),
+        base_color: glam::Vec4::ONE,
+        metallic: 1.0,
+        roughness,
+        ..Default::default()
+    };
+    let camera = scene.camera(None).unwrap();
+    let size = 64u32;
+    let mut settings = RenderSettings::new(size, size, 512, camera.clone());
+    settings.pixel_centre = true;
+    let out = render_reference(&ctx, &scene, &settings, None, &mut |_, _| {}).expect("render");
+    assert_eq!(out.dropped_samples, 0);
+    let b = vk_denoise::scene::CameraBasis::new(&camera, size, size);
+    let alpha = (roughness * roughness).max(1e-3) as f64;
+    // μ of the pixel centre's ray on the unit sphere at the origin (None: miss).
+    let mu_at = |x: u32, y: u32| -> Option<f64> {
+        let ndc = [
+            (x as f32 + 0.5) / size as f32 * 2.0 - 1.0,
+            (y as f32 + 0.5) / size as f32 * 2.0 - 1.0,
+        ];
+        let d = (b.forward + ndc[0] * b.tan_half_fov_y * b.aspect * b.right
+            - ndc[1] * b.tan_half_fov_y * b.up)
+            .normalize();
+        let o = b.position;
+        let (bq, cq) = (o.dot(d), o.dot(o) - 1.0);
+        let disc = bq * bq - cq;
+        if disc <= 0.0 {
+            return None;
+        }
+        let t = -bq - disc.sqrt();
+        let n: Vec3 = (o + d * t).normalize();
+        Some(n.dot(-d) as f64)
+    };
+    let mut worst = 0f64;
+    let mut blocks = 0;
+    for by in 0..8 {
+        for bx in 0..8 {
+            let (mut got, mut want, mut all_inside) = (0f64, 0f64, true);
+            for y in by * 8..by * 8 + 8 {
+                for x in bx * 8..bx * 8 + 8 {
+                    match mu_at(x, y) {
+                        Some(mu) if mu > 0.25 => {
+                            want += ggx_albedo(mu, alpha);
+                            let p = out.pixels[(y * size + x) as usize];
+                            got += (p[0] + p[1] + p[2]) as f64 / 3.0;
+                        }
+                        _ => all_inside = false,
+                    }
+                }
+            }
+            if all_inside {
+                blocks += 1;
+                worst = worst.max((got / want - 1.0).abs());
+            }
+        }
+    }
+    println!(
+        "GGX furnace, white metal, roughness {roughness}: {blocks} blocks, worst block {:.3} % off the CPU albedo table (E at μ = 1: {:.4})",
+        worst * 100.0,
+        ggx_albedo(0.999, alpha)
+    );
+    common::assert_no_validation_errors(&ctx);
+    assert!(blocks >= 8, "only {blocks} blocks inside the sphere");
+    assert!(worst <= 0.01, "a block is {:.2} % off E(μ)", worst * 100.0);
+}
+
+#[test]
+fn ggx_furnace_roughness_0_3() {
+    check_ggx(0.3);
+}
+
+#[test]
+fn ggx_furnace_roughness_1() {
+    check_ggx(1.0);
+}

@@ -227,6 +227,30 @@ fn no_acne(out: &RenderOutput) -> Result<(), String> {
     }
 }
 
+const RADIOSITY_LE: f32 = 0.1;
+const RADIOSITY_RHO: f32 = 0.5;
+
+/// Every pixel of the closed glowing box: Le / (1 − ρ); the image mean within 1 %.
+fn radiosity(out: &RenderOutput) -> Result<(), String> {
+    let want = (RADIOSITY_LE / (1.0 - RADIOSITY_RHO)) as f64;
+    let got = out
+        .pixels
+        .iter()
+        .flat_map(|p| p.iter())
+        .map(|c| *c as f64)
+        .sum::<f64>()
+        / (3 * out.pixels.len()) as f64;
+    println!(
+        "    radiance {got:.5}, analytic Le/(1−ρ) = {want:.5} ({:+.2} %)",
+        (got / want - 1.0) * 100.0
+    );
+    if (got / want - 1.0).abs() <= 0.01 {
+        Ok(())
+    } else {
+        Err(format!("radiance {got} against the analytic {want}"))
+    }
+}
+
 fn exactly_black(out: &RenderOutput) -> Result<(), String> {
     match out.pixels.iter().find(|p| p.iter().any(|c| *c != 0.0)) {
         None => Ok(()),
@@ -295,7 +319,27 @@ fn cases() -> Vec<Case> {
                 * Mat4::from_rotation_x(std::f32::consts::FRAC_PI_2),
         ];
         s.instances = faces.iter().map(|t| instance(0, *t)).collect();
-        add("camera inside a closed box", s, SMALL, Some(some_light));
+        add(
+            "camera inside a closed box",
+            s.clone(),
+            SMALL,
+            Some(some_light),
+        );
+        // The same box with every wall emitting Le and reflecting ρ: radiance
+        // is Le / (1 − ρ) everywhere (the radiosity equation's closed form).
+        s.lights.clear();
+        s.materials = vec![Material {
+            emissive: Vec3::splat(RADIOSITY_LE),
+            ..Material::lambert("glowing wall", Vec3::splat(RADIOSITY_RHO))
+        }];
+        s.name = "closed emissive Lambert box".into();
+        let frame = Frame {
+            width: 16,
+            height: 16,
+            spp: 256,
+            bounces: 64,
+        };
+        add("closed emissive box: radiosity", s, frame, Some(radiosity));
     }
     {
         // Two coincident quads with different materials (z-fighting).
@@ -700,6 +744,17 @@ fn hard_cases_stay_finite_in_every_mode() {
     let (_lock, ctx) = common::gpu();
     let cases = cases();
     assert!(cases.len() >= 30, "only {} cases", cases.len());
+    // STABILITY_CASE=text runs only the cases whose name contains it (a
+    // unit-scale Cornell box runs too when a moved one is picked).
+    let only = std::env::var("STABILITY_CASE").ok();
+    let cases: Vec<Case> = cases
+        .into_iter()
+        .filter(|c| {
+            only.as_deref().is_none_or(|o| {
+                c.name.contains(o) || (o.contains("Cornell") && c.name.contains("unit scale"))
+            })
+        })
+        .collect();
     let mut failures = Vec::new();
     for case in &cases {
         println!(

@@ -264,3 +264,142 @@ pub fn encoding_round_trip(
     }
     out
 }
+
+/// A material and view for the sampling self-test (shaders/sampling_test.comp):
+/// a grey BSDF seen at `cos_theta_v` from the normal (0, 0, 1).
+#[derive(Clone, Copy, Debug)]
+pub struct SamplingCase {
+    pub base_color: f32,
+    pub metallic: f32,
+    /// GGX α (roughness²).
+    pub alpha: f32,
+    pub specular: f32,
+    pub cos_theta_v: f32,
+}
+
+/// Which sampler the self-test draws from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SamplingMode {
+    /// `bsdf_sample`: the one-sample lobe mixture.
+    Mixture = 0,
+    /// `sample_lobe(diffuse)`: cosine-weighted hemisphere.
+    DiffuseLobe = 1,
+    /// `sample_lobe(specular)`: GGX visible normals, reflected.
+    SpecularLobe = 2,
+}
+
+#[repr(C)]
+#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+struct SamplingPush {
+    count: u32,
+    mode: u32,
+    seed: u32,
+    phi_cells: u32,
+    base_color: f32,
+    metallic: f32,
+    alpha: f32,
+    specular: f32,
+    cos_theta_v: f32,
+}
+
+fn sampling_kernel(
+    ctx: &GpuContext,
+    case: &SamplingCase,
+    mode: u32,
+    count: u32,
+    seed: u32,
+    phi_cells: u32,
+) -> GpuResult<Vec<[f32; 4]>> {
+    let push = SamplingPush {
+        count,
+        mode,
+        seed,
+        phi_cells,
+        base_color: case.base_color,
+        metallic: case.metallic,
+        alpha: case.alpha,
+        specular: case.specular,
+        cos_theta_v: case.cos_theta_v,
+    };
+    let k = TestKernel::new(
+        ctx,
+        shaders::SAMPLING_TEST_COMP,
+        std::mem::size_of::<SamplingPush>() as u32,
+    )?;
+    let output = Buffer::new(
+        ctx,
+        "sampling test outputs",
+        count.max(1) as u64 * 16,
+        vk::BufferUsageFlags::STORAGE_BUFFER,
+        MemoryLocation::GpuToCpu,
+    )?;
+    DescriptorWriter::default()
+        .storage_buffer(3, output.raw)
+        .apply(ctx, k.set);
+    let mut graph = FrameGraph::default();
+    let result = ctx.submit_and_wait(|cmd| {
+        let work = Work::Dispatch {
+            pipeline: k.pipeline,
+            layout: k.layout,
+            set: k.set,
+            push: bytemuck::bytes_of(&push),
+            groups: [count.div_ceil(64), 1, 1],
+        };
+        graph.record(
+            ctx,
+            cmd,
+            Pass::new("sampling test", work).buffer(output.raw, BufferUse::StorageReadWrite),
+            None,
+        );
+        graph.record(ctx, cmd, Pass::host_read("host read", output.raw), None);
+        Ok(())
+    });
+    let out = result.map(|()| {
+        let v: &[f32] = bytemuck::cast_slice(&output.read()[..count as usize * 16]);
+        v.chunks_exact(4)
+            .map(|r| [r[0], r[1], r[2], r[3]])
+            .collect()
+    });
+    k.destroy(ctx);
+    output.free(ctx);
+    out
+}
+
+/// `count` directions drawn by the GPU's sampler: (l.xyz, f·cos/pdf of the
+/// mixture); a failed sample (below the surface) is (0, 0, −1, 0).
+pub fn bsdf_samples(
+    ctx: &GpuContext,
+    case: &SamplingCase,
+    mode: SamplingMode,
+    count: u32,
+    seed: u32,
+) -> GpuResult<Vec<[f32; 4]>> {
+    sampling_kernel(ctx, case, mode as u32, count, seed, 1)
+}
+
+/// The GPU's pdfs at the centres of a `cos_cells` × `phi_cells` grid over the
+/// upper hemisphere (cos θ, then φ): (mixture pdf, diffuse-lobe pdf,
+/// specular-lobe pdf, f·cos), row-major with φ fastest.
+pub fn bsdf_pdf_grid(
+    ctx: &GpuContext,
+    case: &SamplingCase,
+    cos_cells: u32,
+    phi_cells: u32,
+) -> GpuResult<Vec<[f32; 4]>> {
+    sampling_kernel(ctx, case, 3, cos_cells * phi_cells, 0, phi_cells)
+}
+
+/// f(v, l) and f(l, v) (luminance) at the same grid's directions l.
+pub fn bsdf_reciprocity_grid(
+    ctx: &GpuContext,
+    case: &SamplingCase,
+    cos_cells: u32,
+    phi_cells: u32,
+) -> GpuResult<Vec<[f32; 2]>> {
+    Ok(
+        sampling_kernel(ctx, case, 4, cos_cells * phi_cells, 0, phi_cells)?
+            .into_iter()
+            .map(|r| [r[0], r[1]])
+            .collect(),
+    )
+}

@@ -1,0 +1,332 @@
+//! The BSDF's sampling routines, tested on the GPU code itself in the style
+//! of Mitsuba's and pbrt's chi-square tests: directions drawn by the GLSL
+//! samplers (cosine diffuse, GGX visible normals, the one-sample lobe mixture)
+//! are binned over the hemisphere and compared with the GLSL pdf integrated
+//! per bin; a pdf scaled by 1.1 must fail the same test. Also: BSDF
+//! reciprocity, and the mixture's sample weights f·cos/pdf against the
+//! albedo integrated by quadrature.
+mod common;
+
+use vk_denoise::render::selftest::{
+    bsdf_pdf_grid, bsdf_reciprocity_grid, bsdf_samples, SamplingCase, SamplingMode,
+};
+
+/// Bins: cos θ × φ, equal solid angle each (dω = d cos θ dφ).
+const COS_BINS: usize = 10;
+const PHI_BINS: usize = 20;
+/// Pdf evaluations per bin edge (the pdf is integrated on a finer grid).
+const SUB: usize = 24;
+const SAMPLES: u32 = 400_000;
+const SEED: u32 = 7;
+/// Significance level.
+const ALPHA: f64 = 0.01;
+
+/// ln Γ(x), Lanczos (g = 7, n = 9).
+fn ln_gamma(x: f64) -> f64 {
+    const C: [f64; 9] = [
+        0.999_999_999_999_809_9,
+        676.520_368_121_885_1,
+        -1_259.139_216_722_402_8,
+        771.323_428_777_653_1,
+        -176.615_029_162_140_6,
+        12.507_343_278_686_905,
+        -0.138_571_095_265_720_12,
+        9.984_369_578_019_572e-6,
+        1.505_632_735_149_311_6e-7,
+    ];
+    if x < 0.5 {
+        let pi = std::f64::consts::PI;
+        return (pi / (pi * x).sin()).ln() - ln_gamma(1.0 - x);
+    }
+    let x = x - 1.0;
+    let mut a = C[0];
+    let t = x + 7.5;
+    for (i, c) in C.iter().enumerate().skip(1) {
+        a += c / (x + i as f64);
+    }
+    0.5 * (2.0 * std::f64::consts::PI).ln() + (x + 0.5) * t.ln() - t + a.ln()
+}
+
+/// The regularised upper incomplete gamma function Q(a, x): series below
+/// a + 1, Lentz's continued fraction above (Numerical Recipes §6.2).
+fn gamma_q(a: f64, x: f64) -> f64 {
+    if x <= 0.0 {
+        return 1.0;
+    }
+    let ln_pre = -x + a * x.ln() - ln_gamma(a);
+    if x < a + 1.0 {
+        let (mut sum, mut term, mut ap) = (1.0 / a, 1.0 / a, a);
+        for _ in 0..10_000 {
+            ap += 1.0;
+            term *= x / ap;
+            sum += term;
+            if term.abs() < sum.abs() * 1e-15 {
+                break;
+            }
+        }
+        1.0 - sum * ln_pre.exp()
+    } else {
+        let tiny = 1e-300;
+        let mut b = x + 1.0 - a;
+        let mut c = 1.0 / tiny;
+        let mut d = 1.0 / b;
+        let mut h = d;
+        for i in 1..10_000 {
+            let an = -(i as f64) * (i as f64 - a);
+            b += 2.0;
+            d = an * d + b;
+            if d.abs() < tiny {
+                d = tiny;
+            }
+            c = b + an / c;
+            if c.abs() < tiny {
+                c = tiny;
+            }
+            d = 1.0 / d;
+            let delta = d * c;
+            h *= delta;
+            if (delta - 1.0).abs() < 1e-15 {
+                break;
+            }
+        }
+        ln_pre.exp() * h
+    }
+}
+
+#[test]
+fn gamma_q_matches_known_values() {
+    // Chi-square survival function: P(χ²_k > x) = Q(k/2, x/2).
+    let sf = |k: f64, x: f64| gamma_q(k / 2.0, x / 2.0);
+    assert!((sf(2.0, 2.0) - (-1.0f64).exp()).abs() < 1e-12);
+    assert!((sf(1.0, 3.841_458_820_694_124) - 0.05).abs() < 1e-9);
+    assert!((sf(10.0, 23.209_251_158_954_36) - 0.01).abs() < 1e-9);
+    assert!((sf(100.0, 135.806_723_412_502_3) - 0.01).abs() < 1e-8);
+}
+
+/// Pearson's chi-square of observed against expected counts, bins with an
+/// expected count under 5 pooled (as Mitsuba does); returns (p-value, dof).
+fn chi_square(observed: &[f64], expected: &[f64]) -> (f64, usize) {
+    let mut idx: Vec<usize> = (0..observed.len()).collect();
+    idx.sort_by(|a, b| expected[*a].total_cmp(&expected[*b]));
+    let (mut stat, mut cells) = (0.0, 0usize);
+    let (mut pool_o, mut pool_e) = (0.0, 0.0);
+    for i in idx {
+        if expected[i] < 5.0 {
+            pool_o += observed[i];
+            pool_e += expected[i];
+            if pool_e >= 5.0 {
+                stat += (pool_o - pool_e) * (pool_o - pool_e) / pool_e;
+                cells += 1;
+                pool_o = 0.0;
+                pool_e = 0.0;
+            }
+        } else {
+            stat += (observed[i] - expected[i]) * (observed[i] - expected[i]) / expected[i];
+            cells += 1;
+        }
+    }
+    if pool_e > 0.0 {
+        // Leftover pooled mass too small for its own cell: fold it in as a
+        // cell anyway when something was observed there (a real mismatch).
+        if pool_o > 0.0 || pool_e >= 1.0 {
+            stat += (pool_o - pool_e) * (pool_o - pool_e) / pool_e.max(1.0);
+            cells += 1;
+        }
+    }
+    let dof = cells.saturating_sub(1).max(1);
+    (gamma_q(dof as f64 / 2.0, stat / 2.0), dof)
+}
+
+/// Which pdf of the grid a mode's samples follow.
+fn pdf_column(mode: SamplingMode) -> usize {
+    match mode {
+        SamplingMode::Mixture => 0,
+        SamplingMode::DiffuseLobe => 1,
+        SamplingMode::SpecularLobe => 2,
+    }
+}
+
+/// Chi-square p-value of `mode`'s samples against its pdf × `pdf_scale`.
+fn sampling_p_value(
+    ctx: &vk_denoise::gpu::GpuContext,
+    case: &SamplingCase,
+    mode: SamplingMode,
+    pdf_scale: f64,
+) -> (f64, usize) {
+    let samples = bsdf_samples(ctx, case, mode, SAMPLES, SEED).expect("samples");
+    let bins = COS_BINS * PHI_BINS;
+    // Last category: samples that failed (below the surface).
+    let mut observed = vec![0.0f64; bins + 1];
+    for s in &samples {
+        if s[2] <= 0.0 {
+            observed[bins] += 1.0;
+            continue;
+        }
+        let c = (s[2] as f64).clamp(0.0, 1.0 - 1e-12);
+        let phi = (s[1] as f64)
+            .atan2(s[0] as f64)
+            .rem_euclid(std::f64::consts::TAU);
+        let ci = ((c * COS_BINS as f64) as usize).min(COS_BINS - 1);
+        let pi = ((phi / std::f64::consts::TAU * PHI_BINS as f64) as usize).min(PHI_BINS - 1);
+        observed[ci * PHI_BINS + pi] += 1.0;
+    }
+    let grid = bsdf_pdf_grid(ctx, case, (COS_BINS * SUB) as u32, (PHI_BINS * SUB) as u32)
+        .expect("pdf grid");
+    let cell = (1.0 / (COS_BINS * SUB) as f64) * (std::f64::consts::TAU / (PHI_BINS * SUB) as f64);
+    let col = pdf_column(mode);
+    let mut expected = vec![0.0f64; bins + 1];
+    for (i, g) in grid.iter().enumerate() {
+        let (ci, pi) = (i / (PHI_BINS * SUB), i % (PHI_BINS * SUB));
+        let bin = (ci / SUB) * PHI_BINS + pi / SUB;
+        expected[bin] += g[col] as f64 * cell * pdf_scale * SAMPLES as f64;
+    }
+    let inside: f64 = expected[..bins].iter().sum();
+    expected[bins] = (SAMPLES as f64 - inside).max(0.0);
+    chi_square(&observed, &expected)
+}
+
+fn cases() -> Vec<(String, SamplingCase)> {
+    let mut v = Vec::new();
+    for &roughness in &[0.3f32, 0.5, 0.8, 1.0] {
+        for &cos_v in &[0.95f32, 0.5, 0.15] {
+            for &(metallic, base) in &[(0.0f32, 0.8f32), (1.0, 0.9)] {
+                v.push((
+                    format!("roughness {roughness}, cos θv {cos_v}, metallic {metallic}"),
+                    SamplingCase {
+                        base_color: base,
+                        metallic,
+                        alpha: roughness * roughness,
+                        specular: 1.0,
+                        cos_theta_v: cos_v,
+                    },
+                ));
+            }
+        }
+    }
+    v
+}
+
+#[test]
+fn samplers_match_their_pdfs_by_chi_square() {
+    let (_lock, ctx) = common::gpu();
+    let mut failures = Vec::new();
+    let mut tests = 0;
+    for (name, case) in cases() {
+        for mode in [
+            SamplingMode::DiffuseLobe,
+            SamplingMode::SpecularLobe,
+            SamplingMode::Mixture,
+        ] {
+            if mode == SamplingMode::DiffuseLobe && case.metallic == 1.0 {
+                continue; // the same cosine sampler as the dielectric's
+            }
+            tests += 1;
+            let (p, dof) = sampling_p_value(&ctx, &case, mode, 1.0);
+            println!("{name}, {mode:?}: p = {p:.4} ({dof} dof)");
+            if p < ALPHA {
+                failures.push(format!("{name}, {mode:?}: p = {p:.2e}"));
+            }
+        }
+    }
+    common::assert_no_validation_errors(&ctx);
+    assert!(
+        failures.is_empty(),
+        "{} of {tests} sampling tests rejected their pdf:\n{}",
+        failures.len(),
+        failures.join("\n")
+    );
+}
+
+#[test]
+fn a_pdf_off_by_ten_percent_is_rejected() {
+    let (_lock, ctx) = common::gpu();
+    // The test has the power to see a 10 % pdf error, for every sampler.
+    for (name, case) in cases().into_iter().step_by(5) {
+        for mode in [
+            SamplingMode::DiffuseLobe,
+            SamplingMode::SpecularLobe,
+            SamplingMode::Mixture,
+        ] {
+            let (p, _) = sampling_p_value(&ctx, &case, mode, 1.1);
+            println!("{name}, {mode:?}, pdf × 1.1: p = {p:.2e}");
+            assert!(
+                p < ALPHA,
+                "{name}, {mode:?}: a pdf × 1.1 passed (p = {p:.3})"
+            );
+        }
+    }
+    common::assert_no_validation_errors(&ctx);
+}
+
+#[test]
+fn bsdf_is_reciprocal() {
+    let (_lock, ctx) = common::gpu();
+    for (name, case) in cases() {
+        let grid = bsdf_reciprocity_grid(&ctx, &case, 32, 64).expect("grid");
+        for (i, [f_vl, f_lv]) in grid.iter().enumerate() {
+            let scale = f_vl.abs().max(f_lv.abs()).max(1e-6);
+            assert!(
+                (f_vl - f_lv).abs() <= 1e-4 * scale,
+                "{name}: direction {i}: f(v,l) = {f_vl}, f(l,v) = {f_lv}"
+            );
+        }
+    }
+    common::assert_no_validation_errors(&ctx);
+}
+
+#[test]
+fn mixture_weights_integrate_to_the_albedo() {
+    let (_lock, ctx) = common::gpu();
+    // The mean of f·cos/pdf over the mixture's samples is the directional
+    // albedo; the same integral by quadrature of the GLSL BSDF on a fine grid
+    // must agree (1 %). For a white dielectric the glTF BRDF's albedo is
+    // itself slightly above 1 at oblique views (its diffuse weight 1 − F uses
+    // F at the half vector), so single weights above 1 are expected; the
+    // largest is printed and bounded.
+    let mut worst = 0.0f32;
+    for &roughness in &[0.3f32, 0.5, 1.0] {
+        for &cos_v in &[0.95f32, 0.5, 0.15] {
+            for &metallic in &[0.0f32, 1.0] {
+                let case = SamplingCase {
+                    base_color: 1.0,
+                    metallic,
+                    alpha: roughness * roughness,
+                    specular: 1.0,
+                    cos_theta_v: cos_v,
+                };
+                let s = bsdf_samples(&ctx, &case, SamplingMode::Mixture, 400_000, SEED)
+                    .expect("samples");
+                let ok: Vec<f32> = s.iter().filter(|s| s[2] > 0.0).map(|s| s[3]).collect();
+                assert!(ok.iter().all(|w| w.is_finite() && *w >= 0.0));
+                let max = ok.iter().copied().fold(0.0f32, f32::max);
+                let mc = ok.iter().map(|w| *w as f64).sum::<f64>() / s.len() as f64;
+                let (nc, np) = (400u32, 800u32);
+                let grid = bsdf_pdf_grid(&ctx, &case, nc, np).expect("grid");
+                let cell = (1.0 / nc as f64) * (std::f64::consts::TAU / np as f64);
+                let quad: f64 = grid.iter().map(|g| g[3] as f64 * cell).sum();
+                println!(
+                    "roughness {roughness}, cos θv {cos_v}, metallic {metallic}: albedo {mc:.4} sampled, {quad:.4} by quadrature; largest weight {max:.3}"
+                );
+                assert!(
+                    (mc - quad).abs() <= 0.01 * quad.max(0.05),
+                    "sampled albedo {mc} vs quadrature {quad}"
+                );
+                if metallic == 0.0 {
+                    // The glTF BRDF gains energy at grazing views (1.24 at
+                    // cos θv 0.15, roughness 0.3): a property of the model
+                    // (Mitsuba's glTF BRDF, our reference, shares it).
+                    assert!(quad <= 1.3, "white dielectric albedo {quad}");
+                    worst = worst.max(max);
+                } else {
+                    // A white metal only loses energy (single scattering), and
+                    // each VNDF sample's weight, G1(l), is at most 1.
+                    assert!(quad <= 1.0 + 1e-3, "white metal albedo {quad}");
+                    assert!(max <= 1.0 + 1e-3, "white metal sample weight {max}");
+                }
+            }
+        }
+    }
+    println!("largest single weight of a white dielectric: {worst:.3}");
+    assert!(worst <= 2.5, "a single sample weight of {worst}");
+    common::assert_no_validation_errors(&ctx);
+}
