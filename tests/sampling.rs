@@ -330,3 +330,108 @@ fn mixture_weights_integrate_to_the_albedo() {
     assert!(worst <= 2.5, "a single sample weight of {worst}");
     common::assert_no_validation_errors(&ctx);
 }
+
+/// A sky that varies in θ and φ, with one bright blob and a black band, so
+/// that the alias table has real work to do.
+fn test_sky() -> vk_denoise::scene::EnvMap {
+    let (w, h) = (64u32, 32u32);
+    let mut texels = Vec::new();
+    for y in 0..h {
+        for x in 0..w {
+            let (u, v) = ((x as f32 + 0.5) / w as f32, (y as f32 + 0.5) / h as f32);
+            let mut l = 0.2 + 0.8 * v + 0.3 * (6.0 * u).sin().abs();
+            if (u - 0.3).abs() < 0.05 && (v - 0.3).abs() < 0.08 {
+                l += 40.0;
+            }
+            if (0.7..0.75).contains(&v) {
+                l = 0.0;
+            }
+            texels.push([l, 0.8 * l, 0.6 * l, 1.0]);
+        }
+    }
+    vk_denoise::scene::EnvMap {
+        width: w,
+        height: h,
+        texels,
+    }
+}
+
+/// Chi-square p-value of the environment sampler against env_pdf × `scale`,
+/// binned by texel: within a texel env_pdf falls as 1 / sin θ, so the
+/// texel's probability is exactly env_pdf(centre) · 2π² sin θ_centre / (w h).
+/// Also the share of samples whose returned pdf differs from env_pdf of the
+/// returned direction by more than 1e-3.
+fn env_p_value(
+    ctx: &std::sync::Arc<vk_denoise::gpu::GpuContext>,
+    scene: &vk_denoise::render::GpuScene,
+    sky: &vk_denoise::scene::EnvMap,
+    scale: f64,
+) -> (f64, usize, f64) {
+    use std::f64::consts::PI;
+    use vk_denoise::render::selftest::env_sampling;
+    const N: u32 = 1_000_000;
+    let (w, h) = (sky.width as usize, sky.height as usize);
+    let out = env_sampling(ctx, scene, 0, N, SEED).expect("samples");
+    let (samples, pdfs) = out.split_at(N as usize);
+    let mut observed = vec![0.0f64; w * h];
+    let mut mismatched = 0usize;
+    for (s, e) in samples.iter().zip(pdfs) {
+        if s[3] > 0.0 {
+            // Mitsuba's lat-long convention, as the renderer's (no rotation).
+            let (x, y, z) = (s[0] as f64, s[1] as f64, s[2] as f64);
+            let u = (-x).atan2(z) / (2.0 * PI) + 0.5;
+            let v = y.clamp(-1.0, 1.0).acos() / PI;
+            let tx = ((u * w as f64) as usize).min(w - 1);
+            let ty = ((v * h as f64) as usize).min(h - 1);
+            observed[ty * w + tx] += 1.0;
+        }
+        if (s[3] - e[0]).abs() > 1e-3 * s[3].abs().max(e[0].abs()) {
+            mismatched += 1;
+        }
+    }
+    let centre = env_sampling(ctx, scene, 1, (w * h) as u32, 0).expect("texel pdfs");
+    let expected: Vec<f64> = centre
+        .iter()
+        .enumerate()
+        .map(|(i, c)| {
+            let sin_theta = (PI * ((i / w) as f64 + 0.5) / h as f64).sin();
+            c[0] as f64 * 2.0 * PI * PI * sin_theta / (w * h) as f64 * scale * N as f64
+        })
+        .collect();
+    let (p, dof) = chi_square(&observed, &expected);
+    (p, dof, mismatched as f64 / N as f64)
+}
+
+#[test]
+fn environment_sampling_matches_its_pdf() {
+    let (_lock, ctx) = common::gpu();
+    if !ctx.caps.ray_query {
+        eprintln!("skipped: the environment self-test kernel needs ray queries");
+        return;
+    }
+    let scene = vk_denoise::scene::Scene {
+        env: Some(test_sky()),
+        ..vk_denoise::scene::procedural::furnace(0.5)
+    };
+    let gpu_scene = vk_denoise::render::GpuScene::new(ctx.clone(), &scene).expect("scene");
+    let sky = test_sky();
+    let (p, dof, mismatched) = env_p_value(&ctx, &gpu_scene, &sky, 1.0);
+    println!(
+        "environment alias sampling: p = {p:.4} ({dof} dof); returned pdf ≠ env_pdf for {:.4} % of samples",
+        mismatched * 100.0
+    );
+    assert!(
+        p >= ALPHA,
+        "environment samples reject env_pdf: p = {p:.2e}"
+    );
+    // Texel-edge rounding may put a rare sample in the neighbouring texel.
+    assert!(
+        mismatched <= 1e-3,
+        "the sampler's pdf and env_pdf disagree on {mismatched:.4} of samples"
+    );
+    let (p_wrong, _, _) = env_p_value(&ctx, &gpu_scene, &sky, 1.1);
+    println!("environment, pdf × 1.1: p = {p_wrong:.2e}");
+    assert!(p_wrong < ALPHA, "a pdf × 1.1 passed (p = {p_wrong:.3})");
+    drop(gpu_scene);
+    common::assert_no_validation_errors(&ctx);
+}

@@ -403,3 +403,73 @@ pub fn bsdf_reciprocity_grid(
             .collect(),
     )
 }
+
+/// The environment sampler of `scene` on the GPU (shaders/env_sampling_test.comp).
+/// `mode` 0: `count` samples of `sample_env`, each (direction, pdf returned
+/// by the sampler), then `count` entries of (env_pdf of that direction, 0, 0, 0);
+/// mode 1: (env_pdf at the centre of texel i, 0, 0, 0) for the `count` texels,
+/// row-major.
+pub fn env_sampling(
+    ctx: &GpuContext,
+    scene: &super::GpuScene,
+    mode: u32,
+    count: u32,
+    seed: u32,
+) -> GpuResult<Vec<[f32; 4]>> {
+    if scene.texture_count() > 1 {
+        return Err(crate::gpu::GpuError::Unsupported(
+            "the environment self-test takes scenes without textures".into(),
+        ));
+    }
+    let k = TestKernel::new(ctx, shaders::ENV_SAMPLING_TEST_COMP, 16)?;
+    let camera = crate::scene::Camera::look_at(glam::Vec3::ZERO, glam::Vec3::Z, 45.0);
+    let u = FrameUniforms::new(scene, &camera, 1, 1, Default::default());
+    let ubo = Buffer::from_data(
+        ctx,
+        "env test uniforms",
+        bytemuck::bytes_of(&u),
+        vk::BufferUsageFlags::UNIFORM_BUFFER,
+    )?;
+    let entries = if mode == 0 { 2 * count } else { count };
+    let output = Buffer::new(
+        ctx,
+        "env test outputs",
+        entries.max(1) as u64 * 16,
+        vk::BufferUsageFlags::STORAGE_BUFFER,
+        MemoryLocation::GpuToCpu,
+    )?;
+    scene
+        .write_bindings(DescriptorWriter::default())
+        .uniform_buffer(binding::FRAME, ubo.raw)
+        .storage_buffer(binding::RAY_COUNTER, output.raw)
+        .apply(ctx, k.set);
+    let push = [count, mode, seed, 0];
+    let mut graph = FrameGraph::default();
+    let result = ctx.submit_and_wait(|cmd| {
+        let work = Work::Dispatch {
+            pipeline: k.pipeline,
+            layout: k.layout,
+            set: k.set,
+            push: bytemuck::cast_slice(&push),
+            groups: [count.div_ceil(64), 1, 1],
+        };
+        graph.record(
+            ctx,
+            cmd,
+            Pass::new("env sampling test", work).buffer(output.raw, BufferUse::StorageReadWrite),
+            None,
+        );
+        graph.record(ctx, cmd, Pass::host_read("host read", output.raw), None);
+        Ok(())
+    });
+    let out = result.map(|()| {
+        let v: &[f32] = bytemuck::cast_slice(&output.read()[..entries as usize * 16]);
+        v.chunks_exact(4)
+            .map(|r| [r[0], r[1], r[2], r[3]])
+            .collect()
+    });
+    k.destroy(ctx);
+    ubo.free(ctx);
+    output.free(ctx);
+    out
+}
