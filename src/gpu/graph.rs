@@ -383,26 +383,13 @@ impl FrameGraph {
             if inject {
                 inject = false;
                 if let Some(w) = watch.inject_work(image) {
-                    let work = Work::Dispatch {
-                        pipeline: w.pipeline,
-                        layout: w.layout,
-                        set: w.set,
-                        push: &w.push,
-                        groups: w.groups,
-                    };
-                    let pass = Pass::new("nan inject", work).image(image, ImageUse::StorageWrite);
+                    let pass =
+                        Pass::new("nan inject", w.work()).image(image, ImageUse::StorageWrite);
                     self.record(ctx, cmd, pass, None);
                 }
             }
             if let Some(w) = watch.watch_work(pass_name, image) {
-                let work = Work::Dispatch {
-                    pipeline: w.pipeline,
-                    layout: w.layout,
-                    set: w.set,
-                    push: &w.push,
-                    groups: w.groups,
-                };
-                let pass = Pass::new("nan watch", work)
+                let pass = Pass::new("nan watch", w.work())
                     .image(image, ImageUse::StorageRead)
                     .buffer(counts, BufferUse::StorageReadWrite);
                 self.record(ctx, cmd, pass, None);

@@ -346,3 +346,16 @@ pub(crate) struct WatchWork {
     pub push: Vec<u8>,
     pub groups: [u32; 3],
 }
+
+impl WatchWork {
+    /// The dispatch, for a pass of the graph.
+    pub(crate) fn work(&self) -> super::graph::Work<'_> {
+        super::graph::Work::Dispatch {
+            pipeline: self.pipeline,
+            layout: self.layout,
+            set: self.set,
+            push: &self.push,
+            groups: self.groups,
+        }
+    }
+}

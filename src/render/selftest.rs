@@ -68,6 +68,41 @@ impl TestKernel {
         })
     }
 
+    /// Runs the kernel once over `count` invocations (groups of 64) and reads
+    /// back the first `entries` vec4s of `output`, which it writes.
+    fn run_1d(
+        &self,
+        ctx: &GpuContext,
+        name: &'static str,
+        push: &[u8],
+        count: u32,
+        output: &Buffer,
+        entries: usize,
+    ) -> GpuResult<Vec<[f32; 4]>> {
+        let mut graph = FrameGraph::default();
+        ctx.submit_and_wait(|cmd| {
+            let work = Work::Dispatch {
+                pipeline: self.pipeline,
+                layout: self.layout,
+                set: self.set,
+                push,
+                groups: [count.div_ceil(64), 1, 1],
+            };
+            graph.record(
+                ctx,
+                cmd,
+                Pass::new(name, work).buffer(output.raw, BufferUse::StorageReadWrite),
+                None,
+            );
+            graph.record(ctx, cmd, Pass::host_read("host read", output.raw), None);
+            Ok(())
+        })?;
+        let v: &[f32] = bytemuck::cast_slice(&output.read()[..entries * 16]);
+        Ok(v.chunks_exact(4)
+            .map(|r| [r[0], r[1], r[2], r[3]])
+            .collect())
+    }
+
     fn destroy(self, ctx: &GpuContext) {
         unsafe {
             ctx.device.destroy_pipeline(self.pipeline, None);
@@ -107,32 +142,22 @@ pub fn tonemap_curve(ctx: &GpuContext, inputs: &[[f32; 3]], op: u32) -> GpuResul
         .storage_buffer(2, input.raw)
         .storage_buffer(3, output.raw)
         .apply(ctx, k.set);
-    let mut graph = FrameGraph::default();
     let push = [n, op];
-    let result = ctx.submit_and_wait(|cmd| {
-        let work = Work::Dispatch {
-            pipeline: k.pipeline,
-            layout: k.layout,
-            set: k.set,
-            push: bytemuck::cast_slice(&push),
-            groups: [n.div_ceil(64), 1, 1],
-        };
-        graph.record(
+    let out = k
+        .run_1d(
             ctx,
-            cmd,
-            Pass::new("tonemap test", work).buffer(output.raw, BufferUse::StorageReadWrite),
-            None,
-        );
-        graph.record(ctx, cmd, Pass::host_read("host read", output.raw), None);
-        Ok(())
-    });
-    let out = result.map(|()| {
-        let v: &[f32] = bytemuck::cast_slice(&output.read()[..n as usize * 16]);
-        v.chunks_exact(4)
-            .take(inputs.len())
-            .map(|r| [r[0], r[1], r[2]])
-            .collect()
-    });
+            "tonemap test",
+            bytemuck::cast_slice(&push),
+            n,
+            &output,
+            n as usize,
+        )
+        .map(|v| {
+            v.iter()
+                .take(inputs.len())
+                .map(|r| [r[0], r[1], r[2]])
+                .collect()
+        });
     k.destroy(ctx);
     input.free(ctx);
     output.free(ctx);
@@ -336,30 +361,14 @@ fn sampling_kernel(
     DescriptorWriter::default()
         .storage_buffer(3, output.raw)
         .apply(ctx, k.set);
-    let mut graph = FrameGraph::default();
-    let result = ctx.submit_and_wait(|cmd| {
-        let work = Work::Dispatch {
-            pipeline: k.pipeline,
-            layout: k.layout,
-            set: k.set,
-            push: bytemuck::bytes_of(&push),
-            groups: [count.div_ceil(64), 1, 1],
-        };
-        graph.record(
-            ctx,
-            cmd,
-            Pass::new("sampling test", work).buffer(output.raw, BufferUse::StorageReadWrite),
-            None,
-        );
-        graph.record(ctx, cmd, Pass::host_read("host read", output.raw), None);
-        Ok(())
-    });
-    let out = result.map(|()| {
-        let v: &[f32] = bytemuck::cast_slice(&output.read()[..count as usize * 16]);
-        v.chunks_exact(4)
-            .map(|r| [r[0], r[1], r[2], r[3]])
-            .collect()
-    });
+    let out = k.run_1d(
+        ctx,
+        "sampling test",
+        bytemuck::bytes_of(&push),
+        count,
+        &output,
+        count as usize,
+    );
     k.destroy(ctx);
     output.free(ctx);
     out
@@ -444,30 +453,14 @@ pub fn env_sampling(
         .storage_buffer(binding::RAY_COUNTER, output.raw)
         .apply(ctx, k.set);
     let push = [count, mode, seed, 0];
-    let mut graph = FrameGraph::default();
-    let result = ctx.submit_and_wait(|cmd| {
-        let work = Work::Dispatch {
-            pipeline: k.pipeline,
-            layout: k.layout,
-            set: k.set,
-            push: bytemuck::cast_slice(&push),
-            groups: [count.div_ceil(64), 1, 1],
-        };
-        graph.record(
-            ctx,
-            cmd,
-            Pass::new("env sampling test", work).buffer(output.raw, BufferUse::StorageReadWrite),
-            None,
-        );
-        graph.record(ctx, cmd, Pass::host_read("host read", output.raw), None);
-        Ok(())
-    });
-    let out = result.map(|()| {
-        let v: &[f32] = bytemuck::cast_slice(&output.read()[..entries as usize * 16]);
-        v.chunks_exact(4)
-            .map(|r| [r[0], r[1], r[2], r[3]])
-            .collect()
-    });
+    let out = k.run_1d(
+        ctx,
+        "env sampling test",
+        bytemuck::cast_slice(&push),
+        count,
+        &output,
+        entries as usize,
+    );
     k.destroy(ctx);
     ubo.free(ctx);
     output.free(ctx);
