@@ -33,10 +33,6 @@ pub fn settings(scene: &SceneArgs, rt: &RealtimeArgs, spp: u32) -> RealtimeSetti
     s
 }
 
-fn settings_nan_watch(r: &RealtimeRenderer) -> bool {
-    r.settings.nan_watch
-}
-
 fn denoiser(rt: &RealtimeArgs) -> Option<DenoiserSettings> {
     match rt.denoiser {
         DenoiserArg::Reblur => Some(DenoiserSettings::Reblur(Default::default())),
@@ -150,7 +146,7 @@ pub fn render(
             problems.len(),
             problems[..shown].join("\n  ")
         );
-    } else if settings_nan_watch(&renderer) {
+    } else if renderer.settings.nan_watch {
         eprintln!("nan watch: every watched pass was clean");
     }
     // EXR: linear HDR after TAA, before the display transform; PNG: the
