@@ -435,3 +435,308 @@ fn environment_sampling_matches_its_pdf() {
     drop(gpu_scene);
     common::assert_no_validation_errors(&ctx);
 }
+
+// --- emissive triangles ------------------------------------------------------
+
+/// One emitter of the test scene: a triangle list in its own space, its
+/// placement, radiance and sidedness.
+struct Emitter {
+    tris: Vec<[glam::Vec3; 3]>,
+    transform: glam::Mat4,
+    radiance: glam::Vec3,
+    double_sided: bool,
+}
+
+/// Emitters above a shading point at the origin, none hiding another from
+/// it: a quad facing down, a small bright triangle at a grazing tilt, a
+/// double-sided triangle seen from its back, a single-sided one facing away
+/// (all of its samples invalid), and a quad under a rotated, non-uniformly
+/// scaled instance transform (world-space areas).
+fn emitters() -> Vec<Emitter> {
+    use glam::{Mat4, Quat, Vec3};
+    let v = Vec3::new;
+    let down_quad = vec![
+        [v(-0.3, 0.0, -0.2), v(0.3, 0.0, -0.2), v(0.3, 0.0, 0.2)],
+        [v(-0.3, 0.0, -0.2), v(0.3, 0.0, 0.2), v(-0.3, 0.0, 0.2)],
+    ];
+    vec![
+        Emitter {
+            tris: down_quad.clone(),
+            transform: Mat4::from_translation(v(0.0, 1.0, 0.0)),
+            radiance: v(4.0, 3.0, 2.0),
+            double_sided: false,
+        },
+        Emitter {
+            // Facing the origin at about 70° from the line of sight.
+            tris: vec![[v(-0.9, 0.5, 0.1), v(-0.7, 0.55, 0.35), v(-0.75, 0.75, 0.15)]],
+            transform: Mat4::IDENTITY,
+            radiance: v(40.0, 40.0, 40.0),
+            double_sided: false,
+        },
+        Emitter {
+            // Its front faces up, away from the origin.
+            tris: vec![[v(0.6, 0.8, -0.6), v(0.9, 0.8, -0.4), v(0.8, 0.8, -0.8)]],
+            transform: Mat4::IDENTITY,
+            radiance: v(2.0, 4.0, 6.0),
+            double_sided: true,
+        },
+        Emitter {
+            tris: vec![[v(-0.6, 0.7, -0.7), v(-0.3, 0.7, -0.8), v(-0.5, 0.7, -0.4)]],
+            transform: Mat4::IDENTITY,
+            radiance: v(5.0, 5.0, 5.0),
+            double_sided: false,
+        },
+        Emitter {
+            tris: down_quad,
+            transform: Mat4::from_scale_rotation_translation(
+                v(0.5, 1.0, 1.5),
+                Quat::from_rotation_x(-0.6),
+                v(0.3, 0.7, 0.9),
+            ),
+            radiance: v(1.0, 2.0, 3.0),
+            double_sided: false,
+        },
+    ]
+}
+
+fn emitter_scene() -> vk_denoise::scene::Scene {
+    use vk_denoise::scene::{Instance, Material, Mesh, Primitive, Scene, Vertex};
+    let mut scene = Scene {
+        name: "emitters above a point".into(),
+        ..Default::default()
+    };
+    for (i, e) in emitters().into_iter().enumerate() {
+        let mut vertices = Vec::new();
+        for t in &e.tris {
+            let n = (t[1] - t[0]).cross(t[2] - t[0]).normalize();
+            for p in t {
+                vertices.push(Vertex {
+                    position: p.to_array(),
+                    normal: n.to_array(),
+                    ..Default::default()
+                });
+            }
+        }
+        scene.meshes.push(Mesh {
+            name: format!("emitter {i}"),
+            primitives: vec![Primitive {
+                indices: (0..vertices.len() as u32).collect(),
+                vertices,
+                material: i as u32,
+            }],
+        });
+        scene.materials.push(Material {
+            emissive: e.radiance,
+            double_sided: e.double_sided,
+            ..Material::diffuse("emitter", glam::Vec3::ZERO)
+        });
+        scene.instances.push(Instance {
+            mesh: i,
+            transform: e.transform,
+            name: format!("emitter {i}"),
+            node: None,
+        });
+    }
+    scene
+}
+
+/// The emissive triangles in world space, in the renderer's order (instance,
+/// primitive, triangle), with radiance and sidedness.
+fn world_triangles() -> Vec<([glam::DVec3; 3], glam::DVec3, bool)> {
+    let mut out = Vec::new();
+    for e in emitters() {
+        for t in &e.tris {
+            let w = t.map(|p| e.transform.transform_point3(p).as_dvec3());
+            out.push((w, e.radiance.as_dvec3(), e.double_sided));
+        }
+    }
+    out
+}
+
+fn luminance(c: glam::DVec3) -> f64 {
+    0.2126 * c.x + 0.7152 * c.y + 0.0722 * c.z
+}
+
+/// Irradiance at the origin (normal `n`) from a triangle of constant radiance
+/// `l`, by Lambert's polygon formula: E = L/2 Σ_edges θ_k n·ĝ_k, which is
+/// exact for a polygon wholly above the tangent plane. Seen from its back, a
+/// single-sided triangle gives nothing.
+fn lambert_irradiance(
+    tri: &[glam::DVec3; 3],
+    l: glam::DVec3,
+    double_sided: bool,
+    n: glam::DVec3,
+) -> glam::DVec3 {
+    let u = tri.map(|p| p.normalize());
+    let mut sum = 0.0;
+    for k in 0..3 {
+        let (a, b) = (u[k], u[(k + 1) % 3]);
+        let theta = a.dot(b).clamp(-1.0, 1.0).acos();
+        sum += theta * n.dot(a.cross(b).normalize());
+    }
+    // Counter-clockwise as seen from the origin (the front faces it) gives a
+    // negative sum with this edge order.
+    let front_faces_origin = (tri[1] - tri[0]).cross(tri[2] - tri[0]).dot(-tri[0]) > 0.0;
+    if !front_faces_origin && !double_sided {
+        return glam::DVec3::ZERO;
+    }
+    l * (0.5 * sum.abs())
+}
+
+/// The emissive sampler from the origin: chi-square of where samples land,
+/// binned by triangle and by a 6×6 barycentric grid (sampling is uniform in
+/// area, so a cell's probability is exactly the triangle's power share times
+/// the cell's share of the area; `scale` multiplies the expected counts),
+/// the share of valid samples whose pdf differs from the pdf emissive_pdf
+/// gives the direction (MIS's view) by more than 1e-3, the share of samples
+/// whose traced ray hits a different triangle, and the NEE estimate of the
+/// irradiance at two normals against Lambert's formula (estimate, standard
+/// error, exact) per normal.
+struct EmissiveResult {
+    p: f64,
+    dof: usize,
+    pdf_mismatched: f64,
+    off_target: f64,
+    irradiance: Vec<(f64, f64, f64)>,
+}
+
+fn emissive_check(
+    ctx: &std::sync::Arc<vk_denoise::gpu::GpuContext>,
+    scene: &vk_denoise::render::GpuScene,
+    scale: f64,
+) -> EmissiveResult {
+    use glam::DVec3;
+    const N: u32 = 1_000_000;
+    const GRID: usize = 6;
+    let tris = world_triangles();
+    let out =
+        vk_denoise::render::selftest::emissive_sampling(ctx, scene, glam::Vec3::ZERO, N, SEED)
+            .expect("emissive samples");
+    let power: Vec<f64> = tris
+        .iter()
+        .map(|(t, l, two)| {
+            0.5 * (t[1] - t[0]).cross(t[2] - t[0]).length()
+                * luminance(*l)
+                * if *two { 2.0 } else { 1.0 }
+        })
+        .collect();
+    let total: f64 = power.iter().sum();
+    let cell = |a: usize, b: usize| a * GRID + b;
+    let mut observed = vec![0.0f64; tris.len() * GRID * GRID];
+    let mut expected = vec![0.0f64; tris.len() * GRID * GRID];
+    for (i, p) in power.iter().enumerate() {
+        for a in 0..GRID {
+            for b in 0..GRID - a {
+                // Squares wholly inside b1 + b2 ≤ 1, halves on the diagonal.
+                let area = if a + b + 1 < GRID { 1.0 } else { 0.5 } / (GRID * GRID) as f64;
+                expected[i * GRID * GRID + cell(a, b)] = N as f64 * p / total * area / 0.5 * scale;
+            }
+        }
+    }
+    let normals = [DVec3::Y, DVec3::new(0.3, 1.0, 0.2).normalize()];
+    let mut sums = vec![(DVec3::ZERO, DVec3::ZERO); normals.len()];
+    let (mut mismatched, mut valid, mut off_target) = (0usize, 0usize, 0usize);
+    for s in out.chunks_exact(3) {
+        let (dir, traced, li) = (s[0], s[1], s[2]);
+        if traced[1] < 0.0 {
+            off_target += 1;
+            continue;
+        }
+        let light = traced[1] as usize;
+        let (b1, b2) = (traced[2] as f64, traced[3] as f64);
+        let a = ((b1 * GRID as f64) as usize).min(GRID - 1);
+        let b = ((b2 * GRID as f64) as usize).min(GRID - 1 - a);
+        observed[light * GRID * GRID + cell(a, b)] += 1.0;
+        if dir[3] > 0.0 {
+            valid += 1;
+            if (dir[3] - traced[0]).abs() > 1e-3 * dir[3].max(traced[0]) {
+                mismatched += 1;
+            }
+            let wi = DVec3::new(dir[0] as f64, dir[1] as f64, dir[2] as f64);
+            let l = DVec3::new(li[0] as f64, li[1] as f64, li[2] as f64);
+            for (k, n) in normals.iter().enumerate() {
+                let x = l * n.dot(wi).max(0.0) / dir[3] as f64;
+                sums[k].0 += x;
+                sums[k].1 += x * x;
+            }
+        }
+    }
+    let (p, dof) = chi_square(&observed, &expected);
+    let irradiance = normals
+        .iter()
+        .zip(&sums)
+        .map(|(n, (s, s2))| {
+            let exact: DVec3 = tris
+                .iter()
+                .map(|(t, l, two)| lambert_irradiance(t, *l, *two, *n))
+                .sum();
+            let mean = *s / N as f64;
+            let var = (*s2 / N as f64 - mean * mean) / N as f64;
+            (
+                luminance(mean),
+                luminance(var.max(DVec3::ZERO)).sqrt(),
+                luminance(exact),
+            )
+        })
+        .collect();
+    EmissiveResult {
+        p,
+        dof,
+        pdf_mismatched: mismatched as f64 / valid.max(1) as f64,
+        off_target: off_target as f64 / N as f64,
+        irradiance,
+    }
+}
+
+#[test]
+fn emissive_triangle_sampling_matches_its_pdf_and_lamberts_formula() {
+    let (_lock, ctx) = common::gpu();
+    if !ctx.caps.ray_query {
+        eprintln!("skipped: the emissive self-test kernel needs ray queries");
+        return;
+    }
+    let scene = emitter_scene();
+    let gpu_scene = vk_denoise::render::GpuScene::new(ctx.clone(), &scene).expect("scene");
+    assert_eq!(gpu_scene.num_emissive as usize, world_triangles().len());
+    let r = emissive_check(&ctx, &gpu_scene, 1.0);
+    println!(
+        "emissive sampling: p = {:.4} ({} dof); pdf ≠ emissive_pdf of the hit for {:.4} % of valid samples; {:.4} % reach another triangle",
+        r.p,
+        r.dof,
+        r.pdf_mismatched * 100.0,
+        r.off_target * 100.0
+    );
+    assert!(
+        r.p >= ALPHA,
+        "emissive samples reject their pdf: p = {:.2e}",
+        r.p
+    );
+    assert!(
+        r.pdf_mismatched <= 1e-3,
+        "NEE and MIS pdfs disagree on {:.4} of samples",
+        r.pdf_mismatched
+    );
+    assert!(
+        r.off_target <= 1e-3,
+        "{:.4} of samples trace to another triangle",
+        r.off_target
+    );
+    for (k, (est, se, exact)) in r.irradiance.iter().enumerate() {
+        let rel = est / exact - 1.0;
+        println!(
+            "  normal {k}: NEE irradiance {est:.5} ± {se:.5} vs Lambert's formula {exact:.5} ({:+.3} %)",
+            rel * 100.0
+        );
+        assert!(
+            (est - exact).abs() <= 4.0 * se + 1e-4 * exact,
+            "normal {k}: NEE irradiance {est:.5} vs {exact:.5} ({:+.2} %, {:.1} standard errors)",
+            rel * 100.0,
+            (est - exact).abs() / se
+        );
+    }
+    let wrong = emissive_check(&ctx, &gpu_scene, 1.1);
+    println!("emissive, pdf × 1.1: p = {:.2e}", wrong.p);
+    assert!(wrong.p < ALPHA, "a pdf × 1.1 passed (p = {:.3})", wrong.p);
+    drop(gpu_scene);
+    common::assert_no_validation_errors(&ctx);
+}

@@ -188,19 +188,6 @@ fn cornell_same_as_unit(out: &RenderOutput) -> Result<(), String> {
     }
 }
 
-/// The far-from-origin box's mean against the unit box's, printed only.
-fn cornell_far_reported(out: &RenderOutput) -> Result<(), String> {
-    let unit = *CORNELL_MEAN
-        .get()
-        .ok_or("the unit-scale box did not run first")?;
-    let m = mean_luminance(out);
-    println!(
-        "    mean {m:.5} vs unit scale {unit:.5}: {:+.2} % (open: needs camera-relative tracing)",
-        (m / unit - 1.0) * 100.0
-    );
-    Ok(())
-}
-
 /// Share of floor pixels darker than half the median: shadow acne (or rays
 /// that leak through) on a plane every pixel of which is lit.
 fn dark_fraction(out: &RenderOutput) -> f64 {
@@ -441,15 +428,20 @@ fn cases() -> Vec<Case> {
         cornell_frame,
         Some(cornell_same_as_unit),
     );
-    // Known and open (issue 12): 1e5 m from the origin a float's step is
-    // 7.8 mm and the 256-ulp offset 2 m, so the blocks' faces darken (-9.4 %
-    // here). Camera-relative tracing is the cure; until it lands the mean is
-    // printed, not asserted, while every other check of the case still holds.
+    // 1e5 m from the origin a float's step is 7.8 mm and the 256-ulp offset
+    // 2 m: traced in world coordinates the blocks' faces darkened (-9.4 %).
+    // The GPU now works relative to the scene's render origin.
     add(
-        "Cornell box 1e5 m from the origin (mean reported, not asserted)",
+        "Cornell box 1e5 m from the origin",
         cornell_moved(1.0, Vec3::new(1e5, 0.0, 0.0)),
         cornell_frame,
-        Some(cornell_far_reported),
+        Some(cornell_same_as_unit),
+    );
+    add(
+        "Cornell box 1e5 m from the origin on every axis",
+        cornell_moved(1.0, Vec3::new(1e5, -1e5, 1e5)),
+        cornell_frame,
+        Some(cornell_same_as_unit),
     );
     // --- materials ---
     let sphere_with = |name: &'static str, m: Material| {

@@ -25,95 +25,25 @@ layout(push_constant) uniform PassConstants {
 
 uint rays_traced = 0u;
 
-// One light sample as seen from a shading point.
-struct LightSample {
-    vec3 wi;
-    float dist;  // shadow-ray length
-    vec3 li;     // incident radiance (delta lights: irradiance-like intensity / d^2)
-    float pdf;   // solid-angle pdf (ignored for delta lights)
-    bool delta;
-    bool valid;
+// Where next-event estimation puts its estimates. With `split`, the diffuse and
+// specular lobes are separate estimators (each weighted against its own lobe's
+// sampling pdf); otherwise everything goes to `diffuse`, weighted against the
+// full BSDF-sampling pdf. Delta (punctual) lights go to the `delta_*` pair,
+// split by lobe whatever `split` says: nothing samples them but NEE.
+struct NeeEstimate {
+    vec3 diffuse;
+    vec3 specular;
+    vec3 delta_diffuse;
+    vec3 delta_specular;
 };
 
-LightSample sample_punctual(uint i, vec3 p) {
-    LightSample ls;
-    LightRecord light = lights[i];
-    ls.li = light.radiance;
-    ls.delta = true;
-    ls.pdf = 1.0;
-    if (light.kind == LIGHT_DIRECTIONAL) {
-        ls.wi = -light.direction;
-        ls.dist = FLT_MAX;
-    } else {
-        vec3 d = light.position - p;
-        float dist2 = dot(d, d);
-        float dist = sqrt(dist2);
-        ls.wi = d / dist;
-        ls.dist = dist * (1.0 - 1e-4);
-        ls.li /= dist2;
-        if (light.range > 0.0) {
-            float r = dist / light.range;
-            float window = clamp(1.0 - r * r * r * r, 0.0, 1.0);
-            ls.li *= window * window;
-        }
-        if (light.kind == LIGHT_SPOT) {
-            float cd = dot(light.direction, -ls.wi);
-            float a = clamp((cd - light.cos_outer) / max(light.cos_inner - light.cos_outer, 1e-4), 0.0, 1.0);
-            ls.li *= a * a;
-        }
-    }
-    ls.valid = max3(ls.li) > 0.0;
-    return ls;
+NeeEstimate nee_zero() {
+    return NeeEstimate(vec3(0.0), vec3(0.0), vec3(0.0), vec3(0.0));
 }
 
-LightSample sample_emissive(vec3 p, inout Rng rng) {
-    LightSample ls;
-    ls.delta = false;
-    ls.valid = false;
-    uint li = alias_pick_emissive(rng_next(rng));
-    vec2 u = rng_next2(rng);
-    EmissiveTriangle tri = emissive_tris[li];
-    float su = sqrt(u.x);
-    vec2 bary = vec2(u.y * su, 1.0 - su); // weights of p1 and p2
-    vec3 q = (1.0 - bary.x - bary.y) * tri.p0 + bary.x * tri.p1 + bary.y * tri.p2;
-    vec3 nl = normalize(cross(tri.p1 - tri.p0, tri.p2 - tri.p0)) * (tri.pad0 != 0u ? -1.0 : 1.0);
-    vec3 d = q - p;
-    float dist2 = dot(d, d);
-    float dist = sqrt(dist2);
-    if (!(dist > 0.0)) {
-        return ls;
-    }
-    ls.wi = d / dist;
-    ls.dist = dist * (1.0 - 1e-4);
-    float cos_light = dot(nl, -ls.wi);
-    if (material_double_sided(tri.geometry)) {
-        cos_light = abs(cos_light);
-    }
-    if (cos_light <= 0.0 || tri.area <= 0.0) {
-        return ls;
-    }
-    ls.pdf = emissive_alias[li].pdf * dist2 / (tri.area * cos_light);
-    ls.li = emission_at(tri.geometry, tri.primitive, bary);
-    ls.valid = ls.pdf > 0.0;
-    return ls;
-}
-
-LightSample sample_environment(inout Rng rng) {
-    LightSample ls;
-    ls.delta = false;
-    ls.wi = sample_env(rng, ls.pdf);
-    ls.dist = FLT_MAX;
-    ls.li = env_radiance(ls.wi);
-    ls.valid = ls.pdf > 0.0;
-    return ls;
-}
-
-// Adds one light sample's contribution, f cos Li w / pdf. With `split`, the
-// diffuse and specular lobes are separate estimators (each weighted against
-// its own lobe's sampling pdf); otherwise both go to `diffuse`, weighted
-// against the full BSDF-sampling pdf.
+// Adds one light sample's contribution, f cos Li w / pdf.
 void add_light_sample(LightSample ls, Surface s, BsdfParams bp, vec3 n, vec3 v, bool split, uint seed,
-                      inout vec3 diffuse, inout vec3 specular) {
+                      inout NeeEstimate est) {
     if (!ls.valid) {
         return;
     }
@@ -133,32 +63,41 @@ void add_light_sample(LightSample ls, Surface s, BsdfParams bp, vec3 n, vec3 v, 
     }
     vec3 e = cos_l * ls.li;
     if (ls.delta) {
-        diffuse += fd * e;
-        specular += fs * e;
+        est.delta_diffuse += fd * e;
+        est.delta_specular += fs * e;
     } else if (split) {
-        diffuse += fd * e * (power_heuristic(ls.pdf, pdf_diffuse_lobe(n, ls.wi)) / ls.pdf);
-        specular += fs * e * (power_heuristic(ls.pdf, pdf_specular_lobe(bp, n, v, ls.wi)) / ls.pdf);
+        est.diffuse += fd * e * (power_heuristic(ls.pdf, pdf_diffuse_lobe(n, ls.wi)) / ls.pdf);
+        est.specular += fs * e * (power_heuristic(ls.pdf, pdf_specular_lobe(bp, n, v, ls.wi)) / ls.pdf);
     } else {
-        diffuse += (fd + fs) * e * (power_heuristic(ls.pdf, bsdf_pdf(bp, n, v, ls.wi)) / ls.pdf);
+        est.diffuse += (fd + fs) * e * (power_heuristic(ls.pdf, bsdf_pdf(bp, n, v, ls.wi)) / ls.pdf);
     }
 }
 
-// Next-event estimation at a surface: all punctual lights (when asked), one
-// emissive triangle, one environment direction.
+// Next-event estimation at a surface: every punctual light (when `punctual`),
+// one emissive triangle, one environment direction. The sources take turns in
+// one loop with a run-time trip count, so that the compiled shader holds a
+// single shadow-ray traversal (lavapipe inlines a whole BVH traversal at each
+// trace call site).
 void next_event(Surface s, BsdfParams bp, vec3 n, vec3 v, bool punctual, bool split, inout Rng rng,
-                inout vec3 diffuse, inout vec3 specular) {
-    if (SC_PUNCTUAL_LIGHTS && punctual) {
-        for (uint i = 0u; i < frame.num_lights; ++i) {
-            add_light_sample(sample_punctual(i, s.position), s, bp, n, v, split, pcg_hash(rng.state + i), diffuse, specular);
+                inout NeeEstimate est) {
+    uint n_punctual = (SC_PUNCTUAL_LIGHTS && punctual) ? frame.num_lights : 0u;
+    bool emissive = SC_EMISSIVE_TRIANGLES && frame.num_emissive > 0u;
+    bool environment = SC_ENV_MAP && (frame.flags & FLAG_NO_ENV_LIGHT_SAMPLING) == 0u;
+    uint n_sources = n_punctual + uint(emissive) + uint(environment);
+    for (uint i = 0u; i < n_sources; ++i) {
+        LightSample ls;
+        uint seed;
+        if (i < n_punctual) {
+            ls = sample_punctual(i, s.position);
+            seed = pcg_hash(rng.state + i);
+        } else if (emissive && i == n_punctual) {
+            ls = sample_emissive(s.position, rng);
+            seed = pcg_hash(rng.state);
+        } else {
+            ls = sample_environment(rng);
+            seed = pcg_hash(rng.state);
         }
-    }
-    if (SC_EMISSIVE_TRIANGLES && frame.num_emissive > 0u) {
-        LightSample ls = sample_emissive(s.position, rng);
-        add_light_sample(ls, s, bp, n, v, split, pcg_hash(rng.state), diffuse, specular);
-    }
-    if (SC_ENV_MAP && (frame.flags & FLAG_NO_ENV_LIGHT_SAMPLING) == 0u) {
-        LightSample ls = sample_environment(rng);
-        add_light_sample(ls, s, bp, n, v, split, pcg_hash(rng.state), diffuse, specular);
+        add_light_sample(ls, s, bp, n, v, split, seed, est);
     }
 }
 
@@ -220,10 +159,9 @@ vec3 trace_path(vec3 ray_origin, vec3 ray_dir, float prev_pdf, bool from_camera,
         BsdfParams bp = bsdf_params(s);
         vec3 v = -ray_dir;
         vec3 n = shading_normal(s, v);
-        vec3 direct = vec3(0.0);
-        vec3 unused = vec3(0.0);
-        next_event(s, bp, n, v, true, false, rng, direct, unused);
-        radiance += throughput * direct;
+        NeeEstimate nee = nee_zero();
+        next_event(s, bp, n, v, true, false, rng, nee);
+        radiance += throughput * (nee.diffuse + nee.delta_diffuse + nee.delta_specular);
 
         // Continue the path by sampling the BSDF.
         float u_lobe = rng_next(rng);

@@ -103,4 +103,88 @@ float emissive_pdf(uint light, float t, float cos_light) {
     return emissive_alias[light].pdf * t * t / (tri.area * cos_light);
 }
 
+// --- light samples as seen from a shading point ---------------------------
+// One light sample as seen from a shading point.
+struct LightSample {
+    vec3 wi;
+    float dist;  // shadow-ray length
+    vec3 li;     // incident radiance (delta lights: irradiance-like intensity / d^2)
+    float pdf;   // solid-angle pdf (ignored for delta lights)
+    bool delta;
+    bool valid;
+};
+
+LightSample sample_punctual(uint i, vec3 p) {
+    LightSample ls;
+    LightRecord light = lights[i];
+    ls.li = light.radiance;
+    ls.delta = true;
+    ls.pdf = 1.0;
+    if (light.kind == LIGHT_DIRECTIONAL) {
+        ls.wi = -light.direction;
+        ls.dist = FLT_MAX;
+    } else {
+        vec3 d = light.position - p;
+        float dist2 = dot(d, d);
+        float dist = sqrt(dist2);
+        ls.wi = d / dist;
+        ls.dist = dist * (1.0 - 1e-4);
+        ls.li /= dist2;
+        if (light.range > 0.0) {
+            float r = dist / light.range;
+            float window = clamp(1.0 - r * r * r * r, 0.0, 1.0);
+            ls.li *= window * window;
+        }
+        if (light.kind == LIGHT_SPOT) {
+            float cd = dot(light.direction, -ls.wi);
+            float a = clamp((cd - light.cos_outer) / max(light.cos_inner - light.cos_outer, 1e-4), 0.0, 1.0);
+            ls.li *= a * a;
+        }
+    }
+    ls.valid = max3(ls.li) > 0.0;
+    return ls;
+}
+
+LightSample sample_emissive(vec3 p, inout Rng rng) {
+    LightSample ls;
+    ls.delta = false;
+    ls.valid = false;
+    uint li = alias_pick_emissive(rng_next(rng));
+    vec2 u = rng_next2(rng);
+    EmissiveTriangle tri = emissive_tris[li];
+    float su = sqrt(u.x);
+    vec2 bary = vec2(u.y * su, 1.0 - su); // weights of p1 and p2
+    vec3 q = (1.0 - bary.x - bary.y) * tri.p0 + bary.x * tri.p1 + bary.y * tri.p2;
+    vec3 nl = normalize(cross(tri.p1 - tri.p0, tri.p2 - tri.p0)) * (tri.pad0 != 0u ? -1.0 : 1.0);
+    vec3 d = q - p;
+    float dist2 = dot(d, d);
+    float dist = sqrt(dist2);
+    if (!(dist > 0.0)) {
+        return ls;
+    }
+    ls.wi = d / dist;
+    ls.dist = dist * (1.0 - 1e-4);
+    float cos_light = dot(nl, -ls.wi);
+    if (material_double_sided(tri.geometry)) {
+        cos_light = abs(cos_light);
+    }
+    if (cos_light <= 0.0 || tri.area <= 0.0) {
+        return ls;
+    }
+    ls.pdf = emissive_alias[li].pdf * dist2 / (tri.area * cos_light);
+    ls.li = emission_at(tri.geometry, tri.primitive, bary);
+    ls.valid = ls.pdf > 0.0;
+    return ls;
+}
+
+LightSample sample_environment(inout Rng rng) {
+    LightSample ls;
+    ls.delta = false;
+    ls.wi = sample_env(rng, ls.pdf);
+    ls.dist = FLT_MAX;
+    ls.li = env_radiance(ls.wi);
+    ls.valid = ls.pdf > 0.0;
+    return ls;
+}
+
 #endif

@@ -127,15 +127,6 @@ void realtime_pixel(uvec2 pixel) {
     vec3 diffuse_factor, specular_factor;
     material_factors(srgb_decode3(bm.rgb), bm.a, q_roughness, abs(dot(q_normal, -dir0)), diffuse_factor, specular_factor);
 
-    // Direct lighting from punctual lights (delta: nothing to denoise).
-    vec3 pd = vec3(0.0), ps = vec3(0.0);
-    if (SC_PUNCTUAL_LIGHTS) {
-        for (uint i = 0u; i < frame.num_lights; ++i) {
-            add_light_sample(sample_punctual(i, s.position), s, bp, n, v, true, pcg_hash(rng.state + i), pd, ps);
-        }
-    }
-    direct += throughput * (pd + ps);
-
     // Noisy lighting, `pass.sample_count` paths per signal: emissive-triangle
     // and environment NEE split by lobe, plus one secondary path per lobe (or
     // one path with a random lobe choice). Hit distance: the smallest non-zero
@@ -144,8 +135,13 @@ void realtime_pixel(uvec2 pixel) {
     float hit_diff = 0.0, hit_spec = 0.0;
     uint paths = max(pass.sample_count, 1u);
     for (uint k = 0u; k < paths; ++k) {
-        vec3 d_k = vec3(0.0), s_k = vec3(0.0);
-        next_event(s, bp, n, v, false, true, rng, d_k, s_k);
+        // Punctual lights once, with the first path's NEE (one shadow-ray site
+        // in the shader); delta lights have nothing to denoise, so they go to
+        // the direct image.
+        NeeEstimate nee = nee_zero();
+        next_event(s, bp, n, v, k == 0u, true, rng, nee);
+        direct += throughput * (nee.delta_diffuse + nee.delta_specular);
+        vec3 d_k = nee.diffuse, s_k = nee.specular;
         bool lobe_choice = (frame.signal_flags & SIGNAL_LOBE_CHOICE) != 0u;
         float p_spec = lobe_choice ? clamp(specular_probability(bp, max(dot(n, v), 0.0)), 0.25, 0.75) : 1.0;
         bool pick_spec = rng_next(rng) < p_spec;

@@ -54,7 +54,8 @@ pub use crate::scene::CameraBasis;
 
 impl FrameUniforms {
     pub fn new(scene: &GpuScene, camera: &Camera, width: u32, height: u32, env: EnvParams) -> Self {
-        let b = CameraBasis::new(camera, width, height);
+        // The GPU works relative to the scene's render origin.
+        let b = CameraBasis::new(camera, width, height).relative_to(scene.render_origin);
         let mut u = Self {
             image_size: [width, height],
             num_lights: scene.num_lights,

@@ -273,7 +273,10 @@ impl RealtimeSettings {
 #[derive(Clone, Debug)]
 pub struct FrameState {
     pub frame_index: u32,
+    /// This frame's camera, its position relative to the scene's
+    /// `GpuScene::render_origin` (as every position the GPU sees).
     pub camera: CameraBasis,
+    /// Last frame's camera, relative to the same origin.
     pub prev_camera: CameraBasis,
     /// Sub-pixel jitter in pixels, in [-0.5, 0.5].
     pub jitter: [f32; 2],
@@ -604,7 +607,9 @@ impl RealtimeRenderer {
     /// Renders one frame seen from `camera`.
     pub fn render_frame(&mut self, camera: &Camera) -> GpuResult<FrameTimings> {
         let (w, h) = (self.settings.width, self.settings.height);
-        let basis = CameraBasis::new(camera, w, h);
+        // Relative to the scene's render origin, as the GPU sees positions
+        // (the denoisers reconstruct positions from these bases too).
+        let basis = CameraBasis::new(camera, w, h).relative_to(self.scene.render_origin);
         let index = self.frame_counter;
         self.frame_counter += 1;
         let jitter = if self.settings.jitter {

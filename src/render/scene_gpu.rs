@@ -72,6 +72,20 @@ struct EmissiveTriangle {
     pad: [u32; 2],
 }
 
+/// The render origin for a scene with world bounds (min, max): its centre when
+/// that is further from the world's origin than twice the scene's radius
+/// (the float precision there is then much coarser than the scene needs),
+/// else zero, which leaves every ordinary scene's numbers untouched.
+fn render_origin(min: Vec3, max: Vec3) -> Vec3 {
+    let centre = 0.5 * (min + max);
+    let radius = 0.5 * (max - min).length();
+    if centre.length() > 2.0 * radius {
+        centre
+    } else {
+        Vec3::ZERO
+    }
+}
+
 /// Where one primitive lives in the shared buffers: (first vertex, vertex
 /// count, first index, index count, material).
 type PrimRange = (u32, u32, u32, u32, u32);
@@ -124,6 +138,14 @@ pub struct GpuScene {
     /// the origin scale with it, so a scene 1e-4 m across is not offset
     /// through (larger scenes keep the unit-scale offsets).
     pub ray_offset_scale: f32,
+    /// The world point that is the origin of every position the GPU sees
+    /// (instance transforms, emissive triangles, lights, cameras): the centre
+    /// of a scene that lies far from the world's origin compared with its
+    /// size, else zero. A float's step grows with distance from the origin
+    /// (7.8 mm at 1e5 m), so tracing relative to the scene keeps hit points
+    /// and self-intersection offsets as precise as for a scene at the origin.
+    /// Fixed at upload: an animation that carries the scene far away keeps it.
+    pub render_origin: Vec3,
     vertices: Option<Buffer>,
     indices: Option<Buffer>,
     geometries: Option<Buffer>,
@@ -175,6 +197,7 @@ const STORAGE: vk::BufferUsageFlags = vk::BufferUsageFlags::from_raw(
 
 impl GpuScene {
     pub fn new(ctx: Arc<GpuContext>, scene: &Scene) -> GpuResult<Self> {
+        let bounds = scene.bounds();
         let mut s = Self {
             ctx: ctx.clone(),
             features: SceneFeatures {
@@ -188,10 +211,10 @@ impl GpuScene {
             num_emissive: 0,
             env_size: (1, 1),
             triangle_count: scene.triangle_count() as u64,
-            ray_offset_scale: scene
-                .bounds()
+            ray_offset_scale: bounds
                 .map_or(1.0, |(min, max)| (max - min).max_element())
                 .clamp(1e-12, 1.0),
+            render_origin: bounds.map_or(Vec3::ZERO, |(min, max)| render_origin(min, max)),
             vertices: None,
             indices: None,
             geometries: None,
@@ -414,7 +437,7 @@ impl GpuScene {
                     LightKind::Directional => (2, 1.0, -1.0),
                 };
                 LightRecord {
-                    position: l.position.to_array(),
+                    position: (l.position - self.render_origin).to_array(),
                     kind,
                     direction: l.direction.normalize_or(Vec3::NEG_Z).to_array(),
                     range: l.range.unwrap_or(0.0),
@@ -572,7 +595,12 @@ impl GpuScene {
         let ctx = self.ctx.clone();
         let mut records = Vec::with_capacity(transforms.len());
         let mut tlas_instances = Vec::with_capacity(transforms.len());
-        for (ii, (t, p)) in transforms.iter().zip(prev).enumerate() {
+        // Relative to the render origin: only the translation changes, by a
+        // subtraction (exact for a scene centred there).
+        let to_render = glam::Mat4::from_translation(-self.render_origin);
+        let relative: Vec<glam::Mat4> = transforms.iter().map(|t| to_render * *t).collect();
+        let prev: Vec<glam::Mat4> = prev.iter().map(|t| to_render * *t).collect();
+        for (ii, (t, p)) in relative.iter().zip(&prev).enumerate() {
             let (blas, base) = self.instance_static[ii];
             let normal = Mat3::from_mat4(*t).inverse().transpose();
             records.push(InstanceRecord {
@@ -592,7 +620,7 @@ impl GpuScene {
         let mut emissive = Vec::with_capacity(self.emissive_local.len().max(1));
         let mut power = Vec::with_capacity(self.emissive_local.len());
         for e in &self.emissive_local {
-            let t = transforms[e.instance as usize];
+            let t = relative[e.instance as usize];
             let [p0, p1, p2] = e.p.map(|p| t.transform_point3(p));
             let area = 0.5 * (p1 - p0).cross(p2 - p0).length();
             emissive.push(EmissiveTriangle {

@@ -466,3 +466,67 @@ pub fn env_sampling(
     output.free(ctx);
     out
 }
+
+/// The emissive-triangle sampler of `scene` on the GPU
+/// (shaders/emissive_sampling_test.comp): `count` light samples from the point
+/// `p`, three entries each: (direction, pdf or -1 when the sample is
+/// invalid), (the pdf `emissive_pdf` gives the triangle the direction hits,
+/// that triangle's index in the emissive list or -1, the hit's barycentrics),
+/// (the sample's radiance, 0).
+pub fn emissive_sampling(
+    ctx: &GpuContext,
+    scene: &super::GpuScene,
+    p: glam::Vec3,
+    count: u32,
+    seed: u32,
+) -> GpuResult<Vec<[f32; 4]>> {
+    if scene.texture_count() > 1 {
+        return Err(crate::gpu::GpuError::Unsupported(
+            "the emissive self-test takes scenes without textures".into(),
+        ));
+    }
+    let k = TestKernel::new(ctx, shaders::EMISSIVE_SAMPLING_TEST_COMP, 32)?;
+    let camera = crate::scene::Camera::look_at(glam::Vec3::ZERO, glam::Vec3::Z, 45.0);
+    let u = FrameUniforms::new(scene, &camera, 1, 1, Default::default());
+    let ubo = Buffer::from_data(
+        ctx,
+        "emissive test uniforms",
+        bytemuck::bytes_of(&u),
+        vk::BufferUsageFlags::UNIFORM_BUFFER,
+    )?;
+    let entries = 3 * count;
+    let output = Buffer::new(
+        ctx,
+        "emissive test outputs",
+        entries.max(1) as u64 * 16,
+        vk::BufferUsageFlags::STORAGE_BUFFER,
+        MemoryLocation::GpuToCpu,
+    )?;
+    scene
+        .write_bindings(DescriptorWriter::default())
+        .uniform_buffer(binding::FRAME, ubo.raw)
+        .storage_buffer(binding::RAY_COUNTER, output.raw)
+        .apply(ctx, k.set);
+    let push: [u32; 8] = [
+        count,
+        seed,
+        0,
+        0,
+        p.x.to_bits(),
+        p.y.to_bits(),
+        p.z.to_bits(),
+        0,
+    ];
+    let out = k.run_1d(
+        ctx,
+        "emissive sampling test",
+        bytemuck::cast_slice(&push),
+        count,
+        &output,
+        entries as usize,
+    );
+    k.destroy(ctx);
+    ubo.free(ctx);
+    output.free(ctx);
+    out
+}

@@ -338,6 +338,12 @@ impl CameraBasis {
         }
     }
 
+    /// The same camera in coordinates whose origin is the world point `origin`.
+    pub fn relative_to(mut self, origin: Vec3) -> Self {
+        self.position -= origin;
+        self
+    }
+
     /// Projects a world point to [0,1]² image coordinates (row 0 at the top);
     /// None behind the camera.
     pub fn project(&self, p: Vec3) -> Option<glam::Vec2> {
