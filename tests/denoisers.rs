@@ -2,12 +2,20 @@
 //! one path per signal per frame, against the converged reference, for the
 //! Cornell box and a glossy scene under an environment map. Jitter is off
 //! (resolving it is TAA's job), so the reference traces pixel centres.
+//!
+//! The 2048-spp references take 11 minutes each on lavapipe, so they are
+//! rendered by this test once and kept in `tests/golden/` (re-bless with
+//! VK_DENOISE_BLESS=1). Each run renders a 32-spp image and checks the stored
+//! reference against it block by block, so a path-tracer change that moves
+//! the converged image fails here with a request to re-bless, instead of
+//! being read as a denoiser regression.
 mod common;
 
+use std::path::PathBuf;
 use std::sync::Arc;
 use vk_denoise::denoise::DenoiserSettings;
 use vk_denoise::gpu::GpuContext;
-use vk_denoise::image_io::RgbImage;
+use vk_denoise::image_io::{read_exr, write_exr, RgbImage};
 use vk_denoise::metrics::{all_finite, hdr_flip, rel_mse};
 use vk_denoise::render::{
     render_reference, GpuScene, RealtimeRenderer, RealtimeSettings, RenderSettings, Signal,
@@ -19,6 +27,108 @@ use vk_denoise::scene::{procedural, Camera, Scene};
 // 128² (1.9°) reblur on the Cornell box scores 0.111 (see the README), at 256²
 // (3.8°, still far smaller than any screen) both denoisers are under 0.10.
 const SIZE: u32 = 256;
+const REFERENCE_SPP: u32 = 2048;
+const CHECK_SPP: u32 = 32;
+/// 4x4 blocks of 64x64 pixels: at 32 spp the worst block mean is off by
+/// about 1 % (noise; see the test's output), so 3 % catches a real change
+/// without failing on another CPU's rounding. (8x8 blocks: 2.1 % worst.)
+const CHECK_GRID: u32 = 4;
+const CHECK_TOLERANCE: f64 = 0.03;
+
+fn reference_path(name: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join(format!("tests/golden/denoise_reference_{name}_{SIZE}.exr"))
+}
+
+fn render_pixel_centres(ctx: &Arc<GpuContext>, scene: &Scene, spp: u32, seed: u32) -> RgbImage {
+    // Without jitter (anti-aliasing is TAA's job), the denoisers' target is the
+    // converged image through pixel centres.
+    let mut settings = RenderSettings::new(SIZE, SIZE, spp, scene.camera(None).unwrap());
+    settings.pixel_centre = true;
+    settings.seed = seed;
+    let out = render_reference(ctx, scene, &settings, None, &mut |_, _| {}).unwrap();
+    assert_eq!(out.dropped_samples, 0);
+    out.image()
+}
+
+fn block_means(img: &RgbImage) -> Vec<[f64; 3]> {
+    let b = img.width / CHECK_GRID;
+    let mut out = vec![[0f64; 3]; (CHECK_GRID * CHECK_GRID) as usize];
+    for y in 0..img.height {
+        for x in 0..img.width {
+            let p = img.get(x, y);
+            let m = &mut out[((y / b) * CHECK_GRID + x / b) as usize];
+            for c in 0..3 {
+                m[c] += p[c] as f64 / (b * b) as f64;
+            }
+        }
+    }
+    out
+}
+
+/// The worst block-mean deviation of `check` from `reference`, relative to
+/// the block's brightest channel (so near-black channels do not dominate).
+fn worst_block_deviation(check: &RgbImage, reference: &RgbImage) -> (usize, f64) {
+    let mut worst = (0, 0f64);
+    for (i, (a, b)) in block_means(check)
+        .iter()
+        .zip(block_means(reference))
+        .enumerate()
+    {
+        let scale = b.iter().cloned().fold(0.0, f64::max).max(1e-3);
+        for c in 0..3 {
+            let d = (a[c] - b[c]).abs() / scale;
+            if d > worst.1 {
+                worst = (i, d);
+            }
+        }
+    }
+    worst
+}
+
+/// The stored converged reference (rendered and stored when blessing), after
+/// checking that the path tracer still converges to it.
+fn converged_reference(ctx: &Arc<GpuContext>, name: &str, scene: &Scene) -> RgbImage {
+    let path = reference_path(name);
+    if std::env::var("VK_DENOISE_BLESS").is_ok_and(|v| v == "1") {
+        let reference = render_pixel_centres(ctx, scene, REFERENCE_SPP, 0);
+        write_exr(&path, &reference).expect("write the reference");
+        eprintln!("blessed {}", path.display());
+    }
+    let reference = read_exr(&path).unwrap_or_else(|e| {
+        panic!(
+            "{}: {e} (render it with VK_DENOISE_BLESS=1 cargo test --release --test denoisers)",
+            path.display()
+        )
+    });
+    assert_eq!((reference.width, reference.height), (SIZE, SIZE));
+    assert!(all_finite(&reference));
+    // An independent noise realisation of the same image.
+    let check = render_pixel_centres(ctx, scene, CHECK_SPP, 0x5eed);
+    let (block, d) = worst_block_deviation(&check, &reference);
+    println!(
+        "{name}: stored reference vs a {CHECK_SPP}-spp render: worst block {block} off by {:.2} %",
+        d * 100.0
+    );
+    assert!(
+        d <= CHECK_TOLERANCE,
+        "{name}: the path tracer no longer converges to {} (block {block} off by {:.1} %): \
+         if the change is intended, re-bless with VK_DENOISE_BLESS=1",
+        path.display(),
+        d * 100.0
+    );
+    // The guard has teeth: the reference 5 % brighter is caught.
+    let brighter = RgbImage {
+        pixels: reference
+            .pixels
+            .iter()
+            .map(|p| p.map(|v| v * 1.05))
+            .collect(),
+        ..reference.clone()
+    };
+    assert!(worst_block_deviation(&check, &brighter).1 > CHECK_TOLERANCE);
+    reference
+}
 
 fn composed(r: &mut RealtimeRenderer) -> RgbImage {
     common::read_rgb(r, Signal::Composed)
@@ -75,13 +185,7 @@ fn write_comparison(
 fn quality(name: &str, scene: &Scene) {
     let (_lock, ctx) = common::gpu();
     let camera = scene.camera(None).unwrap();
-    // Without jitter (anti-aliasing is TAA's job), the denoisers' target is the
-    // converged image through pixel centres.
-    let mut settings = RenderSettings::new(SIZE, SIZE, 2048, camera.clone());
-    settings.pixel_centre = true;
-    let reference = render_reference(&ctx, scene, &settings, None, &mut |_, _| {})
-        .unwrap()
-        .image();
+    let reference = converged_reference(&ctx, name, scene);
     let noisy = frame_n(&ctx, scene, &camera, 16, None);
     let e_noisy = rel_mse(&noisy, &reference);
     let f_noisy = hdr_flip(&noisy, &reference);

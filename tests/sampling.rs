@@ -588,7 +588,7 @@ fn lambert_irradiance(
 /// area, so a cell's probability is exactly the triangle's power share times
 /// the cell's share of the area; `scale` multiplies the expected counts),
 /// the share of valid samples whose pdf differs from the pdf emissive_pdf
-/// gives the direction (MIS's view) by more than 1e-3, the share of samples
+/// gives the direction (MIS's view) by more than 1e-4, the share of samples
 /// whose traced ray hits a different triangle, and the NEE estimate of the
 /// irradiance at two normals against Lambert's formula (estimate, standard
 /// error, exact) per normal.
@@ -649,7 +649,7 @@ fn emissive_check(
         observed[light * GRID * GRID + cell(a, b)] += 1.0;
         if dir[3] > 0.0 {
             valid += 1;
-            if (dir[3] - traced[0]).abs() > 1e-3 * dir[3].max(traced[0]) {
+            if (dir[3] - traced[0]).abs() > 1e-4 * dir[3].max(traced[0]) {
                 mismatched += 1;
             }
             let wi = DVec3::new(dir[0] as f64, dir[1] as f64, dir[2] as f64);

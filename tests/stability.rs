@@ -19,7 +19,7 @@ use vk_denoise::render::{
 use vk_denoise::scene::procedural::{plane, uv_sphere};
 use vk_denoise::scene::{
     AlphaMode, Camera, EnvMap, Instance, LightKind, Material, Mesh, Primitive, PunctualLight,
-    Scene, Vertex,
+    SamplerDesc, Scene, Texture, TextureRef, Vertex, IDENTITY_UV_TRANSFORM,
 };
 
 /// Frame options of a case.
@@ -40,11 +40,26 @@ const SMALL: Frame = Frame {
 
 type Check = fn(&RenderOutput) -> Result<(), String>;
 
+/// What the real-time run does between its frames.
+#[derive(Clone, Copy)]
+enum Script {
+    /// Two frames from the scene's camera.
+    Still,
+    /// Four frames, each from a camera far from the last (no history reset:
+    /// every texel is disoccluded).
+    CameraCutEveryFrame,
+    /// Four frames with the denoisers' and TAA's history reset before each.
+    HistoryResetEveryFrame,
+    /// One frame at each animation time (seconds), the instances moved there.
+    AnimationAt(&'static [f32]),
+}
+
 struct Case {
     name: &'static str,
     scene: Scene,
     frame: Frame,
     check: Option<Check>,
+    script: Script,
 }
 
 fn instance(mesh: usize, transform: Mat4) -> Instance {
@@ -268,6 +283,7 @@ fn cases() -> Vec<Case> {
             scene,
             frame,
             check,
+            script: Script::Still,
         })
     };
     // --- geometry ---
@@ -516,6 +532,53 @@ fn cases() -> Vec<Case> {
         add("shading normals below the horizon", s, SMALL, None);
     }
     {
+        // A normal-mapped sphere without tangents, given MikkTSpace's across
+        // its UV seam (u = 0 and u = 1 meet), the map tilting normals 60°.
+        let mut s = lit_floor(1.0, Vec3::ZERO);
+        s.textures.push(bumpy_normal_map());
+        s.materials.push(Material {
+            normal_texture: Some(TextureRef {
+                texture: 0,
+                texcoord: 0,
+                transform: IDENTITY_UV_TRANSFORM,
+            }),
+            ..mat(0.0, 0.4, 0.6)
+        });
+        let mut m = uv_sphere("seamed", 0.5, 16, 32, 1);
+        assert!(m.primitives[0].generate_tangents(0), "MikkTSpace ran");
+        s.meshes.push(m);
+        s.instances.push(instance(
+            1,
+            Mat4::from_translation(Vec3::new(0.0, 0.5, 0.0)),
+        ));
+        add(
+            "normal map across a UV seam, generated tangents",
+            s,
+            SMALL,
+            None,
+        );
+    }
+    {
+        // The same map on a mesh whose tangents are all zero (none given,
+        // none generated): the renderer must fall back, not divide by zero.
+        let mut s = lit_floor(1.0, Vec3::ZERO);
+        s.textures.push(bumpy_normal_map());
+        s.materials.push(Material {
+            normal_texture: Some(TextureRef {
+                texture: 0,
+                texcoord: 0,
+                transform: IDENTITY_UV_TRANSFORM,
+            }),
+            ..mat(0.0, 0.4, 0.6)
+        });
+        s.meshes.push(uv_sphere("tangent-less", 0.5, 16, 32, 1));
+        s.instances.push(instance(
+            1,
+            Mat4::from_translation(Vec3::new(0.0, 0.5, 0.0)),
+        ));
+        add("normal map on a tangent-less mesh", s, SMALL, None);
+    }
+    {
         // Alpha mask with alpha exactly at the cutoff.
         let mut s = lit_floor(1.0, Vec3::ZERO);
         s.materials.push(Material {
@@ -661,7 +724,107 @@ fn cases() -> Vec<Case> {
     add("10 000 spp", base(), frame(4, 4, 10_000, 8), None);
     add("max bounces 0", base(), frame(24, 24, 16, 0), None);
     add("max bounces 1", base(), frame(24, 24, 16, 1), None);
+    // --- real-time sequences ---
+    let mut scripted = |name, scene, script| {
+        v.push(Case {
+            name,
+            scene,
+            frame: SMALL,
+            check: None,
+            script,
+        })
+    };
+    scripted(
+        "a camera cut every frame",
+        sphere_on_floor(),
+        Script::CameraCutEveryFrame,
+    );
+    scripted(
+        "history reset every frame",
+        sphere_on_floor(),
+        Script::HistoryResetEveryFrame,
+    );
+    // The clip lasts 1 s; the times run far past its end (f32::MAX included).
+    scripted(
+        "animation time far past the clip's end",
+        animated_sphere(),
+        Script::AnimationAt(&[0.0, 0.5, 1.0, 1e4, 1e30, f32::MAX]),
+    );
     v
+}
+
+/// A 16×16 tangent-space normal map of bumps tilting the normal up to 60°.
+fn bumpy_normal_map() -> Texture {
+    let n = 16u32;
+    let mut rgba8 = Vec::new();
+    for y in 0..n {
+        for x in 0..n {
+            let a = std::f32::consts::TAU * x as f32 / n as f32;
+            let b = std::f32::consts::TAU * y as f32 / n as f32;
+            let t = Vec3::new(a.sin(), b.cos(), 0.0) * 60f32.to_radians().sin();
+            let d = Vec3::new(t.x, t.y, (1.0 - t.length_squared()).max(0.0).sqrt()).normalize();
+            let e = |c: f32| ((c * 0.5 + 0.5) * 255.0).round() as u8;
+            rgba8.extend_from_slice(&[e(d.x), e(d.y), e(d.z), 255]);
+        }
+    }
+    Texture {
+        name: "bumps".into(),
+        width: n,
+        height: n,
+        rgba8,
+        srgb: false,
+        sampler: SamplerDesc::default(),
+    }
+}
+
+/// A glossy sphere on the lit floor.
+fn sphere_on_floor() -> Scene {
+    let mut s = lit_floor(1.0, Vec3::ZERO);
+    s.materials.push(Material {
+        metallic: 0.0,
+        roughness: 0.3,
+        ..Material::diffuse("glossy", Vec3::new(0.8, 0.3, 0.2))
+    });
+    s.meshes.push(uv_sphere("sphere", 0.4, 16, 32, 1));
+    s.instances.push(instance(
+        1,
+        Mat4::from_translation(Vec3::new(0.0, 0.4, 0.0)),
+    ));
+    s
+}
+
+/// The sphere on its node, sliding 1 m in the clip's one second.
+fn animated_sphere() -> Scene {
+    use vk_denoise::scene::animation::{Animation, Channel, Interpolation, Node, Values};
+    let mut s = sphere_on_floor();
+    let start = Vec3::new(-0.5, 0.4, 0.0);
+    s.nodes = vec![Node {
+        parent: None,
+        translation: start,
+        rotation: glam::Quat::IDENTITY,
+        scale: Vec3::ONE,
+    }];
+    s.instances[1].node = Some(0);
+    s.animations = vec![Animation {
+        name: "slide".into(),
+        channels: vec![Channel {
+            node: 0,
+            interpolation: Interpolation::Linear,
+            times: vec![0.0, 1.0],
+            values: Values::Translation(vec![start, start + Vec3::X]),
+        }],
+    }];
+    s
+}
+
+/// Cameras around the scene's target, 120° apart: each frame of a cut
+/// sequence sees the scene from somewhere else.
+fn cut_cameras(c: &Camera) -> [Camera; 3] {
+    let target = c.position + c.forward * 1.5;
+    std::array::from_fn(|k| {
+        let r = glam::Quat::from_rotation_y(k as f32 * std::f32::consts::TAU / 3.0);
+        Camera::look_at(target + r * (c.position - target), target, 50.0)
+    })
 }
 
 fn check_reference(ctx: &Arc<GpuContext>, case: &Case) -> Result<RenderOutput, String> {
@@ -704,9 +867,32 @@ fn check_realtime(
     let mut r =
         RealtimeRenderer::new(ctx.clone(), scene, None, s).map_err(|e| format!("renderer: {e}"))?;
     let mut problems = Vec::new();
-    for frame in 0..2 {
+    let cuts = cut_cameras(&camera);
+    let frames: Vec<(Camera, Option<f32>)> = match case.script {
+        Script::Still => vec![(camera.clone(), None); 2],
+        Script::CameraCutEveryFrame | Script::HistoryResetEveryFrame => {
+            (0..4).map(|k| (cuts[k % 3].clone(), None)).collect()
+        }
+        Script::AnimationAt(times) => times.iter().map(|t| (camera.clone(), Some(*t))).collect(),
+    };
+    for (frame, (camera, time)) in frames.iter().enumerate() {
+        if matches!(case.script, Script::HistoryResetEveryFrame) {
+            r.reset_history();
+        }
+        if let Some(t) = time {
+            let transforms = case.scene.instance_transforms_at(*t);
+            if transforms.iter().any(|m| !m.is_finite()) {
+                problems.push(format!("t = {t}: non-finite instance transform"));
+            }
+            if *t >= 1.0 && transforms != case.scene.instance_transforms_at(1.0) {
+                problems.push(format!("t = {t}: not held at the clip's last key"));
+            }
+            r.scene_mut()
+                .set_instance_transforms(&transforms)
+                .map_err(|e| format!("t = {t}: {e}"))?;
+        }
         let t = r
-            .render_frame(&camera)
+            .render_frame(camera)
             .map_err(|e| format!("frame {frame}: {e}"))?;
         if t.sanitized > 0 {
             problems.push(format!("frame {frame}: {} texels sanitised", t.sanitized));
@@ -753,6 +939,7 @@ fn hard_cases_stay_finite_in_every_mode() {
             "{} ({}×{}, {} spp, {} bounces)",
             case.name, case.frame.width, case.frame.height, case.frame.spp, case.frame.bounces
         );
+        let started = std::time::Instant::now();
         if let Err(e) = check_reference(&ctx, case) {
             failures.push(format!("{} / reference: {e}", case.name));
         }
@@ -766,6 +953,7 @@ fn hard_cases_stay_finite_in_every_mode() {
                 failures.push(format!("{} / real-time, {mode}: {e}", case.name));
             }
         }
+        println!("    {:.1} s", started.elapsed().as_secs_f64());
         if ctx.validation_errors() > 0 {
             failures.push(format!("{}: validation errors (see stderr)", case.name));
             break;

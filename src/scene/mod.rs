@@ -106,6 +106,19 @@ pub struct Primitive {
     pub material: u32,
 }
 
+impl Primitive {
+    /// Fills in MikkTSpace tangents (what a normal map needs, and what the
+    /// importer does for glTF primitives without a TANGENT attribute), from
+    /// texture coordinate set `texcoord` (0 or 1). The triangles are unwelded
+    /// first, since a vertex on a UV seam may need a different tangent on
+    /// either side. Returns false when MikkTSpace could not run (degenerate
+    /// input); the tangents then stay zero and the renderer shades with the
+    /// interpolated normal.
+    pub fn generate_tangents(&mut self, texcoord: u32) -> bool {
+        tangents::generate(&mut self.vertices, &mut self.indices, texcoord)
+    }
+}
+
 #[derive(Clone, Debug)]
 pub struct Mesh {
     pub name: String,
