@@ -1,11 +1,34 @@
-//! Against an independent renderer: the shared Cornell box, camera 0, 256x256,
-//! 1024 spp, compared with Mitsuba 3's 4096 spp render using the glTF BRDF.
+//! Against an independent renderer: the shared Cornell box, camera 0, compared
+//! with Mitsuba 3's 256x256, 4096-spp render using the glTF BRDF. Both use a
+//! one-pixel box filter, so a 128x128 pixel is exactly the mean of a 2x2
+//! block of 256x256 ones: ours renders 128x128 at 1024 spp (a quarter of the
+//! cost of 256x256, the same per-pixel sample count) against Mitsuba's image
+//! averaged 2x2 (16 384 samples a pixel).
 mod common;
 
-use vk_denoise::image_io::read_exr;
+use vk_denoise::image_io::{read_exr, RgbImage};
 use vk_denoise::metrics::{mean_rel_diff, psnr_srgb, rel_mse};
 use vk_denoise::render::{render_reference, RenderSettings};
 use vk_denoise::scene::load_gltf;
+
+/// Each 2x2 block averaged (a box filter twice as wide).
+fn half_size(img: &RgbImage) -> RgbImage {
+    let (w, h) = (img.width / 2, img.height / 2);
+    let mut px = Vec::with_capacity((w * h) as usize);
+    for y in 0..h {
+        for x in 0..w {
+            let mut s = [0f32; 3];
+            for (dx, dy) in [(0, 0), (1, 0), (0, 1), (1, 1)] {
+                let p = img.get(2 * x + dx, 2 * y + dy);
+                for c in 0..3 {
+                    s[c] += 0.25 * p[c];
+                }
+            }
+            px.push(s);
+        }
+    }
+    RgbImage::new(w, h, px).expect("a whole image")
+}
 
 #[test]
 fn cornell_box_matches_mitsuba_reference() {
@@ -14,14 +37,16 @@ fn cornell_box_matches_mitsuba_reference() {
     };
     let dir = shared.join("scenes/CornellBox");
     let scene = load_gltf(&dir.join("cornell_box.gltf")).expect("shared Cornell box loads");
-    let reference =
-        read_exr(&dir.join("mitsuba_ref_gltf_4096spp.exr")).expect("reference EXR reads");
+    let reference = half_size(
+        &read_exr(&dir.join("mitsuba_ref_gltf_4096spp.exr")).expect("reference EXR reads"),
+    );
+    assert_eq!((reference.width, reference.height), (128, 128));
     let spp: u32 = std::env::var("VK_DENOISE_MITSUBA_SPP")
         .ok()
         .and_then(|s| s.parse().ok())
         .unwrap_or(1024);
     let (_lock, ctx) = common::gpu();
-    let settings = RenderSettings::new(256, 256, spp, scene.camera(Some(0)).expect("camera 0"));
+    let settings = RenderSettings::new(128, 128, spp, scene.camera(Some(0)).expect("camera 0"));
     let out = render_reference(&ctx, &scene, &settings, None, &mut |_, _| {}).expect("render");
     assert_eq!(out.dropped_samples, 0);
     let image = out.image();

@@ -41,10 +41,20 @@ NeeEstimate nee_zero() {
     return NeeEstimate(vec3(0.0), vec3(0.0), vec3(0.0), vec3(0.0));
 }
 
+// Perfect mirrors (metals of roughness at most ~0.045) are delta reflectors:
+// through them a delta light is as invisible as it is to a camera ray (its
+// image is a point of zero area), so they take no punctual NEE. Real-time
+// mode's primary surface replacement sees them that way too; with NEE the
+// clamped roughness (alpha 1e-3) would paint a glint that is only an artefact
+// of the clamp.
+bool is_perfect_mirror(Surface s) {
+    return s.metallic >= 0.99 && s.alpha <= 2e-3;
+}
+
 // Adds one light sample's contribution, f cos Li w / pdf.
 void add_light_sample(LightSample ls, Surface s, BsdfParams bp, vec3 n, vec3 v, bool split, uint seed,
                       inout NeeEstimate est) {
-    if (!ls.valid) {
+    if (!ls.valid || (ls.delta && is_perfect_mirror(s))) {
         return;
     }
     float cos_l = dot(n, ls.wi);

@@ -34,10 +34,6 @@ vec2 project_dir_uv(vec3 d, vec3 right, vec3 up, vec3 fwd, float tan_half, float
     return vec2(0.5 + 0.5 * dot(d, right) / (z * tan_half * aspect), 0.5 - 0.5 * dot(d, up) / (z * tan_half));
 }
 
-bool is_perfect_mirror(Surface s) {
-    return s.metallic >= 0.99 && s.alpha <= 2e-3;
-}
-
 // The jittered primary-ray direction of a pixel (composition recomputes it).
 vec3 primary_dir(uvec2 pixel) {
     return camera_ray_dir(vec2(pixel) + 0.5 + frame.jitter);

@@ -7,14 +7,8 @@
 #extension GL_EXT_nonuniform_qualifier : require
 
 #include "common.glsl"
+#include "features.glsl"
 #include "frame.glsl"
-
-// Features the scene needs; pipelines are specialised so unused effects cost nothing.
-layout(constant_id = 0) const bool SC_ALPHA_TEST = true;
-layout(constant_id = 1) const bool SC_ENV_MAP = true;
-layout(constant_id = 2) const bool SC_EMISSIVE_TRIANGLES = true;
-layout(constant_id = 3) const bool SC_PUNCTUAL_LIGHTS = true;
-layout(constant_id = 4) const bool SC_TEXTURES = true;
 
 struct Vertex {
     vec3 position;

@@ -131,23 +131,60 @@ pub fn pipeline_layout(
     unsafe { ctx.device.create_pipeline_layout(&info, None) }.vk("vkCreatePipelineLayout")
 }
 
-/// Specialization data for the feature switches (constant ids 0..=4).
+/// Specialization constant ids, as named in `shaders/include/features.glsl`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[repr(u32)]
+enum SpecId {
+    AlphaTest = 0,
+    EnvMap = 1,
+    EmissiveTriangles = 2,
+    PunctualLights = 3,
+    Textures = 4,
+}
+
+impl SpecId {
+    const ALL: [SpecId; 5] = [
+        SpecId::AlphaTest,
+        SpecId::EnvMap,
+        SpecId::EmissiveTriangles,
+        SpecId::PunctualLights,
+        SpecId::Textures,
+    ];
+
+    /// The GLSL name of the id's `#define` (`SC_ID_...`).
+    #[cfg(test)]
+    fn glsl_name(self) -> &'static str {
+        match self {
+            SpecId::AlphaTest => "SC_ID_ALPHA_TEST",
+            SpecId::EnvMap => "SC_ID_ENV_MAP",
+            SpecId::EmissiveTriangles => "SC_ID_EMISSIVE_TRIANGLES",
+            SpecId::PunctualLights => "SC_ID_PUNCTUAL_LIGHTS",
+            SpecId::Textures => "SC_ID_TEXTURES",
+        }
+    }
+
+    fn value(self, f: &SceneFeatures) -> bool {
+        match self {
+            SpecId::AlphaTest => f.alpha_test,
+            SpecId::EnvMap => f.env_map,
+            SpecId::EmissiveTriangles => f.emissive_triangles,
+            SpecId::PunctualLights => f.punctual_lights,
+            SpecId::Textures => f.textures,
+        }
+    }
+}
+
+/// Specialization data for the feature switches, one entry per [`SpecId`].
 struct Specialization {
-    data: [u32; 5],
-    entries: [vk::SpecializationMapEntry; 5],
+    data: [u32; SpecId::ALL.len()],
+    entries: [vk::SpecializationMapEntry; SpecId::ALL.len()],
 }
 
 impl Specialization {
     fn new(f: SceneFeatures) -> Self {
-        let data = [
-            f.alpha_test as u32,
-            f.env_map as u32,
-            f.emissive_triangles as u32,
-            f.punctual_lights as u32,
-            f.textures as u32,
-        ];
+        let data = SpecId::ALL.map(|id| id.value(&f) as u32);
         let entries = std::array::from_fn(|i| vk::SpecializationMapEntry {
-            constant_id: i as u32,
+            constant_id: SpecId::ALL[i] as u32,
             offset: (i * 4) as u32,
             size: 4,
         });
@@ -535,5 +572,38 @@ impl StorageImageKernels {
         self.layout = vk::PipelineLayout::null();
         self.pool = vk::DescriptorPool::null();
         self.set_layout = vk::DescriptorSetLayout::null();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::SpecId;
+
+    /// The ids agree with the `#define SC_ID_... n` lines of features.glsl,
+    /// and every id there has a Rust name.
+    #[test]
+    fn spec_ids_match_the_glsl_defines() {
+        let glsl = include_str!("../../shaders/include/features.glsl");
+        let defines: Vec<(&str, u32)> = glsl
+            .lines()
+            .filter_map(|l| {
+                let mut w = l.split_whitespace();
+                match (w.next(), w.next(), w.next()) {
+                    (Some("#define"), Some(name), Some(v)) if name.starts_with("SC_ID_") => {
+                        Some((name, v.parse().expect("a numeric id")))
+                    }
+                    _ => None,
+                }
+            })
+            .collect();
+        assert_eq!(defines.len(), SpecId::ALL.len());
+        for id in SpecId::ALL {
+            assert!(
+                defines.contains(&(id.glsl_name(), id as u32)),
+                "{id:?}: {} = {} not in features.glsl",
+                id.glsl_name(),
+                id as u32
+            );
+        }
     }
 }

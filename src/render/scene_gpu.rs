@@ -90,8 +90,10 @@ fn render_origin(min: Vec3, max: Vec3) -> Vec3 {
 /// count, first index, index count, material).
 type PrimRange = (u32, u32, u32, u32, u32);
 
-/// Which integrator features the scene needs (specialization constants).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+/// The scene features the shaders can compile out (specialization constants,
+/// `shaders/include/features.glsl`): the GPU-side subset of
+/// [`crate::scene::Features`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub struct SceneFeatures {
     pub alpha_test: bool,
     pub env_map: bool,
@@ -109,6 +111,28 @@ impl SceneFeatures {
         punctual_lights: false,
         textures: false,
     };
+
+    /// All on: the unspecialised pipeline, which must give the same image as
+    /// the specialised one (see tests/specialization.rs).
+    pub const ALL: SceneFeatures = SceneFeatures {
+        alpha_test: true,
+        env_map: true,
+        emissive_triangles: true,
+        punctual_lights: true,
+        textures: true,
+    };
+
+    /// The switches for a scene with these features.
+    pub fn of(f: &crate::scene::Features) -> Self {
+        Self {
+            // Blended materials are alpha-tested too (stochastic coverage).
+            alpha_test: f.alpha_test || f.alpha_blend,
+            env_map: f.env_map,
+            emissive_triangles: f.emissive_triangles,
+            punctual_lights: f.punctual_lights,
+            textures: f.textures,
+        }
+    }
 }
 
 /// Environment parameters that can change without re-uploading the scene.
@@ -129,6 +153,11 @@ impl Default for EnvParams {
 
 pub struct GpuScene {
     ctx: Arc<GpuContext>,
+
+    /// The feature switches pipelines for this scene are compiled with, from
+    /// [`Scene::features`](crate::scene::Scene::features). Set it to
+    /// [`SceneFeatures::ALL`] before creating a renderer to run the
+    /// unspecialised pipeline.
     pub features: SceneFeatures,
     pub num_lights: u32,
     pub num_emissive: u32,
@@ -200,13 +229,7 @@ impl GpuScene {
         let bounds = scene.bounds();
         let mut s = Self {
             ctx: ctx.clone(),
-            features: SceneFeatures {
-                alpha_test: false,
-                env_map: scene.env.is_some(),
-                emissive_triangles: false,
-                punctual_lights: !scene.lights.is_empty(),
-                textures: !scene.textures.is_empty(),
-            },
+            features: SceneFeatures::of(&scene.features()),
             num_lights: scene.lights.len() as u32,
             num_emissive: 0,
             env_size: (1, 1),
@@ -288,9 +311,6 @@ impl GpuScene {
                     }
                 })
                 .collect();
-            if geos.iter().any(|g| !g.opaque) {
-                self.features.alpha_test = true;
-            }
             let blas = build_blas(&ctx, &geos, &scene.meshes[inst.mesh].name)?;
             blas_of_mesh.insert(inst.mesh, self.blases.len());
             self.blases.push(blas);
@@ -361,7 +381,6 @@ impl GpuScene {
             self.instance_static
                 .push((self.blases[blas_of_mesh[&inst.mesh]].address, base));
         }
-        self.features.emissive_triangles = !self.emissive_local.is_empty();
         self.num_emissive = self.emissive_local.len() as u32;
         self.geometries = Some(Buffer::device_local_from_data(
             &ctx,

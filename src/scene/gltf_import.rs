@@ -887,6 +887,19 @@ impl Importer {
             specular: m
                 .specular()
                 .map_or(1.0, |s| s.specular_factor().clamp(0.0, 1.0)),
+            extensions: m
+                .extensions()
+                .map(|e| {
+                    e.keys()
+                        .filter(|k| {
+                            crate::scene::UNSIMULATED_MATERIAL_EXTENSIONS
+                                .iter()
+                                .any(|(_, name)| name == k)
+                        })
+                        .cloned()
+                        .collect()
+                })
+                .unwrap_or_default(),
         })
     }
 

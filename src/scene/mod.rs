@@ -6,10 +6,13 @@ pub mod alias;
 pub mod animation;
 pub mod cornell;
 pub mod envmap;
+mod features;
 mod gltf_import;
 pub mod procedural;
 mod spec_gloss;
 mod tangents;
+
+pub use features::{Features, UNSIMULATED_MATERIAL_EXTENSIONS};
 
 pub use alias::AliasTable;
 pub use envmap::EnvMap;
@@ -178,6 +181,9 @@ pub struct Material {
     /// KHR_materials_specular specularFactor: weight of the dielectric
     /// specular layer (1 = the plain glTF BRDF, 0 = pure Lambert).
     pub specular: f32,
+    /// The KHR_materials_* extensions the material declares that the
+    /// material model does not simulate (see [`Features`]).
+    pub extensions: Vec<String>,
 }
 
 impl Default for Material {
@@ -198,6 +204,7 @@ impl Default for Material {
             alpha_cutoff: 0.5,
             double_sided: false,
             specular: 1.0,
+            extensions: Vec::new(),
         }
     }
 }
@@ -616,6 +623,7 @@ impl Scene {
         if let Some(env) = &self.env {
             let _ = writeln!(s, "environment: {}x{}", env.width, env.height);
         }
+        let _ = writeln!(s, "features: {}", self.features().names());
         if !self.report.extensions_used.is_empty() {
             let _ = writeln!(
                 s,

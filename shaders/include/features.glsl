@@ -1,0 +1,20 @@
+// Specialization constants: one per scene feature the shaders can compile
+// out, so that a scene pays for no effect it does not use. The ids are named
+// here and in src/render/pipelines.rs (`SpecId`, checked against this file by
+// a unit test). The defaults (all on) are the unspecialised pipeline.
+#ifndef FEATURES_GLSL
+#define FEATURES_GLSL
+
+#define SC_ID_ALPHA_TEST 0
+#define SC_ID_ENV_MAP 1
+#define SC_ID_EMISSIVE_TRIANGLES 2
+#define SC_ID_PUNCTUAL_LIGHTS 3
+#define SC_ID_TEXTURES 4
+
+layout(constant_id = SC_ID_ALPHA_TEST) const bool SC_ALPHA_TEST = true;
+layout(constant_id = SC_ID_ENV_MAP) const bool SC_ENV_MAP = true;
+layout(constant_id = SC_ID_EMISSIVE_TRIANGLES) const bool SC_EMISSIVE_TRIANGLES = true;
+layout(constant_id = SC_ID_PUNCTUAL_LIGHTS) const bool SC_PUNCTUAL_LIGHTS = true;
+layout(constant_id = SC_ID_TEXTURES) const bool SC_TEXTURES = true;
+
+#endif
