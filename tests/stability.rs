@@ -534,49 +534,25 @@ fn cases() -> Vec<Case> {
     {
         // A normal-mapped sphere without tangents, given MikkTSpace's across
         // its UV seam (u = 0 and u = 1 meet), the map tilting normals 60°.
-        let mut s = lit_floor(1.0, Vec3::ZERO);
-        s.textures.push(bumpy_normal_map());
-        s.materials.push(Material {
-            normal_texture: Some(TextureRef {
-                texture: 0,
-                texcoord: 0,
-                transform: IDENTITY_UV_TRANSFORM,
-            }),
-            ..mat(0.0, 0.4, 0.6)
-        });
         let mut m = uv_sphere("seamed", 0.5, 16, 32, 1);
         assert!(m.primitives[0].generate_tangents(0), "MikkTSpace ran");
-        s.meshes.push(m);
-        s.instances.push(instance(
-            1,
-            Mat4::from_translation(Vec3::new(0.0, 0.5, 0.0)),
-        ));
         add(
             "normal map across a UV seam, generated tangents",
-            s,
+            normal_mapped(m, mat(0.0, 0.4, 0.6)),
             SMALL,
             None,
         );
-    }
-    {
         // The same map on a mesh whose tangents are all zero (none given,
         // none generated): the renderer must fall back, not divide by zero.
-        let mut s = lit_floor(1.0, Vec3::ZERO);
-        s.textures.push(bumpy_normal_map());
-        s.materials.push(Material {
-            normal_texture: Some(TextureRef {
-                texture: 0,
-                texcoord: 0,
-                transform: IDENTITY_UV_TRANSFORM,
-            }),
-            ..mat(0.0, 0.4, 0.6)
-        });
-        s.meshes.push(uv_sphere("tangent-less", 0.5, 16, 32, 1));
-        s.instances.push(instance(
-            1,
-            Mat4::from_translation(Vec3::new(0.0, 0.5, 0.0)),
-        ));
-        add("normal map on a tangent-less mesh", s, SMALL, None);
+        add(
+            "normal map on a tangent-less mesh",
+            normal_mapped(
+                uv_sphere("tangent-less", 0.5, 16, 32, 1),
+                mat(0.0, 0.4, 0.6),
+            ),
+            SMALL,
+            None,
+        );
     }
     {
         // Alpha mask with alpha exactly at the cutoff.
@@ -751,6 +727,26 @@ fn cases() -> Vec<Case> {
         Script::AnimationAt(&[0.0, 0.5, 1.0, 1e4, 1e30, f32::MAX]),
     );
     v
+}
+
+/// `mesh` (material 1) on the lit floor, `material` with the bumpy normal map.
+fn normal_mapped(mesh: Mesh, material: Material) -> Scene {
+    let mut s = lit_floor(1.0, Vec3::ZERO);
+    s.textures.push(bumpy_normal_map());
+    s.materials.push(Material {
+        normal_texture: Some(TextureRef {
+            texture: 0,
+            texcoord: 0,
+            transform: IDENTITY_UV_TRANSFORM,
+        }),
+        ..material
+    });
+    s.meshes.push(mesh);
+    s.instances.push(instance(
+        1,
+        Mat4::from_translation(Vec3::new(0.0, 0.5, 0.0)),
+    ));
+    s
 }
 
 /// A 16×16 tangent-space normal map of bumps tilting the normal up to 60°.

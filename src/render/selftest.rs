@@ -413,6 +413,53 @@ pub fn bsdf_reciprocity_grid(
     )
 }
 
+/// Runs a scene-reading test kernel once over `count` invocations, with the
+/// scene's bindings, frame uniforms for a 1x1 view, and an output buffer of
+/// `entries` vec4s at the ray-counter binding, which it returns. Shared by
+/// the light-sampling self-tests.
+#[allow(clippy::too_many_arguments)]
+fn run_scene_kernel(
+    ctx: &GpuContext,
+    scene: &super::GpuScene,
+    shader: crate::gpu::ShaderStage,
+    name: &'static str,
+    push: &[u8],
+    count: u32,
+    entries: u32,
+) -> GpuResult<Vec<[f32; 4]>> {
+    if scene.texture_count() > 1 {
+        return Err(crate::gpu::GpuError::Unsupported(format!(
+            "the {name} takes scenes without textures"
+        )));
+    }
+    let k = TestKernel::new(ctx, shader, push.len() as u32)?;
+    let camera = crate::scene::Camera::look_at(glam::Vec3::ZERO, glam::Vec3::Z, 45.0);
+    let u = FrameUniforms::new(scene, &camera, 1, 1, Default::default());
+    let ubo = Buffer::from_data(
+        ctx,
+        "test uniforms",
+        bytemuck::bytes_of(&u),
+        vk::BufferUsageFlags::UNIFORM_BUFFER,
+    )?;
+    let output = Buffer::new(
+        ctx,
+        "test outputs",
+        entries.max(1) as u64 * 16,
+        vk::BufferUsageFlags::STORAGE_BUFFER,
+        MemoryLocation::GpuToCpu,
+    )?;
+    scene
+        .write_bindings(DescriptorWriter::default())
+        .uniform_buffer(binding::FRAME, ubo.raw)
+        .storage_buffer(binding::RAY_COUNTER, output.raw)
+        .apply(ctx, k.set);
+    let out = k.run_1d(ctx, name, push, count, &output, entries as usize);
+    k.destroy(ctx);
+    ubo.free(ctx);
+    output.free(ctx);
+    out
+}
+
 /// The environment sampler of `scene` on the GPU (shaders/env_sampling_test.comp).
 /// `mode` 0: `count` samples of `sample_env`, each (direction, pdf returned
 /// by the sampler), then `count` entries of (env_pdf of that direction, 0, 0, 0);
@@ -425,46 +472,17 @@ pub fn env_sampling(
     count: u32,
     seed: u32,
 ) -> GpuResult<Vec<[f32; 4]>> {
-    if scene.texture_count() > 1 {
-        return Err(crate::gpu::GpuError::Unsupported(
-            "the environment self-test takes scenes without textures".into(),
-        ));
-    }
-    let k = TestKernel::new(ctx, shaders::ENV_SAMPLING_TEST_COMP, 16)?;
-    let camera = crate::scene::Camera::look_at(glam::Vec3::ZERO, glam::Vec3::Z, 45.0);
-    let u = FrameUniforms::new(scene, &camera, 1, 1, Default::default());
-    let ubo = Buffer::from_data(
-        ctx,
-        "env test uniforms",
-        bytemuck::bytes_of(&u),
-        vk::BufferUsageFlags::UNIFORM_BUFFER,
-    )?;
-    let entries = if mode == 0 { 2 * count } else { count };
-    let output = Buffer::new(
-        ctx,
-        "env test outputs",
-        entries.max(1) as u64 * 16,
-        vk::BufferUsageFlags::STORAGE_BUFFER,
-        MemoryLocation::GpuToCpu,
-    )?;
-    scene
-        .write_bindings(DescriptorWriter::default())
-        .uniform_buffer(binding::FRAME, ubo.raw)
-        .storage_buffer(binding::RAY_COUNTER, output.raw)
-        .apply(ctx, k.set);
     let push = [count, mode, seed, 0];
-    let out = k.run_1d(
+    let entries = if mode == 0 { 2 * count } else { count };
+    run_scene_kernel(
         ctx,
-        "env sampling test",
+        scene,
+        shaders::ENV_SAMPLING_TEST_COMP,
+        "environment self-test",
         bytemuck::cast_slice(&push),
         count,
-        &output,
-        entries as usize,
-    );
-    k.destroy(ctx);
-    ubo.free(ctx);
-    output.free(ctx);
-    out
+        entries,
+    )
 }
 
 /// The emissive-triangle sampler of `scene` on the GPU
@@ -480,33 +498,6 @@ pub fn emissive_sampling(
     count: u32,
     seed: u32,
 ) -> GpuResult<Vec<[f32; 4]>> {
-    if scene.texture_count() > 1 {
-        return Err(crate::gpu::GpuError::Unsupported(
-            "the emissive self-test takes scenes without textures".into(),
-        ));
-    }
-    let k = TestKernel::new(ctx, shaders::EMISSIVE_SAMPLING_TEST_COMP, 32)?;
-    let camera = crate::scene::Camera::look_at(glam::Vec3::ZERO, glam::Vec3::Z, 45.0);
-    let u = FrameUniforms::new(scene, &camera, 1, 1, Default::default());
-    let ubo = Buffer::from_data(
-        ctx,
-        "emissive test uniforms",
-        bytemuck::bytes_of(&u),
-        vk::BufferUsageFlags::UNIFORM_BUFFER,
-    )?;
-    let entries = 3 * count;
-    let output = Buffer::new(
-        ctx,
-        "emissive test outputs",
-        entries.max(1) as u64 * 16,
-        vk::BufferUsageFlags::STORAGE_BUFFER,
-        MemoryLocation::GpuToCpu,
-    )?;
-    scene
-        .write_bindings(DescriptorWriter::default())
-        .uniform_buffer(binding::FRAME, ubo.raw)
-        .storage_buffer(binding::RAY_COUNTER, output.raw)
-        .apply(ctx, k.set);
     let push: [u32; 8] = [
         count,
         seed,
@@ -517,16 +508,13 @@ pub fn emissive_sampling(
         p.z.to_bits(),
         0,
     ];
-    let out = k.run_1d(
+    run_scene_kernel(
         ctx,
-        "emissive sampling test",
+        scene,
+        shaders::EMISSIVE_SAMPLING_TEST_COMP,
+        "emissive self-test",
         bytemuck::cast_slice(&push),
         count,
-        &output,
-        entries as usize,
-    );
-    k.destroy(ctx);
-    ubo.free(ctx);
-    output.free(ctx);
-    out
+        3 * count,
+    )
 }
