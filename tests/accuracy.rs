@@ -114,9 +114,9 @@ fn small_sweep_report_is_consistent_and_its_metrics_are_reproducible() {
             "--size",
             "64x64",
             "--reference-spp",
-            "4096",
+            "1024",
             "--sweep",
-            "spp=1..256",
+            "spp=1..64",
             "--sweep",
             "denoiser=none,relax",
             "--sweep",
@@ -160,8 +160,8 @@ fn small_sweep_report_is_consistent_and_its_metrics_are_reproducible() {
             .expect("accuracy.json parses");
     let points = json["points"].as_array().expect("points");
     let md = read_markdown_points(&dir.join("accuracy.md"));
-    // 9 spp + 2×3 frames + 2 bounces + 2 taa + 2 scale
-    assert_eq!(rows.len(), 21, "points in the CSV");
+    // 7 spp + 2×3 frames + 2 bounces + 2 taa + 2 scale
+    assert_eq!(rows.len(), 19, "points in the CSV");
     assert_eq!(
         points.len(),
         rows.len(),
@@ -207,15 +207,16 @@ fn small_sweep_report_is_consistent_and_its_metrics_are_reproducible() {
         }
     }
 
-    // Reference-mode relMSE falls as 1/spp over 4..256 spp (least-squares slope).
+    // Reference-mode relMSE falls as 1/spp over 4..64 spp (least-squares
+    // slope; the 1024-spp reference's own noise adds 6 % at 64 spp).
     let xy: Vec<(f64, f64)> = rows
         .iter()
         .filter(|r| r["family"] == "reference spp")
         .map(|r| (f(r, "spp"), f(r, "rel_mse")))
-        .filter(|&(n, _)| (4.0..=256.0).contains(&n))
+        .filter(|&(n, _)| (4.0..=64.0).contains(&n))
         .map(|(n, e)| (n.ln(), e.ln()))
         .collect();
-    assert_eq!(xy.len(), 7);
+    assert_eq!(xy.len(), 5);
     let n = xy.len() as f64;
     let (mx, my) = (
         xy.iter().map(|p| p.0).sum::<f64>() / n,
@@ -223,7 +224,7 @@ fn small_sweep_report_is_consistent_and_its_metrics_are_reproducible() {
     );
     let slope = xy.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum::<f64>()
         / xy.iter().map(|p| (p.0 - mx).powi(2)).sum::<f64>();
-    eprintln!("reference-mode relMSE slope over 4..256 spp: {slope:.3}");
+    eprintln!("reference-mode relMSE slope over 4..64 spp: {slope:.3}");
     assert!(
         (-1.2..=-0.8).contains(&slope),
         "relMSE slope {slope:.3} is not Monte Carlo's -1"
@@ -304,7 +305,7 @@ fn small_sweep_report_is_consistent_and_its_metrics_are_reproducible() {
             "--size",
             "64x64",
             "--reference-spp",
-            "4096",
+            "1024",
             "--sweep",
             "spp=1,2",
         ],

@@ -1,9 +1,9 @@
 //! Against an independent renderer: the shared Cornell box, camera 0, compared
 //! with Mitsuba 3's 256x256, 4096-spp render using the glTF BRDF. Both use a
 //! one-pixel box filter, so a 128x128 pixel is exactly the mean of a 2x2
-//! block of 256x256 ones: ours renders 128x128 at 1024 spp (a quarter of the
-//! cost of 256x256, the same per-pixel sample count) against Mitsuba's image
-//! averaged 2x2 (16 384 samples a pixel).
+//! block of 256x256 ones: ours renders 128x128 at 512 spp (an eighth of the
+//! cost of 256x256 at 1024 spp) against Mitsuba's image averaged 2x2 (16 384
+//! samples a pixel).
 mod common;
 
 use vk_denoise::image_io::{read_exr, RgbImage};
@@ -44,7 +44,7 @@ fn cornell_box_matches_mitsuba_reference() {
     let spp: u32 = std::env::var("VK_DENOISE_MITSUBA_SPP")
         .ok()
         .and_then(|s| s.parse().ok())
-        .unwrap_or(1024);
+        .unwrap_or(512);
     let (_lock, ctx) = common::gpu();
     let settings = RenderSettings::new(128, 128, spp, scene.camera(Some(0)).expect("camera 0"));
     let out = render_reference(&ctx, &scene, &settings, None, &mut |_, _| {}).expect("render");

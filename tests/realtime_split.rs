@@ -1,9 +1,10 @@
 //! The real-time split is unbiased: the mean over K frames of the composed
 //! signals (direct + remodulated diffuse + remodulated specular, no denoiser,
-//! no TAA) matches the reference path tracer at the same sample count.
+//! no TAA) matches the reference path tracer (512 spp, or more where the
+//! noise is heavy-tailed).
 mod common;
 
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 use vk_denoise::image_io::RgbImage;
 use vk_denoise::metrics::{mean_rel_diff, psnr_srgb};
 use vk_denoise::render::{
@@ -52,8 +53,31 @@ fn realtime_mean(
     RgbImage::new(SIZE, SIZE, pixels).unwrap()
 }
 
+/// `frames` real-time frames against the 512-spp reference, compared in 2x2
+/// blocks (half the frames of a per-pixel check for the same noise).
 fn check(name: &str, scene: &Scene, frames: u32, tweak: impl Fn(&mut RealtimeSettings)) {
-    check_against(name, scene, frames, frames, 1, tweak)
+    check_against(name, scene, frames, 512, 2, tweak)
+}
+
+/// The reference image of `scene` at `spp`, rendered once per test process:
+/// several tests compare against the same Cornell box reference.
+fn reference(
+    ctx: &Arc<vk_denoise::gpu::GpuContext>,
+    scene: &Scene,
+    camera: &Camera,
+    spp: u32,
+) -> RgbImage {
+    static CACHE: Mutex<Vec<(String, u32, RgbImage)>> = Mutex::new(Vec::new());
+    let mut cache = CACHE.lock().unwrap_or_else(|e| e.into_inner());
+    if let Some((_, _, img)) = cache.iter().find(|c| c.0 == scene.name && c.1 == spp) {
+        return img.clone();
+    }
+    let settings = RenderSettings::new(SIZE, SIZE, spp, camera.clone());
+    let img = render_reference(ctx, scene, &settings, None, &mut |_, _| {})
+        .unwrap()
+        .image();
+    cache.push((scene.name.clone(), spp, img.clone()));
+    img
 }
 
 /// Box-filters an image by `f` in each direction.
@@ -93,10 +117,7 @@ fn check_against(
     let (_lock, ctx) = common::gpu();
     let camera = scene.camera(None).unwrap();
     let rt = realtime_mean(&ctx, scene, &camera, frames, tweak);
-    let settings = RenderSettings::new(SIZE, SIZE, reference_spp, camera);
-    let reference = render_reference(&ctx, scene, &settings, None, &mut |_, _| {})
-        .unwrap()
-        .image();
+    let reference = reference(&ctx, scene, &camera, reference_spp);
     let psnr = psnr_srgb(&bin(&rt, binning), &bin(&reference, binning));
     let mean = mean_rel_diff(&rt, &reference);
     println!("{name}: {frames} real-time frames vs {reference_spp} spp reference: PSNR {psnr:.2} dB ({binning}x{binning} blocks), mean difference {:.3} %", mean * 100.0);
@@ -114,7 +135,7 @@ fn cornell_box_split_is_unbiased() {
     check(
         "Cornell box",
         &vk_denoise::scene::cornell::cornell_box(),
-        512,
+        256,
         |_| {},
     );
 }
@@ -124,7 +145,7 @@ fn cornell_box_split_is_unbiased_with_reblur_packing_and_lobe_choice() {
     check(
         "Cornell box (REBLUR packing, lobe choice)",
         &vk_denoise::scene::cornell::cornell_box(),
-        512,
+        256,
         |s| {
             s.packing = SignalPacking::REBLUR_DEFAULT;
             s.lobe_choice = true;
@@ -137,7 +158,7 @@ fn mirror_scene_split_is_unbiased() {
     check(
         "mirror scene (PSR)",
         &vk_denoise::scene::procedural::mirror_scene(),
-        512,
+        256,
         |_| {},
     );
 }

@@ -21,9 +21,16 @@ pub struct BenchArgs {
     realtime_frames: u32,
     #[command(flatten)]
     realtime: super::RealtimeArgs,
+    /// Instead of SCENE: time camera rays against a scrambled sphere of 1k,
+    /// 10k, 100k and 1M triangles (traversal cost against scene size)
+    #[arg(long)]
+    scaling: bool,
 }
 
 pub fn run(args: BenchArgs) -> Result<()> {
+    if args.scaling {
+        return scaling(&args);
+    }
     let (scene, camera) = load_scene(&args.scene)?;
     let ctx = context(args.scene.device)?;
     let gpu_scene = Arc::new(GpuScene::new(ctx.clone(), &scene)?);
@@ -136,6 +143,51 @@ pub fn run(args: BenchArgs) -> Result<()> {
                 rt.denoiser_memory_bytes() as f64 / (1024.0 * 1024.0)
             );
         }
+    }
+    Ok(())
+}
+
+/// Camera-ray cost against triangle count: the same view of a sphere made of
+/// 1k to 1M triangles in scrambled order. A BVH that works grows the per-ray
+/// time with the tree depth (logarithmically), not with the triangle count.
+fn scaling(args: &BenchArgs) -> Result<()> {
+    let ctx = context(args.scene.device)?;
+    let (w, h) = args.scene.size;
+    println!(
+        "device: {} ({}), camera rays, {}x{}, {} per pixel",
+        ctx.caps.device_name, ctx.caps.driver_name, w, h, args.cast_rays
+    );
+    println!("| triangles | upload + BVH build ms | Mrays/s | ns per ray | x of the smallest |");
+    println!("| ---: | ---: | ---: | ---: | ---: |");
+    let mut first_ns = None;
+    for target in [1_000u32, 10_000, 100_000, 1_000_000] {
+        let scene = vk_denoise::scene::procedural::scrambled_sphere(target);
+        let camera = scene.camera(None)?;
+        let t = std::time::Instant::now();
+        let gpu_scene = Arc::new(GpuScene::new(ctx.clone(), &scene)?);
+        let build_ms = t.elapsed().as_secs_f64() * 1e3;
+        let mut renderer =
+            ReferenceRenderer::new(ctx.clone(), gpu_scene, args.scene.backend.to_backend())?;
+        let mut warm = settings(&args.scene, 1, camera.clone());
+        renderer.render(&warm, Kernel::RayCast, &mut |_, _| {})?;
+        warm.spp = args.cast_rays;
+        let t = std::time::Instant::now();
+        let cast = renderer.render(&warm, Kernel::RayCast, &mut |_, _| {})?;
+        let secs = if cast.gpu_ms > 0.0 {
+            cast.gpu_ms / 1e3
+        } else {
+            t.elapsed().as_secs_f64()
+        };
+        let ns = secs * 1e9 / cast.rays.max(1) as f64;
+        let base = *first_ns.get_or_insert(ns);
+        println!(
+            "| {} | {:.0} | {:.3} | {:.1} | {:.2} |",
+            scene.triangle_count(),
+            build_ms,
+            cast.rays as f64 / secs / 1e6,
+            ns,
+            ns / base
+        );
     }
     Ok(())
 }

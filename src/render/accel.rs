@@ -258,3 +258,124 @@ pub fn build_tlas(
     instance_buffer.free(ctx);
     result
 }
+
+/// Reorders a triangle list (`indices`, three per triangle, into
+/// `positions`) so that triangles near each other in space are near each
+/// other in the list: the leaf order of a median-split k-d tree over the
+/// triangle centroids (split at the median of the widest axis, recursively).
+///
+/// Why: lavapipe's BVH builder groups triangles largely in the order it is
+/// given them, so a mesh stored in vertex-cache order (most exported assets)
+/// or at random gets a tree whose boxes overlap almost everywhere. Measured
+/// on lavapipe (camera rays, 64x64): a shuffled 100k-triangle sphere 0.001 ->
+/// 0.55 Mrays/s, ToyCar 0.001 -> 0.15, MetalRoughSpheresNoTextures 0.057 ->
+/// 0.70, DamagedHelmet 0.37 -> 0.78; a Morton order did less well on the
+/// last two (0.49, 0.75). Hardware builders sort spatially themselves, so for
+/// them the order changes nothing.
+pub(crate) fn spatially_coherent_triangles(positions: &[[f32; 3]], indices: &[u32]) -> Vec<u32> {
+    let centroids: Vec<[f32; 3]> = indices
+        .chunks_exact(3)
+        .map(|t| {
+            let mut c = [0f32; 3];
+            for &i in t {
+                // An index past the vertex list is the importer's to refuse;
+                // here it only must not panic.
+                let p = positions.get(i as usize).copied().unwrap_or([0.0; 3]);
+                for a in 0..3 {
+                    c[a] += p[a] / 3.0;
+                }
+            }
+            c
+        })
+        .collect();
+    spatially_coherent_order(&centroids)
+        .iter()
+        .flat_map(|&t| {
+            let t = t as usize * 3;
+            [indices[t], indices[t + 1], indices[t + 2]]
+        })
+        .collect()
+}
+
+/// The indices of `points` in the leaf order of a median-split k-d tree (see
+/// [`spatially_coherent_triangles`]); non-finite coordinates sort as equal.
+pub(crate) fn spatially_coherent_order(points: &[[f32; 3]]) -> Vec<u32> {
+    let mut ids: Vec<u32> = (0..points.len() as u32).collect();
+    median_split(points, &mut ids);
+    ids
+}
+
+fn median_split(points: &[[f32; 3]], ids: &mut [u32]) {
+    // Iterative over the larger half would bound the stack; the recursion
+    // depth is log2(len) since every split halves the range.
+    if ids.len() <= 2 {
+        return;
+    }
+    let mut lo = [f32::INFINITY; 3];
+    let mut hi = [f32::NEG_INFINITY; 3];
+    for &i in ids.iter() {
+        for a in 0..3 {
+            let v = points[i as usize][a];
+            if v.is_finite() {
+                lo[a] = lo[a].min(v);
+                hi[a] = hi[a].max(v);
+            }
+        }
+    }
+    let extent = |a: usize| if hi[a] > lo[a] { hi[a] - lo[a] } else { 0.0 };
+    let axis = (0..3)
+        .max_by(|&a, &b| extent(a).total_cmp(&extent(b)))
+        .unwrap_or(0);
+    let coord = |i: u32| {
+        let v = points[i as usize][axis];
+        if v.is_finite() {
+            v
+        } else {
+            0.0
+        }
+    };
+    let mid = ids.len() / 2;
+    ids.select_nth_unstable_by(mid, |&x, &y| coord(x).total_cmp(&coord(y)));
+    let (left, right) = ids.split_at_mut(mid);
+    median_split(points, left);
+    median_split(points, right);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn reordering_keeps_every_triangle_and_groups_neighbours() {
+        // Eight small triangles on a line, given in a scrambled order.
+        let xs = [5.0f32, 0.0, 7.0, 2.0, 6.0, 1.0, 4.0, 3.0];
+        let mut positions = Vec::new();
+        let mut indices = Vec::new();
+        for (t, &x) in xs.iter().enumerate() {
+            positions.extend([[x, 0.0, 0.0], [x + 0.5, 0.0, 0.0], [x, 0.5, 0.0]]);
+            indices.extend([t as u32 * 3, t as u32 * 3 + 1, t as u32 * 3 + 2]);
+        }
+        let sorted = spatially_coherent_triangles(&positions, &indices);
+        let mut original: Vec<[u32; 3]> = indices.chunks(3).map(|c| [c[0], c[1], c[2]]).collect();
+        let mut reordered: Vec<[u32; 3]> = sorted.chunks(3).map(|c| [c[0], c[1], c[2]]).collect();
+        // Leaves of a median split: pairs {0,1} {2,3} {4,5} {6,7} in order.
+        let xs_after: Vec<u32> = reordered
+            .iter()
+            .map(|t| positions[t[0] as usize][0] as u32 / 2)
+            .collect();
+        assert_eq!(xs_after, [0, 0, 1, 1, 2, 2, 3, 3]);
+        original.sort();
+        reordered.sort();
+        assert_eq!(original, reordered);
+    }
+
+    #[test]
+    fn hostile_input_does_not_panic() {
+        let odd = spatially_coherent_triangles(&[[f32::NAN; 3]], &[0, 0, 9, 0, 0, 0, 1]);
+        assert_eq!(odd.len(), 6);
+        assert!(spatially_coherent_order(&[]).is_empty());
+        let mut order = spatially_coherent_order(&[[f32::INFINITY, 0.0, 1.0]; 5]);
+        order.sort();
+        assert_eq!(order, [0, 1, 2, 3, 4]);
+    }
+}

@@ -1,7 +1,10 @@
 //! The scene on the GPU: vertex/index buffers, per-instance geometry records,
 //! materials, textures, lights, emissive triangles, the environment map with
 //! its sampling table, and the acceleration structures.
-use super::accel::{build_blas, build_tlas, AccelStruct, TriangleGeometry};
+use super::accel::{
+    build_blas, build_tlas, spatially_coherent_order, spatially_coherent_triangles, AccelStruct,
+    TriangleGeometry,
+};
 use crate::gpu::{upload_image, Buffer, DescriptorWriter, GpuContext, GpuResult, Image, VkContext};
 use crate::scene::{envmap, AliasTable, AlphaMode, LightKind, Scene, Texture, Vertex, WrapMode};
 use ash::vk;
@@ -193,6 +196,10 @@ pub struct GpuScene {
     tlas: Option<AccelStruct>,
     /// Per instance: its BLAS address and first geometry record.
     instance_static: Vec<(vk::DeviceAddress, u32)>,
+    /// The order of the instances in the TLAS: spatially coherent (as the
+    /// triangles of each BLAS) from the first frame's transforms, and kept,
+    /// since an in-place rebuild needs the same instance list.
+    tlas_order: Vec<u32>,
     emissive_local: Vec<EmissiveLocal>,
     transforms: Vec<glam::Mat4>,
 }
@@ -255,6 +262,7 @@ impl GpuScene {
             blases: Vec::new(),
             tlas: None,
             instance_static: Vec::new(),
+            tlas_order: Vec::new(),
             emissive_local: Vec::new(),
             transforms: Vec::new(),
         };
@@ -280,7 +288,9 @@ impl GpuScene {
                     p.material,
                 ));
                 vertices.extend_from_slice(&p.vertices);
-                indices.extend_from_slice(&p.indices);
+                // Spatially coherent triangle order: lavapipe's BVH follows it.
+                let positions: Vec<[f32; 3]> = p.vertices.iter().map(|v| v.position).collect();
+                indices.extend(spatially_coherent_triangles(&positions, &p.indices));
             }
             prim_ranges.push(ranges);
         }
@@ -389,6 +399,34 @@ impl GpuScene {
             STORAGE,
         )?);
         let transforms: Vec<glam::Mat4> = scene.instances.iter().map(|i| i.transform).collect();
+        let mesh_centres: Vec<Vec3> = scene
+            .meshes
+            .iter()
+            .map(|m| {
+                let (lo, hi) = m
+                    .primitives
+                    .iter()
+                    .flat_map(|p| &p.vertices)
+                    .fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(lo, hi), v| {
+                        (lo.min(v.position.into()), hi.max(v.position.into()))
+                    });
+                if lo.cmple(hi).all() {
+                    0.5 * (lo + hi)
+                } else {
+                    Vec3::ZERO
+                }
+            })
+            .collect();
+        let instance_centres: Vec<[f32; 3]> = scene
+            .instances
+            .iter()
+            .map(|i| {
+                i.transform
+                    .transform_point3(mesh_centres[i.mesh])
+                    .to_array()
+            })
+            .collect();
+        self.tlas_order = spatially_coherent_order(&instance_centres);
         self.write_instance_state(&transforms, &transforms)?;
 
         // Materials.
@@ -636,6 +674,11 @@ impl GpuScene {
             ];
             tlas_instances.push((m, blas, ii as u32));
         }
+        let tlas_instances: Vec<_> = self
+            .tlas_order
+            .iter()
+            .map(|&i| tlas_instances[i as usize])
+            .collect();
         let mut emissive = Vec::with_capacity(self.emissive_local.len().max(1));
         let mut power = Vec::with_capacity(self.emissive_local.len());
         for e in &self.emissive_local {

@@ -288,3 +288,43 @@ pub fn textured_plane(checks: u32) -> Scene {
         ..Default::default()
     }
 }
+
+/// A diffuse UV sphere of about `triangles` triangles (at least 8), stored in
+/// a scrambled triangle order (a fixed permutation, as exported assets are in
+/// vertex-cache or arbitrary order), filling a camera's view under a uniform
+/// sky: the scene of the traversal-cost-against-size benchmark.
+pub fn scrambled_sphere(triangles: u32) -> Scene {
+    // A UV sphere of r rings and 2r segments has 2r·(2r-2)+... ≈ 4r² triangles.
+    let rings = ((triangles.max(8) as f64 / 4.0).sqrt().round() as u32).max(2);
+    let mut mesh = uv_sphere("sphere", 1.0, rings, 2 * rings, 0);
+    let prim = &mut mesh.primitives[0];
+    let mut tris: Vec<[u32; 3]> = prim
+        .indices
+        .chunks_exact(3)
+        .map(|t| [t[0], t[1], t[2]])
+        .collect();
+    // Fisher–Yates with a fixed 64-bit LCG: the same scene on every run.
+    let mut state = 0x853c_49e6_748f_ea9bu64;
+    for i in (1..tris.len()).rev() {
+        state = state
+            .wrapping_mul(6_364_136_223_846_793_005)
+            .wrapping_add(1_442_695_040_888_963_407);
+        let j = ((state >> 33) % (i as u64 + 1)) as usize;
+        tris.swap(i, j);
+    }
+    prim.indices = tris.into_iter().flatten().collect();
+    Scene {
+        name: format!("scrambled sphere, {} triangles", prim.indices.len() / 3),
+        meshes: vec![mesh],
+        instances: vec![Instance {
+            mesh: 0,
+            transform: Mat4::IDENTITY,
+            name: "sphere".into(),
+            node: None,
+        }],
+        materials: vec![Material::lambert("lambert", Vec3::splat(0.5))],
+        cameras: vec![Camera::look_at(Vec3::new(0.0, 0.0, -2.2), Vec3::ZERO, 60.0)],
+        env: Some(EnvMap::constant([1.0, 1.0, 1.0])),
+        ..Default::default()
+    }
+}
