@@ -6,10 +6,12 @@
 //! features they lack (punctual lights, an alpha mask, a normal map, a
 //! mirror), and every scene in `../shared/scenes`.
 //!
-//! Ignored until it has run to completion here (issue 13): its first runs
-//! crashed lavapipe, which turned out to be Mesa's shader cache handing
-//! 8-wide compiled code to a 4-wide process (see .cargo/config.toml), not the
-//! pipelines under test. Run it with `--ignored`.
+//! Every scene needs its own pipelines compiled twice, which on lavapipe's
+//! single-threaded cold compiles takes about 10 minutes for the 28 scenes
+//! (all bit-identical, measured 2026-12-17), too long for CI; CI runs the
+//! Cornell box (which lacks an environment, punctual lights, textures and
+//! alpha testing), and `cargo test --release --test specialization --
+//! --ignored` runs every scene.
 mod common;
 
 use glam::{Mat4, Vec3};
@@ -200,10 +202,27 @@ fn normal_map() -> vk_denoise::scene::Texture {
     }
 }
 
-#[test]
-#[ignore = "not yet run to completion (issue 13); run with --ignored"]
-fn specialised_pipelines_render_what_unspecialised_ones_do() {
+fn check_all(scenes: &[(String, Scene)]) {
     let (_lock, ctx) = common::gpu();
+    let mut failures = Vec::new();
+    for (name, scene) in scenes {
+        failures.extend(compare(&ctx, name, scene));
+    }
+    common::assert_no_validation_errors(&ctx);
+    assert!(failures.is_empty(), "{failures:#?}");
+}
+
+#[test]
+fn specialised_pipelines_render_what_unspecialised_ones_do_on_the_cornell_box() {
+    check_all(&[(
+        "Cornell box".into(),
+        vk_denoise::scene::cornell::cornell_box(),
+    )]);
+}
+
+#[test]
+#[ignore = "about 10 minutes on lavapipe; run with --ignored"]
+fn specialised_pipelines_render_what_unspecialised_ones_do_on_every_scene() {
     let mut scenes: Vec<(String, Scene)> = vec![
         (
             "Cornell box".into(),
@@ -234,10 +253,5 @@ fn specialised_pipelines_render_what_unspecialised_ones_do() {
             scenes.push((f.file_name().unwrap().to_string_lossy().into_owned(), scene));
         }
     }
-    let mut failures = Vec::new();
-    for (name, scene) in &scenes {
-        failures.extend(compare(&ctx, name, scene));
-    }
-    common::assert_no_validation_errors(&ctx);
-    assert!(failures.is_empty(), "{failures:#?}");
+    check_all(&scenes);
 }

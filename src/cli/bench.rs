@@ -33,7 +33,7 @@ pub fn run(args: BenchArgs) -> Result<()> {
     }
     let (scene, camera) = load_scene(&args.scene)?;
     let ctx = context(args.scene.device)?;
-    let gpu_scene = Arc::new(GpuScene::new(ctx.clone(), &scene)?);
+    let gpu_scene = Arc::new(super::upload_scene(&ctx, &scene, &args.scene)?);
     let mut renderer =
         ReferenceRenderer::new(ctx.clone(), gpu_scene, args.scene.backend.to_backend())?;
     let (w, h) = args.scene.size;
@@ -97,7 +97,7 @@ pub fn run(args: BenchArgs) -> Result<()> {
     );
     drop(renderer);
     if args.realtime_frames > 0 {
-        let gpu_scene = GpuScene::new(ctx.clone(), &scene)?;
+        let gpu_scene = super::upload_scene(&ctx, &scene, &args.scene)?;
         let settings = super::realtime::settings(&args.scene, &args.realtime, 1);
         let mut rt = RealtimeRenderer::new(
             ctx.clone(),

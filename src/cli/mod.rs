@@ -124,6 +124,26 @@ pub struct SceneArgs {
     /// texture at full resolution, the pixel's true integral: see README)
     #[arg(long, value_enum)]
     pub texture_prefilter: Option<OnOff>,
+    /// Which effects the shaders are compiled with: `scene` (only those the
+    /// scene uses, the default) or `all` (the unspecialised pipelines, for
+    /// comparison and debugging; the image is the same)
+    #[arg(long, value_enum, default_value_t = FeaturesArg::Scene)]
+    pub features: FeaturesArg,
+}
+
+#[derive(Clone, Copy, ValueEnum, PartialEq, Eq, Debug)]
+pub enum FeaturesArg {
+    Scene,
+    All,
+}
+
+/// Uploads `scene`, with the pipelines' feature set that `args` asks for.
+pub fn upload_scene(ctx: &Arc<GpuContext>, scene: &Scene, args: &SceneArgs) -> Result<GpuScene> {
+    let mut gpu_scene = GpuScene::new(ctx.clone(), scene)?;
+    if args.features == FeaturesArg::All {
+        gpu_scene.features = vk_denoise::render::SceneFeatures::ALL;
+    }
+    Ok(gpu_scene)
 }
 
 #[derive(Clone, Copy, ValueEnum, PartialEq, Eq, Debug)]
@@ -450,7 +470,7 @@ fn render(mut args: RenderArgs) -> Result<()> {
     }
     let (scene, camera) = load_scene(&args.scene)?;
     let ctx = context(args.scene.device)?;
-    let gpu_scene = Arc::new(GpuScene::new(ctx.clone(), &scene)?);
+    let gpu_scene = Arc::new(upload_scene(&ctx, &scene, &args.scene)?);
     let mut renderer =
         ReferenceRenderer::new(ctx.clone(), gpu_scene, args.scene.backend.to_backend())?;
     eprintln!(

@@ -4,9 +4,7 @@ use anyhow::{bail, Context, Result};
 use std::path::Path;
 use vk_denoise::denoise::{DenoiserSettings, NrdKind};
 use vk_denoise::image_io::{write_exr_rgba, write_image, write_png_srgb8, RgbImage};
-use vk_denoise::render::{
-    EnvParams, GpuScene, RealtimeRenderer, RealtimeSettings, Signal, SignalPacking,
-};
+use vk_denoise::render::{EnvParams, RealtimeRenderer, RealtimeSettings, Signal, SignalPacking};
 
 pub fn settings(scene: &SceneArgs, rt: &RealtimeArgs, spp: u32) -> RealtimeSettings {
     let mut s = RealtimeSettings::new(scene.size.0, scene.size.1);
@@ -85,7 +83,7 @@ pub fn render(
     }
     let (scene, camera) = load_scene(scene_args)?;
     let ctx = context(scene_args.device)?;
-    let mut gpu_scene = GpuScene::new(ctx.clone(), &scene)?;
+    let mut gpu_scene = super::upload_scene(&ctx, &scene, scene_args)?;
     if scene.is_animated() {
         let t = scene.instance_transforms_at(rt.time);
         gpu_scene.set_instance_transforms(&t)?;

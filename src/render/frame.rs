@@ -70,6 +70,15 @@ impl FrameUniforms {
             hit_dist_c: 20.0,
             rr_start: DEFAULT_RR_START,
             ray_offset_scale: scene.ray_offset_scale,
+            // No environment, nothing to sample: the unspecialised pipeline
+            // (`SceneFeatures::ALL`) then skips env NEE at run time as the
+            // specialised one does at compile time, so both draw the same
+            // random numbers and render the same image.
+            flags: if scene.has_env {
+                0
+            } else {
+                FLAG_NO_ENV_LIGHT_SAMPLING
+            },
             ..Default::default()
         };
         u.set_camera(&b);

@@ -264,7 +264,6 @@ impl ReferenceRenderer {
         u.max_bounces = s.max_bounces;
         u.seed = s.seed;
         u.set_path_options(s.rr_start, s.texture_prefilter);
-        u.flags = 0;
         if !s.env_light_sampling {
             u.flags |= FLAG_NO_ENV_LIGHT_SAMPLING;
         }

@@ -165,6 +165,9 @@ pub struct GpuScene {
     pub num_lights: u32,
     pub num_emissive: u32,
     pub env_size: (u32, u32),
+    /// Whether the scene has an environment; without one the GPU holds a
+    /// black 1x1 stand-in that must not be sampled (see `FrameUniforms::new`).
+    pub(crate) has_env: bool,
     pub triangle_count: u64,
     /// The scene's size in metres, at most 1: self-intersection offsets near
     /// the origin scale with it, so a scene 1e-4 m across is not offset
@@ -240,6 +243,7 @@ impl GpuScene {
             num_lights: scene.lights.len() as u32,
             num_emissive: 0,
             env_size: (1, 1),
+            has_env: false,
             triangle_count: scene.triangle_count() as u64,
             ray_offset_scale: bounds
                 .map_or(1.0, |(min, max)| (max - min).max_element())
@@ -597,6 +601,7 @@ impl GpuScene {
             None => (vec![[0.0f32; 4]], 1, 1, AliasTable::new(&[1.0])),
         };
         self.env_size = (w, h);
+        self.has_env = scene.env.is_some();
         let bytes: &[u8] = bytemuck::cast_slice(&env_texels);
         self.env_image = Some(upload_image(
             &ctx,
