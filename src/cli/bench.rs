@@ -27,6 +27,15 @@ pub struct BenchArgs {
     scaling: bool,
 }
 
+/// Seconds from GPU timestamps, or the wall clock where the device has none.
+fn gpu_or_wall_secs(gpu_ms: f64, wall_secs: f64) -> f64 {
+    if gpu_ms > 0.0 {
+        gpu_ms / 1e3
+    } else {
+        wall_secs
+    }
+}
+
 pub fn run(args: BenchArgs) -> Result<()> {
     if args.scaling {
         return scaling(&args);
@@ -57,11 +66,7 @@ pub fn run(args: BenchArgs) -> Result<()> {
     let t = std::time::Instant::now();
     let out = renderer.render(&pt, Kernel::PathTrace, &mut |_, _| {})?;
     let wall = t.elapsed().as_secs_f64();
-    let secs = if out.gpu_ms > 0.0 {
-        out.gpu_ms / 1e3
-    } else {
-        wall
-    };
+    let secs = gpu_or_wall_secs(out.gpu_ms, wall);
     let samples = w as f64 * h as f64 * args.spp as f64;
     println!(
         "path tracing: {:.3} Mrays/s, {:.3} Msamples/s, {:.2} rays/sample ({} spp, {} passes, GPU {:.1} ms, wall {:.1} ms)",
@@ -78,11 +83,7 @@ pub fn run(args: BenchArgs) -> Result<()> {
     let t = std::time::Instant::now();
     let cast = renderer.render(&rc, Kernel::RayCast, &mut |_, _| {})?;
     let wall = t.elapsed().as_secs_f64();
-    let secs_c = if cast.gpu_ms > 0.0 {
-        cast.gpu_ms / 1e3
-    } else {
-        wall
-    };
+    let secs_c = gpu_or_wall_secs(cast.gpu_ms, wall);
     let ceiling = cast.rays as f64 / secs_c / 1e6;
     println!(
         "ray-cast ceiling: {:.3} Mrays/s ({} rays, GPU {:.1} ms, wall {:.1} ms)",
@@ -173,11 +174,7 @@ fn scaling(args: &BenchArgs) -> Result<()> {
         warm.spp = args.cast_rays;
         let t = std::time::Instant::now();
         let cast = renderer.render(&warm, Kernel::RayCast, &mut |_, _| {})?;
-        let secs = if cast.gpu_ms > 0.0 {
-            cast.gpu_ms / 1e3
-        } else {
-            t.elapsed().as_secs_f64()
-        };
+        let secs = gpu_or_wall_secs(cast.gpu_ms, t.elapsed().as_secs_f64());
         let ns = secs * 1e9 / cast.rays.max(1) as f64;
         let base = *first_ns.get_or_insert(ns);
         println!(

@@ -306,8 +306,7 @@ pub(crate) fn spatially_coherent_order(points: &[[f32; 3]]) -> Vec<u32> {
 }
 
 fn median_split(points: &[[f32; 3]], ids: &mut [u32]) {
-    // Iterative over the larger half would bound the stack; the recursion
-    // depth is log2(len) since every split halves the range.
+    // Recursion depth is log2(len): every split halves the range.
     if ids.len() <= 2 {
         return;
     }

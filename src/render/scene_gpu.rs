@@ -406,20 +406,7 @@ impl GpuScene {
         let mesh_centres: Vec<Vec3> = scene
             .meshes
             .iter()
-            .map(|m| {
-                let (lo, hi) = m
-                    .primitives
-                    .iter()
-                    .flat_map(|p| &p.vertices)
-                    .fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(lo, hi), v| {
-                        (lo.min(v.position.into()), hi.max(v.position.into()))
-                    });
-                if lo.cmple(hi).all() {
-                    0.5 * (lo + hi)
-                } else {
-                    Vec3::ZERO
-                }
-            })
+            .map(|m| m.bounds().map_or(Vec3::ZERO, |(lo, hi)| 0.5 * (lo + hi)))
             .collect();
         let instance_centres: Vec<[f32; 3]> = scene
             .instances

@@ -132,6 +132,18 @@ impl Mesh {
     pub fn triangle_count(&self) -> usize {
         self.primitives.iter().map(|p| p.indices.len() / 3).sum()
     }
+
+    /// Object-space bounds of the vertices; None for a mesh without any.
+    pub fn bounds(&self) -> Option<(Vec3, Vec3)> {
+        let (min, max) = self
+            .primitives
+            .iter()
+            .flat_map(|p| &p.vertices)
+            .fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(min, max), v| {
+                (min.min(v.position.into()), max.max(v.position.into()))
+            });
+        (min.x <= max.x).then_some((min, max))
+    }
 }
 
 #[derive(Clone, Debug)]
