@@ -11,7 +11,9 @@ void main() {
     if (!post_inside(p)) {
         return;
     }
-    vec3 c = finite_or_zero(imageLoad(taa_out, p).rgb) * pc.exposure;
+    // Without TAA its pass does not run: the composition is the frame.
+    vec4 frame = (pc.flags & POST_TAA) != 0u ? imageLoad(taa_out, p) : imageLoad(in_composed, p);
+    vec3 c = finite_or_zero(frame.rgb) * pc.exposure;
     vec3 t = tonemap(c, pc.tonemapper);
     imageStore(final_out, p, vec4(srgb_oetf(t.r), srgb_oetf(t.g), srgb_oetf(t.b), 1.0));
 }

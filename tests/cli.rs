@@ -166,6 +166,46 @@ fn info_summarises_a_scene() {
     ] {
         assert!(stdout.contains(line), "missing '{line}' in:\n{stdout}");
     }
+    assert!(
+        !stdout.contains("real-time frame passes"),
+        "passes listed without --passes"
+    );
+    // --passes: the frame graph's passes for the real-time options given.
+    let passes = |extra: &[&str]| -> Vec<String> {
+        let r = bin()
+            .arg("info")
+            .arg(&p)
+            .arg("--passes")
+            .args(extra)
+            .output()
+            .unwrap();
+        let stdout = String::from_utf8_lossy(&r.stdout).into_owned();
+        assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+        let line = stdout
+            .lines()
+            .find_map(|l| l.strip_prefix("real-time frame passes: "))
+            .unwrap_or_else(|| panic!("no pass list in:\n{stdout}"));
+        line.split(", ").map(str::to_string).collect()
+    };
+    let default = passes(&[]);
+    for must in [
+        "trace signals",
+        "compose",
+        "taa",
+        "taa history copy",
+        "tonemap",
+    ] {
+        assert!(
+            default.iter().any(|p| p == must),
+            "{must} missing: {default:?}"
+        );
+    }
+    let lean = passes(&["--taa", "off", "--denoiser", "none"]);
+    assert!(
+        !lean.iter().any(|p| p.starts_with("taa")),
+        "TAA off still runs TAA: {lean:?}"
+    );
+    assert!(lean.len() < default.len(), "{lean:?} vs {default:?}");
 }
 
 #[test]

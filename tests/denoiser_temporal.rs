@@ -155,7 +155,9 @@ fn static_camera_is_stable_after_convergence() {
     };
     for d in [None].into_iter().chain(denoisers().map(Some)) {
         let mut r = renderer(&ctx, &scene, d);
-        for _ in 0..40 {
+        // Undenoised frames are independent noise from the first; printed for
+        // scale only, they need no convergence.
+        for _ in 0..if d.is_some() { 40 } else { 1 } {
             r.render_frame(&camera).unwrap();
         }
         let mut prev = luminance(&composed(&mut r));

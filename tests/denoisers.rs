@@ -134,15 +134,18 @@ fn composed(r: &mut RealtimeRenderer) -> RgbImage {
     common::read_rgb(r, Signal::Composed)
 }
 
+/// Frame `n` of a static camera with `denoiser`: the displayed composition
+/// and the same frame's undenoised composition (`Signal::ComposedNoisy`).
 fn frame_n(
     ctx: &Arc<GpuContext>,
     scene: &Scene,
     camera: &Camera,
     n: u32,
-    denoiser: Option<DenoiserSettings>,
-) -> RgbImage {
-    let mut s = RealtimeSettings::new(SIZE, SIZE).with_denoiser(denoiser);
+    denoiser: DenoiserSettings,
+) -> (RgbImage, RgbImage) {
+    let mut s = RealtimeSettings::new(SIZE, SIZE).with_denoiser(Some(denoiser));
     s.jitter = false;
+    s.compose_noisy = true;
     let mut r = RealtimeRenderer::new(
         ctx.clone(),
         GpuScene::new(ctx.clone(), scene).unwrap(),
@@ -153,7 +156,10 @@ fn frame_n(
     for _ in 0..n {
         r.render_frame(camera).unwrap();
     }
-    composed(&mut r)
+    (
+        composed(&mut r),
+        common::read_rgb(&mut r, Signal::ComposedNoisy),
+    )
 }
 
 /// Reference | noisy | denoised | FLIP map, 4x enlarged, into the temp dir (for a look when it fails).
@@ -186,18 +192,17 @@ fn quality(name: &str, scene: &Scene) {
     let (_lock, ctx) = common::gpu();
     let camera = scene.camera(None).unwrap();
     let reference = converged_reference(&ctx, name, scene);
-    let noisy = frame_n(&ctx, scene, &camera, 16, None);
-    let e_noisy = rel_mse(&noisy, &reference);
-    let f_noisy = hdr_flip(&noisy, &reference);
     let mut failures = Vec::new();
     for d in [
         DenoiserSettings::Reblur(Default::default()),
         DenoiserSettings::Relax(Default::default()),
     ] {
-        let denoised = frame_n(&ctx, scene, &camera, 16, Some(d));
+        let (denoised, noisy) = frame_n(&ctx, scene, &camera, 16, d);
         assert!(all_finite(&denoised));
         let e = rel_mse(&denoised, &reference);
         let f = hdr_flip(&denoised, &reference);
+        let e_noisy = rel_mse(&noisy, &reference);
+        let f_noisy = hdr_flip(&noisy, &reference);
         println!(
             "{name} {SIZE}², frame 16, {}: relMSE {e:.5} vs noisy {e_noisy:.5} ({:.1}x lower), HDR-FLIP {f:.4} vs noisy {f_noisy:.4}",
             d.name(),

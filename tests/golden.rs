@@ -138,13 +138,15 @@ fn cornell_box_matches_golden_and_regressions_fail() {
     let e = golden_check(&dimmer, &golden).expect_err("5 % dimmer must fail");
     println!("5 % dimmer fails: {e}");
 
-    let dark = render(
-        &ctx,
-        &cornell_box_with(CornellColors {
-            light: glam::Vec3::ZERO,
-            ..Default::default()
-        }),
-    );
+    // Without its light the box is black at any sample count: 4 spp is enough.
+    let unlit = cornell_box_with(CornellColors {
+        light: glam::Vec3::ZERO,
+        ..Default::default()
+    });
+    let settings = RenderSettings::new(SIZE, SIZE, 4, unlit.camera(None).unwrap());
+    let dark = render_reference(&ctx, &unlit, &settings, None, &mut |_, _| {})
+        .expect("render")
+        .image();
     let e = golden_check(&dark, &golden).expect_err("missing light must fail");
     println!("missing light fails: {e}");
 

@@ -12,7 +12,8 @@
 mod common;
 
 use glam::{DVec3, Mat4, Vec3};
-use vk_denoise::gpu::Backend;
+use std::sync::Arc;
+use vk_denoise::gpu::{Backend, GpuContext};
 use vk_denoise::render::{
     render_reference, GpuScene, RealtimeRenderer, RealtimeSettings, RenderSettings, Signal,
 };
@@ -239,10 +240,49 @@ fn cases() -> Vec<(&'static str, Scene)> {
     ]
 }
 
+/// Every case on one tracing backend, in reference and real-time mode: the
+/// failures.
+fn check_backend(ctx: &Arc<GpuContext>, backend: Backend) -> Vec<String> {
+    let mut failures = Vec::new();
+    for (name, scene) in cases() {
+        let expected = closed_form(&scene, BOTH);
+        let camera = scene.camera(None).unwrap();
+        let mut settings = RenderSettings::new(WIDTH, HEIGHT, 1, camera.clone());
+        settings.pixel_centre = true;
+        let out = render_reference(ctx, &scene, &settings, Some(backend), &mut |_, _| {}).unwrap();
+        assert_eq!(out.dropped_samples, 0);
+        // f32 on the GPU against f64 here.
+        let label = format!("reference ({backend:?}), {name}");
+        let (worst, _) = compare(&label, &out.pixels, &expected);
+        if worst > 2e-3 {
+            failures.push(format!("{label}: {:.2} %", worst * 100.0));
+        }
+
+        let mut s = RealtimeSettings::new(WIDTH, HEIGHT).with_denoiser(None);
+        s.jitter = false;
+        s.post.taa = false;
+        let gpu_scene = GpuScene::new(ctx.clone(), &scene).unwrap();
+        let mut r = RealtimeRenderer::new(ctx.clone(), gpu_scene, Some(backend), s).unwrap();
+        r.render_frame(&camera).unwrap();
+        let composed = r.read(Signal::Composed).unwrap();
+        let composed: Vec<[f32; 3]> = composed.iter().map(|p| [p[0], p[1], p[2]]).collect();
+        // The direct image is fp16 (11-bit mantissa: 0.05 % rounding).
+        let label = format!("real-time ({backend:?}), {name}");
+        let (worst, _) = compare(&label, &composed, &expected);
+        if worst > 3e-3 {
+            failures.push(format!("{label}: {:.2} %", worst * 100.0));
+        }
+    }
+    common::assert_no_validation_errors(ctx);
+    failures
+}
+
 #[test]
 fn punctual_lights_match_the_closed_form_in_both_modes() {
     let (_lock, ctx) = common::gpu();
-    // Both tracing backends where the device has them (lavapipe: both).
+    // Both tracing backends where the device has them (lavapipe: both), each
+    // on a thread with a context of its own (lavapipe compiles each
+    // context's pipelines on its own queue thread: two cores instead of one).
     let backends: Vec<Backend> = [
         (ctx.caps.ray_query, Backend::Query),
         (ctx.caps.ray_tracing_pipeline, Backend::Pipeline),
@@ -250,41 +290,27 @@ fn punctual_lights_match_the_closed_form_in_both_modes() {
     .into_iter()
     .filter_map(|(has, b)| has.then_some(b))
     .collect();
-    let mut failures = Vec::new();
-    for (name, scene) in cases() {
-        let expected = closed_form(&scene, BOTH);
-        let camera = scene.camera(None).unwrap();
-
-        for &backend in &backends {
-            let mut settings = RenderSettings::new(WIDTH, HEIGHT, 1, camera.clone());
-            settings.pixel_centre = true;
-            let out =
-                render_reference(&ctx, &scene, &settings, Some(backend), &mut |_, _| {}).unwrap();
-            assert_eq!(out.dropped_samples, 0);
-            // f32 on the GPU against f64 here.
-            let label = format!("reference ({backend:?}), {name}");
-            let (worst, _) = compare(&label, &out.pixels, &expected);
-            if worst > 2e-3 {
-                failures.push(format!("{label}: {:.2} %", worst * 100.0));
-            }
-
-            let mut s = RealtimeSettings::new(WIDTH, HEIGHT).with_denoiser(None);
-            s.jitter = false;
-            s.post.taa = false;
-            let gpu_scene = GpuScene::new(ctx.clone(), &scene).unwrap();
-            let mut r = RealtimeRenderer::new(ctx.clone(), gpu_scene, Some(backend), s).unwrap();
-            r.render_frame(&camera).unwrap();
-            let composed = r.read(Signal::Composed).unwrap();
-            let composed: Vec<[f32; 3]> = composed.iter().map(|p| [p[0], p[1], p[2]]).collect();
-            // The direct image is fp16 (11-bit mantissa: 0.05 % rounding).
-            let label = format!("real-time ({backend:?}), {name}");
-            let (worst, _) = compare(&label, &composed, &expected);
-            if worst > 3e-3 {
-                failures.push(format!("{label}: {:.2} %", worst * 100.0));
-            }
-        }
-    }
-    common::assert_no_validation_errors(&ctx);
+    let failures: Vec<String> = std::thread::scope(|s| {
+        let handles: Vec<_> = backends
+            .iter()
+            .enumerate()
+            .map(|(i, &backend)| {
+                let ctx = &ctx;
+                s.spawn(move || {
+                    if i == 0 {
+                        check_backend(ctx, backend)
+                    } else {
+                        let (_lease, own) = common::gpu();
+                        check_backend(&own, backend)
+                    }
+                })
+            })
+            .collect();
+        handles
+            .into_iter()
+            .flat_map(|h| h.join().unwrap_or_else(|p| std::panic::resume_unwind(p)))
+            .collect()
+    });
     assert!(failures.is_empty(), "{failures:?}");
 }
 

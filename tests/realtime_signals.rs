@@ -5,7 +5,7 @@ use glam::Vec3;
 use std::sync::Arc;
 use vk_denoise::gpu::GpuContext;
 use vk_denoise::render::{
-    unpack_normal_roughness, GpuScene, RealtimeRenderer, RealtimeSettings, Signal,
+    unpack_normal_roughness, GpuScene, RealtimeRenderer, RealtimeSettings, SceneFeatures, Signal,
 };
 use vk_denoise::scene::animation::{Animation, Channel, Interpolation, Node, Values};
 use vk_denoise::scene::{cornell::cornell_box, procedural, Camera, EnvMap, Scene};
@@ -317,10 +317,19 @@ fn no_nan_or_inf_in_any_signal_of_the_shared_scenes() {
             ) {
                 continue;
             }
+            let started = std::time::Instant::now();
             let mut scene = vk_denoise::scene::load_gltf(&file).unwrap();
             scene.env = Some(env.clone());
             let camera = scene.camera(None).unwrap();
-            let mut r = renderer(&ctx, &scene, 32, true);
+            // Every effect compiled in (one pipeline set for all scenes, not one
+            // per feature mix: seconds instead of minutes from a cold shader
+            // cache); tests/specialization.rs shows the specialised pipelines
+            // render these scenes bit for bit the same.
+            let mut g = GpuScene::new(ctx.clone(), &scene).unwrap();
+            g.features = SceneFeatures::ALL;
+            let mut s = RealtimeSettings::new(32, 32);
+            s.jitter = true;
+            let mut r = RealtimeRenderer::new(ctx.clone(), g, None, s).unwrap();
             for _ in 0..2 {
                 r.render_frame(&camera).unwrap();
             }
@@ -338,7 +347,11 @@ fn no_nan_or_inf_in_any_signal_of_the_shared_scenes() {
                     s.name()
                 );
             }
-            println!("{}: all signals finite", file.display());
+            println!(
+                "{}: all signals finite ({:.1} s)",
+                file.display(),
+                started.elapsed().as_secs_f64()
+            );
         }
     }
     common::assert_no_validation_errors(&ctx);

@@ -2,8 +2,9 @@
 //! Inf on both available backends' default, and `info` summarises it.
 mod common;
 
+use std::sync::Arc;
 use vk_denoise::metrics::all_finite;
-use vk_denoise::render::{render_reference, RenderSettings};
+use vk_denoise::render::{GpuScene, Kernel, ReferenceRenderer, RenderSettings, SceneFeatures};
 use vk_denoise::scene::{load_gltf, EnvMap};
 
 fn scene_files(dir: &std::path::Path) -> Vec<std::path::PathBuf> {
@@ -58,7 +59,14 @@ fn every_shared_scene_imports_and_renders_finite() {
             scene.env = Some(env.clone());
         }
         let settings = RenderSettings::new(48, 48, 4, scene.camera(None).expect("camera"));
-        let out = render_reference(&ctx, &scene, &settings, None, &mut |_, _| {})
+        // Every effect compiled in: one pipeline for all scenes instead of one
+        // per feature mix (tests/specialization.rs shows the specialised ones
+        // render these scenes bit for bit the same).
+        let mut gpu_scene = GpuScene::new(ctx.clone(), &scene)
+            .unwrap_or_else(|e| panic!("{}: upload failed: {e}", file.display()));
+        gpu_scene.features = SceneFeatures::ALL;
+        let out = ReferenceRenderer::new(ctx.clone(), Arc::new(gpu_scene), None)
+            .and_then(|mut r| r.render(&settings, Kernel::PathTrace, &mut |_, _| {}))
             .unwrap_or_else(|e| panic!("{}: render failed: {e}", file.display()));
         let image = out.image();
         assert_eq!(

@@ -913,9 +913,37 @@ fn check_realtime(
     }
 }
 
+/// Every mode of one case: the failures, and whether validation complained.
+fn check_case(ctx: &Arc<GpuContext>, case: &Case) -> Vec<String> {
+    let started = std::time::Instant::now();
+    let mut failures = Vec::new();
+    if let Err(e) = check_reference(ctx, case) {
+        failures.push(format!("{} / reference: {e}", case.name));
+    }
+    for d in [
+        None,
+        Some(DenoiserSettings::Reblur(Default::default())),
+        Some(DenoiserSettings::Relax(Default::default())),
+    ] {
+        let mode = d.map_or("no denoiser", |d| d.name());
+        if let Err(e) = check_realtime(ctx, case, d) {
+            failures.push(format!("{} / real-time, {mode}: {e}", case.name));
+        }
+    }
+    println!(
+        "{} ({}×{}, {} spp, {} bounces): {:.1} s",
+        case.name,
+        case.frame.width,
+        case.frame.height,
+        case.frame.spp,
+        case.frame.bounces,
+        started.elapsed().as_secs_f64()
+    );
+    failures
+}
+
 #[test]
 fn hard_cases_stay_finite_in_every_mode() {
-    let (_lock, ctx) = common::gpu();
     let cases = cases();
     assert!(cases.len() >= 30, "only {} cases", cases.len());
     // STABILITY_CASE=text runs only the cases whose name contains it (a
@@ -929,33 +957,38 @@ fn hard_cases_stay_finite_in_every_mode() {
             })
         })
         .collect();
-    let mut failures = Vec::new();
-    for case in &cases {
-        println!(
-            "{} ({}×{}, {} spp, {} bounces)",
-            case.name, case.frame.width, case.frame.height, case.frame.spp, case.frame.bounces
-        );
-        let started = std::time::Instant::now();
-        if let Err(e) = check_reference(&ctx, case) {
-            failures.push(format!("{} / reference: {e}", case.name));
-        }
-        for d in [
-            None,
-            Some(DenoiserSettings::Reblur(Default::default())),
-            Some(DenoiserSettings::Relax(Default::default())),
-        ] {
-            let mode = d.map_or("no denoiser", |d| d.name());
-            if let Err(e) = check_realtime(&ctx, case, d) {
-                failures.push(format!("{} / real-time, {mode}: {e}", case.name));
-            }
-        }
-        println!("    {:.1} s", started.elapsed().as_secs_f64());
-        if ctx.validation_errors() > 0 {
-            failures.push(format!("{}: validation errors (see stderr)", case.name));
-            break;
-        }
-    }
-    common::assert_no_validation_errors(&ctx);
+    // The cases are small (most 24×24), so one context leaves a core idle
+    // while it compiles and records; a worker per core, each with a context
+    // of its own, takes the next case until none is left.
+    let workers = std::thread::available_parallelism().map_or(1, |n| n.get().min(4));
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let failures: Vec<String> = std::thread::scope(|s| {
+        let handles: Vec<_> = (0..workers)
+            .map(|_| {
+                s.spawn(|| {
+                    let (_lease, ctx) = common::gpu();
+                    let mut failures = Vec::new();
+                    loop {
+                        let i = next.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+                        let Some(case) = cases.get(i) else { break };
+                        failures.extend(check_case(&ctx, case));
+                        if ctx.validation_errors() > 0 {
+                            failures.push(format!("{}: validation errors (see stderr)", case.name));
+                            // The rest would only repeat it.
+                            next.store(cases.len(), std::sync::atomic::Ordering::SeqCst);
+                            break;
+                        }
+                    }
+                    common::assert_no_validation_errors(&ctx);
+                    failures
+                })
+            })
+            .collect();
+        handles
+            .into_iter()
+            .flat_map(|h| h.join().unwrap_or_else(|p| std::panic::resume_unwind(p)))
+            .collect()
+    });
     assert!(
         failures.is_empty(),
         "{} of {} cases failed:\n{}",

@@ -171,3 +171,70 @@ fn ghost_profile(panned: &[f64], truth: &[f64]) -> [f64; 10] {
     }
     worst
 }
+
+/// With TAA off neither its pass nor its history copy runs: the frame is the
+/// composition (what `Signal::Taa` then reads back, view Z in alpha), the
+/// display-referred frame is its tonemapped image; switched back on, both
+/// passes run again.
+#[test]
+fn taa_off_runs_no_taa_pass_and_shows_the_composition() {
+    let (_lock, ctx) = common::gpu();
+    let scene = vk_denoise::scene::cornell::cornell_box();
+    let camera = scene.camera(None).unwrap();
+    let mut s = RealtimeSettings::new(SIZE, SIZE)
+        .with_denoiser(Some(DenoiserSettings::Relax(Default::default())));
+    s.post.taa = false;
+    s.post.tonemapper = vk_denoise::render::Tonemapper::Clip;
+    let mut r = RealtimeRenderer::new(
+        ctx.clone(),
+        GpuScene::new(ctx.clone(), &scene).unwrap(),
+        None,
+        s,
+    )
+    .unwrap();
+    r.render_frame(&camera).unwrap();
+    let passes = r.frame_passes().to_vec();
+    println!("TAA off: {}", passes.join(", "));
+    assert!(
+        !passes.contains(&"taa") && !passes.contains(&"taa history copy"),
+        "TAA off still runs TAA: {passes:?}"
+    );
+    assert!(passes.contains(&"tonemap") && passes.contains(&"compose"));
+
+    let frame = r.read(Signal::Taa).unwrap();
+    let composed = r.read(Signal::Composed).unwrap();
+    let view_z = r.read(Signal::ViewZ).unwrap();
+    for ((f, c), z) in frame.iter().zip(&composed).zip(&view_z) {
+        assert_eq!(f[..3], c[..3], "the frame is not the composition");
+        assert_eq!(f[3], z[0], "view Z is not in the frame's alpha");
+    }
+    // The display-referred frame: sRGB of the clipped composition (1/255 for
+    // the 8-bit rounding).
+    let display = r.read(Signal::Final).unwrap();
+    let srgb = |v: f32| {
+        let v = v.clamp(0.0, 1.0);
+        if v <= 0.003_130_8 {
+            12.92 * v
+        } else {
+            1.055 * v.powf(1.0 / 2.4) - 0.055
+        }
+    };
+    let worst = display
+        .iter()
+        .zip(&composed)
+        .flat_map(|(d, c)| (0..3).map(move |k| (d[k] - srgb(c[k])).abs()))
+        .fold(0f32, f32::max);
+    assert!(worst <= 1.0 / 255.0 + 1e-4, "display off by {worst}");
+
+    // Switched back on (as the viewer does), both passes run again.
+    r.settings.post.taa = true;
+    r.render_frame(&camera).unwrap();
+    let passes = r.frame_passes().to_vec();
+    assert!(passes.contains(&"taa") && passes.contains(&"taa history copy"));
+    assert!(r
+        .read(Signal::Taa)
+        .unwrap()
+        .iter()
+        .all(|p| p.iter().all(|c| c.is_finite())));
+    common::assert_no_validation_errors(&ctx);
+}

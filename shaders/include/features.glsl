@@ -10,11 +10,18 @@
 #define SC_ID_EMISSIVE_TRIANGLES 2
 #define SC_ID_PUNCTUAL_LIGHTS 3
 #define SC_ID_TEXTURES 4
+#define SC_ID_NORMAL_MAPS 5
+#define SC_ID_MIRRORS 6
 
 layout(constant_id = SC_ID_ALPHA_TEST) const bool SC_ALPHA_TEST = true;
 layout(constant_id = SC_ID_ENV_MAP) const bool SC_ENV_MAP = true;
 layout(constant_id = SC_ID_EMISSIVE_TRIANGLES) const bool SC_EMISSIVE_TRIANGLES = true;
 layout(constant_id = SC_ID_PUNCTUAL_LIGHTS) const bool SC_PUNCTUAL_LIGHTS = true;
 layout(constant_id = SC_ID_TEXTURES) const bool SC_TEXTURES = true;
+// Any material with a normal texture (within SC_TEXTURES).
+layout(constant_id = SC_ID_NORMAL_MAPS) const bool SC_NORMAL_MAPS = true;
+// Any material that may be a perfect mirror: without one, the real-time
+// primary surface replacement loop is compiled out.
+layout(constant_id = SC_ID_MIRRORS) const bool SC_MIRRORS = true;
 
 #endif

@@ -51,7 +51,7 @@ void realtime_pixel(uvec2 pixel) {
     float total_t = 0.0;
     float cone_width = 0.0;
     bool psr = false;
-    uint max_hops = (frame.signal_flags & SIGNAL_PSR) != 0u ? frame.psr_max_hops : 0u;
+    uint max_hops = SC_MIRRORS && (frame.signal_flags & SIGNAL_PSR) != 0u ? frame.psr_max_hops : 0u;
     HitInfo hit;
     Surface s;
     bool found = false;

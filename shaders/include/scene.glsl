@@ -245,7 +245,7 @@ Surface surface_at(HitInfo hit, vec3 ray_dir, float cone_width) {
             emission *= sample_slot(m, SLOT_EMISSIVE, uv0, uv1, lod).rgb;
         }
         vec4 t_obj = w.x * v0.tangent + w.y * v1.tangent + w.z * v2.tangent;
-        if (m.tex[SLOT_NORMAL] >= 0 && dot(t_obj.xyz, t_obj.xyz) > 0.0) {
+        if (SC_NORMAL_MAPS && m.tex[SLOT_NORMAL] >= 0 && dot(t_obj.xyz, t_obj.xyz) > 0.0) {
             ivec2 ts = textureSize(textures[nonuniformEXT(m.tex[SLOT_NORMAL])], 0);
             float lod = log2(max(footprint * density * sqrt(float(ts.x * ts.y)), 1e-8));
             vec3 tn = sample_slot(m, SLOT_NORMAL, uv0, uv1, lod).xyz * 2.0 - 1.0;

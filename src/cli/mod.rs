@@ -42,10 +42,16 @@ static VALIDATION_COUNTERS: std::sync::Mutex<Vec<vk_denoise::gpu::ValidationCoun
 enum Command {
     /// Render a glTF scene (or the embedded Cornell box) to an EXR or PNG file.
     Render(RenderArgs),
-    /// Print what was imported from a glTF scene.
+    /// Print what was imported from a glTF scene and the effects it calls for.
     Info {
         /// .gltf or .glb file
         scene: PathBuf,
+        /// Also list the passes a real-time frame of this scene runs with the
+        /// real-time options given (renders one 16x16 frame on the GPU)
+        #[arg(long)]
+        passes: bool,
+        #[command(flatten)]
+        realtime: RealtimeArgs,
     },
     /// Measure path-tracing throughput beside the device's ray-cast ceiling.
     Bench(bench::BenchArgs),
@@ -315,9 +321,17 @@ pub fn run() -> Result<()> {
 fn run_command(command: Command) -> Result<()> {
     match command {
         Command::Render(args) => render(args),
-        Command::Info { scene } => {
+        Command::Info {
+            scene,
+            passes,
+            realtime: rt,
+        } => {
             let s = scene::load_gltf(&scene)?;
             print!("{}", s.summary());
+            if passes {
+                let names = realtime::frame_passes(&s, &rt)?;
+                println!("real-time frame passes: {}", names.join(", "));
+            }
             Ok(())
         }
         Command::Bench(args) => bench::run(args),

@@ -5,6 +5,7 @@ use std::path::Path;
 use vk_denoise::denoise::{DenoiserSettings, NrdKind};
 use vk_denoise::image_io::{write_exr_rgba, write_image, write_png_srgb8, RgbImage};
 use vk_denoise::render::{EnvParams, RealtimeRenderer, RealtimeSettings, Signal, SignalPacking};
+use vk_denoise::scene::Scene;
 
 pub fn settings(scene: &SceneArgs, rt: &RealtimeArgs, spp: u32) -> RealtimeSettings {
     let mut s = RealtimeSettings::new(scene.size.0, scene.size.1);
@@ -14,21 +15,39 @@ pub fn settings(scene: &SceneArgs, rt: &RealtimeArgs, spp: u32) -> RealtimeSetti
         intensity: scene.env_intensity,
         rotation_deg: scene.env_rotation,
     };
-    s.psr_max_hops = rt.psr_hops;
     s.paths_per_pixel = spp.max(1);
+    if let Some(p) = scene.texture_prefilter {
+        s.texture_prefilter = p == OnOff::On;
+    }
+    apply(&mut s, rt);
+    s
+}
+
+/// The real-time options of `rt` applied to `s`.
+fn apply(s: &mut RealtimeSettings, rt: &RealtimeArgs) {
+    s.psr_max_hops = rt.psr_hops;
     s.lobe_choice = rt.lobe_choice;
     s.packing = match packing(rt) {
         PackingArg::Relax => SignalPacking::Relax,
         PackingArg::Reblur => SignalPacking::REBLUR_DEFAULT,
     };
     s.denoiser = denoiser(rt);
-    if let Some(p) = scene.texture_prefilter {
-        s.texture_prefilter = p == OnOff::On;
-    }
     s.post.taa = rt.taa == OnOff::On;
     s.post.tonemapper = rt.tonemap.to_tonemapper();
     s.nan_watch |= rt.nan_watch;
-    s
+}
+
+/// The passes one real-time frame of `scene` runs with the options `rt`, as
+/// the frame graph recorded them (one 16x16 frame is rendered to find out).
+pub fn frame_passes(scene: &Scene, rt: &RealtimeArgs) -> Result<Vec<&'static str>> {
+    let ctx = context(None)?;
+    let mut s = RealtimeSettings::new(16, 16);
+    apply(&mut s, rt);
+    let camera = scene.camera(None)?;
+    let gpu_scene = vk_denoise::render::GpuScene::new(ctx.clone(), scene)?;
+    let mut renderer = RealtimeRenderer::new(ctx, gpu_scene, None, s)?;
+    renderer.render_frame(&camera)?;
+    Ok(renderer.frame_passes().to_vec())
 }
 
 fn denoiser(rt: &RealtimeArgs) -> Option<DenoiserSettings> {

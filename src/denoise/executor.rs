@@ -293,8 +293,7 @@ impl Executor {
             let info = [vk::ComputePipelineCreateInfo::default()
                 .stage(stage)
                 .layout(layout)];
-            let result =
-                unsafe { d.create_compute_pipelines(vk::PipelineCache::null(), &info, None) };
+            let result = unsafe { d.create_compute_pipelines(ctx.pipeline_cache(), &info, None) };
             unsafe { d.destroy_shader_module(module, None) };
             let pipeline = result.map_err(|(_, e)| GpuError::Vk {
                 call: "vkCreateComputePipelines",

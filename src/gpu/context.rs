@@ -152,6 +152,11 @@ pub struct GpuContext {
     pub rt_pipeline: Option<ash::khr::ray_tracing_pipeline::Device>,
     allocator: Option<Mutex<Allocator>>,
     command_pool: vk::CommandPool,
+    /// One in-memory pipeline cache for every pipeline this context makes:
+    /// a renderer created again (a resize, a second scene, the next test)
+    /// then skips the driver's SPIR-V translation and optimisation, which on
+    /// lavapipe costs seconds per renderer even with Mesa's disk cache warm.
+    pipeline_cache: vk::PipelineCache,
     debug: Option<(ash::ext::debug_utils::Instance, vk::DebugUtilsMessengerEXT)>,
     stats: Arc<ValidationStats>,
     validation_enabled: bool,
@@ -579,6 +584,16 @@ impl GpuContext {
             .flags(vk::CommandPoolCreateFlags::RESET_COMMAND_BUFFER);
         let command_pool =
             unsafe { device.create_command_pool(&pool_info, None) }.vk("vkCreateCommandPool")?;
+        let pipeline_cache =
+            unsafe { device.create_pipeline_cache(&vk::PipelineCacheCreateInfo::default(), None) }
+                .vk("vkCreatePipelineCache");
+        let pipeline_cache = match pipeline_cache {
+            Ok(c) => c,
+            Err(e) => {
+                unsafe { device.destroy_command_pool(command_pool, None) };
+                return Err(e);
+            }
+        };
         Ok(Self {
             entry,
             instance,
@@ -591,11 +606,18 @@ impl GpuContext {
             rt_pipeline,
             allocator: Some(Mutex::new(allocator)),
             command_pool,
+            pipeline_cache,
             debug,
             stats,
             validation_enabled,
             owns_device,
         })
+    }
+
+    /// The pipeline cache every pipeline of this context is created with
+    /// (internally synchronised, so any thread may use it).
+    pub fn pipeline_cache(&self) -> vk::PipelineCache {
+        self.pipeline_cache
     }
 
     pub fn allocator(&self) -> std::sync::MutexGuard<'_, Allocator> {
@@ -689,6 +711,8 @@ impl Drop for GpuContext {
         unsafe {
             let _ = self.device.device_wait_idle();
             self.device.destroy_command_pool(self.command_pool, None);
+            self.device
+                .destroy_pipeline_cache(self.pipeline_cache, None);
             drop(self.allocator.take());
             if self.owns_device {
                 self.device.destroy_device(None);

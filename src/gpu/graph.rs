@@ -225,6 +225,9 @@ pub struct FrameGraph {
     /// When on, every storage write to a watched image is followed by a count
     /// of its NaN/Inf/negative texels (see [`NanWatch`]).
     nan_watch: Option<NanWatch>,
+    /// The names of the passes recorded since [`FrameGraph::take_pass_log`]
+    /// last emptied it (host reads and buffer fills included).
+    pass_log: Vec<&'static str>,
 }
 
 fn transition(
@@ -403,6 +406,12 @@ impl FrameGraph {
         self.images.remove(&image.raw);
     }
 
+    /// The names of the passes recorded since the last call, in order; the
+    /// log starts empty again.
+    pub fn take_pass_log(&mut self) -> Vec<&'static str> {
+        std::mem::take(&mut self.pass_log)
+    }
+
     /// Records one pass: derives and emits its barriers, then its work,
     /// wrapped in a GPU timestamp scope when a timer is given.
     pub fn record(
@@ -412,6 +421,7 @@ impl FrameGraph {
         pass: Pass,
         timer: Option<&mut GpuTimer>,
     ) {
+        self.pass_log.push(pass.name);
         let stage = pass.work.stage();
         let mut src_stages = vk::PipelineStageFlags::empty();
         let mut image_barriers = Vec::new();

@@ -146,7 +146,7 @@ impl NanWatch {
             let info = vk::ComputePipelineCreateInfo::default()
                 .stage(stage)
                 .layout(layout);
-            let r = unsafe { d.create_compute_pipelines(vk::PipelineCache::null(), &[info], None) };
+            let r = unsafe { d.create_compute_pipelines(ctx.pipeline_cache(), &[info], None) };
             unsafe { d.destroy_shader_module(module, None) };
             r.map_err(|(_, e)| e)
                 .vk("vkCreateComputePipelines")

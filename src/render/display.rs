@@ -252,6 +252,7 @@ impl DisplayPass {
                 && r.format == vk::Format::R32G32B32A32_SFLOAT
         });
         let reblur_packed = matches!(renderer.settings.packing, SignalPacking::Reblur { .. });
+        let taa_on = renderer.settings.post.taa;
         let (images, graph) = renderer.images_and_graph();
         let history = images.history;
         let mut writer = DescriptorWriter::default();
@@ -270,6 +271,12 @@ impl DisplayPass {
             .storage_image(BINDING_OUTPUT, output.view)
             .apply(&ctx, self.kernels.set);
 
+        // With TAA off its image is not written: the frame is the composition.
+        let view = if settings.view == DisplayView::Taa && !taa_on {
+            DisplayView::Composed
+        } else {
+            settings.view
+        };
         let mut flags = 0;
         if reblur_packed {
             flags |= FLAG_REBLUR_PACKING;
@@ -293,7 +300,7 @@ impl DisplayPass {
         };
         let constants = DisplayConstants {
             size: [w, h],
-            view: settings.view.index(),
+            view: view.index(),
             flags,
             split_x: split_x.unwrap_or(0),
             tonemapper: settings.tonemapper.index(),

@@ -140,15 +140,19 @@ enum SpecId {
     EmissiveTriangles = 2,
     PunctualLights = 3,
     Textures = 4,
+    NormalMaps = 5,
+    Mirrors = 6,
 }
 
 impl SpecId {
-    const ALL: [SpecId; 5] = [
+    const ALL: [SpecId; 7] = [
         SpecId::AlphaTest,
         SpecId::EnvMap,
         SpecId::EmissiveTriangles,
         SpecId::PunctualLights,
         SpecId::Textures,
+        SpecId::NormalMaps,
+        SpecId::Mirrors,
     ];
 
     /// The GLSL name of the id's `#define` (`SC_ID_...`).
@@ -160,6 +164,8 @@ impl SpecId {
             SpecId::EmissiveTriangles => "SC_ID_EMISSIVE_TRIANGLES",
             SpecId::PunctualLights => "SC_ID_PUNCTUAL_LIGHTS",
             SpecId::Textures => "SC_ID_TEXTURES",
+            SpecId::NormalMaps => "SC_ID_NORMAL_MAPS",
+            SpecId::Mirrors => "SC_ID_MIRRORS",
         }
     }
 
@@ -170,6 +176,8 @@ impl SpecId {
             SpecId::EmissiveTriangles => f.emissive_triangles,
             SpecId::PunctualLights => f.punctual_lights,
             SpecId::Textures => f.textures,
+            SpecId::NormalMaps => f.normal_maps,
+            SpecId::Mirrors => f.mirrors,
         }
     }
 }
@@ -216,7 +224,7 @@ pub fn compute_pipeline(
         .layout(layout)];
     let result = unsafe {
         ctx.device
-            .create_compute_pipelines(vk::PipelineCache::null(), &info, None)
+            .create_compute_pipelines(ctx.pipeline_cache(), &info, None)
     };
     unsafe { ctx.device.destroy_shader_module(module, None) };
     result.map(|p| p[0]).map_err(|(_, e)| GpuError::Vk {
@@ -316,7 +324,7 @@ pub fn rt_pipeline(
     let result = unsafe {
         rt.create_ray_tracing_pipelines(
             vk::DeferredOperationKHR::null(),
-            vk::PipelineCache::null(),
+            ctx.pipeline_cache(),
             &info,
             None,
         )

@@ -222,25 +222,30 @@ impl PostPasses {
             push,
             groups,
         };
-        let pass = Pass::new("taa", dispatch(self.kernels.pipelines[0]))
-            .image(images.composed, ImageUse::StorageRead)
-            .image(images.motion, ImageUse::StorageRead)
-            .image(images.view_z, ImageUse::StorageRead)
-            .image(history, ImageUse::StorageRead)
-            .image(images.taa, ImageUse::StorageWrite)
-            // Bound in the same set: it must be in GENERAL too.
-            .image(images.final_image, ImageUse::StorageWrite);
-        graph.record(&ctx, cmd, pass, Some(&mut *timer));
-        let copy = Pass::new(
-            "taa history copy",
-            Work::CopyImage {
-                src: images.taa,
-                dst: history,
-            },
-        )
-        .image(images.taa, ImageUse::TransferSrc)
-        .image(history, ImageUse::TransferDst);
-        graph.record(&ctx, cmd, copy, None);
+        // With TAA off neither the TAA pass nor its history copy runs: the
+        // tonemapper reads the composition directly (`Signal::Taa` then reads
+        // back as the composition, see `RealtimeRenderer::read`).
+        if settings.taa {
+            let pass = Pass::new("taa", dispatch(self.kernels.pipelines[0]))
+                .image(images.composed, ImageUse::StorageRead)
+                .image(images.motion, ImageUse::StorageRead)
+                .image(images.view_z, ImageUse::StorageRead)
+                .image(history, ImageUse::StorageRead)
+                .image(images.taa, ImageUse::StorageWrite)
+                // Bound in the same set: it must be in GENERAL too.
+                .image(images.final_image, ImageUse::StorageWrite);
+            graph.record(&ctx, cmd, pass, Some(&mut *timer));
+            let copy = Pass::new(
+                "taa history copy",
+                Work::CopyImage {
+                    src: images.taa,
+                    dst: history,
+                },
+            )
+            .image(images.taa, ImageUse::TransferSrc)
+            .image(history, ImageUse::TransferDst);
+            graph.record(&ctx, cmd, copy, None);
+        }
         // Descriptors name every image: each must be in GENERAL while bound.
         let pass = Pass::new("tonemap", dispatch(self.kernels.pipelines[1]))
             .image(images.composed, ImageUse::StorageRead)
@@ -250,7 +255,8 @@ impl PostPasses {
             .image(images.taa, ImageUse::StorageRead)
             .image(images.final_image, ImageUse::StorageWrite);
         graph.record(&ctx, cmd, pass, Some(&mut *timer));
-        self.history_valid = true;
+        // A history not kept while TAA was off is stale when it comes back on.
+        self.history_valid = settings.taa;
         Ok(())
     }
 }

@@ -340,6 +340,7 @@ pub struct RealtimeRenderer {
     timer: GpuTimer,
     state: Option<FrameState>,
     frame_counter: u32,
+    frame_passes: Vec<&'static str>,
 }
 
 impl RealtimeRenderer {
@@ -430,6 +431,7 @@ impl RealtimeRenderer {
             timer,
             state: None,
             frame_counter: 0,
+            frame_passes: Vec::new(),
         };
         if nan_watch {
             let ctx = r.ctx.clone();
@@ -437,6 +439,12 @@ impl RealtimeRenderer {
         }
         r.create_images()?;
         Ok(r)
+    }
+
+    /// The passes the last frame ran, in order (the frame graph's pass names:
+    /// what the settings and the scene's features switched on or off).
+    pub fn frame_passes(&self) -> &[&'static str] {
+        &self.frame_passes
     }
 
     /// The NaN watch, when [`RealtimeSettings::nan_watch`] turned it on.
@@ -681,6 +689,7 @@ impl RealtimeRenderer {
         let trace = &self.trace;
         let compose = self.compose;
         let groups = [w.div_ceil(8), h.div_ceil(8), 1];
+        graph.take_pass_log();
         ctx.submit_and_wait(|cmd| {
             graph.record(
                 &ctx,
@@ -796,6 +805,7 @@ impl RealtimeRenderer {
             );
             Ok(())
         })?;
+        self.frame_passes = self.graph.take_pass_log();
         self.state = Some(state);
         let rays = self.counter.read_u32(0) as u64;
         let sanitized = self.counter.read_u32(4) as u64;
@@ -824,7 +834,8 @@ impl RealtimeRenderer {
     }
 
     /// Reads one image of the last frame back as stored (tightly packed texels
-    /// of [`Signal::format`]).
+    /// of [`Signal::format`]). With TAA off, [`Signal::Taa`]'s image is not
+    /// written (no TAA pass runs); [`read`](Self::read) gives the frame then.
     pub fn read_raw(&mut self, signal: Signal) -> GpuResult<Vec<u8>> {
         let ctx = self.ctx.clone();
         let image = &self.images[signal as usize];
@@ -838,6 +849,22 @@ impl RealtimeRenderer {
                 "{} is not produced (no denoiser runs)",
                 signal.name()
             )));
+        }
+        if signal == Signal::Taa && !self.settings.post.taa {
+            // No TAA pass ran, so its image was not written: the frame is the
+            // composition, made finite and given view Z as the TAA pass would.
+            let composed = self.read(Signal::Composed)?;
+            let view_z = self.read(Signal::ViewZ)?;
+            return Ok(composed
+                .iter()
+                .zip(&view_z)
+                .map(|(c, z)| {
+                    let finite = c[..3].iter().all(|v| v.is_finite());
+                    let rgb = if finite { [c[0], c[1], c[2]] } else { [0.0; 3] };
+                    let z = if z[0].is_finite() { z[0] } else { 1e6 };
+                    [rgb[0], rgb[1], rgb[2], z]
+                })
+                .collect());
         }
         let ctx = self.ctx.clone();
         let image = &self.images[signal as usize];

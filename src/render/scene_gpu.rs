@@ -103,6 +103,10 @@ pub struct SceneFeatures {
     pub emissive_triangles: bool,
     pub punctual_lights: bool,
     pub textures: bool,
+    /// Normal textures (only read where `textures` is on too).
+    pub normal_maps: bool,
+    /// Possible perfect mirrors: the real-time PSR loop runs only with them.
+    pub mirrors: bool,
 }
 
 impl SceneFeatures {
@@ -113,6 +117,8 @@ impl SceneFeatures {
         emissive_triangles: false,
         punctual_lights: false,
         textures: false,
+        normal_maps: false,
+        mirrors: false,
     };
 
     /// All on: the unspecialised pipeline, which must give the same image as
@@ -123,6 +129,8 @@ impl SceneFeatures {
         emissive_triangles: true,
         punctual_lights: true,
         textures: true,
+        normal_maps: true,
+        mirrors: true,
     };
 
     /// The switches for a scene with these features.
@@ -134,9 +142,15 @@ impl SceneFeatures {
             emissive_triangles: f.emissive_triangles,
             punctual_lights: f.punctual_lights,
             textures: f.textures,
+            normal_maps: f.normal_maps,
+            mirrors: f.mirrors,
         }
     }
 }
+
+/// The smallest texture array a scene's pipelines are laid out for: scenes
+/// with up to 31 textures share one pipeline layout (and so one compile).
+pub const MIN_TEXTURE_SLOTS: u32 = 32;
 
 /// Environment parameters that can change without re-uploading the scene.
 #[derive(Clone, Copy, Debug)]
@@ -580,6 +594,17 @@ impl GpuScene {
         .vk("vkCreateSampler")?;
         self.samplers.push(dummy_sampler);
         self.texture_bindings.push((dummy.view, dummy_sampler));
+        // The array's length is part of the pipeline layout, and drivers
+        // compile shaders per layout (lavapipe: tens of seconds per real-time
+        // kernel set from a cold cache): padded with the stand-in to at least
+        // MIN_TEXTURE_SLOTS and then to a power of two, most scenes share
+        // one layout and so their pipelines. Two of the stage's sampled
+        // images are the environment's.
+        let len = self.texture_bindings.len() as u32;
+        let limit = ctx.caps.max_sampled_images.saturating_sub(2).max(len);
+        let padded = len.max(MIN_TEXTURE_SLOTS).next_power_of_two().min(limit);
+        self.texture_bindings
+            .resize(padded as usize, (dummy.view, dummy_sampler));
         self.textures.push(dummy);
 
         // Environment.
@@ -758,7 +783,8 @@ impl GpuScene {
             .map_or(vk::AccelerationStructureKHR::null(), |t| t.raw)
     }
 
-    /// Number of entries in the bindless texture array (binding 13).
+    /// Number of entries in the bindless texture array (binding 13): the
+    /// scene's textures and a stand-in, padded (see [`MIN_TEXTURE_SLOTS`](crate::render::scene_gpu::MIN_TEXTURE_SLOTS)).
     pub fn texture_count(&self) -> u32 {
         self.texture_bindings.len() as u32
     }

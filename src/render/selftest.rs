@@ -45,9 +45,15 @@ struct TestKernel {
 }
 
 impl TestKernel {
-    fn new(ctx: &GpuContext, shader: crate::gpu::ShaderStage, push_bytes: u32) -> GpuResult<Self> {
-        let set_layout = pipelines::tracing_set_layout(ctx, 1)?;
-        let pool = pipelines::tracing_pool(ctx, 1, 1)?;
+    /// A kernel with the tracing set's layout, its texture array `texture_slots` long.
+    fn new(
+        ctx: &GpuContext,
+        shader: crate::gpu::ShaderStage,
+        push_bytes: u32,
+        texture_slots: u32,
+    ) -> GpuResult<Self> {
+        let set_layout = pipelines::tracing_set_layout(ctx, texture_slots)?;
+        let pool = pipelines::tracing_pool(ctx, texture_slots, 1)?;
         let layout = pipelines::pipeline_layout(ctx, set_layout, push_bytes)?;
         let pipeline = pipelines::compute_pipeline(ctx, layout, shader, SceneFeatures::NONE)?;
         let layouts = [set_layout];
@@ -118,7 +124,7 @@ impl TestKernel {
 /// each linear RGB input on the GPU.
 pub fn tonemap_curve(ctx: &GpuContext, inputs: &[[f32; 3]], op: u32) -> GpuResult<Vec<[f32; 3]>> {
     let n = inputs.len().max(1) as u32;
-    let k = TestKernel::new(ctx, shaders::TONEMAP_TEST_COMP, 8)?;
+    let k = TestKernel::new(ctx, shaders::TONEMAP_TEST_COMP, 8, 1)?;
     let padded: Vec<[f32; 4]> = (0..n as usize)
         .map(|i| {
             let c = inputs.get(i).copied().unwrap_or([0.0; 3]);
@@ -170,7 +176,7 @@ pub fn encoding_round_trip(
     packing: SignalPacking,
 ) -> GpuResult<Vec<EncodingResult>> {
     let n = cases.len().clamp(1, 64 * 64) as u32;
-    let k = TestKernel::new(ctx, shaders::ENCODING_TEST_COMP, 8)?;
+    let k = TestKernel::new(ctx, shaders::ENCODING_TEST_COMP, 8, 1)?;
     let (pipeline, layout, set) = (k.pipeline, k.layout, k.set);
     let mut u = FrameUniforms::default();
     if let SignalPacking::Reblur { a, b, c } = packing {
@@ -350,6 +356,7 @@ fn sampling_kernel(
         ctx,
         shaders::SAMPLING_TEST_COMP,
         std::mem::size_of::<SamplingPush>() as u32,
+        1,
     )?;
     let output = Buffer::new(
         ctx,
@@ -427,12 +434,7 @@ fn run_scene_kernel(
     count: u32,
     entries: u32,
 ) -> GpuResult<Vec<[f32; 4]>> {
-    if scene.texture_count() > 1 {
-        return Err(crate::gpu::GpuError::Unsupported(format!(
-            "the {name} takes scenes without textures"
-        )));
-    }
-    let k = TestKernel::new(ctx, shader, push.len() as u32)?;
+    let k = TestKernel::new(ctx, shader, push.len() as u32, scene.texture_count())?;
     let camera = crate::scene::Camera::look_at(glam::Vec3::ZERO, glam::Vec3::Z, 45.0);
     let u = FrameUniforms::new(scene, &camera, 1, 1, Default::default());
     let ubo = Buffer::from_data(

@@ -4,33 +4,57 @@ use std::path::PathBuf;
 use std::sync::{Arc, Mutex, OnceLock};
 use vk_denoise::gpu::{ContextDesc, GpuContext};
 
-/// One Vulkan context per test binary (lavapipe start-up is not free); tests
-/// that use it run one at a time so their validation counts are their own.
-pub fn gpu() -> (std::sync::MutexGuard<'static, ()>, Arc<GpuContext>) {
-    static LOCK: Mutex<()> = Mutex::new(());
-    static CTX: OnceLock<Arc<GpuContext>> = OnceLock::new();
-    let guard = LOCK.lock().unwrap_or_else(|p| p.into_inner());
-    let ctx = CTX
-        .get_or_init(|| {
-            let ctx = GpuContext::new(&ContextDesc::default()).expect("a Vulkan device with ray tracing (lavapipe: mesa-vulkan-drivers from bookworm-backports)");
-            if !ctx.validation_enabled() {
-                // In CI the layer is part of the set-up: its absence fails the run.
-                assert!(
-                    !ci(),
-                    "CI=true but the Khronos validation layer is not installed (vulkan-validationlayers)"
-                );
-                eprintln!("note: Khronos validation layer not installed; validation checks are skipped");
-            } else if !ctx.synchronization_validation_enabled() {
-                assert!(
-                    !ci(),
-                    "CI=true but the validation layer cannot enable synchronization validation"
-                );
-                eprintln!("note: synchronization validation unavailable; hazards are not checked");
-            }
-            Arc::new(ctx)
-        })
-        .clone();
-    (guard, ctx)
+/// A Vulkan context lent to one test; it goes back to the binary's pool when
+/// the lease drops.
+pub struct GpuLease(Option<Arc<GpuContext>>);
+
+impl Drop for GpuLease {
+    fn drop(&mut self) {
+        if let Some(ctx) = self.0.take() {
+            pool().lock().unwrap_or_else(|p| p.into_inner()).push(ctx);
+        }
+    }
+}
+
+fn pool() -> &'static Mutex<Vec<Arc<GpuContext>>> {
+    static POOL: OnceLock<Mutex<Vec<Arc<GpuContext>>>> = OnceLock::new();
+    POOL.get_or_init(|| Mutex::new(Vec::new()))
+}
+
+/// A Vulkan context for one test at a time, from a pool that grows to the
+/// number of tests running at once (lavapipe start-up is not free, so they
+/// are reused): each test has a context of its own while it runs, so its
+/// validation counts are its own, and two tests run side by side on two
+/// contexts. That matters on lavapipe, where a context compiles its shaders
+/// on its one queue thread: two contexts keep two cores busy through the
+/// cold compiles and the small dispatches that one cannot fill.
+pub fn gpu() -> (GpuLease, Arc<GpuContext>) {
+    let reused = pool().lock().unwrap_or_else(|p| p.into_inner()).pop();
+    let ctx = reused.unwrap_or_else(new_context);
+    (GpuLease(Some(ctx.clone())), ctx)
+}
+
+/// A new context (not from the pool), with the validation layer checked as
+/// [`gpu`] checks it: for a test that spreads its own work over threads.
+pub fn new_context() -> Arc<GpuContext> {
+    let ctx = GpuContext::new(&ContextDesc::default()).expect(
+        "a Vulkan device with ray tracing (lavapipe: mesa-vulkan-drivers from bookworm-backports)",
+    );
+    if !ctx.validation_enabled() {
+        // In CI the layer is part of the set-up: its absence fails the run.
+        assert!(
+            !ci(),
+            "CI=true but the Khronos validation layer is not installed (vulkan-validationlayers)"
+        );
+        eprintln!("note: Khronos validation layer not installed; validation checks are skipped");
+    } else if !ctx.synchronization_validation_enabled() {
+        assert!(
+            !ci(),
+            "CI=true but the validation layer cannot enable synchronization validation"
+        );
+        eprintln!("note: synchronization validation unavailable; hazards are not checked");
+    }
+    Arc::new(ctx)
 }
 
 /// Whether this is a CI run (`CI=true`, as GitHub Actions, GitLab and most
