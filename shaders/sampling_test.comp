@@ -40,6 +40,7 @@ void main() {
     p.metallic = pc.metallic;
     p.alpha = pc.alpha;
     p.specular = pc.specular;
+    p.f0 = vec3(0.04);
     vec3 n = vec3(0.0, 0.0, 1.0);
     vec3 v = vec3(sqrt(max(0.0, 1.0 - pc.cos_theta_v * pc.cos_theta_v)), 0.0, pc.cos_theta_v);
     if (pc.mode <= MODE_SAMPLE_SPECULAR) {

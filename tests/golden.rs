@@ -150,15 +150,18 @@ fn cornell_box_matches_golden_and_regressions_fail() {
     let e = golden_check(&dark, &golden).expect_err("missing light must fail");
     println!("missing light fails: {e}");
 
+    // Swapped walls move the side blocks' colour by far more than the noise
+    // of 64 spp (about twice the golden's): a quarter of the samples do.
     let c = CornellColors::default();
-    let swapped = render(
-        &ctx,
-        &cornell_box_with(CornellColors {
-            red: c.green,
-            green: c.red,
-            ..c
-        }),
-    );
+    let swapped_scene = cornell_box_with(CornellColors {
+        red: c.green,
+        green: c.red,
+        ..c
+    });
+    let settings = RenderSettings::new(SIZE, SIZE, 64, swapped_scene.camera(None).unwrap());
+    let swapped = render_reference(&ctx, &swapped_scene, &settings, None, &mut |_, _| {})
+        .expect("render")
+        .image();
     let e = golden_check(&swapped, &golden).expect_err("swapped walls must fail");
     println!("swapped wall colours fail: {e}");
     common::assert_no_validation_errors(&ctx);

@@ -208,3 +208,50 @@ fn bad_environment_maps() {
     let m = EnvMap::load(&nan).expect_err("NaN env").to_string();
     assert!(m.contains("NaN"), "{m}");
 }
+
+/// KHR_materials_ior and KHR_materials_specular's colour factor are read; an
+/// IOR below 1 is reported and replaced by the default; without them the
+/// glTF defaults hold (IOR 1.5, an untinted F0).
+#[test]
+fn ior_and_specular_colour_are_imported() {
+    let dir = temp_dir("material-ior");
+    let bin = triangle_bin(UNIT_TRIANGLE, [0, 1, 2]);
+    let load = |name: &str, extensions: &str| {
+        let material = format!(r#"{{"name": "m", "extensions": {{{extensions}}}}}"#);
+        let root = r#""extensionsUsed": ["KHR_materials_ior", "KHR_materials_specular"],"#;
+        let p = write(
+            &dir,
+            name,
+            &glb(&triangle_json(None, root, &material), &bin),
+        );
+        load_gltf(&p).unwrap_or_else(|e| panic!("{name}: {e}"))
+    };
+    let s = load(
+        "ior.glb",
+        r#""KHR_materials_ior": {"ior": 2.0}, "KHR_materials_specular": {"specularFactor": 0.5, "specularColorFactor": [1.0, 0.5, 0.25]}"#,
+    );
+    let m = &s.materials[0];
+    assert_eq!(m.ior, 2.0);
+    assert_eq!(m.specular, 0.5);
+    assert_eq!(m.specular_color, glam::Vec3::new(1.0, 0.5, 0.25));
+    assert!(
+        !s.report
+            .warnings
+            .iter()
+            .any(|w| w.contains("ior") || w.contains("specular")),
+        "the extensions were not taken: {:?}",
+        s.report.warnings
+    );
+
+    let s = load("bad-ior.glb", r#""KHR_materials_ior": {"ior": 0.5}"#);
+    assert_eq!(s.materials[0].ior, 1.5);
+    assert!(
+        s.report.warnings.iter().any(|w| w.contains("ior 0.5")),
+        "{:?}",
+        s.report.warnings
+    );
+
+    let s = load("default.glb", "");
+    assert_eq!(s.materials[0].ior, 1.5);
+    assert_eq!(s.materials[0].specular_color, glam::Vec3::ONE);
+}

@@ -8,7 +8,8 @@
 //! composition (no denoiser, no TAA, no jitter) must agree with it per pixel.
 //! It checks the light units, inverse-square falloff, the spot cone and range
 //! window, shadow-ray visibility, and that both BRDF lobes reach the image
-//! (the path tracer once dropped punctual lights' specular lobe).
+//! (the path tracer once dropped punctual lights' specular lobe), and the
+//! dielectric F0 from KHR_materials_ior and KHR_materials_specular's colour.
 mod common;
 
 use glam::{DVec3, Mat4, Vec3};
@@ -49,6 +50,17 @@ fn glossy_dielectric() -> Material {
     Material {
         roughness: 0.35,
         ..Material::diffuse("glossy", Vec3::new(0.7, 0.5, 0.3))
+    }
+}
+
+/// KHR_materials_ior and KHR_materials_specular's colour: a dense, tinted
+/// dielectric (F0 = ((2.4 - 1)/(2.4 + 1))² = 0.170 times the tint).
+fn tinted_high_ior_dielectric() -> Material {
+    Material {
+        ior: 2.4,
+        specular_color: Vec3::new(1.0, 0.6, 0.3),
+        roughness: 0.3,
+        ..Material::diffuse("tinted, ior 2.4", Vec3::new(0.2, 0.4, 0.6))
     }
 }
 
@@ -94,10 +106,14 @@ fn gltf_brdf(m: &Material, lobes: Lobes, n: DVec3, v: DVec3, l: DVec3) -> DVec3 
     let g1 = |c: f64| 2.0 * c / (c + (a2 + (1.0 - a2) * c * c).sqrt());
     let specular = d * g1(nv) * g1(nl) / (4.0 * nl * nv);
     let w = (1.0 - vh).powi(5);
-    let f_dielectric = m.specular as f64 * (0.04 + 0.96 * w);
+    // KHR_materials_ior and KHR_materials_specular: F0 from the IOR, tinted,
+    // at most 1; the diffuse keeps 1 - max(F) (the extension's albedo scaling).
+    let r = (m.ior as f64 - 1.0) / (m.ior as f64 + 1.0);
+    let f0 = (r * r * d3(m.specular_color)).min(DVec3::ONE);
+    let f_dielectric = m.specular as f64 * (f0 + (DVec3::ONE - f0) * w);
     let f_metal = base + (DVec3::ONE - base) * w;
-    let diffuse = (1.0 - metal) * (1.0 - f_dielectric) * base / std::f64::consts::PI;
-    let specular = ((1.0 - metal) * f_dielectric * DVec3::ONE + metal * f_metal) * specular;
+    let diffuse = (1.0 - metal) * (1.0 - f_dielectric.max_element()) * base / std::f64::consts::PI;
+    let specular = ((1.0 - metal) * f_dielectric + metal * f_metal) * specular;
     let on = |b: bool| if b { 1.0 } else { 0.0 };
     diffuse * on(lobes.diffuse) + specular * on(lobes.specular)
 }
@@ -230,6 +246,14 @@ fn cases() -> Vec<(&'static str, Scene)> {
         (
             "directional, glossy dielectric",
             floor_scene(glossy_dielectric(), sun.clone()),
+        ),
+        (
+            "point, tinted dielectric of IOR 2.4",
+            floor_scene(tinted_high_ior_dielectric(), point.clone()),
+        ),
+        (
+            "directional, tinted dielectric of IOR 2.4",
+            floor_scene(tinted_high_ior_dielectric(), sun.clone()),
         ),
         ("point, rough metal", floor_scene(rough_metal(), point)),
         (

@@ -1,8 +1,11 @@
 // The glTF 2.0 metallic-roughness BRDF (spec appendix B): Lambert diffuse and
 // GGX specular with separable Smith masking-shadowing and Schlick Fresnel,
 //   f = (1-m)(1-F_d) base/pi + ((1-m) F_d + m F_m) D G / (4 |n.l| |n.v|),
-// F_d = s * Schlick(0.04), F_m = Schlick(base), alpha = roughness^2, where s is
-// KHR_materials_specular's specularFactor (1 by default; 0 leaves pure Lambert).
+// F_d = s * Schlick(F0), F_m = Schlick(base), alpha = roughness^2, where s is
+// KHR_materials_specular's specularFactor (1 by default; 0 leaves pure Lambert)
+// and F0 = ((ior - 1)/(ior + 1))^2 * specularColorFactor (0.04 by default;
+// KHR_materials_ior). With a coloured F0 the diffuse keeps 1 - max(F_d), as the
+// extension's albedo scaling has it.
 // Sampling picks the diffuse (cosine) or specular (GGX visible normals) lobe
 // and returns the pdf of the mixture, so any direction is weighted correctly.
 #ifndef BSDF_GLSL
@@ -33,15 +36,22 @@ struct BsdfParams {
     float metallic;
     float alpha;
     float specular; // KHR_materials_specular specularFactor
+    vec3 f0;        // dielectric F0 (KHR_materials_ior, specularColorFactor)
 };
+
+// The dielectric layer's Fresnel term, weighted by the specular factor.
+vec3 dielectric_fresnel(BsdfParams p, float fw) {
+    return p.specular * (p.f0 + (1.0 - p.f0) * fw);
+}
+
 
 // Probability of choosing the specular lobe, from the lobes' approximate albedos.
 float specular_probability(BsdfParams p, float n_dot_v) {
     float fw = schlick_weight(n_dot_v);
-    float f_d = p.specular * (0.04 + 0.96 * fw);
-    vec3 f_spec = mix(vec3(f_d), p.base_color + (1.0 - p.base_color) * fw, p.metallic);
+    vec3 f_d = dielectric_fresnel(p, fw);
+    vec3 f_spec = mix(f_d, p.base_color + (1.0 - p.base_color) * fw, p.metallic);
     float spec = luminance(f_spec);
-    float diff = (1.0 - p.metallic) * luminance(p.base_color) * (1.0 - f_d);
+    float diff = (1.0 - p.metallic) * luminance(p.base_color) * (1.0 - max3(f_d));
     if (spec <= 0.0) {
         return 0.0;
     }
@@ -86,11 +96,11 @@ void bsdf_eval_split(BsdfParams p, vec3 n, vec3 v, vec3 l, out vec3 f_diffuse, o
     float v_dot_h = max(dot(v, h), 0.0);
     float n_dot_h = max(dot(n, h), 0.0);
     float fw = schlick_weight(v_dot_h);
-    float f_d = p.specular * (0.04 + 0.96 * fw);
+    vec3 f_d = dielectric_fresnel(p, fw);
     vec3 f_m = p.base_color + (1.0 - p.base_color) * fw;
     float spec = ggx_d(n_dot_h, p.alpha) * smith_g1(n_dot_v, p.alpha) * smith_g1(n_dot_l, p.alpha)
         / (4.0 * n_dot_l * n_dot_v);
-    f_diffuse = (1.0 - p.metallic) * (1.0 - f_d) * p.base_color * INV_PI;
+    f_diffuse = (1.0 - p.metallic) * (1.0 - max3(f_d)) * p.base_color * INV_PI;
     f_specular = ((1.0 - p.metallic) * f_d + p.metallic * f_m) * spec;
 }
 

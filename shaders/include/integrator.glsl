@@ -112,7 +112,7 @@ void next_event(Surface s, BsdfParams bp, vec3 n, vec3 v, bool punctual, bool sp
 }
 
 BsdfParams bsdf_params(Surface s) {
-    return BsdfParams(s.base_color, s.metallic, s.alpha, s.specular);
+    return BsdfParams(s.base_color, s.metallic, s.alpha, s.specular, s.f0);
 }
 
 // A shading normal facing away from the viewer (normal maps, interpolation)

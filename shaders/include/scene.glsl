@@ -58,6 +58,7 @@ struct MaterialRecord {
     int tex[4];      // texture index per slot, -1 = none
     uint texcoord[4]; // texcoord set per slot
     float xform[24]; // row-major 2x3 per slot
+    vec3 dielectric_f0; // ((ior - 1)/(ior + 1))^2 * specularColorFactor, <= 1
 };
 
 #define LIGHT_POINT 0u
@@ -177,6 +178,7 @@ struct Surface {
     float metallic;
     float alpha;    // GGX alpha = roughness^2 (clamped)
     float specular; // dielectric specular weight
+    vec3 f0;        // dielectric normal-incidence reflectance (ior, specular colour)
     float roughness; // linear (perceptual) roughness
     vec3 position_object; // for motion vectors of animated instances
     vec3 emission;  // already zero on back faces of single-sided materials
@@ -280,6 +282,7 @@ Surface surface_at(HitInfo hit, vec3 ray_dir, float cone_width) {
     s.emission = emits ? emission : vec3(0.0);
     s.material = g.material;
     s.specular = m.specular;
+    s.f0 = m.dielectric_f0;
     return s;
 }
 

@@ -46,6 +46,9 @@ struct MaterialRecord {
     tex: [i32; 4],
     texcoord: [u32; 4],
     xform: [f32; 24],
+    /// The dielectric layer's F0 colour: ((ior - 1) / (ior + 1))² times
+    /// KHR_materials_specular's specularColorFactor, at most 1.
+    dielectric_f0: [f32; 3],
 }
 
 #[repr(C)]
@@ -146,6 +149,13 @@ impl SceneFeatures {
             mirrors: f.mirrors,
         }
     }
+}
+
+/// The normal-incidence reflectance of a material's dielectric layer
+/// (KHR_materials_ior and KHR_materials_specular's colour factor).
+fn dielectric_f0(m: &crate::scene::Material) -> glam::Vec3 {
+    let r = (m.ior - 1.0) / (m.ior + 1.0);
+    (r * r * m.specular_color).min(glam::Vec3::ONE)
 }
 
 /// The smallest texture array a scene's pipelines are laid out for: scenes
@@ -475,6 +485,7 @@ impl GpuScene {
                     tex,
                     texcoord,
                     xform,
+                    dielectric_f0: dielectric_f0(m).to_array(),
                 }
             })
             .collect();

@@ -17,6 +17,7 @@ const SUPPORTED_EXTENSIONS: &[&str] = &[
     "KHR_materials_emissive_strength",
     "KHR_texture_transform",
     "KHR_materials_specular",
+    "KHR_materials_ior",
     "KHR_materials_pbrSpecularGlossiness",
 ];
 /// Node hierarchies deeper than this are treated as hostile (cycles are caught separately).
@@ -840,15 +841,32 @@ impl Importer {
             true,
         )?;
         if let Some(sp) = m.specular() {
-            if sp.specular_texture().is_some()
-                || sp.specular_color_texture().is_some()
-                || sp.specular_color_factor() != [1.0; 3]
-            {
+            if sp.specular_texture().is_some() || sp.specular_color_texture().is_some() {
                 self.warn(format!(
-                    "material {index} '{name}': KHR_materials_specular colour and textures are not supported (specularFactor is)"
+                    "material {index} '{name}': KHR_materials_specular textures are not supported (its factors are)"
                 ));
             }
         }
+        let specular_color = m.specular().map_or(Vec3::ONE, |s| {
+            let c = Vec3::from(s.specular_color_factor());
+            if c.is_finite() {
+                c.max(Vec3::ZERO)
+            } else {
+                Vec3::ONE
+            }
+        });
+        // KHR_materials_ior: 1.5 by default, at least 1 (a non-finite or
+        // smaller value is reported and replaced by the default).
+        let ior = match m.ior() {
+            None => 1.5,
+            Some(v) if v.is_finite() && v >= 1.0 => v,
+            Some(v) => {
+                self.warn(format!(
+                    "material {index} '{name}': KHR_materials_ior ior {v} is not a finite value of at least 1; 1.5 is used"
+                ));
+                1.5
+            }
+        };
         if m.occlusion_texture().is_some() {
             self.warn("occlusionTexture is ignored (a path tracer computes occlusion)".into());
         }
@@ -887,6 +905,8 @@ impl Importer {
             specular: m
                 .specular()
                 .map_or(1.0, |s| s.specular_factor().clamp(0.0, 1.0)),
+            specular_color,
+            ior,
             extensions: m
                 .extensions()
                 .map(|e| {

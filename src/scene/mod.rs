@@ -193,6 +193,12 @@ pub struct Material {
     /// KHR_materials_specular specularFactor: weight of the dielectric
     /// specular layer (1 = the plain glTF BRDF, 0 = pure Lambert).
     pub specular: f32,
+    /// KHR_materials_specular specularColorFactor: tints the dielectric
+    /// layer's normal-incidence reflectance F0 (the grazing one stays 1).
+    pub specular_color: Vec3,
+    /// KHR_materials_ior index of refraction (1.5 by default): the
+    /// dielectric F0 is ((ior - 1) / (ior + 1))², 0.04 at 1.5.
+    pub ior: f32,
     /// The KHR_materials_* extensions the material declares that the
     /// material model does not simulate (see [`Features`]).
     pub extensions: Vec<String>,
@@ -216,6 +222,8 @@ impl Default for Material {
             alpha_cutoff: 0.5,
             double_sided: false,
             specular: 1.0,
+            specular_color: Vec3::ONE,
+            ior: 1.5,
             extensions: Vec::new(),
         }
     }
