@@ -181,17 +181,8 @@ fn taa_off_runs_no_taa_pass_and_shows_the_composition() {
     let (_lock, ctx) = common::gpu();
     let scene = vk_denoise::scene::cornell::cornell_box();
     let camera = scene.camera(None).unwrap();
-    let mut s = RealtimeSettings::new(SIZE, SIZE)
-        .with_denoiser(Some(DenoiserSettings::Relax(Default::default())));
-    s.post.taa = false;
-    s.post.tonemapper = vk_denoise::render::Tonemapper::Clip;
-    let mut r = RealtimeRenderer::new(
-        ctx.clone(),
-        GpuScene::new(ctx.clone(), &scene).unwrap(),
-        None,
-        s,
-    )
-    .unwrap();
+    let mut r = renderer(&ctx, &scene, false);
+    r.settings.post.tonemapper = vk_denoise::render::Tonemapper::Clip;
     r.render_frame(&camera).unwrap();
     let passes = r.frame_passes().to_vec();
     println!("TAA off: {}", passes.join(", "));
