@@ -222,18 +222,23 @@ impl PostPasses {
             push,
             groups,
         };
-        // With TAA off neither the TAA pass nor its history copy runs: the
-        // tonemapper reads the composition directly (`Signal::Taa` then reads
-        // back as the composition, see `RealtimeRenderer::read`).
-        if settings.taa {
-            let pass = Pass::new("taa", dispatch(self.kernels.pipelines[0]))
+        // Both passes bind the one set, whose descriptors name every image:
+        // each must be in GENERAL while bound. Only the TAA output's use
+        // differs (written by the TAA pass, read by the tonemapper).
+        let set_pass = |name, pipeline, taa_use| {
+            Pass::new(name, dispatch(pipeline))
                 .image(images.composed, ImageUse::StorageRead)
                 .image(images.motion, ImageUse::StorageRead)
                 .image(images.view_z, ImageUse::StorageRead)
                 .image(history, ImageUse::StorageRead)
-                .image(images.taa, ImageUse::StorageWrite)
-                // Bound in the same set: it must be in GENERAL too.
-                .image(images.final_image, ImageUse::StorageWrite);
+                .image(images.taa, taa_use)
+                .image(images.final_image, ImageUse::StorageWrite)
+        };
+        // With TAA off neither the TAA pass nor its history copy runs: the
+        // tonemapper reads the composition directly (`Signal::Taa` then reads
+        // back as the composition, see `RealtimeRenderer::read`).
+        if settings.taa {
+            let pass = set_pass("taa", self.kernels.pipelines[0], ImageUse::StorageWrite);
             graph.record(&ctx, cmd, pass, Some(&mut *timer));
             let copy = Pass::new(
                 "taa history copy",
@@ -246,14 +251,7 @@ impl PostPasses {
             .image(history, ImageUse::TransferDst);
             graph.record(&ctx, cmd, copy, None);
         }
-        // Descriptors name every image: each must be in GENERAL while bound.
-        let pass = Pass::new("tonemap", dispatch(self.kernels.pipelines[1]))
-            .image(images.composed, ImageUse::StorageRead)
-            .image(images.motion, ImageUse::StorageRead)
-            .image(images.view_z, ImageUse::StorageRead)
-            .image(history, ImageUse::StorageRead)
-            .image(images.taa, ImageUse::StorageRead)
-            .image(images.final_image, ImageUse::StorageWrite);
+        let pass = set_pass("tonemap", self.kernels.pipelines[1], ImageUse::StorageRead);
         graph.record(&ctx, cmd, pass, Some(&mut *timer));
         // A history not kept while TAA was off is stale when it comes back on.
         self.history_valid = settings.taa;
