@@ -18,6 +18,10 @@ layout(push_constant) uniform Push {
     float alpha;
     float specular;
     float cos_theta_v;
+    float clearcoat;
+    float coat_alpha;
+    float transmission;
+    float eta; // > 0: a volume of this relative IOR, else thin-walled
 } pc;
 
 #define MODE_SAMPLE_MIXTURE 0u
@@ -25,6 +29,7 @@ layout(push_constant) uniform Push {
 #define MODE_SAMPLE_SPECULAR 2u
 #define MODE_EVAL_PDFS 3u
 #define MODE_EVAL_RECIPROCITY 4u
+#define MODE_EVAL_PDFS_BELOW 5u // MODE_EVAL_PDFS on the lower hemisphere (transmission)
 
 float u01(uint x) {
     return float(pcg_hash(x) >> 8) * (1.0 / 16777216.0);
@@ -42,6 +47,12 @@ void main() {
     p.specular = pc.specular;
     p.f0 = vec3(0.04);
     vec3 n = vec3(0.0, 0.0, 1.0);
+    p.clearcoat = pc.clearcoat;
+    p.coat_alpha = pc.coat_alpha;
+    p.coat_n = n;
+    p.transmission = pc.transmission;
+    p.volume = pc.eta > 0.0;
+    p.eta = pc.eta > 0.0 ? pc.eta : 1.0;
     vec3 v = vec3(sqrt(max(0.0, 1.0 - pc.cos_theta_v * pc.cos_theta_v)), 0.0, pc.cos_theta_v);
     if (pc.mode <= MODE_SAMPLE_SPECULAR) {
         uint h = pcg_hash(i * 3u + pc.seed * 0x9e3779b9u);
@@ -51,12 +62,12 @@ void main() {
         bool ok = pc.mode == MODE_SAMPLE_MIXTURE ? bsdf_sample(p, n, v, u_lobe, u, l)
                                                  : sample_lobe(p, n, v, pc.mode == MODE_SAMPLE_SPECULAR, u, l);
         if (!ok) {
-            outputs[i] = vec4(0.0, 0.0, -1.0, 0.0);
+            outputs[i] = vec4(0.0);
             return;
         }
         // The weight a path carries: f·cos/pdf of the mixture (luminance).
         float pdf = bsdf_pdf(p, n, v, l);
-        float w = pdf > 0.0 ? luminance(bsdf_eval(p, n, v, l)) * l.z / pdf : -1.0;
+        float w = pdf > 0.0 ? luminance(bsdf_eval(p, n, v, l)) * abs(l.z) / pdf : -1.0;
         outputs[i] = vec4(l, w);
         return;
     }
@@ -66,8 +77,8 @@ void main() {
     float c = (float(i / phi_cells) + 0.5) / float(cos_cells);
     float phi = TWO_PI * (float(i % phi_cells) + 0.5) / float(phi_cells);
     float s = sqrt(max(0.0, 1.0 - c * c));
-    vec3 l = vec3(s * cos(phi), s * sin(phi), c);
-    if (pc.mode == MODE_EVAL_PDFS) {
+    vec3 l = vec3(s * cos(phi), s * sin(phi), pc.mode == MODE_EVAL_PDFS_BELOW ? -c : c);
+    if (pc.mode == MODE_EVAL_PDFS || pc.mode == MODE_EVAL_PDFS_BELOW) {
         outputs[i] = vec4(bsdf_pdf(p, n, v, l), pdf_diffuse_lobe(n, l), pdf_specular_lobe(p, n, v, l),
                           luminance(bsdf_eval(p, n, v, l)) * c);
     } else {

@@ -121,22 +121,20 @@ fn ggx_albedo(mu: f64, alpha: f64) -> f64 {
     sum / nc as f64 * std::f64::consts::TAU / np as f64
 }
 
-/// A white GGX metal sphere under the uniform white sky: each pixel sees the
-/// sky through one reflection (a convex sphere has no interreflection), so
-/// it converges to E(μ) of its view angle, which the GGX layer keeps below 1
-/// (single scattering loses energy). 8×8 block means are checked against the
-/// CPU table within 1 %.
-fn check_ggx(roughness: f32) {
+/// A sphere of `material` under the uniform white sky: each pixel sees the
+/// sky through one scattering event (a convex sphere has no
+/// interreflection), so it converges to the BSDF's directional albedo at its
+/// view angle μ, computed on the CPU by `albedo(μ)`. 8×8 block means are
+/// checked against it within 1 %.
+fn check_sphere_albedo(
+    label: &str,
+    material: vk_denoise::scene::Material,
+    albedo: impl Fn(f64) -> f64,
+) {
     use glam::Vec3;
     let (_lock, ctx) = common::gpu();
     let mut scene = furnace(1.0);
-    scene.materials[0] = vk_denoise::scene::Material {
-        name: "white metal".into(),
-        base_color: glam::Vec4::ONE,
-        metallic: 1.0,
-        roughness,
-        ..Default::default()
-    };
+    scene.materials[0] = material;
     let camera = scene.camera(None).unwrap();
     let size = 64u32;
     let mut settings = RenderSettings::new(size, size, 512, camera.clone());
@@ -144,7 +142,6 @@ fn check_ggx(roughness: f32) {
     let out = render_reference(&ctx, &scene, &settings, None, &mut |_, _| {}).expect("render");
     assert_eq!(out.dropped_samples, 0);
     let b = vk_denoise::scene::CameraBasis::new(&camera, size, size);
-    let alpha = (roughness * roughness).max(1e-3) as f64;
     // μ of the pixel centre's ray on the unit sphere at the origin (None: miss).
     let mu_at = |x: u32, y: u32| -> Option<f64> {
         let ndc = [
@@ -173,7 +170,7 @@ fn check_ggx(roughness: f32) {
                 for x in bx * 8..bx * 8 + 8 {
                     match mu_at(x, y) {
                         Some(mu) if mu > 0.25 => {
-                            want += ggx_albedo(mu, alpha);
+                            want += albedo(mu);
                             let p = out.pixels[(y * size + x) as usize];
                             got += (p[0] + p[1] + p[2]) as f64 / 3.0;
                         }
@@ -188,13 +185,77 @@ fn check_ggx(roughness: f32) {
         }
     }
     println!(
-        "GGX furnace, white metal, roughness {roughness}: {blocks} blocks, worst block {:.3} % off the CPU albedo table (E at μ = 1: {:.4})",
+        "furnace, {label}: {blocks} blocks, worst block {:.3} % off the CPU albedo (at μ = 1: {:.4}, μ = 0.3: {:.4})",
         worst * 100.0,
-        ggx_albedo(0.999, alpha)
+        albedo(0.999),
+        albedo(0.3)
     );
     common::assert_no_validation_errors(&ctx);
     assert!(blocks >= 8, "only {blocks} blocks inside the sphere");
-    assert!(worst <= 0.01, "a block is {:.2} % off E(μ)", worst * 100.0);
+    assert!(
+        worst <= 0.01,
+        "{label}: a block is {:.2} % off the albedo",
+        worst * 100.0
+    );
+}
+
+/// A white GGX metal: E(μ), which the GGX layer keeps below 1 (single
+/// scattering loses energy).
+fn check_ggx(roughness: f32) {
+    let alpha = (roughness * roughness).max(1e-3) as f64;
+    let material = vk_denoise::scene::Material {
+        name: "white metal".into(),
+        base_color: glam::Vec4::ONE,
+        metallic: 1.0,
+        roughness,
+        ..Default::default()
+    };
+    check_sphere_albedo(
+        &format!("white metal, roughness {roughness}"),
+        material,
+        |mu| ggx_albedo(mu, alpha),
+    );
+}
+
+/// KHR_materials_clearcoat over a white Lambert base (albedo 1): the coat
+/// takes c·F(μ) of the light, with F Schlick's Fresnel of IOR 1.5 at the view
+/// angle, and reflects it through its GGX lobe, so the albedo is
+/// (1 − c F(μ)) + c F(μ) E(μ, α_coat), at most 1 (the layer conserves
+/// energy; the GGX lobe's single-scattering loss makes it less).
+fn check_clearcoat(factor: f32, roughness: f32) {
+    let alpha = (roughness * roughness).max(1e-3) as f64;
+    let material = vk_denoise::scene::Material {
+        clearcoat: vk_denoise::scene::Clearcoat {
+            factor,
+            roughness,
+            ..Default::default()
+        },
+        ..vk_denoise::scene::Material::lambert("coated white", glam::Vec3::ONE)
+    };
+    let albedo = |mu: f64| {
+        let f = 0.04 + 0.96 * (1.0 - mu).powi(5);
+        let c = factor as f64;
+        (1.0 - c * f) + c * f * ggx_albedo(mu, alpha)
+    };
+    for mu in [0.05, 0.3, 0.7, 1.0] {
+        assert!(
+            albedo(mu) <= 1.0,
+            "the coated albedo {} exceeds 1",
+            albedo(mu)
+        );
+    }
+    check_sphere_albedo(
+        &format!("clearcoat {factor} (roughness {roughness}) over white Lambert"),
+        material,
+        albedo,
+    );
+}
+
+/// Without the coat's lobe the albedo would be 3-15 % lower over the
+/// sphere, without the base's attenuation as much higher: both are caught.
+#[test]
+fn clearcoat_furnace() {
+    check_clearcoat(0.75, 0.3);
 }
 
 #[test]

@@ -255,3 +255,61 @@ fn ior_and_specular_colour_are_imported() {
     assert_eq!(s.materials[0].ior, 1.5);
     assert_eq!(s.materials[0].specular_color, glam::Vec3::ONE);
 }
+
+/// KHR_materials_clearcoat (read from the JSON: the gltf crate does not parse
+/// it) and KHR_materials_unlit: factors are taken and clamped, a texture
+/// reference that names no texture or a non-finite factor is a clear error
+/// naming the material, and neither extension is reported as unsupported.
+#[test]
+fn clearcoat_and_unlit_are_imported() {
+    let dir = temp_dir("material-clearcoat");
+    let bin = triangle_bin(UNIT_TRIANGLE, [0, 1, 2]);
+    let load = |name: &str, extensions: &str| {
+        let material = format!(r#"{{"name": "m", "extensions": {{{extensions}}}}}"#);
+        let root = r#""extensionsUsed": ["KHR_materials_clearcoat", "KHR_materials_unlit"],"#;
+        let p = write(
+            &dir,
+            name,
+            &glb(&triangle_json(None, root, &material), &bin),
+        );
+        load_gltf(&p)
+    };
+    let s = load(
+        "coat.glb",
+        r#""KHR_materials_clearcoat": {"clearcoatFactor": 0.75, "clearcoatRoughnessFactor": 1.5}"#,
+    )
+    .expect("coat.glb");
+    let c = &s.materials[0].clearcoat;
+    assert_eq!((c.factor, c.roughness), (0.75, 1.0));
+    assert!(c.texture.is_none() && c.normal_texture.is_none());
+    assert!(s.features().clearcoat);
+    assert!(
+        !s.report
+            .warnings
+            .iter()
+            .any(|w| w.contains("not supported")),
+        "{:?}",
+        s.report.warnings
+    );
+
+    let s = load("unlit.glb", r#""KHR_materials_unlit": {}"#).expect("unlit.glb");
+    assert!(s.materials[0].unlit && s.features().unlit);
+
+    let e = load(
+        "bad-texture.glb",
+        r#""KHR_materials_clearcoat": {"clearcoatFactor": 1.0, "clearcoatTexture": {"index": 7}}"#,
+    )
+    .expect_err("a clearcoat texture that does not exist");
+    let msg = message(&e);
+    assert!(
+        msg.contains("clearcoatTexture") && msg.contains("'m'"),
+        "{msg}"
+    );
+
+    let e = load(
+        "bad-factor.glb",
+        r#""KHR_materials_clearcoat": {"clearcoatFactor": "much"}"#,
+    )
+    .expect_err("a clearcoat factor that is not a number");
+    assert!(message(&e).contains("clearcoatFactor"), "{}", message(&e));
+}

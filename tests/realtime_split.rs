@@ -154,13 +154,25 @@ fn cornell_box_split_is_unbiased_with_reblur_packing_and_lobe_choice() {
 }
 
 #[test]
-fn mirror_scene_split_is_unbiased() {
-    check(
-        "mirror scene (PSR)",
-        &vk_denoise::scene::procedural::mirror_scene(),
-        256,
-        |_| {},
-    );
+fn mirror_scene_with_clearcoats_split_is_unbiased() {
+    // Primary surface replacement through the mirror, and KHR_materials_clearcoat
+    // on the floor and the ball: the coat goes into the specular signal (and,
+    // for the point light, the direct image).
+    use vk_denoise::scene::Clearcoat;
+    let mut scene = vk_denoise::scene::procedural::mirror_scene();
+    scene.name += " (coated floor and ball)";
+    scene.materials[0].clearcoat = Clearcoat {
+        factor: 1.0,
+        roughness: 0.2,
+        ..Default::default()
+    };
+    scene.materials[3].clearcoat = Clearcoat {
+        factor: 0.8,
+        roughness: 0.1,
+        ..Default::default()
+    };
+    assert!(scene.features().clearcoat && scene.features().mirrors);
+    check("mirror scene (PSR, clearcoats)", &scene, 256, |_| {});
 }
 
 #[test]

@@ -8,7 +8,8 @@
 mod common;
 
 use vk_denoise::render::selftest::{
-    bsdf_pdf_grid, bsdf_reciprocity_grid, bsdf_samples, SamplingCase, SamplingMode,
+    bsdf_pdf_grid, bsdf_pdf_grid_below, bsdf_reciprocity_grid, bsdf_samples, SamplingCase,
+    SamplingMode,
 };
 
 /// Bins: cos θ × φ, equal solid angle each (dω = d cos θ dφ).
@@ -154,34 +155,46 @@ fn sampling_p_value(
     pdf_scale: f64,
 ) -> (f64, usize) {
     let samples = bsdf_samples(ctx, case, mode, SAMPLES, SEED).expect("samples");
+    // Bins over the upper hemisphere, then (for transmission) the lower one;
+    // last category: samples that failed.
+    let transmits = case.transmission > 0.0;
+    let hemispheres = if transmits { 2 } else { 1 };
     let bins = COS_BINS * PHI_BINS;
-    // Last category: samples that failed (below the surface).
-    let mut observed = vec![0.0f64; bins + 1];
+    let mut observed = vec![0.0f64; hemispheres * bins + 1];
+    let failed = hemispheres * bins;
     for s in &samples {
-        if s[2] <= 0.0 {
-            observed[bins] += 1.0;
+        let below = s[2] < 0.0;
+        if (s[0] == 0.0 && s[1] == 0.0 && s[2] == 0.0) || (below && !transmits) {
+            observed[failed] += 1.0;
             continue;
         }
-        let c = (s[2] as f64).clamp(0.0, 1.0 - 1e-12);
+        let c = (s[2].abs() as f64).clamp(0.0, 1.0 - 1e-12);
         let phi = (s[1] as f64)
             .atan2(s[0] as f64)
             .rem_euclid(std::f64::consts::TAU);
         let ci = ((c * COS_BINS as f64) as usize).min(COS_BINS - 1);
         let pi = ((phi / std::f64::consts::TAU * PHI_BINS as f64) as usize).min(PHI_BINS - 1);
-        observed[ci * PHI_BINS + pi] += 1.0;
+        observed[below as usize * bins + ci * PHI_BINS + pi] += 1.0;
     }
-    let grid = bsdf_pdf_grid(ctx, case, (COS_BINS * SUB) as u32, (PHI_BINS * SUB) as u32)
-        .expect("pdf grid");
     let cell = (1.0 / (COS_BINS * SUB) as f64) * (std::f64::consts::TAU / (PHI_BINS * SUB) as f64);
     let col = pdf_column(mode);
-    let mut expected = vec![0.0f64; bins + 1];
-    for (i, g) in grid.iter().enumerate() {
-        let (ci, pi) = (i / (PHI_BINS * SUB), i % (PHI_BINS * SUB));
-        let bin = (ci / SUB) * PHI_BINS + pi / SUB;
-        expected[bin] += g[col] as f64 * cell * pdf_scale * SAMPLES as f64;
+    let mut expected = vec![0.0f64; hemispheres * bins + 1];
+    for h in 0..hemispheres {
+        let (nc, np) = ((COS_BINS * SUB) as u32, (PHI_BINS * SUB) as u32);
+        let grid = if h == 0 {
+            bsdf_pdf_grid(ctx, case, nc, np)
+        } else {
+            bsdf_pdf_grid_below(ctx, case, nc, np)
+        }
+        .expect("pdf grid");
+        for (i, g) in grid.iter().enumerate() {
+            let (ci, pi) = (i / (PHI_BINS * SUB), i % (PHI_BINS * SUB));
+            let bin = h * bins + (ci / SUB) * PHI_BINS + pi / SUB;
+            expected[bin] += g[col] as f64 * cell * pdf_scale * SAMPLES as f64;
+        }
     }
-    let inside: f64 = expected[..bins].iter().sum();
-    expected[bins] = (SAMPLES as f64 - inside).max(0.0);
+    let inside: f64 = expected[..failed].iter().sum();
+    expected[failed] = (SAMPLES as f64 - inside).max(0.0);
     chi_square(&observed, &expected)
 }
 
@@ -198,6 +211,56 @@ fn cases() -> Vec<(String, SamplingCase)> {
                         alpha: roughness * roughness,
                         specular: 1.0,
                         cos_theta_v: cos_v,
+                        clearcoat: 0.0,
+                        coat_alpha: 0.0,
+                        transmission: 0.0,
+                        eta: 0.0,
+                    },
+                ));
+            }
+        }
+    }
+    // KHR_materials_transmission: thin-walled, and refracting into and out of
+    // a volume (relative IOR 1.5 and 1/1.5, with total internal reflection).
+    for &(transmission, eta, roughness) in &[
+        (1.0f32, 0.0f32, 0.5f32),
+        (0.7, 1.5, 0.4),
+        (1.0, 1.0 / 1.5, 0.6),
+    ] {
+        for &cos_v in &[0.9f32, 0.4] {
+            v.push((
+                format!("transmission {transmission} (eta {eta}), roughness {roughness}, cos θv {cos_v}"),
+                SamplingCase {
+                    base_color: 0.8,
+                    metallic: 0.0,
+                    alpha: roughness * roughness,
+                    specular: 1.0,
+                    cos_theta_v: cos_v,
+                    clearcoat: 0.0,
+                    coat_alpha: 0.0,
+                    transmission,
+                    eta,
+                },
+            ));
+        }
+    }
+    // KHR_materials_clearcoat over a dielectric and a metal: the specular
+    // family mixes the base's lobe with the coat's.
+    for &(coat, coat_roughness) in &[(1.0f32, 0.3f32), (0.5, 0.6)] {
+        for &cos_v in &[0.95f32, 0.5, 0.15] {
+            for &(metallic, base, roughness) in &[(0.0f32, 0.8f32, 0.8f32), (1.0, 0.9, 0.5)] {
+                v.push((
+                    format!("clearcoat {coat} (roughness {coat_roughness}) over roughness {roughness}, cos θv {cos_v}, metallic {metallic}"),
+                    SamplingCase {
+                        base_color: base,
+                        metallic,
+                        alpha: roughness * roughness,
+                        specular: 1.0,
+                        cos_theta_v: cos_v,
+                        clearcoat: coat,
+                        coat_alpha: coat_roughness * coat_roughness,
+                        transmission: 0.0,
+                        eta: 0.0,
                     },
                 ));
             }
@@ -261,7 +324,11 @@ fn a_pdf_off_by_ten_percent_is_rejected() {
 #[test]
 fn bsdf_is_reciprocal() {
     let (_lock, ctx) = common::gpu();
-    for (name, case) in cases() {
+    // The clearcoat's layering weight is its Fresnel term at the view angle
+    // (the extension's fresnel_coat), which is not reciprocal by definition;
+    // transmission is checked for reflection only (refraction scales radiance
+    // by 1/eta², so f(v, l) and f(l, v) differ by design).
+    for (name, case) in cases().into_iter().filter(|(_, c)| c.clearcoat == 0.0) {
         let grid = bsdf_reciprocity_grid(&ctx, &case, 32, 64).expect("grid");
         for (i, [f_vl, f_lv]) in grid.iter().enumerate() {
             let scale = f_vl.abs().max(f_lv.abs()).max(1e-6);
@@ -293,6 +360,10 @@ fn mixture_weights_integrate_to_the_albedo() {
                     alpha: roughness * roughness,
                     specular: 1.0,
                     cos_theta_v: cos_v,
+                    clearcoat: 0.0,
+                    coat_alpha: 0.0,
+                    transmission: 0.0,
+                    eta: 0.0,
                 };
                 let s = bsdf_samples(&ctx, &case, SamplingMode::Mixture, 400_000, SEED)
                     .expect("samples");

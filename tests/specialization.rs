@@ -63,15 +63,20 @@ fn realtime(ctx: &Arc<GpuContext>, scene: &Scene, all: bool) -> Vec<Vec<[f32; 4]
 }
 
 /// The largest difference between the two images relative to the larger
-/// value (0 when bit-identical).
-fn largest_difference<const N: usize>(a: &[[f32; N]], b: &[[f32; N]]) -> f64 {
+/// value (0 when bit-identical), and the share of values that differ at all.
+fn largest_difference<const N: usize>(a: &[[f32; N]], b: &[[f32; N]]) -> (f64, f64) {
     assert_eq!(a.len(), b.len());
-    a.iter()
+    let differing: Vec<f64> = a
+        .iter()
         .flatten()
         .zip(b.iter().flatten())
         .filter(|(x, y)| x.to_bits() != y.to_bits())
         .map(|(x, y)| ((*x as f64) - (*y as f64)).abs() / (x.abs().max(y.abs()) as f64).max(1e-30))
-        .fold(0.0, f64::max)
+        .collect();
+    (
+        differing.iter().copied().fold(0.0, f64::max),
+        differing.len() as f64 / (a.len() * N) as f64,
+    )
 }
 
 /// Reference and real-time images, specialised against unspecialised; the
@@ -85,18 +90,32 @@ fn compare(ctx: &Arc<GpuContext>, name: &str, scene: &Scene) -> Vec<String> {
     let d_composed = largest_difference(&rt_specialised[0], &rt_all[0]);
     let d_taa = largest_difference(&rt_specialised[1], &rt_all[1]);
     println!(
-        "{name} [{}]: reference {d:.1e}, composed {d_composed:.1e}, TAA {d_taa:.1e}",
-        features.names()
+        "{name} [{}]: reference {:.1e} ({:.2} % of values differ), composed {:.1e} ({:.2} %), TAA {:.1e} ({:.2} %)",
+        features.names(),
+        d.0,
+        d.1 * 100.0,
+        d_composed.0,
+        d_composed.1 * 100.0,
+        d_taa.0,
+        d_taa.1 * 100.0
     );
-    // Bit-identical is the expectation; 1e-6 allows a compiler that reorders
-    // floating point once the other code is gone.
-    for (what, d) in [
-        ("reference", d),
-        ("real-time composition", d_composed),
-        ("real-time TAA", d_taa),
+    // Bit-identical is the expectation; 1e-6 allows a compiler that contracts
+    // or reorders floating point differently once the other code is gone
+    // (NIR fuses a multiply into an add only where it has no other use). The
+    // real-time signals are stored as fp16, which turns such a last-bit
+    // difference into one fp16 step (2^-11..2^-10 relative) of a few
+    // values: for them up to 2e-3 on at most 2 % of the values is allowed;
+    // a feature computed differently changes far more, by far more.
+    for (what, (d, share), bound) in [
+        ("reference", d, 1e-6),
+        ("real-time composition", d_composed, 2e-3),
+        ("real-time TAA", d_taa, 2e-3),
     ] {
-        if d > 1e-6 {
-            failures.push(format!("{name}, {what}: differs by {d:.2e}"));
+        if d > bound || (bound > 1e-6 && share > 0.02) {
+            failures.push(format!(
+                "{name}, {what}: differs by {d:.2e} in {:.2} % of its values",
+                share * 100.0
+            ));
         }
     }
     failures

@@ -6,12 +6,26 @@
 // and F0 = ((ior - 1)/(ior + 1))^2 * specularColorFactor (0.04 by default;
 // KHR_materials_ior). With a coloured F0 the diffuse keeps 1 - max(F_d), as the
 // extension's albedo scaling has it.
-// Sampling picks the diffuse (cosine) or specular (GGX visible normals) lobe
+// KHR_materials_clearcoat layers a GGX coat of IOR 1.5 over all of it, with
+// its own roughness and normal, weighted by the coat's Fresnel reflectance at
+// the view angle (the extension's fresnel_coat):
+//   f_coated = f (1 - c F_c(n_c.v)) + c F_c(n_c.v) D_c G_c / (4 |n_c.l| |n_c.v|).
+// KHR_materials_transmission turns a share t of the dielectric base's diffuse
+// lobe into a GGX transmission lobe of the same roughness, tinted by the base
+// colour and weighted by 1 - F: thin-walled (the reflection lobe mirrored
+// through the surface: no net refraction) or, with KHR_materials_volume,
+// refracting at the relative IOR eta (Walter et al. 2007, in pbrt-v4's form;
+// radiance scales by 1/eta^2), with total internal reflection on the way out.
+// Sampling picks the diffuse (cosine) or the specular family (GGX visible
+// normals of the base's specular lobe, of its transmission or of the coat)
 // and returns the pdf of the mixture, so any direction is weighted correctly.
+// Real-time mode's specular signal is that family, as NRD's specular signal
+// may hold reflection and transmission alike.
 #ifndef BSDF_GLSL
 #define BSDF_GLSL
 
 #include "common.glsl"
+#include "features.glsl"
 
 float ggx_d(float n_dot_h, float alpha) {
     float a2 = alpha * alpha;
@@ -25,19 +39,40 @@ float smith_g1(float n_dot_x, float alpha) {
     return 2.0 * n_dot_x / (n_dot_x + sqrt(a2 + (1.0 - a2) * c2));
 }
 
-float schlick_weight(float cos_theta) {
-    float m = clamp(1.0 - cos_theta, 0.0, 1.0);
-    float m2 = m * m;
-    return m2 * m2 * m;
-}
-
 struct BsdfParams {
     vec3 base_color;
     float metallic;
     float alpha;
     float specular; // KHR_materials_specular specularFactor
     vec3 f0;        // dielectric F0 (KHR_materials_ior, specularColorFactor)
+    float clearcoat; // coat weight, 0 = no coat
+    float coat_alpha;
+    vec3 coat_n;     // the coat's normal, facing the viewer
+    float transmission; // share of the dielectric base that transmits
+    bool volume;    // refracting (KHR_materials_volume), else thin-walled
+    float eta;      // IOR beyond the surface over the IOR on the viewer's side
 };
+
+// Schlick's Fresnel weight (1 - cos)^5 of the dielectric interface at the
+// microfacet cosine cos_i on the viewer's side. Schlick's form takes the
+// cosine in the less dense medium, so leaving a volume it uses the refracted
+// angle; beyond the critical angle the weight is 1 (total internal reflection).
+float dielectric_fresnel_weight(BsdfParams p, float cos_i) {
+    if (SC_VOLUME && p.volume && p.eta < 1.0) {
+        float sin2_t = (1.0 - cos_i * cos_i) / (p.eta * p.eta);
+        return sin2_t >= 1.0 ? 1.0 : schlick_weight(sqrt(1.0 - sin2_t));
+    }
+    return schlick_weight(cos_i);
+}
+
+// The share of light the coat reflects at view direction v (c F_c): the base
+// layer is weighted by one minus it.
+float coat_blend(BsdfParams p, vec3 v) {
+    if (!SC_CLEARCOAT || p.clearcoat <= 0.0) {
+        return 0.0;
+    }
+    return p.clearcoat * fresnel_schlick_scalar(CLEARCOAT_F0, max(dot(p.coat_n, v), 0.0));
+}
 
 // The dielectric layer's Fresnel term, weighted by the specular factor.
 vec3 dielectric_fresnel(BsdfParams p, float fw) {
@@ -45,13 +80,57 @@ vec3 dielectric_fresnel(BsdfParams p, float fw) {
 }
 
 
-// Probability of choosing the specular lobe, from the lobes' approximate albedos.
-float specular_probability(BsdfParams p, float n_dot_v) {
+// Approximate albedos of the base's specular, diffuse and transmission lobes.
+void base_lobe_albedos(BsdfParams p, float n_dot_v, out float spec, out float diff, out float trans) {
     float fw = schlick_weight(n_dot_v);
     vec3 f_d = dielectric_fresnel(p, fw);
     vec3 f_spec = mix(f_d, p.base_color + (1.0 - p.base_color) * fw, p.metallic);
-    float spec = luminance(f_spec);
-    float diff = (1.0 - p.metallic) * luminance(p.base_color) * (1.0 - max3(f_d));
+    spec = luminance(f_spec);
+    diff = (1.0 - p.metallic) * luminance(p.base_color) * (1.0 - max3(f_d));
+    trans = 0.0;
+    if (SC_TRANSMISSION && p.transmission > 0.0) {
+        trans = diff * p.transmission;
+        diff *= 1.0 - p.transmission;
+    }
+}
+
+// Probability of sampling the transmission lobe within the base's part of
+// the specular family.
+float transmission_probability(BsdfParams p, float n_dot_v) {
+    if (!SC_TRANSMISSION || p.transmission <= 0.0) {
+        return 0.0;
+    }
+    float spec, diff, trans;
+    base_lobe_albedos(p, n_dot_v, spec, diff, trans);
+    if (trans <= 0.0) {
+        return 0.0;
+    }
+    return spec <= 0.0 ? 1.0 : clamp(trans / (trans + spec), 0.1, 0.9);
+}
+
+// Probability of sampling the coat within the specular family.
+float coat_probability(BsdfParams p, vec3 v, float n_dot_v) {
+    float blend = coat_blend(p, v);
+    if (blend <= 0.0) {
+        return 0.0;
+    }
+    float spec, diff, trans;
+    base_lobe_albedos(p, n_dot_v, spec, diff, trans);
+    float base = (1.0 - blend) * (spec + trans);
+    return base <= 0.0 ? 1.0 : clamp(blend / (blend + base), 0.1, 0.9);
+}
+
+// Probability of choosing the specular family (base specular lobe and coat)
+// over the diffuse lobe, from the lobes' approximate albedos.
+float specular_probability(BsdfParams p, vec3 v, float n_dot_v) {
+    float spec, diff, trans;
+    base_lobe_albedos(p, n_dot_v, spec, diff, trans);
+    spec += trans;
+    float blend = coat_blend(p, v);
+    if (blend > 0.0) {
+        spec = (1.0 - blend) * spec + blend;
+        diff *= 1.0 - blend;
+    }
     if (spec <= 0.0) {
         return 0.0;
     }
@@ -83,25 +162,178 @@ vec3 sample_cosine_hemisphere(vec2 u) {
     return vec3(r * cos(phi), r * sin(phi), sqrt(max(0.0, 1.0 - u.x)));
 }
 
+// The coat's microfacet term D G / (4 |n_c.l| |n_c.v|), rescaled by
+// (n_c.l)/(n.l) so that the caller's cosine with the base's normal n gives
+// the coat's own cosine.
+float coat_brdf(BsdfParams p, float n_dot_l, vec3 v, vec3 l) {
+    float c_dot_l = dot(p.coat_n, l);
+    float c_dot_v = dot(p.coat_n, v);
+    if (c_dot_l <= 0.0 || c_dot_v <= 0.0) {
+        return 0.0;
+    }
+    float c_dot_h = max(dot(p.coat_n, normalize(v + l)), 0.0);
+    float d_g = ggx_d(c_dot_h, p.coat_alpha) * smith_g1(c_dot_v, p.coat_alpha) * smith_g1(c_dot_l, p.coat_alpha);
+    return d_g / (4.0 * c_dot_v * n_dot_l);
+}
+
+// Pdf of reflecting v about a GGX visible normal of normal n and roughness alpha.
+float pdf_ggx_reflection(vec3 n, float alpha, vec3 v, vec3 l) {
+    float n_dot_l = dot(n, l);
+    float n_dot_v = dot(n, v);
+    if (n_dot_l <= 0.0 || n_dot_v <= 0.0) {
+        return 0.0;
+    }
+    float n_dot_h = max(dot(n, normalize(v + l)), 0.0);
+    return smith_g1(n_dot_v, alpha) * ggx_d(n_dot_h, alpha) / (4.0 * n_dot_v);
+}
+
+// Reflects v about a GGX visible normal of normal n: false below n's horizon.
+bool sample_ggx_reflection(vec3 n, float alpha, vec3 v, vec2 u, out vec3 l) {
+    vec3 t, b;
+    branchless_onb(n, t, b);
+    vec3 v_local = vec3(dot(v, t), dot(v, b), dot(v, n));
+    if (v_local.z <= 0.0) {
+        return false;
+    }
+    vec3 l_local = reflect(-v_local, sample_ggx_vndf(v_local, alpha, u));
+    if (l_local.z <= 0.0) {
+        return false;
+    }
+    l = normalize(l_local.x * t + l_local.y * b + l_local.z * n);
+    return true;
+}
+
+// The half vector of a refraction from v into l at relative IOR eta, on
+// v's side of n; false for a pair no microfacet refracts into each other.
+bool refraction_half_vector(BsdfParams p, vec3 n, vec3 v, vec3 l, out vec3 h) {
+    h = v + l * p.eta;
+    if (dot(h, h) <= 0.0) {
+        return false;
+    }
+    h = normalize(h);
+    if (dot(h, n) < 0.0) {
+        h = -h;
+    }
+    return dot(h, v) > 0.0 && dot(h, l) < 0.0;
+}
+
+// The transmission lobe for l beyond the surface (n.l < 0), without the coat:
+// (1 - m) t (1 - F) base times the thin-walled or the refracting GGX BTDF.
+vec3 transmission_btdf(BsdfParams p, vec3 n, vec3 v, vec3 l) {
+    float n_dot_v = dot(n, v);
+    float n_dot_l = dot(n, l);
+    vec3 weight = (1.0 - p.metallic) * p.transmission * p.base_color;
+    if (!SC_VOLUME || !p.volume) {
+        // Thin-walled: the reflection lobe at l mirrored to v's side.
+        vec3 lm = l - 2.0 * n_dot_l * n;
+        vec3 h = normalize(v + lm);
+        vec3 f_d = dielectric_fresnel(p, schlick_weight(max(dot(v, h), 0.0)));
+        float d_g = ggx_d(max(dot(n, h), 0.0), p.alpha) * smith_g1(n_dot_v, p.alpha) * smith_g1(-n_dot_l, p.alpha);
+        return weight * (1.0 - max3(f_d)) * d_g / (4.0 * n_dot_v * -n_dot_l);
+    }
+    vec3 h;
+    if (!refraction_half_vector(p, n, v, l, h)) {
+        return vec3(0.0);
+    }
+    float v_dot_h = dot(v, h);
+    float l_dot_h = dot(l, h);
+    float fw = dielectric_fresnel_weight(p, v_dot_h);
+    vec3 f_d = dielectric_fresnel(p, fw);
+    float denom = l_dot_h + v_dot_h / p.eta;
+    denom *= denom;
+    float d_g = ggx_d(dot(n, h), p.alpha) * smith_g1(n_dot_v, p.alpha) * smith_g1(-n_dot_l, p.alpha);
+    float btdf = d_g * abs(l_dot_h * v_dot_h) / (n_dot_v * -n_dot_l * denom);
+    return weight * (1.0 - max3(f_d)) * btdf / (p.eta * p.eta);
+}
+
+// Pdf of sample_transmission.
+float pdf_transmission(BsdfParams p, vec3 n, vec3 v, vec3 l) {
+    float n_dot_l = dot(n, l);
+    if (n_dot_l >= 0.0 || dot(n, v) <= 0.0) {
+        return 0.0;
+    }
+    if (!SC_VOLUME || !p.volume) {
+        return pdf_ggx_reflection(n, p.alpha, v, l - 2.0 * n_dot_l * n);
+    }
+    vec3 h;
+    if (!refraction_half_vector(p, n, v, l, h)) {
+        return 0.0;
+    }
+    float n_dot_v = dot(n, v);
+    float v_dot_h = dot(v, h);
+    float denom = dot(l, h) + v_dot_h / p.eta;
+    float pdf_h = smith_g1(n_dot_v, p.alpha) * v_dot_h * ggx_d(dot(n, h), p.alpha) / n_dot_v;
+    return pdf_h * abs(dot(l, h)) / (denom * denom);
+}
+
+// Samples the transmission lobe: a GGX visible normal, then the mirrored
+// reflection (thin-walled) or the refraction about it; false on total
+// internal reflection or when the result is not beyond the surface.
+bool sample_transmission(BsdfParams p, vec3 n, vec3 v, vec2 u, out vec3 l) {
+    if (!SC_VOLUME || !p.volume) {
+        vec3 lr;
+        if (!sample_ggx_reflection(n, p.alpha, v, u, lr)) {
+            return false;
+        }
+        l = lr - 2.0 * dot(n, lr) * n;
+        return dot(n, l) < 0.0;
+    }
+    vec3 t, b;
+    branchless_onb(n, t, b);
+    vec3 v_local = vec3(dot(v, t), dot(v, b), dot(v, n));
+    if (v_local.z <= 0.0) {
+        return false;
+    }
+    vec3 h_local = sample_ggx_vndf(v_local, p.alpha, u);
+    vec3 h = normalize(h_local.x * t + h_local.y * b + h_local.z * n);
+    float cos_i = dot(v, h);
+    if (cos_i <= 0.0) {
+        return false;
+    }
+    float sin2_t = (1.0 - cos_i * cos_i) / (p.eta * p.eta);
+    if (sin2_t >= 1.0) {
+        return false;
+    }
+    l = normalize(-v / p.eta + (cos_i / p.eta - sqrt(1.0 - sin2_t)) * h);
+    return dot(n, l) < 0.0;
+}
+
 // The two lobes separately (real-time mode splits the signal at the primary hit).
 void bsdf_eval_split(BsdfParams p, vec3 n, vec3 v, vec3 l, out vec3 f_diffuse, out vec3 f_specular) {
     f_diffuse = vec3(0.0);
     f_specular = vec3(0.0);
     float n_dot_l = dot(n, l);
     float n_dot_v = dot(n, v);
-    if (n_dot_l <= 0.0 || n_dot_v <= 0.0) {
+    if (n_dot_v <= 0.0) {
+        return;
+    }
+    if (n_dot_l <= 0.0) {
+        if (SC_TRANSMISSION && p.transmission > 0.0 && n_dot_l < 0.0) {
+            f_specular = transmission_btdf(p, n, v, l) * (1.0 - coat_blend(p, v));
+        }
         return;
     }
     vec3 h = normalize(v + l);
     float v_dot_h = max(dot(v, h), 0.0);
     float n_dot_h = max(dot(n, h), 0.0);
     float fw = schlick_weight(v_dot_h);
-    vec3 f_d = dielectric_fresnel(p, fw);
     vec3 f_m = p.base_color + (1.0 - p.base_color) * fw;
+    if (SC_VOLUME && p.volume) {
+        fw = dielectric_fresnel_weight(p, v_dot_h);
+    }
+    vec3 f_d = dielectric_fresnel(p, fw);
     float spec = ggx_d(n_dot_h, p.alpha) * smith_g1(n_dot_v, p.alpha) * smith_g1(n_dot_l, p.alpha)
         / (4.0 * n_dot_l * n_dot_v);
     f_diffuse = (1.0 - p.metallic) * (1.0 - max3(f_d)) * p.base_color * INV_PI;
+    if (SC_TRANSMISSION && p.transmission > 0.0) {
+        f_diffuse *= 1.0 - p.transmission;
+    }
     f_specular = ((1.0 - p.metallic) * f_d + p.metallic * f_m) * spec;
+    float blend = coat_blend(p, v);
+    if (blend > 0.0) {
+        f_diffuse *= 1.0 - blend;
+        f_specular = f_specular * (1.0 - blend) + blend * coat_brdf(p, n_dot_l, v, l);
+    }
 }
 
 // Pdf of the cosine (diffuse-lobe) sampler alone.
@@ -109,26 +341,52 @@ float pdf_diffuse_lobe(vec3 n, vec3 l) {
     return max(dot(n, l), 0.0) * INV_PI;
 }
 
-// Pdf of the GGX visible-normal (specular-lobe) sampler alone.
+// Pdf of the specular-family sampler alone: the base's GGX lobe, mixed with
+// the coat's where there is one.
 float pdf_specular_lobe(BsdfParams p, vec3 n, vec3 v, vec3 l) {
-    float n_dot_l = dot(n, l);
-    float n_dot_v = dot(n, v);
-    if (n_dot_l <= 0.0 || n_dot_v <= 0.0) {
-        return 0.0;
+    float pdf = pdf_ggx_reflection(n, p.alpha, v, l);
+    float q_t = transmission_probability(p, max(dot(n, v), 0.0));
+    if (q_t > 0.0) {
+        pdf = mix(pdf, pdf_transmission(p, n, v, l), q_t);
     }
-    float n_dot_h = max(dot(n, normalize(v + l)), 0.0);
-    return smith_g1(n_dot_v, p.alpha) * ggx_d(n_dot_h, p.alpha) / (4.0 * n_dot_v);
+    float q = coat_probability(p, v, max(dot(n, v), 0.0));
+    if (q > 0.0) {
+        pdf = mix(pdf, pdf_ggx_reflection(p.coat_n, p.coat_alpha, v, l), q);
+    }
+    return pdf;
 }
 
-// Samples one lobe explicitly: `specular_lobe` picks VNDF, else cosine.
+// Samples one lobe explicitly: `specular_lobe` picks the specular family
+// (VNDF of the base lobe or, with the coat's probability, of the coat; u.x
+// is reused for the choice), else cosine.
 bool sample_lobe(BsdfParams p, vec3 n, vec3 v, bool specular_lobe, vec2 u, out vec3 l) {
+    if (specular_lobe) {
+        float q = coat_probability(p, v, max(dot(n, v), 0.0));
+        if (q > 0.0) {
+            if (u.x < q) {
+                if (!sample_ggx_reflection(p.coat_n, p.coat_alpha, v, vec2(u.x / q, u.y), l)) {
+                    return false;
+                }
+                // The base's cosine (n.l) multiplies every lobe.
+                return dot(n, l) > 0.0;
+            }
+            u.x = min((u.x - q) / (1.0 - q), 1.0 - 1e-7);
+        }
+        float q_t = transmission_probability(p, max(dot(n, v), 0.0));
+        if (q_t > 0.0) {
+            if (u.x < q_t) {
+                return sample_transmission(p, n, v, vec2(u.x / q_t, u.y), l);
+            }
+            u.x = min((u.x - q_t) / (1.0 - q_t), 1.0 - 1e-7);
+        }
+        return sample_ggx_reflection(n, p.alpha, v, u, l);
+    }
     vec3 t, b;
     branchless_onb(n, t, b);
-    vec3 v_local = vec3(dot(v, t), dot(v, b), dot(v, n));
-    if (v_local.z <= 0.0) {
+    if (dot(v, n) <= 0.0) {
         return false;
     }
-    vec3 l_local = specular_lobe ? reflect(-v_local, sample_ggx_vndf(v_local, p.alpha, u)) : sample_cosine_hemisphere(u);
+    vec3 l_local = sample_cosine_hemisphere(u);
     if (l_local.z <= 0.0) {
         return false;
     }
@@ -146,35 +404,21 @@ vec3 bsdf_eval(BsdfParams p, vec3 n, vec3 v, vec3 l) {
 // Pdf of bsdf_sample: the lobe mixture.
 float bsdf_pdf(BsdfParams p, vec3 n, vec3 v, vec3 l) {
     float n_dot_v = dot(n, v);
-    if (dot(n, l) <= 0.0 || n_dot_v <= 0.0) {
+    bool beyond = dot(n, l) <= 0.0;
+    if (n_dot_v <= 0.0 || (beyond && !(SC_TRANSMISSION && p.transmission > 0.0))) {
         return 0.0;
     }
-    float p_spec = specular_probability(p, n_dot_v);
+    float p_spec = specular_probability(p, v, n_dot_v);
     return p_spec * pdf_specular_lobe(p, n, v, l) + (1.0 - p_spec) * pdf_diffuse_lobe(n, l);
 }
 
 // Samples a direction l; returns false when the sample is below the surface.
 // `u_lobe` picks the lobe, `u` the direction within it.
 bool bsdf_sample(BsdfParams p, vec3 n, vec3 v, float u_lobe, vec2 u, out vec3 l) {
-    vec3 t, b;
-    branchless_onb(n, t, b);
-    vec3 v_local = vec3(dot(v, t), dot(v, b), dot(v, n));
-    if (v_local.z <= 0.0) {
+    if (dot(v, n) <= 0.0) {
         return false;
     }
-    float p_spec = specular_probability(p, v_local.z);
-    vec3 l_local;
-    if (u_lobe < p_spec) {
-        vec3 h = sample_ggx_vndf(v_local, p.alpha, u);
-        l_local = reflect(-v_local, h);
-    } else {
-        l_local = sample_cosine_hemisphere(u);
-    }
-    if (l_local.z <= 0.0) {
-        return false;
-    }
-    l = normalize(l_local.x * t + l_local.y * b + l_local.z * n);
-    return true;
+    return sample_lobe(p, n, v, u_lobe < specular_probability(p, v, dot(v, n)), u, l);
 }
 
 #endif

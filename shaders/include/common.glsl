@@ -85,4 +85,18 @@ float power_heuristic(float pdf_a, float pdf_b) {
     return a + b > 0.0 ? a / (a + b) : 0.0;
 }
 
+// (1 - cos)^5, Schlick's Fresnel weight.
+float schlick_weight(float cos_theta) {
+    float m = clamp(1.0 - cos_theta, 0.0, 1.0);
+    float m2 = m * m;
+    return m2 * m2 * m;
+}
+
+// The clearcoat layer's IOR is fixed at 1.5 (KHR_materials_clearcoat).
+#define CLEARCOAT_F0 0.04
+
+float fresnel_schlick_scalar(float f0, float cos_theta) {
+    return f0 + (1.0 - f0) * schlick_weight(cos_theta);
+}
+
 #endif

@@ -12,6 +12,9 @@
 #define SC_ID_TEXTURES 4
 #define SC_ID_NORMAL_MAPS 5
 #define SC_ID_MIRRORS 6
+#define SC_ID_CLEARCOAT 7
+#define SC_ID_TRANSMISSION 8
+#define SC_ID_VOLUME 9
 
 layout(constant_id = SC_ID_ALPHA_TEST) const bool SC_ALPHA_TEST = true;
 layout(constant_id = SC_ID_ENV_MAP) const bool SC_ENV_MAP = true;
@@ -23,5 +26,11 @@ layout(constant_id = SC_ID_NORMAL_MAPS) const bool SC_NORMAL_MAPS = true;
 // Any material that may be a perfect mirror: without one, the real-time
 // primary surface replacement loop is compiled out.
 layout(constant_id = SC_ID_MIRRORS) const bool SC_MIRRORS = true;
+// Any material with a KHR_materials_clearcoat layer.
+layout(constant_id = SC_ID_CLEARCOAT) const bool SC_CLEARCOAT = true;
+// KHR_materials_transmission: the microfacet transmission lobe.
+layout(constant_id = SC_ID_TRANSMISSION) const bool SC_TRANSMISSION = true;
+// KHR_materials_volume: refraction into closed meshes and their absorption.
+layout(constant_id = SC_ID_VOLUME) const bool SC_VOLUME = true;
 
 #endif

@@ -48,7 +48,7 @@ NeeEstimate nee_zero() {
 // clamped roughness (alpha 1e-3) would paint a glint that is only an artefact
 // of the clamp.
 bool is_perfect_mirror(Surface s) {
-    return s.metallic >= 0.99 && s.alpha <= 2e-3;
+    return s.metallic >= 0.99 && s.alpha <= 2e-3 && s.clearcoat <= 0.0;
 }
 
 // Adds one light sample's contribution, f cos Li w / pdf.
@@ -57,8 +57,11 @@ void add_light_sample(LightSample ls, Surface s, BsdfParams bp, vec3 n, vec3 v, 
     if (!ls.valid || (ls.delta && is_perfect_mirror(s))) {
         return;
     }
+    // Lights beyond the surface only through a transmission lobe.
     float cos_l = dot(n, ls.wi);
-    if (cos_l <= 0.0) {
+    if (cos_l < 0.0 && SC_TRANSMISSION && bp.transmission > 0.0) {
+        cos_l = -cos_l;
+    } else if (cos_l <= 0.0) {
         return;
     }
     vec3 fd, fs;
@@ -112,13 +115,23 @@ void next_event(Surface s, BsdfParams bp, vec3 n, vec3 v, bool punctual, bool sp
 }
 
 BsdfParams bsdf_params(Surface s) {
-    return BsdfParams(s.base_color, s.metallic, s.alpha, s.specular, s.f0);
+    return BsdfParams(s.base_color, s.metallic, s.alpha, s.specular, s.f0, s.clearcoat, s.coat_alpha, s.coat_n,
+                      s.transmission, s.volume, s.eta);
 }
 
 // A shading normal facing away from the viewer (normal maps, interpolation)
 // would make the BSDF vanish; fall back to the geometric normal there.
 vec3 shading_normal(Surface s, vec3 v) {
     return dot(s.n, v) > 0.0 ? s.n : s.ng;
+}
+
+// The medium a ray leaving surface s along l travels in: crossing a volume
+// material's surface enters its medium (front face) or leaves it (back face).
+uint medium_after(Surface s, vec3 l, uint medium) {
+    if (!s.volume || dot(l, s.ng) >= 0.0) {
+        return medium;
+    }
+    return s.front_face ? s.material + 1u : 0u;
 }
 
 // MIS weight of emission found by a BSDF-sampled ray that hit `hit`.
@@ -136,8 +149,11 @@ float emission_mis_weight(HitInfo hit, Surface s, vec3 ray_dir, float bsdf_pdf_p
 // which the ray's direction was sampled (0 with `from_camera`, which counts
 // emitters and the sky fully). `depth` is the bounce index of the ray's
 // origin vertex. `first_hit_t` receives the first segment's length (0 when nothing was hit).
+// `medium` is the material whose KHR_materials_volume the ray starts in, plus
+// one (0: none); it absorbs along each segment inside it. Media do not nest:
+// entering a volume replaces the current one, leaving any volume leaves it.
 vec3 trace_path(vec3 ray_origin, vec3 ray_dir, float prev_pdf, bool from_camera, uint depth, float cone_width,
-                inout Rng rng, out float first_hit_t) {
+                uint medium, inout Rng rng, out float first_hit_t) {
     vec3 radiance = vec3(0.0);
     vec3 throughput = vec3(1.0);
     first_hit_t = 0.0;
@@ -155,6 +171,9 @@ vec3 trace_path(vec3 ray_origin, vec3 ray_dir, float prev_pdf, bool from_camera,
         if (first_hit_t == 0.0) {
             first_hit_t = hit.t;
         }
+        if (SC_VOLUME && medium != 0u) {
+            throughput *= exp(-materials[medium - 1u].sigma * hit.t);
+        }
         cone_width += hit.t * frame.pixel_spread;
         Surface s = surface_at(hit, ray_dir, cone_width);
 
@@ -162,7 +181,7 @@ vec3 trace_path(vec3 ray_origin, vec3 ray_dir, float prev_pdf, bool from_camera,
             float w = from_camera ? 1.0 : emission_mis_weight(hit, s, ray_dir, prev_pdf);
             radiance += throughput * s.emission * w;
         }
-        if (depth >= frame.max_bounces) {
+        if (depth >= frame.max_bounces || s.unlit) {
             break;
         }
 
@@ -184,7 +203,10 @@ vec3 trace_path(vec3 ray_origin, vec3 ray_dir, float prev_pdf, bool from_camera,
         if (!(pdf > 0.0)) {
             break;
         }
-        throughput *= bsdf_eval(bp, n, v, l) * (dot(n, l) / pdf);
+        throughput *= bsdf_eval(bp, n, v, l) * (abs(dot(n, l)) / pdf);
+        if (SC_VOLUME) {
+            medium = medium_after(s, l, medium);
+        }
         ray_origin = offset_ray(s.position, dot(l, s.ng) > 0.0 ? s.ng : -s.ng, frame.ray_offset_scale);
         ray_dir = l;
         prev_pdf = pdf;

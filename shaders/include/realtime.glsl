@@ -129,7 +129,8 @@ void realtime_pixel(uvec2 pixel) {
     // first-segment length over the paths.
     vec3 diff = vec3(0.0), spec = vec3(0.0);
     float hit_diff = 0.0, hit_spec = 0.0;
-    uint paths = max(pass.sample_count, 1u);
+    // An unlit surface is all direct image (its emission): nothing to trace.
+    uint paths = s.unlit ? 0u : max(pass.sample_count, 1u);
     for (uint k = 0u; k < paths; ++k) {
         // Punctual lights once, with the first path's NEE (one shadow-ray site
         // in the shader); delta lights have nothing to denoise, so they go to
@@ -139,7 +140,7 @@ void realtime_pixel(uvec2 pixel) {
         direct += throughput * (nee.delta_diffuse + nee.delta_specular);
         vec3 d_k = nee.diffuse, s_k = nee.specular;
         bool lobe_choice = (frame.signal_flags & SIGNAL_LOBE_CHOICE) != 0u;
-        float p_spec = lobe_choice ? clamp(specular_probability(bp, max(dot(n, v), 0.0)), 0.25, 0.75) : 1.0;
+        float p_spec = lobe_choice ? clamp(specular_probability(bp, v, max(dot(n, v), 0.0)), 0.25, 0.75) : 1.0;
         bool pick_spec = rng_next(rng) < p_spec;
         for (int lobe = 0; lobe < 2; ++lobe) {
             bool specular_lobe = lobe == 1;
@@ -158,10 +159,11 @@ void realtime_pixel(uvec2 pixel) {
             }
             vec3 fd, fs;
             bsdf_eval_split(bp, n, v, l, fd, fs);
-            vec3 weight = (specular_lobe ? fs : fd) * (dot(n, l) / (pdf * choice_pdf));
+            vec3 weight = (specular_lobe ? fs : fd) * (abs(dot(n, l)) / (pdf * choice_pdf));
             vec3 origin = offset_ray(s.position, dot(l, s.ng) > 0.0 ? s.ng : -s.ng, frame.ray_offset_scale);
             float first_t;
-            vec3 li = trace_path(origin, l, pdf, false, 1u, cone_width, rng, first_t);
+            uint medium = SC_VOLUME ? medium_after(s, l, 0u) : 0u;
+            vec3 li = trace_path(origin, l, pdf, false, 1u, cone_width, medium, rng, first_t);
             float hit_t = first_t > 0.0 ? first_t : NRD_INF;
             if (specular_lobe) {
                 s_k += weight * li;

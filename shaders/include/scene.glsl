@@ -39,11 +39,21 @@ struct InstanceRecord {
 #define ALPHA_MASK 1u
 #define ALPHA_BLEND 2u
 #define MAT_DOUBLE_SIDED 1u
+#define MAT_UNLIT 2u
+#define MAT_VOLUME 4u
 
+// Texture slots (TextureSlot in src/render/scene_gpu.rs).
 #define SLOT_BASE 0
 #define SLOT_MR 1
 #define SLOT_NORMAL 2
 #define SLOT_EMISSIVE 3
+#define SLOT_SPECULAR 4
+#define SLOT_SPECULAR_COLOR 5
+#define SLOT_CLEARCOAT 6
+#define SLOT_CLEARCOAT_ROUGHNESS 7
+#define SLOT_CLEARCOAT_NORMAL 8
+#define SLOT_TRANSMISSION 9
+#define TEXTURE_SLOTS 10
 
 struct MaterialRecord {
     vec4 base_color;
@@ -55,10 +65,16 @@ struct MaterialRecord {
     uint alpha_mode;
     uint flags;
     float specular;
-    int tex[4];      // texture index per slot, -1 = none
-    uint texcoord[4]; // texcoord set per slot
-    float xform[24]; // row-major 2x3 per slot
-    vec3 dielectric_f0; // ((ior - 1)/(ior + 1))^2 * specularColorFactor, <= 1
+    int tex[TEXTURE_SLOTS];      // texture index per slot, -1 = none
+    uint texcoord[TEXTURE_SLOTS]; // texcoord set per slot
+    float xform[6 * TEXTURE_SLOTS]; // row-major 2x3 per slot
+    vec3 dielectric_f0; // ((ior - 1)/(ior + 1))^2 * specularColorFactor
+    float clearcoat;    // KHR_materials_clearcoat factor, 0 = no coat
+    float clearcoat_roughness;
+    float clearcoat_normal_scale;
+    float transmission; // KHR_materials_transmission factor
+    float ior;
+    vec3 sigma;         // KHR_materials_volume absorption per world unit (MAT_VOLUME)
 };
 
 #define LIGHT_POINT 0u
@@ -133,6 +149,25 @@ vec4 sample_slot(MaterialRecord m, int slot, vec2 uv0, vec2 uv1, float lod) {
     return textureLod(textures[nonuniformEXT(t)], transform_uv(m, slot, uv), lod);
 }
 
+// A slot's texture at the mip level of a ray footprint of `footprint_uv`
+// (footprint width times texels-per-unit-area density, in UV units).
+vec4 sample_slot_footprint(MaterialRecord m, int slot, vec2 uv0, vec2 uv1, float footprint_uv) {
+    ivec2 ts = textureSize(textures[nonuniformEXT(m.tex[slot])], 0);
+    float lod = log2(max(footprint_uv * sqrt(float(ts.x * ts.y)), 1e-8));
+    return sample_slot(m, slot, uv0, uv1, lod);
+}
+
+// A tangent-space normal texel applied to normal n with world tangent t and
+// bitangent sign; n itself where the result degenerates.
+vec3 normal_mapped(vec3 n, vec3 texel, float scale, vec3 t_world, float sign_w) {
+    vec3 tn = texel * 2.0 - 1.0;
+    tn.xy *= scale;
+    vec3 t = normalize(t_world - n * dot(n, t_world));
+    vec3 b = cross(n, t) * sign_w;
+    vec3 mapped = tn.x * t + tn.y * b + tn.z * n;
+    return dot(mapped, mapped) > 1e-12 ? normalize(mapped) : n;
+}
+
 // Both texture coordinates of a triangle at barycentrics (b1, b2).
 void interpolate_uvs(GeometryRecord g, uint primitive, vec2 bary, out vec2 uv0, out vec2 uv1) {
     uint i0 = indices[g.index_offset + primitive * 3u + 0u] + g.vertex_offset;
@@ -180,6 +215,14 @@ struct Surface {
     float specular; // dielectric specular weight
     vec3 f0;        // dielectric normal-incidence reflectance (ior, specular colour)
     float roughness; // linear (perceptual) roughness
+    float clearcoat; // coat weight (0 = none), KHR_materials_clearcoat
+    float coat_alpha; // the coat's GGX alpha
+    vec3 coat_n;     // the coat's shading normal, facing the viewer
+    bool unlit;     // KHR_materials_unlit: shows `emission`, reflects nothing
+    float transmission; // KHR_materials_transmission weight of the dielectric base
+    bool volume;    // KHR_materials_volume: refracts into / out of a medium
+    float eta;      // IOR of the far side over the near side (volume only)
+    vec3 sigma;     // the medium's absorption coefficient
     vec3 position_object; // for motion vectors of animated instances
     vec3 emission;  // already zero on back faces of single-sided materials
     uint material;
@@ -228,37 +271,54 @@ Surface surface_at(HitInfo hit, vec3 ray_dir, float cone_width) {
     float metallic = m.metallic;
     float roughness = m.roughness;
     vec3 emission = m.emissive;
+    float specular = m.specular;
+    vec3 f0 = m.dielectric_f0;
+    float clearcoat = m.clearcoat;
+    float transmission = SC_TRANSMISSION ? m.transmission : 0.0;
+    float coat_roughness = m.clearcoat_roughness;
+    // Without its own normal texture the coat follows the interpolated normal.
+    vec3 coat_n = n;
+    float footprint_uv = footprint * density;
     if (SC_TEXTURES) {
         if (m.tex[SLOT_BASE] >= 0) {
-            ivec2 ts = textureSize(textures[nonuniformEXT(m.tex[SLOT_BASE])], 0);
-            float lod = log2(max(footprint * density * sqrt(float(ts.x * ts.y)), 1e-8));
-            base *= sample_slot(m, SLOT_BASE, uv0, uv1, lod);
+            base *= sample_slot_footprint(m, SLOT_BASE, uv0, uv1, footprint_uv);
         }
         if (m.tex[SLOT_MR] >= 0) {
-            ivec2 ts = textureSize(textures[nonuniformEXT(m.tex[SLOT_MR])], 0);
-            float lod = log2(max(footprint * density * sqrt(float(ts.x * ts.y)), 1e-8));
-            vec4 mr = sample_slot(m, SLOT_MR, uv0, uv1, lod);
+            vec4 mr = sample_slot_footprint(m, SLOT_MR, uv0, uv1, footprint_uv);
             roughness *= mr.g;
             metallic *= mr.b;
         }
         if (m.tex[SLOT_EMISSIVE] >= 0) {
-            ivec2 ts = textureSize(textures[nonuniformEXT(m.tex[SLOT_EMISSIVE])], 0);
-            float lod = log2(max(footprint * density * sqrt(float(ts.x * ts.y)), 1e-8));
-            emission *= sample_slot(m, SLOT_EMISSIVE, uv0, uv1, lod).rgb;
+            emission *= sample_slot_footprint(m, SLOT_EMISSIVE, uv0, uv1, footprint_uv).rgb;
+        }
+        if (m.tex[SLOT_SPECULAR] >= 0) {
+            specular *= sample_slot_footprint(m, SLOT_SPECULAR, uv0, uv1, footprint_uv).a;
+        }
+        if (m.tex[SLOT_SPECULAR_COLOR] >= 0) {
+            f0 *= sample_slot_footprint(m, SLOT_SPECULAR_COLOR, uv0, uv1, footprint_uv).rgb;
+        }
+        if (transmission > 0.0 && m.tex[SLOT_TRANSMISSION] >= 0) {
+            transmission *= sample_slot_footprint(m, SLOT_TRANSMISSION, uv0, uv1, footprint_uv).r;
+        }
+        if (SC_CLEARCOAT && clearcoat > 0.0) {
+            if (m.tex[SLOT_CLEARCOAT] >= 0) {
+                clearcoat *= sample_slot_footprint(m, SLOT_CLEARCOAT, uv0, uv1, footprint_uv).r;
+            }
+            if (m.tex[SLOT_CLEARCOAT_ROUGHNESS] >= 0) {
+                coat_roughness *= sample_slot_footprint(m, SLOT_CLEARCOAT_ROUGHNESS, uv0, uv1, footprint_uv).g;
+            }
         }
         vec4 t_obj = w.x * v0.tangent + w.y * v1.tangent + w.z * v2.tangent;
-        if (SC_NORMAL_MAPS && m.tex[SLOT_NORMAL] >= 0 && dot(t_obj.xyz, t_obj.xyz) > 0.0) {
-            ivec2 ts = textureSize(textures[nonuniformEXT(m.tex[SLOT_NORMAL])], 0);
-            float lod = log2(max(footprint * density * sqrt(float(ts.x * ts.y)), 1e-8));
-            vec3 tn = sample_slot(m, SLOT_NORMAL, uv0, uv1, lod).xyz * 2.0 - 1.0;
-            tn.xy *= m.normal_scale;
-            vec3 t = (inst.object_to_world * vec4(t_obj.xyz, 0.0)).xyz;
-            t = normalize(t - n * dot(n, t));
+        if (SC_NORMAL_MAPS && dot(t_obj.xyz, t_obj.xyz) > 0.0) {
+            vec3 t_world = (inst.object_to_world * vec4(t_obj.xyz, 0.0)).xyz;
             float sign_w = t_obj.w < 0.0 ? -1.0 : 1.0;
-            vec3 b = cross(n, t) * sign_w;
-            vec3 mapped = tn.x * t + tn.y * b + tn.z * n;
-            if (dot(mapped, mapped) > 1e-12) {
-                n = normalize(mapped);
+            if (SC_CLEARCOAT && clearcoat > 0.0 && m.tex[SLOT_CLEARCOAT_NORMAL] >= 0) {
+                vec3 texel = sample_slot_footprint(m, SLOT_CLEARCOAT_NORMAL, uv0, uv1, footprint_uv).xyz;
+                coat_n = normal_mapped(n, texel, m.clearcoat_normal_scale, t_world, sign_w);
+            }
+            if (m.tex[SLOT_NORMAL] >= 0) {
+                vec3 texel = sample_slot_footprint(m, SLOT_NORMAL, uv0, uv1, footprint_uv).xyz;
+                n = normal_mapped(n, texel, m.normal_scale, t_world, sign_w);
             }
         }
     }
@@ -269,6 +329,14 @@ Surface surface_at(HitInfo hit, vec3 ray_dir, float cone_width) {
     if (dot(ng, ray_dir) > 0.0) {
         ng = -ng;
         n = -n;
+    }
+    // The coat normal on the same side; where it faces away from the viewer
+    // the geometric normal stands in (as shading_normal does for n).
+    if (dot(coat_n, ng) < 0.0) {
+        coat_n = -coat_n;
+    }
+    if (dot(coat_n, -ray_dir) <= 0.0) {
+        coat_n = ng;
     }
     s.ng = ng;
     s.n = n;
@@ -281,8 +349,29 @@ Surface surface_at(HitInfo hit, vec3 ray_dir, float cone_width) {
     bool emits = s.front_face || (m.flags & MAT_DOUBLE_SIDED) != 0u;
     s.emission = emits ? emission : vec3(0.0);
     s.material = g.material;
-    s.specular = m.specular;
-    s.f0 = m.dielectric_f0;
+    s.specular = clamp(specular, 0.0, 1.0);
+    s.f0 = min(f0, vec3(1.0));
+    s.clearcoat = SC_CLEARCOAT ? clamp(clearcoat, 0.0, 1.0) : 0.0;
+    float cr = clamp(coat_roughness, 0.0, 1.0);
+    s.coat_alpha = max(cr * cr, 1e-3);
+    s.coat_n = coat_n;
+    s.unlit = (m.flags & MAT_UNLIT) != 0u;
+    s.transmission = clamp(transmission, 0.0, 1.0);
+    s.volume = SC_VOLUME && (m.flags & MAT_VOLUME) != 0u;
+    s.eta = s.front_face ? m.ior : 1.0 / m.ior;
+    s.sigma = m.sigma;
+    if (s.unlit) {
+        // Unlit: the base colour is what is seen, as emission; nothing reflects.
+        s.emission = emits ? s.base_color : vec3(0.0);
+        s.base_color = vec3(0.0);
+        s.metallic = 0.0;
+        s.specular = 0.0;
+        s.clearcoat = 0.0;
+        s.transmission = 0.0;
+    } else if (s.clearcoat > 0.0) {
+        // The coat sits over emission too and dims it by its Fresnel reflectance.
+        s.emission *= 1.0 - s.clearcoat * fresnel_schlick_scalar(CLEARCOAT_F0, dot(coat_n, -ray_dir));
+    }
     return s;
 }
 

@@ -142,10 +142,13 @@ enum SpecId {
     Textures = 4,
     NormalMaps = 5,
     Mirrors = 6,
+    Clearcoat = 7,
+    Transmission = 8,
+    Volume = 9,
 }
 
 impl SpecId {
-    const ALL: [SpecId; 7] = [
+    const ALL: [SpecId; 10] = [
         SpecId::AlphaTest,
         SpecId::EnvMap,
         SpecId::EmissiveTriangles,
@@ -153,6 +156,9 @@ impl SpecId {
         SpecId::Textures,
         SpecId::NormalMaps,
         SpecId::Mirrors,
+        SpecId::Clearcoat,
+        SpecId::Transmission,
+        SpecId::Volume,
     ];
 
     /// The GLSL name of the id's `#define` (`SC_ID_...`).
@@ -166,6 +172,9 @@ impl SpecId {
             SpecId::Textures => "SC_ID_TEXTURES",
             SpecId::NormalMaps => "SC_ID_NORMAL_MAPS",
             SpecId::Mirrors => "SC_ID_MIRRORS",
+            SpecId::Clearcoat => "SC_ID_CLEARCOAT",
+            SpecId::Transmission => "SC_ID_TRANSMISSION",
+            SpecId::Volume => "SC_ID_VOLUME",
         }
     }
 
@@ -178,6 +187,9 @@ impl SpecId {
             SpecId::Textures => f.textures,
             SpecId::NormalMaps => f.normal_maps,
             SpecId::Mirrors => f.mirrors,
+            SpecId::Clearcoat => f.clearcoat,
+            SpecId::Transmission => f.transmission,
+            SpecId::Volume => f.volume,
         }
     }
 }

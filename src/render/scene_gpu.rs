@@ -43,12 +43,91 @@ struct MaterialRecord {
     alpha_mode: u32,
     flags: u32,
     specular: f32,
-    tex: [i32; 4],
-    texcoord: [u32; 4],
-    xform: [f32; 24],
+    /// Texture index per [`TextureSlot`], -1 = none.
+    tex: [i32; TEXTURE_SLOTS],
+    /// Texture coordinate set per slot.
+    texcoord: [u32; TEXTURE_SLOTS],
+    /// Row-major 2x3 UV transform per slot.
+    xform: [f32; 6 * TEXTURE_SLOTS],
     /// The dielectric layer's F0 colour: ((ior - 1) / (ior + 1))² times
-    /// KHR_materials_specular's specularColorFactor, at most 1.
+    /// KHR_materials_specular's specularColorFactor (the shader multiplies
+    /// in the colour texture, then clamps to 1).
     dielectric_f0: [f32; 3],
+    /// KHR_materials_clearcoat: weight (0 = none), roughness, normal scale.
+    clearcoat: f32,
+    clearcoat_roughness: f32,
+    clearcoat_normal_scale: f32,
+    /// KHR_materials_transmission factor, the IOR refraction uses
+    /// (KHR_materials_ior) and KHR_materials_volume's absorption coefficient
+    /// σ per world unit (flag MAT_VOLUME: the mesh bounds a medium).
+    transmission: f32,
+    ior: f32,
+    sigma: [f32; 3],
+}
+
+/// The material textures the shaders read, in the order of the record's
+/// slot arrays (`SLOT_*` in shaders/include/scene.glsl).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum TextureSlot {
+    BaseColor,
+    MetallicRoughness,
+    Normal,
+    Emissive,
+    Specular,
+    SpecularColor,
+    Clearcoat,
+    ClearcoatRoughness,
+    ClearcoatNormal,
+    Transmission,
+}
+
+const TEXTURE_SLOTS: usize = 10;
+
+impl TextureSlot {
+    const ALL: [TextureSlot; TEXTURE_SLOTS] = [
+        TextureSlot::BaseColor,
+        TextureSlot::MetallicRoughness,
+        TextureSlot::Normal,
+        TextureSlot::Emissive,
+        TextureSlot::Specular,
+        TextureSlot::SpecularColor,
+        TextureSlot::Clearcoat,
+        TextureSlot::ClearcoatRoughness,
+        TextureSlot::ClearcoatNormal,
+        TextureSlot::Transmission,
+    ];
+
+    /// The GLSL name of the slot's index.
+    #[cfg(test)]
+    fn glsl_name(self) -> &'static str {
+        match self {
+            TextureSlot::BaseColor => "SLOT_BASE",
+            TextureSlot::MetallicRoughness => "SLOT_MR",
+            TextureSlot::Normal => "SLOT_NORMAL",
+            TextureSlot::Emissive => "SLOT_EMISSIVE",
+            TextureSlot::Specular => "SLOT_SPECULAR",
+            TextureSlot::SpecularColor => "SLOT_SPECULAR_COLOR",
+            TextureSlot::Clearcoat => "SLOT_CLEARCOAT",
+            TextureSlot::ClearcoatRoughness => "SLOT_CLEARCOAT_ROUGHNESS",
+            TextureSlot::ClearcoatNormal => "SLOT_CLEARCOAT_NORMAL",
+            TextureSlot::Transmission => "SLOT_TRANSMISSION",
+        }
+    }
+
+    fn of(self, m: &crate::scene::Material) -> Option<crate::scene::TextureRef> {
+        match self {
+            TextureSlot::BaseColor => m.base_color_texture,
+            TextureSlot::MetallicRoughness => m.metallic_roughness_texture,
+            TextureSlot::Normal => m.normal_texture,
+            TextureSlot::Emissive => m.emissive_texture,
+            TextureSlot::Specular => m.specular_texture,
+            TextureSlot::SpecularColor => m.specular_color_texture,
+            TextureSlot::Clearcoat => m.clearcoat.texture,
+            TextureSlot::ClearcoatRoughness => m.clearcoat.roughness_texture,
+            TextureSlot::ClearcoatNormal => m.clearcoat.normal_texture,
+            TextureSlot::Transmission => m.transmission_texture,
+        }
+    }
 }
 
 #[repr(C)]
@@ -110,6 +189,12 @@ pub struct SceneFeatures {
     pub normal_maps: bool,
     /// Possible perfect mirrors: the real-time PSR loop runs only with them.
     pub mirrors: bool,
+    /// KHR_materials_clearcoat layers.
+    pub clearcoat: bool,
+    /// KHR_materials_transmission: the transmission lobe.
+    pub transmission: bool,
+    /// KHR_materials_volume: refraction into media and their absorption.
+    pub volume: bool,
 }
 
 impl SceneFeatures {
@@ -122,6 +207,9 @@ impl SceneFeatures {
         textures: false,
         normal_maps: false,
         mirrors: false,
+        clearcoat: false,
+        transmission: false,
+        volume: false,
     };
 
     /// All on: the unspecialised pipeline, which must give the same image as
@@ -134,6 +222,9 @@ impl SceneFeatures {
         textures: true,
         normal_maps: true,
         mirrors: true,
+        clearcoat: true,
+        transmission: true,
+        volume: true,
     };
 
     /// The switches for a scene with these features.
@@ -142,11 +233,15 @@ impl SceneFeatures {
             // Blended materials are alpha-tested too (stochastic coverage).
             alpha_test: f.alpha_test || f.alpha_blend,
             env_map: f.env_map,
-            emissive_triangles: f.emissive_triangles,
+            // Unlit surfaces show their colour through the emission code.
+            emissive_triangles: f.emissive_triangles || f.unlit,
             punctual_lights: f.punctual_lights,
             textures: f.textures,
             normal_maps: f.normal_maps,
             mirrors: f.mirrors,
+            clearcoat: f.clearcoat,
+            transmission: f.transmission,
+            volume: f.volume,
         }
     }
 }
@@ -155,7 +250,7 @@ impl SceneFeatures {
 /// (KHR_materials_ior and KHR_materials_specular's colour factor).
 fn dielectric_f0(m: &crate::scene::Material) -> glam::Vec3 {
     let r = (m.ior - 1.0) / (m.ior + 1.0);
-    (r * r * m.specular_color).min(glam::Vec3::ONE)
+    r * r * m.specular_color
 }
 
 /// The smallest texture array a scene's pipelines are laid out for: scenes
@@ -449,16 +544,11 @@ impl GpuScene {
             .materials
             .iter()
             .map(|m| {
-                let slots = [
-                    m.base_color_texture,
-                    m.metallic_roughness_texture,
-                    m.normal_texture,
-                    m.emissive_texture,
-                ];
-                let mut tex = [-1i32; 4];
-                let mut texcoord = [0u32; 4];
-                let mut xform = [0f32; 24];
-                for (i, s) in slots.iter().enumerate() {
+                let mut tex = [-1i32; TEXTURE_SLOTS];
+                let mut texcoord = [0u32; TEXTURE_SLOTS];
+                let mut xform = [0f32; 6 * TEXTURE_SLOTS];
+                for (i, slot) in TextureSlot::ALL.iter().enumerate() {
+                    let s = slot.of(m);
                     let t = s.unwrap_or(crate::scene::TextureRef {
                         texture: 0,
                         texcoord: 0,
@@ -480,12 +570,20 @@ impl GpuScene {
                         AlphaMode::Mask => 1,
                         AlphaMode::Blend => 2,
                     },
-                    flags: m.double_sided as u32,
+                    flags: m.double_sided as u32
+                        | (m.unlit as u32) << 1
+                        | (m.volume.is_some() as u32) << 2,
                     specular: m.specular,
                     tex,
                     texcoord,
                     xform,
                     dielectric_f0: dielectric_f0(m).to_array(),
+                    clearcoat: m.clearcoat.factor,
+                    clearcoat_roughness: m.clearcoat.roughness,
+                    clearcoat_normal_scale: m.clearcoat.normal_scale,
+                    transmission: m.transmission,
+                    ior: m.ior,
+                    sigma: m.volume.as_ref().map_or([0.0; 3], |v| v.sigma().to_array()),
                 }
             })
             .collect();
@@ -885,5 +983,27 @@ impl Drop for GpuScene {
                 ctx.device.destroy_sampler(self.env_sampler, None);
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{MaterialRecord, TextureSlot, TEXTURE_SLOTS};
+
+    /// The slot order and the record's size must be those the shaders use.
+    #[test]
+    fn texture_slots_and_material_record_match_scene_glsl() {
+        let glsl = include_str!("../../shaders/include/scene.glsl");
+        for (i, slot) in TextureSlot::ALL.iter().enumerate() {
+            let define = format!("#define {} {i}\n", slot.glsl_name());
+            assert!(glsl.contains(&define), "scene.glsl lacks `{define}`");
+        }
+        assert!(glsl.contains(&format!("#define TEXTURE_SLOTS {TEXTURE_SLOTS}\n")));
+        // Scalar layout: 4-byte fields, no padding.
+        assert_eq!(std::mem::size_of::<MaterialRecord>() % 4, 0);
+        assert_eq!(
+            std::mem::size_of::<MaterialRecord>(),
+            4 * (4 + 3 + 7 + 8 * TEXTURE_SLOTS + 3 + 3 + 5)
+        );
     }
 }

@@ -45,17 +45,29 @@ struct TestKernel {
 }
 
 impl TestKernel {
-    /// A kernel with the tracing set's layout, its texture array `texture_slots` long.
+    /// A kernel with the tracing set's layout, its texture array `texture_slots`
+    /// long, every feature switch off.
     fn new(
         ctx: &GpuContext,
         shader: crate::gpu::ShaderStage,
         push_bytes: u32,
         texture_slots: u32,
     ) -> GpuResult<Self> {
+        Self::with_features(ctx, shader, push_bytes, texture_slots, SceneFeatures::NONE)
+    }
+
+    /// The same with the given feature switches.
+    fn with_features(
+        ctx: &GpuContext,
+        shader: crate::gpu::ShaderStage,
+        push_bytes: u32,
+        texture_slots: u32,
+        features: SceneFeatures,
+    ) -> GpuResult<Self> {
         let set_layout = pipelines::tracing_set_layout(ctx, texture_slots)?;
         let pool = pipelines::tracing_pool(ctx, texture_slots, 1)?;
         let layout = pipelines::pipeline_layout(ctx, set_layout, push_bytes)?;
-        let pipeline = pipelines::compute_pipeline(ctx, layout, shader, SceneFeatures::NONE)?;
+        let pipeline = pipelines::compute_pipeline(ctx, layout, shader, features)?;
         let layouts = [set_layout];
         let set = unsafe {
             ctx.device.allocate_descriptor_sets(
@@ -306,6 +318,14 @@ pub struct SamplingCase {
     pub alpha: f32,
     pub specular: f32,
     pub cos_theta_v: f32,
+    /// KHR_materials_clearcoat weight (0: no coat) and the coat's GGX α; the
+    /// coat's normal is the surface normal.
+    pub clearcoat: f32,
+    pub coat_alpha: f32,
+    /// KHR_materials_transmission weight, and the relative IOR of a volume
+    /// beyond the surface (0: thin-walled).
+    pub transmission: f32,
+    pub eta: f32,
 }
 
 /// Which sampler the self-test draws from.
@@ -331,6 +351,10 @@ struct SamplingPush {
     alpha: f32,
     specular: f32,
     cos_theta_v: f32,
+    clearcoat: f32,
+    coat_alpha: f32,
+    transmission: f32,
+    eta: f32,
 }
 
 fn sampling_kernel(
@@ -351,12 +375,23 @@ fn sampling_kernel(
         alpha: case.alpha,
         specular: case.specular,
         cos_theta_v: case.cos_theta_v,
+        clearcoat: case.clearcoat,
+        coat_alpha: case.coat_alpha,
+        transmission: case.transmission,
+        eta: case.eta,
     };
-    let k = TestKernel::new(
+    // The BSDF's layers are compiled in (the clearcoat switch).
+    let k = TestKernel::with_features(
         ctx,
         shaders::SAMPLING_TEST_COMP,
         std::mem::size_of::<SamplingPush>() as u32,
         1,
+        SceneFeatures {
+            clearcoat: true,
+            transmission: true,
+            volume: true,
+            ..SceneFeatures::NONE
+        },
     )?;
     let output = Buffer::new(
         ctx,
@@ -381,8 +416,8 @@ fn sampling_kernel(
     out
 }
 
-/// `count` directions drawn by the GPU's sampler: (l.xyz, f·cos/pdf of the
-/// mixture); a failed sample (below the surface) is (0, 0, −1, 0).
+/// `count` directions drawn by the GPU's sampler: (l.xyz, f·|cos|/pdf of the
+/// mixture); a failed sample is (0, 0, 0, 0).
 pub fn bsdf_samples(
     ctx: &GpuContext,
     case: &SamplingCase,
@@ -403,6 +438,17 @@ pub fn bsdf_pdf_grid(
     phi_cells: u32,
 ) -> GpuResult<Vec<[f32; 4]>> {
     sampling_kernel(ctx, case, 3, cos_cells * phi_cells, 0, phi_cells)
+}
+
+/// The same grid mirrored to the lower hemisphere (cos θ from 0 to −1), where
+/// only a transmission lobe has any pdf.
+pub fn bsdf_pdf_grid_below(
+    ctx: &GpuContext,
+    case: &SamplingCase,
+    cos_cells: u32,
+    phi_cells: u32,
+) -> GpuResult<Vec<[f32; 4]>> {
+    sampling_kernel(ctx, case, 5, cos_cells * phi_cells, 0, phi_cells)
 }
 
 /// f(v, l) and f(l, v) (luminance) at the same grid's directions l.

@@ -6,10 +6,7 @@ use super::{AlphaMode, Material, Scene};
 
 /// KHR_materials_* extensions the material model does not simulate yet; a
 /// scene that uses them has the feature, and `info` says it is not simulated.
-pub const UNSIMULATED_MATERIAL_EXTENSIONS: [(&str, &str); 6] = [
-    ("transmission", "KHR_materials_transmission"),
-    ("volume", "KHR_materials_volume"),
-    ("clearcoat", "KHR_materials_clearcoat"),
+pub const UNSIMULATED_MATERIAL_EXTENSIONS: [(&str, &str); 3] = [
     ("sheen", "KHR_materials_sheen"),
     ("iridescence", "KHR_materials_iridescence"),
     ("anisotropy", "KHR_materials_anisotropy"),
@@ -41,10 +38,13 @@ pub struct Features {
     pub specular_lobes: bool,
     pub transmission: bool,
     pub volume: bool,
+    /// KHR_materials_clearcoat layers.
     pub clearcoat: bool,
     pub sheen: bool,
     pub iridescence: bool,
     pub anisotropy: bool,
+    /// KHR_materials_unlit materials.
+    pub unlit: bool,
     /// Animated nodes.
     pub animation: bool,
 }
@@ -71,11 +71,12 @@ impl Features {
         sheen: true,
         iridescence: true,
         anisotropy: true,
+        unlit: true,
         animation: true,
     };
 
     /// Each feature with its name, in a fixed order (for `info` and reports).
-    pub fn list(&self) -> [(&'static str, bool); 16] {
+    pub fn list(&self) -> [(&'static str, bool); 17] {
         [
             ("env map", self.env_map),
             ("punctual lights", self.punctual_lights),
@@ -92,6 +93,7 @@ impl Features {
             ("sheen", self.sheen),
             ("iridescence", self.iridescence),
             ("anisotropy", self.anisotropy),
+            ("unlit", self.unlit),
             ("animation", self.animation),
         ]
     }
@@ -113,11 +115,31 @@ impl Features {
 }
 
 fn material_features(m: &Material, f: &mut Features) {
+    if m.unlit {
+        // Shown as its base colour (possibly textured); nothing else applies.
+        f.unlit = true;
+        f.textures |= m.base_color_texture.is_some();
+        f.alpha_test |= m.alpha_mode == AlphaMode::Mask;
+        f.alpha_blend |= m.alpha_mode == AlphaMode::Blend;
+        return;
+    }
+    let coat = m.clearcoat.is_present();
     f.textures |= m.base_color_texture.is_some()
         || m.metallic_roughness_texture.is_some()
         || m.normal_texture.is_some()
-        || m.emissive_texture.is_some();
-    f.normal_maps |= m.normal_texture.is_some();
+        || m.emissive_texture.is_some()
+        || m.specular_texture.is_some()
+        || m.specular_color_texture.is_some()
+        || (coat
+            && (m.clearcoat.texture.is_some()
+                || m.clearcoat.roughness_texture.is_some()
+                || m.clearcoat.normal_texture.is_some()));
+    f.normal_maps |= m.normal_texture.is_some() || (coat && m.clearcoat.normal_texture.is_some());
+    f.clearcoat |= coat;
+    let transmissive = m.transmission > 0.0;
+    f.transmission |= transmissive;
+    f.volume |= transmissive && m.volume.is_some();
+    f.textures |= transmissive && m.transmission_texture.is_some();
     f.alpha_test |= m.alpha_mode == AlphaMode::Mask;
     f.alpha_blend |= m.alpha_mode == AlphaMode::Blend;
     // Textures only scale the factors down (glTF multiplies them), so a
@@ -126,13 +148,10 @@ fn material_features(m: &Material, f: &mut Features) {
     f.mirrors |= m.metallic >= 0.99
         && (m.roughness <= MIRROR_ROUGHNESS || m.metallic_roughness_texture.is_some());
     f.specular_lobes |=
-        m.metallic > 0.0 || m.specular > 0.0 || m.metallic_roughness_texture.is_some();
+        m.metallic > 0.0 || m.specular > 0.0 || m.metallic_roughness_texture.is_some() || coat;
     for (field, ext) in UNSIMULATED_MATERIAL_EXTENSIONS {
         if m.extensions.iter().any(|e| e == ext) {
             match field {
-                "transmission" => f.transmission = true,
-                "volume" => f.volume = true,
-                "clearcoat" => f.clearcoat = true,
                 "sheen" => f.sheen = true,
                 "iridescence" => f.iridescence = true,
                 _ => f.anisotropy = true,
@@ -259,14 +278,40 @@ mod tests {
             .mirrors
         );
         let coated = Material {
-            extensions: vec![
-                "KHR_materials_clearcoat".into(),
-                "KHR_materials_sheen".into(),
-            ],
-            ..lambert
+            clearcoat: crate::scene::Clearcoat {
+                factor: 0.5,
+                normal_texture: tex,
+                ..Default::default()
+            },
+            extensions: vec!["KHR_materials_sheen".into()],
+            ..lambert.clone()
         };
         let c = f(coated);
         assert!(c.clearcoat && c.sheen && !c.transmission && !c.volume);
+        assert!(c.normal_maps && c.textures && c.specular_lobes);
+        // A coat of factor 0 is no coat, and its textures are not read.
+        let uncoated = f(Material {
+            clearcoat: crate::scene::Clearcoat {
+                factor: 0.0,
+                normal_texture: tex,
+                ..Default::default()
+            },
+            ..lambert.clone()
+        });
+        assert!(!uncoated.clearcoat && !uncoated.normal_maps && !uncoated.textures);
+        let unlit = f(Material {
+            unlit: true,
+            metallic_roughness_texture: tex,
+            ..Material::diffuse("u", Vec3::ONE)
+        });
+        assert!(unlit.unlit && !unlit.specular_lobes && !unlit.textures);
+        assert!(
+            f(Material {
+                specular_color_texture: tex,
+                ..lambert
+            })
+            .textures
+        );
     }
 
     #[test]

@@ -19,6 +19,10 @@ const SUPPORTED_EXTENSIONS: &[&str] = &[
     "KHR_materials_specular",
     "KHR_materials_ior",
     "KHR_materials_pbrSpecularGlossiness",
+    "KHR_materials_clearcoat",
+    "KHR_materials_unlit",
+    "KHR_materials_transmission",
+    "KHR_materials_volume",
 ];
 /// Node hierarchies deeper than this are treated as hostile (cycles are caught separately).
 const MAX_NODE_DEPTH: usize = 256;
@@ -96,6 +100,84 @@ fn sampler_desc(s: &gltf::texture::Sampler) -> SamplerDesc {
     }
 }
 
+/// A texture reference's KHR_texture_transform, as a row-major 2x3 matrix
+/// (T * R * S, with R = [[cos, sin], [-sin, cos]]) and its texCoord override.
+#[derive(Clone, Copy)]
+struct UvTransform {
+    matrix: [f32; 6],
+    texcoord: Option<u32>,
+}
+
+impl UvTransform {
+    const IDENTITY: UvTransform = UvTransform {
+        matrix: IDENTITY_UV_TRANSFORM,
+        texcoord: None,
+    };
+
+    fn new(offset: [f32; 2], rotation: f32, scale: [f32; 2], texcoord: Option<u32>) -> Self {
+        let [ox, oy] = offset;
+        let [sx, sy] = scale;
+        let (s, c) = rotation.sin_cos();
+        Self {
+            matrix: [c * sx, s * sy, ox, -s * sx, c * sy, oy],
+            texcoord,
+        }
+    }
+
+    fn of(t: Option<gltf::texture::TextureTransform>) -> Self {
+        t.map_or(Self::IDENTITY, |t| {
+            Self::new(t.offset(), t.rotation(), t.scale(), t.tex_coord())
+        })
+    }
+
+    /// From a textureInfo's raw `extensions` object (extensions the gltf
+    /// crate does not parse, such as KHR_materials_clearcoat).
+    fn of_json(info: &serde_json::Value) -> Self {
+        let Some(t) = info.pointer("/extensions/KHR_texture_transform") else {
+            return Self::IDENTITY;
+        };
+        let pair = |key: &str, default: [f32; 2]| -> [f32; 2] {
+            match t.get(key).and_then(|v| v.as_array()) {
+                Some(a) if a.len() == 2 => {
+                    [0, 1].map(|i| a[i].as_f64().map_or(f32::NAN, |v| v as f32))
+                }
+                Some(_) => [f32::NAN; 2],
+                None => default,
+            }
+        };
+        let rotation = t
+            .get("rotation")
+            .map_or(0.0, |v| v.as_f64().map_or(f32::NAN, |v| v as f32));
+        let texcoord = t
+            .get("texCoord")
+            .and_then(|v| v.as_u64())
+            .map(|v| v.min(u32::MAX as u64) as u32);
+        Self::new(
+            pair("offset", [0.0; 2]),
+            rotation,
+            pair("scale", [1.0; 2]),
+            texcoord,
+        )
+    }
+}
+
+/// A typed textureInfo as `texture_ref` takes it.
+fn typed(i: gltf::texture::Info<'_>) -> (gltf::Texture<'_>, u32, UvTransform) {
+    let tr = UvTransform::of(i.texture_transform());
+    (i.texture(), i.tex_coord(), tr)
+}
+
+/// What texture references resolve against while the materials are imported.
+struct TextureSources<'a> {
+    doc: &'a gltf::Document,
+    buffers: &'a [Vec<u8>],
+    textures: Vec<Texture>,
+    /// (glTF texture, sRGB) -> our texture index.
+    texture_map: HashMap<(usize, bool), u32>,
+    /// glTF image -> decoded RGBA8, shared by its textures.
+    image_cache: HashMap<usize, (u32, u32, std::sync::Arc<Vec<u8>>)>,
+}
+
 fn finite(v: &[f32]) -> bool {
     v.iter().all(|c| c.is_finite())
 }
@@ -166,21 +248,19 @@ impl Importer {
         let buffers = self.load_buffers(&gltf)?;
         self.validate_accessors(&gltf.document, &buffers)?;
 
-        let mut textures = Vec::new();
-        let mut texture_map: HashMap<(usize, bool), u32> = HashMap::new();
-        let mut image_cache: HashMap<usize, (u32, u32, std::sync::Arc<Vec<u8>>)> = HashMap::new();
+        let mut sources = TextureSources {
+            doc: &gltf.document,
+            buffers: &buffers,
+            textures: Vec::new(),
+            texture_map: HashMap::new(),
+            image_cache: HashMap::new(),
+        };
         let mut materials = Vec::new();
         for (i, m) in gltf.materials().enumerate() {
-            let mat = self.material(
-                i,
-                &m,
-                &buffers,
-                &mut textures,
-                &mut texture_map,
-                &mut image_cache,
-            )?;
+            let mat = self.material(i, &m, &mut sources)?;
             materials.push(mat);
         }
+        let textures = sources.textures;
         let default_material = materials.len() as u32;
         materials.push(Material::default());
 
@@ -630,41 +710,24 @@ impl Importer {
         Ok(())
     }
 
-    #[allow(clippy::too_many_arguments)]
     fn texture_ref(
         &mut self,
         material: usize,
         name: &str,
         slot: &str,
-        texture: gltf::Texture,
-        texcoord: u32,
-        transform: Option<gltf::texture::TextureTransform>,
+        (texture, texcoord, transform): (gltf::Texture, u32, UvTransform),
         srgb: bool,
-        buffers: &[Vec<u8>],
-        textures: &mut Vec<Texture>,
-        texture_map: &mut HashMap<(usize, bool), u32>,
-        image_cache: &mut HashMap<usize, (u32, u32, std::sync::Arc<Vec<u8>>)>,
+        src: &mut TextureSources,
     ) -> SceneResult<TextureRef> {
-        let mut texcoord = texcoord;
-        let mut m = IDENTITY_UV_TRANSFORM;
-        if let Some(t) = transform {
-            let [ox, oy] = t.offset();
-            let r = t.rotation();
-            let [sx, sy] = t.scale();
-            if let Some(tc) = t.tex_coord() {
-                texcoord = tc;
-            }
-            // KHR_texture_transform: T * R * S, with R = [[cos, sin], [-sin, cos]].
-            let (s, c) = r.sin_cos();
-            m = [c * sx, s * sy, ox, -s * sx, c * sy, oy];
-            if !finite(&m) {
-                return Err(SceneError::Material {
-                    path: self.path.clone(),
-                    index: material,
-                    name: name.into(),
-                    reason: format!("{slot}: KHR_texture_transform has non-finite values"),
-                });
-            }
+        let mut texcoord = transform.texcoord.unwrap_or(texcoord);
+        let m = transform.matrix;
+        if !finite(&m) {
+            return Err(SceneError::Material {
+                path: self.path.clone(),
+                index: material,
+                name: name.into(),
+                reason: format!("{slot}: KHR_texture_transform has non-finite or malformed values"),
+            });
         }
         if texcoord > 1 {
             self.warn(format!(
@@ -673,20 +736,20 @@ impl Importer {
             texcoord = 0;
         }
         let key = (texture.index(), srgb);
-        let index = if let Some(i) = texture_map.get(&key) {
+        let index = if let Some(i) = src.texture_map.get(&key) {
             *i
         } else {
             let image = texture.source();
-            let (w, h, data) = match image_cache.get(&image.index()) {
+            let (w, h, data) = match src.image_cache.get(&image.index()) {
                 Some(v) => v.clone(),
                 None => {
-                    let v = self.decode_image(&image, buffers)?;
-                    image_cache.insert(image.index(), v.clone());
+                    let v = self.decode_image(&image, src.buffers)?;
+                    src.image_cache.insert(image.index(), v.clone());
                     v
                 }
             };
             let sampler = sampler_desc(&texture.sampler());
-            textures.push(Texture {
+            src.textures.push(Texture {
                 name: image.name().unwrap_or("").to_string(),
                 width: w,
                 height: h,
@@ -694,8 +757,8 @@ impl Importer {
                 srgb,
                 sampler,
             });
-            let i = textures.len() as u32 - 1;
-            texture_map.insert(key, i);
+            let i = src.textures.len() as u32 - 1;
+            src.texture_map.insert(key, i);
             i
         };
         Ok(TextureRef {
@@ -758,15 +821,13 @@ impl Importer {
         &mut self,
         index: usize,
         m: &gltf::Material,
-        buffers: &[Vec<u8>],
-        textures: &mut Vec<Texture>,
-        texture_map: &mut HashMap<(usize, bool), u32>,
-        image_cache: &mut HashMap<usize, (u32, u32, std::sync::Arc<Vec<u8>>)>,
+        src: &mut TextureSources,
     ) -> SceneResult<Material> {
         let name = m.name().unwrap_or("").to_string();
         let pbr = m.pbr_metallic_roughness();
+        let path = self.path.clone();
         let merr = |reason: String| SceneError::Material {
-            path: self.path.clone(),
+            path: path.clone(),
             index,
             name: name.clone(),
             reason,
@@ -786,67 +847,163 @@ impl Importer {
         if strength < 0.0 || emissive.iter().any(|c| *c < 0.0) {
             return Err(merr("negative emission".into()));
         }
-        let mut tex =
-            |this: &mut Self,
-             slot: &str,
-             info: Option<(gltf::Texture, u32, Option<gltf::texture::TextureTransform>)>,
-             srgb: bool|
-             -> SceneResult<Option<TextureRef>> {
-                match info {
-                    None => Ok(None),
-                    Some((t, tc, tr)) => this
-                        .texture_ref(
-                            index,
-                            &name,
-                            slot,
-                            t,
-                            tc,
-                            tr,
-                            srgb,
-                            buffers,
-                            textures,
-                            texture_map,
-                            image_cache,
-                        )
-                        .map(Some),
-                }
-            };
+        let tex = |this: &mut Self,
+                   src: &mut TextureSources,
+                   slot: &str,
+                   info: Option<(gltf::Texture, u32, UvTransform)>,
+                   srgb: bool|
+         -> SceneResult<Option<TextureRef>> {
+            info.map(|info| this.texture_ref(index, &name, slot, info, srgb, src))
+                .transpose()
+        };
         let base_color_texture = tex(
             self,
+            src,
             "baseColorTexture",
-            pbr.base_color_texture()
-                .map(|i| (i.texture(), i.tex_coord(), i.texture_transform())),
+            pbr.base_color_texture().map(typed),
             true,
         )?;
         let metallic_roughness_texture = tex(
             self,
+            src,
             "metallicRoughnessTexture",
-            pbr.metallic_roughness_texture()
-                .map(|i| (i.texture(), i.tex_coord(), i.texture_transform())),
+            pbr.metallic_roughness_texture().map(typed),
             false,
         )?;
         let normal = m.normal_texture();
         let normal_scale = normal.as_ref().map_or(1.0, |n| n.scale());
         let normal_texture = tex(
             self,
+            src,
             "normalTexture",
-            normal.map(|n| (n.texture(), n.tex_coord(), None)),
+            normal.map(|n| (n.texture(), n.tex_coord(), UvTransform::IDENTITY)),
             false,
         )?;
         let emissive_texture = tex(
             self,
+            src,
             "emissiveTexture",
-            m.emissive_texture()
-                .map(|i| (i.texture(), i.tex_coord(), i.texture_transform())),
+            m.emissive_texture().map(typed),
             true,
         )?;
-        if let Some(sp) = m.specular() {
-            if sp.specular_texture().is_some() || sp.specular_color_texture().is_some() {
-                self.warn(format!(
-                    "material {index} '{name}': KHR_materials_specular textures are not supported (its factors are)"
-                ));
+        let (specular_texture, specular_color_texture) = match m.specular() {
+            Some(sp) => (
+                tex(
+                    self,
+                    src,
+                    "specularTexture",
+                    sp.specular_texture().map(typed),
+                    false,
+                )?,
+                tex(
+                    self,
+                    src,
+                    "specularColorTexture",
+                    sp.specular_color_texture().map(typed),
+                    true,
+                )?,
+            ),
+            None => (None, None),
+        };
+        let (transmission, transmission_texture) = match m.transmission() {
+            None => (0.0, None),
+            Some(t) => {
+                let f = t.transmission_factor();
+                if !f.is_finite() {
+                    return Err(merr(
+                        "KHR_materials_transmission transmissionFactor is not finite".into(),
+                    ));
+                }
+                let tex = tex(
+                    self,
+                    src,
+                    "transmissionTexture",
+                    t.transmission_texture().map(typed),
+                    false,
+                )?;
+                (f.clamp(0.0, 1.0), tex)
             }
-        }
+        };
+        let volume = match m.volume() {
+            Some(v) if v.thickness_factor() > 0.0 => {
+                let c = Vec3::from(v.attenuation_color());
+                let d = v.attenuation_distance();
+                if !v.thickness_factor().is_finite() || !c.is_finite() || d.is_nan() || d <= 0.0 {
+                    return Err(merr(
+                        "KHR_materials_volume: thicknessFactor and attenuationColor must be finite, attenuationDistance positive".into(),
+                    ));
+                }
+                Some(super::Volume {
+                    thickness: v.thickness_factor(),
+                    attenuation_color: c.clamp(Vec3::ZERO, Vec3::ONE),
+                    attenuation_distance: d,
+                })
+            }
+            _ => None,
+        };
+        let raw = m.extensions();
+        let clearcoat = match raw.and_then(|e| e.get("KHR_materials_clearcoat")) {
+            None => super::Clearcoat::default(),
+            Some(cc) => {
+                // Not parsed by the gltf crate: read from the JSON, with the
+                // same range checks the typed extensions get.
+                let number = |key: &str, default: f32| -> SceneResult<f32> {
+                    match cc.get(key) {
+                        None => Ok(default),
+                        Some(v) => match v.as_f64() {
+                            Some(x) if x.is_finite() => Ok((x as f32).clamp(0.0, 1.0)),
+                            _ => Err(merr(format!(
+                                "KHR_materials_clearcoat {key} is not a finite number"
+                            ))),
+                        },
+                    }
+                };
+                let texture = |this: &mut Self,
+                               src: &mut TextureSources,
+                               key: &str,
+                               srgb: bool|
+                 -> SceneResult<Option<TextureRef>> {
+                    let Some(info) = cc.get(key) else {
+                        return Ok(None);
+                    };
+                    let t = info
+                        .get("index")
+                        .and_then(|v| v.as_u64())
+                        .and_then(|i| src.doc.textures().nth(i as usize))
+                        .ok_or_else(|| {
+                            merr(format!("KHR_materials_clearcoat {key} names no texture"))
+                        })?;
+                    let texcoord = info.get("texCoord").and_then(|v| v.as_u64()).unwrap_or(0);
+                    let tr = UvTransform::of_json(info);
+                    tex(
+                        this,
+                        src,
+                        key,
+                        Some((t, texcoord.min(u32::MAX as u64) as u32, tr)),
+                        srgb,
+                    )
+                };
+                let scale = match cc.pointer("/clearcoatNormalTexture/scale") {
+                    None => 1.0,
+                    Some(v) => match v.as_f64() {
+                        Some(x) if x.is_finite() => x as f32,
+                        _ => {
+                            return Err(merr(
+                                "clearcoatNormalTexture scale is not a finite number".into(),
+                            ))
+                        }
+                    },
+                };
+                super::Clearcoat {
+                    factor: number("clearcoatFactor", 0.0)?,
+                    texture: texture(self, src, "clearcoatTexture", false)?,
+                    roughness: number("clearcoatRoughnessFactor", 0.0)?,
+                    roughness_texture: texture(self, src, "clearcoatRoughnessTexture", false)?,
+                    normal_texture: texture(self, src, "clearcoatNormalTexture", false)?,
+                    normal_scale: scale,
+                }
+            }
+        };
         let specular_color = m.specular().map_or(Vec3::ONE, |s| {
             let c = Vec3::from(s.specular_color_factor());
             if c.is_finite() {
@@ -876,7 +1033,7 @@ impl Importer {
         let (mut base_color_texture, mut metallic_roughness_texture) =
             (base_color_texture, metallic_roughness_texture);
         if let Some(sg) = m.pbr_specular_glossiness() {
-            let converted = self.spec_gloss(index, &name, &sg, buffers, textures)?;
+            let converted = self.spec_gloss(index, &name, &sg, src.buffers, &mut src.textures)?;
             base_color = converted.0;
             metallic = converted.1;
             roughness = converted.2;
@@ -906,7 +1063,14 @@ impl Importer {
                 .specular()
                 .map_or(1.0, |s| s.specular_factor().clamp(0.0, 1.0)),
             specular_color,
+            specular_texture,
+            specular_color_texture,
             ior,
+            clearcoat,
+            transmission,
+            transmission_texture,
+            volume,
+            unlit: m.unlit(),
             extensions: m
                 .extensions()
                 .map(|e| {
@@ -1019,22 +1183,13 @@ impl Importer {
             }
         }
         let sampler = sampler_desc(&lead_tex.sampler());
+        let transform = UvTransform::of(transform);
         let tref = |t: u32| -> TextureRef {
-            let mut r = TextureRef {
+            TextureRef {
                 texture: t,
-                texcoord,
-                transform: IDENTITY_UV_TRANSFORM,
-            };
-            if let Some(tr) = &transform {
-                let [ox, oy] = tr.offset();
-                let [sx, sy] = tr.scale();
-                let (sn, cs) = tr.rotation().sin_cos();
-                r.transform = [cs * sx, sn * sy, ox, -sn * sx, cs * sy, oy];
-                if let Some(tc) = tr.tex_coord() {
-                    r.texcoord = tc;
-                }
+                texcoord: transform.texcoord.unwrap_or(texcoord),
+                transform: transform.matrix,
             }
-            r
         };
         textures.push(Texture {
             name: format!("{name} (base colour from spec-gloss)"),

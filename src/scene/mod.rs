@@ -196,12 +196,95 @@ pub struct Material {
     /// KHR_materials_specular specularColorFactor: tints the dielectric
     /// layer's normal-incidence reflectance F0 (the grazing one stays 1).
     pub specular_color: Vec3,
+    /// KHR_materials_specular specularTexture: its alpha channel scales
+    /// `specular`.
+    pub specular_texture: Option<TextureRef>,
+    /// KHR_materials_specular specularColorTexture (sRGB): scales
+    /// `specular_color`.
+    pub specular_color_texture: Option<TextureRef>,
     /// KHR_materials_ior index of refraction (1.5 by default): the
     /// dielectric F0 is ((ior - 1) / (ior + 1))², 0.04 at 1.5.
     pub ior: f32,
+    /// KHR_materials_clearcoat: a smooth dielectric coat over the material.
+    pub clearcoat: Clearcoat,
+    /// KHR_materials_transmission transmissionFactor: the share of the
+    /// dielectric base that is a microfacet transmission lobe (tinted by the
+    /// base colour) instead of the diffuse lobe.
+    pub transmission: f32,
+    /// transmissionTexture: its red channel scales `transmission`.
+    pub transmission_texture: Option<TextureRef>,
+    /// KHR_materials_volume: the mesh bounds a refracting, absorbing medium.
+    /// Without it a transmissive surface is thin-walled (no refraction).
+    pub volume: Option<Volume>,
+    /// KHR_materials_unlit: the surface shows its base colour (as emission)
+    /// and reflects nothing.
+    pub unlit: bool,
     /// The KHR_materials_* extensions the material declares that the
     /// material model does not simulate (see [`Features`]).
     pub extensions: Vec<String>,
+}
+
+/// KHR_materials_clearcoat's layer: a dielectric of IOR 1.5 with its own
+/// roughness and normal, over the base material, which it attenuates by its
+/// Fresnel reflectance at the view angle.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Clearcoat {
+    /// clearcoatFactor, the layer's weight in [0, 1]; 0 (the default) is no coat.
+    pub factor: f32,
+    /// clearcoatTexture: its red channel scales `factor`.
+    pub texture: Option<TextureRef>,
+    /// clearcoatRoughnessFactor (perceptual roughness, 0 by default).
+    pub roughness: f32,
+    /// clearcoatRoughnessTexture: its green channel scales `roughness`.
+    pub roughness_texture: Option<TextureRef>,
+    /// clearcoatNormalTexture; without it the coat follows the interpolated
+    /// vertex normal, not the base layer's normal map (as the extension says).
+    pub normal_texture: Option<TextureRef>,
+    pub normal_scale: f32,
+}
+
+impl Default for Clearcoat {
+    fn default() -> Self {
+        Self {
+            factor: 0.0,
+            texture: None,
+            roughness: 0.0,
+            roughness_texture: None,
+            normal_texture: None,
+            normal_scale: 1.0,
+        }
+    }
+}
+
+impl Clearcoat {
+    /// Whether the layer is present at all.
+    pub fn is_present(&self) -> bool {
+        self.factor > 0.0
+    }
+}
+
+/// KHR_materials_volume: the medium inside a closed mesh, entered and left by
+/// refraction at the material's IOR, absorbing by Beer–Lambert's law with
+/// σ = −ln(attenuation_color) / attenuation_distance (per world unit).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Volume {
+    /// thicknessFactor (> 0: a volume at all; a path tracer uses the actual
+    /// geometry, so its value and texture are not otherwise needed).
+    pub thickness: f32,
+    pub attenuation_color: Vec3,
+    /// attenuationDistance; infinite (no absorption) by default.
+    pub attenuation_distance: f32,
+}
+
+impl Volume {
+    /// The absorption coefficient σ per world unit.
+    pub fn sigma(&self) -> Vec3 {
+        if !self.attenuation_distance.is_finite() || self.attenuation_distance <= 0.0 {
+            return Vec3::ZERO;
+        }
+        let c = self.attenuation_color.clamp(Vec3::splat(1e-6), Vec3::ONE);
+        -Vec3::new(c.x.ln(), c.y.ln(), c.z.ln()) / self.attenuation_distance
+    }
 }
 
 impl Default for Material {
@@ -223,7 +306,14 @@ impl Default for Material {
             double_sided: false,
             specular: 1.0,
             specular_color: Vec3::ONE,
+            specular_texture: None,
+            specular_color_texture: None,
             ior: 1.5,
+            clearcoat: Clearcoat::default(),
+            transmission: 0.0,
+            transmission_texture: None,
+            volume: None,
+            unlit: false,
             extensions: Vec::new(),
         }
     }

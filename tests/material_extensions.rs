@@ -1,0 +1,386 @@
+//! Khronos' material-extension test assets (from ../shared/scenes), checked
+//! for what their READMEs say they should show, measured on the reference
+//! renderer's output.
+mod common;
+
+use glam::Vec3;
+use vk_denoise::render::{render_reference, RenderSettings};
+use vk_denoise::scene::{Camera, EnvMap, Scene};
+
+const SIZE: u32 = 48;
+
+/// Mean linear RGB over the disk of `frac` × the image's half-width around
+/// the image centre, seen by `camera`.
+fn disk_mean(
+    ctx: &std::sync::Arc<vk_denoise::gpu::GpuContext>,
+    scene: &Scene,
+    camera: Camera,
+    spp: u32,
+    frac: f32,
+) -> Vec3 {
+    let settings = RenderSettings::new(SIZE, SIZE, spp, camera);
+    let out = render_reference(ctx, scene, &settings, None, &mut |_, _| {}).expect("render");
+    assert_eq!(out.dropped_samples, 0);
+    let (mut sum, mut n) = (Vec3::ZERO, 0);
+    let half = SIZE as f32 / 2.0;
+    for (i, p) in out.pixels.iter().enumerate() {
+        let (x, y) = (
+            (i as u32 % SIZE) as f32 + 0.5,
+            (i as u32 / SIZE) as f32 + 0.5,
+        );
+        assert!(p.iter().all(|c| c.is_finite()), "non-finite pixel");
+        if ((x - half).powi(2) + (y - half).powi(2)).sqrt() < frac * half {
+            sum += Vec3::from(*p);
+            n += 1;
+        }
+    }
+    sum / n as f32
+}
+
+/// The scene with only the instance named `name` (no neighbour to reflect or
+/// occlude).
+fn isolated(scene: &Scene, name: &str) -> Scene {
+    let mut scene = scene.clone();
+    scene.instances.retain(|i| i.name == name);
+    assert_eq!(scene.instances.len(), 1, "no instance '{name}'");
+    scene
+}
+
+/// A camera on +Z in front of the scene's (one) object, framing its bounding
+/// box's width.
+fn sphere_camera(scene: &Scene) -> Camera {
+    let (min, max) = scene.bounds().expect("bounds");
+    let centre = (min + max) / 2.0;
+    let radius = (max.x - min.x) / 2.0;
+    Camera::look_at(centre + Vec3::new(0.0, 0.0, 6.0 * radius), centre, 19.0)
+}
+
+/// ClearCoatTest: "the center column ... shows evidence of reflected
+/// highlights from both of the other columns". Row 0 ("simple coating": a
+/// smooth coat over red plastic, and the same coat alone over black) is
+/// measured, each sphere alone: seen head-on, the coated sphere is the base
+/// sphere, attenuated by the coat's Fresnel term (4 % in the disk measured),
+/// plus the coating-only sphere, whose material is the same smooth
+/// dielectric lobe.
+/// Without the coat the middle sphere would equal the left one, which is
+/// off by the coating-only sphere's share (asserted to be large).
+#[test]
+fn clearcoat_test_coated_column_combines_base_and_coating() {
+    let Some(shared) = common::shared_dir() else {
+        return;
+    };
+    let mut scene =
+        vk_denoise::scene::load_gltf(&shared.join("scenes/ClearCoatTest/ClearCoatTest.glb"))
+            .expect("ClearCoatTest");
+    assert!(
+        !scene
+            .report
+            .warnings
+            .iter()
+            .any(|w| w.contains("clearcoat")),
+        "{:?}",
+        scene.report.warnings
+    );
+    assert!(scene.features().clearcoat);
+    scene.env = Some(
+        EnvMap::load(&shared.join("envmaps/royal_esplanade_1k.hdr"))
+            .expect("env")
+            .downsample(32),
+    );
+    let (_lock, ctx) = common::gpu();
+    let [base, coated, coating] =
+        ["BaseLayerSample", "ClearCoatSample", "CoatOnlySample"].map(|name| {
+            let sphere = isolated(&scene, name);
+            disk_mean(&ctx, &sphere, sphere_camera(&sphere), 256, 0.6)
+        });
+    // The coat's Fresnel weight is 0.04 to 0.0403 over the disk (n.v >= 0.8).
+    let sum = base * 0.96 + coating;
+    let lum = |c: Vec3| c.dot(Vec3::new(0.2126, 0.7152, 0.0722));
+    let rel = (lum(coated) - lum(sum)).abs() / lum(coated);
+    println!(
+        "ClearCoatTest row 0, central disk: base {base:.4}, coated {coated:.4}, coating only {coating:.4}; coated vs 0.96 base + coating: {:.2} % (coating's share {:.1} %)",
+        rel * 100.0,
+        lum(coating) / lum(coated) * 100.0
+    );
+    common::assert_no_validation_errors(&ctx);
+    assert!(
+        lum(coating) >= 0.2 * lum(coated),
+        "the coating-only sphere is too dim for the test to see a missing coat"
+    );
+    assert!(
+        rel <= 0.03,
+        "coated sphere {coated} is not 0.96 base {base} + coating {coating} (off by {:.1} %)",
+        rel * 100.0
+    );
+}
+
+/// A slab scene for the transmission checks: glass quads facing the camera
+/// (at z = 0 and, with `thickness`, at z = thickness facing away), a uniform
+/// sky of radiance 1 beyond them, and a large black Lambert wall behind the
+/// camera that takes the glass's reflections, so a pixel through the glass
+/// shows only transmitted light.
+fn slab_scene(material: vk_denoise::scene::Material, thickness: Option<f32>) -> Scene {
+    use glam::Mat4;
+    use std::f32::consts::FRAC_PI_2;
+    use vk_denoise::scene::procedural::plane;
+    use vk_denoise::scene::{Instance, Material};
+    let mut instances = vec![
+        Instance {
+            mesh: 0,
+            transform: Mat4::from_rotation_x(-FRAC_PI_2),
+            name: "glass front".into(),
+            node: None,
+        },
+        Instance {
+            mesh: 1,
+            transform: Mat4::from_translation(Vec3::new(0.0, 0.0, -4.0))
+                * Mat4::from_rotation_x(FRAC_PI_2),
+            name: "black wall".into(),
+            node: None,
+        },
+    ];
+    if let Some(d) = thickness {
+        instances.push(Instance {
+            mesh: 0,
+            transform: Mat4::from_translation(Vec3::new(0.0, 0.0, d))
+                * Mat4::from_rotation_x(FRAC_PI_2),
+            name: "glass back".into(),
+            node: None,
+        });
+    }
+    Scene {
+        name: "transmission slab".into(),
+        meshes: vec![plane("glass", 1.0, 0), plane("wall", 60.0, 1)],
+        instances,
+        materials: vec![material, Material::lambert("black", Vec3::ZERO)],
+        cameras: vec![Camera::look_at(Vec3::new(0.0, 0.0, -3.0), Vec3::ZERO, 30.0)],
+        env: Some(EnvMap::constant([1.0, 1.0, 1.0])),
+        ..Default::default()
+    }
+}
+
+/// Renders `scene` through pixel centres and compares 8×8 block means with
+/// `expected(cos θ)` of each pixel's ray against the slab's normal (+Z),
+/// over blocks whose rays all pass through the glass (and their mean over all
+/// of them, within 0.3 %); the worst block's relative error per channel.
+fn slab_check(scene: &Scene, expected: impl Fn(f64) -> [f64; 3]) -> f64 {
+    let (_lock, ctx) = common::gpu();
+    let camera = scene.camera(None).unwrap();
+    let size = 64u32;
+    let mut settings = RenderSettings::new(size, size, 1024, camera.clone());
+    settings.pixel_centre = true;
+    let out = render_reference(&ctx, scene, &settings, None, &mut |_, _| {}).expect("render");
+    assert_eq!(out.dropped_samples, 0);
+    let b = vk_denoise::scene::CameraBasis::new(&camera, size, size);
+    let dir = |x: u32, y: u32| {
+        let ndc = [
+            (x as f32 + 0.5) / size as f32 * 2.0 - 1.0,
+            (y as f32 + 0.5) / size as f32 * 2.0 - 1.0,
+        ];
+        (b.forward + ndc[0] * b.tan_half_fov_y * b.aspect * b.right
+            - ndc[1] * b.tan_half_fov_y * b.up)
+            .normalize()
+    };
+    let mut worst = 0f64;
+    let mut blocks = 0;
+    let (mut all_got, mut all_want) = ([0f64; 3], [0f64; 3]);
+    for by in 0..size / 8 {
+        for bx in 0..size / 8 {
+            let (mut got, mut want, mut inside) = ([0f64; 3], [0f64; 3], true);
+            for y in by * 8..by * 8 + 8 {
+                for x in bx * 8..bx * 8 + 8 {
+                    let d = dir(x, y);
+                    // Where the ray meets z = 0 (the camera is at z = -3).
+                    let hit = b.position + d * (3.0 / d.z);
+                    inside &= hit.x.abs() < 0.8 && hit.y.abs() < 0.8;
+                    let e = expected(d.z as f64);
+                    let p = out.pixels[(y * size + x) as usize];
+                    for c in 0..3 {
+                        got[c] += p[c] as f64;
+                        want[c] += e[c];
+                    }
+                }
+            }
+            if inside {
+                blocks += 1;
+                for c in 0..3 {
+                    worst = worst.max((got[c] / want[c] - 1.0).abs());
+                    all_got[c] += got[c];
+                    all_want[c] += want[c];
+                }
+            }
+        }
+    }
+    let mean = [0, 1, 2].map(|c| all_got[c] / all_want[c]);
+    println!("{blocks} blocks through the glass; all of them: {mean:.4?} of the expected mean");
+    common::assert_no_validation_errors(&ctx);
+    assert!(blocks >= 16, "only {blocks} blocks through the glass");
+    // Over all blocks the Monte Carlo noise is far below 0.3 %.
+    assert!(
+        mean.iter().all(|m| (m - 1.0).abs() <= 0.003),
+        "the glass's mean is {mean:?} of the expected"
+    );
+    worst
+}
+
+/// Schlick's Fresnel reflectance of a dielectric of IOR `ior` at cos θ = mu.
+fn schlick(ior: f64, mu: f64) -> f64 {
+    let f0 = ((ior - 1.0) / (ior + 1.0)).powi(2);
+    f0 + (1.0 - f0) * (1.0 - mu).powi(5)
+}
+
+/// KHR_materials_transmission, thin-walled (no KHR_materials_volume): a smooth
+/// slab of IOR 2 passes light straight through, tinted by the base colour
+/// and weighted by 1 − F(θ) (glTF's Schlick Fresnel), which the CPU computes
+/// per pixel. An opaque slab, or one that ignored the Fresnel term (4-11 %
+/// here) or the tint, fails.
+#[test]
+fn thin_walled_transmission_passes_one_minus_fresnel() {
+    let base = [0.9f32, 0.7, 0.5];
+    let glass = vk_denoise::scene::Material {
+        name: "thin glass".into(),
+        base_color: glam::Vec4::new(base[0], base[1], base[2], 1.0),
+        metallic: 0.0,
+        roughness: 0.0,
+        transmission: 1.0,
+        ior: 2.0,
+        double_sided: true,
+        ..Default::default()
+    };
+    let scene = slab_scene(glass, None);
+    assert!(scene.features().transmission && !scene.features().volume);
+    let worst = slab_check(&scene, |mu| {
+        base.map(|b| b as f64 * (1.0 - schlick(2.0, mu)))
+    });
+    println!(
+        "thin-walled slab, IOR 2: worst 8x8 block {:.3} % off (1 - F) base",
+        worst * 100.0
+    );
+    assert!(
+        worst <= 0.01,
+        "a block is {:.2} % off (1 - F) base",
+        worst * 100.0
+    );
+}
+
+/// KHR_materials_volume: a smooth slab of IOR 1.5 and thickness d between two
+/// parallel faces, absorbing with attenuation colour c at distance D. A ray
+/// refracts in (cos θt from Snell's law), is attenuated by exp(−σ L) over its
+/// path L = d / cos θt with σ = −ln(c)/D, and leaves through the far face;
+/// internal reflections add the geometric series (1 − F)² e^(−σL) /
+/// (1 − F² e^(−2σL)) (Schlick's F takes the outside angle at both faces).
+/// No absorption, or absorption over d instead of L, fails.
+#[test]
+fn volume_attenuates_by_beer_lambert_over_the_refracted_path() {
+    let (c, dist, thickness, ior) = ([0.5f32, 0.7, 0.9], 1.0f32, 0.5f32, 1.5f64);
+    let glass = vk_denoise::scene::Material {
+        name: "absorbing glass".into(),
+        base_color: glam::Vec4::ONE,
+        metallic: 0.0,
+        roughness: 0.0,
+        transmission: 1.0,
+        ior: ior as f32,
+        double_sided: true,
+        volume: Some(vk_denoise::scene::Volume {
+            thickness,
+            attenuation_color: Vec3::from(c),
+            attenuation_distance: dist,
+        }),
+        ..Default::default()
+    };
+    let scene = slab_scene(glass, Some(thickness));
+    assert!(scene.features().volume);
+    let worst = slab_check(&scene, |mu| {
+        let sin_t = (1.0 - mu * mu).max(0.0).sqrt() / ior;
+        let cos_t = (1.0 - sin_t * sin_t).sqrt();
+        let path = thickness as f64 / cos_t;
+        let f = schlick(ior, mu);
+        c.map(|ci| {
+            let a = (-(-(ci as f64).ln() / dist as f64) * path).exp();
+            (1.0 - f).powi(2) * a / (1.0 - f * f * a * a)
+        })
+    });
+    println!(
+        "volume slab, IOR 1.5, d 0.5: worst 8x8 block {:.3} % off the Beer-Lambert transmittance",
+        worst * 100.0
+    );
+    assert!(
+        worst <= 0.01,
+        "a block is {:.2} % off exp(-σL)",
+        worst * 100.0
+    );
+}
+
+/// TransmissionTest (thin-walled KHR_materials_transmission spheres): light
+/// passes through the transmissive spheres. The smooth yellow sphere, alone
+/// under a uniform sky, is rendered as is and with a black wall right behind
+/// it: the difference at its centre is the light that came through both of
+/// its walls, (1 − F)² base² with F ≈ 0.04 there (within 5 %); for an opaque
+/// sphere it would be zero (its centre sees only the sky in front).
+#[test]
+fn transmission_test_passes_light_through_its_spheres() {
+    use glam::Mat4;
+    use vk_denoise::scene::procedural::plane;
+    use vk_denoise::scene::{Instance, Material};
+    let Some(shared) = common::shared_dir() else {
+        return;
+    };
+    let mut scene =
+        vk_denoise::scene::load_gltf(&shared.join("scenes/TransmissionTest/TransmissionTest.glb"))
+            .expect("TransmissionTest");
+    assert!(
+        !scene
+            .report
+            .warnings
+            .iter()
+            .any(|w| w.contains("KHR_materials_transmission")),
+        "{:?}",
+        scene.report.warnings
+    );
+    assert!(scene.features().transmission);
+    scene.env = Some(EnvMap::constant([1.0, 1.0, 1.0]));
+    let scene = isolated(&scene, "YellowTrans");
+    let camera = sphere_camera(&scene);
+    let base = {
+        let m = scene.meshes[scene.instances[0].mesh].primitives[0].material as usize;
+        let m = &scene.materials[m];
+        assert_eq!((m.transmission, m.roughness), (1.0, 0.0));
+        m.base_color.truncate()
+    };
+    let (_lock, ctx) = common::gpu();
+    let open = disk_mean(&ctx, &scene, camera.clone(), 64, 0.3);
+    // A black wall just behind the sphere, facing it.
+    let (min, max) = scene.bounds().unwrap();
+    let mut walled = scene.clone();
+    walled.meshes.push(plane(
+        "wall",
+        4.0 * (max.x - min.x),
+        walled.materials.len() as u32,
+    ));
+    walled
+        .materials
+        .push(Material::lambert("black", Vec3::ZERO));
+    walled.instances.push(Instance {
+        mesh: walled.meshes.len() - 1,
+        transform: Mat4::from_translation(
+            Vec3::new(0.0, 0.0, min.z - 0.01) + (min + max) / 2.0 * Vec3::new(1.0, 1.0, 0.0),
+        ) * Mat4::from_rotation_x(std::f32::consts::FRAC_PI_2),
+        name: "black wall".into(),
+        node: None,
+    });
+    let blocked = disk_mean(&ctx, &walled, camera, 64, 0.3);
+    let through = open - blocked;
+    let expected = base * base * 0.96 * 0.96;
+    println!(
+        "TransmissionTest yellow sphere, centre: {open:.4} open, {blocked:.4} walled; through it {through:.4}, expected (1 - F)² base² = {expected:.4}"
+    );
+    common::assert_no_validation_errors(&ctx);
+    for c in 0..3 {
+        assert!(
+            (through[c] / expected[c] - 1.0).abs() <= 0.05,
+            "channel {c}: {} came through the sphere, expected {}",
+            through[c],
+            expected[c]
+        );
+    }
+}
