@@ -22,6 +22,8 @@ layout(push_constant) uniform Push {
     float coat_alpha;
     float transmission;
     float eta; // > 0: a volume of this relative IOR, else thin-walled
+    float sheen; // grey sheen colour
+    float sheen_roughness;
 } pc;
 
 #define MODE_SAMPLE_MIXTURE 0u
@@ -53,6 +55,8 @@ void main() {
     p.transmission = pc.transmission;
     p.volume = pc.eta > 0.0;
     p.eta = pc.eta > 0.0 ? pc.eta : 1.0;
+    p.sheen_color = vec3(pc.sheen);
+    p.sheen_roughness = pc.sheen_roughness;
     vec3 v = vec3(sqrt(max(0.0, 1.0 - pc.cos_theta_v * pc.cos_theta_v)), 0.0, pc.cos_theta_v);
     if (pc.mode <= MODE_SAMPLE_SPECULAR) {
         uint h = pcg_hash(i * 3u + pc.seed * 0x9e3779b9u);

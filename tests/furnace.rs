@@ -267,3 +267,92 @@ fn ggx_furnace_roughness_0_3() {
 fn ggx_furnace_roughness_1() {
     check_ggx(1.0);
 }
+
+/// KHR_materials_sheen's directional albedo by quadrature (Charlie
+/// distribution with α = r², Ashikhmin's visibility, colour 1), from the
+/// formulas, independent of the GLSL and of build.rs's table.
+fn charlie_albedo(mu: f64, r: f64) -> f64 {
+    use std::f64::consts::PI;
+    let alpha = r * r;
+    let v = [(1.0 - mu * mu).max(0.0).sqrt(), 0.0, mu];
+    let (nt, np) = (192usize, 96usize);
+    let (dt, dp) = (0.5 * PI / nt as f64, 2.0 * PI / np as f64);
+    let mut sum = 0.0;
+    for i in 0..nt {
+        let theta = (i as f64 + 0.5) * dt;
+        for j in 0..np {
+            let phi = (j as f64 + 0.5) * dp;
+            let l = [
+                theta.sin() * phi.cos(),
+                theta.sin() * phi.sin(),
+                theta.cos(),
+            ];
+            let h = [v[0] + l[0], v[1] + l[1], v[2] + l[2]];
+            let len = (h[0] * h[0] + h[1] * h[1] + h[2] * h[2]).sqrt();
+            let sin2h = 1.0 - (h[2] / len).powi(2);
+            let d = (2.0 + 1.0 / alpha) * sin2h.max(0.0).powf(0.5 / alpha) / (2.0 * PI);
+            let vis = 1.0 / (4.0 * (l[2] + mu - l[2] * mu));
+            sum += d * vis * l[2] * theta.sin() * dt * dp;
+        }
+    }
+    sum
+}
+
+/// KHR_materials_sheen (grey colour c, roughness 0.5) over a white Lambert
+/// base: the albedo is c E(μ) + ∫ (1/π) (1 − c max(E(μ), E(n·l))) cos dω,
+/// computed on the CPU from `charlie_albedo` (the extension's albedo
+/// scaling), at most 1. Without the sheen lobe it would be c E(μ) lower
+/// (6-20 % here), without the scaling as much higher.
+#[test]
+fn sheen_furnace() {
+    let (c, r) = (0.8f64, 0.5f64);
+    let n = 129usize;
+    let table: Vec<f64> = (0..n)
+        .map(|i| charlie_albedo(i as f64 / (n - 1) as f64, r))
+        .collect();
+    let e = |mu: f64| {
+        let x = mu.clamp(0.0, 1.0) * (n - 1) as f64;
+        let i = (x as usize).min(n - 2);
+        table[i] + (table[i + 1] - table[i]) * (x - i as f64)
+    };
+    let albedo_table: Vec<f64> = (0..n)
+        .map(|i| {
+            let mu = i as f64 / (n - 1) as f64;
+            let ev = e(mu);
+            // ∫ cos/π (1 − c max(E(μ), E(cos))) dω over the hemisphere, in cos θ.
+            let steps = 2000;
+            let base: f64 = (0..steps)
+                .map(|k| {
+                    let cl = (k as f64 + 0.5) / steps as f64;
+                    2.0 * cl * (1.0 - c * ev.max(e(cl))) / steps as f64
+                })
+                .sum();
+            c * ev + base
+        })
+        .collect();
+    let albedo = |mu: f64| {
+        let x = mu.clamp(0.0, 1.0) * (n - 1) as f64;
+        let i = (x as usize).min(n - 2);
+        albedo_table[i] + (albedo_table[i + 1] - albedo_table[i]) * (x - i as f64)
+    };
+    for mu in [0.05, 0.3, 0.7, 1.0] {
+        assert!(
+            albedo(mu) <= 1.0 + 1e-9,
+            "sheen albedo {} at μ {mu} exceeds 1",
+            albedo(mu)
+        );
+    }
+    let material = vk_denoise::scene::Material {
+        sheen: vk_denoise::scene::Sheen {
+            color: glam::Vec3::splat(c as f32),
+            roughness: r as f32,
+            ..Default::default()
+        },
+        ..vk_denoise::scene::Material::lambert("sheen over white", glam::Vec3::ONE)
+    };
+    check_sphere_albedo(
+        &format!("sheen {c} (roughness {r}) over white Lambert"),
+        material,
+        albedo,
+    );
+}

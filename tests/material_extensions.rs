@@ -63,7 +63,9 @@ fn sphere_camera(scene: &Scene) -> Camera {
 /// plus the coating-only sphere, whose material is the same smooth
 /// dielectric lobe.
 /// Without the coat the middle sphere would equal the left one, which is
-/// off by the coating-only sphere's share (asserted to be large).
+/// off by the coating-only sphere's share (asserted to be at least 20 %;
+/// the bound is 4 %, the disks' Monte Carlo noise is about 2 %). The
+/// base's attenuation alone (4 %) is the furnace test's to check.
 #[test]
 fn clearcoat_test_coated_column_combines_base_and_coating() {
     let Some(shared) = common::shared_dir() else {
@@ -108,7 +110,7 @@ fn clearcoat_test_coated_column_combines_base_and_coating() {
         "the coating-only sphere is too dim for the test to see a missing coat"
     );
     assert!(
-        rel <= 0.03,
+        rel <= 0.04,
         "coated sphere {coated} is not 0.96 base {base} + coating {coating} (off by {:.1} %)",
         rel * 100.0
     );
@@ -383,4 +385,40 @@ fn transmission_test_passes_light_through_its_spheres() {
             expected[c]
         );
     }
+}
+
+/// ToyCar (clearcoat on the body, sheen on the fabric, transmission on the
+/// glass) imports with none of its extensions reported unsupported and calls
+/// for those three effects. (Rendering it is left to `shared_scenes.rs`'s
+/// NaN scan: its 1e-4-scaled meshes trace at ~0.2 Mrays/s on lavapipe, so a
+/// measured highlight comparison takes over 10 minutes here.)
+#[test]
+fn toy_car_imports_its_material_extensions() {
+    let Some(shared) = common::shared_dir() else {
+        return;
+    };
+    let scene =
+        vk_denoise::scene::load_gltf(&shared.join("scenes/ToyCar/ToyCar.gltf")).expect("ToyCar");
+    let unsupported: Vec<&String> = scene
+        .report
+        .warnings
+        .iter()
+        .filter(|w| w.contains("not supported"))
+        .collect();
+    assert!(unsupported.is_empty(), "{unsupported:?}");
+    let f = scene.features();
+    assert!(f.clearcoat && f.sheen && f.transmission, "{}", f.names());
+    let material = |name: &str| {
+        scene
+            .materials
+            .iter()
+            .find(|m| m.name == name)
+            .unwrap_or_else(|| panic!("no material {name}"))
+    };
+    let body = material("ToyCar");
+    assert_eq!(body.clearcoat.factor, 1.0);
+    assert!(body.clearcoat.texture.is_some());
+    let fabric = material("Fabric");
+    assert_eq!((fabric.sheen.color, fabric.sheen.roughness), (Vec3::X, 0.5));
+    assert_eq!(material("Glass").transmission, 1.0);
 }

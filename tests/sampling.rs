@@ -215,6 +215,8 @@ fn cases() -> Vec<(String, SamplingCase)> {
                         coat_alpha: 0.0,
                         transmission: 0.0,
                         eta: 0.0,
+                        sheen: 0.0,
+                        sheen_roughness: 0.0,
                     },
                 ));
             }
@@ -240,6 +242,29 @@ fn cases() -> Vec<(String, SamplingCase)> {
                     coat_alpha: 0.0,
                     transmission,
                     eta,
+                    sheen: 0.0,
+                    sheen_roughness: 0.0,
+                },
+            ));
+        }
+    }
+    // KHR_materials_sheen over a dielectric: the mixture's lobe choice counts it.
+    for &(sheen, sheen_roughness) in &[(1.0f32, 0.3f32), (0.5, 0.8)] {
+        for &cos_v in &[0.9f32, 0.3] {
+            v.push((
+                format!("sheen {sheen} (roughness {sheen_roughness}), cos θv {cos_v}"),
+                SamplingCase {
+                    base_color: 0.5,
+                    metallic: 0.0,
+                    alpha: 0.25,
+                    specular: 1.0,
+                    cos_theta_v: cos_v,
+                    clearcoat: 0.0,
+                    coat_alpha: 0.0,
+                    transmission: 0.0,
+                    eta: 0.0,
+                    sheen,
+                    sheen_roughness,
                 },
             ));
         }
@@ -261,6 +286,8 @@ fn cases() -> Vec<(String, SamplingCase)> {
                         coat_alpha: coat_roughness * coat_roughness,
                         transmission: 0.0,
                         eta: 0.0,
+                        sheen: 0.0,
+                        sheen_roughness: 0.0,
                     },
                 ));
             }
@@ -364,6 +391,8 @@ fn mixture_weights_integrate_to_the_albedo() {
                     coat_alpha: 0.0,
                     transmission: 0.0,
                     eta: 0.0,
+                    sheen: 0.0,
+                    sheen_roughness: 0.0,
                 };
                 let s = bsdf_samples(&ctx, &case, SamplingMode::Mixture, 400_000, SEED)
                     .expect("samples");

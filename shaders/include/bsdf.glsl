@@ -21,11 +21,17 @@
 // and returns the pdf of the mixture, so any direction is weighted correctly.
 // Real-time mode's specular signal is that family, as NRD's specular signal
 // may hold reflection and transmission alike.
+// KHR_materials_sheen adds a Charlie sheen lobe (Estevez and Kulla 2017,
+// Ashikhmin's visibility) under the coat, scaling the rest by
+// min(1 - max(c) E(n.v), 1 - max(c) E(n.l)), E its directional albedo
+// (a table build.rs integrates); it belongs to the diffuse family (cosine
+// sampling covers it, and real-time mode puts it in the diffuse signal).
 #ifndef BSDF_GLSL
 #define BSDF_GLSL
 
 #include "common.glsl"
 #include "features.glsl"
+#include "sheen_albedo.glsl"
 
 float ggx_d(float n_dot_h, float alpha) {
     float a2 = alpha * alpha;
@@ -51,14 +57,60 @@ struct BsdfParams {
     float transmission; // share of the dielectric base that transmits
     bool volume;    // refracting (KHR_materials_volume), else thin-walled
     float eta;      // IOR beyond the surface over the IOR on the viewer's side
+    vec3 sheen_color; // black: no sheen
+    float sheen_roughness;
 };
+
+bool has_sheen(BsdfParams p) {
+    return SC_SHEEN && max3(p.sheen_color) > 0.0;
+}
+
+// The sheen lobe's directional albedo E(mu) at perceptual roughness r:
+// bilinear in the table build.rs integrates (mu = i/31, r = j/31).
+float sheen_albedo(float mu, float r) {
+    float x = clamp(mu, 0.0, 1.0) * float(SHEEN_TABLE - 1);
+    float y = clamp(r, 0.0, 1.0) * float(SHEEN_TABLE - 1);
+    int x0 = min(int(x), SHEEN_TABLE - 2);
+    int y0 = min(int(y), SHEEN_TABLE - 2);
+    float fx = x - float(x0);
+    float fy = y - float(y0);
+    int i = y0 * SHEEN_TABLE + x0;
+    float e0 = mix(SHEEN_ALBEDO[i], SHEEN_ALBEDO[i + 1], fx);
+    float e1 = mix(SHEEN_ALBEDO[i + SHEEN_TABLE], SHEEN_ALBEDO[i + SHEEN_TABLE + 1], fx);
+    return mix(e0, e1, fy);
+}
+
+// The sheen lobe: colour x Charlie D x Ashikhmin's V (which holds 1/(4 n.l n.v)).
+vec3 sheen_brdf(BsdfParams p, float n_dot_h, float n_dot_v, float n_dot_l) {
+    float r = max(p.sheen_roughness, SHEEN_MIN_ROUGHNESS);
+    float alpha = r * r;
+    float sin2h = max(1.0 - n_dot_h * n_dot_h, 0.0);
+    float d = (2.0 + 1.0 / alpha) * pow(sin2h, 0.5 / alpha) / TWO_PI;
+    float vis = 1.0 / (4.0 * (n_dot_l + n_dot_v - n_dot_l * n_dot_v));
+    return p.sheen_color * (d * vis);
+}
+
+// What the sheen leaves of the layers beneath it, at view and light cosines.
+float sheen_scaling(BsdfParams p, float n_dot_v, float n_dot_l) {
+    float c = max3(p.sheen_color);
+    float e = max(sheen_albedo(n_dot_v, p.sheen_roughness), sheen_albedo(n_dot_l, p.sheen_roughness));
+    return clamp(1.0 - c * e, 0.0, 1.0);
+}
+
+// Whether transmission refracts: a volume whose IOR differs from the other
+// side's. At a relative IOR of 1 the interface does not bend light and the
+// refraction formulas degenerate (the half vector of v and -v is zero), so
+// such a surface transmits as a thin wall does.
+bool refracts(BsdfParams p) {
+    return SC_VOLUME && p.volume && abs(p.eta - 1.0) > 1e-3;
+}
 
 // Schlick's Fresnel weight (1 - cos)^5 of the dielectric interface at the
 // microfacet cosine cos_i on the viewer's side. Schlick's form takes the
 // cosine in the less dense medium, so leaving a volume it uses the refracted
 // angle; beyond the critical angle the weight is 1 (total internal reflection).
 float dielectric_fresnel_weight(BsdfParams p, float cos_i) {
-    if (SC_VOLUME && p.volume && p.eta < 1.0) {
+    if (refracts(p) && p.eta < 1.0) {
         float sin2_t = (1.0 - cos_i * cos_i) / (p.eta * p.eta);
         return sin2_t >= 1.0 ? 1.0 : schlick_weight(sqrt(1.0 - sin2_t));
     }
@@ -91,6 +143,13 @@ void base_lobe_albedos(BsdfParams p, float n_dot_v, out float spec, out float di
     if (SC_TRANSMISSION && p.transmission > 0.0) {
         trans = diff * p.transmission;
         diff *= 1.0 - p.transmission;
+    }
+    if (has_sheen(p)) {
+        float e = sheen_albedo(n_dot_v, p.sheen_roughness);
+        float k = clamp(1.0 - max3(p.sheen_color) * e, 0.0, 1.0);
+        spec *= k;
+        trans *= k;
+        diff = diff * k + luminance(p.sheen_color) * e;
     }
 }
 
@@ -223,7 +282,7 @@ vec3 transmission_btdf(BsdfParams p, vec3 n, vec3 v, vec3 l) {
     float n_dot_v = dot(n, v);
     float n_dot_l = dot(n, l);
     vec3 weight = (1.0 - p.metallic) * p.transmission * p.base_color;
-    if (!SC_VOLUME || !p.volume) {
+    if (!refracts(p)) {
         // Thin-walled: the reflection lobe at l mirrored to v's side.
         vec3 lm = l - 2.0 * n_dot_l * n;
         vec3 h = normalize(v + lm);
@@ -241,6 +300,9 @@ vec3 transmission_btdf(BsdfParams p, vec3 n, vec3 v, vec3 l) {
     vec3 f_d = dielectric_fresnel(p, fw);
     float denom = l_dot_h + v_dot_h / p.eta;
     denom *= denom;
+    if (!(denom > 1e-12)) {
+        return vec3(0.0);
+    }
     float d_g = ggx_d(dot(n, h), p.alpha) * smith_g1(n_dot_v, p.alpha) * smith_g1(-n_dot_l, p.alpha);
     float btdf = d_g * abs(l_dot_h * v_dot_h) / (n_dot_v * -n_dot_l * denom);
     return weight * (1.0 - max3(f_d)) * btdf / (p.eta * p.eta);
@@ -252,7 +314,7 @@ float pdf_transmission(BsdfParams p, vec3 n, vec3 v, vec3 l) {
     if (n_dot_l >= 0.0 || dot(n, v) <= 0.0) {
         return 0.0;
     }
-    if (!SC_VOLUME || !p.volume) {
+    if (!refracts(p)) {
         return pdf_ggx_reflection(n, p.alpha, v, l - 2.0 * n_dot_l * n);
     }
     vec3 h;
@@ -262,6 +324,9 @@ float pdf_transmission(BsdfParams p, vec3 n, vec3 v, vec3 l) {
     float n_dot_v = dot(n, v);
     float v_dot_h = dot(v, h);
     float denom = dot(l, h) + v_dot_h / p.eta;
+    if (!(denom * denom > 1e-12)) {
+        return 0.0;
+    }
     float pdf_h = smith_g1(n_dot_v, p.alpha) * v_dot_h * ggx_d(dot(n, h), p.alpha) / n_dot_v;
     return pdf_h * abs(dot(l, h)) / (denom * denom);
 }
@@ -270,7 +335,7 @@ float pdf_transmission(BsdfParams p, vec3 n, vec3 v, vec3 l) {
 // reflection (thin-walled) or the refraction about it; false on total
 // internal reflection or when the result is not beyond the surface.
 bool sample_transmission(BsdfParams p, vec3 n, vec3 v, vec2 u, out vec3 l) {
-    if (!SC_VOLUME || !p.volume) {
+    if (!refracts(p)) {
         vec3 lr;
         if (!sample_ggx_reflection(n, p.alpha, v, u, lr)) {
             return false;
@@ -310,6 +375,9 @@ void bsdf_eval_split(BsdfParams p, vec3 n, vec3 v, vec3 l, out vec3 f_diffuse, o
     if (n_dot_l <= 0.0) {
         if (SC_TRANSMISSION && p.transmission > 0.0 && n_dot_l < 0.0) {
             f_specular = transmission_btdf(p, n, v, l) * (1.0 - coat_blend(p, v));
+            if (has_sheen(p)) {
+                f_specular *= sheen_scaling(p, n_dot_v, -n_dot_l);
+            }
         }
         return;
     }
@@ -318,7 +386,7 @@ void bsdf_eval_split(BsdfParams p, vec3 n, vec3 v, vec3 l, out vec3 f_diffuse, o
     float n_dot_h = max(dot(n, h), 0.0);
     float fw = schlick_weight(v_dot_h);
     vec3 f_m = p.base_color + (1.0 - p.base_color) * fw;
-    if (SC_VOLUME && p.volume) {
+    if (refracts(p)) {
         fw = dielectric_fresnel_weight(p, v_dot_h);
     }
     vec3 f_d = dielectric_fresnel(p, fw);
@@ -329,6 +397,11 @@ void bsdf_eval_split(BsdfParams p, vec3 n, vec3 v, vec3 l, out vec3 f_diffuse, o
         f_diffuse *= 1.0 - p.transmission;
     }
     f_specular = ((1.0 - p.metallic) * f_d + p.metallic * f_m) * spec;
+    if (has_sheen(p)) {
+        float scale = sheen_scaling(p, n_dot_v, n_dot_l);
+        f_diffuse = f_diffuse * scale + sheen_brdf(p, n_dot_h, n_dot_v, n_dot_l);
+        f_specular *= scale;
+    }
     float blend = coat_blend(p, v);
     if (blend > 0.0) {
         f_diffuse *= 1.0 - blend;

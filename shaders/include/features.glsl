@@ -15,6 +15,7 @@
 #define SC_ID_CLEARCOAT 7
 #define SC_ID_TRANSMISSION 8
 #define SC_ID_VOLUME 9
+#define SC_ID_SHEEN 10
 
 layout(constant_id = SC_ID_ALPHA_TEST) const bool SC_ALPHA_TEST = true;
 layout(constant_id = SC_ID_ENV_MAP) const bool SC_ENV_MAP = true;
@@ -32,5 +33,7 @@ layout(constant_id = SC_ID_CLEARCOAT) const bool SC_CLEARCOAT = true;
 layout(constant_id = SC_ID_TRANSMISSION) const bool SC_TRANSMISSION = true;
 // KHR_materials_volume: refraction into closed meshes and their absorption.
 layout(constant_id = SC_ID_VOLUME) const bool SC_VOLUME = true;
+// KHR_materials_sheen: the Charlie sheen layer.
+layout(constant_id = SC_ID_SHEEN) const bool SC_SHEEN = true;
 
 #endif

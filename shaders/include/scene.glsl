@@ -53,7 +53,9 @@ struct InstanceRecord {
 #define SLOT_CLEARCOAT_ROUGHNESS 7
 #define SLOT_CLEARCOAT_NORMAL 8
 #define SLOT_TRANSMISSION 9
-#define TEXTURE_SLOTS 10
+#define SLOT_SHEEN_COLOR 10
+#define SLOT_SHEEN_ROUGHNESS 11
+#define TEXTURE_SLOTS 12
 
 struct MaterialRecord {
     vec4 base_color;
@@ -75,6 +77,8 @@ struct MaterialRecord {
     float transmission; // KHR_materials_transmission factor
     float ior;
     vec3 sigma;         // KHR_materials_volume absorption per world unit (MAT_VOLUME)
+    vec3 sheen_color;   // KHR_materials_sheen, black = none
+    float sheen_roughness;
 };
 
 #define LIGHT_POINT 0u
@@ -223,6 +227,8 @@ struct Surface {
     bool volume;    // KHR_materials_volume: refracts into / out of a medium
     float eta;      // IOR of the far side over the near side (volume only)
     vec3 sigma;     // the medium's absorption coefficient
+    vec3 sheen_color; // KHR_materials_sheen colour (black: none)
+    float sheen_roughness; // perceptual
     vec3 position_object; // for motion vectors of animated instances
     vec3 emission;  // already zero on back faces of single-sided materials
     uint material;
@@ -275,6 +281,8 @@ Surface surface_at(HitInfo hit, vec3 ray_dir, float cone_width) {
     vec3 f0 = m.dielectric_f0;
     float clearcoat = m.clearcoat;
     float transmission = SC_TRANSMISSION ? m.transmission : 0.0;
+    vec3 sheen_color = SC_SHEEN ? m.sheen_color : vec3(0.0);
+    float sheen_roughness = m.sheen_roughness;
     float coat_roughness = m.clearcoat_roughness;
     // Without its own normal texture the coat follows the interpolated normal.
     vec3 coat_n = n;
@@ -299,6 +307,14 @@ Surface surface_at(HitInfo hit, vec3 ray_dir, float cone_width) {
         }
         if (transmission > 0.0 && m.tex[SLOT_TRANSMISSION] >= 0) {
             transmission *= sample_slot_footprint(m, SLOT_TRANSMISSION, uv0, uv1, footprint_uv).r;
+        }
+        if (max3(sheen_color) > 0.0) {
+            if (m.tex[SLOT_SHEEN_COLOR] >= 0) {
+                sheen_color *= sample_slot_footprint(m, SLOT_SHEEN_COLOR, uv0, uv1, footprint_uv).rgb;
+            }
+            if (m.tex[SLOT_SHEEN_ROUGHNESS] >= 0) {
+                sheen_roughness *= sample_slot_footprint(m, SLOT_SHEEN_ROUGHNESS, uv0, uv1, footprint_uv).a;
+            }
         }
         if (SC_CLEARCOAT && clearcoat > 0.0) {
             if (m.tex[SLOT_CLEARCOAT] >= 0) {
@@ -360,6 +376,8 @@ Surface surface_at(HitInfo hit, vec3 ray_dir, float cone_width) {
     s.volume = SC_VOLUME && (m.flags & MAT_VOLUME) != 0u;
     s.eta = s.front_face ? m.ior : 1.0 / m.ior;
     s.sigma = m.sigma;
+    s.sheen_color = clamp(sheen_color, 0.0, 1.0);
+    s.sheen_roughness = clamp(sheen_roughness, 0.0, 1.0);
     if (s.unlit) {
         // Unlit: the base colour is what is seen, as emission; nothing reflects.
         s.emission = emits ? s.base_color : vec3(0.0);
@@ -368,6 +386,7 @@ Surface surface_at(HitInfo hit, vec3 ray_dir, float cone_width) {
         s.specular = 0.0;
         s.clearcoat = 0.0;
         s.transmission = 0.0;
+        s.sheen_color = vec3(0.0);
     } else if (s.clearcoat > 0.0) {
         // The coat sits over emission too and dims it by its Fresnel reflectance.
         s.emission *= 1.0 - s.clearcoat * fresnel_schlick_scalar(CLEARCOAT_F0, dot(coat_n, -ray_dir));

@@ -145,10 +145,11 @@ enum SpecId {
     Clearcoat = 7,
     Transmission = 8,
     Volume = 9,
+    Sheen = 10,
 }
 
 impl SpecId {
-    const ALL: [SpecId; 10] = [
+    const ALL: [SpecId; 11] = [
         SpecId::AlphaTest,
         SpecId::EnvMap,
         SpecId::EmissiveTriangles,
@@ -159,6 +160,7 @@ impl SpecId {
         SpecId::Clearcoat,
         SpecId::Transmission,
         SpecId::Volume,
+        SpecId::Sheen,
     ];
 
     /// The GLSL name of the id's `#define` (`SC_ID_...`).
@@ -175,6 +177,7 @@ impl SpecId {
             SpecId::Clearcoat => "SC_ID_CLEARCOAT",
             SpecId::Transmission => "SC_ID_TRANSMISSION",
             SpecId::Volume => "SC_ID_VOLUME",
+            SpecId::Sheen => "SC_ID_SHEEN",
         }
     }
 
@@ -190,6 +193,7 @@ impl SpecId {
             SpecId::Clearcoat => f.clearcoat,
             SpecId::Transmission => f.transmission,
             SpecId::Volume => f.volume,
+            SpecId::Sheen => f.sheen,
         }
     }
 }

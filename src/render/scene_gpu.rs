@@ -63,6 +63,9 @@ struct MaterialRecord {
     transmission: f32,
     ior: f32,
     sigma: [f32; 3],
+    /// KHR_materials_sheen colour (black: none) and roughness.
+    sheen_color: [f32; 3],
+    sheen_roughness: f32,
 }
 
 /// The material textures the shaders read, in the order of the record's
@@ -79,9 +82,11 @@ enum TextureSlot {
     ClearcoatRoughness,
     ClearcoatNormal,
     Transmission,
+    SheenColor,
+    SheenRoughness,
 }
 
-const TEXTURE_SLOTS: usize = 10;
+const TEXTURE_SLOTS: usize = 12;
 
 impl TextureSlot {
     const ALL: [TextureSlot; TEXTURE_SLOTS] = [
@@ -95,6 +100,8 @@ impl TextureSlot {
         TextureSlot::ClearcoatRoughness,
         TextureSlot::ClearcoatNormal,
         TextureSlot::Transmission,
+        TextureSlot::SheenColor,
+        TextureSlot::SheenRoughness,
     ];
 
     /// The GLSL name of the slot's index.
@@ -111,6 +118,8 @@ impl TextureSlot {
             TextureSlot::ClearcoatRoughness => "SLOT_CLEARCOAT_ROUGHNESS",
             TextureSlot::ClearcoatNormal => "SLOT_CLEARCOAT_NORMAL",
             TextureSlot::Transmission => "SLOT_TRANSMISSION",
+            TextureSlot::SheenColor => "SLOT_SHEEN_COLOR",
+            TextureSlot::SheenRoughness => "SLOT_SHEEN_ROUGHNESS",
         }
     }
 
@@ -126,6 +135,8 @@ impl TextureSlot {
             TextureSlot::ClearcoatRoughness => m.clearcoat.roughness_texture,
             TextureSlot::ClearcoatNormal => m.clearcoat.normal_texture,
             TextureSlot::Transmission => m.transmission_texture,
+            TextureSlot::SheenColor => m.sheen.color_texture,
+            TextureSlot::SheenRoughness => m.sheen.roughness_texture,
         }
     }
 }
@@ -195,6 +206,8 @@ pub struct SceneFeatures {
     pub transmission: bool,
     /// KHR_materials_volume: refraction into media and their absorption.
     pub volume: bool,
+    /// KHR_materials_sheen layers.
+    pub sheen: bool,
 }
 
 impl SceneFeatures {
@@ -210,6 +223,7 @@ impl SceneFeatures {
         clearcoat: false,
         transmission: false,
         volume: false,
+        sheen: false,
     };
 
     /// All on: the unspecialised pipeline, which must give the same image as
@@ -225,6 +239,7 @@ impl SceneFeatures {
         clearcoat: true,
         transmission: true,
         volume: true,
+        sheen: true,
     };
 
     /// The switches for a scene with these features.
@@ -242,6 +257,7 @@ impl SceneFeatures {
             clearcoat: f.clearcoat,
             transmission: f.transmission,
             volume: f.volume,
+            sheen: f.sheen,
         }
     }
 }
@@ -584,6 +600,8 @@ impl GpuScene {
                     transmission: m.transmission,
                     ior: m.ior,
                     sigma: m.volume.as_ref().map_or([0.0; 3], |v| v.sigma().to_array()),
+                    sheen_color: m.sheen.color.to_array(),
+                    sheen_roughness: m.sheen.roughness,
                 }
             })
             .collect();
@@ -1003,7 +1021,7 @@ mod tests {
         assert_eq!(std::mem::size_of::<MaterialRecord>() % 4, 0);
         assert_eq!(
             std::mem::size_of::<MaterialRecord>(),
-            4 * (4 + 3 + 7 + 8 * TEXTURE_SLOTS + 3 + 3 + 5)
+            4 * (4 + 3 + 7 + 8 * TEXTURE_SLOTS + 3 + 3 + 5 + 4)
         );
     }
 }

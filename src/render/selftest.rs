@@ -326,6 +326,9 @@ pub struct SamplingCase {
     /// beyond the surface (0: thin-walled).
     pub transmission: f32,
     pub eta: f32,
+    /// KHR_materials_sheen: grey sheen colour (0: none) and roughness.
+    pub sheen: f32,
+    pub sheen_roughness: f32,
 }
 
 /// Which sampler the self-test draws from.
@@ -355,6 +358,8 @@ struct SamplingPush {
     coat_alpha: f32,
     transmission: f32,
     eta: f32,
+    sheen: f32,
+    sheen_roughness: f32,
 }
 
 fn sampling_kernel(
@@ -379,6 +384,8 @@ fn sampling_kernel(
         coat_alpha: case.coat_alpha,
         transmission: case.transmission,
         eta: case.eta,
+        sheen: case.sheen,
+        sheen_roughness: case.sheen_roughness,
     };
     // The BSDF's layers are compiled in (the clearcoat switch).
     let k = TestKernel::with_features(
@@ -390,6 +397,7 @@ fn sampling_kernel(
             clearcoat: true,
             transmission: true,
             volume: true,
+            sheen: true,
             ..SceneFeatures::NONE
         },
     )?;

@@ -6,8 +6,7 @@ use super::{AlphaMode, Material, Scene};
 
 /// KHR_materials_* extensions the material model does not simulate yet; a
 /// scene that uses them has the feature, and `info` says it is not simulated.
-pub const UNSIMULATED_MATERIAL_EXTENSIONS: [(&str, &str); 3] = [
-    ("sheen", "KHR_materials_sheen"),
+pub const UNSIMULATED_MATERIAL_EXTENSIONS: [(&str, &str); 2] = [
     ("iridescence", "KHR_materials_iridescence"),
     ("anisotropy", "KHR_materials_anisotropy"),
 ];
@@ -136,6 +135,9 @@ fn material_features(m: &Material, f: &mut Features) {
                 || m.clearcoat.normal_texture.is_some()));
     f.normal_maps |= m.normal_texture.is_some() || (coat && m.clearcoat.normal_texture.is_some());
     f.clearcoat |= coat;
+    let sheen = m.sheen.is_present();
+    f.sheen |= sheen;
+    f.textures |= sheen && (m.sheen.color_texture.is_some() || m.sheen.roughness_texture.is_some());
     let transmissive = m.transmission > 0.0;
     f.transmission |= transmissive;
     f.volume |= transmissive && m.volume.is_some();
@@ -152,7 +154,6 @@ fn material_features(m: &Material, f: &mut Features) {
     for (field, ext) in UNSIMULATED_MATERIAL_EXTENSIONS {
         if m.extensions.iter().any(|e| e == ext) {
             match field {
-                "sheen" => f.sheen = true,
                 "iridescence" => f.iridescence = true,
                 _ => f.anisotropy = true,
             }
@@ -283,7 +284,10 @@ mod tests {
                 normal_texture: tex,
                 ..Default::default()
             },
-            extensions: vec!["KHR_materials_sheen".into()],
+            sheen: crate::scene::Sheen {
+                color: Vec3::splat(0.5),
+                ..Default::default()
+            },
             ..lambert.clone()
         };
         let c = f(coated);

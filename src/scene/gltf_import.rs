@@ -23,6 +23,7 @@ const SUPPORTED_EXTENSIONS: &[&str] = &[
     "KHR_materials_unlit",
     "KHR_materials_transmission",
     "KHR_materials_volume",
+    "KHR_materials_sheen",
 ];
 /// Node hierarchies deeper than this are treated as hostile (cycles are caught separately).
 const MAX_NODE_DEPTH: usize = 256;
@@ -941,66 +942,113 @@ impl Importer {
             }
             _ => None,
         };
+        // Extensions the gltf crate does not parse (clearcoat, sheen) are read
+        // from the JSON, with the same range checks the typed ones get.
         let raw = m.extensions();
-        let clearcoat = match raw.and_then(|e| e.get("KHR_materials_clearcoat")) {
+        let number =
+            |ext: &str, obj: &serde_json::Value, key: &str, default: f32| -> SceneResult<f32> {
+                match obj.get(key) {
+                    None => Ok(default),
+                    Some(v) => match v.as_f64() {
+                        Some(x) if x.is_finite() => Ok(x as f32),
+                        _ => Err(merr(format!("{ext} {key} is not a finite number"))),
+                    },
+                }
+            };
+        let texture = |this: &mut Self,
+                       src: &mut TextureSources,
+                       ext: &str,
+                       obj: &serde_json::Value,
+                       key: &str,
+                       srgb: bool|
+         -> SceneResult<Option<TextureRef>> {
+            let Some(info) = obj.get(key) else {
+                return Ok(None);
+            };
+            let t = info
+                .get("index")
+                .and_then(|v| v.as_u64())
+                .and_then(|i| src.doc.textures().nth(i as usize))
+                .ok_or_else(|| merr(format!("{ext} {key} names no texture")))?;
+            let texcoord = info.get("texCoord").and_then(|v| v.as_u64()).unwrap_or(0);
+            let tr = UvTransform::of_json(info);
+            tex(
+                this,
+                src,
+                key,
+                Some((t, texcoord.min(u32::MAX as u64) as u32, tr)),
+                srgb,
+            )
+        };
+        const CLEARCOAT: &str = "KHR_materials_clearcoat";
+        let clearcoat = match raw.and_then(|e| e.get(CLEARCOAT)) {
             None => super::Clearcoat::default(),
             Some(cc) => {
-                // Not parsed by the gltf crate: read from the JSON, with the
-                // same range checks the typed extensions get.
-                let number = |key: &str, default: f32| -> SceneResult<f32> {
-                    match cc.get(key) {
-                        None => Ok(default),
-                        Some(v) => match v.as_f64() {
-                            Some(x) if x.is_finite() => Ok((x as f32).clamp(0.0, 1.0)),
-                            _ => Err(merr(format!(
-                                "KHR_materials_clearcoat {key} is not a finite number"
-                            ))),
-                        },
-                    }
-                };
-                let texture = |this: &mut Self,
-                               src: &mut TextureSources,
-                               key: &str,
-                               srgb: bool|
-                 -> SceneResult<Option<TextureRef>> {
-                    let Some(info) = cc.get(key) else {
-                        return Ok(None);
-                    };
-                    let t = info
-                        .get("index")
-                        .and_then(|v| v.as_u64())
-                        .and_then(|i| src.doc.textures().nth(i as usize))
-                        .ok_or_else(|| {
-                            merr(format!("KHR_materials_clearcoat {key} names no texture"))
-                        })?;
-                    let texcoord = info.get("texCoord").and_then(|v| v.as_u64()).unwrap_or(0);
-                    let tr = UvTransform::of_json(info);
-                    tex(
-                        this,
-                        src,
-                        key,
-                        Some((t, texcoord.min(u32::MAX as u64) as u32, tr)),
-                        srgb,
-                    )
-                };
-                let scale = match cc.pointer("/clearcoatNormalTexture/scale") {
+                let scale = match cc.get("clearcoatNormalTexture") {
+                    Some(info) => number(CLEARCOAT, info, "scale", 1.0)?,
                     None => 1.0,
-                    Some(v) => match v.as_f64() {
-                        Some(x) if x.is_finite() => x as f32,
-                        _ => {
-                            return Err(merr(
-                                "clearcoatNormalTexture scale is not a finite number".into(),
-                            ))
-                        }
-                    },
                 };
                 super::Clearcoat {
-                    factor: number("clearcoatFactor", 0.0)?,
-                    texture: texture(self, src, "clearcoatTexture", false)?,
-                    roughness: number("clearcoatRoughnessFactor", 0.0)?,
-                    roughness_texture: texture(self, src, "clearcoatRoughnessTexture", false)?,
-                    normal_texture: texture(self, src, "clearcoatNormalTexture", false)?,
+                    factor: number(CLEARCOAT, cc, "clearcoatFactor", 0.0)?.clamp(0.0, 1.0),
+                    texture: texture(self, src, CLEARCOAT, cc, "clearcoatTexture", false)?,
+                    roughness: number(CLEARCOAT, cc, "clearcoatRoughnessFactor", 0.0)?
+                        .clamp(0.0, 1.0),
+                    roughness_texture: texture(
+                        self,
+                        src,
+                        CLEARCOAT,
+                        cc,
+                        "clearcoatRoughnessTexture",
+                        false,
+                    )?,
+                    normal_texture: texture(
+                        self,
+                        src,
+                        CLEARCOAT,
+                        cc,
+                        "clearcoatNormalTexture",
+                        false,
+                    )?,
                     normal_scale: scale,
+                }
+            }
+        };
+        const SHEEN: &str = "KHR_materials_sheen";
+        let sheen = match raw.and_then(|e| e.get(SHEEN)) {
+            None => super::Sheen::default(),
+            Some(sh) => {
+                let color = match sh.get("sheenColorFactor") {
+                    None => Vec3::ZERO,
+                    Some(v) => {
+                        let c: Option<Vec<f32>> = v.as_array().filter(|a| a.len() == 3).map(|a| {
+                            a.iter()
+                                .map(|x| x.as_f64().map_or(f32::NAN, |x| x as f32))
+                                .collect()
+                        });
+                        match c {
+                            Some(c) if finite(&c) => {
+                                Vec3::new(c[0], c[1], c[2]).clamp(Vec3::ZERO, Vec3::ONE)
+                            }
+                            _ => {
+                                return Err(merr(format!(
+                                    "{SHEEN} sheenColorFactor is not three finite numbers"
+                                )))
+                            }
+                        }
+                    }
+                };
+                super::Sheen {
+                    color,
+                    color_texture: texture(self, src, SHEEN, sh, "sheenColorTexture", true)?,
+                    roughness: number(SHEEN, sh, "sheenRoughnessFactor", 0.0)?.clamp(0.0, 1.0),
+                    roughness_texture: texture(
+                        self,
+                        src,
+                        SHEEN,
+                        sh,
+                        "sheenRoughnessTexture",
+                        false,
+                    )?,
                 }
             }
         };
@@ -1067,6 +1115,7 @@ impl Importer {
             specular_color_texture,
             ior,
             clearcoat,
+            sheen,
             transmission,
             transmission_texture,
             volume,

@@ -207,6 +207,8 @@ pub struct Material {
     pub ior: f32,
     /// KHR_materials_clearcoat: a smooth dielectric coat over the material.
     pub clearcoat: Clearcoat,
+    /// KHR_materials_sheen: a Charlie sheen layer (under the coat).
+    pub sheen: Sheen,
     /// KHR_materials_transmission transmissionFactor: the share of the
     /// dielectric base that is a microfacet transmission lobe (tinted by the
     /// base colour) instead of the diffuse lobe.
@@ -263,6 +265,28 @@ impl Clearcoat {
     }
 }
 
+/// KHR_materials_sheen's layer: the Charlie microfacet sheen (Estevez and
+/// Kulla 2017) with Ashikhmin's visibility, over the base, which it dims by
+/// its directional albedo (the extension's albedo scaling).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Sheen {
+    /// sheenColorFactor (linear; black, the default, is no sheen).
+    pub color: Vec3,
+    /// sheenColorTexture (sRGB): scales `color`.
+    pub color_texture: Option<TextureRef>,
+    /// sheenRoughnessFactor (perceptual).
+    pub roughness: f32,
+    /// sheenRoughnessTexture: its alpha channel scales `roughness`.
+    pub roughness_texture: Option<TextureRef>,
+}
+
+impl Sheen {
+    /// Whether the layer is present at all.
+    pub fn is_present(&self) -> bool {
+        self.color.max_element() > 0.0
+    }
+}
+
 /// KHR_materials_volume: the medium inside a closed mesh, entered and left by
 /// refraction at the material's IOR, absorbing by Beer–Lambert's law with
 /// σ = −ln(attenuation_color) / attenuation_distance (per world unit).
@@ -310,6 +334,7 @@ impl Default for Material {
             specular_color_texture: None,
             ior: 1.5,
             clearcoat: Clearcoat::default(),
+            sheen: Sheen::default(),
             transmission: 0.0,
             transmission_texture: None,
             volume: None,
