@@ -4,7 +4,7 @@
 mod common;
 
 use glam::Vec3;
-use vk_denoise::render::{render_reference, RenderSettings};
+use vk_denoise::render::RenderSettings;
 use vk_denoise::scene::{Camera, EnvMap, Scene};
 
 const SIZE: u32 = 48;
@@ -19,7 +19,7 @@ fn disk_mean(
     frac: f32,
 ) -> Vec3 {
     let settings = RenderSettings::new(SIZE, SIZE, spp, camera);
-    let out = render_reference(ctx, scene, &settings, None, &mut |_, _| {}).expect("render");
+    let out = common::render_unspecialised(ctx, scene, &settings);
     assert_eq!(out.dropped_samples, 0);
     let (mut sum, mut n) = (Vec3::ZERO, 0);
     let half = SIZE as f32 / 2.0;
@@ -171,7 +171,7 @@ fn slab_check(scene: &Scene, expected: impl Fn(f64) -> [f64; 3]) -> f64 {
     let size = 64u32;
     let mut settings = RenderSettings::new(size, size, 1024, camera.clone());
     settings.pixel_centre = true;
-    let out = render_reference(&ctx, scene, &settings, None, &mut |_, _| {}).expect("render");
+    let out = common::render_unspecialised(&ctx, scene, &settings);
     assert_eq!(out.dropped_samples, 0);
     let b = vk_denoise::scene::CameraBasis::new(&camera, size, size);
     let dir = |x: u32, y: u32| {

@@ -66,8 +66,9 @@ bool has_sheen(BsdfParams p) {
 }
 
 // The sheen lobe's directional albedo E(mu) at perceptual roughness r:
-// bilinear in the table build.rs integrates (mu = i/31, r = j/31).
+// bilinear in the table build.rs integrates (mu = i/15, r = j/15).
 float sheen_albedo(float mu, float r) {
+    const float SHEEN_ALBEDO[SHEEN_TABLE * SHEEN_TABLE] = SHEEN_ALBEDO_VALUES;
     float x = clamp(mu, 0.0, 1.0) * float(SHEEN_TABLE - 1);
     float y = clamp(r, 0.0, 1.0) * float(SHEEN_TABLE - 1);
     int x0 = min(int(x), SHEEN_TABLE - 2);

@@ -387,7 +387,8 @@ fn sampling_kernel(
         sheen: case.sheen,
         sheen_roughness: case.sheen_roughness,
     };
-    // The BSDF's layers are compiled in (the clearcoat switch).
+    // The BSDF's layers are compiled in; the sheen only for a case that has one
+    // (its albedo table is a per-invocation cost on lavapipe).
     let k = TestKernel::with_features(
         ctx,
         shaders::SAMPLING_TEST_COMP,
@@ -397,7 +398,7 @@ fn sampling_kernel(
             clearcoat: true,
             transmission: true,
             volume: true,
-            sheen: true,
+            sheen: case.sheen > 0.0,
             ..SceneFeatures::NONE
         },
     )?;

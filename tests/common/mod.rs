@@ -183,3 +183,21 @@ pub fn read_rgb(
     vk_denoise::image_io::RgbImage::new(w, h, px.iter().map(|p| [p[0], p[1], p[2]]).collect())
         .expect("a whole image")
 }
+
+/// Renders `scene` in reference mode with the unspecialised pipelines
+/// (`SceneFeatures::ALL`): every case of a test binary then shares one
+/// compile instead of one per feature mix, which on lavapipe's cold cache
+/// (CI) is most of a small case's time. `tests/specialization.rs` shows the
+/// specialised pipelines render the same image.
+pub fn render_unspecialised(
+    ctx: &Arc<GpuContext>,
+    scene: &vk_denoise::scene::Scene,
+    settings: &vk_denoise::render::RenderSettings,
+) -> vk_denoise::render::RenderOutput {
+    use vk_denoise::render::{GpuScene, Kernel, ReferenceRenderer, SceneFeatures};
+    let mut gpu_scene = GpuScene::new(ctx.clone(), scene).expect("scene upload");
+    gpu_scene.features = SceneFeatures::ALL;
+    ReferenceRenderer::new(ctx.clone(), Arc::new(gpu_scene), None)
+        .and_then(|mut r| r.render(settings, Kernel::PathTrace, &mut |_, _| {}))
+        .expect("render")
+}
