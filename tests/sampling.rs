@@ -7,10 +7,7 @@
 //! albedo integrated by quadrature.
 mod common;
 
-use vk_denoise::render::selftest::{
-    bsdf_pdf_grid, bsdf_pdf_grid_below, bsdf_reciprocity_grid, bsdf_samples, SamplingCase,
-    SamplingMode,
-};
+use vk_denoise::render::selftest::{BsdfKernels, SamplingCase, SamplingMode};
 
 /// Bins: cos θ × φ, equal solid angle each (dω = d cos θ dφ).
 const COS_BINS: usize = 10;
@@ -150,11 +147,14 @@ fn pdf_column(mode: SamplingMode) -> usize {
 /// Chi-square p-value of `mode`'s samples against its pdf × `pdf_scale`.
 fn sampling_p_value(
     ctx: &vk_denoise::gpu::GpuContext,
+    kernels: &mut BsdfKernels,
     case: &SamplingCase,
     mode: SamplingMode,
     pdf_scale: f64,
 ) -> (f64, usize) {
-    let samples = bsdf_samples(ctx, case, mode, SAMPLES, SEED).expect("samples");
+    let samples = kernels
+        .samples(ctx, case, mode, SAMPLES, SEED)
+        .expect("samples");
     // Bins over the upper hemisphere, then (for transmission) the lower one;
     // last category: samples that failed.
     let transmits = case.transmission > 0.0;
@@ -182,9 +182,9 @@ fn sampling_p_value(
     for h in 0..hemispheres {
         let (nc, np) = ((COS_BINS * SUB) as u32, (PHI_BINS * SUB) as u32);
         let grid = if h == 0 {
-            bsdf_pdf_grid(ctx, case, nc, np)
+            kernels.pdf_grid(ctx, case, nc, np)
         } else {
-            bsdf_pdf_grid_below(ctx, case, nc, np)
+            kernels.pdf_grid_below(ctx, case, nc, np)
         }
         .expect("pdf grid");
         for (i, g) in grid.iter().enumerate() {
@@ -211,12 +211,7 @@ fn cases() -> Vec<(String, SamplingCase)> {
                         alpha: roughness * roughness,
                         specular: 1.0,
                         cos_theta_v: cos_v,
-                        clearcoat: 0.0,
-                        coat_alpha: 0.0,
-                        transmission: 0.0,
-                        eta: 0.0,
-                        sheen: 0.0,
-                        sheen_roughness: 0.0,
+                        ..Default::default()
                     },
                 ));
             }
@@ -238,12 +233,9 @@ fn cases() -> Vec<(String, SamplingCase)> {
                     alpha: roughness * roughness,
                     specular: 1.0,
                     cos_theta_v: cos_v,
-                    clearcoat: 0.0,
-                    coat_alpha: 0.0,
                     transmission,
                     eta,
-                    sheen: 0.0,
-                    sheen_roughness: 0.0,
+                    ..Default::default()
                 },
             ));
         }
@@ -259,12 +251,9 @@ fn cases() -> Vec<(String, SamplingCase)> {
                     alpha: 0.25,
                     specular: 1.0,
                     cos_theta_v: cos_v,
-                    clearcoat: 0.0,
-                    coat_alpha: 0.0,
-                    transmission: 0.0,
-                    eta: 0.0,
                     sheen,
                     sheen_roughness,
+                    ..Default::default()
                 },
             ));
         }
@@ -284,10 +273,7 @@ fn cases() -> Vec<(String, SamplingCase)> {
                         cos_theta_v: cos_v,
                         clearcoat: coat,
                         coat_alpha: coat_roughness * coat_roughness,
-                        transmission: 0.0,
-                        eta: 0.0,
-                        sheen: 0.0,
-                        sheen_roughness: 0.0,
+                        ..Default::default()
                     },
                 ));
             }
@@ -299,6 +285,7 @@ fn cases() -> Vec<(String, SamplingCase)> {
 #[test]
 fn samplers_match_their_pdfs_by_chi_square() {
     let (_lock, ctx) = common::gpu();
+    let mut kernels = BsdfKernels::new(&ctx).expect("sampling kernels");
     let mut failures = Vec::new();
     let mut tests = 0;
     for (name, case) in cases() {
@@ -311,13 +298,14 @@ fn samplers_match_their_pdfs_by_chi_square() {
                 continue; // the same cosine sampler as the dielectric's
             }
             tests += 1;
-            let (p, dof) = sampling_p_value(&ctx, &case, mode, 1.0);
+            let (p, dof) = sampling_p_value(&ctx, &mut kernels, &case, mode, 1.0);
             println!("{name}, {mode:?}: p = {p:.4} ({dof} dof)");
             if p < ALPHA {
                 failures.push(format!("{name}, {mode:?}: p = {p:.2e}"));
             }
         }
     }
+    kernels.destroy(&ctx);
     common::assert_no_validation_errors(&ctx);
     assert!(
         failures.is_empty(),
@@ -330,6 +318,7 @@ fn samplers_match_their_pdfs_by_chi_square() {
 #[test]
 fn a_pdf_off_by_ten_percent_is_rejected() {
     let (_lock, ctx) = common::gpu();
+    let mut kernels = BsdfKernels::new(&ctx).expect("sampling kernels");
     // The test has the power to see a 10 % pdf error, for every sampler.
     for (name, case) in cases().into_iter().step_by(5) {
         for mode in [
@@ -337,7 +326,7 @@ fn a_pdf_off_by_ten_percent_is_rejected() {
             SamplingMode::SpecularLobe,
             SamplingMode::Mixture,
         ] {
-            let (p, _) = sampling_p_value(&ctx, &case, mode, 1.1);
+            let (p, _) = sampling_p_value(&ctx, &mut kernels, &case, mode, 1.1);
             println!("{name}, {mode:?}, pdf × 1.1: p = {p:.2e}");
             assert!(
                 p < ALPHA,
@@ -345,18 +334,20 @@ fn a_pdf_off_by_ten_percent_is_rejected() {
             );
         }
     }
+    kernels.destroy(&ctx);
     common::assert_no_validation_errors(&ctx);
 }
 
 #[test]
 fn bsdf_is_reciprocal() {
     let (_lock, ctx) = common::gpu();
+    let mut kernels = BsdfKernels::new(&ctx).expect("sampling kernels");
     // The clearcoat's layering weight is its Fresnel term at the view angle
     // (the extension's fresnel_coat), which is not reciprocal by definition;
     // transmission is checked for reflection only (refraction scales radiance
     // by 1/eta², so f(v, l) and f(l, v) differ by design).
     for (name, case) in cases().into_iter().filter(|(_, c)| c.clearcoat == 0.0) {
-        let grid = bsdf_reciprocity_grid(&ctx, &case, 32, 64).expect("grid");
+        let grid = kernels.reciprocity_grid(&ctx, &case, 32, 64).expect("grid");
         for (i, [f_vl, f_lv]) in grid.iter().enumerate() {
             let scale = f_vl.abs().max(f_lv.abs()).max(1e-6);
             assert!(
@@ -365,12 +356,14 @@ fn bsdf_is_reciprocal() {
             );
         }
     }
+    kernels.destroy(&ctx);
     common::assert_no_validation_errors(&ctx);
 }
 
 #[test]
 fn mixture_weights_integrate_to_the_albedo() {
     let (_lock, ctx) = common::gpu();
+    let mut kernels = BsdfKernels::new(&ctx).expect("sampling kernels");
     // The mean of f·cos/pdf over the mixture's samples is the directional
     // albedo; the same integral by quadrature of the GLSL BSDF on a fine grid
     // must agree (1 %). For a white dielectric the glTF BRDF's albedo is
@@ -387,21 +380,17 @@ fn mixture_weights_integrate_to_the_albedo() {
                     alpha: roughness * roughness,
                     specular: 1.0,
                     cos_theta_v: cos_v,
-                    clearcoat: 0.0,
-                    coat_alpha: 0.0,
-                    transmission: 0.0,
-                    eta: 0.0,
-                    sheen: 0.0,
-                    sheen_roughness: 0.0,
+                    ..Default::default()
                 };
-                let s = bsdf_samples(&ctx, &case, SamplingMode::Mixture, 400_000, SEED)
+                let s = kernels
+                    .samples(&ctx, &case, SamplingMode::Mixture, 400_000, SEED)
                     .expect("samples");
                 let ok: Vec<f32> = s.iter().filter(|s| s[2] > 0.0).map(|s| s[3]).collect();
                 assert!(ok.iter().all(|w| w.is_finite() && *w >= 0.0));
                 let max = ok.iter().copied().fold(0.0f32, f32::max);
                 let mc = ok.iter().map(|w| *w as f64).sum::<f64>() / s.len() as f64;
                 let (nc, np) = (400u32, 800u32);
-                let grid = bsdf_pdf_grid(&ctx, &case, nc, np).expect("grid");
+                let grid = kernels.pdf_grid(&ctx, &case, nc, np).expect("grid");
                 let cell = (1.0 / nc as f64) * (std::f64::consts::TAU / np as f64);
                 let quad: f64 = grid.iter().map(|g| g[3] as f64 * cell).sum();
                 println!(
@@ -428,6 +417,7 @@ fn mixture_weights_integrate_to_the_albedo() {
     }
     println!("largest single weight of a white dielectric: {worst:.3}");
     assert!(worst <= 2.5, "a single sample weight of {worst}");
+    kernels.destroy(&ctx);
     common::assert_no_validation_errors(&ctx);
 }
 

@@ -310,7 +310,7 @@ pub fn encoding_round_trip(
 
 /// A material and view for the sampling self-test (shaders/sampling_test.comp):
 /// a grey BSDF seen at `cos_theta_v` from the normal (0, 0, 1).
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, Default)]
 pub struct SamplingCase {
     pub base_color: f32,
     pub metallic: f32,
@@ -362,117 +362,159 @@ struct SamplingPush {
     sheen_roughness: f32,
 }
 
-fn sampling_kernel(
-    ctx: &GpuContext,
-    case: &SamplingCase,
-    mode: u32,
-    count: u32,
-    seed: u32,
-    phi_cells: u32,
-) -> GpuResult<Vec<[f32; 4]>> {
-    let push = SamplingPush {
-        count,
-        mode,
-        seed,
-        phi_cells,
-        base_color: case.base_color,
-        metallic: case.metallic,
-        alpha: case.alpha,
-        specular: case.specular,
-        cos_theta_v: case.cos_theta_v,
-        clearcoat: case.clearcoat,
-        coat_alpha: case.coat_alpha,
-        transmission: case.transmission,
-        eta: case.eta,
-        sheen: case.sheen,
-        sheen_roughness: case.sheen_roughness,
-    };
-    // The BSDF's layers are compiled in; the sheen only for a case that has one
-    // (its albedo table is a per-invocation cost on lavapipe).
-    let k = TestKernel::with_features(
-        ctx,
-        shaders::SAMPLING_TEST_COMP,
-        std::mem::size_of::<SamplingPush>() as u32,
-        1,
-        SceneFeatures {
-            clearcoat: true,
-            transmission: true,
-            volume: true,
-            sheen: case.sheen > 0.0,
-            ..SceneFeatures::NONE
-        },
-    )?;
-    let output = Buffer::new(
-        ctx,
-        "sampling test outputs",
-        count.max(1) as u64 * 16,
-        vk::BufferUsageFlags::STORAGE_BUFFER,
-        MemoryLocation::GpuToCpu,
-    )?;
-    DescriptorWriter::default()
-        .storage_buffer(3, output.raw)
-        .apply(ctx, k.set);
-    let out = k.run_1d(
-        ctx,
-        "sampling test",
-        bytemuck::bytes_of(&push),
-        count,
-        &output,
-        count as usize,
-    );
-    k.destroy(ctx);
-    output.free(ctx);
-    out
+/// The sampling self-test kernels (shaders/sampling_test.comp), compiled once
+/// and reused for every case: a case is push constants, and a pipeline of the
+/// whole layered BSDF takes seconds to compile on lavapipe. The coat,
+/// transmission and volume are always compiled in; the sheen only in a
+/// second kernel, made the first time a case has one.
+pub struct BsdfKernels {
+    plain: TestKernel,
+    sheen: Option<TestKernel>,
 }
 
-/// `count` directions drawn by the GPU's sampler: (l.xyz, f·|cos|/pdf of the
-/// mixture); a failed sample is (0, 0, 0, 0).
-pub fn bsdf_samples(
-    ctx: &GpuContext,
-    case: &SamplingCase,
-    mode: SamplingMode,
-    count: u32,
-    seed: u32,
-) -> GpuResult<Vec<[f32; 4]>> {
-    sampling_kernel(ctx, case, mode as u32, count, seed, 1)
-}
+impl BsdfKernels {
+    /// Compiles the kernel without the sheen.
+    pub fn new(ctx: &GpuContext) -> GpuResult<Self> {
+        Ok(Self {
+            plain: Self::compile(ctx, false)?,
+            sheen: None,
+        })
+    }
 
-/// The GPU's pdfs at the centres of a `cos_cells` × `phi_cells` grid over the
-/// upper hemisphere (cos θ, then φ): (mixture pdf, diffuse-lobe pdf,
-/// specular-lobe pdf, f·cos), row-major with φ fastest.
-pub fn bsdf_pdf_grid(
-    ctx: &GpuContext,
-    case: &SamplingCase,
-    cos_cells: u32,
-    phi_cells: u32,
-) -> GpuResult<Vec<[f32; 4]>> {
-    sampling_kernel(ctx, case, 3, cos_cells * phi_cells, 0, phi_cells)
-}
+    fn compile(ctx: &GpuContext, sheen: bool) -> GpuResult<TestKernel> {
+        TestKernel::with_features(
+            ctx,
+            shaders::SAMPLING_TEST_COMP,
+            std::mem::size_of::<SamplingPush>() as u32,
+            1,
+            SceneFeatures {
+                clearcoat: true,
+                transmission: true,
+                volume: true,
+                sheen,
+                ..SceneFeatures::NONE
+            },
+        )
+    }
 
-/// The same grid mirrored to the lower hemisphere (cos θ from 0 to −1), where
-/// only a transmission lobe has any pdf.
-pub fn bsdf_pdf_grid_below(
-    ctx: &GpuContext,
-    case: &SamplingCase,
-    cos_cells: u32,
-    phi_cells: u32,
-) -> GpuResult<Vec<[f32; 4]>> {
-    sampling_kernel(ctx, case, 5, cos_cells * phi_cells, 0, phi_cells)
-}
+    /// `count` directions drawn by the GPU's sampler: (l.xyz, f·|cos|/pdf of
+    /// the mixture); a failed sample is (0, 0, 0, 0).
+    pub fn samples(
+        &mut self,
+        ctx: &GpuContext,
+        case: &SamplingCase,
+        mode: SamplingMode,
+        count: u32,
+        seed: u32,
+    ) -> GpuResult<Vec<[f32; 4]>> {
+        self.run(ctx, case, mode as u32, count, seed, 1)
+    }
 
-/// f(v, l) and f(l, v) (luminance) at the same grid's directions l.
-pub fn bsdf_reciprocity_grid(
-    ctx: &GpuContext,
-    case: &SamplingCase,
-    cos_cells: u32,
-    phi_cells: u32,
-) -> GpuResult<Vec<[f32; 2]>> {
-    Ok(
-        sampling_kernel(ctx, case, 4, cos_cells * phi_cells, 0, phi_cells)?
+    /// The GPU's pdfs at the centres of a `cos_cells` × `phi_cells` grid over
+    /// the upper hemisphere (cos θ, then φ): (mixture pdf, diffuse-lobe pdf,
+    /// specular-lobe pdf, f·cos), row-major with φ fastest.
+    pub fn pdf_grid(
+        &mut self,
+        ctx: &GpuContext,
+        case: &SamplingCase,
+        cos_cells: u32,
+        phi_cells: u32,
+    ) -> GpuResult<Vec<[f32; 4]>> {
+        self.run(ctx, case, 3, cos_cells * phi_cells, 0, phi_cells)
+    }
+
+    /// The same grid mirrored to the lower hemisphere (cos θ from 0 to −1),
+    /// where only a transmission lobe has any pdf.
+    pub fn pdf_grid_below(
+        &mut self,
+        ctx: &GpuContext,
+        case: &SamplingCase,
+        cos_cells: u32,
+        phi_cells: u32,
+    ) -> GpuResult<Vec<[f32; 4]>> {
+        self.run(ctx, case, 5, cos_cells * phi_cells, 0, phi_cells)
+    }
+
+    /// f(v, l) and f(l, v) (luminance) at the same grid's directions l.
+    pub fn reciprocity_grid(
+        &mut self,
+        ctx: &GpuContext,
+        case: &SamplingCase,
+        cos_cells: u32,
+        phi_cells: u32,
+    ) -> GpuResult<Vec<[f32; 2]>> {
+        Ok(self
+            .run(ctx, case, 4, cos_cells * phi_cells, 0, phi_cells)?
             .into_iter()
             .map(|r| [r[0], r[1]])
-            .collect(),
-    )
+            .collect())
+    }
+
+    fn run(
+        &mut self,
+        ctx: &GpuContext,
+        case: &SamplingCase,
+        mode: u32,
+        count: u32,
+        seed: u32,
+        phi_cells: u32,
+    ) -> GpuResult<Vec<[f32; 4]>> {
+        let push = SamplingPush {
+            count,
+            mode,
+            seed,
+            phi_cells,
+            base_color: case.base_color,
+            metallic: case.metallic,
+            alpha: case.alpha,
+            specular: case.specular,
+            cos_theta_v: case.cos_theta_v,
+            clearcoat: case.clearcoat,
+            coat_alpha: case.coat_alpha,
+            transmission: case.transmission,
+            eta: case.eta,
+            sheen: case.sheen,
+            sheen_roughness: case.sheen_roughness,
+        };
+        let k = if case.sheen > 0.0 {
+            if self.sheen.is_none() {
+                self.sheen = Some(Self::compile(ctx, true)?);
+            }
+            self.sheen.as_ref().unwrap_or(&self.plain)
+        } else {
+            &self.plain
+        };
+        let output = Buffer::new(
+            ctx,
+            "sampling test outputs",
+            count.max(1) as u64 * 16,
+            vk::BufferUsageFlags::STORAGE_BUFFER,
+            MemoryLocation::GpuToCpu,
+        )?;
+        // The previous run has completed (run_1d waits), so its set may be
+        // rewritten.
+        DescriptorWriter::default()
+            .storage_buffer(3, output.raw)
+            .apply(ctx, k.set);
+        let out = k.run_1d(
+            ctx,
+            "sampling test",
+            bytemuck::bytes_of(&push),
+            count,
+            &output,
+            count as usize,
+        );
+        output.free(ctx);
+        out
+    }
+
+    /// Frees the kernels.
+    pub fn destroy(self, ctx: &GpuContext) {
+        self.plain.destroy(ctx);
+        if let Some(k) = self.sheen {
+            k.destroy(ctx);
+        }
+    }
 }
 
 /// Runs a scene-reading test kernel once over `count` invocations, with the
