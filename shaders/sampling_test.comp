@@ -2,7 +2,8 @@
 // The BSDF's sampling routines against its own pdfs, on the GPU code itself
 // (tests/sampling.rs): draws directions from the lobe mixture or one lobe,
 // or evaluates the pdfs and the BSDF on a grid of directions, for the CPU's
-// chi-square and consistency checks.
+// chi-square and consistency checks; or evaluates the thin-film Fresnel term
+// (KHR_materials_iridescence) over film thicknesses.
 layout(local_size_x = 64, local_size_y = 1, local_size_z = 1) in;
 
 #include "include/bsdf.glsl"
@@ -24,6 +25,9 @@ layout(push_constant) uniform Push {
     float eta; // > 0: a volume of this relative IOR, else thin-walled
     float sheen; // grey sheen colour
     float sheen_roughness;
+    float iridescence;
+    float iridescence_ior;
+    float iridescence_thickness; // nm; MODE_THIN_FILM: the largest of the sweep
 } pc;
 
 #define MODE_SAMPLE_MIXTURE 0u
@@ -32,6 +36,7 @@ layout(push_constant) uniform Push {
 #define MODE_EVAL_PDFS 3u
 #define MODE_EVAL_RECIPROCITY 4u
 #define MODE_EVAL_PDFS_BELOW 5u // MODE_EVAL_PDFS on the lower hemisphere (transmission)
+#define MODE_THIN_FILM 6u // thin_film_fresnel at cos_theta_v, thickness i/(count-1) of the largest
 
 float u01(uint x) {
     return float(pcg_hash(x) >> 8) * (1.0 / 16777216.0);
@@ -57,6 +62,14 @@ void main() {
     p.eta = pc.eta > 0.0 ? pc.eta : 1.0;
     p.sheen_color = vec3(pc.sheen);
     p.sheen_roughness = pc.sheen_roughness;
+    p.iridescence = pc.iridescence;
+    p.iridescence_ior = pc.iridescence_ior;
+    p.iridescence_thickness = pc.iridescence_thickness;
+    if (pc.mode == MODE_THIN_FILM) {
+        float d = pc.iridescence_thickness * float(i) / float(max(pc.count, 2u) - 1u);
+        outputs[i] = vec4(thin_film_fresnel(pc.cos_theta_v, pc.iridescence_ior, d, vec3(pc.base_color)), d);
+        return;
+    }
     vec3 v = vec3(sqrt(max(0.0, 1.0 - pc.cos_theta_v * pc.cos_theta_v)), 0.0, pc.cos_theta_v);
     if (pc.mode <= MODE_SAMPLE_SPECULAR) {
         uint h = pcg_hash(i * 3u + pc.seed * 0x9e3779b9u);

@@ -319,7 +319,13 @@ fn small_sweep_report_is_consistent_and_its_metrics_are_reproducible() {
 
 /// What denoising is for: on the shared Cornell box at 256² against Mitsuba's
 /// 4096-spp render, the default denoised real-time frame (relax, TAA) reaches
-/// HDR-FLIP 0.10 in less GPU time than reference-mode path tracing.
+/// HDR-FLIP 0.10 with fewer paths per pixel than reference-mode path tracing
+/// needs samples (measured: 16 frames of one path per signal, 32 paths,
+/// against 67 spp). The time each takes is printed beside it, not asserted: on
+/// lavapipe a relax frame costs 4.4 reference samples and the two times are
+/// within 3 % of each other, swapping order with the machine's load (speed is
+/// for benchmarks: `vk-denoise accuracy` reports it, README "What accuracy
+/// costs").
 #[test]
 fn denoised_realtime_reaches_flip_target_before_reference_mode() {
     let _serial = serial();
@@ -366,13 +372,51 @@ fn denoised_realtime_reaches_flip_target_before_reference_mode() {
     };
     let reference_ms =
         time("reference spp").expect("reference mode reaches HDR-FLIP 0.10 by 128 spp");
-    // The default real-time frame (relax) is the claim; reblur is printed
-    // beside it (on lavapipe its margin is within the run-to-run timing noise).
     let relax_ms = time("realtime relax").expect("relax reaches HDR-FLIP 0.10 in 32 frames");
     let _ = time("realtime reblur");
+    // Paths per pixel at the target: reference spp interpolated log-log between
+    // the sweep's points, real-time frames x the paths of a frame (one per
+    // signal, diffuse and specular) at the first point that reaches it.
+    let points = json["points"].as_array().unwrap();
+    let curve = |family: &str| -> Vec<(f64, f64, f64)> {
+        points
+            .iter()
+            .filter(|p| p["family"] == family)
+            .map(|p| {
+                let s = &p["settings"];
+                let paths = if s["mode"] == "reference" {
+                    s["spp"].as_f64().unwrap()
+                } else {
+                    2.0 * s["spp"].as_f64().unwrap() * s["frames"].as_f64().unwrap()
+                };
+                (
+                    paths,
+                    p["hdr_flip"].as_f64().unwrap(),
+                    p["gpu_ms"].as_f64().unwrap(),
+                )
+            })
+            .collect()
+    };
+    let reference = curve("reference spp");
+    let i = reference
+        .iter()
+        .position(|p| p.1 <= 0.10)
+        .expect("reference mode reaches HDR-FLIP 0.10");
+    assert!(i > 0, "the sweep starts above the target");
+    let (a, b) = (reference[i - 1], reference[i]);
+    let f = (0.10f64.ln() - a.1.ln()) / (b.1.ln() - a.1.ln());
+    let reference_paths = (a.0.ln() + f * (b.0.ln() - a.0.ln())).exp();
+    let relax_paths = curve("realtime relax")
+        .iter()
+        .find(|p| p.1 <= 0.10)
+        .expect("relax reaches HDR-FLIP 0.10")
+        .0;
+    eprintln!(
+        "HDR-FLIP 0.10: relax after {relax_paths} paths per pixel ({relax_ms:.0} ms), reference mode after {reference_paths:.1} spp ({reference_ms:.0} ms)"
+    );
     assert!(
-        relax_ms < reference_ms,
-        "relax reaches HDR-FLIP 0.10 after {relax_ms:.0} ms, reference mode after {reference_ms:.0} ms"
+        relax_paths < reference_paths,
+        "relax needs {relax_paths} paths per pixel to reach HDR-FLIP 0.10, reference mode {reference_paths:.1}"
     );
 }
 

@@ -119,17 +119,41 @@ fn missing_texture_file() {
 
 #[test]
 fn unsupported_required_extension() {
+    // Every extension the importer names as not implemented: required, it is
+    // an error naming it; only used, the file loads with a warning and the
+    // summary (`info`) marks it as ignored.
     let dir = temp_dir("ext");
     std::fs::write(dir.join("tri.bin"), triangle_bin(UNIT_TRIANGLE, [0, 1, 2])).unwrap();
-    let extra = r#""extensionsUsed": ["KHR_draco_mesh_compression"], "extensionsRequired": ["KHR_draco_mesh_compression"],"#;
-    let p = write(
-        &dir,
-        "ext.gltf",
-        triangle_json(Some("tri.bin"), extra, PLAIN_MATERIAL).as_bytes(),
-    );
-    let e = load_gltf(&p).expect_err("unsupported required extension must fail");
-    assert!(matches!(e, SceneError::UnsupportedRequiredExtension { .. }));
-    assert!(message(&e).contains("KHR_draco_mesh_compression"));
+    assert!(vk_denoise::scene::UNIMPLEMENTED_EXTENSIONS
+        .iter()
+        .any(|(e, _)| *e == "KHR_draco_mesh_compression"));
+    for (ext, _) in vk_denoise::scene::UNIMPLEMENTED_EXTENSIONS {
+        assert!(!vk_denoise::scene::SUPPORTED_EXTENSIONS.contains(ext));
+        let extra = format!(r#""extensionsUsed": ["{ext}"], "extensionsRequired": ["{ext}"],"#);
+        let p = write(
+            &dir,
+            "ext.gltf",
+            triangle_json(Some("tri.bin"), &extra, PLAIN_MATERIAL).as_bytes(),
+        );
+        let e = load_gltf(&p).expect_err("unsupported required extension must fail");
+        assert!(matches!(e, SceneError::UnsupportedRequiredExtension { .. }));
+        assert!(message(&e).contains(ext), "{ext}: {}", message(&e));
+        let extra = format!(r#""extensionsUsed": ["{ext}"],"#);
+        let p = write(
+            &dir,
+            "used.gltf",
+            triangle_json(Some("tri.bin"), &extra, PLAIN_MATERIAL).as_bytes(),
+        );
+        let scene = load_gltf(&p).expect("an extension only used is ignored");
+        assert!(scene.report.warnings.iter().any(|w| w.contains(ext)));
+        assert!(
+            scene
+                .summary()
+                .contains(&format!("{ext} (not implemented, ignored)")),
+            "{}",
+            scene.summary()
+        );
+    }
 }
 
 #[test]
@@ -312,4 +336,62 @@ fn clearcoat_and_unlit_are_imported() {
     )
     .expect_err("a clearcoat factor that is not a number");
     assert!(message(&e).contains("clearcoatFactor"), "{}", message(&e));
+}
+
+#[test]
+fn iridescence_is_imported_and_checked() {
+    let dir = temp_dir("material-iridescence");
+    let bin = triangle_bin(UNIT_TRIANGLE, [0, 1, 2]);
+    let load = |name: &str, iridescence: &str| {
+        let material = format!(
+            r#"{{"name": "film", "extensions": {{"KHR_materials_iridescence": {{{iridescence}}}}}}}"#
+        );
+        let root = r#""extensionsUsed": ["KHR_materials_iridescence"],"#;
+        let p = write(
+            &dir,
+            name,
+            &glb(&triangle_json(None, root, &material), &bin),
+        );
+        load_gltf(&p)
+    };
+    let s = load(
+        "film.glb",
+        r#""iridescenceFactor": 0.5, "iridescenceIor": 1.8, "iridescenceThicknessMaximum": 650"#,
+    )
+    .expect("film.glb");
+    let f = &s.materials[0].iridescence;
+    assert_eq!(
+        (f.factor, f.ior, f.thickness_min, f.thickness_max),
+        (0.5, 1.8, 100.0, 650.0)
+    );
+    assert!(s.features().iridescence && s.report.warnings.is_empty());
+    // Defaults: no factor is no film.
+    let s = load("none.glb", "").expect("none.glb");
+    assert!(!s.materials[0].iridescence.is_present() && !s.features().iridescence);
+    for (name, json, key) in [
+        (
+            "neg.glb",
+            r#""iridescenceFactor": 1, "iridescenceThicknessMinimum": -5"#,
+            "thickness",
+        ),
+        (
+            "ior.glb",
+            r#""iridescenceFactor": 1, "iridescenceIor": 0.5"#,
+            "iridescenceIor",
+        ),
+        (
+            "nan.glb",
+            r#""iridescenceFactor": "x""#,
+            "iridescenceFactor",
+        ),
+        (
+            "tex.glb",
+            r#""iridescenceFactor": 1, "iridescenceThicknessTexture": {"index": 3}"#,
+            "iridescenceThicknessTexture",
+        ),
+    ] {
+        let e = load(name, json).expect_err(name);
+        let msg = message(&e);
+        assert!(msg.contains(key) && msg.contains("'film'"), "{name}: {msg}");
+    }
 }

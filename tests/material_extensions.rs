@@ -422,3 +422,306 @@ fn toy_car_imports_its_material_extensions() {
     assert_eq!((fabric.sheen.color, fabric.sheen.roughness), (Vec3::X, 0.5));
     assert_eq!(material("Glass").transmission, 1.0);
 }
+
+#[test]
+fn toy_car_clearcoat_adds_its_reflection_over_the_paint() {
+    // What ToyCar's README says its body shows: a clearcoat over the paint.
+    // Under a uniform white sky the coat reflects c·F of it and passes the
+    // rest to the paint beneath, which absorbs part of it, so the coated body
+    // is brighter than the bare one by about c·F·(1 − the paint's albedo),
+    // nearly everywhere. (Under an HDRI the coat also dims the paint's own
+    // highlights by 1 − c·F while reflecting the sky elsewhere, so which of
+    // the two is brighter depends on the pixel.) The body's pixels are found
+    // by a render in which only the body shows, unlit white; every render is
+    // finite and drops no sample.
+    let Some(shared) = common::shared_dir() else {
+        return;
+    };
+    let (_lock, ctx) = common::gpu();
+    let mut scene =
+        vk_denoise::scene::load_gltf(&shared.join("scenes/ToyCar/ToyCar.gltf")).expect("ToyCar");
+    let camera = scene.camera(Some(1)).expect("camera 1");
+    let settings = RenderSettings::new(128, 72, 32, camera);
+    let body = |m: &vk_denoise::scene::Material| m.name == "ToyCar";
+    let mut mask_scene = scene.clone();
+    for m in &mut mask_scene.materials {
+        m.unlit = true;
+        m.base_color_texture = None;
+        m.base_color = if body(m) {
+            glam::Vec4::ONE
+        } else {
+            glam::Vec4::new(0.0, 0.0, 0.0, 1.0)
+        };
+    }
+    let mask: Vec<bool> = common::render_unspecialised(&ctx, &mask_scene, &settings)
+        .pixels
+        .iter()
+        .map(|p| p[1] > 0.99)
+        .collect();
+    let body_pixels = mask.iter().filter(|m| **m).count();
+    assert!(body_pixels > 1000, "the body covers {body_pixels} pixels");
+    scene.env = Some(EnvMap::constant([1.0, 1.0, 1.0]));
+    let body_luminance = |scene: &Scene| -> Vec<f32> {
+        let out = common::render_unspecialised(&ctx, scene, &settings);
+        assert_eq!(out.dropped_samples, 0);
+        out.pixels
+            .iter()
+            .zip(&mask)
+            .filter(|(p, m)| {
+                assert!(p.iter().all(|c| c.is_finite()));
+                **m
+            })
+            .map(|(p, _)| 0.2126 * p[0] + 0.7152 * p[1] + 0.0722 * p[2])
+            .collect()
+    };
+    let coated = body_luminance(&scene);
+    for m in scene.materials.iter_mut().filter(|m| body(m)) {
+        m.clearcoat = Default::default();
+    }
+    let bare = body_luminance(&scene);
+    let mean = |v: &[f32]| v.iter().sum::<f32>() / v.len() as f32;
+    let brighter = coated.iter().zip(&bare).filter(|(c, b)| c > b).count();
+    println!(
+        "ToyCar body ({body_pixels} pixels) under a white sky: mean {:.4} with the clearcoat, {:.4} without; {:.1} % of its pixels brighter with it",
+        mean(&coated),
+        mean(&bare),
+        100.0 * brighter as f64 / body_pixels as f64
+    );
+    assert!(
+        mean(&coated) > 1.02 * mean(&bare),
+        "the clearcoat does not add its reflection: {} vs {}",
+        mean(&coated),
+        mean(&bare)
+    );
+    assert!(
+        brighter * 10 >= body_pixels * 7,
+        "{brighter} of {body_pixels} pixels brighter"
+    );
+    common::assert_no_validation_errors(&ctx);
+}
+
+/// CIE 1931 2° colour matching functions, the multi-lobe Gaussian fit of
+/// Wyman, Sloan and Shirley (JCGT 2013): x̄, ȳ, z̄ at wavelength λ (nm).
+fn cie_xyz(lambda: f64) -> [f64; 3] {
+    let g = |mu: f64, s1: f64, s2: f64| {
+        let t = (lambda - mu) / if lambda < mu { s1 } else { s2 };
+        (-0.5 * t * t).exp()
+    };
+    [
+        1.056 * g(599.8, 37.9, 31.0) + 0.362 * g(442.0, 16.0, 26.7) - 0.065 * g(501.1, 20.4, 26.2),
+        0.821 * g(568.8, 46.9, 40.5) + 0.286 * g(530.9, 16.3, 31.1),
+        1.217 * g(437.0, 11.8, 36.0) + 0.681 * g(459.0, 26.0, 13.8),
+    ]
+}
+
+/// Reflectance at normal incidence of a film of IOR `n2` and thickness `d`
+/// nm on a substrate of IOR `n3`, from air, at wavelength λ: the exact Airy
+/// sum of the film's multiple reflections (complex amplitudes).
+fn airy_reflectance(n2: f64, n3: f64, d: f64, lambda: f64) -> f64 {
+    let r12 = (1.0 - n2) / (1.0 + n2);
+    let r23 = (n2 - n3) / (n2 + n3);
+    let delta = 4.0 * std::f64::consts::PI * n2 * d / lambda;
+    let (c, s) = (delta.cos(), delta.sin());
+    // r = (r12 + r23 e^{iδ}) / (1 + r12 r23 e^{iδ})
+    let (nr, ni) = (r12 + r23 * c, r23 * s);
+    let (dr, di) = (1.0 + r12 * r23 * c, r12 * r23 * s);
+    (nr * nr + ni * ni) / (dr * dr + di * di)
+}
+
+#[test]
+fn thin_film_fresnel_matches_a_spectral_airy_integration() {
+    // KHR_materials_iridescence's film (Belcour and Barla's analytic spectral
+    // integration, shaders/include/iridescence.glsl) against a brute-force
+    // one: the exact Airy reflectance per wavelength, integrated against the
+    // CIE matching functions every 0.5 nm and taken to linear Rec.709. At
+    // normal incidence the Fresnel terms of both are exact, so what is
+    // compared is the interference colour itself, over 100-1000 nm for three
+    // film-base pairs: measured differences are at most 12 % of the colour's
+    // amplitude (the red channel, 3.2 X - 1.5 Y - 0.5 Z, magnifies where the
+    // two Gaussian fits of the matching functions differ), where an error in
+    // the optical path or a phase shift is of the amplitude itself. The
+    // extension maps the incoherent (order-0) term to grey, so both sides are
+    // compared as order 0 plus the colour of what oscillates about it.
+    let (_lock, ctx) = common::gpu();
+    let mut kernels = vk_denoise::render::selftest::BsdfKernels::new(&ctx).expect("kernels");
+    const XYZ_TO_REC709: [[f64; 3]; 3] = [
+        [3.2404542, -1.5371385, -0.4985314],
+        [-0.9692660, 1.8760108, 0.0415560],
+        [0.0556434, -0.2040259, 1.0572252],
+    ];
+    let y_integral: f64 = (0..=940)
+        .map(|i| cie_xyz(360.0 + 0.5 * i as f64)[1] * 0.5)
+        .sum();
+    let mut worst = 0.0f64;
+    // (film IOR, base F0): a soap-like film on glass, a dense film on glass,
+    // a film on a bright metal.
+    for (film_ior, base_f0) in [(1.3f64, 0.04f64), (2.0, 0.04), (1.5, 0.9)] {
+        let s = base_f0.sqrt();
+        let n3 = (1.0 + s) / (1.0 - s);
+        let case = vk_denoise::render::selftest::SamplingCase {
+            base_color: base_f0 as f32,
+            cos_theta_v: 1.0,
+            iridescence: 1.0,
+            iridescence_ior: film_ior as f32,
+            iridescence_thickness: 1000.0,
+            ..Default::default()
+        };
+        let sweep = kernels.thin_film(&ctx, &case, 41).expect("thin film sweep");
+        // The order-0 term: the exact reflectance averaged over the phase.
+        let c0: f64 = (0..3600)
+            .map(|k| {
+                let delta_d = 600.0 * (k as f64 + 0.5) / 3600.0 / (2.0 * film_ior);
+                airy_reflectance(film_ior, n3, delta_d, 600.0)
+            })
+            .sum::<f64>()
+            / 3600.0;
+        let mut amplitude = 0.0f64;
+        let mut err = 0.0f64;
+        for r in &sweep[4..] {
+            let d = r[3] as f64; // 100 .. 1000 nm
+            let mut xyz = [0.0f64; 3];
+            for i in 0..=940 {
+                let lambda = 360.0 + 0.5 * i as f64;
+                let osc = airy_reflectance(film_ior, n3, d, lambda) - c0;
+                let cmf = cie_xyz(lambda);
+                for c in 0..3 {
+                    xyz[c] += osc * cmf[c] * 0.5 / y_integral;
+                }
+            }
+            for c in 0..3 {
+                // Out-of-gamut colours have negative components, which the
+                // extension clamps to 0.
+                let expected =
+                    (c0 + (0..3).map(|k| XYZ_TO_REC709[c][k] * xyz[k]).sum::<f64>()).max(0.0);
+                let got = r[c] as f64;
+                amplitude = amplitude.max((expected - c0).abs());
+                err = err.max((got - expected).abs());
+            }
+        }
+        println!(
+            "film IOR {film_ior} on F0 {base_f0}: order 0 {c0:.4}, interference colour up to ±{amplitude:.4}, largest difference {err:.4}"
+        );
+        worst = worst.max(err / amplitude);
+        assert!(
+            err <= 0.15 * amplitude + 2e-3,
+            "film IOR {film_ior} on F0 {base_f0}: the film's colour differs by {err} (amplitude {amplitude})"
+        );
+        // A vanishing film is no film: the base's own reflectance remains,
+        // also at an oblique view (Schlick's, from the base's F0).
+        let zero = sweep[0];
+        for c in 0..3 {
+            assert!((zero[c] as f64 - base_f0).abs() < 1e-5, "{zero:?}");
+        }
+        let oblique = kernels
+            .thin_film(
+                &ctx,
+                &vk_denoise::render::selftest::SamplingCase {
+                    cos_theta_v: 0.5,
+                    ..case
+                },
+                2,
+            )
+            .expect("oblique");
+        let schlick = base_f0 + (1.0 - base_f0) * 0.5f64.powi(5);
+        assert!(
+            (oblique[0][0] as f64 - schlick).abs() < 1e-5,
+            "{:?} vs {schlick}",
+            oblique[0]
+        );
+    }
+    println!("largest difference relative to the interference amplitude: {worst:.3}");
+    kernels.destroy(&ctx);
+    common::assert_no_validation_errors(&ctx);
+}
+
+#[test]
+fn iridescent_sphere_reflects_the_films_colour() {
+    // Through the whole chain (material, its GPU record, the specialised
+    // pipeline, the BSDF): a smooth black dielectric sphere with a 300 nm film
+    // of IOR 1.3, in a white furnace, seen head-on. What it reflects there is
+    // the film's reflectance at normal incidence, from the spectral Airy
+    // integration above; without the film it is the grey 0.04 of glass.
+    let (_lock, ctx) = common::gpu();
+    let thickness = 300.0f64;
+    let film_ior = 1.3f64;
+    let mut scene = vk_denoise::scene::procedural::furnace(1.0);
+    let glass = vk_denoise::scene::Material {
+        base_color: glam::Vec4::new(0.0, 0.0, 0.0, 1.0),
+        metallic: 0.0,
+        roughness: 0.0,
+        ..Default::default()
+    };
+    let film = vk_denoise::scene::Material {
+        iridescence: vk_denoise::scene::Iridescence {
+            factor: 1.0,
+            ior: film_ior as f32,
+            thickness_max: thickness as f32,
+            ..Default::default()
+        },
+        ..glass.clone()
+    };
+    let expected = {
+        let n3 = 1.5;
+        let y: f64 = (0..=940)
+            .map(|i| cie_xyz(360.0 + 0.5 * i as f64)[1] * 0.5)
+            .sum();
+        let r12 = ((film_ior - 1.0) / (film_ior + 1.0)).powi(2);
+        let r23 = ((n3 - film_ior) / (n3 + film_ior)).powi(2);
+        let c0 = (r12 + r23 - 2.0 * r12 * r23) / (1.0 - r12 * r23);
+        let mut xyz = [0.0f64; 3];
+        for i in 0..=940 {
+            let lambda = 360.0 + 0.5 * i as f64;
+            let osc = airy_reflectance(film_ior, n3, thickness, lambda) - c0;
+            for (c, m) in cie_xyz(lambda).iter().enumerate() {
+                xyz[c] += osc * m * 0.5 / y;
+            }
+        }
+        let m = [
+            [3.2404542, -1.5371385, -0.4985314],
+            [-0.9692660, 1.8760108, 0.0415560],
+            [0.0556434, -0.2040259, 1.0572252],
+        ];
+        let rgb: Vec<f64> = (0..3)
+            .map(|c| (c0 + (0..3).map(|k| m[c][k] * xyz[k]).sum::<f64>()).max(0.0))
+            .collect();
+        (
+            Vec3::new(rgb[0] as f32, rgb[1] as f32, rgb[2] as f32),
+            c0 as f32,
+        )
+    };
+    let mut centre = |material: vk_denoise::scene::Material| {
+        scene.materials[0] = material;
+        let camera = scene.camera(None).expect("camera");
+        let mut settings = RenderSettings::new(64, 64, 32, camera);
+        settings.pixel_centre = true;
+        let out =
+            vk_denoise::render::render_reference(&ctx, &scene, &settings, None, &mut |_, _| {})
+                .expect("render");
+        assert_eq!(out.dropped_samples, 0);
+        // The 4x4 pixels at the centre: the sphere's normal within 4 degrees
+        // of the view direction.
+        let mut sum = Vec3::ZERO;
+        for y in 30..34 {
+            for x in 30..34 {
+                sum += Vec3::from(out.pixels[y * 64 + x]);
+            }
+        }
+        sum / 16.0
+    };
+    let bare = centre(glass);
+    let tinted = centre(film);
+    let (want, c0) = expected;
+    println!("head-on: bare {bare:.4}, with the film {tinted:.4}, spectral integration {want:.4} (order 0 {c0:.4})");
+    assert!(
+        (bare - Vec3::splat(0.04)).abs().max_element() < 2e-3,
+        "bare glass {bare}"
+    );
+    let amplitude = (want - Vec3::splat(c0)).abs().max_element();
+    assert!(amplitude > 0.01, "the film has colour at {thickness} nm");
+    let err = (tinted - want).abs().max_element();
+    assert!(
+        err <= 0.15 * amplitude + 2e-3,
+        "film colour {tinted} vs {want} (amplitude {amplitude})"
+    );
+    common::assert_no_validation_errors(&ctx);
+}

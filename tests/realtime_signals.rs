@@ -52,6 +52,55 @@ fn psr_records_the_reflected_surface() {
     common::assert_no_validation_errors(&ctx);
 }
 
+#[test]
+fn a_replaced_scene_renders_as_in_a_new_renderer() {
+    // set_scene keeps the pipelines of a scene with the same features and
+    // rewrites the bindings; the frames after it are those of a renderer made
+    // for the new scene (bit for bit: same pipelines, same frame numbers).
+    let (_lock, ctx) = common::gpu();
+    let first = procedural::mirror_scene();
+    let mut second = procedural::mirror_scene();
+    second.materials[0].base_color = glam::Vec4::new(0.9, 0.3, 0.1, 1.0);
+    second.cameras[0] = Camera::look_at(Vec3::new(1.0, 1.5, -3.0), Vec3::new(0.0, 1.0, 1.0), 50.0);
+    let camera = second.camera(None).unwrap();
+    let frames = |r: &mut RealtimeRenderer| {
+        for _ in 0..3 {
+            r.render_frame(&camera).unwrap();
+        }
+        (
+            r.read(Signal::Taa).unwrap(),
+            r.read(Signal::DiffRadianceHitDist).unwrap(),
+        )
+    };
+    let mut fresh = renderer(&ctx, &second, 32, true);
+    let want = frames(&mut fresh);
+    drop(fresh);
+    let mut r = renderer(&ctx, &first, 32, true);
+    r.render_frame(&first.camera(None).unwrap()).unwrap();
+    let g = GpuScene::new(ctx.clone(), &second).unwrap();
+    assert_eq!(g.features, r.scene().features, "the pipelines are kept");
+    r.set_scene(g).unwrap();
+    let got = frames(&mut r);
+    assert!(
+        got == want,
+        "frames after set_scene differ from a new renderer's"
+    );
+    // A scene with other features gets its own pipelines, and renders too.
+    let furnace = procedural::furnace(0.5);
+    let g = GpuScene::new(ctx.clone(), &furnace).unwrap();
+    assert_ne!(g.features, r.scene().features);
+    r.set_scene(g).unwrap();
+    r.render_frame(&furnace.camera(None).unwrap()).unwrap();
+    let px = r.read(Signal::Taa).unwrap();
+    let centre = px[16 * 32 + 16];
+    assert!(
+        centre[0] > 0.1 && centre.iter().all(|c| c.is_finite()),
+        "{centre:?}"
+    );
+    drop(r);
+    common::assert_no_validation_errors(&ctx);
+}
+
 fn spatial_cv(values: &[f64]) -> f64 {
     let n = values.len() as f64;
     let mean = values.iter().sum::<f64>() / n;
@@ -309,6 +358,7 @@ fn no_nan_or_inf_in_any_signal_of_the_shared_scenes() {
         .filter(|p| p.is_dir())
         .collect();
     dirs.sort();
+    let mut renderer: Option<RealtimeRenderer> = None;
     for dir in dirs {
         for file in std::fs::read_dir(&dir).unwrap().flatten().map(|e| e.path()) {
             if !matches!(
@@ -321,15 +371,23 @@ fn no_nan_or_inf_in_any_signal_of_the_shared_scenes() {
             let mut scene = vk_denoise::scene::load_gltf(&file).unwrap();
             scene.env = Some(env.clone());
             let camera = scene.camera(None).unwrap();
-            // Every effect compiled in (one pipeline set for all scenes, not one
-            // per feature mix: seconds instead of minutes from a cold shader
-            // cache); tests/specialization.rs shows the specialised pipelines
-            // render these scenes bit for bit the same.
+            // Every effect compiled in, and one renderer whose scene is
+            // replaced (one pipeline set for all scenes, compiled once: 18 s a
+            // scene otherwise on lavapipe); tests/specialization.rs shows the
+            // specialised pipelines render these scenes the same.
             let mut g = GpuScene::new(ctx.clone(), &scene).unwrap();
             g.features = SceneFeatures::ALL;
-            let mut s = RealtimeSettings::new(32, 32);
-            s.jitter = true;
-            let mut r = RealtimeRenderer::new(ctx.clone(), g, None, s).unwrap();
+            let r = match renderer.as_mut() {
+                Some(r) => {
+                    r.set_scene(g).unwrap();
+                    r
+                }
+                None => {
+                    let mut s = RealtimeSettings::new(32, 32);
+                    s.jitter = true;
+                    renderer.insert(RealtimeRenderer::new(ctx.clone(), g, None, s).unwrap())
+                }
+            };
             for _ in 0..2 {
                 r.render_frame(&camera).unwrap();
             }
@@ -354,5 +412,6 @@ fn no_nan_or_inf_in_any_signal_of_the_shared_scenes() {
             );
         }
     }
+    drop(renderer);
     common::assert_no_validation_errors(&ctx);
 }

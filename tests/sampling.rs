@@ -258,6 +258,24 @@ fn cases() -> Vec<(String, SamplingCase)> {
             ));
         }
     }
+    // KHR_materials_iridescence on a dielectric and a metal: the film changes
+    // the Fresnel terms only, which the sampler's weights must follow.
+    for &(metallic, base) in &[(0.0f32, 0.5f32), (1.0, 0.9)] {
+        v.push((
+            format!("iridescence (400 nm, IOR 1.3), metallic {metallic}"),
+            SamplingCase {
+                base_color: base,
+                metallic,
+                alpha: 0.3,
+                specular: 1.0,
+                cos_theta_v: 0.6,
+                iridescence: 1.0,
+                iridescence_ior: 1.3,
+                iridescence_thickness: 400.0,
+                ..Default::default()
+            },
+        ));
+    }
     // KHR_materials_clearcoat over a dielectric and a metal: the specular
     // family mixes the base's lobe with the coat's.
     for &(coat, coat_roughness) in &[(1.0f32, 0.3f32), (0.5, 0.6)] {

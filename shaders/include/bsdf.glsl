@@ -24,7 +24,7 @@
 // KHR_materials_sheen adds a Charlie sheen lobe (Estevez and Kulla 2017,
 // Ashikhmin's visibility) under the coat, scaling the rest by
 // min(1 - max(c) E(n.v), 1 - max(c) E(n.l)), E its directional albedo
-// (a table build.rs integrates); it belongs to the diffuse family (cosine
+// (a table build.rs integrates, read from a texture); it belongs to the diffuse family (cosine
 // sampling covers it, and real-time mode puts it in the diffuse signal).
 #ifndef BSDF_GLSL
 #define BSDF_GLSL
@@ -32,6 +32,7 @@
 #include "common.glsl"
 #include "features.glsl"
 #include "sheen_albedo.glsl"
+#include "iridescence.glsl"
 
 float ggx_d(float n_dot_h, float alpha) {
     float a2 = alpha * alpha;
@@ -59,26 +60,34 @@ struct BsdfParams {
     float eta;      // IOR beyond the surface over the IOR on the viewer's side
     vec3 sheen_color; // black: no sheen
     float sheen_roughness;
+    float iridescence; // thin-film weight (0: none)
+    float iridescence_ior;
+    float iridescence_thickness; // nm
 };
 
 bool has_sheen(BsdfParams p) {
     return SC_SHEEN && max3(p.sheen_color) > 0.0;
 }
 
-// The sheen lobe's directional albedo E(mu) at perceptual roughness r:
-// bilinear in the table build.rs integrates (mu = i/15, r = j/15).
+// The sheen lobe's directional albedo E(mu) at perceptual roughness r: the
+// table build.rs integrates (mu = i/15, r = j/15), uploaded by the scene as a
+// small texture (binding::SHEEN_ALBEDO in src/render/pipelines.rs),
+// interpolated bilinearly from exact texels.
+#define SHEEN_ALBEDO_BINDING 26
+layout(set = 0, binding = SHEEN_ALBEDO_BINDING) uniform sampler2D sheen_albedo_table;
+
 float sheen_albedo(float mu, float r) {
-    const float SHEEN_ALBEDO[SHEEN_TABLE * SHEEN_TABLE] = SHEEN_ALBEDO_VALUES;
     float x = clamp(mu, 0.0, 1.0) * float(SHEEN_TABLE - 1);
     float y = clamp(r, 0.0, 1.0) * float(SHEEN_TABLE - 1);
     int x0 = min(int(x), SHEEN_TABLE - 2);
     int y0 = min(int(y), SHEEN_TABLE - 2);
     float fx = x - float(x0);
     float fy = y - float(y0);
-    int i = y0 * SHEEN_TABLE + x0;
-    float e0 = mix(SHEEN_ALBEDO[i], SHEEN_ALBEDO[i + 1], fx);
-    float e1 = mix(SHEEN_ALBEDO[i + SHEEN_TABLE], SHEEN_ALBEDO[i + SHEEN_TABLE + 1], fx);
-    return mix(e0, e1, fy);
+    float e00 = texelFetch(sheen_albedo_table, ivec2(x0, y0), 0).r;
+    float e10 = texelFetch(sheen_albedo_table, ivec2(x0 + 1, y0), 0).r;
+    float e01 = texelFetch(sheen_albedo_table, ivec2(x0, y0 + 1), 0).r;
+    float e11 = texelFetch(sheen_albedo_table, ivec2(x0 + 1, y0 + 1), 0).r;
+    return mix(mix(e00, e10, fx), mix(e01, e11, fx), fy);
 }
 
 // The sheen lobe: colour x Charlie D x Ashikhmin's V (which holds 1/(4 n.l n.v)).
@@ -127,17 +136,35 @@ float coat_blend(BsdfParams p, vec3 v) {
     return p.clearcoat * fresnel_schlick_scalar(CLEARCOAT_F0, max(dot(p.coat_n, v), 0.0));
 }
 
-// The dielectric layer's Fresnel term, weighted by the specular factor.
-vec3 dielectric_fresnel(BsdfParams p, float fw) {
-    return p.specular * (p.f0 + (1.0 - p.f0) * fw);
+// KHR_materials_iridescence: a Fresnel term f of a layer whose
+// normal-incidence reflectance is base_f0, at microfacet cosine cos_h, with
+// the thin film mixed in by its weight. The film is seen from outside only:
+// inside a volume the bare interface's term is kept.
+vec3 with_iridescence(BsdfParams p, vec3 f, float cos_h, vec3 base_f0) {
+    if (!SC_IRIDESCENCE || p.iridescence <= 0.0 || (refracts(p) && p.eta < 1.0)) {
+        return f;
+    }
+    vec3 film = thin_film_fresnel(cos_h, p.iridescence_ior, p.iridescence_thickness, base_f0);
+    return mix(f, film, p.iridescence);
+}
+
+// The dielectric layer's Fresnel term at microfacet cosine cos_h (Schlick
+// weight fw), weighted by the specular factor.
+vec3 dielectric_fresnel(BsdfParams p, float fw, float cos_h) {
+    return p.specular * with_iridescence(p, p.f0 + (1.0 - p.f0) * fw, cos_h, p.f0);
+}
+
+// The metal's Fresnel term (Schlick with the base colour as F0).
+vec3 metal_fresnel(BsdfParams p, float fw, float cos_h) {
+    return with_iridescence(p, p.base_color + (1.0 - p.base_color) * fw, cos_h, p.base_color);
 }
 
 
 // Approximate albedos of the base's specular, diffuse and transmission lobes.
 void base_lobe_albedos(BsdfParams p, float n_dot_v, out float spec, out float diff, out float trans) {
     float fw = schlick_weight(n_dot_v);
-    vec3 f_d = dielectric_fresnel(p, fw);
-    vec3 f_spec = mix(f_d, p.base_color + (1.0 - p.base_color) * fw, p.metallic);
+    vec3 f_d = dielectric_fresnel(p, fw, n_dot_v);
+    vec3 f_spec = mix(f_d, metal_fresnel(p, fw, n_dot_v), p.metallic);
     spec = luminance(f_spec);
     diff = (1.0 - p.metallic) * luminance(p.base_color) * (1.0 - max3(f_d));
     trans = 0.0;
@@ -287,7 +314,8 @@ vec3 transmission_btdf(BsdfParams p, vec3 n, vec3 v, vec3 l) {
         // Thin-walled: the reflection lobe at l mirrored to v's side.
         vec3 lm = l - 2.0 * n_dot_l * n;
         vec3 h = normalize(v + lm);
-        vec3 f_d = dielectric_fresnel(p, schlick_weight(max(dot(v, h), 0.0)));
+        float v_dot_h = max(dot(v, h), 0.0);
+        vec3 f_d = dielectric_fresnel(p, schlick_weight(v_dot_h), v_dot_h);
         float d_g = ggx_d(max(dot(n, h), 0.0), p.alpha) * smith_g1(n_dot_v, p.alpha) * smith_g1(-n_dot_l, p.alpha);
         return weight * (1.0 - max3(f_d)) * d_g / (4.0 * n_dot_v * -n_dot_l);
     }
@@ -298,7 +326,7 @@ vec3 transmission_btdf(BsdfParams p, vec3 n, vec3 v, vec3 l) {
     float v_dot_h = dot(v, h);
     float l_dot_h = dot(l, h);
     float fw = dielectric_fresnel_weight(p, v_dot_h);
-    vec3 f_d = dielectric_fresnel(p, fw);
+    vec3 f_d = dielectric_fresnel(p, fw, v_dot_h);
     float denom = l_dot_h + v_dot_h / p.eta;
     denom *= denom;
     if (!(denom > 1e-12)) {
@@ -386,11 +414,11 @@ void bsdf_eval_split(BsdfParams p, vec3 n, vec3 v, vec3 l, out vec3 f_diffuse, o
     float v_dot_h = max(dot(v, h), 0.0);
     float n_dot_h = max(dot(n, h), 0.0);
     float fw = schlick_weight(v_dot_h);
-    vec3 f_m = p.base_color + (1.0 - p.base_color) * fw;
+    vec3 f_m = metal_fresnel(p, fw, v_dot_h);
     if (refracts(p)) {
         fw = dielectric_fresnel_weight(p, v_dot_h);
     }
-    vec3 f_d = dielectric_fresnel(p, fw);
+    vec3 f_d = dielectric_fresnel(p, fw, v_dot_h);
     float spec = ggx_d(n_dot_h, p.alpha) * smith_g1(n_dot_v, p.alpha) * smith_g1(n_dot_l, p.alpha)
         / (4.0 * n_dot_l * n_dot_v);
     f_diffuse = (1.0 - p.metallic) * (1.0 - max3(f_d)) * p.base_color * INV_PI;

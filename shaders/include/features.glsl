@@ -16,6 +16,7 @@
 #define SC_ID_TRANSMISSION 8
 #define SC_ID_VOLUME 9
 #define SC_ID_SHEEN 10
+#define SC_ID_IRIDESCENCE 11
 
 layout(constant_id = SC_ID_ALPHA_TEST) const bool SC_ALPHA_TEST = true;
 layout(constant_id = SC_ID_ENV_MAP) const bool SC_ENV_MAP = true;
@@ -35,5 +36,7 @@ layout(constant_id = SC_ID_TRANSMISSION) const bool SC_TRANSMISSION = true;
 layout(constant_id = SC_ID_VOLUME) const bool SC_VOLUME = true;
 // KHR_materials_sheen: the Charlie sheen layer.
 layout(constant_id = SC_ID_SHEEN) const bool SC_SHEEN = true;
+// KHR_materials_iridescence: thin-film interference in the Fresnel terms.
+layout(constant_id = SC_ID_IRIDESCENCE) const bool SC_IRIDESCENCE = true;
 
 #endif

@@ -116,7 +116,8 @@ void next_event(Surface s, BsdfParams bp, vec3 n, vec3 v, bool punctual, bool sp
 
 BsdfParams bsdf_params(Surface s) {
     return BsdfParams(s.base_color, s.metallic, s.alpha, s.specular, s.f0, s.clearcoat, s.coat_alpha, s.coat_n,
-                      s.transmission, s.volume, s.eta, s.sheen_color, s.sheen_roughness);
+                      s.transmission, s.volume, s.eta, s.sheen_color, s.sheen_roughness, s.iridescence,
+                      s.iridescence_ior, s.iridescence_thickness);
 }
 
 // A shading normal facing away from the viewer (normal maps, interpolation)

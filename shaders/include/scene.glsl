@@ -55,7 +55,9 @@ struct InstanceRecord {
 #define SLOT_TRANSMISSION 9
 #define SLOT_SHEEN_COLOR 10
 #define SLOT_SHEEN_ROUGHNESS 11
-#define TEXTURE_SLOTS 12
+#define SLOT_IRIDESCENCE 12
+#define SLOT_IRIDESCENCE_THICKNESS 13
+#define TEXTURE_SLOTS 14
 
 struct MaterialRecord {
     vec4 base_color;
@@ -79,6 +81,10 @@ struct MaterialRecord {
     vec3 sigma;         // KHR_materials_volume absorption per world unit (MAT_VOLUME)
     vec3 sheen_color;   // KHR_materials_sheen, black = none
     float sheen_roughness;
+    float iridescence;  // KHR_materials_iridescence factor, 0 = no film
+    float iridescence_ior;
+    float iridescence_thickness_min; // nm
+    float iridescence_thickness_max; // nm
 };
 
 #define LIGHT_POINT 0u
@@ -229,6 +235,9 @@ struct Surface {
     vec3 sigma;     // the medium's absorption coefficient
     vec3 sheen_color; // KHR_materials_sheen colour (black: none)
     float sheen_roughness; // perceptual
+    float iridescence; // KHR_materials_iridescence weight (0: no film)
+    float iridescence_ior;
+    float iridescence_thickness; // nm
     vec3 position_object; // for motion vectors of animated instances
     vec3 emission;  // already zero on back faces of single-sided materials
     uint material;
@@ -283,6 +292,9 @@ Surface surface_at(HitInfo hit, vec3 ray_dir, float cone_width) {
     float transmission = SC_TRANSMISSION ? m.transmission : 0.0;
     vec3 sheen_color = SC_SHEEN ? m.sheen_color : vec3(0.0);
     float sheen_roughness = m.sheen_roughness;
+    float iridescence = SC_IRIDESCENCE ? m.iridescence : 0.0;
+    // Without a thickness texture the film is at its maximum thickness.
+    float iridescence_thickness = m.iridescence_thickness_max;
     float coat_roughness = m.clearcoat_roughness;
     // Without its own normal texture the coat follows the interpolated normal.
     vec3 coat_n = n;
@@ -314,6 +326,15 @@ Surface surface_at(HitInfo hit, vec3 ray_dir, float cone_width) {
             }
             if (m.tex[SLOT_SHEEN_ROUGHNESS] >= 0) {
                 sheen_roughness *= sample_slot_footprint(m, SLOT_SHEEN_ROUGHNESS, uv0, uv1, footprint_uv).a;
+            }
+        }
+        if (iridescence > 0.0) {
+            if (m.tex[SLOT_IRIDESCENCE] >= 0) {
+                iridescence *= sample_slot_footprint(m, SLOT_IRIDESCENCE, uv0, uv1, footprint_uv).r;
+            }
+            if (m.tex[SLOT_IRIDESCENCE_THICKNESS] >= 0) {
+                float g = sample_slot_footprint(m, SLOT_IRIDESCENCE_THICKNESS, uv0, uv1, footprint_uv).g;
+                iridescence_thickness = mix(m.iridescence_thickness_min, m.iridescence_thickness_max, g);
             }
         }
         if (SC_CLEARCOAT && clearcoat > 0.0) {
@@ -378,6 +399,9 @@ Surface surface_at(HitInfo hit, vec3 ray_dir, float cone_width) {
     s.sigma = m.sigma;
     s.sheen_color = clamp(sheen_color, 0.0, 1.0);
     s.sheen_roughness = clamp(sheen_roughness, 0.0, 1.0);
+    s.iridescence = clamp(iridescence, 0.0, 1.0);
+    s.iridescence_ior = m.iridescence_ior;
+    s.iridescence_thickness = max(iridescence_thickness, 0.0);
     if (s.unlit) {
         // Unlit: the base colour is what is seen, as emission; nothing reflects.
         s.emission = emits ? s.base_color : vec3(0.0);
@@ -387,6 +411,7 @@ Surface surface_at(HitInfo hit, vec3 ray_dir, float cone_width) {
         s.clearcoat = 0.0;
         s.transmission = 0.0;
         s.sheen_color = vec3(0.0);
+        s.iridescence = 0.0;
     } else if (s.clearcoat > 0.0) {
         // The coat sits over emission too and dims it by its Fresnel reflectance.
         s.emission *= 1.0 - s.clearcoat * fresnel_schlick_scalar(CLEARCOAT_F0, dot(coat_n, -ray_dir));

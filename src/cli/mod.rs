@@ -328,6 +328,14 @@ fn run_command(command: Command) -> Result<()> {
         } => {
             let s = scene::load_gltf(&scene)?;
             print!("{}", s.summary());
+            let unimplemented: Vec<String> = scene::UNIMPLEMENTED_EXTENSIONS
+                .iter()
+                .map(|(e, what)| format!("{e} ({what})"))
+                .collect();
+            println!(
+                "not implemented (ignored where used, an error where required): {}",
+                unimplemented.join(", ")
+            );
             if passes {
                 let names = realtime::frame_passes(&s, &rt)?;
                 println!("real-time frame passes: {}", names.join(", "));

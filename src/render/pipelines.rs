@@ -20,6 +20,9 @@ pub mod binding {
     pub const COMPOSED: u32 = 23;
     /// The denoiser's outputs (OUT_DIFF/SPEC_RADIANCE_HITDIST), storage images.
     pub const DENOISED: [u32; 2] = [24, 25];
+    /// KHR_materials_sheen's albedo table (`SHEEN_ALBEDO_BINDING` in
+    /// shaders/include/bsdf.glsl), a combined image sampler.
+    pub const SHEEN_ALBEDO: u32 = 26;
 }
 
 pub fn tracing_set_layout(
@@ -50,6 +53,11 @@ pub fn tracing_set_layout(
         bindings.push(b(i, vk::DescriptorType::STORAGE_BUFFER, 1));
     }
     bindings.push(b(11, vk::DescriptorType::COMBINED_IMAGE_SAMPLER, 1));
+    bindings.push(b(
+        binding::SHEEN_ALBEDO,
+        vk::DescriptorType::COMBINED_IMAGE_SAMPLER,
+        1,
+    ));
     bindings.push(b(binding::ACCUM, vk::DescriptorType::STORAGE_IMAGE, 1));
     bindings.push(b(
         binding::TEXTURES,
@@ -105,7 +113,7 @@ pub fn tracing_pool(
         },
         vk::DescriptorPoolSize {
             ty: vk::DescriptorType::COMBINED_IMAGE_SAMPLER,
-            descriptor_count: (texture_count.max(1) + 1) * sets,
+            descriptor_count: (texture_count.max(1) + 2) * sets,
         },
     ];
     let info = vk::DescriptorPoolCreateInfo::default()
@@ -146,10 +154,11 @@ enum SpecId {
     Transmission = 8,
     Volume = 9,
     Sheen = 10,
+    Iridescence = 11,
 }
 
 impl SpecId {
-    const ALL: [SpecId; 11] = [
+    const ALL: [SpecId; 12] = [
         SpecId::AlphaTest,
         SpecId::EnvMap,
         SpecId::EmissiveTriangles,
@@ -161,6 +170,7 @@ impl SpecId {
         SpecId::Transmission,
         SpecId::Volume,
         SpecId::Sheen,
+        SpecId::Iridescence,
     ];
 
     /// The GLSL name of the id's `#define` (`SC_ID_...`).
@@ -178,6 +188,7 @@ impl SpecId {
             SpecId::Transmission => "SC_ID_TRANSMISSION",
             SpecId::Volume => "SC_ID_VOLUME",
             SpecId::Sheen => "SC_ID_SHEEN",
+            SpecId::Iridescence => "SC_ID_IRIDESCENCE",
         }
     }
 
@@ -194,6 +205,7 @@ impl SpecId {
             SpecId::Transmission => f.transmission,
             SpecId::Volume => f.volume,
             SpecId::Sheen => f.sheen,
+            SpecId::Iridescence => f.iridescence,
         }
     }
 }

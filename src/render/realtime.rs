@@ -491,6 +491,15 @@ impl RealtimeRenderer {
                 image
             });
         }
+        self.write_sets();
+        self.post
+            .bind(&mut self.graph, &post_images(&self.images))?;
+        Ok(())
+    }
+
+    /// Writes the scene's and the images' bindings into the three sets.
+    fn write_sets(&self) {
+        let ctx = &self.ctx;
         // The three sets differ only in which image sits in some signals' slots.
         let write_set = |set, slot: &dyn Fn(Signal) -> Signal| {
             let mut w = self
@@ -503,7 +512,7 @@ impl RealtimeRenderer {
                     w = w.storage_image(b, self.images[slot(s) as usize].view);
                 }
             }
-            w.apply(&ctx, set);
+            w.apply(ctx, set);
         };
         write_set(self.set, &|s| s);
         // Composition of denoised frames reads the outputs where the inputs were.
@@ -517,8 +526,32 @@ impl RealtimeRenderer {
             Signal::Composed => Signal::ComposedNoisy,
             s => s,
         });
-        self.post
-            .bind(&mut self.graph, &post_images(&self.images))?;
+    }
+
+    /// Replaces the scene and restarts the history. A scene with the same
+    /// feature set and texture array size keeps the pipelines (a renderer's
+    /// pipelines take seconds to compile on lavapipe, even from Mesa's cache):
+    /// only the descriptor sets are rewritten. Any other scene gets pipelines
+    /// of its own, as a new renderer would.
+    pub fn set_scene(&mut self, scene: GpuScene) -> GpuResult<()> {
+        let keeps_pipelines = scene.features == self.scene.features
+            && scene.texture_count() == self.scene.texture_count();
+        if !keeps_pipelines {
+            *self = Self::new(
+                self.ctx.clone(),
+                scene,
+                Some(self.backend),
+                self.settings.clone(),
+            )?;
+            return Ok(());
+        }
+        self.ctx.wait_idle();
+        self.scene = scene;
+        self.reset_history();
+        // Frames number from 0 again, as in a new renderer (same jitter and
+        // random sequences, so the same images).
+        self.frame_counter = 0;
+        self.write_sets();
         Ok(())
     }
 

@@ -66,6 +66,12 @@ struct MaterialRecord {
     /// KHR_materials_sheen colour (black: none) and roughness.
     sheen_color: [f32; 3],
     sheen_roughness: f32,
+    /// KHR_materials_iridescence: weight (0 = none), the film's IOR and its
+    /// thickness range in nanometres.
+    iridescence: f32,
+    iridescence_ior: f32,
+    iridescence_thickness_min: f32,
+    iridescence_thickness_max: f32,
 }
 
 /// The material textures the shaders read, in the order of the record's
@@ -84,9 +90,11 @@ enum TextureSlot {
     Transmission,
     SheenColor,
     SheenRoughness,
+    Iridescence,
+    IridescenceThickness,
 }
 
-const TEXTURE_SLOTS: usize = 12;
+const TEXTURE_SLOTS: usize = 14;
 
 impl TextureSlot {
     const ALL: [TextureSlot; TEXTURE_SLOTS] = [
@@ -102,6 +110,8 @@ impl TextureSlot {
         TextureSlot::Transmission,
         TextureSlot::SheenColor,
         TextureSlot::SheenRoughness,
+        TextureSlot::Iridescence,
+        TextureSlot::IridescenceThickness,
     ];
 
     /// The GLSL name of the slot's index.
@@ -120,6 +130,8 @@ impl TextureSlot {
             TextureSlot::Transmission => "SLOT_TRANSMISSION",
             TextureSlot::SheenColor => "SLOT_SHEEN_COLOR",
             TextureSlot::SheenRoughness => "SLOT_SHEEN_ROUGHNESS",
+            TextureSlot::Iridescence => "SLOT_IRIDESCENCE",
+            TextureSlot::IridescenceThickness => "SLOT_IRIDESCENCE_THICKNESS",
         }
     }
 
@@ -137,6 +149,8 @@ impl TextureSlot {
             TextureSlot::Transmission => m.transmission_texture,
             TextureSlot::SheenColor => m.sheen.color_texture,
             TextureSlot::SheenRoughness => m.sheen.roughness_texture,
+            TextureSlot::Iridescence => m.iridescence.texture,
+            TextureSlot::IridescenceThickness => m.iridescence.thickness_texture,
         }
     }
 }
@@ -208,6 +222,8 @@ pub struct SceneFeatures {
     pub volume: bool,
     /// KHR_materials_sheen layers.
     pub sheen: bool,
+    /// KHR_materials_iridescence thin films.
+    pub iridescence: bool,
 }
 
 impl SceneFeatures {
@@ -224,6 +240,7 @@ impl SceneFeatures {
         transmission: false,
         volume: false,
         sheen: false,
+        iridescence: false,
     };
 
     /// All on: the unspecialised pipeline, which must give the same image as
@@ -240,6 +257,7 @@ impl SceneFeatures {
         transmission: true,
         volume: true,
         sheen: true,
+        iridescence: true,
     };
 
     /// The switches for a scene with these features.
@@ -258,6 +276,7 @@ impl SceneFeatures {
             transmission: f.transmission,
             volume: f.volume,
             sheen: f.sheen,
+            iridescence: f.iridescence,
         }
     }
 }
@@ -327,6 +346,7 @@ pub struct GpuScene {
     env_alias: Option<Buffer>,
     env_image: Option<Image>,
     env_sampler: vk::Sampler,
+    sheen_albedo: Option<SheenAlbedoTable>,
     textures: Vec<Image>,
     samplers: Vec<vk::Sampler>,
     texture_bindings: Vec<(vk::ImageView, vk::Sampler)>,
@@ -340,6 +360,65 @@ pub struct GpuScene {
     tlas_order: Vec<u32>,
     emissive_local: Vec<EmissiveLocal>,
     transforms: Vec<glam::Mat4>,
+}
+
+#[allow(clippy::excessive_precision)] // the table as build.rs printed it
+mod sheen_table {
+    include!(concat!(env!("OUT_DIR"), "/sheen_albedo.rs"));
+}
+
+/// KHR_materials_sheen's directional albedo table (integrated by build.rs)
+/// as the small texture the shaders read at
+/// [`binding::SHEEN_ALBEDO`](super::pipelines::binding::SHEEN_ALBEDO), texel
+/// by texel (`sheen_albedo` in shaders/include/bsdf.glsl).
+pub(crate) struct SheenAlbedoTable {
+    image: Image,
+    sampler: vk::Sampler,
+}
+
+impl SheenAlbedoTable {
+    pub(crate) fn new(ctx: &GpuContext) -> GpuResult<Self> {
+        let n = sheen_table::SHEEN_TABLE as u32;
+        let image = upload_image(
+            ctx,
+            "sheen albedo",
+            vk::Extent2D {
+                width: n,
+                height: n,
+            },
+            vk::Format::R32_SFLOAT,
+            bytemuck::cast_slice(&sheen_table::SHEEN_ALBEDO),
+            1,
+        )?;
+        let info = vk::SamplerCreateInfo::default()
+            .mag_filter(vk::Filter::NEAREST)
+            .min_filter(vk::Filter::NEAREST)
+            .address_mode_u(vk::SamplerAddressMode::CLAMP_TO_EDGE)
+            .address_mode_v(vk::SamplerAddressMode::CLAMP_TO_EDGE)
+            .max_lod(0.0);
+        let sampler = match unsafe { ctx.device.create_sampler(&info, None) }.vk("vkCreateSampler")
+        {
+            Ok(s) => s,
+            Err(e) => {
+                image.free(ctx);
+                return Err(e);
+            }
+        };
+        Ok(Self { image, sampler })
+    }
+
+    /// Adds the table's binding to a tracing-set write.
+    pub(crate) fn write(&self, w: DescriptorWriter) -> DescriptorWriter {
+        w.sampled_images(
+            super::pipelines::binding::SHEEN_ALBEDO,
+            &[(self.image.view, self.sampler)],
+        )
+    }
+
+    pub(crate) fn free(self, ctx: &GpuContext) {
+        unsafe { ctx.device.destroy_sampler(self.sampler, None) };
+        self.image.free(ctx);
+    }
 }
 
 /// An emissive triangle in its instance's object space.
@@ -395,6 +474,7 @@ impl GpuScene {
             env_alias: None,
             env_image: None,
             env_sampler: vk::Sampler::null(),
+            sheen_albedo: None,
             textures: Vec::new(),
             samplers: Vec::new(),
             texture_bindings: Vec::new(),
@@ -406,6 +486,7 @@ impl GpuScene {
             transforms: Vec::new(),
         };
         // On error, `s` is dropped and frees what was created so far.
+        s.sheen_albedo = Some(SheenAlbedoTable::new(&ctx)?);
         s.upload(scene)?;
         Ok(s)
     }
@@ -602,6 +683,10 @@ impl GpuScene {
                     sigma: m.volume.as_ref().map_or([0.0; 3], |v| v.sigma().to_array()),
                     sheen_color: m.sheen.color.to_array(),
                     sheen_roughness: m.sheen.roughness,
+                    iridescence: m.iridescence.factor,
+                    iridescence_ior: m.iridescence.ior,
+                    iridescence_thickness_min: m.iridescence.thickness_min,
+                    iridescence_thickness_max: m.iridescence.thickness_max,
                 }
             })
             .collect();
@@ -946,7 +1031,8 @@ impl GpuScene {
             .env_image
             .as_ref()
             .map_or(vk::ImageView::null(), |i| i.view);
-        w.acceleration_structure(0, self.tlas())
+        let w = w
+            .acceleration_structure(0, self.tlas())
             .storage_buffer(2, raw(&self.vertices))
             .storage_buffer(3, raw(&self.indices))
             .storage_buffer(4, raw(&self.geometries))
@@ -957,7 +1043,11 @@ impl GpuScene {
             .storage_buffer(9, raw(&self.emissive_alias))
             .storage_buffer(10, raw(&self.env_alias))
             .sampled_images(11, &[(env, self.env_sampler)])
-            .sampled_images(13, &self.texture_bindings)
+            .sampled_images(13, &self.texture_bindings);
+        match &self.sheen_albedo {
+            Some(t) => t.write(w),
+            None => w,
+        }
     }
 }
 
@@ -993,6 +1083,9 @@ impl Drop for GpuScene {
         if let Some(e) = self.env_image.take() {
             e.free(&ctx);
         }
+        if let Some(t) = self.sheen_albedo.take() {
+            t.free(&ctx);
+        }
         unsafe {
             for s in self.samplers.drain(..) {
                 ctx.device.destroy_sampler(s, None);
@@ -1021,7 +1114,7 @@ mod tests {
         assert_eq!(std::mem::size_of::<MaterialRecord>() % 4, 0);
         assert_eq!(
             std::mem::size_of::<MaterialRecord>(),
-            4 * (4 + 3 + 7 + 8 * TEXTURE_SLOTS + 3 + 3 + 5 + 4)
+            4 * (4 + 3 + 7 + 8 * TEXTURE_SLOTS + 3 + 3 + 5 + 4 + 4)
         );
     }
 }

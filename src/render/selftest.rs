@@ -329,6 +329,11 @@ pub struct SamplingCase {
     /// KHR_materials_sheen: grey sheen colour (0: none) and roughness.
     pub sheen: f32,
     pub sheen_roughness: f32,
+    /// KHR_materials_iridescence: the film's weight (0: none), IOR and
+    /// thickness in nanometres.
+    pub iridescence: f32,
+    pub iridescence_ior: f32,
+    pub iridescence_thickness: f32,
 }
 
 /// Which sampler the self-test draws from.
@@ -360,6 +365,9 @@ struct SamplingPush {
     eta: f32,
     sheen: f32,
     sheen_roughness: f32,
+    iridescence: f32,
+    iridescence_ior: f32,
+    iridescence_thickness: f32,
 }
 
 /// The sampling self-test kernels (shaders/sampling_test.comp), compiled once
@@ -370,15 +378,24 @@ struct SamplingPush {
 pub struct BsdfKernels {
     plain: TestKernel,
     sheen: Option<TestKernel>,
+    sheen_albedo: super::scene_gpu::SheenAlbedoTable,
 }
 
 impl BsdfKernels {
     /// Compiles the kernel without the sheen.
     pub fn new(ctx: &GpuContext) -> GpuResult<Self> {
-        Ok(Self {
-            plain: Self::compile(ctx, false)?,
-            sheen: None,
-        })
+        let sheen_albedo = super::scene_gpu::SheenAlbedoTable::new(ctx)?;
+        match Self::compile(ctx, false) {
+            Ok(plain) => Ok(Self {
+                plain,
+                sheen: None,
+                sheen_albedo,
+            }),
+            Err(e) => {
+                sheen_albedo.free(ctx);
+                Err(e)
+            }
+        }
     }
 
     fn compile(ctx: &GpuContext, sheen: bool) -> GpuResult<TestKernel> {
@@ -392,6 +409,7 @@ impl BsdfKernels {
                 transmission: true,
                 volume: true,
                 sheen,
+                iridescence: true,
                 ..SceneFeatures::NONE
             },
         )
@@ -435,6 +453,20 @@ impl BsdfKernels {
         self.run(ctx, case, 5, cos_cells * phi_cells, 0, phi_cells)
     }
 
+    /// The thin-film Fresnel term (KHR_materials_iridescence) as linear RGB,
+    /// seen from air at `case.cos_theta_v` over a base of normal-incidence
+    /// reflectance `case.base_color`, for a film of `case.iridescence_ior` and
+    /// `count` thicknesses from 0 to `case.iridescence_thickness` nm:
+    /// (r, g, b, thickness).
+    pub fn thin_film(
+        &mut self,
+        ctx: &GpuContext,
+        case: &SamplingCase,
+        count: u32,
+    ) -> GpuResult<Vec<[f32; 4]>> {
+        self.run(ctx, case, 6, count, 0, 1)
+    }
+
     /// f(v, l) and f(l, v) (luminance) at the same grid's directions l.
     pub fn reciprocity_grid(
         &mut self,
@@ -475,6 +507,9 @@ impl BsdfKernels {
             eta: case.eta,
             sheen: case.sheen,
             sheen_roughness: case.sheen_roughness,
+            iridescence: case.iridescence,
+            iridescence_ior: case.iridescence_ior,
+            iridescence_thickness: case.iridescence_thickness,
         };
         let k = if case.sheen > 0.0 {
             if self.sheen.is_none() {
@@ -493,7 +528,8 @@ impl BsdfKernels {
         )?;
         // The previous run has completed (run_1d waits), so its set may be
         // rewritten.
-        DescriptorWriter::default()
+        self.sheen_albedo
+            .write(DescriptorWriter::default())
             .storage_buffer(3, output.raw)
             .apply(ctx, k.set);
         let out = k.run_1d(
@@ -514,6 +550,7 @@ impl BsdfKernels {
         if let Some(k) = self.sheen {
             k.destroy(ctx);
         }
+        self.sheen_albedo.free(ctx);
     }
 }
 

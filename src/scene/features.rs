@@ -6,10 +6,8 @@ use super::{AlphaMode, Material, Scene};
 
 /// KHR_materials_* extensions the material model does not simulate yet; a
 /// scene that uses them has the feature, and `info` says it is not simulated.
-pub const UNSIMULATED_MATERIAL_EXTENSIONS: [(&str, &str); 2] = [
-    ("iridescence", "KHR_materials_iridescence"),
-    ("anisotropy", "KHR_materials_anisotropy"),
-];
+pub const UNSIMULATED_MATERIAL_EXTENSIONS: [(&str, &str); 1] =
+    [("anisotropy", "KHR_materials_anisotropy")];
 
 /// The effects present in a scene. Only materials that some instance's
 /// primitive uses count.
@@ -138,6 +136,10 @@ fn material_features(m: &Material, f: &mut Features) {
     let sheen = m.sheen.is_present();
     f.sheen |= sheen;
     f.textures |= sheen && (m.sheen.color_texture.is_some() || m.sheen.roughness_texture.is_some());
+    let iridescent = m.iridescence.is_present();
+    f.iridescence |= iridescent;
+    f.textures |= iridescent
+        && (m.iridescence.texture.is_some() || m.iridescence.thickness_texture.is_some());
     let transmissive = m.transmission > 0.0;
     f.transmission |= transmissive;
     f.volume |= transmissive && m.volume.is_some();
@@ -152,11 +154,8 @@ fn material_features(m: &Material, f: &mut Features) {
     f.specular_lobes |=
         m.metallic > 0.0 || m.specular > 0.0 || m.metallic_roughness_texture.is_some() || coat;
     for (field, ext) in UNSIMULATED_MATERIAL_EXTENSIONS {
-        if m.extensions.iter().any(|e| e == ext) {
-            match field {
-                "iridescence" => f.iridescence = true,
-                _ => f.anisotropy = true,
-            }
+        if field == "anisotropy" && m.extensions.iter().any(|e| e == ext) {
+            f.anisotropy = true;
         }
     }
 }
@@ -291,7 +290,26 @@ mod tests {
             ..lambert.clone()
         };
         let c = f(coated);
-        assert!(c.clearcoat && c.sheen && !c.transmission && !c.volume);
+        assert!(c.clearcoat && c.sheen && !c.transmission && !c.volume && !c.iridescence);
+        let film = f(Material {
+            iridescence: crate::scene::Iridescence {
+                factor: 1.0,
+                thickness_texture: tex,
+                ..Default::default()
+            },
+            ..lambert.clone()
+        });
+        assert!(film.iridescence && film.textures && !film.anisotropy);
+        // A film of factor 0 is no film, and its textures are not read.
+        let no_film = f(Material {
+            iridescence: crate::scene::Iridescence {
+                factor: 0.0,
+                thickness_texture: tex,
+                ..Default::default()
+            },
+            ..lambert.clone()
+        });
+        assert!(!no_film.iridescence && !no_film.textures);
         assert!(c.normal_maps && c.textures && c.specular_lobes);
         // A coat of factor 0 is no coat, and its textures are not read.
         let uncoated = f(Material {

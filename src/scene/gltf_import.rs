@@ -12,7 +12,7 @@ use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
 /// Extensions we implement; a file may require any of them.
-const SUPPORTED_EXTENSIONS: &[&str] = &[
+pub const SUPPORTED_EXTENSIONS: &[&str] = &[
     "KHR_lights_punctual",
     "KHR_materials_emissive_strength",
     "KHR_texture_transform",
@@ -24,6 +24,31 @@ const SUPPORTED_EXTENSIONS: &[&str] = &[
     "KHR_materials_transmission",
     "KHR_materials_volume",
     "KHR_materials_sheen",
+    "KHR_materials_iridescence",
+    // Metadata (licences, authors): nothing to render.
+    "KHR_xmp",
+    "KHR_xmp_json_ld",
+];
+/// Extensions real assets use that the importer does not implement, and what
+/// is lost: a file that only uses one is imported without it (with a
+/// warning); a file that requires one is refused with an error naming it.
+pub const UNIMPLEMENTED_EXTENSIONS: &[(&str, &str)] = &[
+    ("KHR_texture_basisu", "KTX2 / Basis Universal textures"),
+    ("KHR_draco_mesh_compression", "Draco-compressed geometry"),
+    (
+        "EXT_meshopt_compression",
+        "meshoptimizer-compressed buffers",
+    ),
+    ("KHR_mesh_quantization", "quantized vertex attributes"),
+    ("EXT_texture_webp", "WebP textures"),
+    ("KHR_materials_anisotropy", "anisotropic specular"),
+    ("KHR_materials_dispersion", "dispersion"),
+    ("KHR_materials_diffuse_transmission", "diffuse transmission"),
+    (
+        "KHR_materials_variants",
+        "material variants (the default is used)",
+    ),
+    ("EXT_mesh_gpu_instancing", "GPU instancing of nodes"),
 ];
 /// Node hierarchies deeper than this are treated as hostile (cycles are caught separately).
 const MAX_NODE_DEPTH: usize = 256;
@@ -1052,6 +1077,40 @@ impl Importer {
                 }
             }
         };
+        const IRIDESCENCE: &str = "KHR_materials_iridescence";
+        let iridescence = match raw.and_then(|e| e.get(IRIDESCENCE)) {
+            None => super::Iridescence::default(),
+            Some(ir) => {
+                let ior = number(IRIDESCENCE, ir, "iridescenceIor", 1.3)?;
+                let thickness_min = number(IRIDESCENCE, ir, "iridescenceThicknessMinimum", 100.0)?;
+                let thickness_max = number(IRIDESCENCE, ir, "iridescenceThicknessMaximum", 400.0)?;
+                if ior < 1.0 {
+                    return Err(merr(format!(
+                        "{IRIDESCENCE} iridescenceIor {ior} is below 1"
+                    )));
+                }
+                if thickness_min < 0.0 || thickness_max < 0.0 {
+                    return Err(merr(format!(
+                        "{IRIDESCENCE} has a negative thickness ({thickness_min}, {thickness_max} nm)"
+                    )));
+                }
+                super::Iridescence {
+                    factor: number(IRIDESCENCE, ir, "iridescenceFactor", 0.0)?.clamp(0.0, 1.0),
+                    texture: texture(self, src, IRIDESCENCE, ir, "iridescenceTexture", false)?,
+                    ior,
+                    thickness_min,
+                    thickness_max,
+                    thickness_texture: texture(
+                        self,
+                        src,
+                        IRIDESCENCE,
+                        ir,
+                        "iridescenceThicknessTexture",
+                        false,
+                    )?,
+                }
+            }
+        };
         let specular_color = m.specular().map_or(Vec3::ONE, |s| {
             let c = Vec3::from(s.specular_color_factor());
             if c.is_finite() {
@@ -1116,6 +1175,7 @@ impl Importer {
             ior,
             clearcoat,
             sheen,
+            iridescence,
             transmission,
             transmission_texture,
             volume,

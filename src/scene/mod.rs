@@ -16,7 +16,9 @@ pub use features::{Features, UNSIMULATED_MATERIAL_EXTENSIONS};
 
 pub use alias::AliasTable;
 pub use envmap::EnvMap;
-pub use gltf_import::{load_gltf, load_gltf_from_bytes};
+pub use gltf_import::{
+    load_gltf, load_gltf_from_bytes, SUPPORTED_EXTENSIONS, UNIMPLEMENTED_EXTENSIONS,
+};
 
 use glam::{Mat4, Vec3, Vec4};
 use std::path::PathBuf;
@@ -209,6 +211,9 @@ pub struct Material {
     pub clearcoat: Clearcoat,
     /// KHR_materials_sheen: a Charlie sheen layer (under the coat).
     pub sheen: Sheen,
+    /// KHR_materials_iridescence: a thin film over the base whose
+    /// interference tints its specular reflection.
+    pub iridescence: Iridescence,
     /// KHR_materials_transmission transmissionFactor: the share of the
     /// dielectric base that is a microfacet transmission lobe (tinted by the
     /// base colour) instead of the diffuse lobe.
@@ -287,6 +292,46 @@ impl Sheen {
     }
 }
 
+/// KHR_materials_iridescence's thin film (Belcour and Barla 2017): a
+/// dielectric layer of the given IOR and thickness on the base, whose
+/// interference replaces the base's Fresnel reflectance by `factor`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Iridescence {
+    /// iridescenceFactor in [0, 1]; 0 (the default) is no film.
+    pub factor: f32,
+    /// iridescenceTexture: its red channel scales `factor`.
+    pub texture: Option<TextureRef>,
+    /// iridescenceIor, the film's index of refraction (1.3 by default).
+    pub ior: f32,
+    /// iridescenceThicknessMinimum and Maximum, in nanometres (100 and 400):
+    /// the thickness texture's green channel picks between them; without the
+    /// texture the film is `thickness_max` thick.
+    pub thickness_min: f32,
+    pub thickness_max: f32,
+    /// iridescenceThicknessTexture.
+    pub thickness_texture: Option<TextureRef>,
+}
+
+impl Default for Iridescence {
+    fn default() -> Self {
+        Self {
+            factor: 0.0,
+            texture: None,
+            ior: 1.3,
+            thickness_min: 100.0,
+            thickness_max: 400.0,
+            thickness_texture: None,
+        }
+    }
+}
+
+impl Iridescence {
+    /// Whether the film is present at all.
+    pub fn is_present(&self) -> bool {
+        self.factor > 0.0
+    }
+}
+
 /// KHR_materials_volume: the medium inside a closed mesh, entered and left by
 /// refraction at the material's IOR, absorbing by Beer–Lambert's law with
 /// σ = −ln(attenuation_color) / attenuation_distance (per world unit).
@@ -335,6 +380,7 @@ impl Default for Material {
             ior: 1.5,
             clearcoat: Clearcoat::default(),
             sheen: Sheen::default(),
+            iridescence: Iridescence::default(),
             transmission: 0.0,
             transmission_texture: None,
             volume: None,
@@ -760,11 +806,19 @@ impl Scene {
         }
         let _ = writeln!(s, "features: {}", self.features().names());
         if !self.report.extensions_used.is_empty() {
-            let _ = writeln!(
-                s,
-                "extensions used: {}",
-                self.report.extensions_used.join(", ")
-            );
+            let used: Vec<String> = self
+                .report
+                .extensions_used
+                .iter()
+                .map(|e| {
+                    if SUPPORTED_EXTENSIONS.contains(&e.as_str()) {
+                        e.clone()
+                    } else {
+                        format!("{e} (not implemented, ignored)")
+                    }
+                })
+                .collect();
+            let _ = writeln!(s, "extensions used: {}", used.join(", "));
         }
         if self.report.warnings.is_empty() {
             let _ = writeln!(s, "unsupported features: none");
