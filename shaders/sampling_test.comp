@@ -28,6 +28,8 @@ layout(push_constant) uniform Push {
     float iridescence;
     float iridescence_ior;
     float iridescence_thickness; // nm; MODE_THIN_FILM: the largest of the sweep
+    float anisotropy;
+    float aniso_rotation; // the direction's angle from +x in the tangent plane
 } pc;
 
 #define MODE_SAMPLE_MIXTURE 0u
@@ -65,6 +67,8 @@ void main() {
     p.iridescence = pc.iridescence;
     p.iridescence_ior = pc.iridescence_ior;
     p.iridescence_thickness = pc.iridescence_thickness;
+    p.anisotropy = pc.anisotropy;
+    p.aniso_t = vec3(cos(pc.aniso_rotation), sin(pc.aniso_rotation), 0.0);
     if (pc.mode == MODE_THIN_FILM) {
         float d = pc.iridescence_thickness * float(i) / float(max(pc.count, 2u) - 1u);
         outputs[i] = vec4(thin_film_fresnel(pc.cos_theta_v, pc.iridescence_ior, d, vec3(pc.base_color)), d);

@@ -339,6 +339,46 @@ fn clearcoat_and_unlit_are_imported() {
 }
 
 #[test]
+fn anisotropy_is_imported_and_checked() {
+    let dir = temp_dir("material-anisotropy");
+    let bin = triangle_bin(UNIT_TRIANGLE, [0, 1, 2]);
+    let load = |name: &str, anisotropy: &str| {
+        let material = format!(
+            r#"{{"name": "brushed", "extensions": {{"KHR_materials_anisotropy": {{{anisotropy}}}}}}}"#
+        );
+        let root = r#""extensionsUsed": ["KHR_materials_anisotropy"],"#;
+        let p = write(
+            &dir,
+            name,
+            &glb(&triangle_json(None, root, &material), &bin),
+        );
+        load_gltf(&p)
+    };
+    let s = load(
+        "brushed.glb",
+        r#""anisotropyStrength": 1.5, "anisotropyRotation": 0.25"#,
+    )
+    .expect("brushed.glb");
+    let a = &s.materials[0].anisotropy;
+    assert_eq!((a.strength, a.rotation), (1.0, 0.25));
+    assert!(s.features().anisotropy);
+    assert!(
+        !s.report
+            .warnings
+            .iter()
+            .any(|w| w.contains("not supported")),
+        "{:?}",
+        s.report.warnings
+    );
+    let e = load("bad.glb", r#""anisotropyStrength": "strong""#).expect_err("non-numeric strength");
+    let msg = message(&e);
+    assert!(
+        msg.contains("anisotropyStrength") && msg.contains("'brushed'"),
+        "{msg}"
+    );
+}
+
+#[test]
 fn iridescence_is_imported_and_checked() {
     let dir = temp_dir("material-iridescence");
     let bin = triangle_bin(UNIT_TRIANGLE, [0, 1, 2]);

@@ -725,3 +725,109 @@ fn iridescent_sphere_reflects_the_films_colour() {
     );
     common::assert_no_validation_errors(&ctx);
 }
+
+#[test]
+fn brushed_metal_plane_reflects_its_anisotropic_albedo() {
+    // KHR_materials_anisotropy through the whole chain (record, tangent frame
+    // from MikkTSpace, rotation, the BSDF, the integrator): a white metal
+    // plane in a white furnace reflects its directional albedo, which a CPU
+    // quadrature of the extension's lobe gives (single scattering: the masking
+    // loses energy, more for the stretched lobe than for the isotropic one).
+    use vk_denoise::scene::{procedural, Anisotropy, Instance, Material};
+    let (_lock, ctx) = common::gpu();
+    let (roughness, strength) = (0.5f64, 1.0f64);
+    let mut plane = procedural::plane("plane", 20.0, 0);
+    assert!(plane.primitives[0].generate_tangents(0));
+    let camera = Camera::look_at(Vec3::new(0.0, 2.0, -2.0), Vec3::ZERO, 20.0);
+    let material = |s: f32, rotation: f32| Material {
+        base_color: glam::Vec4::ONE,
+        metallic: 1.0,
+        roughness: roughness as f32,
+        anisotropy: Anisotropy {
+            strength: s,
+            rotation,
+            texture: None,
+        },
+        ..Default::default()
+    };
+    let scene = |m: Material| Scene {
+        name: "brushed plane".into(),
+        meshes: vec![plane.clone()],
+        instances: vec![Instance {
+            mesh: 0,
+            transform: glam::Mat4::IDENTITY,
+            name: "plane".into(),
+            node: None,
+        }],
+        materials: vec![m],
+        cameras: vec![camera.clone()],
+        env: Some(EnvMap::constant([1.0, 1.0, 1.0])),
+        ..Default::default()
+    };
+    // Directional albedo of the lobe for the view (0, 1, -1)/sqrt 2 with the
+    // direction along +x (rotation 0) or along the view's azimuth (pi/2):
+    // in the lobe's frame (t, b, n) the view is across or along t.
+    let albedo = |s: f64, along: bool| {
+        let alpha = roughness * roughness;
+        let at = alpha + (1.0 - alpha) * s * s;
+        let ab = alpha;
+        let c = std::f64::consts::FRAC_1_SQRT_2;
+        let v = if along {
+            glam::DVec3::new(c, 0.0, c)
+        } else {
+            glam::DVec3::new(0.0, c, c)
+        };
+        let g1 = |x: glam::DVec3| {
+            2.0 * x.z / (x.z + ((at * x.x).powi(2) + (ab * x.y).powi(2) + x.z * x.z).sqrt())
+        };
+        let (nt, np) = (400usize, 800usize);
+        let mut sum = 0.0;
+        for i in 0..nt {
+            let cl = (i as f64 + 0.5) / nt as f64;
+            let sl = (1.0 - cl * cl).sqrt();
+            for j in 0..np {
+                let phi = std::f64::consts::TAU * (j as f64 + 0.5) / np as f64;
+                let l = glam::DVec3::new(sl * phi.cos(), sl * phi.sin(), cl);
+                let h = (v + l).normalize();
+                let q = glam::DVec3::new(h.x / at, h.y / ab, h.z);
+                let d = 1.0 / (std::f64::consts::PI * at * ab * q.length_squared().powi(2));
+                sum += d * g1(v) * g1(l) / (4.0 * v.z);
+            }
+        }
+        sum / nt as f64 * std::f64::consts::TAU / np as f64
+    };
+    let centre = |m: Material| {
+        let mut settings = RenderSettings::new(32, 32, 4096, camera.clone());
+        settings.pixel_centre = true;
+        let out =
+            vk_denoise::render::render_reference(&ctx, &scene(m), &settings, None, &mut |_, _| {})
+                .expect("render");
+        assert_eq!(out.dropped_samples, 0);
+        // The 4x4 centre pixels: views within a degree of the centre's.
+        let mut sum = 0.0f64;
+        for y in 14..18 {
+            for x in 14..18 {
+                sum += out.pixels[y * 32 + x][1] as f64;
+            }
+        }
+        sum / 16.0
+    };
+    let mut worst = 0.0f64;
+    for (s, rotation, along) in [
+        (0.0f32, 0.0f32, false),
+        (strength as f32, 0.0, false),
+        (strength as f32, std::f32::consts::FRAC_PI_2, true),
+    ] {
+        let got = centre(material(s, rotation));
+        let want = albedo(s as f64, along);
+        let err = (got - want).abs() / want;
+        worst = worst.max(err);
+        println!(
+            "white metal, roughness {roughness}, anisotropy {s} at {rotation:.3} rad: {got:.4} rendered, {want:.4} by quadrature ({:.2} %)",
+            100.0 * err
+        );
+        assert!(err < 0.01, "anisotropy {s} at {rotation}: {got} vs {want}");
+    }
+    println!("largest difference {:.2} %", 100.0 * worst);
+    common::assert_no_validation_errors(&ctx);
+}

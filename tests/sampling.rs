@@ -276,6 +276,31 @@ fn cases() -> Vec<(String, SamplingCase)> {
             },
         ));
     }
+    // KHR_materials_anisotropy: the base lobe stretched along a direction at
+    // 0 and 60 degrees from the view's azimuth, a metal and a transmitting
+    // dielectric (its BTDF shares the anisotropic lobe).
+    for &(metallic, transmission, eta, strength, rotation, cos_v) in &[
+        (1.0f32, 0.0f32, 0.0f32, 0.8f32, 0.0f32, 0.5f32),
+        (1.0, 0.0, 0.0, 1.0, 1.047, 0.8),
+        (0.0, 0.0, 0.0, 0.6, 1.047, 0.3),
+        (0.0, 1.0, 1.5, 0.7, 0.5, 0.7),
+    ] {
+        v.push((
+            format!("anisotropy {strength} at {rotation} rad, metallic {metallic}, transmission {transmission} (eta {eta}), cos θv {cos_v}"),
+            SamplingCase {
+                base_color: 0.8,
+                metallic,
+                alpha: 0.16,
+                specular: 1.0,
+                cos_theta_v: cos_v,
+                transmission,
+                eta,
+                anisotropy: strength,
+                aniso_rotation: rotation,
+                ..Default::default()
+            },
+        ));
+    }
     // KHR_materials_clearcoat over a dielectric and a metal: the specular
     // family mixes the base's lobe with the coat's.
     for &(coat, coat_roughness) in &[(1.0f32, 0.3f32), (0.5, 0.6)] {
@@ -352,6 +377,81 @@ fn a_pdf_off_by_ten_percent_is_rejected() {
             );
         }
     }
+    kernels.destroy(&ctx);
+    common::assert_no_validation_errors(&ctx);
+}
+
+#[test]
+fn anisotropic_metal_matches_the_closed_form() {
+    // KHR_materials_anisotropy's lobe, evaluated by the GLSL BSDF on a grid of
+    // light directions, against the extension's formulas written out here:
+    // a grey metal (F Schlick's of its colour), alpha_t = mix(alpha, 1, s^2)
+    // along the direction, alpha across it, separable Smith G1.
+    let (_lock, ctx) = common::gpu();
+    let mut kernels = BsdfKernels::new(&ctx).expect("sampling kernels");
+    let (alpha, strength, rotation, cos_v, base) = (0.16f64, 0.8f64, 0.6f64, 0.7f64, 0.8f64);
+    let case = SamplingCase {
+        base_color: base as f32,
+        metallic: 1.0,
+        alpha: alpha as f32,
+        specular: 1.0,
+        cos_theta_v: cos_v as f32,
+        anisotropy: strength as f32,
+        aniso_rotation: rotation as f32,
+        ..Default::default()
+    };
+    let (nc, np) = (16u32, 32u32);
+    let grid = kernels.pdf_grid(&ctx, &case, nc, np).expect("grid");
+    let at = alpha + (1.0 - alpha) * strength * strength;
+    let ab = alpha;
+    let t = glam::DVec3::new(rotation.cos(), rotation.sin(), 0.0);
+    let b = glam::DVec3::Z.cross(t);
+    let v = glam::DVec3::new((1.0 - cos_v * cos_v).sqrt(), 0.0, cos_v);
+    let g1 = |x: glam::DVec3| {
+        let c = x.z;
+        2.0 * c / (c + ((at * x.dot(t)).powi(2) + (ab * x.dot(b)).powi(2) + c * c).sqrt())
+    };
+    let mut worst = 0.0f64;
+    let mut peak = 0.0f64;
+    for (i, g) in grid.iter().enumerate() {
+        let c = ((i as u32 / np) as f64 + 0.5) / nc as f64;
+        let phi = std::f64::consts::TAU * ((i as u32 % np) as f64 + 0.5) / np as f64;
+        let s = (1.0 - c * c).sqrt();
+        let l = glam::DVec3::new(s * phi.cos(), s * phi.sin(), c);
+        let h = (v + l).normalize();
+        let q = glam::DVec3::new(h.dot(t) / at, h.dot(b) / ab, h.z);
+        let d = 1.0 / (std::f64::consts::PI * at * ab * q.length_squared().powi(2));
+        let f = base + (1.0 - base) * (1.0 - v.dot(h)).powi(5);
+        let want = f * d * g1(v) * g1(l) / (4.0 * c * cos_v) * c;
+        peak = peak.max(want);
+        worst = worst.max((g[3] as f64 - want).abs() / want.max(1e-3));
+    }
+    println!("anisotropic metal: f·cos up to {peak:.3}, largest relative difference {worst:.2e}");
+    assert!(
+        worst < 1e-4,
+        "the GLSL lobe differs from the closed form by {worst}"
+    );
+    // The lobe is anisotropic: swapping the direction by 90 degrees changes it.
+    let turned = kernels
+        .pdf_grid(
+            &ctx,
+            &SamplingCase {
+                aniso_rotation: (rotation + std::f64::consts::FRAC_PI_2) as f32,
+                ..case
+            },
+            nc,
+            np,
+        )
+        .expect("grid");
+    let change = grid
+        .iter()
+        .zip(&turned)
+        .map(|(a, b)| (a[3] - b[3]).abs() as f64)
+        .fold(0.0, f64::max);
+    assert!(
+        change > 0.1 * peak,
+        "turning the direction changes nothing ({change})"
+    );
     kernels.destroy(&ctx);
     common::assert_no_validation_errors(&ctx);
 }

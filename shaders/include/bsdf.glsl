@@ -63,10 +63,73 @@ struct BsdfParams {
     float iridescence; // thin-film weight (0: none)
     float iridescence_ior;
     float iridescence_thickness; // nm
+    float anisotropy; // KHR_materials_anisotropy strength (0: isotropic)
+    vec3 aniso_t;     // its direction, roughly in the tangent plane
 };
 
 bool has_sheen(BsdfParams p) {
     return SC_SHEEN && max3(p.sheen_color) > 0.0;
+}
+
+// KHR_materials_anisotropy: the base's GGX lobes (reflection and
+// transmission; not the coat's) have roughness alpha_t = mix(alpha, 1, s^2)
+// along the anisotropy direction and alpha across it, s the strength:
+// D = 1 / (pi at ab ((t.h/at)^2 + (b.h/ab)^2 + (n.h)^2)^2), and Smith's G1
+// with Lambda's projected roughness sqrt(at^2 (t.x)^2 + ab^2 (b.x)^2). An
+// isotropic lobe runs the isotropic code.
+bool anisotropic(BsdfParams p) {
+    return SC_ANISOTROPY && p.anisotropy > 0.0;
+}
+
+// The base lobe's tangent frame at shading normal n: the anisotropy
+// direction projected onto n's plane, else any frame.
+void base_frame(BsdfParams p, vec3 n, out vec3 t, out vec3 b) {
+    if (anisotropic(p)) {
+        vec3 tp = p.aniso_t - n * dot(n, p.aniso_t);
+        if (dot(tp, tp) > 1e-12) {
+            t = normalize(tp);
+            b = cross(n, t);
+            return;
+        }
+    }
+    branchless_onb(n, t, b);
+}
+
+// (alpha along t, alpha along b) of the base lobe.
+vec2 base_alphas(BsdfParams p) {
+    float along = anisotropic(p) ? mix(p.alpha, 1.0, p.anisotropy * p.anisotropy) : p.alpha;
+    return vec2(along, p.alpha);
+}
+
+// The base lobe's microfacet distribution at half vector h.
+float base_d(BsdfParams p, vec3 n, vec3 h) {
+    if (!anisotropic(p)) {
+        return ggx_d(max(dot(n, h), 0.0), p.alpha);
+    }
+    float n_dot_h = dot(n, h);
+    if (n_dot_h <= 0.0) {
+        return 0.0;
+    }
+    vec3 t, b;
+    base_frame(p, n, t, b);
+    vec2 a = base_alphas(p);
+    vec3 q = vec3(dot(t, h) / a.x, dot(b, h) / a.y, n_dot_h);
+    float d = dot(q, q);
+    return 1.0 / (PI * a.x * a.y * d * d);
+}
+
+// The base lobe's Smith masking of direction x (either side of the surface).
+float base_g1(BsdfParams p, vec3 n, vec3 x) {
+    float c = abs(dot(n, x));
+    if (!anisotropic(p)) {
+        return smith_g1(c, p.alpha);
+    }
+    vec3 t, b;
+    base_frame(p, n, t, b);
+    vec2 a = base_alphas(p);
+    float xt = a.x * dot(t, x);
+    float xb = a.y * dot(b, x);
+    return 2.0 * c / (c + sqrt(xt * xt + xb * xb + c * c));
 }
 
 // The sheen lobe's directional albedo E(mu) at perceptual roughness r: the
@@ -227,9 +290,10 @@ float specular_probability(BsdfParams p, vec3 v, float n_dot_v) {
     return clamp(spec / (spec + diff), 0.1, 0.9);
 }
 
-// Visible-normal sampling of GGX (Heitz 2018), in the local frame (z = normal).
-vec3 sample_ggx_vndf(vec3 v_local, float alpha, vec2 u) {
-    vec3 vh = normalize(vec3(alpha * v_local.x, alpha * v_local.y, v_local.z));
+// Visible-normal sampling of GGX (Heitz 2018), in the local frame (z = normal),
+// with roughness a.x along x and a.y along y.
+vec3 sample_ggx_vndf(vec3 v_local, vec2 a, vec2 u) {
+    vec3 vh = normalize(vec3(a.x * v_local.x, a.y * v_local.y, v_local.z));
     float lensq = vh.x * vh.x + vh.y * vh.y;
     vec3 t1 = lensq > 0.0 ? vec3(-vh.y, vh.x, 0.0) * inversesqrt(lensq) : vec3(1.0, 0.0, 0.0);
     vec3 t2 = cross(vh, t1);
@@ -240,7 +304,7 @@ vec3 sample_ggx_vndf(vec3 v_local, float alpha, vec2 u) {
     float s = 0.5 * (1.0 + vh.z);
     s2 = (1.0 - s) * sqrt(max(0.0, 1.0 - s1 * s1)) + s * s2;
     vec3 nh = s1 * t1 + s2 * t2 + sqrt(max(0.0, 1.0 - s1 * s1 - s2 * s2)) * vh;
-    return normalize(vec3(alpha * nh.x, alpha * nh.y, max(0.0, nh.z)));
+    return normalize(vec3(a.x * nh.x, a.y * nh.y, max(0.0, nh.z)));
 }
 
 vec3 sample_cosine_hemisphere(vec2 u) {
@@ -274,20 +338,46 @@ float pdf_ggx_reflection(vec3 n, float alpha, vec3 v, vec3 l) {
     return smith_g1(n_dot_v, alpha) * ggx_d(n_dot_h, alpha) / (4.0 * n_dot_v);
 }
 
-// Reflects v about a GGX visible normal of normal n: false below n's horizon.
-bool sample_ggx_reflection(vec3 n, float alpha, vec3 v, vec2 u, out vec3 l) {
-    vec3 t, b;
-    branchless_onb(n, t, b);
+// Reflects v about a GGX visible normal in the frame (t, b, n) of roughness
+// a (along t, along b): false below n's horizon.
+bool reflect_about_visible_normal(vec3 n, vec3 t, vec3 b, vec2 a, vec3 v, vec2 u, out vec3 l) {
     vec3 v_local = vec3(dot(v, t), dot(v, b), dot(v, n));
     if (v_local.z <= 0.0) {
         return false;
     }
-    vec3 l_local = reflect(-v_local, sample_ggx_vndf(v_local, alpha, u));
+    vec3 l_local = reflect(-v_local, sample_ggx_vndf(v_local, a, u));
     if (l_local.z <= 0.0) {
         return false;
     }
     l = normalize(l_local.x * t + l_local.y * b + l_local.z * n);
     return true;
+}
+
+// Reflects v about an isotropic GGX visible normal of normal n.
+bool sample_ggx_reflection(vec3 n, float alpha, vec3 v, vec2 u, out vec3 l) {
+    vec3 t, b;
+    branchless_onb(n, t, b);
+    return reflect_about_visible_normal(n, t, b, vec2(alpha), v, u, l);
+}
+
+// The same for the base's (possibly anisotropic) lobe.
+bool sample_base_reflection(BsdfParams p, vec3 n, vec3 v, vec2 u, out vec3 l) {
+    vec3 t, b;
+    base_frame(p, n, t, b);
+    return reflect_about_visible_normal(n, t, b, base_alphas(p), v, u, l);
+}
+
+// Pdf of sample_base_reflection.
+float pdf_base_reflection(BsdfParams p, vec3 n, vec3 v, vec3 l) {
+    if (!anisotropic(p)) {
+        return pdf_ggx_reflection(n, p.alpha, v, l);
+    }
+    float n_dot_l = dot(n, l);
+    float n_dot_v = dot(n, v);
+    if (n_dot_l <= 0.0 || n_dot_v <= 0.0) {
+        return 0.0;
+    }
+    return base_g1(p, n, v) * base_d(p, n, normalize(v + l)) / (4.0 * n_dot_v);
 }
 
 // The half vector of a refraction from v into l at relative IOR eta, on
@@ -316,7 +406,7 @@ vec3 transmission_btdf(BsdfParams p, vec3 n, vec3 v, vec3 l) {
         vec3 h = normalize(v + lm);
         float v_dot_h = max(dot(v, h), 0.0);
         vec3 f_d = dielectric_fresnel(p, schlick_weight(v_dot_h), v_dot_h);
-        float d_g = ggx_d(max(dot(n, h), 0.0), p.alpha) * smith_g1(n_dot_v, p.alpha) * smith_g1(-n_dot_l, p.alpha);
+        float d_g = base_d(p, n, h) * base_g1(p, n, v) * base_g1(p, n, l);
         return weight * (1.0 - max3(f_d)) * d_g / (4.0 * n_dot_v * -n_dot_l);
     }
     vec3 h;
@@ -332,7 +422,7 @@ vec3 transmission_btdf(BsdfParams p, vec3 n, vec3 v, vec3 l) {
     if (!(denom > 1e-12)) {
         return vec3(0.0);
     }
-    float d_g = ggx_d(dot(n, h), p.alpha) * smith_g1(n_dot_v, p.alpha) * smith_g1(-n_dot_l, p.alpha);
+    float d_g = base_d(p, n, h) * base_g1(p, n, v) * base_g1(p, n, l);
     float btdf = d_g * abs(l_dot_h * v_dot_h) / (n_dot_v * -n_dot_l * denom);
     return weight * (1.0 - max3(f_d)) * btdf / (p.eta * p.eta);
 }
@@ -344,7 +434,7 @@ float pdf_transmission(BsdfParams p, vec3 n, vec3 v, vec3 l) {
         return 0.0;
     }
     if (!refracts(p)) {
-        return pdf_ggx_reflection(n, p.alpha, v, l - 2.0 * n_dot_l * n);
+        return pdf_base_reflection(p, n, v, l - 2.0 * n_dot_l * n);
     }
     vec3 h;
     if (!refraction_half_vector(p, n, v, l, h)) {
@@ -356,7 +446,7 @@ float pdf_transmission(BsdfParams p, vec3 n, vec3 v, vec3 l) {
     if (!(denom * denom > 1e-12)) {
         return 0.0;
     }
-    float pdf_h = smith_g1(n_dot_v, p.alpha) * v_dot_h * ggx_d(dot(n, h), p.alpha) / n_dot_v;
+    float pdf_h = base_g1(p, n, v) * v_dot_h * base_d(p, n, h) / n_dot_v;
     return pdf_h * abs(dot(l, h)) / (denom * denom);
 }
 
@@ -366,19 +456,19 @@ float pdf_transmission(BsdfParams p, vec3 n, vec3 v, vec3 l) {
 bool sample_transmission(BsdfParams p, vec3 n, vec3 v, vec2 u, out vec3 l) {
     if (!refracts(p)) {
         vec3 lr;
-        if (!sample_ggx_reflection(n, p.alpha, v, u, lr)) {
+        if (!sample_base_reflection(p, n, v, u, lr)) {
             return false;
         }
         l = lr - 2.0 * dot(n, lr) * n;
         return dot(n, l) < 0.0;
     }
     vec3 t, b;
-    branchless_onb(n, t, b);
+    base_frame(p, n, t, b);
     vec3 v_local = vec3(dot(v, t), dot(v, b), dot(v, n));
     if (v_local.z <= 0.0) {
         return false;
     }
-    vec3 h_local = sample_ggx_vndf(v_local, p.alpha, u);
+    vec3 h_local = sample_ggx_vndf(v_local, base_alphas(p), u);
     vec3 h = normalize(h_local.x * t + h_local.y * b + h_local.z * n);
     float cos_i = dot(v, h);
     if (cos_i <= 0.0) {
@@ -419,8 +509,7 @@ void bsdf_eval_split(BsdfParams p, vec3 n, vec3 v, vec3 l, out vec3 f_diffuse, o
         fw = dielectric_fresnel_weight(p, v_dot_h);
     }
     vec3 f_d = dielectric_fresnel(p, fw, v_dot_h);
-    float spec = ggx_d(n_dot_h, p.alpha) * smith_g1(n_dot_v, p.alpha) * smith_g1(n_dot_l, p.alpha)
-        / (4.0 * n_dot_l * n_dot_v);
+    float spec = base_d(p, n, h) * base_g1(p, n, v) * base_g1(p, n, l) / (4.0 * n_dot_l * n_dot_v);
     f_diffuse = (1.0 - p.metallic) * (1.0 - max3(f_d)) * p.base_color * INV_PI;
     if (SC_TRANSMISSION && p.transmission > 0.0) {
         f_diffuse *= 1.0 - p.transmission;
@@ -446,7 +535,7 @@ float pdf_diffuse_lobe(vec3 n, vec3 l) {
 // Pdf of the specular-family sampler alone: the base's GGX lobe, mixed with
 // the coat's where there is one.
 float pdf_specular_lobe(BsdfParams p, vec3 n, vec3 v, vec3 l) {
-    float pdf = pdf_ggx_reflection(n, p.alpha, v, l);
+    float pdf = pdf_base_reflection(p, n, v, l);
     float q_t = transmission_probability(p, max(dot(n, v), 0.0));
     if (q_t > 0.0) {
         pdf = mix(pdf, pdf_transmission(p, n, v, l), q_t);
@@ -481,7 +570,7 @@ bool sample_lobe(BsdfParams p, vec3 n, vec3 v, bool specular_lobe, vec2 u, out v
             }
             u.x = min((u.x - q_t) / (1.0 - q_t), 1.0 - 1e-7);
         }
-        return sample_ggx_reflection(n, p.alpha, v, u, l);
+        return sample_base_reflection(p, n, v, u, l);
     }
     vec3 t, b;
     branchless_onb(n, t, b);

@@ -17,6 +17,7 @@
 #define SC_ID_VOLUME 9
 #define SC_ID_SHEEN 10
 #define SC_ID_IRIDESCENCE 11
+#define SC_ID_ANISOTROPY 12
 
 layout(constant_id = SC_ID_ALPHA_TEST) const bool SC_ALPHA_TEST = true;
 layout(constant_id = SC_ID_ENV_MAP) const bool SC_ENV_MAP = true;
@@ -38,5 +39,7 @@ layout(constant_id = SC_ID_VOLUME) const bool SC_VOLUME = true;
 layout(constant_id = SC_ID_SHEEN) const bool SC_SHEEN = true;
 // KHR_materials_iridescence: thin-film interference in the Fresnel terms.
 layout(constant_id = SC_ID_IRIDESCENCE) const bool SC_IRIDESCENCE = true;
+// KHR_materials_anisotropy: anisotropic GGX for the base's lobes.
+layout(constant_id = SC_ID_ANISOTROPY) const bool SC_ANISOTROPY = true;
 
 #endif

@@ -48,7 +48,7 @@ NeeEstimate nee_zero() {
 // clamped roughness (alpha 1e-3) would paint a glint that is only an artefact
 // of the clamp.
 bool is_perfect_mirror(Surface s) {
-    return s.metallic >= 0.99 && s.alpha <= 2e-3 && s.clearcoat <= 0.0;
+    return s.metallic >= 0.99 && s.alpha <= 2e-3 && s.clearcoat <= 0.0 && s.anisotropy <= 0.0;
 }
 
 // Adds one light sample's contribution, f cos Li w / pdf.
@@ -117,7 +117,7 @@ void next_event(Surface s, BsdfParams bp, vec3 n, vec3 v, bool punctual, bool sp
 BsdfParams bsdf_params(Surface s) {
     return BsdfParams(s.base_color, s.metallic, s.alpha, s.specular, s.f0, s.clearcoat, s.coat_alpha, s.coat_n,
                       s.transmission, s.volume, s.eta, s.sheen_color, s.sheen_roughness, s.iridescence,
-                      s.iridescence_ior, s.iridescence_thickness);
+                      s.iridescence_ior, s.iridescence_thickness, s.anisotropy, s.aniso_t);
 }
 
 // A shading normal facing away from the viewer (normal maps, interpolation)

@@ -57,7 +57,8 @@ struct InstanceRecord {
 #define SLOT_SHEEN_ROUGHNESS 11
 #define SLOT_IRIDESCENCE 12
 #define SLOT_IRIDESCENCE_THICKNESS 13
-#define TEXTURE_SLOTS 14
+#define SLOT_ANISOTROPY 14
+#define TEXTURE_SLOTS 15
 
 struct MaterialRecord {
     vec4 base_color;
@@ -85,6 +86,8 @@ struct MaterialRecord {
     float iridescence_ior;
     float iridescence_thickness_min; // nm
     float iridescence_thickness_max; // nm
+    float anisotropy;   // KHR_materials_anisotropy strength, 0 = isotropic
+    float anisotropy_rotation; // radians from the tangent
 };
 
 #define LIGHT_POINT 0u
@@ -238,6 +241,8 @@ struct Surface {
     float iridescence; // KHR_materials_iridescence weight (0: no film)
     float iridescence_ior;
     float iridescence_thickness; // nm
+    float anisotropy; // KHR_materials_anisotropy strength (0: isotropic)
+    vec3 aniso_t;     // the anisotropy direction (world, in the tangent plane)
     vec3 position_object; // for motion vectors of animated instances
     vec3 emission;  // already zero on back faces of single-sided materials
     uint material;
@@ -295,6 +300,9 @@ Surface surface_at(HitInfo hit, vec3 ray_dir, float cone_width) {
     float iridescence = SC_IRIDESCENCE ? m.iridescence : 0.0;
     // Without a thickness texture the film is at its maximum thickness.
     float iridescence_thickness = m.iridescence_thickness_max;
+    float anisotropy = SC_ANISOTROPY ? m.anisotropy : 0.0;
+    vec2 aniso_dir = vec2(1.0, 0.0); // in the tangent frame, before the rotation
+    vec3 aniso_t = vec3(0.0);
     float coat_roughness = m.clearcoat_roughness;
     // Without its own normal texture the coat follows the interpolated normal.
     vec3 coat_n = n;
@@ -345,6 +353,11 @@ Surface surface_at(HitInfo hit, vec3 ray_dir, float cone_width) {
                 coat_roughness *= sample_slot_footprint(m, SLOT_CLEARCOAT_ROUGHNESS, uv0, uv1, footprint_uv).g;
             }
         }
+        if (anisotropy > 0.0 && m.tex[SLOT_ANISOTROPY] >= 0) {
+            vec3 texel = sample_slot_footprint(m, SLOT_ANISOTROPY, uv0, uv1, footprint_uv).rgb;
+            aniso_dir = texel.rg * 2.0 - 1.0;
+            anisotropy *= texel.b;
+        }
         vec4 t_obj = w.x * v0.tangent + w.y * v1.tangent + w.z * v2.tangent;
         if (SC_NORMAL_MAPS && dot(t_obj.xyz, t_obj.xyz) > 0.0) {
             vec3 t_world = (inst.object_to_world * vec4(t_obj.xyz, 0.0)).xyz;
@@ -357,6 +370,19 @@ Surface surface_at(HitInfo hit, vec3 ray_dir, float cone_width) {
                 vec3 texel = sample_slot_footprint(m, SLOT_NORMAL, uv0, uv1, footprint_uv).xyz;
                 n = normal_mapped(n, texel, m.normal_scale, t_world, sign_w);
             }
+        }
+    }
+    if (anisotropy > 0.0) {
+        vec4 t_obj = w.x * v0.tangent + w.y * v1.tangent + w.z * v2.tangent;
+        if (dot(t_obj.xyz, t_obj.xyz) > 0.0) {
+            // The direction in the tangent frame, rotated; the BSDF projects
+            // it onto the shading normal's plane.
+            vec3 t_w = normalize((inst.object_to_world * vec4(t_obj.xyz, 0.0)).xyz);
+            vec3 b_w = cross(n, t_w) * (t_obj.w < 0.0 ? -1.0 : 1.0);
+            float c = cos(m.anisotropy_rotation);
+            float sr = sin(m.anisotropy_rotation);
+            vec2 d = vec2(c * aniso_dir.x - sr * aniso_dir.y, sr * aniso_dir.x + c * aniso_dir.y);
+            aniso_t = d.x * t_w + d.y * b_w;
         }
     }
     // Keep the shading normal on the geometric normal's side, then face both to the ray.
@@ -402,6 +428,11 @@ Surface surface_at(HitInfo hit, vec3 ray_dir, float cone_width) {
     s.iridescence = clamp(iridescence, 0.0, 1.0);
     s.iridescence_ior = m.iridescence_ior;
     s.iridescence_thickness = max(iridescence_thickness, 0.0);
+    // Without a tangent frame (or with a vanishing direction) the lobe stays
+    // isotropic.
+    bool has_direction = dot(aniso_t, aniso_t) > 1e-12;
+    s.anisotropy = has_direction ? clamp(anisotropy, 0.0, 1.0) : 0.0;
+    s.aniso_t = has_direction ? normalize(aniso_t) : vec3(0.0);
     if (s.unlit) {
         // Unlit: the base colour is what is seen, as emission; nothing reflects.
         s.emission = emits ? s.base_color : vec3(0.0);
@@ -412,6 +443,7 @@ Surface surface_at(HitInfo hit, vec3 ray_dir, float cone_width) {
         s.transmission = 0.0;
         s.sheen_color = vec3(0.0);
         s.iridescence = 0.0;
+        s.anisotropy = 0.0;
     } else if (s.clearcoat > 0.0) {
         // The coat sits over emission too and dims it by its Fresnel reflectance.
         s.emission *= 1.0 - s.clearcoat * fresnel_schlick_scalar(CLEARCOAT_F0, dot(coat_n, -ray_dir));

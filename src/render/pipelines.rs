@@ -155,10 +155,11 @@ enum SpecId {
     Volume = 9,
     Sheen = 10,
     Iridescence = 11,
+    Anisotropy = 12,
 }
 
 impl SpecId {
-    const ALL: [SpecId; 12] = [
+    const ALL: [SpecId; 13] = [
         SpecId::AlphaTest,
         SpecId::EnvMap,
         SpecId::EmissiveTriangles,
@@ -171,6 +172,7 @@ impl SpecId {
         SpecId::Volume,
         SpecId::Sheen,
         SpecId::Iridescence,
+        SpecId::Anisotropy,
     ];
 
     /// The GLSL name of the id's `#define` (`SC_ID_...`).
@@ -189,6 +191,7 @@ impl SpecId {
             SpecId::Volume => "SC_ID_VOLUME",
             SpecId::Sheen => "SC_ID_SHEEN",
             SpecId::Iridescence => "SC_ID_IRIDESCENCE",
+            SpecId::Anisotropy => "SC_ID_ANISOTROPY",
         }
     }
 
@@ -206,6 +209,7 @@ impl SpecId {
             SpecId::Volume => f.volume,
             SpecId::Sheen => f.sheen,
             SpecId::Iridescence => f.iridescence,
+            SpecId::Anisotropy => f.anisotropy,
         }
     }
 }

@@ -72,6 +72,9 @@ struct MaterialRecord {
     iridescence_ior: f32,
     iridescence_thickness_min: f32,
     iridescence_thickness_max: f32,
+    /// KHR_materials_anisotropy strength (0 = isotropic) and rotation (rad).
+    anisotropy: f32,
+    anisotropy_rotation: f32,
 }
 
 /// The material textures the shaders read, in the order of the record's
@@ -92,9 +95,10 @@ enum TextureSlot {
     SheenRoughness,
     Iridescence,
     IridescenceThickness,
+    Anisotropy,
 }
 
-const TEXTURE_SLOTS: usize = 14;
+const TEXTURE_SLOTS: usize = 15;
 
 impl TextureSlot {
     const ALL: [TextureSlot; TEXTURE_SLOTS] = [
@@ -112,6 +116,7 @@ impl TextureSlot {
         TextureSlot::SheenRoughness,
         TextureSlot::Iridescence,
         TextureSlot::IridescenceThickness,
+        TextureSlot::Anisotropy,
     ];
 
     /// The GLSL name of the slot's index.
@@ -132,6 +137,7 @@ impl TextureSlot {
             TextureSlot::SheenRoughness => "SLOT_SHEEN_ROUGHNESS",
             TextureSlot::Iridescence => "SLOT_IRIDESCENCE",
             TextureSlot::IridescenceThickness => "SLOT_IRIDESCENCE_THICKNESS",
+            TextureSlot::Anisotropy => "SLOT_ANISOTROPY",
         }
     }
 
@@ -151,6 +157,7 @@ impl TextureSlot {
             TextureSlot::SheenRoughness => m.sheen.roughness_texture,
             TextureSlot::Iridescence => m.iridescence.texture,
             TextureSlot::IridescenceThickness => m.iridescence.thickness_texture,
+            TextureSlot::Anisotropy => m.anisotropy.texture,
         }
     }
 }
@@ -224,6 +231,8 @@ pub struct SceneFeatures {
     pub sheen: bool,
     /// KHR_materials_iridescence thin films.
     pub iridescence: bool,
+    /// KHR_materials_anisotropy: anisotropic GGX lobes.
+    pub anisotropy: bool,
 }
 
 impl SceneFeatures {
@@ -241,6 +250,7 @@ impl SceneFeatures {
         volume: false,
         sheen: false,
         iridescence: false,
+        anisotropy: false,
     };
 
     /// All on: the unspecialised pipeline, which must give the same image as
@@ -258,6 +268,7 @@ impl SceneFeatures {
         volume: true,
         sheen: true,
         iridescence: true,
+        anisotropy: true,
     };
 
     /// The switches for a scene with these features.
@@ -277,6 +288,7 @@ impl SceneFeatures {
             volume: f.volume,
             sheen: f.sheen,
             iridescence: f.iridescence,
+            anisotropy: f.anisotropy,
         }
     }
 }
@@ -687,6 +699,8 @@ impl GpuScene {
                     iridescence_ior: m.iridescence.ior,
                     iridescence_thickness_min: m.iridescence.thickness_min,
                     iridescence_thickness_max: m.iridescence.thickness_max,
+                    anisotropy: m.anisotropy.strength,
+                    anisotropy_rotation: m.anisotropy.rotation,
                 }
             })
             .collect();
@@ -1114,7 +1128,7 @@ mod tests {
         assert_eq!(std::mem::size_of::<MaterialRecord>() % 4, 0);
         assert_eq!(
             std::mem::size_of::<MaterialRecord>(),
-            4 * (4 + 3 + 7 + 8 * TEXTURE_SLOTS + 3 + 3 + 5 + 4 + 4)
+            4 * (4 + 3 + 7 + 8 * TEXTURE_SLOTS + 3 + 3 + 5 + 4 + 4 + 2)
         );
     }
 }

@@ -334,6 +334,10 @@ pub struct SamplingCase {
     pub iridescence: f32,
     pub iridescence_ior: f32,
     pub iridescence_thickness: f32,
+    /// KHR_materials_anisotropy strength (0: isotropic) and the direction's
+    /// angle from +x in the tangent plane (the view is in the x-z plane).
+    pub anisotropy: f32,
+    pub aniso_rotation: f32,
 }
 
 /// Which sampler the self-test draws from.
@@ -368,6 +372,8 @@ struct SamplingPush {
     iridescence: f32,
     iridescence_ior: f32,
     iridescence_thickness: f32,
+    anisotropy: f32,
+    aniso_rotation: f32,
 }
 
 /// The sampling self-test kernels (shaders/sampling_test.comp), compiled once
@@ -410,6 +416,7 @@ impl BsdfKernels {
                 volume: true,
                 sheen,
                 iridescence: true,
+                anisotropy: true,
                 ..SceneFeatures::NONE
             },
         )
@@ -510,6 +517,8 @@ impl BsdfKernels {
             iridescence: case.iridescence,
             iridescence_ior: case.iridescence_ior,
             iridescence_thickness: case.iridescence_thickness,
+            anisotropy: case.anisotropy,
+            aniso_rotation: case.aniso_rotation,
         };
         let k = if case.sheen > 0.0 {
             if self.sheen.is_none() {

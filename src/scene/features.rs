@@ -4,11 +4,6 @@
 //! prints the set.
 use super::{AlphaMode, Material, Scene};
 
-/// KHR_materials_* extensions the material model does not simulate yet; a
-/// scene that uses them has the feature, and `info` says it is not simulated.
-pub const UNSIMULATED_MATERIAL_EXTENSIONS: [(&str, &str); 1] =
-    [("anisotropy", "KHR_materials_anisotropy")];
-
 /// The effects present in a scene. Only materials that some instance's
 /// primitive uses count.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -153,11 +148,9 @@ fn material_features(m: &Material, f: &mut Features) {
         && (m.roughness <= MIRROR_ROUGHNESS || m.metallic_roughness_texture.is_some());
     f.specular_lobes |=
         m.metallic > 0.0 || m.specular > 0.0 || m.metallic_roughness_texture.is_some() || coat;
-    for (field, ext) in UNSIMULATED_MATERIAL_EXTENSIONS {
-        if field == "anisotropy" && m.extensions.iter().any(|e| e == ext) {
-            f.anisotropy = true;
-        }
-    }
+    let anisotropic = m.anisotropy.is_present();
+    f.anisotropy |= anisotropic;
+    f.textures |= anisotropic && m.anisotropy.texture.is_some();
 }
 
 impl Scene {
@@ -300,6 +293,14 @@ mod tests {
             ..lambert.clone()
         });
         assert!(film.iridescence && film.textures && !film.anisotropy);
+        let brushed = f(Material {
+            anisotropy: crate::scene::Anisotropy {
+                strength: 0.8,
+                ..Default::default()
+            },
+            ..lambert.clone()
+        });
+        assert!(brushed.anisotropy && !brushed.textures && !brushed.iridescence);
         // A film of factor 0 is no film, and its textures are not read.
         let no_film = f(Material {
             iridescence: crate::scene::Iridescence {

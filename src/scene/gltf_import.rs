@@ -25,6 +25,7 @@ pub const SUPPORTED_EXTENSIONS: &[&str] = &[
     "KHR_materials_volume",
     "KHR_materials_sheen",
     "KHR_materials_iridescence",
+    "KHR_materials_anisotropy",
     // Metadata (licences, authors): nothing to render.
     "KHR_xmp",
     "KHR_xmp_json_ld",
@@ -41,7 +42,6 @@ pub const UNIMPLEMENTED_EXTENSIONS: &[(&str, &str)] = &[
     ),
     ("KHR_mesh_quantization", "quantized vertex attributes"),
     ("EXT_texture_webp", "WebP textures"),
-    ("KHR_materials_anisotropy", "anisotropic specular"),
     ("KHR_materials_dispersion", "dispersion"),
     ("KHR_materials_diffuse_transmission", "diffuse transmission"),
     (
@@ -1111,6 +1111,15 @@ impl Importer {
                 }
             }
         };
+        const ANISOTROPY: &str = "KHR_materials_anisotropy";
+        let anisotropy = match raw.and_then(|e| e.get(ANISOTROPY)) {
+            None => super::Anisotropy::default(),
+            Some(an) => super::Anisotropy {
+                strength: number(ANISOTROPY, an, "anisotropyStrength", 0.0)?.clamp(0.0, 1.0),
+                rotation: number(ANISOTROPY, an, "anisotropyRotation", 0.0)?,
+                texture: texture(self, src, ANISOTROPY, an, "anisotropyTexture", false)?,
+            },
+        };
         let specular_color = m.specular().map_or(Vec3::ONE, |s| {
             let c = Vec3::from(s.specular_color_factor());
             if c.is_finite() {
@@ -1176,23 +1185,11 @@ impl Importer {
             clearcoat,
             sheen,
             iridescence,
+            anisotropy,
             transmission,
             transmission_texture,
             volume,
             unlit: m.unlit(),
-            extensions: m
-                .extensions()
-                .map(|e| {
-                    e.keys()
-                        .filter(|k| {
-                            crate::scene::UNSIMULATED_MATERIAL_EXTENSIONS
-                                .iter()
-                                .any(|(_, name)| name == k)
-                        })
-                        .cloned()
-                        .collect()
-                })
-                .unwrap_or_default(),
         })
     }
 
@@ -1511,13 +1508,20 @@ impl Importer {
                     v.normal = nv.normalize_or_zero().to_array();
                 }
             }
-            if let Some(nt) = mat.normal_texture {
+            // Normal maps and anisotropy need a tangent frame: MikkTSpace's
+            // (in the normal map's texture coordinates) where the file has none.
+            let tangent_uv = mat.normal_texture.map(|t| t.texcoord).or_else(|| {
+                mat.anisotropy
+                    .is_present()
+                    .then(|| mat.anisotropy.texture.map_or(0, |t| t.texcoord))
+            });
+            if let Some(uv) = tangent_uv {
                 if tangents.is_none()
                     && !indices.is_empty()
-                    && !tangents::generate(&mut vertices, &mut indices, nt.texcoord)
+                    && !tangents::generate(&mut vertices, &mut indices, uv)
                 {
                     self.warn(format!(
-                        "mesh {} primitive {}: MikkTSpace could not generate tangents; normal map ignored there",
+                        "mesh {} primitive {}: MikkTSpace could not generate tangents; normal map and anisotropy ignored there",
                         mesh.index(),
                         prim.index()
                     ));

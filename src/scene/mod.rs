@@ -12,7 +12,7 @@ pub mod procedural;
 mod spec_gloss;
 mod tangents;
 
-pub use features::{Features, UNSIMULATED_MATERIAL_EXTENSIONS};
+pub use features::Features;
 
 pub use alias::AliasTable;
 pub use envmap::EnvMap;
@@ -214,6 +214,9 @@ pub struct Material {
     /// KHR_materials_iridescence: a thin film over the base whose
     /// interference tints its specular reflection.
     pub iridescence: Iridescence,
+    /// KHR_materials_anisotropy: the base's specular (and transmission)
+    /// lobe stretched along a direction in the tangent plane.
+    pub anisotropy: Anisotropy,
     /// KHR_materials_transmission transmissionFactor: the share of the
     /// dielectric base that is a microfacet transmission lobe (tinted by the
     /// base colour) instead of the diffuse lobe.
@@ -226,9 +229,6 @@ pub struct Material {
     /// KHR_materials_unlit: the surface shows its base colour (as emission)
     /// and reflects nothing.
     pub unlit: bool,
-    /// The KHR_materials_* extensions the material declares that the
-    /// material model does not simulate (see [`Features`]).
-    pub extensions: Vec<String>,
 }
 
 /// KHR_materials_clearcoat's layer: a dielectric of IOR 1.5 with its own
@@ -332,6 +332,27 @@ impl Iridescence {
     }
 }
 
+/// KHR_materials_anisotropy: the GGX lobe's roughness along the anisotropy
+/// direction becomes mix(α, 1, strength²) (α = roughness² across it), the
+/// direction given in the tangent frame (tangent = +x) rotated by `rotation`.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Anisotropy {
+    /// anisotropyStrength in [0, 1]; 0 (the default) is isotropic.
+    pub strength: f32,
+    /// anisotropyRotation: radians counter-clockwise from the tangent.
+    pub rotation: f32,
+    /// anisotropyTexture: red and green the direction in [-1, 1] (tangent
+    /// space, before the rotation), blue scales `strength`.
+    pub texture: Option<TextureRef>,
+}
+
+impl Anisotropy {
+    /// Whether the lobe is anisotropic at all.
+    pub fn is_present(&self) -> bool {
+        self.strength > 0.0
+    }
+}
+
 /// KHR_materials_volume: the medium inside a closed mesh, entered and left by
 /// refraction at the material's IOR, absorbing by Beer–Lambert's law with
 /// σ = −ln(attenuation_color) / attenuation_distance (per world unit).
@@ -381,11 +402,11 @@ impl Default for Material {
             clearcoat: Clearcoat::default(),
             sheen: Sheen::default(),
             iridescence: Iridescence::default(),
+            anisotropy: Anisotropy::default(),
             transmission: 0.0,
             transmission_texture: None,
             volume: None,
             unlit: false,
-            extensions: Vec::new(),
         }
     }
 }
