@@ -14,6 +14,28 @@ fn message(e: &SceneError) -> String {
     e.to_string()
 }
 
+/// Loads a one-triangle .glb written to `dir` as `file`, whose one material
+/// is named `material` and has `extensions` as the body of its extensions
+/// object, with `used` declared in extensionsUsed.
+fn load_material_extensions(
+    dir: &std::path::Path,
+    file: &str,
+    material: &str,
+    used: &[&str],
+    extensions: &str,
+) -> Result<vk_denoise::scene::Scene, SceneError> {
+    let bin = triangle_bin(UNIT_TRIANGLE, [0, 1, 2]);
+    let material = format!(r#"{{"name": "{material}", "extensions": {{{extensions}}}}}"#);
+    let used: Vec<String> = used.iter().map(|e| format!(r#""{e}""#)).collect();
+    let root = format!(r#""extensionsUsed": [{}],"#, used.join(", "));
+    let p = write(
+        dir,
+        file,
+        &glb(&triangle_json(None, &root, &material), &bin),
+    );
+    load_gltf(&p)
+}
+
 #[test]
 fn valid_fixtures_load() {
     let dir = temp_dir("valid");
@@ -287,16 +309,14 @@ fn ior_and_specular_colour_are_imported() {
 #[test]
 fn clearcoat_and_unlit_are_imported() {
     let dir = temp_dir("material-clearcoat");
-    let bin = triangle_bin(UNIT_TRIANGLE, [0, 1, 2]);
     let load = |name: &str, extensions: &str| {
-        let material = format!(r#"{{"name": "m", "extensions": {{{extensions}}}}}"#);
-        let root = r#""extensionsUsed": ["KHR_materials_clearcoat", "KHR_materials_unlit"],"#;
-        let p = write(
+        load_material_extensions(
             &dir,
             name,
-            &glb(&triangle_json(None, root, &material), &bin),
-        );
-        load_gltf(&p)
+            "m",
+            &["KHR_materials_clearcoat", "KHR_materials_unlit"],
+            extensions,
+        )
     };
     let s = load(
         "coat.glb",
@@ -341,18 +361,15 @@ fn clearcoat_and_unlit_are_imported() {
 #[test]
 fn anisotropy_is_imported_and_checked() {
     let dir = temp_dir("material-anisotropy");
-    let bin = triangle_bin(UNIT_TRIANGLE, [0, 1, 2]);
     let load = |name: &str, anisotropy: &str| {
-        let material = format!(
-            r#"{{"name": "brushed", "extensions": {{"KHR_materials_anisotropy": {{{anisotropy}}}}}}}"#
-        );
-        let root = r#""extensionsUsed": ["KHR_materials_anisotropy"],"#;
-        let p = write(
+        let extension = format!(r#""KHR_materials_anisotropy": {{{anisotropy}}}"#);
+        load_material_extensions(
             &dir,
             name,
-            &glb(&triangle_json(None, root, &material), &bin),
-        );
-        load_gltf(&p)
+            "brushed",
+            &["KHR_materials_anisotropy"],
+            &extension,
+        )
     };
     let s = load(
         "brushed.glb",
@@ -381,18 +398,15 @@ fn anisotropy_is_imported_and_checked() {
 #[test]
 fn iridescence_is_imported_and_checked() {
     let dir = temp_dir("material-iridescence");
-    let bin = triangle_bin(UNIT_TRIANGLE, [0, 1, 2]);
     let load = |name: &str, iridescence: &str| {
-        let material = format!(
-            r#"{{"name": "film", "extensions": {{"KHR_materials_iridescence": {{{iridescence}}}}}}}"#
-        );
-        let root = r#""extensionsUsed": ["KHR_materials_iridescence"],"#;
-        let p = write(
+        let extension = format!(r#""KHR_materials_iridescence": {{{iridescence}}}"#);
+        load_material_extensions(
             &dir,
             name,
-            &glb(&triangle_json(None, root, &material), &bin),
-        );
-        load_gltf(&p)
+            "film",
+            &["KHR_materials_iridescence"],
+            &extension,
+        )
     };
     let s = load(
         "film.glb",

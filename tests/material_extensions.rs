@@ -528,6 +528,45 @@ fn airy_reflectance(n2: f64, n3: f64, d: f64, lambda: f64) -> f64 {
     (nr * nr + ni * ni) / (dr * dr + di * di)
 }
 
+/// The order-0 (incoherent) reflectance of a film of IOR `n2` on a substrate
+/// of IOR `n3` at normal incidence: the exact Airy reflectance averaged over
+/// one period of its phase.
+fn airy_order0(n2: f64, n3: f64) -> f64 {
+    (0..3600)
+        .map(|k| {
+            let d = 600.0 * (k as f64 + 0.5) / 3600.0 / (2.0 * n2);
+            airy_reflectance(n2, n3, d, 600.0)
+        })
+        .sum::<f64>()
+        / 3600.0
+}
+
+/// The film's colour at normal incidence as KHR_materials_iridescence maps it
+/// to linear Rec.709: its order-0 term `c0` as grey plus what oscillates
+/// about it, the exact Airy reflectance integrated against the CIE matching
+/// functions every 0.5 nm; negative (out-of-gamut) components clamped to 0.
+fn airy_film_rgb(n2: f64, n3: f64, d: f64, c0: f64) -> [f64; 3] {
+    const XYZ_TO_REC709: [[f64; 3]; 3] = [
+        [3.2404542, -1.5371385, -0.4985314],
+        [-0.9692660, 1.8760108, 0.0415560],
+        [0.0556434, -0.2040259, 1.0572252],
+    ];
+    let y_integral: f64 = (0..=940)
+        .map(|i| cie_xyz(360.0 + 0.5 * i as f64)[1] * 0.5)
+        .sum();
+    let mut xyz = [0.0f64; 3];
+    for i in 0..=940 {
+        let lambda = 360.0 + 0.5 * i as f64;
+        let osc = airy_reflectance(n2, n3, d, lambda) - c0;
+        for (c, m) in cie_xyz(lambda).iter().enumerate() {
+            xyz[c] += osc * m * 0.5 / y_integral;
+        }
+    }
+    std::array::from_fn(|c| {
+        (c0 + (0..3).map(|k| XYZ_TO_REC709[c][k] * xyz[k]).sum::<f64>()).max(0.0)
+    })
+}
+
 #[test]
 fn thin_film_fresnel_matches_a_spectral_airy_integration() {
     // KHR_materials_iridescence's film (Belcour and Barla's analytic spectral
@@ -543,15 +582,7 @@ fn thin_film_fresnel_matches_a_spectral_airy_integration() {
     // extension maps the incoherent (order-0) term to grey, so both sides are
     // compared as order 0 plus the colour of what oscillates about it.
     let (_lock, ctx) = common::gpu();
-    let mut kernels = vk_denoise::render::selftest::BsdfKernels::new(&ctx).expect("kernels");
-    const XYZ_TO_REC709: [[f64; 3]; 3] = [
-        [3.2404542, -1.5371385, -0.4985314],
-        [-0.9692660, 1.8760108, 0.0415560],
-        [0.0556434, -0.2040259, 1.0572252],
-    ];
-    let y_integral: f64 = (0..=940)
-        .map(|i| cie_xyz(360.0 + 0.5 * i as f64)[1] * 0.5)
-        .sum();
+    let kernels = vk_denoise::render::selftest::BsdfKernels::new(&ctx).expect("kernels");
     let mut worst = 0.0f64;
     // (film IOR, base F0): a soap-like film on glass, a dense film on glass,
     // a film on a bright metal.
@@ -567,32 +598,13 @@ fn thin_film_fresnel_matches_a_spectral_airy_integration() {
             ..Default::default()
         };
         let sweep = kernels.thin_film(&ctx, &case, 41).expect("thin film sweep");
-        // The order-0 term: the exact reflectance averaged over the phase.
-        let c0: f64 = (0..3600)
-            .map(|k| {
-                let delta_d = 600.0 * (k as f64 + 0.5) / 3600.0 / (2.0 * film_ior);
-                airy_reflectance(film_ior, n3, delta_d, 600.0)
-            })
-            .sum::<f64>()
-            / 3600.0;
+        let c0 = airy_order0(film_ior, n3);
         let mut amplitude = 0.0f64;
         let mut err = 0.0f64;
         for r in &sweep[4..] {
             let d = r[3] as f64; // 100 .. 1000 nm
-            let mut xyz = [0.0f64; 3];
-            for i in 0..=940 {
-                let lambda = 360.0 + 0.5 * i as f64;
-                let osc = airy_reflectance(film_ior, n3, d, lambda) - c0;
-                let cmf = cie_xyz(lambda);
-                for c in 0..3 {
-                    xyz[c] += osc * cmf[c] * 0.5 / y_integral;
-                }
-            }
-            for c in 0..3 {
-                // Out-of-gamut colours have negative components, which the
-                // extension clamps to 0.
-                let expected =
-                    (c0 + (0..3).map(|k| XYZ_TO_REC709[c][k] * xyz[k]).sum::<f64>()).max(0.0);
+            let rgb = airy_film_rgb(film_ior, n3, d, c0);
+            for (c, &expected) in rgb.iter().enumerate() {
                 let got = r[c] as f64;
                 amplitude = amplitude.max((expected - c0).abs());
                 err = err.max((got - expected).abs());
@@ -662,28 +674,8 @@ fn iridescent_sphere_reflects_the_films_colour() {
     };
     let expected = {
         let n3 = 1.5;
-        let y: f64 = (0..=940)
-            .map(|i| cie_xyz(360.0 + 0.5 * i as f64)[1] * 0.5)
-            .sum();
-        let r12 = ((film_ior - 1.0) / (film_ior + 1.0)).powi(2);
-        let r23 = ((n3 - film_ior) / (n3 + film_ior)).powi(2);
-        let c0 = (r12 + r23 - 2.0 * r12 * r23) / (1.0 - r12 * r23);
-        let mut xyz = [0.0f64; 3];
-        for i in 0..=940 {
-            let lambda = 360.0 + 0.5 * i as f64;
-            let osc = airy_reflectance(film_ior, n3, thickness, lambda) - c0;
-            for (c, m) in cie_xyz(lambda).iter().enumerate() {
-                xyz[c] += osc * m * 0.5 / y;
-            }
-        }
-        let m = [
-            [3.2404542, -1.5371385, -0.4985314],
-            [-0.9692660, 1.8760108, 0.0415560],
-            [0.0556434, -0.2040259, 1.0572252],
-        ];
-        let rgb: Vec<f64> = (0..3)
-            .map(|c| (c0 + (0..3).map(|k| m[c][k] * xyz[k]).sum::<f64>()).max(0.0))
-            .collect();
+        let c0 = airy_order0(film_ior, n3);
+        let rgb = airy_film_rgb(film_ior, n3, thickness, c0);
         (
             Vec3::new(rgb[0] as f32, rgb[1] as f32, rgb[2] as f32),
             c0 as f32,
@@ -777,9 +769,6 @@ fn brushed_metal_plane_reflects_its_anisotropic_albedo() {
         } else {
             glam::DVec3::new(0.0, c, c)
         };
-        let g1 = |x: glam::DVec3| {
-            2.0 * x.z / (x.z + ((at * x.x).powi(2) + (ab * x.y).powi(2) + x.z * x.z).sqrt())
-        };
         let (nt, np) = (400usize, 800usize);
         let mut sum = 0.0;
         for i in 0..nt {
@@ -788,10 +777,7 @@ fn brushed_metal_plane_reflects_its_anisotropic_albedo() {
             for j in 0..np {
                 let phi = std::f64::consts::TAU * (j as f64 + 0.5) / np as f64;
                 let l = glam::DVec3::new(sl * phi.cos(), sl * phi.sin(), cl);
-                let h = (v + l).normalize();
-                let q = glam::DVec3::new(h.x / at, h.y / ab, h.z);
-                let d = 1.0 / (std::f64::consts::PI * at * ab * q.length_squared().powi(2));
-                sum += d * g1(v) * g1(l) / (4.0 * v.z);
+                sum += common::anisotropic_ggx(v, l, at, ab) * cl;
             }
         }
         sum / nt as f64 * std::f64::consts::TAU / np as f64

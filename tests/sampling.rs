@@ -147,7 +147,7 @@ fn pdf_column(mode: SamplingMode) -> usize {
 /// Chi-square p-value of `mode`'s samples against its pdf × `pdf_scale`.
 fn sampling_p_value(
     ctx: &vk_denoise::gpu::GpuContext,
-    kernels: &mut BsdfKernels,
+    kernels: &BsdfKernels,
     case: &SamplingCase,
     mode: SamplingMode,
     pdf_scale: f64,
@@ -328,7 +328,7 @@ fn cases() -> Vec<(String, SamplingCase)> {
 #[test]
 fn samplers_match_their_pdfs_by_chi_square() {
     let (_lock, ctx) = common::gpu();
-    let mut kernels = BsdfKernels::new(&ctx).expect("sampling kernels");
+    let kernels = BsdfKernels::new(&ctx).expect("sampling kernels");
     let mut failures = Vec::new();
     let mut tests = 0;
     for (name, case) in cases() {
@@ -341,7 +341,7 @@ fn samplers_match_their_pdfs_by_chi_square() {
                 continue; // the same cosine sampler as the dielectric's
             }
             tests += 1;
-            let (p, dof) = sampling_p_value(&ctx, &mut kernels, &case, mode, 1.0);
+            let (p, dof) = sampling_p_value(&ctx, &kernels, &case, mode, 1.0);
             println!("{name}, {mode:?}: p = {p:.4} ({dof} dof)");
             if p < ALPHA {
                 failures.push(format!("{name}, {mode:?}: p = {p:.2e}"));
@@ -361,7 +361,7 @@ fn samplers_match_their_pdfs_by_chi_square() {
 #[test]
 fn a_pdf_off_by_ten_percent_is_rejected() {
     let (_lock, ctx) = common::gpu();
-    let mut kernels = BsdfKernels::new(&ctx).expect("sampling kernels");
+    let kernels = BsdfKernels::new(&ctx).expect("sampling kernels");
     // The test has the power to see a 10 % pdf error, for every sampler.
     for (name, case) in cases().into_iter().step_by(5) {
         for mode in [
@@ -369,7 +369,7 @@ fn a_pdf_off_by_ten_percent_is_rejected() {
             SamplingMode::SpecularLobe,
             SamplingMode::Mixture,
         ] {
-            let (p, _) = sampling_p_value(&ctx, &mut kernels, &case, mode, 1.1);
+            let (p, _) = sampling_p_value(&ctx, &kernels, &case, mode, 1.1);
             println!("{name}, {mode:?}, pdf × 1.1: p = {p:.2e}");
             assert!(
                 p < ALPHA,
@@ -388,7 +388,7 @@ fn anisotropic_metal_matches_the_closed_form() {
     // a grey metal (F Schlick's of its colour), alpha_t = mix(alpha, 1, s^2)
     // along the direction, alpha across it, separable Smith G1.
     let (_lock, ctx) = common::gpu();
-    let mut kernels = BsdfKernels::new(&ctx).expect("sampling kernels");
+    let kernels = BsdfKernels::new(&ctx).expect("sampling kernels");
     let (alpha, strength, rotation, cos_v, base) = (0.16f64, 0.8f64, 0.6f64, 0.7f64, 0.8f64);
     let case = SamplingCase {
         base_color: base as f32,
@@ -407,10 +407,8 @@ fn anisotropic_metal_matches_the_closed_form() {
     let t = glam::DVec3::new(rotation.cos(), rotation.sin(), 0.0);
     let b = glam::DVec3::Z.cross(t);
     let v = glam::DVec3::new((1.0 - cos_v * cos_v).sqrt(), 0.0, cos_v);
-    let g1 = |x: glam::DVec3| {
-        let c = x.z;
-        2.0 * c / (c + ((at * x.dot(t)).powi(2) + (ab * x.dot(b)).powi(2) + c * c).sqrt())
-    };
+    // In the lobe's frame (t, b, n).
+    let local = |x: glam::DVec3| glam::DVec3::new(x.dot(t), x.dot(b), x.z);
     let mut worst = 0.0f64;
     let mut peak = 0.0f64;
     for (i, g) in grid.iter().enumerate() {
@@ -419,10 +417,8 @@ fn anisotropic_metal_matches_the_closed_form() {
         let s = (1.0 - c * c).sqrt();
         let l = glam::DVec3::new(s * phi.cos(), s * phi.sin(), c);
         let h = (v + l).normalize();
-        let q = glam::DVec3::new(h.dot(t) / at, h.dot(b) / ab, h.z);
-        let d = 1.0 / (std::f64::consts::PI * at * ab * q.length_squared().powi(2));
         let f = base + (1.0 - base) * (1.0 - v.dot(h)).powi(5);
-        let want = f * d * g1(v) * g1(l) / (4.0 * c * cos_v) * c;
+        let want = f * common::anisotropic_ggx(local(v), local(l), at, ab) * c;
         peak = peak.max(want);
         worst = worst.max((g[3] as f64 - want).abs() / want.max(1e-3));
     }
@@ -459,7 +455,7 @@ fn anisotropic_metal_matches_the_closed_form() {
 #[test]
 fn bsdf_is_reciprocal() {
     let (_lock, ctx) = common::gpu();
-    let mut kernels = BsdfKernels::new(&ctx).expect("sampling kernels");
+    let kernels = BsdfKernels::new(&ctx).expect("sampling kernels");
     // The clearcoat's layering weight is its Fresnel term at the view angle
     // (the extension's fresnel_coat), which is not reciprocal by definition;
     // transmission is checked for reflection only (refraction scales radiance
@@ -481,7 +477,7 @@ fn bsdf_is_reciprocal() {
 #[test]
 fn mixture_weights_integrate_to_the_albedo() {
     let (_lock, ctx) = common::gpu();
-    let mut kernels = BsdfKernels::new(&ctx).expect("sampling kernels");
+    let kernels = BsdfKernels::new(&ctx).expect("sampling kernels");
     // The mean of f·cos/pdf over the mixture's samples is the directional
     // albedo; the same integral by quadrature of the GLSL BSDF on a fine grid
     // must agree (1 %). For a white dielectric the glTF BRDF's albedo is

@@ -307,6 +307,9 @@ Surface surface_at(HitInfo hit, vec3 ray_dir, float cone_width) {
     // Without its own normal texture the coat follows the interpolated normal.
     vec3 coat_n = n;
     float footprint_uv = footprint * density;
+    // The interpolated tangent (xyz) and bitangent sign (w): zero where the
+    // mesh has none. Normal maps and anisotropy use it.
+    vec4 t_obj = w.x * v0.tangent + w.y * v1.tangent + w.z * v2.tangent;
     if (SC_TEXTURES) {
         if (m.tex[SLOT_BASE] >= 0) {
             base *= sample_slot_footprint(m, SLOT_BASE, uv0, uv1, footprint_uv);
@@ -358,7 +361,6 @@ Surface surface_at(HitInfo hit, vec3 ray_dir, float cone_width) {
             aniso_dir = texel.rg * 2.0 - 1.0;
             anisotropy *= texel.b;
         }
-        vec4 t_obj = w.x * v0.tangent + w.y * v1.tangent + w.z * v2.tangent;
         if (SC_NORMAL_MAPS && dot(t_obj.xyz, t_obj.xyz) > 0.0) {
             vec3 t_world = (inst.object_to_world * vec4(t_obj.xyz, 0.0)).xyz;
             float sign_w = t_obj.w < 0.0 ? -1.0 : 1.0;
@@ -372,18 +374,15 @@ Surface surface_at(HitInfo hit, vec3 ray_dir, float cone_width) {
             }
         }
     }
-    if (anisotropy > 0.0) {
-        vec4 t_obj = w.x * v0.tangent + w.y * v1.tangent + w.z * v2.tangent;
-        if (dot(t_obj.xyz, t_obj.xyz) > 0.0) {
-            // The direction in the tangent frame, rotated; the BSDF projects
-            // it onto the shading normal's plane.
-            vec3 t_w = normalize((inst.object_to_world * vec4(t_obj.xyz, 0.0)).xyz);
-            vec3 b_w = cross(n, t_w) * (t_obj.w < 0.0 ? -1.0 : 1.0);
-            float c = cos(m.anisotropy_rotation);
-            float sr = sin(m.anisotropy_rotation);
-            vec2 d = vec2(c * aniso_dir.x - sr * aniso_dir.y, sr * aniso_dir.x + c * aniso_dir.y);
-            aniso_t = d.x * t_w + d.y * b_w;
-        }
+    if (anisotropy > 0.0 && dot(t_obj.xyz, t_obj.xyz) > 0.0) {
+        // The direction in the tangent frame, rotated; the BSDF projects it
+        // onto the shading normal's plane.
+        vec3 t_w = normalize((inst.object_to_world * vec4(t_obj.xyz, 0.0)).xyz);
+        vec3 b_w = cross(n, t_w) * (t_obj.w < 0.0 ? -1.0 : 1.0);
+        float c = cos(m.anisotropy_rotation);
+        float sr = sin(m.anisotropy_rotation);
+        vec2 d = vec2(c * aniso_dir.x - sr * aniso_dir.y, sr * aniso_dir.x + c * aniso_dir.y);
+        aniso_t = d.x * t_w + d.y * b_w;
     }
     // Keep the shading normal on the geometric normal's side, then face both to the ray.
     if (dot(n, ng) < 0.0) {

@@ -376,25 +376,36 @@ struct SamplingPush {
     aniso_rotation: f32,
 }
 
-/// The sampling self-test kernels (shaders/sampling_test.comp), compiled once
-/// and reused for every case: a case is push constants, and a pipeline of the
-/// whole layered BSDF takes seconds to compile on lavapipe. The coat,
-/// transmission and volume are always compiled in; the sheen only in a
-/// second kernel, made the first time a case has one.
+/// The sampling self-test kernel (shaders/sampling_test.comp) with every layer
+/// of the BSDF compiled in, compiled once and reused for every case: a case is
+/// push constants, and a pipeline of the whole layered BSDF takes seconds to
+/// compile on lavapipe.
 pub struct BsdfKernels {
-    plain: TestKernel,
-    sheen: Option<TestKernel>,
+    kernel: TestKernel,
     sheen_albedo: super::scene_gpu::SheenAlbedoTable,
 }
 
 impl BsdfKernels {
-    /// Compiles the kernel without the sheen.
     pub fn new(ctx: &GpuContext) -> GpuResult<Self> {
         let sheen_albedo = super::scene_gpu::SheenAlbedoTable::new(ctx)?;
-        match Self::compile(ctx, false) {
-            Ok(plain) => Ok(Self {
-                plain,
-                sheen: None,
+        let kernel = TestKernel::with_features(
+            ctx,
+            shaders::SAMPLING_TEST_COMP,
+            std::mem::size_of::<SamplingPush>() as u32,
+            1,
+            SceneFeatures {
+                clearcoat: true,
+                transmission: true,
+                volume: true,
+                sheen: true,
+                iridescence: true,
+                anisotropy: true,
+                ..SceneFeatures::NONE
+            },
+        );
+        match kernel {
+            Ok(kernel) => Ok(Self {
+                kernel,
                 sheen_albedo,
             }),
             Err(e) => {
@@ -404,28 +415,10 @@ impl BsdfKernels {
         }
     }
 
-    fn compile(ctx: &GpuContext, sheen: bool) -> GpuResult<TestKernel> {
-        TestKernel::with_features(
-            ctx,
-            shaders::SAMPLING_TEST_COMP,
-            std::mem::size_of::<SamplingPush>() as u32,
-            1,
-            SceneFeatures {
-                clearcoat: true,
-                transmission: true,
-                volume: true,
-                sheen,
-                iridescence: true,
-                anisotropy: true,
-                ..SceneFeatures::NONE
-            },
-        )
-    }
-
     /// `count` directions drawn by the GPU's sampler: (l.xyz, f·|cos|/pdf of
     /// the mixture); a failed sample is (0, 0, 0, 0).
     pub fn samples(
-        &mut self,
+        &self,
         ctx: &GpuContext,
         case: &SamplingCase,
         mode: SamplingMode,
@@ -439,7 +432,7 @@ impl BsdfKernels {
     /// the upper hemisphere (cos θ, then φ): (mixture pdf, diffuse-lobe pdf,
     /// specular-lobe pdf, f·cos), row-major with φ fastest.
     pub fn pdf_grid(
-        &mut self,
+        &self,
         ctx: &GpuContext,
         case: &SamplingCase,
         cos_cells: u32,
@@ -451,7 +444,7 @@ impl BsdfKernels {
     /// The same grid mirrored to the lower hemisphere (cos θ from 0 to −1),
     /// where only a transmission lobe has any pdf.
     pub fn pdf_grid_below(
-        &mut self,
+        &self,
         ctx: &GpuContext,
         case: &SamplingCase,
         cos_cells: u32,
@@ -466,7 +459,7 @@ impl BsdfKernels {
     /// `count` thicknesses from 0 to `case.iridescence_thickness` nm:
     /// (r, g, b, thickness).
     pub fn thin_film(
-        &mut self,
+        &self,
         ctx: &GpuContext,
         case: &SamplingCase,
         count: u32,
@@ -476,7 +469,7 @@ impl BsdfKernels {
 
     /// f(v, l) and f(l, v) (luminance) at the same grid's directions l.
     pub fn reciprocity_grid(
-        &mut self,
+        &self,
         ctx: &GpuContext,
         case: &SamplingCase,
         cos_cells: u32,
@@ -490,7 +483,7 @@ impl BsdfKernels {
     }
 
     fn run(
-        &mut self,
+        &self,
         ctx: &GpuContext,
         case: &SamplingCase,
         mode: u32,
@@ -520,14 +513,7 @@ impl BsdfKernels {
             anisotropy: case.anisotropy,
             aniso_rotation: case.aniso_rotation,
         };
-        let k = if case.sheen > 0.0 {
-            if self.sheen.is_none() {
-                self.sheen = Some(Self::compile(ctx, true)?);
-            }
-            self.sheen.as_ref().unwrap_or(&self.plain)
-        } else {
-            &self.plain
-        };
+        let k = &self.kernel;
         let output = Buffer::new(
             ctx,
             "sampling test outputs",
@@ -553,12 +539,9 @@ impl BsdfKernels {
         out
     }
 
-    /// Frees the kernels.
+    /// Frees the kernel.
     pub fn destroy(self, ctx: &GpuContext) {
-        self.plain.destroy(ctx);
-        if let Some(k) = self.sheen {
-            k.destroy(ctx);
-        }
+        self.kernel.destroy(ctx);
         self.sheen_albedo.free(ctx);
     }
 }

@@ -201,3 +201,18 @@ pub fn render_unspecialised(
         .and_then(|mut r| r.render(settings, Kernel::PathTrace, &mut |_, _| {}))
         .expect("render")
 }
+
+/// KHR_materials_anisotropy's GGX lobe written out (no GLSL), for the tests'
+/// closed-form checks: D(h) G1(v) G1(l) / (4 n.v n.l), Fresnel left out, for
+/// directions in the lobe's frame (t = +x, b = +y, n = +z) with roughness
+/// `at` along t and `ab` along b; separable Smith G1 with the projected
+/// roughness sqrt(at² x_t² + ab² x_b²).
+pub fn anisotropic_ggx(v: glam::DVec3, l: glam::DVec3, at: f64, ab: f64) -> f64 {
+    let g1 = |x: glam::DVec3| {
+        2.0 * x.z / (x.z + ((at * x.x).powi(2) + (ab * x.y).powi(2) + x.z * x.z).sqrt())
+    };
+    let h = (v + l).normalize();
+    let q = glam::DVec3::new(h.x / at, h.y / ab, h.z);
+    let d = 1.0 / (std::f64::consts::PI * at * ab * q.length_squared().powi(2));
+    d * g1(v) * g1(l) / (4.0 * v.z * l.z)
+}
