@@ -16,16 +16,17 @@ layout(set = 0, binding = 3, r32f) uniform readonly image2D in_viewz;
 layout(set = 0, binding = 4, rgba16f) uniform readonly image2D in_mv;
 layout(set = 0, binding = 5, rgba16f) uniform readonly image2D direct;
 layout(set = 0, binding = 6, rgba8) uniform readonly image2D basecolor_metalness;
-layout(set = 0, binding = 7, rgba32f) uniform readonly image2D composed;
-layout(set = 0, binding = 8, rgba16f) uniform readonly image2D out_diff;
-layout(set = 0, binding = 9, rgba16f) uniform readonly image2D out_spec;
-layout(set = 0, binding = 10, rgba32f) uniform readonly image2D taa;
-layout(set = 0, binding = 11, rgba8) uniform readonly image2D final_frame;   // sRGB-encoded
-layout(set = 0, binding = 12, rgba32f) uniform readonly image2D composed_noisy;
-layout(set = 0, binding = 13, rgba16f) uniform readonly image2D history_diff;
-layout(set = 0, binding = 14, rgba16f) uniform readonly image2D history_spec;
-layout(set = 0, binding = 15, rgba32f) uniform readonly image2D reference;
-layout(set = 0, binding = 16, rgba8) uniform writeonly image2D display;      // sRGB-encoded unless DISPLAY_LINEAR
+layout(set = 0, binding = 7, rgba8) uniform readonly image2D layer_factors;
+layout(set = 0, binding = 8, rgba32f) uniform readonly image2D composed;
+layout(set = 0, binding = 9, rgba16f) uniform readonly image2D out_diff;
+layout(set = 0, binding = 10, rgba16f) uniform readonly image2D out_spec;
+layout(set = 0, binding = 11, rgba32f) uniform readonly image2D taa;
+layout(set = 0, binding = 12, rgba8) uniform readonly image2D final_frame;   // sRGB-encoded
+layout(set = 0, binding = 13, rgba32f) uniform readonly image2D composed_noisy;
+layout(set = 0, binding = 14, rgba16f) uniform readonly image2D history_diff;
+layout(set = 0, binding = 15, rgba16f) uniform readonly image2D history_spec;
+layout(set = 0, binding = 16, rgba32f) uniform readonly image2D reference;
+layout(set = 0, binding = 17, rgba8) uniform writeonly image2D display;      // sRGB-encoded unless DISPLAY_LINEAR
 
 layout(push_constant, std430) uniform DisplayConstants {
     uvec2 size;
@@ -67,6 +68,7 @@ layout(push_constant, std430) uniform DisplayConstants {
 #define VIEW_METALNESS 19u
 #define VIEW_HISTORY_DIFF 20u
 #define VIEW_HISTORY_SPEC 21u
+#define VIEW_LAYER_FACTORS 22u
 
 vec3 finite3(vec3 c) {
     return (any(isnan(c)) || any(isinf(c))) ? vec3(0.0) : c;
@@ -137,6 +139,7 @@ vec3 view_color(ivec2 p, uint view) {
     case VIEW_DIRECT: return show_hdr(imageLoad(direct, p).rgb);
     case VIEW_BASECOLOR: return imageLoad(basecolor_metalness, p).rgb;
     case VIEW_METALNESS: return vec3(imageLoad(basecolor_metalness, p).a);
+    case VIEW_LAYER_FACTORS: return imageLoad(layer_factors, p).rgb;
     case VIEW_HISTORY_DIFF:
         if ((pc.flags & DISPLAY_HAS_HISTORY) == 0u) return vec3(0.25, 0.0, 0.25);
         return show_history(channel(imageLoad(history_diff, p), pc.history_channels & 255u));

@@ -23,10 +23,11 @@ void main() {
     }
     float z = load_view_z(in_viewz, p);
     vec4 cd = load_signal(in_diff, p);
-    vec4 cs = load_signal(in_spec, p);
     if (z >= VIEWZ_SKY) {
         imageStore(out_diff, p, cd);
-        imageStore(out_spec, p, cs);
+        if (DENOISE_SPECULAR) {
+            imageStore(out_spec, p, load_signal(in_spec, p));
+        }
         return;
     }
     vec4 nr = load_normal_roughness(in_normal_roughness, p);
@@ -39,12 +40,15 @@ void main() {
     float rd = rc.max_blur_radius * rc.radius_scale * hit_distance_factor(hd, z) * shrink.x;
     rd = max(rd, rc.min_blur_radius);
     vec4 d = poisson_blur(in_diff, in_viewz, in_normal_roughness, p, x, nr, z, rd, false, angle);
-
-    float lobe = min(specular_lobe_tan(nr.w), 1.0);
-    float hs = hit_dist_world(cs.w, z, nr.w);
-    float rs = rc.max_blur_radius * rc.radius_scale * hit_distance_factor(hs, z) * lobe * shrink.y;
-    rs = max(rs, rc.min_blur_radius * smoothstep(0.0, 0.25, nr.w));
-    vec4 s = poisson_blur(in_spec, in_viewz, in_normal_roughness, p, x, nr, z, rs, true, angle);
     imageStore(out_diff, p, d);
-    imageStore(out_spec, p, s);
+
+    if (DENOISE_SPECULAR) {
+        vec4 cs = load_signal(in_spec, p);
+        float lobe = min(specular_lobe_tan(nr.w), 1.0);
+        float hs = hit_dist_world(cs.w, z, nr.w);
+        float rs = rc.max_blur_radius * rc.radius_scale * hit_distance_factor(hs, z) * lobe * shrink.y;
+        rs = max(rs, rc.min_blur_radius * smoothstep(0.0, 0.25, nr.w));
+        vec4 s = poisson_blur(in_spec, in_viewz, in_normal_roughness, p, x, nr, z, rs, true, angle);
+        imageStore(out_spec, p, s);
+    }
 }

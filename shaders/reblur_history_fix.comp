@@ -23,7 +23,9 @@ void main() {
     float z = load_view_z(in_viewz, p);
     if (z >= VIEWZ_SKY) {
         imageStore(out_diff, p, load_signal(in_diff, p));
-        imageStore(out_spec, p, load_signal(in_spec, p));
+        if (DENOISE_SPECULAR) {
+            imageStore(out_spec, p, load_signal(in_spec, p));
+        }
         return;
     }
     vec4 nr = load_normal_roughness(in_normal_roughness, p);
@@ -32,6 +34,8 @@ void main() {
     float stride = rc.max_blur_radius * 0.2;
     imageStore(out_diff, p, history_fix_gather(in_diff, in_viewz, in_normal_roughness, data, 0, p, x, nr, z,
                                                len.x, rc.history_fix_frames, stride, false));
-    imageStore(out_spec, p, history_fix_gather(in_spec, in_viewz, in_normal_roughness, data, 1, p, x, nr, z,
-                                               len.y, rc.history_fix_frames, stride, true));
+    if (DENOISE_SPECULAR) {
+        imageStore(out_spec, p, history_fix_gather(in_spec, in_viewz, in_normal_roughness, data, 1, p, x, nr, z,
+                                                   len.y, rc.history_fix_frames, stride, true));
+    }
 }

@@ -42,12 +42,17 @@ void main() {
     }
     float z = load_view_z(in_viewz, p);
     vec4 cd = load_signal(cur_diff, p);
-    vec4 cs = load_signal(cur_spec, p);
+    vec4 cs = vec4(0.0);
+    if (DENOISE_SPECULAR) {
+        cs = load_signal(cur_spec, p);
+    }
     if (z >= VIEWZ_SKY) {
         imageStore(out_diff, p, cd);
-        imageStore(out_spec, p, cs);
         imageStore(stab_diff, p, vec4(cd.rgb, 0.0));
-        imageStore(stab_spec, p, vec4(cs.rgb, 0.0));
+        if (DENOISE_SPECULAR) {
+            imageStore(out_spec, p, cs);
+            imageStore(stab_spec, p, vec4(cs.rgb, 0.0));
+        }
         return;
     }
     vec4 nr = load_normal_roughness(in_normal_roughness, p);
@@ -63,11 +68,14 @@ void main() {
             if (load_view_z(in_viewz, q) >= VIEWZ_SKY) {
                 continue;
             }
-            vec3 a = load_signal(cur_diff, q).rgb, b = load_signal(cur_spec, q).rgb;
+            vec3 a = load_signal(cur_diff, q).rgb;
             m1d += a;
             m2d += a * a;
-            m1s += b;
-            m2s += b * b;
+            if (DENOISE_SPECULAR) {
+                vec3 b = load_signal(cur_spec, q).rgb;
+                m1s += b;
+                m2s += b * b;
+            }
             n += 1.0;
         }
     }
@@ -86,19 +94,21 @@ void main() {
         }
         float va = virtual_motion_amount(nr.w);
         Taps ts = t;
-        if (va > 0.5) {
+        if (DENOISE_SPECULAR && va > 0.5) {
             ts = reprojection_taps(virtual_prev_uv(x, hit_dist_world(cs.w, z, nr.w)), x, nr.xyz, z, prev_viewz, prev_normal);
         }
-        if (ts.sum > 1e-3) {
+        if (DENOISE_SPECULAR && ts.sum > 1e-3) {
             hs = gather_taps(prev_stab_spec, ts);
             vs = true;
         }
     }
     float ld, ls;
     vec4 od = stabilize(cd, hd, vd, m1d, sd, ld);
-    vec4 os = stabilize(cs, hs, vs, m1s, ss, ls);
     imageStore(out_diff, p, od);
-    imageStore(out_spec, p, os);
     imageStore(stab_diff, p, vec4(od.rgb, ld));
-    imageStore(stab_spec, p, vec4(os.rgb, ls));
+    if (DENOISE_SPECULAR) {
+        vec4 os = stabilize(cs, hs, vs, m1s, ss, ls);
+        imageStore(out_spec, p, os);
+        imageStore(stab_spec, p, vec4(os.rgb, ls));
+    }
 }

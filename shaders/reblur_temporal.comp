@@ -35,10 +35,15 @@ void main() {
     vec4 nr = load_normal_roughness(in_normal_roughness, p);
     vec3 mv = load_motion(in_mv, p);
     vec4 d = load_signal(cur_diff, p);
-    vec4 s = load_signal(cur_spec, p);
+    vec4 s = vec4(0.0);
+    if (DENOISE_SPECULAR) {
+        s = load_signal(cur_spec, p);
+    }
     if (z >= VIEWZ_SKY) {
         imageStore(out_diff, p, d);
-        imageStore(out_spec, p, s);
+        if (DENOISE_SPECULAR) {
+            imageStore(out_spec, p, s);
+        }
         imageStore(out_data, p, vec4(0.0));
         return;
     }
@@ -52,7 +57,9 @@ void main() {
         float len_surface = 0.0;
         if (t.sum > 1e-3) {
             hd = gather_taps(prev_diff, t);
-            hs_surface = gather_taps(prev_spec, t);
+            if (DENOISE_SPECULAR) {
+                hs_surface = gather_taps(prev_spec, t);
+            }
             vec2 l = gather_taps(prev_data, t).xy;
             len.x = l.x;
             len_surface = l.y;
@@ -60,7 +67,7 @@ void main() {
         float va = virtual_motion_amount(nr.w);
         vec4 hs_virtual = vec4(0.0);
         float len_virtual = 0.0;
-        if (va > 0.0) {
+        if (DENOISE_SPECULAR && va > 0.0) {
             float hit = hit_dist_world(s.w, z, nr.w);
             Taps tv = reprojection_taps(virtual_prev_uv(x, hit), x, nr.xyz, z, prev_viewz, prev_normal);
             if (tv.sum > 1e-3) {
@@ -85,6 +92,8 @@ void main() {
     vec2 a = 1.0 / len;
     vec2 ah = 1.0 / min(len, vec2(HIT_DIST_MAX_FRAMES));
     imageStore(out_diff, p, vec4(mix(hd.rgb, d.rgb, a.x), mix(hd.w, d.w, ah.x)));
-    imageStore(out_spec, p, vec4(mix(hs.rgb, s.rgb, a.y), mix(hs.w, s.w, ah.y)));
+    if (DENOISE_SPECULAR) {
+        imageStore(out_spec, p, vec4(mix(hs.rgb, s.rgb, a.y), mix(hs.w, s.w, ah.y)));
+    }
     imageStore(out_data, p, vec4(len, 0.0, 0.0));
 }

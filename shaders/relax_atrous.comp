@@ -12,6 +12,8 @@ void main() {
     vec4 d, s;
     if (atrous_pixel(p, d, s)) {
         imageStore(out_diff, p, d);
-        imageStore(out_spec, p, s);
+        if (DENOISE_SPECULAR) {
+            imageStore(out_spec, p, s);
+        }
     }
 }

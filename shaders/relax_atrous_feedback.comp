@@ -15,8 +15,10 @@ void main() {
     vec4 d, s;
     if (atrous_pixel(p, d, s)) {
         imageStore(out_diff, p, d);
-        imageStore(out_spec, p, s);
         imageStore(history_diff, p, vec4(d.rgb, imageLoad(history_diff, p).w));
-        imageStore(history_spec, p, vec4(s.rgb, imageLoad(history_spec, p).w));
+        if (DENOISE_SPECULAR) {
+            imageStore(out_spec, p, s);
+            imageStore(history_spec, p, vec4(s.rgb, imageLoad(history_spec, p).w));
+        }
     }
 }

@@ -45,5 +45,7 @@ void main() {
         return;
     }
     imageStore(out_diff, p, clamp_to_fast(slow_diff, fast_diff, p));
-    imageStore(out_spec, p, clamp_to_fast(slow_spec, fast_spec, p));
+    if (DENOISE_SPECULAR) {
+        imageStore(out_spec, p, clamp_to_fast(slow_spec, fast_spec, p));
+    }
 }

@@ -35,7 +35,10 @@ void main() {
         return;
     }
     vec4 d = load_signal(in_diff, p);
-    vec4 s = load_signal(in_spec, p);
+    vec4 s = vec4(0.0);
+    if (DENOISE_SPECULAR) {
+        s = load_signal(in_spec, p);
+    }
     float z = load_view_z(in_viewz, p);
     vec4 nr = load_normal_roughness(in_normal_roughness, p);
     vec3 mv = load_motion(in_mv, p);
@@ -60,8 +63,10 @@ void main() {
             vec4 m = gather_taps(prev_moments, t);
             md = m.xy;
             ms_surface = m.zw;
-            hs_surface = gather_taps(prev_spec, t);
-            fs_surface = gather_taps(prev_fast_spec, t);
+            if (DENOISE_SPECULAR) {
+                hs_surface = gather_taps(prev_spec, t);
+                fs_surface = gather_taps(prev_fast_spec, t);
+            }
             len.x = hd.w;
         }
         // Specular: blend in the virtual image's history by roughness.
@@ -71,7 +76,7 @@ void main() {
         fs = fs_surface;
         ms = ms_surface;
         len.y = len_surface * (1.0 - va);
-        if (va > 0.0) {
+        if (DENOISE_SPECULAR && va > 0.0) {
             Taps tv = reprojection_taps(virtual_prev_uv(x, s.w), x, nr.xyz, z, prev_viewz, prev_normal);
             if (tv.sum > 1e-3) {
                 vec4 hv = gather_taps(prev_spec, tv);
@@ -96,8 +101,10 @@ void main() {
     fast_len = min(fast_len, len);
     vec2 a = 1.0 / len, af = 1.0 / fast_len;
     imageStore(out_diff, p, vec4(mix(hd.rgb, d.rgb, a.x), len.x));
-    imageStore(out_spec, p, vec4(mix(hs.rgb, s.rgb, a.y), len.y));
     imageStore(out_fast_diff, p, vec4(mix(fd.rgb, d.rgb, af.x), fast_len.x));
-    imageStore(out_fast_spec, p, vec4(mix(fs.rgb, s.rgb, af.y), fast_len.y));
+    if (DENOISE_SPECULAR) {
+        imageStore(out_spec, p, vec4(mix(hs.rgb, s.rgb, a.y), len.y));
+        imageStore(out_fast_spec, p, vec4(mix(fs.rgb, s.rgb, af.y), fast_len.y));
+    }
     imageStore(out_moments, p, vec4(mix(md, vec2(ld, ld * ld), a.x), mix(ms, vec2(ls, ls * ls), a.y)));
 }

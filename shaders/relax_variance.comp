@@ -21,7 +21,6 @@ void main() {
         return;
     }
     vec4 d = texelFetch(sampler2D(acc_diff, nearest_clamp), p, 0);
-    vec4 s = texelFetch(sampler2D(acc_spec, nearest_clamp), p, 0);
     vec4 m = texelFetch(sampler2D(moments, nearest_clamp), p, 0);
     float len = d.w;
     // The accumulated colour averages `len` frames: its noise is the samples'
@@ -55,5 +54,8 @@ void main() {
     // stop, so the a-trous blur does what the missing frames cannot.
     var *= 1.0 + 3.0 * max(1.0 - len / YOUNG_HISTORY_FRAMES, 0.0);
     imageStore(out_diff, p, vec4(d.rgb, var.x));
-    imageStore(out_spec, p, vec4(s.rgb, var.y));
+    if (DENOISE_SPECULAR) {
+        vec4 s = texelFetch(sampler2D(acc_spec, nearest_clamp), p, 0);
+        imageStore(out_spec, p, vec4(s.rgb, var.y));
+    }
 }

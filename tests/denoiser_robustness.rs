@@ -126,7 +126,8 @@ fn non_finite_inputs_do_not_reach_the_outputs() {
                     INPUTS.iter().map(|(id, _)| *id).zip(&images).collect();
                 map.insert(resource::OUT_DIFF_RADIANCE_HITDIST, &images[5]);
                 map.insert(resource::OUT_SPEC_RADIANCE_HITDIST, &images[6]);
-                let mut d = Denoiser::new(ctx.clone(), SIZE, SIZE, settings).unwrap();
+                let mut d =
+                    Denoiser::new(ctx.clone(), SIZE, SIZE, settings, Default::default()).unwrap();
                 for f in 0..6 {
                     let frame = DenoiseFrame {
                         camera: &basis,

@@ -230,3 +230,91 @@ fn denoisers_converge_on_the_cornell_box() {
 fn denoisers_converge_on_a_glossy_scene() {
     quality("glossy", &procedural::glossy_scene());
 }
+
+#[test]
+fn a_scene_without_specular_lobes_gets_the_diffuse_only_denoisers() {
+    // Pure Lambert everywhere (KHR_materials_specular's factor 0): the
+    // specular signal is zero, so the trace pass skips its path and the
+    // denoisers their specular half (NRD's *_DIFFUSE variants). Against the
+    // same scene with the specular family switched on (so the specular path
+    // is traced and denoised, all zero), the diffuse output and the frame
+    // must be the same, for fewer rays, less time and less memory.
+    let (_lock, ctx) = common::gpu();
+    let mut scene = vk_denoise::scene::cornell::cornell_box();
+    for m in &mut scene.materials {
+        m.specular = 0.0;
+    }
+    assert!(!scene.features().specular_lobes);
+    let camera = scene.camera(None).unwrap();
+    let size = 96;
+    let frames = 6;
+    for denoiser in [
+        DenoiserSettings::Reblur(Default::default()),
+        DenoiserSettings::Relax(Default::default()),
+    ] {
+        let run = |specular_lobes: bool| {
+            let mut gpu_scene = GpuScene::new(ctx.clone(), &scene).unwrap();
+            assert!(!gpu_scene.features.specular_lobes);
+            gpu_scene.features.specular_lobes = specular_lobes;
+            let settings = RealtimeSettings::new(size, size).with_denoiser(Some(denoiser));
+            let mut r = RealtimeRenderer::new(ctx.clone(), gpu_scene, None, settings).unwrap();
+            let (mut rays, mut denoise_ms) = (0, 0.0);
+            for _ in 0..frames {
+                let t = r.render_frame(&camera).unwrap();
+                rays += t.rays;
+                denoise_ms += t
+                    .passes
+                    .iter()
+                    .filter(|(name, _)| *name == denoiser.name())
+                    .map(|(_, ms)| ms)
+                    .sum::<f64>();
+            }
+            let produced_spec = r
+                .produced_signals()
+                .contains(&Signal::OutSpecRadianceHitDist);
+            assert_eq!(produced_spec, specular_lobes);
+            assert_eq!(r.specular_denoised(), specular_lobes);
+            let diffuse = r.read(Signal::OutDiffRadianceHitDist).unwrap();
+            let frame = r.read(Signal::Taa).unwrap();
+            (diffuse, frame, rays, denoise_ms, r.denoiser_memory_bytes())
+        };
+        let (d_only, f_only, rays_only, ms_only, mem_only) = run(false);
+        let (d_full, f_full, rays_full, ms_full, mem_full) = run(true);
+        let max_rel = |a: &[[f32; 4]], b: &[[f32; 4]], channels: usize| {
+            a.iter()
+                .zip(b)
+                .flat_map(|(x, y)| (0..channels).map(move |c| (x[c], y[c])))
+                .map(|(x, y)| ((x - y).abs() / x.abs().max(y.abs()).max(1e-6)) as f64)
+                .fold(0.0, f64::max)
+        };
+        let (dd, df) = (max_rel(&d_only, &d_full, 4), max_rel(&f_only, &f_full, 3));
+        println!(
+            "{}: diffuse-only vs full, {frames} frames at {size}²: OUT_DIFF max rel. difference {dd:.2e}, \
+             frame {df:.2e}; rays {rays_only} vs {rays_full}; denoiser GPU time {ms_only:.1} vs {ms_full:.1} ms; \
+             memory {:.2} vs {:.2} MB",
+            denoiser.name(),
+            mem_only as f64 / 1e6,
+            mem_full as f64 / 1e6,
+        );
+        assert!(
+            dd <= 1e-6,
+            "{}: OUT_DIFF differs by {dd:e}",
+            denoiser.name()
+        );
+        assert!(
+            df <= 1e-5,
+            "{}: the frame differs by {df:e}",
+            denoiser.name()
+        );
+        assert!(
+            (rays_only as f64) < 0.8 * rays_full as f64,
+            "the specular path was traced: {rays_only} vs {rays_full} rays"
+        );
+        assert!(
+            (mem_only as f64) < 0.8 * mem_full as f64,
+            "{}: {mem_only} vs {mem_full} bytes",
+            denoiser.name()
+        );
+    }
+    common::assert_no_validation_errors(&ctx);
+}

@@ -1,10 +1,45 @@
-//! Embedding: a host engine's Vulkan objects are wrapped, used, and left alive.
+//! Embedding: a host engine's Vulkan objects are wrapped, used, and left
+//! alive; a host that enabled too little is told exactly what is missing;
+//! `examples/embed_host_device.rs` (a host with its own instance, device,
+//! command buffer and fence) renders what `vk-denoise render` renders.
 mod common;
 
+use ash::vk;
+use std::ffi::{CStr, CString};
+use std::path::PathBuf;
+use std::process::Command;
 use std::sync::Arc;
-use vk_denoise::gpu::{GpuContext, HostHandles};
+use vk_denoise::gpu::requirements::{DeviceFeatures, REQUIRED_EXTENSIONS, TRACING_EXTENSIONS};
+use vk_denoise::gpu::{GpuContext, GpuError, HostHandles};
 use vk_denoise::render::{render_reference, RenderSettings};
 use vk_denoise::scene::cornell::cornell_box;
+
+/// The handles of the test's own context, described as a host would: what
+/// that context enabled (the requirements list and its back ends).
+fn handles_of(host: &GpuContext) -> HostHandles {
+    let mut extensions: Vec<&CStr> = REQUIRED_EXTENSIONS.to_vec();
+    if host.caps.ray_query {
+        extensions.push(TRACING_EXTENSIONS[0]);
+    }
+    if host.caps.ray_tracing_pipeline {
+        extensions.push(TRACING_EXTENSIONS[1]);
+    }
+    HostHandles {
+        entry: host.entry.clone(),
+        instance: host.instance.clone(),
+        physical_device: host.physical_device,
+        device: host.device.clone(),
+        queue: host.queue,
+        queue_family_index: host.queue_family_index,
+        instance_api_version: vk::API_VERSION_1_2,
+        enabled_extensions: extensions.iter().map(|e| CString::from(*e)).collect(),
+        enabled_features: DeviceFeatures {
+            ray_query: host.caps.ray_query,
+            ray_tracing_pipeline: host.caps.ray_tracing_pipeline,
+            ..DeviceFeatures::REQUIRED
+        },
+    }
+}
 
 #[test]
 fn a_wrapped_host_device_renders_and_survives_the_wrapper() {
@@ -12,19 +47,7 @@ fn a_wrapped_host_device_renders_and_survives_the_wrapper() {
     let (_lock, host) = common::gpu();
     let scene = cornell_box();
     let settings = RenderSettings::new(24, 24, 4, scene.camera(None).unwrap());
-    let wrapped = Arc::new(
-        GpuContext::from_host(HostHandles {
-            entry: host.entry.clone(),
-            instance: host.instance.clone(),
-            physical_device: host.physical_device,
-            device: host.device.clone(),
-            queue: host.queue,
-            queue_family_index: host.queue_family_index,
-            ray_query_enabled: host.caps.ray_query,
-            ray_tracing_pipeline_enabled: host.caps.ray_tracing_pipeline,
-        })
-        .expect("wrap host handles"),
-    );
+    let wrapped = Arc::new(GpuContext::from_host(handles_of(&host)).expect("wrap host handles"));
     assert_eq!(wrapped.caps.device_name, host.caps.device_name);
     let a = render_reference(&wrapped, &scene, &settings, None, &mut |_, _| {})
         .expect("render on the wrapped device");
@@ -37,4 +60,382 @@ fn a_wrapped_host_device_renders_and_survives_the_wrapper() {
         "same device, same settings, same image"
     );
     common::assert_no_validation_errors(&host);
+}
+
+#[test]
+fn a_host_that_enabled_too_little_gets_every_missing_requirement_named() {
+    let (_lock, host) = common::gpu();
+    let lacks = |h: HostHandles| match GpuContext::from_host(h) {
+        Err(GpuError::HostDeviceLacks { missing, .. }) => missing,
+        Err(e) => panic!("another error: {e}"),
+        Ok(_) => panic!("accepted a host that lacks a requirement"),
+    };
+    // An extension.
+    let mut h = handles_of(&host);
+    h.enabled_extensions
+        .retain(|e| e.as_c_str() != ash::khr::deferred_host_operations::NAME);
+    assert_eq!(
+        lacks(h),
+        vec!["VK_KHR_deferred_host_operations (extension)"]
+    );
+    // Features, each named, and the error message lists them all.
+    let mut h = handles_of(&host);
+    h.enabled_features.buffer_device_address = false;
+    h.enabled_features.shader_storage_image_extended_formats = false;
+    let missing = lacks(h);
+    assert_eq!(
+        missing,
+        vec![
+            "shaderStorageImageExtendedFormats (feature)",
+            "bufferDeviceAddress (feature)"
+        ]
+    );
+    let mut h = handles_of(&host);
+    h.enabled_features.buffer_device_address = false;
+    let message = GpuContext::from_host(h)
+        .err()
+        .map(|e| e.to_string())
+        .unwrap_or_default();
+    assert!(
+        message.contains("bufferDeviceAddress") && message.contains("Embedding"),
+        "{message}"
+    );
+    // No tracing back end: the extension without its feature.
+    let mut h = handles_of(&host);
+    h.enabled_features.ray_query = false;
+    h.enabled_features.ray_tracing_pipeline = false;
+    let missing = lacks(h);
+    assert!(
+        missing.len() == 1 && missing[0].contains("rayQuery"),
+        "{missing:?}"
+    );
+    // Properties: the instance's API version, and the queue's family.
+    let mut h = handles_of(&host);
+    h.instance_api_version = vk::API_VERSION_1_1;
+    assert_eq!(lacks(h), vec!["API version 1.2 (property; it is 1.1)"]);
+    let mut h = handles_of(&host);
+    h.queue_family_index = 1000;
+    let missing = lacks(h);
+    assert!(
+        missing.len() == 1 && missing[0].contains("compute queue"),
+        "{missing:?}"
+    );
+    // The host's device is untouched and still works.
+    let scene = cornell_box();
+    let settings = RenderSettings::new(8, 8, 1, scene.camera(None).unwrap());
+    render_reference(&host, &scene, &settings, None, &mut |_, _| {}).expect("host still renders");
+    common::assert_no_validation_errors(&host);
+}
+
+/// The example's binary, built by `cargo test` beside the test binaries.
+fn example_binary(name: &str) -> Option<PathBuf> {
+    let exe = std::env::current_exe().ok()?;
+    let dir = exe.parent()?.parent()?.join("examples");
+    let path = dir.join(name);
+    path.exists().then_some(path)
+}
+
+#[test]
+fn the_example_host_device_renders_what_render_renders() {
+    let Some(example) = example_binary("embed_host_device") else {
+        assert!(
+            !common::ci(),
+            "examples/embed_host_device was not built (cargo test builds the examples)"
+        );
+        println!("skipped: the example is not built (run the whole `cargo test`)");
+        return;
+    };
+    let dir = common::temp_dir("embedding_example");
+    let (embedded, rendered) = (dir.join("embedded.png"), dir.join("render.png"));
+    let (size, frames) = ("96x96", "8");
+    // The host enables the validation layer (synchronization validation on)
+    // itself and fails on any error or warning it reports; the layer is
+    // there when the tests' own contexts have it.
+    let has_layer = common::gpu().1.validation_enabled();
+    assert!(has_layer || !common::ci(), "no validation layer in CI");
+    let out = Command::new(&example)
+        .args(["--size", size, "--frames", frames, "--out"])
+        .arg(&embedded)
+        .env("VK_DENOISE_VALIDATION", if has_layer { "1" } else { "0" })
+        .output()
+        .expect("run the example");
+    let log =
+        String::from_utf8_lossy(&out.stdout).to_string() + &String::from_utf8_lossy(&out.stderr);
+    println!("{log}");
+    assert!(out.status.success(), "the example failed:\n{log}");
+    assert!(!log.contains("[host validation"), "{log}");
+    let out = Command::new(env!("CARGO_BIN_EXE_vk-denoise"))
+        .args([
+            "render",
+            "--size",
+            size,
+            "--frames",
+            frames,
+            "--denoiser",
+            "relax",
+            "--out",
+        ])
+        .arg(&rendered)
+        .output()
+        .expect("run vk-denoise render");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let (a, b) = (common::load_png(&embedded), common::load_png(&rendered));
+    let flip = vk_denoise::metrics::ldr_flip(&a, &b);
+    let differing = a
+        .pixels
+        .iter()
+        .zip(&b.pixels)
+        .filter(|(x, y)| x != y)
+        .count();
+    println!(
+        "example vs render: LDR-FLIP {flip:.5}, {differing} of {} pixels differ",
+        a.pixels.len()
+    );
+    assert!(flip <= 0.01, "LDR-FLIP {flip}");
+    // The host cleared its target to magenta first: none of it may be left.
+    assert!(
+        !a.pixels
+            .iter()
+            .any(|p| p[0] > 0.99 && p[1] < 0.01 && p[2] > 0.99),
+        "the host's clear shows through"
+    );
+}
+
+#[test]
+fn the_headless_example_writes_the_frame_render_writes() {
+    let Some(example) = example_binary("headless_render") else {
+        assert!(!common::ci(), "examples/headless_render was not built");
+        println!("skipped: the example is not built (run the whole `cargo test`)");
+        return;
+    };
+    let dir = common::temp_dir("headless_example");
+    let (headless, rendered) = (dir.join("headless.png"), dir.join("render.png"));
+    // The built-in Cornell box (no scene argument), as `render` without one.
+    let out = Command::new(&example)
+        .arg(&headless)
+        .output()
+        .expect("run the example");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let out = Command::new(env!("CARGO_BIN_EXE_vk-denoise"))
+        .args([
+            "render",
+            "--size",
+            "256x256",
+            "--frames",
+            "16",
+            "--denoiser",
+            "relax",
+        ])
+        .arg("--out")
+        .arg(&rendered)
+        .output()
+        .expect("run vk-denoise render");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let flip =
+        vk_denoise::metrics::ldr_flip(&common::load_png(&headless), &common::load_png(&rendered));
+    println!("headless example vs render: LDR-FLIP {flip:.5}");
+    assert!(flip <= 0.01, "LDR-FLIP {flip}");
+}
+
+#[test]
+fn renderers_created_and_resized_on_a_host_device_leave_its_memory_flat() {
+    const CYCLES: u32 = 100;
+    use vk_denoise::render::{GpuScene, RealtimeRenderer, RealtimeSettings};
+    let (_lock, host) = common::gpu();
+    let ctx = Arc::new(GpuContext::from_host(handles_of(&host)).expect("wrap"));
+    let scene = cornell_box();
+    let camera = scene.camera(None).unwrap();
+    let settings = RealtimeSettings::new(16, 16).with_denoiser(Some(
+        vk_denoise::denoise::DenoiserSettings::Relax(Default::default()),
+    ));
+    let cycle = || {
+        let gpu_scene = GpuScene::new(ctx.clone(), &scene).expect("scene");
+        let mut r = RealtimeRenderer::new(ctx.clone(), gpu_scene, None, settings.clone())
+            .expect("renderer");
+        r.render_frame(&camera).expect("frame");
+    };
+    // One cycle first: the allocator keeps its blocks, so the baseline is
+    // taken with one renderer's worth of them already made.
+    cycle();
+    let before = ctx.allocated_bytes();
+    let names_before = ctx.live_allocations();
+    for _ in 0..CYCLES {
+        cycle();
+    }
+    let after_cycles = ctx.allocated_bytes();
+    let mut grown: Vec<(String, u64)> = ctx.live_allocations();
+    for n in &names_before {
+        if let Some(i) = grown.iter().position(|g| g == n) {
+            grown.remove(i);
+        }
+    }
+    grown.truncate(12);
+    let gpu_scene = GpuScene::new(ctx.clone(), &scene).expect("scene");
+    let mut r = RealtimeRenderer::new(ctx.clone(), gpu_scene, None, settings.clone()).unwrap();
+    r.render_frame(&camera).unwrap();
+    let with_renderer = ctx.allocated_bytes();
+    for i in 0..CYCLES {
+        r.resize(16 + i % 7, 16 + i % 5).expect("resize");
+        r.render_frame(&camera).expect("frame after a resize");
+    }
+    r.resize(16, 16).unwrap();
+    r.render_frame(&camera).unwrap();
+    let after_resizes = ctx.allocated_bytes();
+    drop(r);
+    println!(
+        "allocated: {before} B before, {after_cycles} B after {CYCLES} create/render/destroy cycles; \
+         {with_renderer} B with a renderer, {after_resizes} B after {CYCLES} resizes"
+    );
+    const MIB: u64 = 1 << 20;
+    assert!(
+        after_cycles <= before + MIB,
+        "{before} -> {after_cycles} bytes"
+    );
+    assert!(
+        after_resizes <= with_renderer + MIB,
+        "{with_renderer} -> {after_resizes} bytes"
+    );
+    drop(ctx);
+    // The host's device is still usable.
+    let settings = RenderSettings::new(8, 8, 1, camera);
+    render_reference(&host, &scene, &settings, None, &mut |_, _| {}).expect("host still renders");
+    common::assert_no_validation_errors(&host);
+}
+
+#[test]
+fn a_hosts_own_signals_denoised_alone_match_the_built_in_path() {
+    // The host's G-buffer: here the signals a real-time renderer traced,
+    // copied into images the host owns and handed to a standalone denoiser
+    // in SHADER_READ_ONLY_OPTIMAL, with the frame's camera and jitter. The
+    // denoiser only reads them, so their contents must be what the host put
+    // there; its outputs must equal the built-in path's on the same signals.
+    use std::collections::HashMap;
+    use vk_denoise::denoise::{resource as r, DenoiseFrame, Denoiser, DenoiserSettings};
+    use vk_denoise::gpu::graph::{FrameGraph, ImageState};
+    use vk_denoise::gpu::Image;
+    use vk_denoise::render::{GpuScene, RealtimeRenderer, RealtimeSettings, Signal};
+    let (_lock, ctx) = common::gpu();
+    let scene = cornell_box();
+    let camera = scene.camera(None).unwrap();
+    let size = 48;
+    let denoiser = DenoiserSettings::Relax(Default::default());
+    let settings = RealtimeSettings::new(size, size).with_denoiser(Some(denoiser));
+    let gpu_scene = GpuScene::new(ctx.clone(), &scene).unwrap();
+    let mut built_in = RealtimeRenderer::new(ctx.clone(), gpu_scene, None, settings).unwrap();
+    let mut alone = Denoiser::new(ctx.clone(), size, size, denoiser, Default::default()).unwrap();
+    let inputs = [
+        (r::IN_MV, Signal::MotionVectors),
+        (r::IN_NORMAL_ROUGHNESS, Signal::NormalRoughness),
+        (r::IN_VIEWZ, Signal::ViewZ),
+        (r::IN_DIFF_RADIANCE_HITDIST, Signal::DiffRadianceHitDist),
+        (r::IN_SPEC_RADIANCE_HITDIST, Signal::SpecRadianceHitDist),
+    ];
+    let outputs = [
+        (r::OUT_DIFF_RADIANCE_HITDIST, Signal::OutDiffRadianceHitDist),
+        (r::OUT_SPEC_RADIANCE_HITDIST, Signal::OutSpecRadianceHitDist),
+    ];
+    let extent = vk::Extent2D {
+        width: size,
+        height: size,
+    };
+    let usage = vk::ImageUsageFlags::SAMPLED
+        | vk::ImageUsageFlags::STORAGE
+        | vk::ImageUsageFlags::TRANSFER_SRC
+        | vk::ImageUsageFlags::TRANSFER_DST;
+    let host_image = |s: Signal| Image::new(&ctx, s.name(), extent, s.format(), usage, 1).unwrap();
+    let host_in: Vec<Image> = inputs.iter().map(|(_, s)| host_image(*s)).collect();
+    let host_out: Vec<Image> = outputs.iter().map(|(_, s)| host_image(*s)).collect();
+    // The host's own bookkeeping, and the one it hands the denoiser.
+    let (mut host_graph, mut graph) = (FrameGraph::default(), FrameGraph::default());
+    let read_only = ImageState {
+        layout: vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
+        access: vk::AccessFlags::SHADER_READ,
+        stage: vk::PipelineStageFlags::COMPUTE_SHADER,
+    };
+    let transfer_src = ImageState {
+        layout: vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
+        access: vk::AccessFlags::TRANSFER_READ,
+        stage: vk::PipelineStageFlags::TRANSFER,
+    };
+    let mut worst_in = 0usize;
+    for frame in 0..6 {
+        built_in.render_frame(&camera).unwrap();
+        let state = built_in.frame_state().unwrap().clone();
+        let uploaded: Vec<Vec<u8>> = inputs
+            .iter()
+            .map(|(_, s)| built_in.read_raw(*s).unwrap())
+            .collect();
+        for (img, bytes) in host_in.iter().zip(&uploaded) {
+            host_graph.write_image(&ctx, img, bytes).unwrap();
+        }
+        let denoise_frame = DenoiseFrame {
+            camera: &state.camera,
+            prev_camera: &state.prev_camera,
+            frame_index: state.frame_index,
+            jitter: state.jitter,
+            prev_jitter: state.prev_jitter,
+            hit_dist_params: [0.0; 3],
+        };
+        ctx.submit_and_wait(|cmd| {
+            // The host makes its signals shader-readable, then hands them over.
+            for img in &host_in {
+                host_graph.release_image(&ctx, cmd, img, read_only);
+                graph.import_image(img, read_only);
+            }
+            let mut map: HashMap<u32, &Image> = HashMap::new();
+            for ((id, _), img) in inputs.iter().zip(&host_in) {
+                map.insert(*id, img);
+            }
+            for ((id, _), img) in outputs.iter().zip(&host_out) {
+                map.insert(*id, img);
+            }
+            alone.record(cmd, &mut graph, &denoise_frame, &map)?;
+            for img in host_in.iter().chain(&host_out) {
+                graph.release_image(&ctx, cmd, img, transfer_src);
+                host_graph.import_image(img, transfer_src);
+            }
+            Ok(())
+        })
+        .unwrap();
+        for ((_, s), img) in outputs.iter().zip(&host_out) {
+            let host = host_graph
+                .read_image(&ctx, img, s.bytes_per_pixel())
+                .unwrap();
+            let built = built_in.read_raw(*s).unwrap();
+            assert!(
+                host == built,
+                "frame {frame}: {} differs from the built-in path",
+                s.name()
+            );
+        }
+        for (img, bytes) in host_in.iter().zip(&uploaded) {
+            let (_, s) = inputs[host_in.iter().position(|x| std::ptr::eq(x, img)).unwrap()];
+            let now = host_graph
+                .read_image(&ctx, img, s.bytes_per_pixel())
+                .unwrap();
+            let changed = now.iter().zip(bytes).filter(|(a, b)| a != b).count();
+            worst_in = worst_in.max(changed);
+        }
+    }
+    println!("6 frames: OUT_DIFF and OUT_SPEC bit for bit the built-in path's; host inputs changed in {worst_in} bytes");
+    assert_eq!(
+        worst_in, 0,
+        "the denoiser changed a host input it only reads"
+    );
+    for img in host_in.into_iter().chain(host_out) {
+        img.free(&ctx);
+    }
+    common::assert_no_validation_errors(&ctx);
 }

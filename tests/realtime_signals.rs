@@ -415,3 +415,91 @@ fn no_nan_or_inf_in_any_signal_of_the_shared_scenes() {
     drop(renderer);
     common::assert_no_validation_errors(&ctx);
 }
+
+#[test]
+fn demodulation_factors_include_transmission_and_clearcoat() {
+    // Transmitted light is in the specular signal; were it divided by the
+    // base's environment BRDF alone (≈ 0.04 for a dielectric), the demodulated
+    // signal of glass would be ~25× the radiance behind it, and a smooth coat
+    // over a rough base would be divided by the rough base's small factor
+    // (~2× too bright). With LAYER_FACTORS in the factors, the demodulated
+    // specular of a layered surface is of the order of the light it reflects
+    // or passes on: glass's is its composed radiance, the coated block's is
+    // that of the same block made a smooth uncoated dielectric (the same
+    // mirror-like reflection, demodulated by its own factor).
+    let (_lock, ctx) = common::gpu();
+    let scene = common::layered_cornell_box();
+    let mut smooth = scene.clone();
+    let coated_material = smooth
+        .materials
+        .iter_mut()
+        .find(|m| m.clearcoat.is_present())
+        .expect("a coated material");
+    coated_material.clearcoat = Default::default();
+    coated_material.roughness = 0.05;
+    let size = 64;
+    let frames = 32;
+    let camera = scene.camera(None).unwrap();
+    // Per pixel: mean luminance of the demodulated specular and of the composition.
+    let run = |scene: &Scene| {
+        let mut r = renderer(&ctx, scene, size, true);
+        let n = (size * size) as usize;
+        let (mut spec, mut composed) = (vec![0f64; n], vec![0f64; n]);
+        let lum = |p: &[f32; 4]| (0.2126 * p[0] + 0.7152 * p[1] + 0.0722 * p[2]) as f64;
+        for _ in 0..frames {
+            r.render_frame(&camera).unwrap();
+            let s = r.read(Signal::SpecRadianceHitDist).unwrap();
+            let c = r.read(Signal::Composed).unwrap();
+            for i in 0..n {
+                spec[i] += lum(&s[i]) / frames as f64;
+                composed[i] += lum(&c[i]) / frames as f64;
+            }
+        }
+        let layers = r.read(Signal::LayerFactors).unwrap();
+        (spec, composed, layers)
+    };
+    let (spec, composed, layers) = run(&scene);
+    let (smooth_spec, _, smooth_layers) = run(&smooth);
+    assert!(smooth_layers.iter().all(|l| l[1] == 0.0 && l[2] == 0.0));
+    let mean = |v: &[f64], pick: &dyn Fn(usize) -> bool| {
+        let (s, n) = (0..v.len())
+            .filter(|&i| pick(i))
+            .fold((0.0, 0usize), |(s, n), i| (s + v[i], n + 1));
+        (s / n.max(1) as f64, n)
+    };
+    let transmissive = |i: usize| layers[i][0] > 0.99;
+    let coated = |i: usize| layers[i][1] > 0.99;
+    let (t_spec, t_pixels) = mean(&spec, &transmissive);
+    let (t_composed, _) = mean(&composed, &transmissive);
+    let (c_spec, c_pixels) = mean(&spec, &coated);
+    let (c_smooth, _) = mean(&smooth_spec, &coated);
+    let coat_roughness = layers.iter().find(|l| l[1] > 0.99).map_or(0.0, |l| l[2]);
+    println!(
+        "transmissive pixels {t_pixels}: demodulated specular {t_spec:.4} vs composed {t_composed:.4} (ratio {:.3}); \
+         coated pixels {c_pixels}: demodulated specular {c_spec:.4} vs the smooth uncoated block's {c_smooth:.4} (ratio {:.3}); coat roughness {coat_roughness:.3}",
+        t_spec / t_composed,
+        c_spec / c_smooth
+    );
+    common::assert_no_validation_errors(&ctx);
+    assert!(
+        t_pixels > 150 && c_pixels > 150,
+        "layered surfaces not in view"
+    );
+    assert!(
+        (coat_roughness - 0.05).abs() < 0.01,
+        "coat roughness {coat_roughness}"
+    );
+    assert!(
+        (0.6..1.6).contains(&(t_spec / t_composed)),
+        "demodulated specular of transmitters is {:.2}x their radiance",
+        t_spec / t_composed
+    );
+    // The coated block's signal also holds its rough base's reflection, which
+    // sees the light: above 1, but far from the 4.4 of base-only factors
+    // (glass: 12.7 with them).
+    assert!(
+        (0.7..2.0).contains(&(c_spec / c_smooth)),
+        "demodulated specular of the coated block is {:.2}x the smooth uncoated one's",
+        c_spec / c_smooth
+    );
+}

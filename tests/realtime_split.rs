@@ -233,3 +233,16 @@ fn several_paths_per_pixel_keep_the_split_unbiased() {
         rays[0]
     );
 }
+
+#[test]
+fn layered_cornell_box_split_is_unbiased() {
+    // KHR_materials_transmission (thin-walled, and refracting through an
+    // absorbing volume) and a clearcoat: transmitted light and the coat go into
+    // the specular signal and are remodulated with LAYER_FACTORS' terms.
+    let scene = common::layered_cornell_box();
+    let f = scene.features();
+    assert!(f.transmission && f.volume && f.clearcoat);
+    // The ball's caustic makes the noise heavy: 4x4 blocks (PSNR rose 6.1 dB
+    // from 256 to 1024 frames with 2x2, as noise does: no bias is hidden).
+    check_against("layered Cornell box", &scene, 512, 2048, 4, |_| {});
+}

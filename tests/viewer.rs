@@ -61,17 +61,6 @@ fn xvfb() -> Option<Xvfb> {
     panic!("could not start Xvfb on any display");
 }
 
-fn load_png(path: &Path) -> RgbImage {
-    let img = image::open(path)
-        .unwrap_or_else(|e| panic!("{}: {e}", path.display()))
-        .to_rgb8();
-    let pixels = img
-        .pixels()
-        .map(|p| std::array::from_fn(|i| vk_denoise::image_io::srgb_to_linear(p[i] as f32 / 255.0)))
-        .collect();
-    RgbImage::new(img.width(), img.height(), pixels).expect("image")
-}
-
 fn mean_luminance(img: &RgbImage) -> f64 {
     let m = img.mean();
     0.2126 * m[0] + 0.7152 * m[1] + 0.0722 * m[2]
@@ -126,8 +115,8 @@ fn viewer_shows_the_scene_survives_resize_and_bad_files() {
         .output()
         .expect("run render");
     assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
-    let a = load_png(&p("a.png"));
-    let h = load_png(&headless);
+    let a = common::load_png(&p("a.png"));
+    let h = common::load_png(&headless);
     assert_eq!((a.width, a.height), (128, 96));
     let flip = ldr_flip(&a, &h);
     eprintln!("viewer screenshot vs headless render: LDR-FLIP {flip:.4}");
@@ -140,7 +129,7 @@ fn viewer_shows_the_scene_survives_resize_and_bad_files() {
     assert!(vk_denoise::metrics::all_finite(&hdr));
 
     // The window itself shows it (the panel hidden; one frame later).
-    let w = load_png(&p("window.png"));
+    let w = common::load_png(&p("window.png"));
     assert_eq!((w.width, w.height), (128, 96));
     let flip_window = ldr_flip(&w, &a);
     eprintln!("window capture vs screenshot: LDR-FLIP {flip_window:.4}");
@@ -150,7 +139,7 @@ fn viewer_shows_the_scene_survives_resize_and_bad_files() {
     );
 
     // After the resize it renders at the new size, the same scene.
-    let b = load_png(&p("b.png"));
+    let b = common::load_png(&p("b.png"));
     assert_eq!((b.width, b.height), (160, 120));
     let (la, lb) = (mean_luminance(&a), mean_luminance(&b));
     assert!(la > 0.01, "screenshot is black");
@@ -164,7 +153,7 @@ fn viewer_shows_the_scene_survives_resize_and_bad_files() {
         stderr.contains("viewer: error:") && stderr.contains("broken.glb"),
         "{stderr}"
     );
-    let c = load_png(&p("c.png"));
+    let c = common::load_png(&p("c.png"));
     assert_eq!((c.width, c.height), (160, 120));
     let flip_c = ldr_flip(&c, &b);
     assert!(

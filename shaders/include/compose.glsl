@@ -13,6 +13,7 @@ layout(set = 0, binding = 16, rgba16f) uniform readonly image2D in_spec_radiance
 layout(set = 0, binding = 17, rgb10_a2) uniform readonly image2D in_normal_roughness;
 layout(set = 0, binding = 20, rgba16f) uniform readonly image2D in_direct;
 layout(set = 0, binding = 21, rgba8) uniform readonly image2D in_basecolor_metalness;
+layout(set = 0, binding = 22, rgba8) uniform readonly image2D in_layer_factors;
 layout(set = 0, binding = 23, rgba32f) uniform writeonly image2D out_composed;
 
 void compose_pixel(uvec2 pixel) {
@@ -26,7 +27,9 @@ void compose_pixel(uvec2 pixel) {
         vec3 n = unpack_normal_roughness(nr, roughness, material_id);
         vec3 dir0 = camera_ray_dir(vec2(pixel) + 0.5 + frame.jitter);
         vec3 diffuse_factor, specular_factor;
-        material_factors(srgb_decode3(bm.rgb), bm.a, roughness, abs(dot(n, -dir0)), diffuse_factor, specular_factor);
+        vec3 layers = imageLoad(in_layer_factors, ip).xyz;
+        material_factors(srgb_decode3(bm.rgb), bm.a, roughness, abs(dot(n, -dir0)), layers, diffuse_factor,
+                         specular_factor);
         vec3 diff = unpack_signal_radiance(imageLoad(in_diff_radiance_hitdist, ip));
         vec3 spec = unpack_signal_radiance(imageLoad(in_spec_radiance_hitdist, ip));
         color += diff * diffuse_factor + spec * specular_factor;

@@ -11,6 +11,12 @@ layout(set = 1, binding = 1) uniform sampler linear_clamp;
 
 #define VIEWZ_SKY 1e5
 
+// The diffuse-only variants (NRD's REBLUR_DIFFUSE and RELAX_DIFFUSE): with
+// this constant false, for a scene without specular lobes, every pass leaves
+// the specular signal alone (its images stay bound, neither read nor written)
+// and the diffuse computation is the same code as with it on.
+layout(constant_id = 0) const bool DENOISE_SPECULAR = true;
+
 bool inside(ivec2 p) {
     return all(greaterThanEqual(p, ivec2(0))) && all(lessThan(p, ivec2(rc.size)));
 }

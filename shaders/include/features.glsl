@@ -18,6 +18,7 @@
 #define SC_ID_SHEEN 10
 #define SC_ID_IRIDESCENCE 11
 #define SC_ID_ANISOTROPY 12
+#define SC_ID_SPECULAR_LOBES 13
 
 layout(constant_id = SC_ID_ALPHA_TEST) const bool SC_ALPHA_TEST = true;
 layout(constant_id = SC_ID_ENV_MAP) const bool SC_ENV_MAP = true;
@@ -41,5 +42,8 @@ layout(constant_id = SC_ID_SHEEN) const bool SC_SHEEN = true;
 layout(constant_id = SC_ID_IRIDESCENCE) const bool SC_IRIDESCENCE = true;
 // KHR_materials_anisotropy: anisotropic GGX for the base's lobes.
 layout(constant_id = SC_ID_ANISOTROPY) const bool SC_ANISOTROPY = true;
+// Any specular lobe at all (reflection, transmission or coat): without one,
+// real-time mode traces no specular secondary path (its weight would be 0).
+layout(constant_id = SC_ID_SPECULAR_LOBES) const bool SC_SPECULAR_LOBES = true;
 
 #endif

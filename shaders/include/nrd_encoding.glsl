@@ -94,15 +94,24 @@ vec3 environment_brdf(vec3 f0, float n_dot_v, float roughness) {
 
 // Demodulation factors: diffuse by albedo, specular by the environment BRDF,
 // each floored so that division is safe (0.1 % and 2 %). Composition multiplies by the same
-// factors computed from the same (quantized) G-buffer values.
-void material_factors(vec3 base_color, float metalness, float roughness, float n_dot_v,
+// factors computed from the same (quantized) G-buffer values. `layers` is the
+// LAYER_FACTORS G-buffer: x transmission, y clearcoat, z clearcoat roughness.
+// Transmitted light (base colour times 1 - F, a share x of the dielectric) is
+// in the specular signal, so its factor joins the specular one and leaves the
+// diffuse one; a coat reflects its own environment BRDF and dims the rest by
+// one minus it. Without layers (all 0) this is the base's factors exactly.
+void material_factors(vec3 base_color, float metalness, float roughness, float n_dot_v, vec3 layers,
                       out vec3 diffuse_factor, out vec3 specular_factor) {
+    float nv = max(n_dot_v, 0.0);
     vec3 f0 = mix(vec3(0.04), base_color, metalness);
-    vec3 fenv = environment_brdf(f0, max(n_dot_v, 0.0), roughness);
+    vec3 fenv = environment_brdf(f0, nv, roughness);
+    vec3 dielectric = base_color * (1.0 - metalness);
+    vec3 transmitted = layers.x * dielectric * (1.0 - environment_brdf(vec3(0.04), nv, roughness));
+    float coat = layers.y * environment_brdf(vec3(0.04), nv, layers.z).x;
     // A small floor: the diffuse radiance is proportional to the albedo, so
     // dividing by it leaves irradiance (flat across textures) down to ~0.1 %.
-    diffuse_factor = mix(vec3(0.001), vec3(1.0), base_color * (1.0 - metalness));
-    specular_factor = mix(vec3(0.02), vec3(1.0), fenv);
+    diffuse_factor = mix(vec3(0.001), vec3(1.0), dielectric * (1.0 - layers.x) * (1.0 - coat));
+    specular_factor = mix(vec3(0.02), vec3(1.0), clamp((fenv + transmitted) * (1.0 - coat) + coat, 0.0, 1.0));
 }
 
 vec3 srgb_encode3(vec3 c) {

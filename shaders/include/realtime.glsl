@@ -1,6 +1,6 @@
 // Real-time mode: one frame of NRD's input signals per pixel.
 //   primary ray (jittered) → primary surface replacement through perfect mirrors
-//   → G-buffer (normal+roughness, view Z, motion, base colour + metalness)
+//   → G-buffer (normal+roughness, view Z, motion, base colour + metalness, layer factors)
 //   → direct image: punctual lights at the primary hit, emission, seen sky (not denoised)
 //   → diffuse and specular signals: lobe-split NEE + one secondary path per lobe,
 //     demodulated, with the first secondary segment's hit distance.
@@ -17,6 +17,7 @@ layout(set = 0, binding = 18, r32f) uniform writeonly image2D out_viewz;
 layout(set = 0, binding = 19, rgba16f) uniform writeonly image2D out_mv;
 layout(set = 0, binding = 20, rgba16f) uniform writeonly image2D out_direct;
 layout(set = 0, binding = 21, rgba8) uniform writeonly image2D out_basecolor_metalness;
+layout(set = 0, binding = 22, rgba8) uniform writeonly image2D out_layer_factors;
 
 #define MATERIAL_ID_DEFAULT 0.0
 #define MATERIAL_ID_METAL 1.0
@@ -103,6 +104,7 @@ void realtime_pixel(uvec2 pixel) {
         imageStore(out_viewz, ip, vec4(NRD_INF));
         imageStore(out_mv, ip, vec4(uv_prev - uv_now, 0.0, 0.0));
         imageStore(out_basecolor_metalness, ip, vec4(0.0));
+        imageStore(out_layer_factors, ip, vec4(0.0));
         atomicAdd(ray_count, rays_traced);
         return;
     }
@@ -121,7 +123,10 @@ void realtime_pixel(uvec2 pixel) {
     float q_roughness, q_material;
     vec3 q_normal = unpack_normal_roughness(nr, q_roughness, q_material);
     vec3 diffuse_factor, specular_factor;
-    material_factors(srgb_decode3(bm.rgb), bm.a, q_roughness, abs(dot(q_normal, -dir0)), diffuse_factor, specular_factor);
+    vec4 layers = quantize_unorm8(vec4(SC_TRANSMISSION ? bp.transmission : 0.0, SC_CLEARCOAT ? bp.clearcoat : 0.0,
+                                       SC_CLEARCOAT ? sqrt(bp.coat_alpha) : 0.0, 0.0));
+    material_factors(srgb_decode3(bm.rgb), bm.a, q_roughness, abs(dot(q_normal, -dir0)), layers.xyz, diffuse_factor,
+                     specular_factor);
 
     // Noisy lighting, `pass.sample_count` paths per signal: emissive-triangle
     // and environment NEE split by lobe, plus one secondary path per lobe (or
@@ -145,7 +150,7 @@ void realtime_pixel(uvec2 pixel) {
         for (int lobe = 0; lobe < 2; ++lobe) {
             bool specular_lobe = lobe == 1;
             vec2 u = rng_next2(rng);
-            if (lobe_choice && specular_lobe != pick_spec) {
+            if ((lobe_choice && specular_lobe != pick_spec) || (specular_lobe && !SC_SPECULAR_LOBES)) {
                 continue;
             }
             float choice_pdf = lobe_choice ? (specular_lobe ? p_spec : 1.0 - p_spec) : 1.0;
@@ -204,6 +209,7 @@ void realtime_pixel(uvec2 pixel) {
     imageStore(out_viewz, ip, vec4(view_z));
     imageStore(out_mv, ip, vec4(uv_prev - uv_now, view_z_prev - view_z_now, 0.0));
     imageStore(out_basecolor_metalness, ip, bm);
+    imageStore(out_layer_factors, ip, layers);
     atomicAdd(ray_count, rays_traced);
 }
 

@@ -13,13 +13,17 @@ layout(set = 0, binding = 23) uniform texture2D normals;
 
 const float kernel[3] = float[](3.0 / 8.0, 1.0 / 4.0, 1.0 / 16.0);
 
-// Filters pixel p; returns false (outputs untouched) outside the image.
+// Filters pixel p; returns false (outputs untouched) outside the image. The
+// specular result is 0 in the diffuse-only variant.
 bool atrous_pixel(ivec2 p, out vec4 out_d, out vec4 out_s) {
     if (!inside(p)) {
         return false;
     }
     vec4 cd = texelFetch(sampler2D(in_diff, nearest_clamp), p, 0);
-    vec4 cs = texelFetch(sampler2D(in_spec, nearest_clamp), p, 0);
+    vec4 cs = vec4(0.0);
+    if (DENOISE_SPECULAR) {
+        cs = texelFetch(sampler2D(in_spec, nearest_clamp), p, 0);
+    }
     float z = texelFetch(sampler2D(viewz, nearest_clamp), p, 0).r;
     if (z >= 1e5) {
         out_d = cd;
@@ -49,24 +53,26 @@ bool atrous_pixel(ivec2 p, out vec4 out_d, out vec4 out_s) {
                 w_geo = 0.0;
             }
             vec4 qd = texelFetch(sampler2D(in_diff, nearest_clamp), q, 0);
-            vec4 qs = texelFetch(sampler2D(in_spec, nearest_clamp), q, 0);
             // The luminance stop uses the larger of the two variances: a pixel
             // whose few samples were all black has no variance of its own and
             // would otherwise reject every neighbour and stay black.
             float sd = sqrt(max(max(cd.w, qd.w), 0.0)) * rc.phi_luminance + 1e-4;
-            float ss = sqrt(max(max(cs.w, qs.w), 0.0)) * rc.phi_luminance + 1e-4;
             float wd = w_geo * exp(-abs(luma(qd.rgb) - ld) / sd);
-            // Specular also stops at roughness changes (relative to this pixel's roughness).
-            float w_rough = clamp(1.0 - abs(qnr.w - nr.w) / (rc.roughness_fraction * max(nr.w, 0.05) + 0.01), 0.0, 1.0);
-            float ws = w_geo * w_rough * exp(-abs(luma(qs.rgb) - ls) / ss);
             sum_d += vec4(wd * qd.rgb, wd * wd * qd.w);
-            sum_s += vec4(ws * qs.rgb, ws * ws * qs.w);
             wd_sum += wd;
-            ws_sum += ws;
+            if (DENOISE_SPECULAR) {
+                vec4 qs = texelFetch(sampler2D(in_spec, nearest_clamp), q, 0);
+                float ss = sqrt(max(max(cs.w, qs.w), 0.0)) * rc.phi_luminance + 1e-4;
+                // Specular also stops at roughness changes (relative to this pixel's roughness).
+                float w_rough = clamp(1.0 - abs(qnr.w - nr.w) / (rc.roughness_fraction * max(nr.w, 0.05) + 0.01), 0.0, 1.0);
+                float ws = w_geo * w_rough * exp(-abs(luma(qs.rgb) - ls) / ss);
+                sum_s += vec4(ws * qs.rgb, ws * ws * qs.w);
+                ws_sum += ws;
+            }
         }
     }
     out_d = vec4(sum_d.rgb / wd_sum, sum_d.w / (wd_sum * wd_sum));
-    out_s = vec4(sum_s.rgb / ws_sum, sum_s.w / (ws_sum * ws_sum));
+    out_s = DENOISE_SPECULAR ? vec4(sum_s.rgb / ws_sum, sum_s.w / (ws_sum * ws_sum)) : vec4(0.0);
     return true;
 }
 

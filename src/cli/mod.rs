@@ -337,8 +337,13 @@ fn run_command(command: Command) -> Result<()> {
                 unimplemented.join(", ")
             );
             if passes {
-                let names = realtime::frame_passes(&s, &rt)?;
+                let (names, diffuse_only) = realtime::frame_passes(&s, &rt)?;
                 println!("real-time frame passes: {}", names.join(", "));
+                if diffuse_only {
+                    println!(
+                        "the denoiser denoises the diffuse signal only: no material has a specular lobe"
+                    );
+                }
             }
             Ok(())
         }

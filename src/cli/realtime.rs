@@ -38,8 +38,9 @@ fn apply(s: &mut RealtimeSettings, rt: &RealtimeArgs) {
 }
 
 /// The passes one real-time frame of `scene` runs with the options `rt`, as
-/// the frame graph recorded them (one 16x16 frame is rendered to find out).
-pub fn frame_passes(scene: &Scene, rt: &RealtimeArgs) -> Result<Vec<&'static str>> {
+/// the frame graph recorded them (one 16x16 frame is rendered to find out),
+/// and whether a denoiser runs that denoises only the diffuse signal.
+pub fn frame_passes(scene: &Scene, rt: &RealtimeArgs) -> Result<(Vec<&'static str>, bool)> {
     let ctx = context(None)?;
     let mut s = RealtimeSettings::new(16, 16);
     apply(&mut s, rt);
@@ -47,7 +48,8 @@ pub fn frame_passes(scene: &Scene, rt: &RealtimeArgs) -> Result<Vec<&'static str
     let gpu_scene = vk_denoise::render::GpuScene::new(ctx.clone(), scene)?;
     let mut renderer = RealtimeRenderer::new(ctx, gpu_scene, None, s)?;
     renderer.render_frame(&camera)?;
-    Ok(renderer.frame_passes().to_vec())
+    let diffuse_only = renderer.settings.denoiser.is_some() && !renderer.specular_denoised();
+    Ok((renderer.frame_passes().to_vec(), diffuse_only))
 }
 
 fn denoiser(rt: &RealtimeArgs) -> Option<DenoiserSettings> {

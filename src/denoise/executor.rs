@@ -30,6 +30,8 @@ pub struct PipelineSpec {
     pub textures: u32,
     /// Storage images it binds (set 0, from binding 3).
     pub storage_textures: u32,
+    /// Specialization constants (id, 32-bit value); NRD's pipelines have none.
+    pub constants: Vec<(u32, u32)>,
 }
 
 impl PipelineSpec {
@@ -40,7 +42,14 @@ impl PipelineSpec {
             spirv: Cow::Borrowed(shader.spirv),
             textures,
             storage_textures,
+            constants: Vec::new(),
         }
+    }
+
+    /// The same with a specialization constant set.
+    pub fn with_constant(mut self, id: u32, value: u32) -> Self {
+        self.constants.push((id, value));
+        self
     }
 }
 
@@ -49,6 +58,31 @@ impl PipelineSpec {
 pub struct TextureSpec {
     pub format: vk::Format,
     pub downsample: u16,
+}
+
+impl TextureSpec {
+    /// A full-resolution texture.
+    pub fn full(format: vk::Format) -> Self {
+        Self {
+            format,
+            downsample: 1,
+        }
+    }
+
+    /// A 1×1 stand-in for a texture a variant's passes declare but never
+    /// touch (the specular images of a diffuse-only denoiser): bound, so the
+    /// layouts stay those of the full variant, but costing no memory.
+    pub fn unused(format: vk::Format) -> Self {
+        Self {
+            format,
+            downsample: u16::MAX,
+        }
+    }
+
+    /// Whether this is an [`unused`](Self::unused) stand-in.
+    pub fn is_unused(&self) -> bool {
+        self.downsample == u16::MAX
+    }
 }
 
 #[derive(Clone, Debug)]
@@ -286,10 +320,22 @@ impl Executor {
                 storage_textures: spec.storage_textures,
             });
             let module = create_shader_module_from(&ctx, &spec.name, &spec.spirv)?;
+            let data: Vec<u32> = spec.constants.iter().map(|c| c.1).collect();
+            let entries: Vec<vk::SpecializationMapEntry> = (0..data.len())
+                .map(|i| vk::SpecializationMapEntry {
+                    constant_id: spec.constants[i].0,
+                    offset: (i * 4) as u32,
+                    size: 4,
+                })
+                .collect();
+            let specialization = vk::SpecializationInfo::default()
+                .map_entries(&entries)
+                .data(bytemuck::cast_slice(&data));
             let stage = vk::PipelineShaderStageCreateInfo::default()
                 .stage(vk::ShaderStageFlags::COMPUTE)
                 .module(module)
-                .name(c"main");
+                .name(c"main")
+                .specialization_info(&specialization);
             let info = [vk::ComputePipelineCreateInfo::default()
                 .stage(stage)
                 .layout(layout)];
@@ -306,26 +352,28 @@ impl Executor {
         let usage = vk::ImageUsageFlags::SAMPLED
             | vk::ImageUsageFlags::STORAGE
             | vk::ImageUsageFlags::TRANSFER_SRC;
-        for t in &desc.permanent_pool {
+        // A stand-in is never written (TextureSpec::unused): the NaN watch
+        // must not read its uninitialised texel.
+        let pool_image = |name: &str, t: &TextureSpec| -> GpuResult<Image> {
             let img = Image::new(
                 &ctx,
-                "permanent pool",
+                name,
                 pool_extent(width, height, t.downsample),
                 t.format,
                 usage,
                 1,
             )?;
-            ex.permanent.push(img);
+            Ok(if t.is_unused() {
+                img.with_values(crate::gpu::ValueRange::Unchecked)
+            } else {
+                img
+            })
+        };
+        for t in &desc.permanent_pool {
+            ex.permanent.push(pool_image("permanent pool", t)?);
         }
         for t in &desc.transient_pool {
-            ex.transient.push(Image::new(
-                &ctx,
-                "transient pool",
-                pool_extent(width, height, t.downsample),
-                t.format,
-                usage,
-                1,
-            )?);
+            ex.transient.push(pool_image("transient pool", t)?);
         }
         Ok(ex)
     }

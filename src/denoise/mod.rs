@@ -62,6 +62,50 @@ impl DenoiserSettings {
     }
 }
 
+/// Which signals a denoiser denoises (NRD's REBLUR_DIFFUSE_SPECULAR against
+/// REBLUR_DIFFUSE, and the same for RELAX).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum DenoisedSignals {
+    /// Both: OUT_DIFF_RADIANCE_HITDIST and OUT_SPEC_RADIANCE_HITDIST are written.
+    #[default]
+    DiffuseSpecular,
+    /// Diffuse only, for a scene without specular lobes (its specular signal
+    /// is zero): IN_SPEC is neither read nor denoised, OUT_SPEC not written,
+    /// and the specular history images are 1×1 stand-ins. The diffuse output
+    /// is the same as the full variant's.
+    Diffuse,
+}
+
+impl DenoisedSignals {
+    /// The value of the denoiser shaders' DENOISE_SPECULAR constant.
+    fn specular(self) -> bool {
+        self == DenoisedSignals::DiffuseSpecular
+    }
+
+    /// A pool texture of the specular signal: full size, or a 1×1 stand-in.
+    fn specular_texture(self, format: vk::Format) -> executor::TextureSpec {
+        if self.specular() {
+            executor::TextureSpec::full(format)
+        } else {
+            executor::TextureSpec::unused(format)
+        }
+    }
+
+    /// One of our denoiser's pipelines, specialised for these signals.
+    fn pipeline(
+        self,
+        shader: crate::gpu::ShaderStage,
+        textures: u32,
+        storage: u32,
+    ) -> executor::PipelineSpec {
+        executor::PipelineSpec::new(shader, textures, storage)
+            .with_constant(DENOISE_SPECULAR_ID, self.specular() as u32)
+    }
+}
+
+/// DENOISE_SPECULAR's constant_id in shaders/include/denoise_common.glsl.
+const DENOISE_SPECULAR_ID: u32 = 0;
+
 /// The frame a denoiser sees besides its images.
 #[derive(Clone, Copy, Debug)]
 pub struct DenoiseFrame<'a> {
@@ -78,6 +122,10 @@ pub struct DenoiseFrame<'a> {
 /// What every denoiser (ours and NRD's) does for the renderer.
 pub trait DenoiserBackend {
     fn name(&self) -> &'static str;
+    /// The signals it denoises (OUT_SPEC is left unwritten when only diffuse).
+    fn signals(&self) -> DenoisedSignals {
+        DenoisedSignals::DiffuseSpecular
+    }
     /// Forget the history (camera cut); the next frame starts from its input.
     fn reset_history(&mut self);
     /// Device memory of the denoiser's own images (permanent + transient pools).
@@ -113,15 +161,22 @@ pub struct HistoryLength<'a> {
 pub struct Denoiser(Box<dyn DenoiserBackend>);
 
 impl Denoiser {
+    /// A denoiser of `signals`; NRD's backend always denoises both (our
+    /// wrapper creates its combined denoisers only).
     pub fn new(
         ctx: Arc<GpuContext>,
         width: u32,
         height: u32,
         settings: DenoiserSettings,
+        signals: DenoisedSignals,
     ) -> GpuResult<Self> {
         Ok(Denoiser(match settings {
-            DenoiserSettings::Reblur(s) => Box::new(ReblurDenoiser::new(ctx, width, height, s)?),
-            DenoiserSettings::Relax(s) => Box::new(RelaxDenoiser::new(ctx, width, height, s)?),
+            DenoiserSettings::Reblur(s) => {
+                Box::new(ReblurDenoiser::new(ctx, width, height, s, signals)?)
+            }
+            DenoiserSettings::Relax(s) => {
+                Box::new(RelaxDenoiser::new(ctx, width, height, s, signals)?)
+            }
             DenoiserSettings::Nrd(k) => Box::new(NrdDenoiser::new(ctx, width, height, k)?),
         }))
     }

@@ -350,6 +350,7 @@ mod linked {
                     spirv: Cow::Owned(bytes.to_vec()),
                     textures,
                     storage_textures: storage,
+                    constants: Vec::new(),
                 });
             }
             let pool = |ptr, n| -> GpuResult<Vec<TextureSpec>> {

@@ -10,9 +10,10 @@
 //! → temporal stabilization with anti-lag → keep history (the stabilized
 //! history and this frame's guides, for the next). Blur radii follow the hit-distance
 //! factor and the specular lobe and shrink as the history grows.
-use super::executor::{Access, Description, Dispatch, PipelineSpec, ResourceRef, TextureSpec};
+use super::executor::{Access, Description, Dispatch, ResourceRef, TextureSpec};
 use super::{
-    resource, CameraConstants, DenoiseFrame, DenoiserBackend, FrameHistory, HistoryLength,
+    resource, CameraConstants, DenoiseFrame, DenoisedSignals, DenoiserBackend, FrameHistory,
+    HistoryLength,
 };
 use crate::gpu::graph::FrameGraph;
 use crate::gpu::{GpuContext, GpuResult, Image};
@@ -127,25 +128,24 @@ const P_NORMAL: u16 = 7;
 
 pub struct ReblurDenoiser {
     history: FrameHistory,
+    signals: DenoisedSignals,
     pub settings: ReblurSettings,
 }
 
 impl ReblurDenoiser {
-    pub fn description() -> Description {
-        let t = |format| TextureSpec {
-            format,
-            downsample: 1,
-        };
+    pub fn description(signals: DenoisedSignals) -> Description {
+        let t = TextureSpec::full;
         let f16 = t(vk::Format::R16G16B16A16_SFLOAT);
-        let p = PipelineSpec::new;
+        let spec_f16 = signals.specular_texture(vk::Format::R16G16B16A16_SFLOAT);
+        let p = |shader, textures, storage| signals.pipeline(shader, textures, storage);
         // History and stabilized history (RGBA16F), history lengths (RG16F), and
         // last frame's guides: view Z (R32F) and normal + roughness in the
         // input's own packing (A2B10G10R10).
         let permanent_pool = vec![
             f16,
+            spec_f16,
             f16,
-            f16,
-            f16,
+            spec_f16,
             t(vk::Format::R16G16_SFLOAT),
             t(vk::Format::R16G16_SFLOAT),
             t(vk::Format::R32_SFLOAT),
@@ -161,7 +161,7 @@ impl ReblurDenoiser {
                 p(shaders::REBLUR_KEEP_HISTORY_COMP, 4, 4),
             ],
             permanent_pool,
-            transient_pool: vec![f16; 4],
+            transient_pool: vec![f16, spec_f16, f16, spec_f16],
             constant_buffer_max_size: std::mem::size_of::<Constants>() as u32,
         }
     }
@@ -171,9 +171,11 @@ impl ReblurDenoiser {
         width: u32,
         height: u32,
         settings: ReblurSettings,
+        signals: DenoisedSignals,
     ) -> GpuResult<Self> {
         Ok(Self {
-            history: FrameHistory::new(ctx, &Self::description(), width, height, 8)?,
+            history: FrameHistory::new(ctx, &Self::description(signals), width, height, 8)?,
+            signals,
             settings,
         })
     }
@@ -182,6 +184,10 @@ impl ReblurDenoiser {
 impl DenoiserBackend for ReblurDenoiser {
     fn name(&self) -> &'static str {
         "reblur"
+    }
+
+    fn signals(&self) -> DenoisedSignals {
+        self.signals
     }
 
     fn reset_history(&mut self) {

@@ -4,9 +4,10 @@
 //! plane-distance, normal and luminance edge stopping. It eats NRD's inputs in
 //! RELAX packing (RGB radiance + hit distance) and writes OUT_DIFF/SPEC_RADIANCE_HITDIST,
 //! and it is described in the executor's NRD-shaped form.
-use super::executor::{Access, Description, Dispatch, PipelineSpec, ResourceRef, TextureSpec};
+use super::executor::{Access, Description, Dispatch, ResourceRef, TextureSpec};
 use super::{
-    resource, CameraConstants, DenoiseFrame, DenoiserBackend, FrameHistory, HistoryLength,
+    resource, CameraConstants, DenoiseFrame, DenoisedSignals, DenoiserBackend, FrameHistory,
+    HistoryLength,
 };
 use crate::gpu::graph::FrameGraph;
 use crate::gpu::{GpuContext, GpuResult, Image};
@@ -122,31 +123,32 @@ const P_FAST_SPEC: u16 = 12;
 
 pub struct RelaxDenoiser {
     history: FrameHistory,
+    signals: DenoisedSignals,
     pub settings: RelaxSettings,
 }
 
 impl RelaxDenoiser {
-    pub fn description() -> Description {
+    pub fn description(signals: DenoisedSignals) -> Description {
         let f16 = vk::Format::R16G16B16A16_SFLOAT;
-        let t = |format| TextureSpec {
-            format,
-            downsample: 1,
-        };
+        let t = TextureSpec::full;
+        let ts = |format| signals.specular_texture(format);
+        let p = |shader, textures, storage| signals.pipeline(shader, textures, storage);
         Description {
             pipelines: vec![
-                PipelineSpec::new(shaders::RELAX_TEMPORAL_COMP, 12, 7),
-                PipelineSpec::new(shaders::RELAX_VARIANCE_COMP, 5, 2),
-                PipelineSpec::new(shaders::RELAX_ATROUS_COMP, 4, 2),
-                PipelineSpec::new(shaders::RELAX_ATROUS_FEEDBACK_COMP, 4, 4),
-                PipelineSpec::new(shaders::RELAX_PREPASS_COMP, 4, 2),
-                PipelineSpec::new(shaders::RELAX_HISTORY_CLAMP_COMP, 5, 2),
-                PipelineSpec::new(shaders::RELAX_HISTORY_FIX_COMP, 4, 4),
+                p(shaders::RELAX_TEMPORAL_COMP, 12, 7),
+                p(shaders::RELAX_VARIANCE_COMP, 5, 2),
+                p(shaders::RELAX_ATROUS_COMP, 4, 2),
+                p(shaders::RELAX_ATROUS_FEEDBACK_COMP, 4, 4),
+                p(shaders::RELAX_PREPASS_COMP, 4, 2),
+                p(shaders::RELAX_HISTORY_CLAMP_COMP, 5, 2),
+                p(shaders::RELAX_HISTORY_FIX_COMP, 4, 4),
             ],
+            // P_DIFF, P_SPEC, P_MOMENTS, P_VIEWZ, P_NORMAL, P_FAST_DIFF, P_FAST_SPEC pairs.
             permanent_pool: vec![
                 t(f16),
                 t(f16),
-                t(f16),
-                t(f16),
+                ts(f16),
+                ts(f16),
                 t(f16),
                 t(f16),
                 t(vk::Format::R32_SFLOAT),
@@ -156,10 +158,10 @@ impl RelaxDenoiser {
                 t(vk::Format::A2B10G10R10_UNORM_PACK32),
                 t(f16),
                 t(f16),
-                t(f16),
-                t(f16),
+                ts(f16),
+                ts(f16),
             ],
-            transient_pool: vec![t(f16), t(f16), t(f16), t(f16)],
+            transient_pool: vec![t(f16), ts(f16), t(f16), ts(f16)],
             constant_buffer_max_size: std::mem::size_of::<Constants>() as u32,
         }
     }
@@ -169,9 +171,11 @@ impl RelaxDenoiser {
         width: u32,
         height: u32,
         settings: RelaxSettings,
+        signals: DenoisedSignals,
     ) -> GpuResult<Self> {
         Ok(Self {
-            history: FrameHistory::new(ctx, &Self::description(), width, height, 16)?,
+            history: FrameHistory::new(ctx, &Self::description(signals), width, height, 16)?,
+            signals,
             settings,
         })
     }
@@ -180,6 +184,10 @@ impl RelaxDenoiser {
 impl DenoiserBackend for RelaxDenoiser {
     fn name(&self) -> &'static str {
         "relax"
+    }
+
+    fn signals(&self) -> DenoisedSignals {
+        self.signals
     }
 
     fn reset_history(&mut self) {

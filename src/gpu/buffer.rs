@@ -1,4 +1,5 @@
 //! Buffers with their memory, device address and optional host mapping.
+use super::context::SharedAllocator;
 use super::{GpuContext, GpuResult, VkContext};
 use ash::vk;
 use gpu_allocator::vulkan::{Allocation, AllocationCreateDesc, AllocationScheme};
@@ -10,6 +11,7 @@ pub struct Buffer {
     pub address: vk::DeviceAddress,
     allocation: Option<Allocation>,
     device: ash::Device,
+    allocator: SharedAllocator,
 }
 
 impl Buffer {
@@ -42,7 +44,7 @@ impl Buffer {
         let raw = unsafe { ctx.device.create_buffer(&info, None) }.vk("vkCreateBuffer")?;
         let mut requirements = unsafe { ctx.device.get_buffer_memory_requirements(raw) };
         requirements.alignment = requirements.alignment.max(alignment);
-        let allocation = ctx.allocator().allocate(&AllocationCreateDesc {
+        let allocation = ctx.allocate(&AllocationCreateDesc {
             name,
             requirements,
             location,
@@ -53,7 +55,7 @@ impl Buffer {
             Ok(a) => a,
             Err(e) => {
                 unsafe { ctx.device.destroy_buffer(raw, None) };
-                return Err(e.into());
+                return Err(e);
             }
         };
         let bound = unsafe {
@@ -62,8 +64,9 @@ impl Buffer {
         }
         .vk("vkBindBufferMemory");
         if let Err(e) = bound {
-            unsafe { ctx.device.destroy_buffer(raw, None) };
-            let _ = ctx.allocator().free(allocation);
+            ctx.shared_allocator().release(allocation, || unsafe {
+                ctx.device.destroy_buffer(raw, None)
+            });
             return Err(e);
         }
         let address = unsafe {
@@ -76,6 +79,7 @@ impl Buffer {
             address,
             allocation: Some(allocation),
             device: ctx.device.clone(),
+            allocator: ctx.shared_allocator(),
         })
     }
 
@@ -161,26 +165,29 @@ impl Buffer {
             .unwrap_or(&[])
     }
 
-    pub fn free(mut self, ctx: &GpuContext) {
-        self.release(ctx);
+    /// Frees the buffer now (dropping it does the same).
+    pub fn free(mut self, _ctx: &GpuContext) {
+        self.release_now();
     }
 
     /// Frees the buffer in place (for owners that hold it by value).
-    pub fn release(&mut self, ctx: &GpuContext) {
+    pub fn release(&mut self, _ctx: &GpuContext) {
+        self.release_now();
+    }
+
+    fn release_now(&mut self) {
         if let Some(a) = self.allocation.take() {
-            unsafe { ctx.device.destroy_buffer(self.raw, None) };
-            let _ = ctx.allocator().free(a);
+            let (device, raw) = (&self.device, self.raw);
+            self.allocator
+                .release(a, || unsafe { device.destroy_buffer(raw, None) });
         }
     }
 }
 
 impl Drop for Buffer {
     fn drop(&mut self) {
-        // Buffers should be freed through `free` (which returns memory to the
-        // allocator); a dropped buffer only releases the handle, and its
-        // memory goes back when the allocator is destroyed.
-        if self.allocation.take().is_some() {
-            unsafe { self.device.destroy_buffer(self.raw, None) };
-        }
+        // The buffer holds its context's allocator: its memory goes back now
+        // (a staging buffer dropped after its copy leaked until it did).
+        self.release_now();
     }
 }

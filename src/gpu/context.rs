@@ -2,6 +2,7 @@
 //! extension loaders. It either owns its Vulkan objects or wraps a host
 //! engine's (see [`GpuContext::from_host`]), in which case it never destroys them.
 use super::debug::{messenger_callback, ValidationStats};
+use super::requirements::{DeviceFeatures, REQUIRED_EXTENSIONS, TRACING_EXTENSIONS};
 use super::{GpuError, GpuResult, VkContext};
 use ash::vk;
 use gpu_allocator::vulkan::{Allocator, AllocatorCreateDesc};
@@ -125,19 +126,50 @@ impl DeviceCaps {
     }
 }
 
-/// Vulkan objects a host engine already created. The device must have been
-/// created with VK_KHR_acceleration_structure, buffer device address,
-/// descriptor indexing, scalar block layout and VK_KHR_ray_query and/or
-/// VK_KHR_ray_tracing_pipeline enabled; the caller states which.
+/// Vulkan objects a host engine already created, and what it enabled on
+/// them: [`GpuContext::from_host`] checks that against the crate's
+/// requirements ([`crate::gpu::requirements`]; the README's "Embedding"
+/// section lists them), since Vulkan cannot be asked what a device enabled.
 pub struct HostHandles {
     pub entry: ash::Entry,
     pub instance: ash::Instance,
     pub physical_device: vk::PhysicalDevice,
     pub device: ash::Device,
+    /// A queue of `queue_family_index`, which must support compute.
     pub queue: vk::Queue,
     pub queue_family_index: u32,
-    pub ray_query_enabled: bool,
-    pub ray_tracing_pipeline_enabled: bool,
+    /// The `apiVersion` the instance was created with (at least 1.2).
+    pub instance_api_version: u32,
+    /// The device extensions the device was created with.
+    pub enabled_extensions: Vec<std::ffi::CString>,
+    /// The features the device was created with.
+    pub enabled_features: DeviceFeatures,
+}
+
+/// A context's allocator, shared with the buffers and images it made so
+/// that they free their memory when dropped; None once the context is gone
+/// (its memory went with the allocator, and the device with it).
+#[derive(Clone)]
+pub(crate) struct SharedAllocator(Arc<Mutex<Option<Allocator>>>);
+
+impl SharedAllocator {
+    fn lock(&self) -> std::sync::MutexGuard<'_, Option<Allocator>> {
+        self.0.lock().unwrap_or_else(|p| p.into_inner())
+    }
+
+    /// Destroys a resource's handle and returns its memory, unless the
+    /// context (and its device) is already gone.
+    pub(crate) fn release(
+        &self,
+        allocation: gpu_allocator::vulkan::Allocation,
+        destroy: impl FnOnce(),
+    ) {
+        let mut guard = self.lock();
+        if let Some(a) = guard.as_mut() {
+            destroy();
+            let _ = a.free(allocation);
+        }
+    }
 }
 
 pub struct GpuContext {
@@ -150,7 +182,7 @@ pub struct GpuContext {
     pub caps: DeviceCaps,
     pub accel: ash::khr::acceleration_structure::Device,
     pub rt_pipeline: Option<ash::khr::ray_tracing_pipeline::Device>,
-    allocator: Option<Mutex<Allocator>>,
+    allocator: SharedAllocator,
     command_pool: vk::CommandPool,
     /// One in-memory pipeline cache for every pipeline this context makes:
     /// a renderer created again (a resize, a second scene, the next test)
@@ -163,25 +195,12 @@ pub struct GpuContext {
     owns_device: bool,
 }
 
-fn required_device_extensions(ray_query: bool, pipeline: bool) -> Vec<&'static CStr> {
-    let mut v = vec![
-        ash::khr::acceleration_structure::NAME,
-        ash::khr::deferred_host_operations::NAME,
-    ];
-    if ray_query {
-        v.push(ash::khr::ray_query::NAME);
-    }
-    if pipeline {
-        v.push(ash::khr::ray_tracing_pipeline::NAME);
-    }
-    v
-}
-
 struct Candidate {
     physical: vk::PhysicalDevice,
     name: String,
     ray_query: bool,
     pipeline: bool,
+    features: DeviceFeatures,
     missing: Vec<String>,
 }
 
@@ -197,66 +216,24 @@ fn inspect_device(
         .unwrap_or_else(|_| "<unnamed>".into());
     let exts = unsafe { instance.enumerate_device_extension_properties(physical) }
         .vk("vkEnumerateDeviceExtensionProperties")?;
-    let has = |n: &CStr| exts.iter().any(|e| e.extension_name_as_c_str() == Ok(n));
-    let mut missing = Vec::new();
-    if props.api_version < vk::API_VERSION_1_2 {
-        missing.push("Vulkan 1.2".to_string());
-    }
-    for n in [
-        ash::khr::acceleration_structure::NAME,
-        ash::khr::deferred_host_operations::NAME,
-    ]
-    .iter()
-    .chain(extra_extensions)
-    {
-        if !has(n) {
-            missing.push(n.to_string_lossy().into_owned());
+    let available: Vec<&CStr> = exts
+        .iter()
+        .filter_map(|e| e.extension_name_as_c_str().ok())
+        .collect();
+    let features = DeviceFeatures::supported(instance, physical);
+    let mut missing = features.missing(&available, props.api_version);
+    for n in extra_extensions {
+        if !available.contains(n) {
+            missing.push(format!("{} (extension)", n.to_string_lossy()));
         }
     }
-    let ray_query = has(ash::khr::ray_query::NAME);
-    let pipeline = has(ash::khr::ray_tracing_pipeline::NAME);
-    if !ray_query && !pipeline {
-        missing.push("VK_KHR_ray_query or VK_KHR_ray_tracing_pipeline".into());
-    }
-    // Core features we rely on.
-    let mut f12 = vk::PhysicalDeviceVulkan12Features::default();
-    let mut fas = vk::PhysicalDeviceAccelerationStructureFeaturesKHR::default();
-    let mut f2 = vk::PhysicalDeviceFeatures2::default()
-        .push_next(&mut f12)
-        .push_next(&mut fas);
-    unsafe { instance.get_physical_device_features2(physical, &mut f2) };
-    let checks = [
-        (
-            f2.features.shader_storage_image_extended_formats,
-            "shaderStorageImageExtendedFormats",
-        ),
-        (f12.buffer_device_address, "bufferDeviceAddress"),
-        (f12.descriptor_indexing, "descriptorIndexing"),
-        (f12.runtime_descriptor_array, "runtimeDescriptorArray"),
-        (
-            f12.shader_sampled_image_array_non_uniform_indexing,
-            "shaderSampledImageArrayNonUniformIndexing",
-        ),
-        (
-            f12.descriptor_binding_partially_bound,
-            "descriptorBindingPartiallyBound",
-        ),
-        (f12.scalar_block_layout, "scalarBlockLayout"),
-        (f12.host_query_reset, "hostQueryReset"),
-    ];
-    for (ok, n) in checks {
-        if ok == vk::FALSE {
-            missing.push(n.to_string());
-        }
-    }
-    if has(ash::khr::acceleration_structure::NAME) && fas.acceleration_structure == vk::FALSE {
-        missing.push("accelerationStructure feature".into());
-    }
+    let (ray_query, pipeline) = features.backends(&available);
     Ok(Candidate {
         physical,
         name,
         ray_query,
         pipeline,
+        features,
         missing,
     })
 }
@@ -380,6 +357,8 @@ impl GpuContext {
             family,
             cand.ray_query,
             cand.pipeline,
+            cand.features.shader_storage_image_read_without_format
+                && cand.features.shader_storage_image_write_without_format,
             debug,
             stats,
             validation,
@@ -450,32 +429,40 @@ impl GpuContext {
         let queue_info = [vk::DeviceQueueCreateInfo::default()
             .queue_family_index(family)
             .queue_priorities(&priorities)];
-        let mut ext_names = required_device_extensions(cand.ray_query, cand.pipeline);
+        // Exactly the requirements list (gpu::requirements), plus the
+        // back ends the device has and the optional formatless storage images.
+        let mut ext_names: Vec<&CStr> = REQUIRED_EXTENSIONS.to_vec();
+        if cand.ray_query {
+            ext_names.push(TRACING_EXTENSIONS[0]);
+        }
+        if cand.pipeline {
+            ext_names.push(TRACING_EXTENSIONS[1]);
+        }
         ext_names.extend(desc.device_extensions.iter().copied());
         let ext_ptrs: Vec<*const c_char> = ext_names.iter().map(|n| n.as_ptr()).collect();
+        let r = DeviceFeatures::REQUIRED;
         let mut f12 = vk::PhysicalDeviceVulkan12Features::default()
-            .buffer_device_address(true)
-            .descriptor_indexing(true)
-            .runtime_descriptor_array(true)
-            .shader_sampled_image_array_non_uniform_indexing(true)
-            .descriptor_binding_partially_bound(true)
-            .scalar_block_layout(true)
-            .host_query_reset(true);
+            .buffer_device_address(r.buffer_device_address)
+            .descriptor_indexing(r.descriptor_indexing)
+            .runtime_descriptor_array(r.runtime_descriptor_array)
+            .shader_sampled_image_array_non_uniform_indexing(
+                r.shader_sampled_image_array_non_uniform_indexing,
+            )
+            .descriptor_binding_partially_bound(r.descriptor_binding_partially_bound)
+            .scalar_block_layout(r.scalar_block_layout);
         let mut fas = vk::PhysicalDeviceAccelerationStructureFeaturesKHR::default()
-            .acceleration_structure(true);
+            .acceleration_structure(r.acceleration_structure);
         let mut frq = vk::PhysicalDeviceRayQueryFeaturesKHR::default().ray_query(true);
         let mut frt =
             vk::PhysicalDeviceRayTracingPipelineFeaturesKHR::default().ray_tracing_pipeline(true);
-        // Storage images in R10G10B10A2 (NRD's normal/roughness packing), and
-        // unformatted storage images where supported (NRD's shaders use them).
-        let supported = unsafe { instance.get_physical_device_features(cand.physical) };
+        let supported = cand.features;
         let features = vk::PhysicalDeviceFeatures::default()
-            .shader_storage_image_extended_formats(true)
+            .shader_storage_image_extended_formats(r.shader_storage_image_extended_formats)
             .shader_storage_image_read_without_format(
-                supported.shader_storage_image_read_without_format == vk::TRUE,
+                supported.shader_storage_image_read_without_format,
             )
             .shader_storage_image_write_without_format(
-                supported.shader_storage_image_write_without_format == vk::TRUE,
+                supported.shader_storage_image_write_without_format,
             );
         let mut info = vk::DeviceCreateInfo::default()
             .queue_create_infos(&queue_info)
@@ -497,7 +484,44 @@ impl GpuContext {
 
     /// Wraps a host engine's instance, device and queue. The context records
     /// and submits on that queue but destroys none of the host's objects.
+    /// What the host says it enabled is checked against the requirements list
+    /// ([`crate::gpu::requirements`]): anything missing is an error naming each
+    /// missing extension, feature and property, and nothing is created.
     pub fn from_host(host: HostHandles) -> GpuResult<Self> {
+        let extensions: Vec<&CStr> = host
+            .enabled_extensions
+            .iter()
+            .map(|e| e.as_c_str())
+            .collect();
+        let mut missing = host
+            .enabled_features
+            .missing(&extensions, host.instance_api_version);
+        let families = unsafe {
+            host.instance
+                .get_physical_device_queue_family_properties(host.physical_device)
+        };
+        let compute = families
+            .get(host.queue_family_index as usize)
+            .is_some_and(|f| f.queue_flags.contains(vk::QueueFlags::COMPUTE));
+        if !compute {
+            missing.push(format!(
+                "a compute queue (property: queue family {} has none)",
+                host.queue_family_index
+            ));
+        }
+        if !missing.is_empty() {
+            let props = unsafe {
+                host.instance
+                    .get_physical_device_properties(host.physical_device)
+            };
+            let device = props
+                .device_name_as_c_str()
+                .map(|s| s.to_string_lossy().into_owned())
+                .unwrap_or_default();
+            return Err(GpuError::HostDeviceLacks { device, missing });
+        }
+        let (ray_query, pipeline) = host.enabled_features.backends(&extensions);
+        let f = host.enabled_features;
         Self::finish(
             host.entry,
             host.instance,
@@ -505,8 +529,10 @@ impl GpuContext {
             host.device,
             host.queue,
             host.queue_family_index,
-            host.ray_query_enabled,
-            host.ray_tracing_pipeline_enabled,
+            ray_query,
+            pipeline,
+            f.shader_storage_image_read_without_format
+                && f.shader_storage_image_write_without_format,
             None,
             Arc::default(),
             false,
@@ -524,6 +550,7 @@ impl GpuContext {
         queue_family_index: u32,
         ray_query: bool,
         ray_tracing_pipeline: bool,
+        storage_image_without_format: bool,
         debug: Option<(ash::ext::debug_utils::Instance, vk::DebugUtilsMessengerEXT)>,
         stats: Arc<ValidationStats>,
         validation_enabled: bool,
@@ -540,7 +567,6 @@ impl GpuContext {
         let props = p2.properties;
         let families =
             unsafe { instance.get_physical_device_queue_family_properties(physical_device) };
-        let features = unsafe { instance.get_physical_device_features(physical_device) };
         let caps = DeviceCaps {
             device_name: props
                 .device_name_as_c_str()
@@ -564,9 +590,7 @@ impl GpuContext {
                 .get(queue_family_index as usize)
                 .map_or(0, |f| f.timestamp_valid_bits),
             max_sampled_images: props.limits.max_per_stage_descriptor_sampled_images,
-            storage_image_without_format: features.shader_storage_image_read_without_format
-                == vk::TRUE
-                && features.shader_storage_image_write_without_format == vk::TRUE,
+            storage_image_without_format,
         };
         let accel = ash::khr::acceleration_structure::Device::new(&instance, &device);
         let rt_pipeline = ray_tracing_pipeline
@@ -604,7 +628,7 @@ impl GpuContext {
             caps,
             accel,
             rt_pipeline,
-            allocator: Some(Mutex::new(allocator)),
+            allocator: SharedAllocator(Arc::new(Mutex::new(Some(allocator)))),
             command_pool,
             pipeline_cache,
             debug,
@@ -620,12 +644,43 @@ impl GpuContext {
         self.pipeline_cache
     }
 
-    pub fn allocator(&self) -> std::sync::MutexGuard<'_, Allocator> {
-        // The allocator is only None during drop.
-        match self.allocator.as_ref() {
-            Some(a) => a.lock().unwrap_or_else(|p| p.into_inner()),
-            None => unreachable!("allocator used after drop"),
+    /// The handle to this context's allocator that buffers and images keep,
+    /// so that dropping them returns their memory.
+    pub(crate) fn shared_allocator(&self) -> SharedAllocator {
+        self.allocator.clone()
+    }
+
+    /// Allocates device memory from this context's allocator.
+    pub(crate) fn allocate(
+        &self,
+        desc: &gpu_allocator::vulkan::AllocationCreateDesc,
+    ) -> GpuResult<gpu_allocator::vulkan::Allocation> {
+        match self.allocator.lock().as_mut() {
+            Some(a) => Ok(a.allocate(desc)?),
+            None => Err(GpuError::Unsupported(
+                "the context is being destroyed".into(),
+            )),
         }
+    }
+
+    /// Device memory this context's allocator holds for live allocations,
+    /// bytes (gpu-allocator's report): what a leak would grow.
+    pub fn allocated_bytes(&self) -> u64 {
+        self.allocator
+            .lock()
+            .as_ref()
+            .map_or(0, |a| a.generate_report().total_allocated_bytes)
+    }
+
+    /// The names and sizes of the live allocations (gpu-allocator's report).
+    pub fn live_allocations(&self) -> Vec<(String, u64)> {
+        self.allocator.lock().as_ref().map_or(Vec::new(), |a| {
+            a.generate_report()
+                .allocations
+                .iter()
+                .map(|r| (r.name.clone(), r.size))
+                .collect()
+        })
     }
 
     /// Validation errors reported so far (0 when validation is off).
@@ -713,7 +768,9 @@ impl Drop for GpuContext {
             self.device.destroy_command_pool(self.command_pool, None);
             self.device
                 .destroy_pipeline_cache(self.pipeline_cache, None);
-            drop(self.allocator.take());
+            // Resources still alive after this find the allocator gone and
+            // leave their memory to it (freed with it here).
+            drop(self.allocator.lock().take());
             if self.owns_device {
                 self.device.destroy_device(None);
                 if let Some((loader, m)) = self.debug.take() {

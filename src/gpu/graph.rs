@@ -92,6 +92,8 @@ struct State {
     write_stage: vk::PipelineStageFlags,
     /// Stages that read since the last write (a later writer waits on them).
     read_stages: vk::PipelineStageFlags,
+    /// Stages the last write has been made visible to.
+    visible_to: vk::PipelineStageFlags,
 }
 
 impl Default for State {
@@ -101,8 +103,20 @@ impl Default for State {
             write_access: vk::AccessFlags::empty(),
             write_stage: vk::PipelineStageFlags::empty(),
             read_stages: vk::PipelineStageFlags::empty(),
+            visible_to: vk::PipelineStageFlags::empty(),
         }
     }
+}
+
+/// An image's state at a hand-over between a host engine and the graph
+/// ([`FrameGraph::import_image`], [`FrameGraph::release_image`]): its layout,
+/// and the access and pipeline stage of the last use before (import) or of
+/// the first use after (release) the hand-over.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ImageState {
+    pub layout: vk::ImageLayout,
+    pub access: vk::AccessFlags,
+    pub stage: vk::PipelineStageFlags,
 }
 
 /// What a pass executes.
@@ -132,6 +146,13 @@ pub enum Work<'a> {
     FillBuffer {
         buffer: vk::Buffer,
         value: u32,
+    },
+    /// vkCmdUpdateBuffer at offset 0 (at most 65536 bytes, a multiple of 4):
+    /// per-frame constants written in the command stream, so frames recorded
+    /// ahead of their execution each keep their own.
+    UpdateBuffer {
+        buffer: vk::Buffer,
+        data: &'a [u8],
     },
     CopyImageToBuffer {
         image: &'a Image,
@@ -170,6 +191,7 @@ impl Work<'_> {
             }
             Work::TraceRays { .. } => vk::PipelineStageFlags::RAY_TRACING_SHADER_KHR,
             Work::FillBuffer { .. }
+            | Work::UpdateBuffer { .. }
             | Work::CopyImageToBuffer { .. }
             | Work::CopyBufferToImage { .. }
             | Work::CopyImage { .. }
@@ -200,6 +222,11 @@ impl<'a> Pass<'a> {
     /// Fills a buffer with a 32-bit value (e.g. clears a counter).
     pub fn fill_buffer(name: &'static str, buffer: vk::Buffer, value: u32) -> Self {
         Self::new(name, Work::FillBuffer { buffer, value }).buffer(buffer, BufferUse::TransferDst)
+    }
+
+    /// Writes `data` into a buffer from the command stream (see [`Work::UpdateBuffer`]).
+    pub fn update_buffer(name: &'static str, buffer: vk::Buffer, data: &'a [u8]) -> Self {
+        Self::new(name, Work::UpdateBuffer { buffer, data }).buffer(buffer, BufferUse::TransferDst)
     }
 
     /// Makes a buffer's earlier writes visible to the host once the submission completes.
@@ -238,8 +265,14 @@ fn transition(
 ) -> Option<(vk::PipelineStageFlags, vk::AccessFlags, vk::ImageLayout)> {
     let writes = access.intersects(WRITES);
     let layout_change = layout.is_some_and(|l| l != state.layout);
-    let after_write = !state.write_access.is_empty();
-    let need = layout_change || (after_write) || (writes && !state.read_stages.is_empty());
+    let pending_write = !state.write_access.is_empty();
+    // A write is made visible per destination stage: a reader in a stage the
+    // last write was not yet made visible to needs its own barrier (a uniform
+    // buffer read by a ray-tracing pass and then by a compute pass).
+    let unseen = pending_write && !state.visible_to.contains(stage);
+    let need = layout_change
+        || (writes && (pending_write || !state.read_stages.is_empty()))
+        || (!writes && unseen);
     let old_layout = state.layout;
     let mut src_stage = state.write_stage
         | if writes || layout_change {
@@ -266,12 +299,14 @@ fn transition(
         } else {
             stage
         };
+        state.visible_to = if writes {
+            vk::PipelineStageFlags::empty()
+        } else {
+            stage
+        };
     } else {
         // A read: after its barrier, the earlier write is visible to this stage.
-        if after_write {
-            state.write_access = vk::AccessFlags::empty();
-            state.write_stage = vk::PipelineStageFlags::empty();
-        }
+        state.visible_to |= stage;
         state.read_stages |= stage;
     }
     if let Some(l) = layout {
@@ -404,6 +439,80 @@ impl FrameGraph {
     /// Forgets an image (it was destroyed or will be fully overwritten).
     pub fn forget_image(&mut self, image: &Image) {
         self.images.remove(&image.raw);
+    }
+
+    /// Takes over an image a host engine owns, in the state its last use
+    /// left it: its layout, and that use's access and stage (the host's
+    /// barrier or semaphore made it available up to there). Its contents are
+    /// kept: the first pass that uses it transitions from `state.layout`, never
+    /// from UNDEFINED.
+    pub fn import_image(&mut self, image: &Image, state: ImageState) {
+        let writes = state.access.intersects(WRITES);
+        self.images.insert(
+            image.raw,
+            State {
+                layout: state.layout,
+                write_access: if writes {
+                    state.access & WRITES
+                } else {
+                    vk::AccessFlags::empty()
+                },
+                write_stage: if writes {
+                    state.stage
+                } else {
+                    vk::PipelineStageFlags::empty()
+                },
+                read_stages: if writes {
+                    vk::PipelineStageFlags::empty()
+                } else {
+                    state.stage
+                },
+                visible_to: vk::PipelineStageFlags::empty(),
+            },
+        );
+    }
+
+    /// Hands an imported image back to its host: records one barrier from
+    /// what the passes left (their writes made available) to the layout,
+    /// access and stage the host names, and stops tracking it.
+    pub fn release_image(
+        &mut self,
+        ctx: &GpuContext,
+        cmd: vk::CommandBuffer,
+        image: &Image,
+        to: ImageState,
+    ) {
+        let state = self.images.remove(&image.raw).unwrap_or_default();
+        let mut src_stage = state.write_stage | state.read_stages;
+        if src_stage.is_empty() {
+            src_stage = vk::PipelineStageFlags::TOP_OF_PIPE;
+        }
+        let dst_stage = if to.stage.is_empty() {
+            vk::PipelineStageFlags::BOTTOM_OF_PIPE
+        } else {
+            to.stage
+        };
+        let barrier = [vk::ImageMemoryBarrier::default()
+            .image(image.raw)
+            .old_layout(state.layout)
+            .new_layout(to.layout)
+            .src_access_mask(state.write_access)
+            .dst_access_mask(to.access)
+            .src_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
+            .dst_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
+            .subresource_range(image.full_range())];
+        // SAFETY: a command buffer in the recording state, an image of this device.
+        unsafe {
+            ctx.device.cmd_pipeline_barrier(
+                cmd,
+                src_stage,
+                dst_stage,
+                vk::DependencyFlags::empty(),
+                &[],
+                &[],
+                &barrier,
+            )
+        };
     }
 
     /// The names of the passes recorded since the last call, in order; the
@@ -556,6 +665,9 @@ impl FrameGraph {
                 Work::FillBuffer { buffer, value } => {
                     d.cmd_fill_buffer(cmd, buffer, 0, vk::WHOLE_SIZE, value);
                 }
+                Work::UpdateBuffer { buffer, data } => {
+                    d.cmd_update_buffer(cmd, buffer, 0, data);
+                }
                 Work::CopyImageToBuffer { image, buffer } => {
                     let region = [Image::copy_region_of(image.extent)];
                     d.cmd_copy_image_to_buffer(
@@ -681,5 +793,27 @@ mod tests {
             Some(vk::ImageLayout::GENERAL)
         )
         .is_some());
+    }
+
+    #[test]
+    fn a_write_is_made_visible_to_each_reading_stage() {
+        // A buffer written by a transfer, read by a ray-tracing pass and then
+        // by a compute pass: each reader's stage gets its own barrier.
+        let mut s = State::default();
+        let transfer = vk::PipelineStageFlags::TRANSFER;
+        let rt = vk::PipelineStageFlags::RAY_TRACING_SHADER_KHR;
+        let cs = vk::PipelineStageFlags::COMPUTE_SHADER;
+        assert!(transition(&mut s, vk::AccessFlags::TRANSFER_WRITE, transfer, None).is_none());
+        let read = vk::AccessFlags::UNIFORM_READ;
+        assert_eq!(
+            transition(&mut s, read, rt, None).map(|b| b.0),
+            Some(transfer)
+        );
+        assert_eq!(
+            transition(&mut s, read, cs, None).map(|b| b.0),
+            Some(transfer)
+        );
+        assert!(transition(&mut s, read, cs, None).is_none());
+        assert!(transition(&mut s, read, rt, None).is_none());
     }
 }

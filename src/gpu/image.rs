@@ -1,4 +1,5 @@
 //! 2D images with a view and their memory.
+use super::context::SharedAllocator;
 use super::{GpuContext, GpuResult, VkContext};
 use ash::vk;
 use gpu_allocator::vulkan::{Allocation, AllocationCreateDesc, AllocationScheme};
@@ -17,6 +18,9 @@ pub struct Image {
     pub values: ValueRange,
     allocation: Option<Allocation>,
     device: ash::Device,
+    /// Its context's allocator (None for an external image, whose memory is
+    /// someone else's).
+    allocator: Option<SharedAllocator>,
 }
 
 /// What an image's texels may legitimately hold, which the NaN watch checks
@@ -83,7 +87,7 @@ impl Image {
             .initial_layout(vk::ImageLayout::UNDEFINED);
         let raw = unsafe { ctx.device.create_image(&info, None) }.vk("vkCreateImage")?;
         let requirements = unsafe { ctx.device.get_image_memory_requirements(raw) };
-        let allocation = match ctx.allocator().allocate(&AllocationCreateDesc {
+        let allocation = match ctx.allocate(&AllocationCreateDesc {
             name,
             requirements,
             location: MemoryLocation::GpuOnly,
@@ -93,7 +97,7 @@ impl Image {
             Ok(a) => a,
             Err(e) => {
                 unsafe { ctx.device.destroy_image(raw, None) };
-                return Err(e.into());
+                return Err(e);
             }
         };
         let mut image = Self {
@@ -107,6 +111,7 @@ impl Image {
             values: ValueRange::of_format(format),
             allocation: Some(allocation),
             device: ctx.device.clone(),
+            allocator: Some(ctx.shared_allocator()),
         };
         let a = image
             .allocation
@@ -145,6 +150,7 @@ impl Image {
             values: ValueRange::Unchecked,
             allocation: None,
             device: ctx.device.clone(),
+            allocator: None,
         }
     }
 
@@ -183,25 +189,27 @@ impl Image {
         Self::full_range_of(self.mip_levels)
     }
 
-    pub fn free(mut self, ctx: &GpuContext) {
-        if let Some(a) = self.allocation.take() {
-            unsafe {
-                ctx.device.destroy_image_view(self.view, None);
-                ctx.device.destroy_image(self.raw, None);
-            }
-            let _ = ctx.allocator().free(a);
+    /// Frees the image now (dropping it does the same).
+    pub fn free(mut self, _ctx: &GpuContext) {
+        self.release_now();
+    }
+
+    fn release_now(&mut self) {
+        if let (Some(a), Some(allocator)) = (self.allocation.take(), self.allocator.as_ref()) {
+            let (device, raw, view) = (&self.device, self.raw, self.view);
+            allocator.release(a, || unsafe {
+                device.destroy_image_view(view, None);
+                device.destroy_image(raw, None);
+            });
         }
     }
 }
 
 impl Drop for Image {
+    /// An image holds its context's allocator, so dropping it returns its
+    /// memory (an external image destroys nothing).
     fn drop(&mut self) {
-        if self.allocation.take().is_some() {
-            unsafe {
-                self.device.destroy_image_view(self.view, None);
-                self.device.destroy_image(self.raw, None);
-            }
-        }
+        self.release_now();
     }
 }
 

@@ -9,6 +9,7 @@ pub mod graph;
 mod image;
 mod nan_watch;
 mod pipeline;
+pub mod requirements;
 mod timer;
 
 pub use buffer::Buffer;
@@ -36,6 +37,12 @@ pub enum GpuError {
         requested: &'static str,
         device: String,
         reason: String,
+    },
+    #[error("the host's device '{device}' lacks what vk-denoise needs: {} (see the README's \"Embedding\")", missing.join(", "))]
+    HostDeviceLacks {
+        device: String,
+        /// Each missing extension, feature or property, named as in the Vulkan specification.
+        missing: Vec<String>,
     },
     #[error("Vulkan call {call} failed: {result}")]
     Vk {

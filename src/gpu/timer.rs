@@ -37,10 +37,14 @@ impl GpuTimer {
         self.valid_mask != 0
     }
 
-    pub fn reset(&mut self) {
+    /// Starts a new set of scopes, recording the query reset into `cmd`
+    /// (before any scope of it): no hostQueryReset needed, so a host's device
+    /// does not have to enable it, and the reset is ordered with the GPU's
+    /// earlier use of the queries.
+    pub fn reset(&mut self, cmd: vk::CommandBuffer) {
         unsafe {
             self.device
-                .reset_query_pool(self.pool, 0, self.capacity * 2)
+                .cmd_reset_query_pool(cmd, self.pool, 0, self.capacity * 2)
         };
         self.names.clear();
     }

@@ -40,10 +40,12 @@ pub enum DisplayView {
     Metalness,
     HistoryLengthDiff,
     HistoryLengthSpec,
+    /// Transmission (red), clearcoat (green) and its roughness (blue).
+    LayerFactors,
 }
 
 impl DisplayView {
-    pub const ALL: [DisplayView; 22] = [
+    pub const ALL: [DisplayView; 23] = [
         DisplayView::Final,
         DisplayView::Taa,
         DisplayView::Composed,
@@ -66,6 +68,7 @@ impl DisplayView {
         DisplayView::Metalness,
         DisplayView::HistoryLengthDiff,
         DisplayView::HistoryLengthSpec,
+        DisplayView::LayerFactors,
     ];
 
     pub fn name(self) -> &'static str {
@@ -92,6 +95,7 @@ impl DisplayView {
             DisplayView::Metalness => "metalness",
             DisplayView::HistoryLengthDiff => "history length, diffuse",
             DisplayView::HistoryLengthSpec => "history length, specular",
+            DisplayView::LayerFactors => "transmission, clearcoat, coat roughness",
         }
     }
 
@@ -156,11 +160,11 @@ const FLAG_LINEAR: u32 = 2;
 const FLAG_HAS_HISTORY: u32 = 4;
 const FLAG_SPLIT: u32 = 8;
 
-// The signals are bound at bindings 0..=12 in the order of `Signal::ALL`.
-const BINDING_HISTORY_DIFF: u32 = 13;
-const BINDING_HISTORY_SPEC: u32 = 14;
-const BINDING_REFERENCE: u32 = 15;
-const BINDING_OUTPUT: u32 = 16;
+// The signals are bound at bindings 0..=13 in the order of `Signal::ALL`.
+const BINDING_HISTORY_DIFF: u32 = 14;
+const BINDING_HISTORY_SPEC: u32 = 15;
+const BINDING_REFERENCE: u32 = 16;
+const BINDING_OUTPUT: u32 = 17;
 
 pub struct DisplayPass {
     ctx: Arc<GpuContext>,

@@ -14,8 +14,8 @@ pub mod selftest;
 pub use display::{DisplayPass, DisplaySettings, DisplayView};
 pub use post::{PostSettings, Tonemapper};
 pub use realtime::{
-    nan_watch_default, unpack_normal_roughness, FrameState, FrameTimings, RealtimeRenderer,
-    RealtimeSettings, Signal, SignalPacking,
+    nan_watch_default, unpack_normal_roughness, FrameState, FrameTimings, HostTarget,
+    RealtimeRenderer, RealtimeSettings, Signal, SignalPacking,
 };
 pub use reference::{Checkpoint, Kernel, ReferenceRenderer, RenderOutput, RenderSettings};
 pub use scene_gpu::{EnvParams, GpuScene, SceneFeatures};

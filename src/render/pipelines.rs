@@ -16,7 +16,7 @@ pub mod binding {
     pub const TEXTURES: u32 = 13;
     pub const RAY_COUNTER: u32 = 14;
     /// Real-time signals (storage images), in `realtime::Signal` order.
-    pub const SIGNALS: [u32; 7] = [15, 16, 17, 18, 19, 20, 21];
+    pub const SIGNALS: [u32; 8] = [15, 16, 17, 18, 19, 20, 21, 22];
     pub const COMPOSED: u32 = 23;
     /// The denoiser's outputs (OUT_DIFF/SPEC_RADIANCE_HITDIST), storage images.
     pub const DENOISED: [u32; 2] = [24, 25];
@@ -156,10 +156,11 @@ enum SpecId {
     Sheen = 10,
     Iridescence = 11,
     Anisotropy = 12,
+    SpecularLobes = 13,
 }
 
 impl SpecId {
-    const ALL: [SpecId; 13] = [
+    const ALL: [SpecId; 14] = [
         SpecId::AlphaTest,
         SpecId::EnvMap,
         SpecId::EmissiveTriangles,
@@ -173,6 +174,7 @@ impl SpecId {
         SpecId::Sheen,
         SpecId::Iridescence,
         SpecId::Anisotropy,
+        SpecId::SpecularLobes,
     ];
 
     /// The GLSL name of the id's `#define` (`SC_ID_...`).
@@ -192,6 +194,7 @@ impl SpecId {
             SpecId::Sheen => "SC_ID_SHEEN",
             SpecId::Iridescence => "SC_ID_IRIDESCENCE",
             SpecId::Anisotropy => "SC_ID_ANISOTROPY",
+            SpecId::SpecularLobes => "SC_ID_SPECULAR_LOBES",
         }
     }
 
@@ -210,6 +213,7 @@ impl SpecId {
             SpecId::Sheen => f.sheen,
             SpecId::Iridescence => f.iridescence,
             SpecId::Anisotropy => f.anisotropy,
+            SpecId::SpecularLobes => f.specular_lobes,
         }
     }
 }

@@ -6,9 +6,9 @@ use super::frame::{CameraBasis, FrameUniforms};
 use super::pipelines::{self, binding, TraceKernel};
 use super::post::{PostImages, PostPasses, PostSettings};
 use super::reference::PassConstants;
-use super::scene_gpu::{EnvParams, GpuScene};
-use crate::denoise::{DenoiseFrame, Denoiser, DenoiserSettings};
-use crate::gpu::graph::{BufferUse, FrameGraph, ImageUse, Pass, Work};
+use super::scene_gpu::{EnvParams, GpuScene, SceneFeatures};
+use crate::denoise::{DenoiseFrame, DenoisedSignals, Denoiser, DenoiserSettings};
+use crate::gpu::graph::{BufferUse, FrameGraph, ImageState, ImageUse, Pass, Work};
 use crate::gpu::{
     Backend, Buffer, DescriptorWriter, GpuContext, GpuError, GpuResult, GpuTimer, Image, VkContext,
 };
@@ -37,6 +37,10 @@ pub enum Signal {
     DirectLighting,
     /// Base colour (sRGB-encoded, times the PSR throughput) + metalness, RGBA8.
     BaseColorMetalness,
+    /// The layers the demodulation factors account for besides the base, RGBA8:
+    /// r transmission (KHR_materials_transmission's share of the dielectric),
+    /// g clearcoat factor, b clearcoat roughness, a 0.
+    LayerFactors,
     /// Composition of the above (direct + remodulated diffuse and specular), RGBA32F.
     Composed,
     /// OUT_DIFF_RADIANCE_HITDIST, RGBA16F: the denoiser's diffuse output (when one runs).
@@ -54,7 +58,7 @@ pub enum Signal {
 }
 
 impl Signal {
-    pub const ALL: [Signal; 13] = [
+    pub const ALL: [Signal; 14] = [
         Signal::DiffRadianceHitDist,
         Signal::SpecRadianceHitDist,
         Signal::NormalRoughness,
@@ -62,6 +66,7 @@ impl Signal {
         Signal::MotionVectors,
         Signal::DirectLighting,
         Signal::BaseColorMetalness,
+        Signal::LayerFactors,
         Signal::Composed,
         Signal::OutDiffRadianceHitDist,
         Signal::OutSpecRadianceHitDist,
@@ -69,6 +74,9 @@ impl Signal {
         Signal::Final,
         Signal::ComposedNoisy,
     ];
+
+    /// How many of the first signals the trace pass writes.
+    const TRACED: usize = 8;
 
     /// The file name stem used for AOV dumps.
     pub fn name(self) -> &'static str {
@@ -80,6 +88,7 @@ impl Signal {
             Signal::MotionVectors => "IN_MV",
             Signal::DirectLighting => "DIRECT_LIGHTING",
             Signal::BaseColorMetalness => "BASECOLOR_METALNESS",
+            Signal::LayerFactors => "LAYER_FACTORS",
             Signal::Composed => "COMPOSED",
             Signal::OutDiffRadianceHitDist => "OUT_DIFF_RADIANCE_HITDIST",
             Signal::OutSpecRadianceHitDist => "OUT_SPEC_RADIANCE_HITDIST",
@@ -99,7 +108,9 @@ impl Signal {
             | Signal::OutSpecRadianceHitDist => vk::Format::R16G16B16A16_SFLOAT,
             Signal::NormalRoughness => vk::Format::A2B10G10R10_UNORM_PACK32,
             Signal::ViewZ => vk::Format::R32_SFLOAT,
-            Signal::BaseColorMetalness | Signal::Final => vk::Format::R8G8B8A8_UNORM,
+            Signal::BaseColorMetalness | Signal::LayerFactors | Signal::Final => {
+                vk::Format::R8G8B8A8_UNORM
+            }
             Signal::Composed | Signal::Taa | Signal::ComposedNoisy => {
                 vk::Format::R32G32B32A32_SFLOAT
             }
@@ -283,6 +294,25 @@ pub struct FrameState {
     pub prev_jitter: [f32; 2],
 }
 
+// The frame constants go through vkCmdUpdateBuffer (at most 64 KiB, whole words).
+const _: () = assert!(
+    std::mem::size_of::<FrameUniforms>() <= 65536 && std::mem::size_of::<FrameUniforms>() % 4 == 0
+);
+
+/// A host engine's image that [`RealtimeRenderer::record`] blits the
+/// frame's final picture into.
+pub struct HostTarget<'a> {
+    /// The host's image, wrapped with [`Image::external`], created with
+    /// TRANSFER_DST usage: R8G8B8A8_UNORM at the render size is copied (any
+    /// queue); another size or format is blitted (a graphics queue and a
+    /// blittable format).
+    pub image: &'a Image,
+    /// Its state when the frame's commands start (the last use before them).
+    pub before: ImageState,
+    /// The state the frame leaves it in (the first use after them).
+    pub after: ImageState,
+}
+
 /// GPU time per pass of the last frame (ms) and its numerical health.
 #[derive(Clone, Debug, Default)]
 pub struct FrameTimings {
@@ -373,9 +403,10 @@ impl RealtimeRenderer {
         let sets = unsafe { ctx.device.allocate_descriptor_sets(&alloc) }
             .vk("vkAllocateDescriptorSets")?;
         let (set, denoised_set, noisy_set) = (sets[0], sets[1], sets[2]);
+        let signals = denoised_signals(&scene.features);
         let denoiser = settings
             .denoiser
-            .map(|d| Denoiser::new(ctx.clone(), settings.width, settings.height, d))
+            .map(|d| Denoiser::new(ctx.clone(), settings.width, settings.height, d, signals))
             .transpose()?;
         let layout = pipelines::pipeline_layout(
             &ctx,
@@ -396,8 +427,8 @@ impl RealtimeRenderer {
             &ctx,
             "realtime uniforms",
             std::mem::size_of::<FrameUniforms>() as u64,
-            vk::BufferUsageFlags::UNIFORM_BUFFER,
-            MemoryLocation::CpuToGpu,
+            vk::BufferUsageFlags::UNIFORM_BUFFER | vk::BufferUsageFlags::TRANSFER_DST,
+            MemoryLocation::GpuOnly,
         )?;
         let counter = Buffer::new(
             &ctx,
@@ -492,9 +523,21 @@ impl RealtimeRenderer {
             });
         }
         self.write_sets();
+        self.watch_denoised_specular();
         self.post
             .bind(&mut self.graph, &post_images(&self.images))?;
         Ok(())
+    }
+
+    /// A diffuse-only denoiser leaves OUT_SPEC unwritten (it is bound, so its
+    /// passes declare it): the NaN watch must not read it then.
+    fn watch_denoised_specular(&mut self) {
+        let values = if self.specular_denoised() {
+            self.images[Signal::OutDiffRadianceHitDist as usize].values
+        } else {
+            crate::gpu::ValueRange::Unchecked
+        };
+        self.images[Signal::OutSpecRadianceHitDist as usize].values = values;
     }
 
     /// Writes the scene's and the images' bindings into the three sets.
@@ -515,10 +558,12 @@ impl RealtimeRenderer {
             w.apply(ctx, set);
         };
         write_set(self.set, &|s| s);
-        // Composition of denoised frames reads the outputs where the inputs were.
+        // Composition of denoised frames reads the outputs where the inputs
+        // were (a diffuse-only denoiser's specular input is zero and passes on).
+        let specular_denoised = self.specular_denoised();
         write_set(self.denoised_set, &|s| match s {
             Signal::DiffRadianceHitDist => Signal::OutDiffRadianceHitDist,
-            Signal::SpecRadianceHitDist => Signal::OutSpecRadianceHitDist,
+            Signal::SpecRadianceHitDist if specular_denoised => Signal::OutSpecRadianceHitDist,
             s => s,
         });
         // The noisy composition writes its own image.
@@ -567,7 +612,8 @@ impl RealtimeRenderer {
         // The denoiser's pools have the render size: make them anew.
         if let Some(d) = self.settings.denoiser {
             self.denoiser = None;
-            self.denoiser = Some(Denoiser::new(self.ctx.clone(), width, height, d)?);
+            let signals = denoised_signals(&self.scene.features);
+            self.denoiser = Some(Denoiser::new(self.ctx.clone(), width, height, d, signals)?);
         }
         self.create_images()
     }
@@ -579,13 +625,25 @@ impl RealtimeRenderer {
         let settings = self.settings.clone().with_denoiser(denoiser);
         self.denoiser = None;
         self.reset_history();
+        let signals = denoised_signals(&self.scene.features);
         match denoiser
-            .map(|d| Denoiser::new(self.ctx.clone(), settings.width, settings.height, d))
+            .map(|d| {
+                Denoiser::new(
+                    self.ctx.clone(),
+                    settings.width,
+                    settings.height,
+                    d,
+                    signals,
+                )
+            })
             .transpose()
         {
             Ok(d) => {
                 self.denoiser = d;
                 self.settings = settings;
+                // Composition's slots follow the denoiser's signals.
+                self.write_sets();
+                self.watch_denoised_specular();
                 Ok(())
             }
             Err(e) => {
@@ -624,6 +682,14 @@ impl RealtimeRenderer {
         &mut self.graph
     }
 
+    /// Whether a denoiser runs and denoises the specular signal too (not a
+    /// diffuse-only variant).
+    pub fn specular_denoised(&self) -> bool {
+        self.denoiser
+            .as_ref()
+            .is_some_and(|d| d.signals() == DenoisedSignals::DiffuseSpecular)
+    }
+
     /// Device memory of the denoiser's own images, bytes (0 without one).
     pub fn denoiser_memory_bytes(&self) -> u64 {
         self.denoiser.as_ref().map_or(0, |d| d.memory_bytes())
@@ -645,8 +711,33 @@ impl RealtimeRenderer {
         &self.images[Signal::ALL.iter().position(|x| *x == s).unwrap_or(0)]
     }
 
-    /// Renders one frame seen from `camera`.
+    /// Renders one frame seen from `camera`: [`record`](Self::record) into
+    /// a command buffer of the context's own, submitted at once and waited for.
     pub fn render_frame(&mut self, camera: &Camera) -> GpuResult<FrameTimings> {
+        let ctx = self.ctx.clone();
+        ctx.submit_and_wait(|cmd| self.record(cmd, camera, None))?;
+        self.frame_completed()
+    }
+
+    /// Records one frame seen from `camera` into `cmd`, a command buffer of
+    /// the caller's in the recording state and outside a render pass, which
+    /// the caller submits on the context's queue with its own semaphores and
+    /// fence. The frame's constants are written in the command stream, so the
+    /// next frame may be recorded before this one ran; the renderer's images
+    /// are shared by its frames, so they must run in the order recorded.
+    /// With a `target`, the final display-referred picture
+    /// ([`Signal::Final`], RGBA8 sRGB-encoded) is also copied into the host's
+    /// image (copied when it has the same size and format, else blitted:
+    /// scaled and converted by vkCmdBlitImage, on a graphics queue), taken over in its state
+    /// `target.before` (contents kept) and handed back in `target.after`.
+    /// Once the submission completed, [`frame_completed`](Self::frame_completed)
+    /// reads its timings and counters.
+    pub fn record(
+        &mut self,
+        cmd: vk::CommandBuffer,
+        camera: &Camera,
+        target: Option<&HostTarget>,
+    ) -> GpuResult<()> {
         let (w, h) = (self.settings.width, self.settings.height);
         // Relative to the scene's render origin, as the GPU sees positions
         // (the denoisers reconstruct positions from these bases too).
@@ -692,10 +783,9 @@ impl RealtimeRenderer {
         if self.settings.psr_max_hops > 0 {
             u.signal_flags |= 4;
         }
-        self.uniforms.write(0, bytemuck::bytes_of(&u));
+        let uniforms = self.uniforms.raw;
 
         let ctx = self.ctx.clone();
-        self.timer.reset();
         let push = PassConstants {
             sample_base: 0,
             sample_count: self.settings.paths_per_pixel.max(1),
@@ -723,7 +813,14 @@ impl RealtimeRenderer {
         let compose = self.compose;
         let groups = [w.div_ceil(8), h.div_ceil(8), 1];
         graph.take_pass_log();
-        ctx.submit_and_wait(|cmd| {
+        let mut record = |cmd: vk::CommandBuffer| -> GpuResult<()> {
+            timer.reset(cmd);
+            graph.record(
+                &ctx,
+                cmd,
+                Pass::update_buffer("frame constants", uniforms, bytemuck::bytes_of(&u)),
+                None,
+            );
             graph.record(
                 &ctx,
                 cmd,
@@ -734,9 +831,10 @@ impl RealtimeRenderer {
                 return Err(GpuError::Unsupported("renderer not initialised".into()));
             };
             let work = trace.work(layout, set, push_bytes, [w, h]);
-            let mut pass =
-                Pass::new("trace signals", work).buffer(counter, BufferUse::StorageReadWrite);
-            for img in &images[..7] {
+            let mut pass = Pass::new("trace signals", work)
+                .buffer(counter, BufferUse::StorageReadWrite)
+                .buffer(uniforms, BufferUse::UniformRead);
+            for img in &images[..Signal::TRACED] {
                 pass = pass.image(img, ImageUse::StorageWrite);
             }
             graph.record(&ctx, cmd, pass, Some(&mut *timer));
@@ -780,10 +878,11 @@ impl RealtimeRenderer {
                     };
                     d.record(cmd, graph, &frame, &map)?;
                     timer.end(cmd, scope);
-                    (
-                        Signal::OutDiffRadianceHitDist,
-                        Signal::OutSpecRadianceHitDist,
-                    )
+                    let spec = match d.signals() {
+                        DenoisedSignals::DiffuseSpecular => Signal::OutSpecRadianceHitDist,
+                        DenoisedSignals::Diffuse => Signal::SpecRadianceHitDist,
+                    };
+                    (Signal::OutDiffRadianceHitDist, spec)
                 }
                 None => (Signal::DiffRadianceHitDist, Signal::SpecRadianceHitDist),
             };
@@ -798,13 +897,15 @@ impl RealtimeRenderer {
                         push: push_bytes,
                         groups,
                     },
-                );
+                )
+                .buffer(uniforms, BufferUse::UniformRead);
                 for s in [
                     diff,
                     spec,
                     Signal::NormalRoughness,
                     Signal::DirectLighting,
                     Signal::BaseColorMetalness,
+                    Signal::LayerFactors,
                 ] {
                     pass = pass.image(&images[s as usize], ImageUse::StorageRead);
                 }
@@ -830,6 +931,37 @@ impl RealtimeRenderer {
                 jitter,
                 &post_settings,
             )?;
+            if let Some(t) = target {
+                let final_image = &images[Signal::Final as usize];
+                graph.import_image(t.image, t.before);
+                // A copy where size and format match (any queue); else a
+                // blit, which needs a graphics queue.
+                let same =
+                    t.image.extent == final_image.extent && t.image.format == final_image.format;
+                let (name, work) = if same {
+                    (
+                        "copy to the host's target",
+                        Work::CopyImage {
+                            src: final_image,
+                            dst: t.image,
+                        },
+                    )
+                } else {
+                    (
+                        "blit to the host's target",
+                        Work::Blit {
+                            src: final_image,
+                            dst: t.image,
+                            filter: vk::Filter::LINEAR,
+                        },
+                    )
+                };
+                let pass = Pass::new(name, work)
+                    .image(final_image, ImageUse::TransferSrc)
+                    .image(t.image, ImageUse::TransferDst);
+                graph.record(&ctx, cmd, pass, None);
+                graph.release_image(&ctx, cmd, t.image, t.after);
+            }
             graph.record(
                 &ctx,
                 cmd,
@@ -837,9 +969,16 @@ impl RealtimeRenderer {
                 None,
             );
             Ok(())
-        })?;
+        };
+        record(cmd)?;
         self.frame_passes = self.graph.take_pass_log();
         self.state = Some(state);
+        Ok(())
+    }
+
+    /// The timings and counters of the last recorded frame; call once its
+    /// submission completed (the timestamps are waited for).
+    pub fn frame_completed(&mut self) -> GpuResult<FrameTimings> {
         let rays = self.counter.read_u32(0) as u64;
         let sanitized = self.counter.read_u32(4) as u64;
         Ok(FrameTimings {
@@ -857,9 +996,8 @@ impl RealtimeRenderer {
             .iter()
             .copied()
             .filter(|s| match s {
-                Signal::OutDiffRadianceHitDist | Signal::OutSpecRadianceHitDist => {
-                    self.denoiser.is_some()
-                }
+                Signal::OutDiffRadianceHitDist => self.denoiser.is_some(),
+                Signal::OutSpecRadianceHitDist => self.specular_denoised(),
                 Signal::ComposedNoisy => self.denoiser.is_some() && self.settings.compose_noisy,
                 _ => true,
             })
@@ -940,6 +1078,16 @@ pub struct SignalImages<'a> {
 impl<'a> SignalImages<'a> {
     pub fn get(&self, s: Signal) -> &'a Image {
         &self.images[s as usize]
+    }
+}
+
+/// What a scene's denoiser denoises: without specular lobes the specular
+/// signal is zero (the trace pass compiles its path out), so only diffuse.
+fn denoised_signals(features: &SceneFeatures) -> DenoisedSignals {
+    if features.specular_lobes {
+        DenoisedSignals::DiffuseSpecular
+    } else {
+        DenoisedSignals::Diffuse
     }
 }
 

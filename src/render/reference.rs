@@ -335,7 +335,6 @@ impl ReferenceRenderer {
                 sample_count: count,
             };
             let at_stop = done + count == stops[next_stop];
-            self.timer.reset();
             let (accum, counter, readback) = match (&self.accum, &self.counter, &self.readback) {
                 (Some(a), Some(c), Some(r)) => (a, c.raw, r.raw),
                 _ => return Err(GpuError::Unsupported("renderer not initialised".into())),
@@ -352,6 +351,7 @@ impl ReferenceRenderer {
             let (layout, set) = (self.layout, self.set);
             let extent = self.extent;
             ctx.submit_and_wait(|cmd| {
+                timer.reset(cmd);
                 graph.record(
                     &ctx,
                     cmd,

@@ -233,6 +233,9 @@ pub struct SceneFeatures {
     pub iridescence: bool,
     /// KHR_materials_anisotropy: anisotropic GGX lobes.
     pub anisotropy: bool,
+    /// Any specular lobe (reflection, transmission, coat): without one the
+    /// real-time mode traces no specular path and denoises no specular signal.
+    pub specular_lobes: bool,
 }
 
 impl SceneFeatures {
@@ -251,6 +254,7 @@ impl SceneFeatures {
         sheen: false,
         iridescence: false,
         anisotropy: false,
+        specular_lobes: false,
     };
 
     /// All on: the unspecialised pipeline, which must give the same image as
@@ -269,6 +273,7 @@ impl SceneFeatures {
         sheen: true,
         iridescence: true,
         anisotropy: true,
+        specular_lobes: true,
     };
 
     /// The switches for a scene with these features.
@@ -289,6 +294,7 @@ impl SceneFeatures {
             sheen: f.sheen,
             iridescence: f.iridescence,
             anisotropy: f.anisotropy,
+            specular_lobes: f.specular_lobes,
         }
     }
 }

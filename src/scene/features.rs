@@ -26,7 +26,8 @@ pub struct Features {
     /// at most 0.0447, or lowered to it by a texture): primary surface
     /// replacement can take them.
     pub mirrors: bool,
-    /// Any material with a specular lobe (not pure Lambert).
+    /// Any material with a specular lobe (not pure Lambert): reflection,
+    /// transmission or a coat.
     pub specular_lobes: bool,
     pub transmission: bool,
     pub volume: bool,
@@ -146,8 +147,11 @@ fn material_features(m: &Material, f: &mut Features) {
     // can lower it there.
     f.mirrors |= m.metallic >= 0.99
         && (m.roughness <= MIRROR_ROUGHNESS || m.metallic_roughness_texture.is_some());
-    f.specular_lobes |=
-        m.metallic > 0.0 || m.specular > 0.0 || m.metallic_roughness_texture.is_some() || coat;
+    f.specular_lobes |= m.metallic > 0.0
+        || m.specular > 0.0
+        || m.metallic_roughness_texture.is_some()
+        || coat
+        || transmissive;
     let anisotropic = m.anisotropy.is_present();
     f.anisotropy |= anisotropic;
     f.textures |= anisotropic && m.anisotropy.texture.is_some();
@@ -221,6 +225,12 @@ mod tests {
         );
         let f = |m: Material| one_material(m).features();
         assert!(f(Material::diffuse("d", Vec3::ONE)).specular_lobes);
+        // Transmission is in the specular family even without a reflection lobe.
+        let transmitter = f(Material {
+            transmission: 1.0,
+            ..lambert.clone()
+        });
+        assert!(transmitter.transmission && transmitter.specular_lobes);
         assert!(
             f(Material {
                 normal_texture: tex,

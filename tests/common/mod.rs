@@ -216,3 +216,82 @@ pub fn anisotropic_ggx(v: glam::DVec3, l: glam::DVec3, at: f64, ab: f64) -> f64 
     let d = 1.0 / (std::f64::consts::PI * at * ab * q.length_squared().powi(2));
     d * g1(v) * g1(l) / (4.0 * v.z * l.z)
 }
+
+/// The Cornell box with layered materials: the short block a thin-walled,
+/// slightly rough transmitter (KHR_materials_transmission, no volume), a
+/// refracting, absorbing glass ball on it (transmission + KHR_materials_volume),
+/// and the tall block a red diffuse under a smooth clearcoat.
+pub fn layered_cornell_box() -> vk_denoise::scene::Scene {
+    use glam::{Mat4, Vec3};
+    use vk_denoise::scene::{procedural, Clearcoat, Instance, Material, Volume};
+    let mut scene = vk_denoise::scene::cornell::cornell_box();
+    scene.name = "Cornell box (transmissive block, glass ball, coated block)".into();
+    let material = |scene: &mut vk_denoise::scene::Scene, m: Material| {
+        scene.materials.push(m);
+        scene.materials.len() as u32 - 1
+    };
+    let thin = material(
+        &mut scene,
+        Material {
+            transmission: 1.0,
+            roughness: 0.25,
+            ..Material::diffuse("thin-walled transmitter", Vec3::new(0.9, 0.85, 0.8))
+        },
+    );
+    let glass = material(
+        &mut scene,
+        Material {
+            transmission: 1.0,
+            roughness: 0.0,
+            volume: Some(Volume {
+                thickness: 0.1,
+                attenuation_color: Vec3::new(0.6, 0.8, 0.95),
+                attenuation_distance: 0.1,
+            }),
+            ..Material::diffuse("glass", Vec3::ONE)
+        },
+    );
+    let coated = material(
+        &mut scene,
+        Material {
+            clearcoat: Clearcoat {
+                factor: 1.0,
+                roughness: 0.05,
+                ..Default::default()
+            },
+            ..Material::diffuse("coated red", Vec3::new(0.6, 0.15, 0.12))
+        },
+    );
+    for (mesh, m) in [("short_block", thin), ("tall_block", coated)] {
+        let i = scene
+            .meshes
+            .iter()
+            .position(|x| x.name == mesh)
+            .expect(mesh);
+        for p in &mut scene.meshes[i].primitives {
+            p.material = m;
+        }
+    }
+    scene
+        .meshes
+        .push(procedural::uv_sphere("glass ball", 0.06, 24, 48, glass));
+    scene.instances.push(Instance {
+        mesh: scene.meshes.len() - 1,
+        transform: Mat4::from_translation(Vec3::new(0.186, 0.165 + 0.06, 0.1685)),
+        name: "glass ball".into(),
+        node: None,
+    });
+    scene
+}
+
+/// A PNG (8-bit sRGB) as linear RGB.
+pub fn load_png(path: &std::path::Path) -> vk_denoise::image_io::RgbImage {
+    let img = image::open(path)
+        .unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+        .to_rgb8();
+    let pixels = img
+        .pixels()
+        .map(|p| std::array::from_fn(|i| vk_denoise::image_io::srgb_to_linear(p[i] as f32 / 255.0)))
+        .collect();
+    vk_denoise::image_io::RgbImage::new(img.width(), img.height(), pixels).expect("image")
+}
