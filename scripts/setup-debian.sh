@@ -10,6 +10,11 @@ if ! command -v cargo >/dev/null 2>&1; then
   echo "setup: cargo is missing; install Rust first (https://rustup.rs), then re-run" >&2
   exit 1
 fi
+# scripts/lint.sh needs clippy and rustfmt; rustup installs them where missing.
+if command -v rustup >/dev/null 2>&1; then
+  cargo clippy --version >/dev/null 2>&1 || rustup component add clippy
+  cargo fmt --version >/dev/null 2>&1 || rustup component add rustfmt
+fi
 
 need=()
 lvp_ok() {

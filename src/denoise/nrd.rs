@@ -1,6 +1,6 @@
 //! The NRD backend: NVIDIA's REBLUR_DIFFUSE_SPECULAR or RELAX_DIFFUSE_SPECULAR,
 //! from a library the user links (see nrd-sys). NRD describes itself as data;
-//! this module turns its InstanceDesc into an executor [`Description`] (its
+//! this module turns its InstanceDesc into an executor [`Description`](super::executor::Description) (its
 //! SPIR-V, resource counts, pools, constant-buffer size) and, every frame, its
 //! DispatchDescs into executor dispatches, after SetCommonSettings with the
 //! frame's matrices. The executor derives the barriers, as for our denoisers.

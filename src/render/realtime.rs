@@ -30,7 +30,7 @@ pub enum Signal {
     NormalRoughness,
     /// IN_VIEWZ, R32F: linear view depth (positive in front), NRD_INF = 1e6 on the sky.
     ViewZ,
-    /// IN_MV, RGBA16F: 2.5D motion, xy = uv_prev − uv (uv in [0,1]²), z = viewZ_prev − viewZ.
+    /// IN_MV, RGBA16F: 2.5D motion, xy = uv_prev − uv (uv in \[0,1\]²), z = viewZ_prev − viewZ.
     MotionVectors,
     /// Direct lighting (punctual lights at the primary hit, emission, seen sky), RGBA16F;
     /// alpha 1 on geometry, 0 on the sky. Not denoised.

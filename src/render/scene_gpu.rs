@@ -1016,7 +1016,7 @@ impl GpuScene {
     }
 
     /// Number of entries in the bindless texture array (binding 13): the
-    /// scene's textures and a stand-in, padded (see [`MIN_TEXTURE_SLOTS`](crate::render::scene_gpu::MIN_TEXTURE_SLOTS)).
+    /// scene's textures and a stand-in, padded (see [`MIN_TEXTURE_SLOTS`]).
     pub fn texture_count(&self) -> u32 {
         self.texture_bindings.len() as u32
     }

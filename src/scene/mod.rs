@@ -566,7 +566,7 @@ impl CameraBasis {
         self
     }
 
-    /// Projects a world point to [0,1]² image coordinates (row 0 at the top);
+    /// Projects a world point to \[0,1\]² image coordinates (row 0 at the top);
     /// None behind the camera.
     pub fn project(&self, p: Vec3) -> Option<glam::Vec2> {
         let d = p - self.position;

@@ -47,7 +47,7 @@ pub fn uv_sphere(name: &str, radius: f32, rings: u32, segments: u32, material: u
     }
 }
 
-/// An axis-aligned square in the XZ plane facing +Y, with UVs over [0,1]².
+/// An axis-aligned square in the XZ plane facing +Y, with UVs over \[0,1\]².
 pub fn plane(name: &str, half_size: f32, material: u32) -> Mesh {
     let h = half_size;
     let corners = [[-h, 0.0, -h], [h, 0.0, -h], [h, 0.0, h], [-h, 0.0, h]];

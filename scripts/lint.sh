@@ -1,0 +1,10 @@
+#!/bin/bash
+# The static checks CI runs after the tests: formatting, clippy on every
+# target (examples and tests included) with warnings denied, and the API
+# documentation with rustdoc's warnings denied (broken intra-doc links).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+cargo fmt --all -- --check
+cargo clippy --release --workspace --all-targets -- -D warnings
+RUSTDOCFLAGS="-D warnings" cargo doc --release --workspace --no-deps
+echo "lint: fmt, clippy and rustdoc clean"
