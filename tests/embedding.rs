@@ -439,3 +439,46 @@ fn a_hosts_own_signals_denoised_alone_match_the_built_in_path() {
     }
     common::assert_no_validation_errors(&ctx);
 }
+
+#[test]
+fn the_own_gbuffer_example_denoises_its_signals_toward_the_closed_form() {
+    // examples/denoise_own_gbuffer.rs: the host's own compute pass writes
+    // the G-buffer of an analytic scene; a diffuse-only relax denoises it.
+    // The plane's true sky visibility is 1 - 1/d³, independent of both.
+    let Some(example) = example_binary("denoise_own_gbuffer") else {
+        assert!(!common::ci(), "examples/denoise_own_gbuffer was not built");
+        println!("skipped: the example is not built (run the whole `cargo test`)");
+        return;
+    };
+    let dir = common::temp_dir("own_gbuffer_example");
+    let out = Command::new(&example)
+        .arg("--out")
+        .arg(dir.join("own.png"))
+        .output()
+        .expect("run the example");
+    let log =
+        String::from_utf8_lossy(&out.stdout).to_string() + &String::from_utf8_lossy(&out.stderr);
+    println!("{log}");
+    assert!(out.status.success(), "the example failed:\n{log}");
+    let number = |key: &str| -> f64 {
+        let at = log
+            .find(key)
+            .unwrap_or_else(|| panic!("no '{key}' in:\n{log}"))
+            + key.len();
+        log[at..]
+            .trim_start()
+            .split(|c: char| !(c.is_ascii_digit() || c == '.'))
+            .next()
+            .and_then(|v| v.parse().ok())
+            .unwrap_or_else(|| panic!("no number after '{key}'"))
+    };
+    let (noisy, denoised) = (number("noisy"), number("denoised"));
+    assert!(
+        noisy > 0.15,
+        "one AO ray per pixel should be noisy: {noisy}"
+    );
+    assert!(
+        denoised < 0.03 && denoised * 8.0 < noisy,
+        "RMSE noisy {noisy}, denoised {denoised}"
+    );
+}
