@@ -290,3 +290,47 @@ fn validate_fails_the_run_on_a_validation_error() {
         .expect("run vk-denoise");
     assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
 }
+
+#[test]
+fn no_normal_maps_renders_the_mesh_normals() {
+    // Khronos' NormalTangentTest is all normal-mapped tiles: lit by an
+    // environment, its image must change without its normal textures, and
+    // the same options must give the same bytes (same seed).
+    let Some(shared) = common::shared_dir() else {
+        println!("skipped: ../shared is absent");
+        return;
+    };
+    let scene = shared.join("scenes/NormalTangentTest/NormalTangentTest.glb");
+    let env = shared.join("envmaps/royal_esplanade_1k.hdr");
+    let dir = common::temp_dir("cli-no-normal-maps");
+    let render = |extra: &[&str], name: &str| {
+        let out = dir.join(name);
+        let r = bin()
+            .arg("render")
+            .arg(&scene)
+            .args([
+                "--mode",
+                "reference",
+                "--size",
+                "48x48",
+                "--spp",
+                "4",
+                "--out",
+            ])
+            .arg(&out)
+            .arg("--envmap")
+            .arg(&env)
+            .args(extra)
+            .output()
+            .expect("run vk-denoise");
+        let stderr = String::from_utf8_lossy(&r.stderr);
+        assert!(r.status.success(), "render failed:\n{stderr}");
+        assert_no_validation_output(&stderr);
+        std::fs::read(&out).expect("output written")
+    };
+    let mapped = render(&[], "mapped.exr");
+    let plain = render(&["--no-normal-maps"], "plain.exr");
+    let again = render(&["--no-normal-maps"], "plain_again.exr");
+    assert!(mapped != plain, "--no-normal-maps changed nothing");
+    assert!(plain == again, "the same options must give the same image");
+}

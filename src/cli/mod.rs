@@ -130,6 +130,11 @@ pub struct SceneArgs {
     /// texture at full resolution, the pixel's true integral: see README)
     #[arg(long, value_enum)]
     pub texture_prefilter: Option<OnOff>,
+    /// Ignore the materials' normal textures (shading normals from the mesh),
+    /// as `reference_render.py --no-normal-maps` does: for comparisons with a
+    /// renderer whose normal-map tangent frame differs from glTF's
+    #[arg(long)]
+    pub no_normal_maps: bool,
     /// Which effects the shaders are compiled with: `scene` (only those the
     /// scene uses, the default) or `all` (the unspecialised pipelines, for
     /// comparison and debugging; the image is the same)
@@ -369,6 +374,12 @@ pub fn load_scene(args: &SceneArgs) -> Result<(Scene, Camera)> {
     }
     if let Some(env) = &args.envmap {
         scene.env = Some(EnvMap::load(env)?);
+    }
+    if args.no_normal_maps {
+        for m in &mut scene.materials {
+            m.normal_texture = None;
+            m.clearcoat.normal_texture = None;
+        }
     }
     if !args.env_intensity.is_finite() || args.env_intensity < 0.0 {
         bail!("--env-intensity must be a finite non-negative number");
