@@ -259,7 +259,7 @@ fn main() -> Result<()> {
                     )
                 })
                 .collect();
-            unsafe {
+            let compute_to_compute = |barriers: &[vk::ImageMemoryBarrier]| unsafe {
                 d.cmd_pipeline_barrier(
                     cmd,
                     vk::PipelineStageFlags::COMPUTE_SHADER,
@@ -267,8 +267,11 @@ fn main() -> Result<()> {
                     vk::DependencyFlags::empty(),
                     &[],
                     &[],
-                    &to_general,
-                );
+                    barriers,
+                )
+            };
+            compute_to_compute(&to_general);
+            unsafe {
                 d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::COMPUTE, pipeline);
                 d.cmd_bind_descriptor_sets(
                     cmd,
@@ -286,16 +289,8 @@ fn main() -> Result<()> {
                     bytemuck::bytes_of(&constants),
                 );
                 d.cmd_dispatch(cmd, w.div_ceil(8), h.div_ceil(8), 1);
-                d.cmd_pipeline_barrier(
-                    cmd,
-                    vk::PipelineStageFlags::COMPUTE_SHADER,
-                    vk::PipelineStageFlags::COMPUTE_SHADER,
-                    vk::DependencyFlags::empty(),
-                    &[],
-                    &[],
-                    &to_read,
-                );
             }
+            compute_to_compute(&to_read);
             // vk-denoise: take the signals over as they are, denoise, hand back.
             for img in &gbuffer[..4] {
                 graph.import_image(img, read_only);

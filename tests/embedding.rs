@@ -127,22 +127,26 @@ fn a_host_that_enabled_too_little_gets_every_missing_requirement_named() {
     common::assert_no_validation_errors(&host);
 }
 
-/// The example's binary, built by `cargo test` beside the test binaries.
+/// The example's binary, which a whole `cargo test` builds beside the test
+/// binaries; None (the test skips, with a message) where it was not built,
+/// which in CI is a failure.
 fn example_binary(name: &str) -> Option<PathBuf> {
     let exe = std::env::current_exe().ok()?;
-    let dir = exe.parent()?.parent()?.join("examples");
-    let path = dir.join(name);
-    path.exists().then_some(path)
+    let path = exe.parent()?.parent()?.join("examples").join(name);
+    if path.exists() {
+        return Some(path);
+    }
+    assert!(
+        !common::ci(),
+        "examples/{name} was not built (cargo test builds the examples)"
+    );
+    println!("skipped: examples/{name} is not built (run the whole `cargo test`)");
+    None
 }
 
 #[test]
 fn the_example_host_device_renders_what_render_renders() {
     let Some(example) = example_binary("embed_host_device") else {
-        assert!(
-            !common::ci(),
-            "examples/embed_host_device was not built (cargo test builds the examples)"
-        );
-        println!("skipped: the example is not built (run the whole `cargo test`)");
         return;
     };
     let dir = common::temp_dir("embedding_example");
@@ -208,8 +212,6 @@ fn the_example_host_device_renders_what_render_renders() {
 #[test]
 fn the_headless_example_writes_the_frame_render_writes() {
     let Some(example) = example_binary("headless_render") else {
-        assert!(!common::ci(), "examples/headless_render was not built");
-        println!("skipped: the example is not built (run the whole `cargo test`)");
         return;
     };
     let dir = common::temp_dir("headless_example");
@@ -446,8 +448,6 @@ fn the_own_gbuffer_example_denoises_its_signals_toward_the_closed_form() {
     // the G-buffer of an analytic scene; a diffuse-only relax denoises it.
     // The plane's true sky visibility is 1 - 1/d³, independent of both.
     let Some(example) = example_binary("denoise_own_gbuffer") else {
-        assert!(!common::ci(), "examples/denoise_own_gbuffer was not built");
-        println!("skipped: the example is not built (run the whole `cargo test`)");
         return;
     };
     let dir = common::temp_dir("own_gbuffer_example");
