@@ -144,6 +144,32 @@ fn example_binary(name: &str) -> Option<PathBuf> {
     None
 }
 
+/// `vk-denoise render` of the built-in Cornell box, relax-denoised, `frames`
+/// real-time frames at `size`, to `out`; the LDR-FLIP of `png` against it.
+fn flip_against_render(
+    png: &std::path::Path,
+    out: &std::path::Path,
+    size: &str,
+    frames: &str,
+) -> f64 {
+    let r = Command::new(env!("CARGO_BIN_EXE_vk-denoise"))
+        .args([
+            "render",
+            "--size",
+            size,
+            "--frames",
+            frames,
+            "--denoiser",
+            "relax",
+            "--out",
+        ])
+        .arg(out)
+        .output()
+        .expect("run vk-denoise render");
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    vk_denoise::metrics::ldr_flip(&common::load_png(png), &common::load_png(out))
+}
+
 #[test]
 fn the_example_host_device_renders_what_render_renders() {
     let Some(example) = example_binary("embed_host_device") else {
@@ -168,27 +194,8 @@ fn the_example_host_device_renders_what_render_renders() {
     println!("{log}");
     assert!(out.status.success(), "the example failed:\n{log}");
     assert!(!log.contains("[host validation"), "{log}");
-    let out = Command::new(env!("CARGO_BIN_EXE_vk-denoise"))
-        .args([
-            "render",
-            "--size",
-            size,
-            "--frames",
-            frames,
-            "--denoiser",
-            "relax",
-            "--out",
-        ])
-        .arg(&rendered)
-        .output()
-        .expect("run vk-denoise render");
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let flip = flip_against_render(&embedded, &rendered, size, frames);
     let (a, b) = (common::load_png(&embedded), common::load_png(&rendered));
-    let flip = vk_denoise::metrics::ldr_flip(&a, &b);
     let differing = a
         .pixels
         .iter()
@@ -226,27 +233,7 @@ fn the_headless_example_writes_the_frame_render_writes() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    let out = Command::new(env!("CARGO_BIN_EXE_vk-denoise"))
-        .args([
-            "render",
-            "--size",
-            "256x256",
-            "--frames",
-            "16",
-            "--denoiser",
-            "relax",
-        ])
-        .arg("--out")
-        .arg(&rendered)
-        .output()
-        .expect("run vk-denoise render");
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let flip =
-        vk_denoise::metrics::ldr_flip(&common::load_png(&headless), &common::load_png(&rendered));
+    let flip = flip_against_render(&headless, &rendered, "256x256", "16");
     println!("headless example vs render: LDR-FLIP {flip:.5}");
     assert!(flip <= 0.01, "LDR-FLIP {flip}");
 }
