@@ -503,3 +503,66 @@ fn demodulation_factors_include_transmission_and_clearcoat() {
         c_spec / c_smooth
     );
 }
+
+#[test]
+fn every_display_view_draws_and_the_layer_view_shows_the_layers() {
+    // The display pass (the viewer's views, headless here) over every view
+    // of a frame with a denoiser: none may fall through to the shader's
+    // magenta "unknown view", and the layer-factor view shows transmission
+    // in red and the coat in green where LAYER_FACTORS holds them.
+    use vk_denoise::denoise::DenoiserSettings;
+    use vk_denoise::render::{DisplayPass, DisplaySettings, DisplayView};
+    let (_lock, ctx) = common::gpu();
+    let scene = common::layered_cornell_box();
+    let size = 48;
+    let settings = RealtimeSettings::new(size, size)
+        .with_denoiser(Some(DenoiserSettings::Relax(Default::default())));
+    let gpu_scene = GpuScene::new(ctx.clone(), &scene).unwrap();
+    let mut r = RealtimeRenderer::new(ctx.clone(), gpu_scene, None, settings).unwrap();
+    let camera = scene.camera(None).unwrap();
+    for _ in 0..2 {
+        r.render_frame(&camera).unwrap();
+    }
+    let layers = r.read(Signal::LayerFactors).unwrap();
+    let mut display = DisplayPass::new(ctx.clone()).unwrap();
+    for view in DisplayView::ALL {
+        let settings = DisplaySettings {
+            view,
+            ..Default::default()
+        };
+        ctx.submit_and_wait(|cmd| display.record(cmd, &mut r, &settings, None))
+            .unwrap();
+        let out = display.output().expect("a picture");
+        let (_, graph) = r.images_and_graph();
+        let px = graph.read_image(&ctx, out, 4).unwrap();
+        let magenta = px
+            .chunks_exact(4)
+            .filter(|p| p[0] == 255 && p[1] == 0 && p[2] == 255)
+            .count();
+        assert!(
+            magenta < px.len() / 4 / 2,
+            "{}: {magenta} magenta pixels (an unknown view?)",
+            view.name()
+        );
+        if view == DisplayView::LayerFactors {
+            let (mut red, mut green, mut layered) = (0, 0, 0);
+            for (p, l) in px.chunks_exact(4).zip(&layers) {
+                if l[0] > 0.99 {
+                    layered += 1;
+                    red += (p[0] == 255) as usize;
+                }
+                if l[1] > 0.99 {
+                    layered += 1;
+                    green += (p[1] == 255) as usize;
+                }
+            }
+            assert!(layered > 100, "no layered pixels in view");
+            assert_eq!(
+                red + green,
+                layered,
+                "the layer view does not show LAYER_FACTORS"
+            );
+        }
+    }
+    common::assert_no_validation_errors(&ctx);
+}
