@@ -28,8 +28,18 @@ vec2 env_uv(vec3 dir) {
     return vec2(u, v);
 }
 
+// The map's radiance toward `dir`, interpolated bilinearly. Columns are
+// texel-centred and periodic; rows are samples at latitudes v (H - 1), the
+// first at the north pole and the last at the south pole, as Mitsuba 3's
+// `envmap` places them (the reference we check against: with texel-centred
+// rows the directly seen map differed from it by 0.68 % per pixel, 0.07 %
+// with this). Importance sampling keeps its piecewise-constant texels: the
+// lookup's convention does not change which directions it proposes.
 vec3 env_radiance(vec3 dir) {
-    return textureLod(env_map, env_uv(dir), 0.0).rgb * frame.env_intensity;
+    vec2 uv = env_uv(dir);
+    float h = float(frame.env_height);
+    uv.y = (uv.y * max(h - 1.0, 0.0) + 0.5) / max(h, 1.0);
+    return textureLod(env_map, uv, 0.0).rgb * frame.env_intensity;
 }
 
 // Solid-angle pdf of sampling `dir` from the environment's alias table.
