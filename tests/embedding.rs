@@ -144,6 +144,25 @@ fn example_binary(name: &str) -> Option<PathBuf> {
     None
 }
 
+/// Runs an example with `args` (and `env`), prints its output and returns
+/// it (stdout then stderr), failing the test if it failed.
+fn run_example(
+    example: &std::path::Path,
+    args: &[&std::ffi::OsStr],
+    env: &[(&str, &str)],
+) -> String {
+    let out = Command::new(example)
+        .args(args)
+        .envs(env.iter().copied())
+        .output()
+        .expect("run the example");
+    let log =
+        String::from_utf8_lossy(&out.stdout).to_string() + &String::from_utf8_lossy(&out.stderr);
+    println!("{log}");
+    assert!(out.status.success(), "{} failed:\n{log}", example.display());
+    log
+}
+
 /// `vk-denoise render` of the built-in Cornell box, relax-denoised, `frames`
 /// real-time frames at `size`, to `out`; the LDR-FLIP of `png` against it.
 fn flip_against_render(
@@ -183,16 +202,18 @@ fn the_example_host_device_renders_what_render_renders() {
     // there when the tests' own contexts have it.
     let has_layer = common::gpu().1.validation_enabled();
     assert!(has_layer || !common::ci(), "no validation layer in CI");
-    let out = Command::new(&example)
-        .args(["--size", size, "--frames", frames, "--out"])
-        .arg(&embedded)
-        .env("VK_DENOISE_VALIDATION", if has_layer { "1" } else { "0" })
-        .output()
-        .expect("run the example");
-    let log =
-        String::from_utf8_lossy(&out.stdout).to_string() + &String::from_utf8_lossy(&out.stderr);
-    println!("{log}");
-    assert!(out.status.success(), "the example failed:\n{log}");
+    let log = run_example(
+        &example,
+        &[
+            "--size".as_ref(),
+            size.as_ref(),
+            "--frames".as_ref(),
+            frames.as_ref(),
+            "--out".as_ref(),
+            embedded.as_os_str(),
+        ],
+        &[("VK_DENOISE_VALIDATION", if has_layer { "1" } else { "0" })],
+    );
     assert!(!log.contains("[host validation"), "{log}");
     let flip = flip_against_render(&embedded, &rendered, size, frames);
     let (a, b) = (common::load_png(&embedded), common::load_png(&rendered));
@@ -224,15 +245,7 @@ fn the_headless_example_writes_the_frame_render_writes() {
     let dir = common::temp_dir("headless_example");
     let (headless, rendered) = (dir.join("headless.png"), dir.join("render.png"));
     // The built-in Cornell box (no scene argument), as `render` without one.
-    let out = Command::new(&example)
-        .arg(&headless)
-        .output()
-        .expect("run the example");
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    run_example(&example, &[headless.as_os_str()], &[]);
     let flip = flip_against_render(&headless, &rendered, "256x256", "16");
     println!("headless example vs render: LDR-FLIP {flip:.5}");
     assert!(flip <= 0.01, "LDR-FLIP {flip}");
@@ -438,15 +451,8 @@ fn the_own_gbuffer_example_denoises_its_signals_toward_the_closed_form() {
         return;
     };
     let dir = common::temp_dir("own_gbuffer_example");
-    let out = Command::new(&example)
-        .arg("--out")
-        .arg(dir.join("own.png"))
-        .output()
-        .expect("run the example");
-    let log =
-        String::from_utf8_lossy(&out.stdout).to_string() + &String::from_utf8_lossy(&out.stderr);
-    println!("{log}");
-    assert!(out.status.success(), "the example failed:\n{log}");
+    let png = dir.join("own.png");
+    let log = run_example(&example, &["--out".as_ref(), png.as_os_str()], &[]);
     let number = |key: &str| -> f64 {
         let at = log
             .find(key)

@@ -36,6 +36,19 @@ fn load_material_extensions(
     load_gltf(&p)
 }
 
+/// [`load_material_extensions`] with one extension, declared used, whose
+/// object has `body` as its members.
+fn load_material_extension(
+    dir: &std::path::Path,
+    file: &str,
+    material: &str,
+    extension: &str,
+    body: &str,
+) -> Result<vk_denoise::scene::Scene, SceneError> {
+    let extensions = format!(r#""{extension}": {{{body}}}"#);
+    load_material_extensions(dir, file, material, &[extension], &extensions)
+}
+
 #[test]
 fn valid_fixtures_load() {
     let dir = temp_dir("valid");
@@ -261,16 +274,10 @@ fn bad_environment_maps() {
 #[test]
 fn ior_and_specular_colour_are_imported() {
     let dir = temp_dir("material-ior");
-    let bin = triangle_bin(UNIT_TRIANGLE, [0, 1, 2]);
     let load = |name: &str, extensions: &str| {
-        let material = format!(r#"{{"name": "m", "extensions": {{{extensions}}}}}"#);
-        let root = r#""extensionsUsed": ["KHR_materials_ior", "KHR_materials_specular"],"#;
-        let p = write(
-            &dir,
-            name,
-            &glb(&triangle_json(None, root, &material), &bin),
-        );
-        load_gltf(&p).unwrap_or_else(|e| panic!("{name}: {e}"))
+        let used = ["KHR_materials_ior", "KHR_materials_specular"];
+        load_material_extensions(&dir, name, "m", &used, extensions)
+            .unwrap_or_else(|e| panic!("{name}: {e}"))
     };
     let s = load(
         "ior.glb",
@@ -361,15 +368,8 @@ fn clearcoat_and_unlit_are_imported() {
 #[test]
 fn anisotropy_is_imported_and_checked() {
     let dir = temp_dir("material-anisotropy");
-    let load = |name: &str, anisotropy: &str| {
-        let extension = format!(r#""KHR_materials_anisotropy": {{{anisotropy}}}"#);
-        load_material_extensions(
-            &dir,
-            name,
-            "brushed",
-            &["KHR_materials_anisotropy"],
-            &extension,
-        )
+    let load = |name: &str, body: &str| {
+        load_material_extension(&dir, name, "brushed", "KHR_materials_anisotropy", body)
     };
     let s = load(
         "brushed.glb",
@@ -398,15 +398,8 @@ fn anisotropy_is_imported_and_checked() {
 #[test]
 fn iridescence_is_imported_and_checked() {
     let dir = temp_dir("material-iridescence");
-    let load = |name: &str, iridescence: &str| {
-        let extension = format!(r#""KHR_materials_iridescence": {{{iridescence}}}"#);
-        load_material_extensions(
-            &dir,
-            name,
-            "film",
-            &["KHR_materials_iridescence"],
-            &extension,
-        )
+    let load = |name: &str, body: &str| {
+        load_material_extension(&dir, name, "film", "KHR_materials_iridescence", body)
     };
     let s = load(
         "film.glb",

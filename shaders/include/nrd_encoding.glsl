@@ -83,12 +83,17 @@ vec3 unpack_signal_radiance(vec4 s) {
 
 // Split-sum environment BRDF, analytic fit (Karis 2014, "Physically Based
 // Shading on Mobile"): the fraction of light a GGX specular lobe reflects.
-vec3 environment_brdf(vec3 f0, float n_dot_v, float roughness) {
+// The fit's scale and bias (A, B): the environment BRDF of F0 is F0 A + B.
+vec2 environment_brdf_scale_bias(float n_dot_v, float roughness) {
     const vec4 c0 = vec4(-1.0, -0.0275, -0.572, 0.022);
     const vec4 c1 = vec4(1.0, 0.0425, 1.04, -0.04);
     vec4 r = roughness * c0 + c1;
     float a004 = min(r.x * r.x, exp2(-9.28 * n_dot_v)) * r.x + r.y;
-    vec2 ab = vec2(-1.04, 1.04) * a004 + r.zw;
+    return vec2(-1.04, 1.04) * a004 + r.zw;
+}
+
+vec3 environment_brdf(vec3 f0, float n_dot_v, float roughness) {
+    vec2 ab = environment_brdf_scale_bias(n_dot_v, roughness);
     return clamp(f0 * ab.x + ab.y, 0.0, 1.0);
 }
 
@@ -104,9 +109,11 @@ void material_factors(vec3 base_color, float metalness, float roughness, float n
                       out vec3 diffuse_factor, out vec3 specular_factor) {
     float nv = max(n_dot_v, 0.0);
     vec3 f0 = mix(vec3(0.04), base_color, metalness);
-    vec3 fenv = environment_brdf(f0, nv, roughness);
+    // One fit for the base's reflection and, at the dielectric's F0, its transmission.
+    vec2 ab = environment_brdf_scale_bias(nv, roughness);
+    vec3 fenv = clamp(f0 * ab.x + ab.y, 0.0, 1.0);
     vec3 dielectric = base_color * (1.0 - metalness);
-    vec3 transmitted = layers.x * dielectric * (1.0 - environment_brdf(vec3(0.04), nv, roughness));
+    vec3 transmitted = layers.x * dielectric * (1.0 - clamp(0.04 * ab.x + ab.y, 0.0, 1.0));
     float coat = layers.y * environment_brdf(vec3(0.04), nv, layers.z).x;
     // A small floor: the diffuse radiance is proportional to the albedo, so
     // dividing by it leaves irradiance (flat across textures) down to ~0.1 %.

@@ -357,8 +357,7 @@ impl GpuContext {
             family,
             cand.ray_query,
             cand.pipeline,
-            cand.features.shader_storage_image_read_without_format
-                && cand.features.shader_storage_image_write_without_format,
+            cand.features.storage_images_without_format(),
             debug,
             stats,
             validation,
@@ -521,7 +520,6 @@ impl GpuContext {
             return Err(GpuError::HostDeviceLacks { device, missing });
         }
         let (ray_query, pipeline) = host.enabled_features.backends(&extensions);
-        let f = host.enabled_features;
         Self::finish(
             host.entry,
             host.instance,
@@ -531,8 +529,7 @@ impl GpuContext {
             host.queue_family_index,
             ray_query,
             pipeline,
-            f.shader_storage_image_read_without_format
-                && f.shader_storage_image_write_without_format,
+            host.enabled_features.storage_images_without_format(),
             None,
             Arc::default(),
             false,

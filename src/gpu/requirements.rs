@@ -168,6 +168,12 @@ impl DeviceFeatures {
         missing
     }
 
+    /// Both formatless storage-image features (what the NRD backend needs).
+    pub fn storage_images_without_format(&self) -> bool {
+        self.shader_storage_image_read_without_format
+            && self.shader_storage_image_write_without_format
+    }
+
     /// The tracing back ends these features and extensions make usable:
     /// (ray queries, ray-tracing pipeline).
     pub fn backends(&self, extensions: &[&CStr]) -> (bool, bool) {

@@ -75,8 +75,9 @@ impl Signal {
         Signal::ComposedNoisy,
     ];
 
-    /// How many of the first signals the trace pass writes.
-    const TRACED: usize = 8;
+    /// How many of the first signals the trace pass writes (those with a
+    /// binding in `binding::SIGNALS`).
+    const TRACED: usize = binding::SIGNALS.len();
 
     /// The file name stem used for AOV dumps.
     pub fn name(self) -> &'static str {
@@ -558,12 +559,11 @@ impl RealtimeRenderer {
             w.apply(ctx, set);
         };
         write_set(self.set, &|s| s);
-        // Composition of denoised frames reads the outputs where the inputs
-        // were (a diffuse-only denoiser's specular input is zero and passes on).
-        let specular_denoised = self.specular_denoised();
+        // Composition of denoised frames reads the outputs where the inputs were.
+        let (diff, spec) = self.composed_signals();
         write_set(self.denoised_set, &|s| match s {
-            Signal::DiffRadianceHitDist => Signal::OutDiffRadianceHitDist,
-            Signal::SpecRadianceHitDist if specular_denoised => Signal::OutSpecRadianceHitDist,
+            Signal::DiffRadianceHitDist => diff,
+            Signal::SpecRadianceHitDist => spec,
             s => s,
         });
         // The noisy composition writes its own image.
@@ -685,9 +685,23 @@ impl RealtimeRenderer {
     /// Whether a denoiser runs and denoises the specular signal too (not a
     /// diffuse-only variant).
     pub fn specular_denoised(&self) -> bool {
-        self.denoiser
-            .as_ref()
-            .is_some_and(|d| d.signals() == DenoisedSignals::DiffuseSpecular)
+        self.composed_signals().1 == Signal::OutSpecRadianceHitDist
+    }
+
+    /// The diffuse and specular images composition reads: the denoiser's
+    /// outputs, but a diffuse-only denoiser's (zero) specular input, and the
+    /// noisy signals without a denoiser.
+    fn composed_signals(&self) -> (Signal, Signal) {
+        match self.denoiser.as_ref().map(|d| d.signals()) {
+            None => (Signal::DiffRadianceHitDist, Signal::SpecRadianceHitDist),
+            Some(DenoisedSignals::DiffuseSpecular) => (
+                Signal::OutDiffRadianceHitDist,
+                Signal::OutSpecRadianceHitDist,
+            ),
+            Some(DenoisedSignals::Diffuse) => {
+                (Signal::OutDiffRadianceHitDist, Signal::SpecRadianceHitDist)
+            }
+        }
     }
 
     /// Device memory of the denoiser's own images, bytes (0 without one).
@@ -802,6 +816,7 @@ impl RealtimeRenderer {
         } else {
             self.set
         };
+        let (diff, spec) = self.composed_signals();
         let denoiser = &mut self.denoiser;
         let post = &mut self.post;
         let post_settings = self.settings.post;
@@ -813,164 +828,151 @@ impl RealtimeRenderer {
         let compose = self.compose;
         let groups = [w.div_ceil(8), h.div_ceil(8), 1];
         graph.take_pass_log();
-        let mut record = |cmd: vk::CommandBuffer| -> GpuResult<()> {
-            timer.reset(cmd);
-            graph.record(
-                &ctx,
-                cmd,
-                Pass::update_buffer("frame constants", uniforms, bytemuck::bytes_of(&u)),
-                None,
-            );
-            graph.record(
-                &ctx,
-                cmd,
-                Pass::fill_buffer("clear ray counter", counter, 0),
-                None,
-            );
-            let Some(trace) = trace.as_ref() else {
-                return Err(GpuError::Unsupported("renderer not initialised".into()));
+        timer.reset(cmd);
+        graph.record(
+            &ctx,
+            cmd,
+            Pass::update_buffer("frame constants", uniforms, bytemuck::bytes_of(&u)),
+            None,
+        );
+        graph.record(
+            &ctx,
+            cmd,
+            Pass::fill_buffer("clear ray counter", counter, 0),
+            None,
+        );
+        let Some(trace) = trace.as_ref() else {
+            return Err(GpuError::Unsupported("renderer not initialised".into()));
+        };
+        let work = trace.work(layout, set, push_bytes, [w, h]);
+        let mut pass = Pass::new("trace signals", work)
+            .buffer(counter, BufferUse::StorageReadWrite)
+            .buffer(uniforms, BufferUse::UniformRead);
+        for img in &images[..Signal::TRACED] {
+            pass = pass.image(img, ImageUse::StorageWrite);
+        }
+        graph.record(&ctx, cmd, pass, Some(&mut *timer));
+        if let Some(d) = denoiser.as_mut() {
+            use crate::denoise::resource as r;
+            let map: HashMap<u32, &Image> = [
+                (r::IN_MV, &images[Signal::MotionVectors as usize]),
+                (
+                    r::IN_NORMAL_ROUGHNESS,
+                    &images[Signal::NormalRoughness as usize],
+                ),
+                (r::IN_VIEWZ, &images[Signal::ViewZ as usize]),
+                (
+                    r::IN_DIFF_RADIANCE_HITDIST,
+                    &images[Signal::DiffRadianceHitDist as usize],
+                ),
+                (
+                    r::IN_SPEC_RADIANCE_HITDIST,
+                    &images[Signal::SpecRadianceHitDist as usize],
+                ),
+                (
+                    r::OUT_DIFF_RADIANCE_HITDIST,
+                    &images[Signal::OutDiffRadianceHitDist as usize],
+                ),
+                (
+                    r::OUT_SPEC_RADIANCE_HITDIST,
+                    &images[Signal::OutSpecRadianceHitDist as usize],
+                ),
+            ]
+            .into_iter()
+            .collect();
+            let scope = timer.begin(cmd, d.name());
+            let frame = DenoiseFrame {
+                camera: &basis,
+                prev_camera: &prev_camera,
+                frame_index: index,
+                jitter,
+                prev_jitter,
+                hit_dist_params,
             };
-            let work = trace.work(layout, set, push_bytes, [w, h]);
-            let mut pass = Pass::new("trace signals", work)
-                .buffer(counter, BufferUse::StorageReadWrite)
-                .buffer(uniforms, BufferUse::UniformRead);
-            for img in &images[..Signal::TRACED] {
-                pass = pass.image(img, ImageUse::StorageWrite);
+            d.record(cmd, graph, &frame, &map)?;
+            timer.end(cmd, scope);
+        }
+        // Composition: the (denoised or noisy) signals remodulated into `out`.
+        let compose_pass = |name, set, diff: Signal, spec: Signal, out: Signal| {
+            let mut pass = Pass::new(
+                name,
+                Work::Dispatch {
+                    pipeline: compose,
+                    layout,
+                    set,
+                    push: push_bytes,
+                    groups,
+                },
+            )
+            .buffer(uniforms, BufferUse::UniformRead);
+            for s in [
+                diff,
+                spec,
+                Signal::NormalRoughness,
+                Signal::DirectLighting,
+                Signal::BaseColorMetalness,
+                Signal::LayerFactors,
+            ] {
+                pass = pass.image(&images[s as usize], ImageUse::StorageRead);
             }
+            pass.image(&images[out as usize], ImageUse::StorageWrite)
+        };
+        let pass = compose_pass("compose", compose_set, diff, spec, Signal::Composed);
+        graph.record(&ctx, cmd, pass, Some(&mut *timer));
+        if compose_noisy {
+            let pass = compose_pass(
+                "compose noisy",
+                noisy_set,
+                Signal::DiffRadianceHitDist,
+                Signal::SpecRadianceHitDist,
+                Signal::ComposedNoisy,
+            );
             graph.record(&ctx, cmd, pass, Some(&mut *timer));
-            let (diff, spec) = match denoiser.as_mut() {
-                Some(d) => {
-                    use crate::denoise::resource as r;
-                    let map: HashMap<u32, &Image> = [
-                        (r::IN_MV, &images[Signal::MotionVectors as usize]),
-                        (
-                            r::IN_NORMAL_ROUGHNESS,
-                            &images[Signal::NormalRoughness as usize],
-                        ),
-                        (r::IN_VIEWZ, &images[Signal::ViewZ as usize]),
-                        (
-                            r::IN_DIFF_RADIANCE_HITDIST,
-                            &images[Signal::DiffRadianceHitDist as usize],
-                        ),
-                        (
-                            r::IN_SPEC_RADIANCE_HITDIST,
-                            &images[Signal::SpecRadianceHitDist as usize],
-                        ),
-                        (
-                            r::OUT_DIFF_RADIANCE_HITDIST,
-                            &images[Signal::OutDiffRadianceHitDist as usize],
-                        ),
-                        (
-                            r::OUT_SPEC_RADIANCE_HITDIST,
-                            &images[Signal::OutSpecRadianceHitDist as usize],
-                        ),
-                    ]
-                    .into_iter()
-                    .collect();
-                    let scope = timer.begin(cmd, d.name());
-                    let frame = DenoiseFrame {
-                        camera: &basis,
-                        prev_camera: &prev_camera,
-                        frame_index: index,
-                        jitter,
-                        prev_jitter,
-                        hit_dist_params,
-                    };
-                    d.record(cmd, graph, &frame, &map)?;
-                    timer.end(cmd, scope);
-                    let spec = match d.signals() {
-                        DenoisedSignals::DiffuseSpecular => Signal::OutSpecRadianceHitDist,
-                        DenoisedSignals::Diffuse => Signal::SpecRadianceHitDist,
-                    };
-                    (Signal::OutDiffRadianceHitDist, spec)
-                }
-                None => (Signal::DiffRadianceHitDist, Signal::SpecRadianceHitDist),
-            };
-            // Composition: the (denoised or noisy) signals remodulated into `out`.
-            let compose_pass = |name, set, diff: Signal, spec: Signal, out: Signal| {
-                let mut pass = Pass::new(
-                    name,
-                    Work::Dispatch {
-                        pipeline: compose,
-                        layout,
-                        set,
-                        push: push_bytes,
-                        groups,
+        }
+        post.record(
+            cmd,
+            graph,
+            timer,
+            &post_images(images),
+            jitter,
+            &post_settings,
+        )?;
+        if let Some(t) = target {
+            let final_image = &images[Signal::Final as usize];
+            graph.import_image(t.image, t.before);
+            // A copy where size and format match (any queue); else a
+            // blit, which needs a graphics queue.
+            let same = t.image.extent == final_image.extent && t.image.format == final_image.format;
+            let (name, work) = if same {
+                (
+                    "copy to the host's target",
+                    Work::CopyImage {
+                        src: final_image,
+                        dst: t.image,
                     },
                 )
-                .buffer(uniforms, BufferUse::UniformRead);
-                for s in [
-                    diff,
-                    spec,
-                    Signal::NormalRoughness,
-                    Signal::DirectLighting,
-                    Signal::BaseColorMetalness,
-                    Signal::LayerFactors,
-                ] {
-                    pass = pass.image(&images[s as usize], ImageUse::StorageRead);
-                }
-                pass.image(&images[out as usize], ImageUse::StorageWrite)
+            } else {
+                (
+                    "blit to the host's target",
+                    Work::Blit {
+                        src: final_image,
+                        dst: t.image,
+                        filter: vk::Filter::LINEAR,
+                    },
+                )
             };
-            let pass = compose_pass("compose", compose_set, diff, spec, Signal::Composed);
-            graph.record(&ctx, cmd, pass, Some(&mut *timer));
-            if compose_noisy {
-                let pass = compose_pass(
-                    "compose noisy",
-                    noisy_set,
-                    Signal::DiffRadianceHitDist,
-                    Signal::SpecRadianceHitDist,
-                    Signal::ComposedNoisy,
-                );
-                graph.record(&ctx, cmd, pass, Some(&mut *timer));
-            }
-            post.record(
-                cmd,
-                graph,
-                timer,
-                &post_images(images),
-                jitter,
-                &post_settings,
-            )?;
-            if let Some(t) = target {
-                let final_image = &images[Signal::Final as usize];
-                graph.import_image(t.image, t.before);
-                // A copy where size and format match (any queue); else a
-                // blit, which needs a graphics queue.
-                let same =
-                    t.image.extent == final_image.extent && t.image.format == final_image.format;
-                let (name, work) = if same {
-                    (
-                        "copy to the host's target",
-                        Work::CopyImage {
-                            src: final_image,
-                            dst: t.image,
-                        },
-                    )
-                } else {
-                    (
-                        "blit to the host's target",
-                        Work::Blit {
-                            src: final_image,
-                            dst: t.image,
-                            filter: vk::Filter::LINEAR,
-                        },
-                    )
-                };
-                let pass = Pass::new(name, work)
-                    .image(final_image, ImageUse::TransferSrc)
-                    .image(t.image, ImageUse::TransferDst);
-                graph.record(&ctx, cmd, pass, None);
-                graph.release_image(&ctx, cmd, t.image, t.after);
-            }
-            graph.record(
-                &ctx,
-                cmd,
-                Pass::host_read("host read counter", counter),
-                None,
-            );
-            Ok(())
-        };
-        record(cmd)?;
+            let pass = Pass::new(name, work)
+                .image(final_image, ImageUse::TransferSrc)
+                .image(t.image, ImageUse::TransferDst);
+            graph.record(&ctx, cmd, pass, None);
+            graph.release_image(&ctx, cmd, t.image, t.after);
+        }
+        graph.record(
+            &ctx,
+            cmd,
+            Pass::host_read("host read counter", counter),
+            None,
+        );
         self.frame_passes = self.graph.take_pass_log();
         self.state = Some(state);
         Ok(())
