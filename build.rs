@@ -1,4 +1,4 @@
-//! Compiles every shader in shaders/ to SPIR-V with glslc (Debian package `glslc`)
+//! Compiles every shader under shaders/ (grouped by feature) to SPIR-V with glslc (Debian package `glslc`)
 //! and generates `shaders.rs` with one constant per shader, and the shaders'
 //! generated include `sheen_albedo.glsl` with the Rust table beside it,
 //! `sheen_albedo.rs` (the sheen's directional albedo, computed here; the
@@ -27,21 +27,17 @@ fn main() {
              (or run scripts/setup-debian.sh, or point GLSLC at a glslc binary)\n\n"
         );
     }
-    let mut entries: Vec<PathBuf> = std::fs::read_dir(src)
-        .expect("shaders/ exists")
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| {
-            p.extension()
-                .and_then(|e| e.to_str())
-                .is_some_and(|e| STAGES.contains(&e))
-        })
-        .collect();
+    // Shaders sit in folders by feature (trace/, denoise/reblur/, post/,
+    // tests/, ...); shared GLSL in include/ is reached through `-I shaders`.
+    let mut entries = Vec::new();
+    collect_shaders(src, &mut entries);
     entries.sort();
-    for dir in [src.to_path_buf(), src.join("include")] {
-        if let Ok(rd) = std::fs::read_dir(&dir) {
-            for e in rd.flatten() {
-                println!("cargo:rerun-if-changed={}", e.path().display());
-            }
+    for path in &entries {
+        println!("cargo:rerun-if-changed={}", path.display());
+    }
+    if let Ok(rd) = std::fs::read_dir(src.join("include")) {
+        for e in rd.flatten() {
+            println!("cargo:rerun-if-changed={}", e.path().display());
         }
     }
     let generated_glsl = out.join("glsl");
@@ -60,6 +56,8 @@ fn main() {
         let spv = out.join(format!("{file}.spv"));
         let output = Command::new(&glslc)
             .args(["--target-env=vulkan1.2", "-O", "-Werror"])
+            .arg("-I")
+            .arg(src)
             .arg("-I")
             .arg(&generated_glsl)
             .arg(path)
@@ -82,6 +80,27 @@ fn main() {
         ));
     }
     std::fs::write(out.join("shaders.rs"), generated).expect("write shaders.rs");
+}
+
+/// Every shader stage file under `dir`, recursively, except the shared GLSL
+/// in `include/` (which is compiled only as part of the stages that use it).
+fn collect_shaders(dir: &Path, out: &mut Vec<PathBuf>) {
+    let Ok(rd) = std::fs::read_dir(dir) else {
+        return;
+    };
+    for path in rd.flatten().map(|e| e.path()) {
+        if path.is_dir() {
+            if path.file_name().is_some_and(|n| n != "include") {
+                collect_shaders(&path, out);
+            }
+        } else if path
+            .extension()
+            .and_then(|e| e.to_str())
+            .is_some_and(|e| STAGES.contains(&e))
+        {
+            out.push(path);
+        }
+    }
 }
 
 /// Entries per axis of the sheen albedo table.

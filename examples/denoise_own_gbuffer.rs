@@ -1,6 +1,6 @@
 //! A host engine that has its own G-buffer and wants only denoising.
 //!
-//! The host's own compute pass (`shaders/example_host_gbuffer.comp`, its
+//! The host's own compute pass (`shaders/examples/example_host_gbuffer.comp`, its
 //! pipeline made here with plain ash) writes NRD's inputs for an analytic
 //! scene — a unit sphere on a checkered plane under a white sky, one
 //! ambient-occlusion ray per pixel and frame — into the host's images. A

@@ -4,7 +4,7 @@
 //! (resolving it is TAA's job), so the reference traces pixel centres.
 //!
 //! The 2048-spp references take 11 minutes each on lavapipe, so they are
-//! rendered by this test once and kept in `tests/golden/` (re-bless with
+//! rendered by this test once and kept in `assets/golden/` (re-bless with
 //! VK_DENOISE_BLESS=1). Each run renders a 32-spp image and checks the stored
 //! reference against it block by block, so a path-tracer change that moves
 //! the converged image fails here with a request to re-bless, instead of
@@ -37,7 +37,7 @@ const CHECK_TOLERANCE: f64 = 0.03;
 
 fn reference_path(name: &str) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join(format!("tests/golden/denoise_reference_{name}_{SIZE}.exr"))
+        .join(format!("assets/golden/denoise_reference_{name}_{SIZE}.exr"))
 }
 
 fn render_pixel_centres(ctx: &Arc<GpuContext>, scene: &Scene, spp: u32, seed: u32) -> RgbImage {

@@ -22,7 +22,7 @@ const BLOCK_TOLERANCE: f64 = 0.025;
 const REL_MSE_TOLERANCE: f64 = 0.01;
 
 fn golden_path() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/golden/cornell_128_256spp.exr")
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("assets/golden/cornell_128_256spp.exr")
 }
 
 fn render(ctx: &std::sync::Arc<vk_denoise::gpu::GpuContext>, scene: &Scene) -> RgbImage {

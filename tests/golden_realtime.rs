@@ -21,7 +21,8 @@ const FRAMES: u32 = 24;
 const FLIP_TOLERANCE: f64 = 0.13;
 
 fn golden_path() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/golden/cornell_realtime_96_relax_taa.exr")
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("assets/golden/cornell_realtime_96_relax_taa.exr")
 }
 
 fn render(ctx: &Arc<GpuContext>, scene: &Scene, seed: u32, taa: bool) -> RgbImage {

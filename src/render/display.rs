@@ -1,4 +1,4 @@
-//! The display pass (shaders/display.comp): turns one of the real-time frame's
+//! The display pass (shaders/post/display.comp): turns one of the real-time frame's
 //! images into a displayable 8-bit picture: the final frame, any signal or
 //! guide, the denoiser's history lengths, or a reference accumulation, with an
 //! optional split screen against the noisy composition. The viewer blits its

@@ -1,5 +1,5 @@
-//! The frame's last passes: TAA in HDR (shaders/taa.comp) and the display
-//! transform (shaders/tonemap.comp). This module owns the TAA history; the
+//! The frame's last passes: TAA in HDR (shaders/post/taa.comp) and the display
+//! transform (shaders/post/tonemap.comp). This module owns the TAA history; the
 //! images it reads and writes are the real-time renderer's.
 use super::pipelines::StorageImageKernels;
 use super::scene_gpu::SceneFeatures;

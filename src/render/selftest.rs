@@ -308,7 +308,7 @@ pub fn encoding_round_trip(
     out
 }
 
-/// A material and view for the sampling self-test (shaders/sampling_test.comp):
+/// A material and view for the sampling self-test (shaders/tests/sampling_test.comp):
 /// a grey BSDF seen at `cos_theta_v` from the normal (0, 0, 1).
 #[derive(Clone, Copy, Debug, Default)]
 pub struct SamplingCase {
@@ -376,7 +376,7 @@ struct SamplingPush {
     aniso_rotation: f32,
 }
 
-/// The sampling self-test kernel (shaders/sampling_test.comp) with every layer
+/// The sampling self-test kernel (shaders/tests/sampling_test.comp) with every layer
 /// of the BSDF compiled in, compiled once and reused for every case: a case is
 /// push constants, and a pipeline of the whole layered BSDF takes seconds to
 /// compile on lavapipe.
@@ -588,7 +588,7 @@ fn run_scene_kernel(
     out
 }
 
-/// The environment sampler of `scene` on the GPU (shaders/env_sampling_test.comp).
+/// The environment sampler of `scene` on the GPU (shaders/tests/env_sampling_test.comp).
 /// `mode` 0: `count` samples of `sample_env`, each (direction, pdf returned
 /// by the sampler), then `count` entries of (env_pdf of that direction, 0, 0, 0);
 /// mode 1: (env_pdf at the centre of texel i, 0, 0, 0) for the `count` texels,
@@ -614,7 +614,7 @@ pub fn env_sampling(
 }
 
 /// The emissive-triangle sampler of `scene` on the GPU
-/// (shaders/emissive_sampling_test.comp): `count` light samples from the point
+/// (shaders/tests/emissive_sampling_test.comp): `count` light samples from the point
 /// `p`, three entries each: (direction, pdf or -1 when the sample is
 /// invalid), (the pdf `emissive_pdf` gives the triangle the direction hits,
 /// that triangle's index in the emissive list or -1, the hit's barycentrics),
