@@ -3,29 +3,67 @@
 //! never leaves a partial file.
 use std::path::{Path, PathBuf};
 
+/// What can go wrong reading or writing an image.
 #[derive(Debug, thiserror::Error)]
 pub enum ImageIoError {
+    /// The file name's extension is neither `.exr` nor `.png`.
     #[error(
         "{path}: unsupported output format (use .exr for linear HDR or .png for tonemapped sRGB)"
     )]
-    UnsupportedFormat { path: PathBuf },
+    UnsupportedFormat {
+        /// The file.
+        path: PathBuf,
+    },
+    /// The file could not be written (nothing is left at its path).
     #[error("{path}: {reason}")]
-    Write { path: PathBuf, reason: String },
+    Write {
+        /// The file.
+        path: PathBuf,
+        /// Why not.
+        reason: String,
+    },
+    /// The file could not be read or decoded.
     #[error("{path}: cannot read image: {reason}")]
-    Read { path: PathBuf, reason: String },
+    Read {
+        /// The file.
+        path: PathBuf,
+        /// Why not.
+        reason: String,
+    },
+    /// Pixels that do not make the image's size.
     #[error("image has {got} pixels, expected {width}x{height}")]
-    Size { got: usize, width: u32, height: u32 },
+    Size {
+        /// Pixels given.
+        got: usize,
+        /// The width.
+        width: u32,
+        /// The height.
+        height: u32,
+    },
 }
 
 /// A linear RGB float image, row-major from the top row.
 #[derive(Clone, Debug, PartialEq)]
 pub struct RgbImage {
+    /// Width, pixels.
     pub width: u32,
+    /// Height, pixels.
     pub height: u32,
+    /// Linear RGB, row-major from the top row.
     pub pixels: Vec<[f32; 3]>,
 }
 
 impl RgbImage {
+    /// An image of `pixels`, which must number `width` × `height`.
+    ///
+    /// ```
+    /// use vk_denoise::image_io::RgbImage;
+    ///
+    /// let image = RgbImage::new(2, 1, vec![[1.0, 0.0, 0.0], [0.0, 0.0, 1.0]]).unwrap();
+    /// assert_eq!(image.get(1, 0), [0.0, 0.0, 1.0]);
+    /// assert_eq!(image.mean(), [0.5, 0.0, 0.5]);
+    /// assert!(RgbImage::new(2, 2, vec![[0.0; 3]]).is_err());
+    /// ```
     pub fn new(width: u32, height: u32, pixels: Vec<[f32; 3]>) -> Result<Self, ImageIoError> {
         if pixels.len() != width as usize * height as usize {
             return Err(ImageIoError::Size {
@@ -41,10 +79,12 @@ impl RgbImage {
         })
     }
 
+    /// The pixel at column `x`, row `y` (from the top).
     pub fn get(&self, x: u32, y: u32) -> [f32; 3] {
         self.pixels[(y * self.width + x) as usize]
     }
 
+    /// The mean of each channel.
     pub fn mean(&self) -> [f64; 3] {
         let mut s = [0f64; 3];
         for p in &self.pixels {
@@ -130,6 +170,8 @@ fn write_atomically(
     commit(&tmp, path)
 }
 
+/// Writes `image` as linear RGB half-float OpenEXR, atomically (a temporary
+/// file renamed into place, so a failure leaves no partial file).
 pub fn write_exr(path: &Path, image: &RgbImage) -> Result<(), ImageIoError> {
     let w = image.width as usize;
     write_atomically(path, |tmp| {
@@ -165,6 +207,8 @@ pub fn write_exr_rgba(
     })
 }
 
+/// Writes `image` as 8-bit sRGB PNG after `exposure_stops` of exposure and
+/// a clip, atomically.
 pub fn write_png(path: &Path, image: &RgbImage, exposure_stops: f32) -> Result<(), ImageIoError> {
     let scale = 2f32.powf(exposure_stops);
     let mut bytes = Vec::with_capacity(image.pixels.len() * 3);
@@ -203,6 +247,7 @@ pub fn write_png_srgb8(
     })
 }
 
+/// Reads an OpenEXR image's RGB channels as linear RGB.
 pub fn read_exr(path: &Path) -> Result<RgbImage, ImageIoError> {
     use exr::prelude::*;
     let image = read_first_rgba_layer_from_file(

@@ -248,9 +248,7 @@ fn nrd_without_the_library_is_a_clear_error() {
     }
     let (_lock, ctx) = common::gpu();
     let scene = vk_denoise::scene::cornell::cornell_box();
-    let s = RealtimeSettings::new(16, 16).with_denoiser(Some(DenoiserSettings::Nrd(
-        vk_denoise::denoise::NrdKind::Reblur,
-    )));
+    let s = RealtimeSettings::new(16, 16).with_denoiser(Some(DenoiserSettings::NrdReblur));
     assert!(
         s.packing != SignalPacking::Relax,
         "NRD's REBLUR eats REBLUR packing"

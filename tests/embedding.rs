@@ -475,3 +475,128 @@ fn the_own_gbuffer_example_denoises_its_signals_toward_the_closed_form() {
         "RMSE noisy {noisy}, denoised {denoised}"
     );
 }
+
+/// `RealtimeRenderer::apply` is the one way settings change: it does only
+/// what a change needs, and a renderer changed by it renders what a renderer
+/// created with the new settings renders.
+#[test]
+fn applied_settings_do_only_what_the_change_needs() {
+    use vk_denoise::denoise::{DenoiserSettings, RelaxSettings};
+    use vk_denoise::render::{
+        GpuScene, RealtimeRenderer, RealtimeSettings, SettingsChange, Signal,
+    };
+    let (_lock, ctx) = common::gpu();
+    let scene = cornell_box();
+    let camera = scene.camera(None).unwrap();
+    let relax = Some(DenoiserSettings::Relax(RelaxSettings::default()));
+    let start = RealtimeSettings::new(24, 24).with_denoiser(relax);
+    let make = |s: &RealtimeSettings| {
+        let gpu_scene = GpuScene::new(ctx.clone(), &scene).expect("scene");
+        RealtimeRenderer::new(ctx.clone(), gpu_scene, None, s.clone()).expect("renderer")
+    };
+    let mut r = make(&start);
+    for _ in 0..3 {
+        r.render_frame(&camera).unwrap();
+    }
+    let none = SettingsChange::default();
+    assert_eq!(
+        r.apply(&start).unwrap(),
+        none,
+        "the same settings change nothing"
+    );
+
+    // Display-only changes keep the history: frames go on exactly as in a
+    // renderer that had the new exposure from the start.
+    let mut brighter = start.clone();
+    brighter.post.exposure_stops = 1.0;
+    assert_eq!(r.apply(&brighter).unwrap(), none);
+    let mut fresh = make(&brighter);
+    for _ in 0..3 {
+        fresh.render_frame(&camera).unwrap();
+    }
+    r.render_frame(&camera).unwrap();
+    fresh.render_frame(&camera).unwrap();
+    let (a, b) = (
+        common::read_rgb(&mut r, Signal::Taa),
+        common::read_rgb(&mut fresh, Signal::Taa),
+    );
+    assert_eq!(
+        a.pixels, b.pixels,
+        "an exposure change must not disturb the history"
+    );
+
+    // What the signals depend on restarts the history; nothing is recreated.
+    let mut fewer_bounces = brighter.clone();
+    fewer_bounces.max_bounces = 2;
+    let change = r.apply(&fewer_bounces).unwrap();
+    assert_eq!(
+        change,
+        SettingsChange {
+            history_reset: true,
+            ..none
+        }
+    );
+    // A denoiser setting recreates the denoiser only; another denoiser brings
+    // its packing (images anew); a size recreates both.
+    let mut tuned = fewer_bounces.clone();
+    let defaults = RelaxSettings::default();
+    tuned.denoiser = Some(DenoiserSettings::Relax(RelaxSettings {
+        atrous_iterations: defaults.atrous_iterations + 1,
+        ..defaults
+    }));
+    let change = r.apply(&tuned).unwrap();
+    assert!(
+        change.denoiser_recreated && !change.images_recreated,
+        "{change:?}"
+    );
+    let reblur = tuned
+        .clone()
+        .with_denoiser(Some(DenoiserSettings::Reblur(Default::default())));
+    let change = r.apply(&reblur).unwrap();
+    assert!(change.denoiser_recreated && change.images_recreated && change.history_reset);
+    let resized = RealtimeSettings {
+        width: 20,
+        height: 28,
+        ..reblur.clone()
+    };
+    let change = r.apply(&resized).unwrap();
+    assert!(
+        change.images_recreated && change.denoiser_recreated,
+        "{change:?}"
+    );
+
+    // After all that, the frames are a fresh renderer's with those settings.
+    let mut fresh = make(&resized);
+    for _ in 0..4 {
+        r.render_frame(&camera).unwrap();
+        fresh.render_frame(&camera).unwrap();
+    }
+    let (a, b) = (
+        common::read_rgb(&mut r, Signal::Taa),
+        common::read_rgb(&mut fresh, Signal::Taa),
+    );
+    assert_eq!((a.width, a.height), (20, 28));
+    // Frame numbers (so jitter and random numbers) go on in `r`: the noise
+    // differs, the picture must not.
+    let mean = |img: &vk_denoise::image_io::RgbImage| {
+        img.pixels
+            .iter()
+            .map(|p| (p[0] + p[1] + p[2]) as f64)
+            .sum::<f64>()
+            / img.pixels.len() as f64
+    };
+    let ratio = mean(&a) / mean(&b);
+    println!("applied vs fresh renderer after 4 frames: mean ratio {ratio:.4}");
+    assert!((ratio - 1.0).abs() < 0.05, "mean ratio {ratio}");
+
+    // Settings a renderer cannot run are refused, and it keeps running.
+    let mismatched = RealtimeSettings {
+        packing: vk_denoise::render::SignalPacking::Relax,
+        ..resized.clone()
+    };
+    let e = r.apply(&mismatched).unwrap_err().to_string();
+    assert!(e.contains("REBLUR signal packing"), "{e}");
+    assert_eq!(r.settings(), &resized);
+    r.render_frame(&camera).unwrap();
+    common::assert_no_validation_errors(&ctx);
+}

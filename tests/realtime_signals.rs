@@ -233,8 +233,8 @@ fn check_motion(
     let size = 96;
     let mut r = renderer(&ctx, scene, size, false);
     if let Some((t0, _)) = &transforms {
-        r.scene_mut().set_instance_transforms(t0).unwrap();
-        r.scene_mut().settle_instances().unwrap();
+        r.scene_mut().unwrap().set_instance_transforms(t0).unwrap();
+        r.scene_mut().unwrap().settle_instances().unwrap();
     }
     r.render_frame(cam0).unwrap();
     let (z0, n0) = (
@@ -248,7 +248,7 @@ fn check_motion(
         "first frame must have zero motion"
     );
     if let Some((_, t1)) = &transforms {
-        r.scene_mut().set_instance_transforms(t1).unwrap();
+        r.scene_mut().unwrap().set_instance_transforms(t1).unwrap();
     }
     r.render_frame(cam1).unwrap();
     let (z1, n1, mv1) = (

@@ -884,7 +884,7 @@ fn check_realtime(
                 problems.push(format!("t = {t}: not held at the clip's last key"));
             }
             r.scene_mut()
-                .set_instance_transforms(&transforms)
+                .and_then(|scene| scene.set_instance_transforms(&transforms))
                 .map_err(|e| format!("t = {t}: {e}"))?;
         }
         let t = r

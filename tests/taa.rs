@@ -182,7 +182,9 @@ fn taa_off_runs_no_taa_pass_and_shows_the_composition() {
     let scene = vk_denoise::scene::cornell::cornell_box();
     let camera = scene.camera(None).unwrap();
     let mut r = renderer(&ctx, &scene, false);
-    r.settings.post.tonemapper = vk_denoise::render::Tonemapper::Clip;
+    let mut clip = r.settings().clone();
+    clip.post.tonemapper = vk_denoise::render::Tonemapper::Clip;
+    r.apply(&clip).unwrap();
     r.render_frame(&camera).unwrap();
     let passes = r.frame_passes().to_vec();
     println!("TAA off: {}", passes.join(", "));
@@ -218,7 +220,9 @@ fn taa_off_runs_no_taa_pass_and_shows_the_composition() {
     assert!(worst <= 1.0 / 255.0 + 1e-4, "display off by {worst}");
 
     // Switched back on (as the viewer does), both passes run again.
-    r.settings.post.taa = true;
+    let mut on = r.settings().clone();
+    on.post.taa = true;
+    r.apply(&on).unwrap();
     r.render_frame(&camera).unwrap();
     let passes = r.frame_passes().to_vec();
     assert!(passes.contains(&"taa") && passes.contains(&"taa history copy"));

@@ -77,11 +77,13 @@ fn viewer_shows_the_scene_survives_resize_and_bad_files() {
     let p = |name: &str| -> PathBuf { dir.join(name) };
     let script = format!(
         "frames 16\nscreenshot {a}\npanel off\nwindow-shot {w}\nresize 160 120\nframes 3\n\
-         screenshot {b}\nopen {broken}\nexpect-error\nframes 2\nscreenshot {c}\nquit\n",
+         screenshot {b}\nopen {broken}\nexpect-error\nframes 2\nscreenshot {c}\n\
+         mode reference\nframes 6\nscreenshot {r}\nquit\n",
         a = p("a").display(),
         w = p("window.png").display(),
         b = p("b").display(),
         c = p("c").display(),
+        r = p("r").display(),
         broken = broken.display()
     );
     std::fs::write(p("script.txt"), script).expect("write script");
@@ -160,6 +162,50 @@ fn viewer_shows_the_scene_survives_resize_and_bad_files() {
         flip_c <= 0.1,
         "the scene changed after a failed open: FLIP {flip_c}"
     );
+
+    // Reference mode accumulates on the GPU from the same scene upload: its
+    // EXR is what `render --mode reference` makes with as many samples.
+    let samples: u32 = stderr
+        .lines()
+        .find_map(|l| {
+            l.contains("r.png").then(|| {
+                l.split("(reference, ")
+                    .nth(1)?
+                    .split(' ')
+                    .next()?
+                    .parse()
+                    .ok()
+            })?
+        })
+        .unwrap_or_else(|| panic!("no reference screenshot reported:\n{stderr}"));
+    assert!(samples >= 6, "{samples} samples after 6 frames");
+    let offline = p("offline.exr");
+    let r = Command::new(env!("CARGO_BIN_EXE_vk-denoise"))
+        .args([
+            "render",
+            "--mode",
+            "reference",
+            "--size",
+            "160x120",
+            "--spp",
+        ])
+        .arg(samples.to_string())
+        .arg("--out")
+        .arg(&offline)
+        .output()
+        .expect("run render");
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let shown = vk_denoise::image_io::read_exr(&p("r.exr")).expect("reference EXR");
+    let offline = vk_denoise::image_io::read_exr(&offline).expect("offline EXR");
+    assert_eq!((shown.width, shown.height), (160, 120));
+    let worst = shown
+        .pixels
+        .iter()
+        .zip(&offline.pixels)
+        .flat_map(|(a, b)| (0..3).map(move |k| (a[k] - b[k]).abs() / (b[k].abs() + 1e-3)))
+        .fold(0f32, f32::max);
+    eprintln!("viewer reference ({samples} spp) vs render --mode reference: worst relative difference {worst:e}");
+    assert!(worst <= 1e-4, "the viewer's reference differs: {worst}");
 }
 
 #[test]

@@ -39,6 +39,7 @@ layout(push_constant, std430) uniform DisplayConstants {
     float motion_scale;   // pixels of motion for a fully saturated colour
     float history_max;    // a full history
     uint history_channels; // diffuse channel | specular channel << 8
+    float reference_scale; // 1 / the reference's sample count (its image holds the sum)
 } pc;
 
 #define DISPLAY_REBLUR_PACKING 1u
@@ -106,7 +107,7 @@ vec3 view_color(ivec2 p, uint view) {
     case VIEW_TAA: return show_hdr(imageLoad(taa, p).rgb);
     case VIEW_COMPOSED: return show_hdr(imageLoad(composed, p).rgb);
     case VIEW_COMPOSED_NOISY: return show_hdr(imageLoad(composed_noisy, p).rgb);
-    case VIEW_REFERENCE: return show_hdr(imageLoad(reference, p).rgb);
+    case VIEW_REFERENCE: return show_hdr(imageLoad(reference, p).rgb * pc.reference_scale);
     case VIEW_IN_DIFF: return show_hdr(radiance_of(imageLoad(in_diff, p)));
     case VIEW_IN_DIFF_HIT: return show_hit(imageLoad(in_diff, p).w);
     case VIEW_IN_SPEC: return show_hdr(radiance_of(imageLoad(in_spec, p)));

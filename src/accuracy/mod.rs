@@ -15,7 +15,7 @@ mod report;
 
 pub use report::{pareto_front, time_to_target, TargetTime, TARGETS};
 
-use crate::denoise::{DenoiserSettings, NrdKind};
+use crate::denoise::{DenoiserChoice, DenoiserSettings};
 use crate::gpu::{Backend, GpuContext, GpuError};
 use crate::image_io::{ImageIoError, RgbImage};
 use crate::metrics;
@@ -33,51 +33,58 @@ use std::time::Instant;
 /// What can go wrong while measuring or writing a report.
 #[derive(Debug, thiserror::Error)]
 pub enum AccuracyError {
+    /// A `--sweep NAME=VALUES` that cannot be read.
     #[error("malformed --sweep '{spec}': {why}")]
-    BadSweep { spec: String, why: String },
+    BadSweep {
+        /// The sweep as given.
+        spec: String,
+        /// What is wrong with it.
+        why: String,
+    },
+    /// The reference image cannot be used.
     #[error("reference {path}: {why}")]
-    Reference { path: PathBuf, why: String },
+    Reference {
+        /// Its file.
+        path: PathBuf,
+        /// Why not.
+        why: String,
+    },
+    /// Settings that cannot be measured together.
     #[error("{0}")]
     Settings(String),
+    /// A GPU error while rendering a point.
     #[error(transparent)]
     Gpu(#[from] GpuError),
+    /// An image could not be read or written.
     #[error(transparent)]
     Image(#[from] ImageIoError),
+    /// A report file could not be written.
     #[error("{path}: {source}")]
     Io {
+        /// The file.
         path: PathBuf,
+        /// The error.
         source: std::io::Error,
     },
+    /// A plot could not be drawn.
     #[error("cannot draw {name}: {why}")]
-    Plot { name: String, why: String },
+    Plot {
+        /// The plot's file name.
+        name: String,
+        /// Why not.
+        why: String,
+    },
+    /// The report could not be encoded as JSON.
     #[error("cannot encode the report as JSON: {0}")]
     Json(#[from] serde_json::Error),
 }
 
-/// The real-time denoiser of a point (None: the noisy signals composed).
-pub type DenoiserChoice = Option<DenoiserSettings>;
-
 fn parse_denoiser(s: &str) -> Result<DenoiserChoice, String> {
-    let d = match s {
-        "none" => None,
-        "reblur" => Some(DenoiserSettings::Reblur(Default::default())),
-        "relax" => Some(DenoiserSettings::Relax(Default::default())),
-        "nrd" | "nrd-reblur" => Some(DenoiserSettings::Nrd(NrdKind::Reblur)),
-        "nrd-relax" => Some(DenoiserSettings::Nrd(NrdKind::Relax)),
-        _ => {
-            return Err(format!(
-                "unknown denoiser '{s}' (none, reblur, relax, nrd-reblur, nrd-relax)"
-            ))
-        }
-    };
-    if matches!(d, Some(DenoiserSettings::Nrd(_))) && !nrd_sys::AVAILABLE {
+    let d = DenoiserSettings::parse(s).map_err(|e| e.to_string())?;
+    if d.is_some_and(|d| !d.available()) {
         return Err("NRD not available in this build (see README: NRD_DIR)".into());
     }
     Ok(d)
-}
-
-fn denoiser_name(d: &DenoiserChoice) -> &'static str {
-    d.as_ref().map_or("none", |d| d.name())
 }
 
 /// One swept setting and its values: `--sweep NAME=VALUES`.
@@ -241,11 +248,17 @@ impl Axis {
 /// What every point shares, and the fixed values of the axes a point does not sweep.
 #[derive(Clone, Debug)]
 pub struct SweepOptions {
+    /// Render width of every point (the reference's), pixels.
     pub width: u32,
+    /// Render height, pixels.
     pub height: u32,
+    /// The camera of every point.
     pub camera: Camera,
+    /// The environment's intensity and rotation.
     pub env: EnvParams,
+    /// The tracing back end (None: the device's best).
     pub backend: Option<Backend>,
+    /// Seed of the random sequences.
     pub seed: u32,
     /// Maximum bounces of every point off the bounces axis.
     pub max_bounces: u32,
@@ -262,35 +275,48 @@ pub struct SweepOptions {
 pub struct PointSettings {
     /// "reference" or "realtime".
     pub mode: &'static str,
+    /// Render width, pixels.
     pub width: u32,
+    /// Render height, pixels.
     pub height: u32,
     /// Reference mode: samples per pixel; real-time mode: paths per signal per frame.
     pub spp: u32,
     /// Real-time frames rendered (0 in reference mode).
     pub frames: u32,
+    /// Maximum path length in bounces.
     pub max_bounces: u32,
+    /// Bounces before Russian roulette.
     pub rr_start: u32,
+    /// Ray-cone texture prefiltering.
     pub texture_prefilter: bool,
     /// "none", "reblur", "relax", "nrd-reblur", "nrd-relax" ("-" in reference mode).
     pub denoiser: &'static str,
+    /// TAA on (real-time mode).
     pub taa: bool,
+    /// Primary-surface-replacement hops (real-time mode).
     pub psr_hops: u32,
+    /// One path with a random lobe choice (real-time mode).
     pub lobe_choice: bool,
 }
 
 /// One measured point.
 #[derive(Clone, Debug, Serialize)]
 pub struct Point {
+    /// Its index in the report.
     pub id: usize,
     /// The curve the point belongs to, e.g. "reference spp", "realtime relax".
     pub family: String,
     /// The swept axis and its value at this point.
     pub axis: &'static str,
+    /// The axis value, as written in the sweep.
     pub value: String,
+    /// Every setting of the point.
     pub settings: PointSettings,
+    /// Relative MSE against the reference.
     pub rel_mse: f64,
     /// On sRGB display values clamped to [0, 1].
     pub psnr_db: f64,
+    /// HDR-FLIP against the reference (mean over pixels).
     pub hdr_flip: f64,
     /// Mean luminance against the reference's, in percent (+ brighter).
     pub bias_percent: f64,
@@ -302,6 +328,7 @@ pub struct Point {
     pub wall_ms: f64,
     /// Mean GPU ms per pass (real-time: per frame; reference: the tracing pass in all).
     pub passes: Vec<(String, f64)>,
+    /// Non-finite samples dropped (reference mode; should be 0).
     pub dropped_samples: u64,
     /// On the Pareto front of (gpu_ms, hdr_flip) over all points.
     pub pareto: bool,
@@ -317,26 +344,40 @@ pub struct Point {
 pub struct ReferenceInfo {
     /// "file" (given), "rendered" (this run) or "cached" (an earlier run's).
     pub source: &'static str,
+    /// Its file.
     pub path: PathBuf,
     /// Our own reference mode's spp (None for a given file).
     pub spp: Option<u32>,
+    /// Its mean luminance.
     pub mean_luminance: f64,
 }
 
 /// The whole measurement.
 #[derive(Clone, Debug, Serialize)]
 pub struct Report {
+    /// The scene's name.
     pub scene: String,
+    /// A hash of the scene's content (FNV-1a), to tell runs of other scenes apart.
     pub scene_hash: String,
+    /// Triangles in the scene.
     pub triangles: usize,
+    /// The device that ran it.
     pub device: String,
+    /// Its driver.
     pub driver: String,
+    /// The tracing back end.
     pub backend: &'static str,
+    /// Render width, pixels.
     pub width: u32,
+    /// Render height, pixels.
     pub height: u32,
+    /// Samples per pixel of reference-mode points off the spp axis.
     pub fixed_spp: u32,
+    /// Frames of real-time points off the frames axis.
     pub fixed_frames: u32,
+    /// The reference.
     pub reference: ReferenceInfo,
+    /// Every measured point.
     pub points: Vec<Point>,
     /// Time to each target error per curve.
     pub targets: Vec<TargetTime>,
@@ -526,7 +567,7 @@ fn plan(
                 denoisers_given = true;
                 for d in v {
                     rts.push(RealtimeRun {
-                        family: format!("realtime {}", denoiser_name(d)),
+                        family: format!("realtime {}", DenoiserSettings::choice_name(d)),
                         axis: "frames",
                         value: None,
                         settings: realtime(w, h, *d),
@@ -591,7 +632,7 @@ fn plan(
             relax(),
         ] {
             rts.push(RealtimeRun {
-                family: format!("realtime {}", denoiser_name(&d)),
+                family: format!("realtime {}", DenoiserSettings::choice_name(&d)),
                 axis: "frames",
                 value: None,
                 settings: realtime(w, h, d),
@@ -768,14 +809,7 @@ pub fn run_sweep(
         for run in &rts {
             let s = &run.settings;
             let what = format!("{} {}", run.family, run.value.as_deref().unwrap_or(""));
-            if (renderer.settings.width, renderer.settings.height) != (s.width, s.height) {
-                renderer.resize(s.width, s.height)?;
-            }
-            renderer.settings = RealtimeSettings {
-                denoiser: renderer.settings.denoiser,
-                ..s.clone()
-            };
-            renderer.set_denoiser(s.denoiser)?;
+            renderer.apply(s)?;
             // Warm-up (pipelines compile at their first dispatch), then a cut.
             for _ in 0..2 {
                 renderer.render_frame(&o.camera)?;
@@ -822,7 +856,7 @@ pub fn run_sweep(
                             max_bounces: s.max_bounces,
                             rr_start: s.rr_start,
                             texture_prefilter: s.texture_prefilter,
-                            denoiser: denoiser_name(&s.denoiser),
+                            denoiser: DenoiserSettings::choice_name(&s.denoiser),
                             taa: s.post.taa,
                             psr_hops: s.psr_max_hops,
                             lobe_choice: s.lobe_choice,

@@ -22,6 +22,7 @@ pub struct TargetTime {
     pub family: String,
     /// "hdr_flip" or "rel_mse".
     pub metric: &'static str,
+    /// The target error.
     pub target: f64,
     /// GPU ms, interpolated log-log between the two points that bracket the
     /// target; None when no point of the curve reaches it.
@@ -30,6 +31,7 @@ pub struct TargetTime {
     pub at_first_point: bool,
     /// The curve's lowest error and its time (its floor within the sweep).
     pub best: f64,
+    /// The GPU ms of that lowest error.
     pub best_ms: f64,
 }
 

@@ -137,7 +137,7 @@ pub fn run(args: BenchArgs) -> Result<()> {
         for (name, ms) in per_pass {
             println!("  pass {name}: {:.3} ms", ms / n);
         }
-        if let Some(d) = rt.settings.denoiser {
+        if let Some(d) = rt.settings().denoiser {
             println!(
                 "  denoiser {} GPU memory: {:.1} MB (its permanent and transient pools; the signals are the renderer's)",
                 d.name(),

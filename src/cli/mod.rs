@@ -4,6 +4,7 @@ use clap::{Args, Parser, Subcommand, ValueEnum};
 use glam::Vec3;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
+use vk_denoise::denoise::{DenoiserChoice, DenoiserSettings};
 use vk_denoise::gpu::{Backend, ContextDesc, GpuContext};
 use vk_denoise::image_io::{write_image, RgbImage};
 use vk_denoise::render::{EnvParams, GpuScene, Kernel, ReferenceRenderer, RenderSettings};
@@ -166,14 +167,6 @@ pub enum ModeArg {
 }
 
 #[derive(Clone, Copy, ValueEnum, PartialEq, Eq, Debug)]
-pub enum DenoiserArg {
-    None,
-    Reblur,
-    Relax,
-    Nrd,
-}
-
-#[derive(Clone, Copy, ValueEnum, PartialEq, Eq, Debug)]
 pub enum OnOff {
     On,
     Off,
@@ -207,6 +200,15 @@ pub enum PackingArg {
     Reblur,
 }
 
+/// `--denoiser NAME`: the library's choice, refused where this build cannot run it.
+fn parse_denoiser(name: &str) -> Result<DenoiserChoice, String> {
+    let choice = DenoiserSettings::parse(name).map_err(|e| e.to_string())?;
+    if choice.is_some_and(|d| !d.available()) {
+        return Err("NRD not available in this build (see README: NRD_DIR)".into());
+    }
+    Ok(choice)
+}
+
 /// Real-time mode options.
 #[derive(Args, Clone, Debug)]
 pub struct RealtimeArgs {
@@ -219,9 +221,10 @@ pub struct RealtimeArgs {
     /// Animation time of the first frame, seconds
     #[arg(long, default_value_t = 0.0)]
     pub time: f32,
-    /// Denoiser (real-time mode): none, the built-in reblur or relax, or NVIDIA's NRD (when linked)
-    #[arg(long, value_enum, default_value_t = DenoiserArg::Relax)]
-    pub denoiser: DenoiserArg,
+    /// Denoiser (real-time mode): none, the built-in reblur or relax, or NVIDIA's
+    /// nrd-reblur or nrd-relax (when linked; nrd = nrd-reblur)
+    #[arg(long, default_value = "relax", value_parser = parse_denoiser)]
+    pub denoiser: DenoiserChoice,
     /// Write every signal of every frame as EXR into this directory
     #[arg(long)]
     pub aov: Option<PathBuf>,
@@ -231,9 +234,6 @@ pub struct RealtimeArgs {
     /// Display transform of the PNG output (real-time mode; EXR keeps linear HDR)
     #[arg(long, value_enum, default_value_t = TonemapArg::Aces)]
     pub tonemap: TonemapArg,
-    /// Which NRD denoiser `--denoiser nrd` runs (REBLUR_ or RELAX_DIFFUSE_SPECULAR)
-    #[arg(long, value_enum, default_value_t = PackingArg::Reblur)]
-    pub nrd_denoiser: PackingArg,
     /// Radiance + hit-distance packing of the diffuse/specular signals (default: the denoiser's)
     #[arg(long, value_enum)]
     pub packing: Option<PackingArg>,

@@ -1,8 +1,7 @@
 //! `render --mode realtime`: frames of NRD's signals, composed; AOV dumps.
-use super::{context, load_scene, DenoiserArg, OnOff, PackingArg, RealtimeArgs, SceneArgs};
+use super::{context, load_scene, OnOff, PackingArg, RealtimeArgs, SceneArgs};
 use anyhow::{bail, Context, Result};
 use std::path::Path;
-use vk_denoise::denoise::{DenoiserSettings, NrdKind};
 use vk_denoise::image_io::{write_exr_rgba, write_image, write_png_srgb8, RgbImage};
 use vk_denoise::render::{EnvParams, RealtimeRenderer, RealtimeSettings, Signal, SignalPacking};
 use vk_denoise::scene::Scene;
@@ -31,7 +30,7 @@ fn apply(s: &mut RealtimeSettings, rt: &RealtimeArgs) {
         PackingArg::Relax => SignalPacking::Relax,
         PackingArg::Reblur => SignalPacking::REBLUR_DEFAULT,
     };
-    s.denoiser = denoiser(rt);
+    s.denoiser = rt.denoiser;
     s.post.taa = rt.taa == OnOff::On;
     s.post.tonemapper = rt.tonemap.to_tonemapper();
     s.nan_watch |= rt.nan_watch;
@@ -48,25 +47,13 @@ pub fn frame_passes(scene: &Scene, rt: &RealtimeArgs) -> Result<(Vec<&'static st
     let gpu_scene = vk_denoise::render::GpuScene::new(ctx.clone(), scene)?;
     let mut renderer = RealtimeRenderer::new(ctx, gpu_scene, None, s)?;
     renderer.render_frame(&camera)?;
-    let diffuse_only = renderer.settings.denoiser.is_some() && !renderer.specular_denoised();
+    let diffuse_only = renderer.settings().denoiser.is_some() && !renderer.specular_denoised();
     Ok((renderer.frame_passes().to_vec(), diffuse_only))
-}
-
-fn denoiser(rt: &RealtimeArgs) -> Option<DenoiserSettings> {
-    match rt.denoiser {
-        DenoiserArg::Reblur => Some(DenoiserSettings::Reblur(Default::default())),
-        DenoiserArg::Relax => Some(DenoiserSettings::Relax(Default::default())),
-        DenoiserArg::Nrd => Some(DenoiserSettings::Nrd(match rt.nrd_denoiser {
-            PackingArg::Reblur => NrdKind::Reblur,
-            PackingArg::Relax => NrdKind::Relax,
-        })),
-        DenoiserArg::None => None,
-    }
 }
 
 /// The packing asked for, else the one the denoiser eats.
 fn packing(rt: &RealtimeArgs) -> PackingArg {
-    rt.packing.unwrap_or(match denoiser(rt) {
+    rt.packing.unwrap_or(match rt.denoiser {
         Some(d) if d.wants_reblur_packing() => PackingArg::Reblur,
         _ => PackingArg::Relax,
     })
@@ -79,10 +66,7 @@ pub fn render(
     out: &Path,
     exposure: f32,
 ) -> Result<()> {
-    if rt.denoiser == DenoiserArg::Nrd && !nrd_sys::AVAILABLE {
-        bail!("NRD not available in this build (see README: NRD_DIR)")
-    }
-    if let Some(d) = denoiser(rt) {
+    if let Some(d) = rt.denoiser {
         let reblur = packing(rt) == PackingArg::Reblur;
         if d.wants_reblur_packing() != reblur {
             bail!(
@@ -134,7 +118,7 @@ pub fn render(
         if f > 0 && scene.is_animated() {
             let t = rt.time + f as f32 / rt.fps;
             renderer
-                .scene_mut()
+                .scene_mut()?
                 .set_instance_transforms(&scene.instance_transforms_at(t))?;
         }
         let timings = renderer.render_frame(&camera)?;
@@ -165,7 +149,7 @@ pub fn render(
             problems.len(),
             problems[..shown].join("\n  ")
         );
-    } else if renderer.settings.nan_watch {
+    } else if renderer.settings().nan_watch {
         eprintln!("nan watch: every watched pass was clean");
     }
     // EXR: linear HDR after TAA, before the display transform; PNG: the

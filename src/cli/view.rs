@@ -29,9 +29,6 @@ pub struct ViewArgs {
 }
 
 pub fn run(args: ViewArgs) -> Result<()> {
-    if args.realtime.denoiser == super::DenoiserArg::Nrd && !nrd_sys::AVAILABLE {
-        bail!("NRD not available in this build (see README: NRD_DIR)")
-    }
     if !args.screenshot_dir.is_dir() {
         bail!(
             "{}: screenshot directory does not exist",

@@ -2,13 +2,16 @@
 //! permanent and transient texture pools, per-frame dispatch lists naming
 //! resources); [`executor::Executor`] turns such a description into Vulkan
 //! objects and runs its dispatches with barriers derived by the frame graph.
-//! Our own denoisers ([`relax`], [`reblur`]) describe themselves the same way
+//! Our own denoisers ([`RelaxDenoiser`], [`ReblurDenoiser`]) describe themselves the same way
 //! and share NRD's inputs and outputs ([`resource`]).
 
+/// The engine that runs an NRD-style description (pipelines, pools,
+/// dispatch lists); the denoisers' internals, public for the test suite.
+#[doc(hidden)]
 pub mod executor;
-pub mod nrd;
-pub mod reblur;
-pub mod relax;
+mod nrd;
+mod reblur;
+mod relax;
 
 use crate::gpu::graph::FrameGraph;
 use crate::gpu::{GpuContext, GpuResult, Image};
@@ -18,46 +21,125 @@ use executor::Executor;
 use std::collections::HashMap;
 use std::sync::Arc;
 
-pub use nrd::{NrdDenoiser, NrdKind};
+pub use nrd::NrdDenoiser;
+use nrd::NrdKind;
 pub use reblur::{ReblurDenoiser, ReblurSettings};
 pub use relax::{RelaxDenoiser, RelaxSettings};
 
 /// User resource ids (NRD 4.17 ResourceType values).
 pub mod resource {
+    /// IN_MV: motion vectors (RGBA16F, 2.5D: pixels xy, view-Z delta).
     pub const IN_MV: u32 = 0;
+    /// IN_NORMAL_ROUGHNESS: packed normal and linear roughness (RGB10A2).
     pub const IN_NORMAL_ROUGHNESS: u32 = 1;
+    /// IN_VIEWZ: view-space depth (R32F, +Z forward).
     pub const IN_VIEWZ: u32 = 2;
+    /// IN_DIFF_RADIANCE_HITDIST: demodulated diffuse radiance and hit distance.
     pub const IN_DIFF_RADIANCE_HITDIST: u32 = 6;
+    /// IN_SPEC_RADIANCE_HITDIST: demodulated specular radiance and hit distance.
     pub const IN_SPEC_RADIANCE_HITDIST: u32 = 7;
+    /// OUT_DIFF_RADIANCE_HITDIST: the denoised diffuse signal.
     pub const OUT_DIFF_RADIANCE_HITDIST: u32 = 18;
+    /// OUT_SPEC_RADIANCE_HITDIST: the denoised specular signal.
     pub const OUT_SPEC_RADIANCE_HITDIST: u32 = 19;
 }
 
-/// Which denoiser runs, with its settings.
+/// Which denoiser runs, with its settings: the one denoiser type of the
+/// library, the command line (`--denoiser NAME`, parsed by
+/// [`DenoiserSettings::parse`]), the viewer's panel and the accuracy report.
+/// `Option<DenoiserSettings>` is the whole choice: `None` composes the noisy
+/// signals.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum DenoiserSettings {
     /// Our ReBLUR-style recurrent blur; eats REBLUR packing (YCoCg, normalized hit distance).
     Reblur(ReblurSettings),
     /// Our SVGF-style RELAX; eats RELAX packing (RGB, hit distance in world units).
     Relax(RelaxSettings),
-    /// NVIDIA's NRD, where the build linked it (NRD's default settings).
-    Nrd(NrdKind),
+    /// NVIDIA's REBLUR_DIFFUSE_SPECULAR, where the build linked NRD (NRD's default settings).
+    NrdReblur,
+    /// NVIDIA's RELAX_DIFFUSE_SPECULAR, where the build linked NRD (NRD's default settings).
+    NrdRelax,
 }
 
+/// The whole denoiser choice: `None` composes the noisy signals.
+pub type DenoiserChoice = Option<DenoiserSettings>;
+
+/// A denoiser name [`DenoiserSettings::parse`] does not know.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("unknown denoiser '{0}' (one of: {names})", names = DenoiserSettings::NAMES.join(", "))]
+pub struct UnknownDenoiser(pub String);
+
 impl DenoiserSettings {
+    /// Every name [`DenoiserSettings::parse`] accepts, `none` first (`nrd`
+    /// is also accepted, for `nrd-reblur`).
+    pub const NAMES: [&'static str; 5] = ["none", "reblur", "relax", "nrd-reblur", "nrd-relax"];
+
+    /// Every choice, each with its default settings, in [`Self::NAMES`] order.
+    pub fn choices() -> [DenoiserChoice; 5] {
+        [
+            None,
+            Some(Self::Reblur(ReblurSettings::default())),
+            Some(Self::Relax(RelaxSettings::default())),
+            Some(Self::NrdReblur),
+            Some(Self::NrdRelax),
+        ]
+    }
+
+    /// The choice `name` (one of [`Self::NAMES`]) with its default settings.
+    ///
+    /// ```
+    /// use vk_denoise::denoise::{DenoiserSettings, RelaxSettings};
+    ///
+    /// assert_eq!(DenoiserSettings::parse("none"), Ok(None));
+    /// assert_eq!(
+    ///     DenoiserSettings::parse("relax"),
+    ///     Ok(Some(DenoiserSettings::Relax(RelaxSettings::default())))
+    /// );
+    /// assert_eq!(DenoiserSettings::parse("nrd"), Ok(Some(DenoiserSettings::NrdReblur)));
+    /// let e = DenoiserSettings::parse("svgf").unwrap_err();
+    /// assert!(e.to_string().contains("one of: none, reblur, relax"));
+    /// ```
+    pub fn parse(name: &str) -> Result<DenoiserChoice, UnknownDenoiser> {
+        let name = if name == "nrd" { "nrd-reblur" } else { name };
+        Self::choices()
+            .into_iter()
+            .find(|c| Self::choice_name(c) == name)
+            .ok_or_else(|| UnknownDenoiser(name.to_string()))
+    }
+
+    /// The name of a choice, as [`Self::parse`] reads it.
+    pub fn choice_name(choice: &DenoiserChoice) -> &'static str {
+        choice.as_ref().map_or("none", Self::name)
+    }
+
+    /// This denoiser's name, as [`Self::parse`] reads it.
     pub fn name(&self) -> &'static str {
         match self {
             DenoiserSettings::Reblur(_) => "reblur",
             DenoiserSettings::Relax(_) => "relax",
-            DenoiserSettings::Nrd(k) => k.name(),
+            DenoiserSettings::NrdReblur => "nrd-reblur",
+            DenoiserSettings::NrdRelax => "nrd-relax",
         }
+    }
+
+    /// Whether this is one of NVIDIA's (available only where the build linked NRD).
+    pub fn is_nrd(&self) -> bool {
+        matches!(
+            self,
+            DenoiserSettings::NrdReblur | DenoiserSettings::NrdRelax
+        )
+    }
+
+    /// Whether this build can run it (NRD's only where the build linked NRD).
+    pub fn available(&self) -> bool {
+        !self.is_nrd() || nrd_sys::AVAILABLE
     }
 
     /// Whether the denoiser eats REBLUR packing (else RELAX packing).
     pub fn wants_reblur_packing(&self) -> bool {
         matches!(
             self,
-            DenoiserSettings::Reblur(_) | DenoiserSettings::Nrd(NrdKind::Reblur)
+            DenoiserSettings::Reblur(_) | DenoiserSettings::NrdReblur
         )
     }
 }
@@ -109,11 +191,15 @@ const DENOISE_SPECULAR_ID: u32 = 0;
 /// The frame a denoiser sees besides its images.
 #[derive(Clone, Copy, Debug)]
 pub struct DenoiseFrame<'a> {
+    /// This frame's camera, relative to the scene's render origin.
     pub camera: &'a CameraBasis,
+    /// Last frame's camera, relative to the same origin (this one after a reset).
     pub prev_camera: &'a CameraBasis,
+    /// Frames since the renderer started; NRD's frameIndex.
     pub frame_index: u32,
     /// Sub-pixel camera jitter of this and last frame, pixels in [-0.5, 0.5].
     pub jitter: [f32; 2],
+    /// Last frame's jitter, pixels.
     pub prev_jitter: [f32; 2],
     /// REBLUR's hit-distance normalization (A, B, C) the signals were packed with.
     pub hit_dist_params: [f32; 3],
@@ -121,6 +207,7 @@ pub struct DenoiseFrame<'a> {
 
 /// What every denoiser (ours and NRD's) does for the renderer.
 pub trait DenoiserBackend {
+    /// The denoiser's name, as [`DenoiserSettings::name`] gives it.
     fn name(&self) -> &'static str;
     /// The signals it denoises (OUT_SPEC is left unwritten when only diffuse).
     fn signals(&self) -> DenoisedSignals {
@@ -149,9 +236,13 @@ pub trait DenoiserBackend {
 /// RGBA16F pool image for each signal.
 #[derive(Clone, Copy)]
 pub struct HistoryLength<'a> {
+    /// The image with the diffuse history length.
     pub diffuse: &'a Image,
+    /// Its channel with the diffuse history length.
     pub diffuse_channel: u32,
+    /// The image with the specular history length (may be the diffuse one).
     pub specular: &'a Image,
+    /// Its channel with the specular history length.
     pub specular_channel: u32,
     /// The cap (maxAccumulatedFrameNum): a full history.
     pub max_frames: f32,
@@ -177,7 +268,12 @@ impl Denoiser {
             DenoiserSettings::Relax(s) => {
                 Box::new(RelaxDenoiser::new(ctx, width, height, s, signals)?)
             }
-            DenoiserSettings::Nrd(k) => Box::new(NrdDenoiser::new(ctx, width, height, k)?),
+            DenoiserSettings::NrdReblur => {
+                Box::new(NrdDenoiser::new(ctx, width, height, NrdKind::Reblur)?)
+            }
+            DenoiserSettings::NrdRelax => {
+                Box::new(NrdDenoiser::new(ctx, width, height, NrdKind::Relax)?)
+            }
         }))
     }
 }
@@ -276,6 +372,7 @@ pub struct CameraConstants {
 }
 
 impl CameraConstants {
+    /// The block for `frame`'s cameras and jitter.
     pub fn new(frame: &DenoiseFrame) -> Self {
         let (camera, prev) = (frame.camera, frame.prev_camera);
         Self {

@@ -16,7 +16,7 @@ use std::sync::Arc;
 
 /// Which NRD denoiser runs (both denoise diffuse and specular together).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum NrdKind {
+pub(crate) enum NrdKind {
     /// REBLUR_DIFFUSE_SPECULAR: eats REBLUR packing.
     Reblur,
     /// RELAX_DIFFUSE_SPECULAR: eats RELAX packing.
@@ -24,14 +24,17 @@ pub enum NrdKind {
 }
 
 impl NrdKind {
-    pub fn name(self) -> &'static str {
+    /// The name [`super::DenoiserSettings::name`] gives it.
+    #[cfg_attr(not(nrd_linked), allow(dead_code))]
+    pub(crate) fn name(self) -> &'static str {
         match self {
-            NrdKind::Reblur => "nrd reblur",
-            NrdKind::Relax => "nrd relax",
+            NrdKind::Reblur => "nrd-reblur",
+            NrdKind::Relax => "nrd-relax",
         }
     }
 }
 
+/// NVIDIA's NRD denoiser (this build has no NRD: it cannot be created).
 #[cfg(not(nrd_linked))]
 pub struct NrdDenoiser {
     _private: (),
@@ -39,7 +42,7 @@ pub struct NrdDenoiser {
 
 #[cfg(not(nrd_linked))]
 impl NrdDenoiser {
-    pub fn new(_: Arc<GpuContext>, _: u32, _: u32, _: NrdKind) -> GpuResult<Self> {
+    pub(crate) fn new(_: Arc<GpuContext>, _: u32, _: u32, _: NrdKind) -> GpuResult<Self> {
         Err(GpuError::Unsupported(
             "NRD not available in this build (set NRD_DIR or NRD_LIB_DIR when building; see README)"
                 .into(),
@@ -224,7 +227,7 @@ mod linked {
     }
 
     impl NrdDenoiser {
-        pub fn new(
+        pub(crate) fn new(
             ctx: Arc<GpuContext>,
             width: u32,
             height: u32,
@@ -374,10 +377,6 @@ mod linked {
                 },
                 d.descriptor_pool_desc.sets_max_num.max(1),
             ))
-        }
-
-        pub fn kind(&self) -> NrdKind {
-            self.kind
         }
     }
 

@@ -42,6 +42,7 @@ pub struct ReblurSettings {
     /// blurs bright pixels more than dark ones and darkens the image (Cornell box, 128²:
     /// mean −1.1 % with 30 px, −0.3 % without; HDR-FLIP 0.132 against 0.124).
     pub diffuse_prepass_radius: f32,
+    /// Specular pre-pass blur radius, pixels at 1080p (0: off).
     pub specular_prepass_radius: f32,
     /// Post-blur radius relative to the blur's.
     pub post_blur_radius_scale: f32,
@@ -126,13 +127,17 @@ const P_DATA: u16 = 4;
 const P_VIEWZ: u16 = 6;
 const P_NORMAL: u16 = 7;
 
+/// Our ReBLUR-style denoiser: pre-pass, temporal accumulation, history fix,
+/// recurrent blur, stabilization (see the README's Denoising section).
 pub struct ReblurDenoiser {
     history: FrameHistory,
     signals: DenoisedSignals,
+    /// Its settings; changes apply from the next recorded frame.
     pub settings: ReblurSettings,
 }
 
 impl ReblurDenoiser {
+    /// The denoiser as data: pipelines, pools and the resources they bind.
     pub fn description(signals: DenoisedSignals) -> Description {
         let t = TextureSpec::full;
         let f16 = t(vk::Format::R16G16B16A16_SFLOAT);
@@ -166,6 +171,7 @@ impl ReblurDenoiser {
         }
     }
 
+    /// A denoiser of `signals` for `width` × `height` images.
     pub fn new(
         ctx: Arc<GpuContext>,
         width: u32,

@@ -49,6 +49,7 @@ pub struct RelaxSettings {
     /// into blotches that the luminance-stopped à-trous cannot tell from lighting
     /// (Cornell box, 128², HDR-FLIP 0.096 without, 0.111 with 30 px).
     pub diffuse_prepass_radius: f32,
+    /// Specular pre-pass blur radius, pixels at 1080p (0: off).
     pub specular_prepass_radius: f32,
     /// Allowed normal deviation in the pre-pass as a fraction of the lobe's half-angle.
     pub lobe_angle_fraction: f32,
@@ -121,13 +122,17 @@ const P_NORMAL: u16 = 8;
 const P_FAST_DIFF: u16 = 10;
 const P_FAST_SPEC: u16 = 12;
 
+/// Our SVGF-style RELAX denoiser: pre-pass, temporal accumulation with a
+/// fast history, history fix and clamp, variance, à-trous (see the README's Denoising section).
 pub struct RelaxDenoiser {
     history: FrameHistory,
     signals: DenoisedSignals,
+    /// Its settings; changes apply from the next recorded frame.
     pub settings: RelaxSettings,
 }
 
 impl RelaxDenoiser {
+    /// The denoiser as data: pipelines, pools and the resources they bind.
     pub fn description(signals: DenoisedSignals) -> Description {
         let f16 = vk::Format::R16G16B16A16_SFLOAT;
         let t = TextureSpec::full;
@@ -166,6 +171,7 @@ impl RelaxDenoiser {
         }
     }
 
+    /// A denoiser of `signals` for `width` × `height` images.
     pub fn new(
         ctx: Arc<GpuContext>,
         width: u32,

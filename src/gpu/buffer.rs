@@ -5,9 +5,13 @@ use ash::vk;
 use gpu_allocator::vulkan::{Allocation, AllocationCreateDesc, AllocationScheme};
 use gpu_allocator::MemoryLocation;
 
+/// A buffer with its memory, freed when dropped.
 pub struct Buffer {
+    /// The Vulkan buffer.
     pub raw: vk::Buffer,
+    /// Its size, bytes.
     pub size: u64,
+    /// Its device address (0 without SHADER_DEVICE_ADDRESS usage).
     pub address: vk::DeviceAddress,
     allocation: Option<Allocation>,
     device: ash::Device,
@@ -15,6 +19,8 @@ pub struct Buffer {
 }
 
 impl Buffer {
+    /// A buffer of `size` bytes with `usage` in memory at `location`; `name` labels
+    /// the allocation.
     pub fn new(
         ctx: &GpuContext,
         name: &str,

@@ -22,6 +22,7 @@ pub enum Backend {
 }
 
 impl Backend {
+    /// The back end's name (`query`, `pipeline`), as `--backend` takes it.
     pub fn name(self) -> &'static str {
         match self {
             Backend::Query => "query",
@@ -81,17 +82,29 @@ impl Default for ContextDesc {
 /// What the chosen device can do, queried once.
 #[derive(Debug, Clone)]
 pub struct DeviceCaps {
+    /// The device's name.
     pub device_name: String,
+    /// The driver's name.
     pub driver_name: String,
+    /// VK_KHR_ray_query is enabled.
     pub ray_query: bool,
+    /// VK_KHR_ray_tracing_pipeline is enabled.
     pub ray_tracing_pipeline: bool,
+    /// minAccelerationStructureScratchOffsetAlignment.
     pub scratch_alignment: u64,
+    /// shaderGroupHandleSize (ray-tracing pipelines).
     pub shader_group_handle_size: u32,
+    /// shaderGroupHandleAlignment.
     pub shader_group_handle_alignment: u32,
+    /// shaderGroupBaseAlignment.
     pub shader_group_base_alignment: u32,
+    /// maxRayRecursionDepth.
     pub max_ray_recursion_depth: u32,
+    /// Nanoseconds per timestamp tick.
     pub timestamp_period_ns: f32,
+    /// timestampValidBits of the queue family.
     pub timestamp_valid_bits: u32,
+    /// maxPerStageDescriptorSampledImages.
     pub max_sampled_images: u32,
     /// shaderStorageImageRead/WriteWithoutFormat: NRD's shaders declare storage
     /// images without a format. Enabled on our own devices where supported; an
@@ -131,12 +144,17 @@ impl DeviceCaps {
 /// requirements ([`crate::gpu::requirements`]; the README's "Embedding"
 /// section lists them), since Vulkan cannot be asked what a device enabled.
 pub struct HostHandles {
+    /// The host's loader entry.
     pub entry: ash::Entry,
+    /// The host's instance.
     pub instance: ash::Instance,
+    /// The physical device the host's device was created on.
     pub physical_device: vk::PhysicalDevice,
+    /// The host's device.
     pub device: ash::Device,
     /// A queue of `queue_family_index`, which must support compute.
     pub queue: vk::Queue,
+    /// The queue family of `queue`.
     pub queue_family_index: u32,
     /// The `apiVersion` the instance was created with (at least 1.2).
     pub instance_api_version: u32,
@@ -172,15 +190,27 @@ impl SharedAllocator {
     }
 }
 
+/// The Vulkan instance, device and queue vk-denoise works on, with its
+/// memory allocator: created by vk-denoise ([`GpuContext::new`]) or wrapped
+/// from a host engine ([`GpuContext::from_host`]).
 pub struct GpuContext {
+    /// The loader entry.
     pub entry: ash::Entry,
+    /// The instance.
     pub instance: ash::Instance,
+    /// The physical device.
     pub physical_device: vk::PhysicalDevice,
+    /// The device.
     pub device: ash::Device,
+    /// The queue everything is submitted to.
     pub queue: vk::Queue,
+    /// Its queue family.
     pub queue_family_index: u32,
+    /// What the device can do.
     pub caps: DeviceCaps,
+    /// VK_KHR_acceleration_structure's functions.
     pub accel: ash::khr::acceleration_structure::Device,
+    /// VK_KHR_ray_tracing_pipeline's functions, where that back end is enabled.
     pub rt_pipeline: Option<ash::khr::ray_tracing_pipeline::Device>,
     allocator: SharedAllocator,
     command_pool: vk::CommandPool,
@@ -752,6 +782,7 @@ impl GpuContext {
         result
     }
 
+    /// Waits until the device is idle (errors are logged: nothing to recover).
     pub fn wait_idle(&self) {
         // Errors here mean device loss; nothing useful remains to do with them.
         let _ = unsafe { self.device.device_wait_idle() };

@@ -9,11 +9,17 @@ use std::collections::HashMap;
 /// How a pass uses an image.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum ImageUse {
+    /// Read in a shader as a storage image (GENERAL).
     StorageRead,
+    /// Written in a shader as a storage image (GENERAL).
     StorageWrite,
+    /// Read and written in a shader as a storage image (GENERAL).
     StorageReadWrite,
+    /// Sampled in a shader (SHADER_READ_ONLY_OPTIMAL).
     Sampled,
+    /// Source of a copy or blit.
     TransferSrc,
+    /// Destination of a copy, blit or clear.
     TransferDst,
     /// Drawn to in a render pass whose attachment keeps this layout.
     ColorAttachment,
@@ -55,10 +61,15 @@ impl ImageUse {
 /// How a pass uses a buffer.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum BufferUse {
+    /// Read as a uniform buffer.
     UniformRead,
+    /// Read as a storage buffer.
     StorageRead,
+    /// Read and written as a storage buffer.
     StorageReadWrite,
+    /// Destination of a fill, update or copy.
     TransferDst,
+    /// Read by the host after the submission completed.
     HostRead,
 }
 
@@ -114,69 +125,107 @@ impl Default for State {
 /// the first use after (release) the hand-over.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct ImageState {
+    /// The image's layout.
     pub layout: vk::ImageLayout,
+    /// The access of the use (before: its writes; after: what it will do).
     pub access: vk::AccessFlags,
+    /// The pipeline stage of the use.
     pub stage: vk::PipelineStageFlags,
 }
 
 /// What a pass executes.
 pub enum Work<'a> {
+    /// A compute dispatch with one descriptor set and push constants.
     Dispatch {
+        /// The compute pipeline.
         pipeline: vk::Pipeline,
+        /// Its layout.
         layout: vk::PipelineLayout,
+        /// The set bound at 0.
         set: vk::DescriptorSet,
+        /// Push constants (may be empty).
         push: &'a [u8],
+        /// Workgroups in x, y, z.
         groups: [u32; 3],
     },
+    /// vkCmdTraceRaysKHR with one descriptor set and push constants.
     TraceRays {
+        /// The ray-tracing pipeline.
         pipeline: vk::Pipeline,
+        /// Its layout.
         layout: vk::PipelineLayout,
+        /// The set bound at 0.
         set: vk::DescriptorSet,
+        /// Push constants (may be empty).
         push: &'a [u8],
+        /// The raygen, miss, hit and callable regions of the shader binding table.
         regions: &'a [vk::StridedDeviceAddressRegionKHR; 4],
+        /// Rays in x and y.
         size: [u32; 2],
     },
     /// A compute dispatch with several descriptor sets (no push constants).
     DispatchSets {
+        /// The compute pipeline.
         pipeline: vk::Pipeline,
+        /// Its layout.
         layout: vk::PipelineLayout,
+        /// The sets bound at 0 and 1.
         sets: [vk::DescriptorSet; 2],
+        /// Workgroups in x, y, z.
         groups: [u32; 3],
     },
+    /// vkCmdFillBuffer of the whole buffer with one word.
     FillBuffer {
+        /// The buffer.
         buffer: vk::Buffer,
+        /// The word written.
         value: u32,
     },
     /// vkCmdUpdateBuffer at offset 0 (at most 65536 bytes, a multiple of 4):
     /// per-frame constants written in the command stream, so frames recorded
     /// ahead of their execution each keep their own.
     UpdateBuffer {
+        /// The buffer.
         buffer: vk::Buffer,
+        /// The bytes written.
         data: &'a [u8],
     },
+    /// The whole image (mip 0) copied into a buffer, tightly packed.
     CopyImageToBuffer {
+        /// The source image.
         image: &'a Image,
+        /// The destination buffer.
         buffer: vk::Buffer,
     },
+    /// A tightly packed buffer copied into the whole image (mip 0).
     CopyBufferToImage {
+        /// The source buffer.
         buffer: vk::Buffer,
+        /// The destination image.
         image: &'a Image,
     },
     /// Whole-image copy between two images of the same size and format.
     CopyImage {
+        /// The source image.
         src: &'a Image,
+        /// The destination image.
         dst: &'a Image,
     },
     /// Scaled whole-image blit (colour conversion included), e.g. onto a swapchain image.
     Blit {
+        /// The source image.
         src: &'a Image,
+        /// The destination image.
         dst: &'a Image,
+        /// The filter when scaling.
         filter: vk::Filter,
     },
     /// Commands the graph does not know (a render pass drawing a UI); the
     /// pass's declared uses still get their barriers first.
     Commands {
+        /// The stages the commands run in (for the barriers after them).
         stage: vk::PipelineStageFlags,
+        /// Records the commands.
         record: Box<dyn FnOnce(vk::CommandBuffer) + 'a>,
     },
     /// Only makes earlier writes visible to the host (after the fence).
@@ -204,13 +253,19 @@ impl Work<'_> {
 
 /// One pass: its name, what it touches and what it runs.
 pub struct Pass<'a> {
+    /// The pass's name (timings, pass logs, NaN-watch reports).
     pub name: &'static str,
+    /// The images it touches and how.
     pub images: Vec<(&'a Image, ImageUse)>,
+    /// The buffers it touches and how.
     pub buffers: Vec<(vk::Buffer, BufferUse)>,
+    /// What it runs.
     pub work: Work<'a>,
 }
 
 impl<'a> Pass<'a> {
+    /// A pass named `name` running `work`; declare what it touches with
+    /// [`Pass::image`] and [`Pass::buffer`].
     pub fn new(name: &'static str, work: Work<'a>) -> Self {
         Self {
             name,
@@ -234,10 +289,12 @@ impl<'a> Pass<'a> {
         Self::new(name, Work::HostRead).buffer(buffer, BufferUse::HostRead)
     }
 
+    /// Declares that the pass uses `image` as `usage`.
     pub fn image(mut self, image: &'a Image, usage: ImageUse) -> Self {
         self.images.push((image, usage));
         self
     }
+    /// Declares that the pass uses `buffer` as `usage`.
     pub fn buffer(mut self, buffer: vk::Buffer, usage: BufferUse) -> Self {
         self.buffers.push((buffer, usage));
         self
@@ -383,6 +440,11 @@ impl FrameGraph {
             self.nan_watch = Some(NanWatch::new(ctx)?);
         }
         Ok(())
+    }
+
+    /// Turns the NaN watch off, freeing its buffers.
+    pub fn disable_nan_watch(&mut self) {
+        self.nan_watch = None;
     }
 
     /// The NaN watch, when on.

@@ -5,14 +5,22 @@ use ash::vk;
 use gpu_allocator::vulkan::{Allocation, AllocationCreateDesc, AllocationScheme};
 use gpu_allocator::MemoryLocation;
 
+/// A 2D image with its view and memory, freed when dropped (or one of a
+/// host's, wrapped by [`Image::external`], which is never freed).
 pub struct Image {
+    /// The Vulkan image.
     pub raw: vk::Image,
+    /// Its view of every mip level.
     pub view: vk::ImageView,
+    /// Its format.
     pub format: vk::Format,
+    /// Its size, pixels.
     pub extent: vk::Extent2D,
+    /// Its mip levels.
     pub mip_levels: u32,
     /// The name it was created with (allocations, NaN-watch reports).
     pub name: String,
+    /// The usage it was created with.
     pub usage: vk::ImageUsageFlags,
     /// What its texels may hold, for the NaN watch ([`crate::gpu::NanWatch`]).
     pub values: ValueRange,
@@ -63,6 +71,8 @@ impl Image {
         self.allocation.as_ref().map_or(0, |a| a.size())
     }
 
+    /// An image of `extent` and `format` with `usage` and `mip_levels` levels;
+    /// `name` labels it.
     pub fn new(
         ctx: &GpuContext,
         name: &str,
@@ -154,6 +164,7 @@ impl Image {
         }
     }
 
+    /// The colour subresource range of `mip_levels` levels, one layer.
     pub fn full_range_of(mip_levels: u32) -> vk::ImageSubresourceRange {
         vk::ImageSubresourceRange {
             aspect_mask: vk::ImageAspectFlags::COLOR,
@@ -185,6 +196,7 @@ impl Image {
             })
     }
 
+    /// The colour subresource range of all its levels.
     pub fn full_range(&self) -> vk::ImageSubresourceRange {
         Self::full_range_of(self.mip_levels)
     }

@@ -24,37 +24,58 @@ pub use timer::GpuTimer;
 /// Errors of the Vulkan layer.
 #[derive(Debug, thiserror::Error)]
 pub enum GpuError {
+    /// The Vulkan loader (libvulkan) could not be loaded.
     #[error("the Vulkan loader could not be loaded ({0}); install libvulkan1 and a driver (Mesa lavapipe: mesa-vulkan-drivers)")]
     Loader(String),
+    /// No Vulkan device exists.
     #[error("no Vulkan device found")]
     NoDevice,
+    /// The device index asked for does not exist.
     #[error("device index {index} requested, but only {count} Vulkan device(s) exist")]
-    DeviceIndex { index: usize, count: usize },
+    DeviceIndex {
+        /// The index asked for.
+        index: usize,
+        /// How many devices exist.
+        count: usize,
+    },
+    /// The device or the request cannot be served (the text says why).
     #[error("no usable Vulkan device: {0}")]
     Unsupported(String),
+    /// The requested tracing back end is not available on the device.
     #[error("backend '{requested}' is not supported by device '{device}': {reason}")]
     BackendUnsupported {
+        /// The back end asked for.
         requested: &'static str,
+        /// The device's name.
         device: String,
+        /// What it lacks.
         reason: String,
     },
+    /// A host's device lacks required extensions, features or properties.
     #[error("the host's device '{device}' lacks what vk-denoise needs: {} (see the README's \"Embedding\")", missing.join(", "))]
     HostDeviceLacks {
+        /// The device's name.
         device: String,
         /// Each missing extension, feature or property, named as in the Vulkan specification.
         missing: Vec<String>,
     },
+    /// A Vulkan call returned an error.
     #[error("Vulkan call {call} failed: {result}")]
     Vk {
+        /// The call.
         call: &'static str,
+        /// What it returned.
         result: ash::vk::Result,
     },
+    /// Device memory could not be allocated.
     #[error("GPU memory allocation failed: {0}")]
     Alloc(#[from] gpu_allocator::AllocationError),
+    /// A shader's SPIR-V is malformed.
     #[error("invalid SPIR-V for shader {0}")]
     Spirv(String),
 }
 
+/// The result of the Vulkan layer's operations.
 pub type GpuResult<T> = Result<T, GpuError>;
 
 /// Adds the Vulkan call's name to a raw `vk::Result`.

@@ -5,7 +5,9 @@ use ash::vk;
 /// A compiled SPIR-V blob with its name (for error messages).
 #[derive(Clone, Copy)]
 pub struct ShaderStage {
+    /// The shader's file name.
     pub name: &'static str,
+    /// Its SPIR-V.
     pub spirv: &'static [u8],
 }
 
@@ -15,6 +17,7 @@ impl std::fmt::Debug for ShaderStage {
     }
 }
 
+/// A shader module of `shader`'s SPIR-V.
 pub fn create_shader_module(ctx: &GpuContext, shader: ShaderStage) -> GpuResult<vk::ShaderModule> {
     create_shader_module_from(ctx, shader.name, shader.spirv)
 }
@@ -48,6 +51,7 @@ pub struct DescriptorWriter {
 }
 
 impl DescriptorWriter {
+    /// A storage buffer at `binding`.
     pub fn storage_buffer(mut self, binding: u32, buffer: vk::Buffer) -> Self {
         self.buffers.push((
             binding,
@@ -61,6 +65,7 @@ impl DescriptorWriter {
         self
     }
 
+    /// A uniform buffer at `binding`.
     pub fn uniform_buffer(mut self, binding: u32, buffer: vk::Buffer) -> Self {
         self.buffers.push((
             binding,
@@ -74,6 +79,7 @@ impl DescriptorWriter {
         self
     }
 
+    /// A storage image (GENERAL) at `binding`.
     pub fn storage_image(mut self, binding: u32, view: vk::ImageView) -> Self {
         self.images.push((
             binding,
@@ -87,6 +93,8 @@ impl DescriptorWriter {
         self
     }
 
+    /// Combined image samplers (SHADER_READ_ONLY_OPTIMAL) at `binding`, from
+    /// array element 0.
     pub fn sampled_images(mut self, binding: u32, images: &[(vk::ImageView, vk::Sampler)]) -> Self {
         if images.is_empty() {
             return self;
@@ -141,6 +149,7 @@ impl DescriptorWriter {
         self
     }
 
+    /// An acceleration structure at `binding`.
     pub fn acceleration_structure(
         mut self,
         binding: u32,
@@ -150,6 +159,7 @@ impl DescriptorWriter {
         self
     }
 
+    /// Writes every binding into `set`.
     pub fn apply(self, ctx: &GpuContext, set: vk::DescriptorSet) {
         let mut writes = Vec::new();
         let accel_handles: Vec<[vk::AccelerationStructureKHR; 1]> =

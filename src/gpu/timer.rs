@@ -2,6 +2,8 @@
 use super::{GpuContext, GpuResult, VkContext};
 use ash::vk;
 
+/// GPU timestamps around passes: begin/end scopes in a command buffer,
+/// read back in milliseconds after the submission completed.
 pub struct GpuTimer {
     pool: vk::QueryPool,
     capacity: u32,
@@ -12,6 +14,7 @@ pub struct GpuTimer {
 }
 
 impl GpuTimer {
+    /// A timer of at most `max_scopes` scopes per command buffer.
     pub fn new(ctx: &GpuContext, max_scopes: u32) -> GpuResult<Self> {
         let info = vk::QueryPoolCreateInfo::default()
             .query_type(vk::QueryType::TIMESTAMP)
@@ -67,6 +70,7 @@ impl GpuTimer {
         Some(i)
     }
 
+    /// Ends `scope` (from [`GpuTimer::begin`]; None is ignored).
     pub fn end(&mut self, cmd: vk::CommandBuffer, scope: Option<u32>) {
         if let Some(i) = scope {
             unsafe {

@@ -19,32 +19,54 @@ pub enum DisplayView {
     /// The frame as the headless renderer writes it to PNG.
     #[default]
     Final,
+    /// The frame after TAA, tonemapped.
     Taa,
+    /// The composed frame (before TAA), tonemapped.
     Composed,
+    /// The noisy signals composed (no denoiser), tonemapped.
     ComposedNoisy,
+    /// The reference renderer's accumulation (its mean), tonemapped.
     Reference,
+    /// IN_DIFF's radiance (remodulated for display).
     DiffRadiance,
+    /// IN_DIFF's hit distance.
     DiffHitDist,
+    /// IN_SPEC's radiance (remodulated for display).
     SpecRadiance,
+    /// IN_SPEC's hit distance.
     SpecHitDist,
+    /// OUT_DIFF's radiance (the denoised diffuse).
     OutDiffRadiance,
+    /// OUT_DIFF's hit distance.
     OutDiffHitDist,
+    /// OUT_SPEC's radiance (the denoised specular).
     OutSpecRadiance,
+    /// OUT_SPEC's hit distance.
     OutSpecHitDist,
+    /// IN_NORMAL_ROUGHNESS's normals.
     Normals,
+    /// IN_NORMAL_ROUGHNESS's roughness.
     Roughness,
+    /// IN_VIEWZ, as a distance.
     ViewZ,
+    /// IN_MV: direction as hue, length as saturation.
     MotionVectors,
+    /// Direct lighting (emission seen and light reaching the primary hit).
     DirectLighting,
+    /// The primary hit's base colour.
     BaseColor,
+    /// The primary hit's metalness.
     Metalness,
+    /// The denoiser's diffuse history length (frames, against its cap).
     HistoryLengthDiff,
+    /// The denoiser's specular history length.
     HistoryLengthSpec,
     /// Transmission (red), clearcoat (green) and its roughness (blue).
     LayerFactors,
 }
 
 impl DisplayView {
+    /// Every view, in the panel's order.
     pub const ALL: [DisplayView; 23] = [
         DisplayView::Final,
         DisplayView::Taa,
@@ -71,6 +93,7 @@ impl DisplayView {
         DisplayView::LayerFactors,
     ];
 
+    /// The view's name, as the panel and the script's `view` command use it.
     pub fn name(self) -> &'static str {
         match self {
             DisplayView::Final => "final (tonemapped)",
@@ -109,14 +132,27 @@ impl DisplayView {
     }
 }
 
+/// A reference renderer's accumulation image
+/// ([`ReferenceRenderer::record_samples`](super::ReferenceRenderer::record_samples)):
+/// the sum of `samples` samples per pixel.
+#[derive(Clone, Copy)]
+pub struct Accumulation<'a> {
+    /// RGBA32F, the sum of the samples' radiance in RGB.
+    pub image: &'a Image,
+    /// How many samples per pixel it holds.
+    pub samples: u32,
+}
+
 /// How the display pass draws.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct DisplaySettings {
+    /// The image shown.
     pub view: DisplayView,
     /// Split screen: the undenoised composition left of this fraction of the width.
     pub split: Option<f32>,
     /// For the HDR views (the final frame has its own, from the post settings).
     pub tonemapper: Tonemapper,
+    /// Exposure of the HDR views, stops.
     pub exposure_stops: f32,
     /// World distance that maps to 63 % grey in hit-distance and depth views.
     pub distance_scale: f32,
@@ -153,6 +189,8 @@ struct DisplayConstants {
     motion_scale: f32,
     history_max: f32,
     history_channels: u32,
+    /// 1 / the reference's sample count: its image holds their sum.
+    reference_scale: f32,
 }
 
 const FLAG_REBLUR_PACKING: u32 = 1;
@@ -166,6 +204,8 @@ const BINDING_HISTORY_SPEC: u32 = 15;
 const BINDING_REFERENCE: u32 = 16;
 const BINDING_OUTPUT: u32 = 17;
 
+/// The viewer's display pass: any of the frame's images (or a reference
+/// accumulation) made displayable as RGBA8, optionally split against the noisy composition.
 pub struct DisplayPass {
     ctx: Arc<GpuContext>,
     kernels: StorageImageKernels,
@@ -175,6 +215,7 @@ pub struct DisplayPass {
 }
 
 impl DisplayPass {
+    /// The pass (its pipeline and 1×1 stand-ins for absent images).
     pub fn new(ctx: Arc<GpuContext>) -> GpuResult<Self> {
         let kernels = StorageImageKernels::new(
             &ctx,
@@ -210,17 +251,19 @@ impl DisplayPass {
     }
 
     /// Records the display pass of `renderer`'s last frame into `cmd` (on the
-    /// renderer's frame graph). `reference` is an RGBA32F image of the
-    /// renderer's size for [`DisplayView::Reference`].
+    /// renderer's frame graph). `reference` is what [`DisplayView::Reference`]
+    /// shows: a reference renderer's accumulation at the renderer's size,
+    /// which the caller has handed to the renderer's graph
+    /// ([`FrameGraph::import_image`](crate::gpu::graph::FrameGraph::import_image)).
     pub fn record(
         &mut self,
         cmd: vk::CommandBuffer,
         renderer: &mut RealtimeRenderer,
         settings: &DisplaySettings,
-        reference: Option<&Image>,
+        reference: Option<Accumulation>,
     ) -> GpuResult<()> {
         let ctx = self.ctx.clone();
-        let (w, h) = (renderer.settings.width, renderer.settings.height);
+        let (w, h) = (renderer.settings().width, renderer.settings().height);
         let stale = self
             .output
             .as_ref()
@@ -251,12 +294,14 @@ impl DisplayPass {
             ));
         };
         let reference = reference.filter(|r| {
-            r.extent.width == w
-                && r.extent.height == h
-                && r.format == vk::Format::R32G32B32A32_SFLOAT
+            r.image.extent.width == w
+                && r.image.extent.height == h
+                && r.image.format == vk::Format::R32G32B32A32_SFLOAT
         });
-        let reblur_packed = matches!(renderer.settings.packing, SignalPacking::Reblur { .. });
-        let taa_on = renderer.settings.post.taa;
+        let reference_scale = reference.map_or(0.0, |r| 1.0 / r.samples.max(1) as f32);
+        let reference = reference.map(|r| r.image);
+        let reblur_packed = matches!(renderer.settings().packing, SignalPacking::Reblur { .. });
+        let taa_on = renderer.settings().post.taa;
         let (images, graph) = renderer.images_and_graph();
         let history = images.history;
         let mut writer = DescriptorWriter::default();
@@ -315,6 +360,7 @@ impl DisplayPass {
             history_channels: history.as_ref().map_or(0, |hl| {
                 (hl.diffuse_channel & 255) | ((hl.specular_channel & 255) << 8)
             }),
+            reference_scale,
         };
         let push = bytemuck::bytes_of(&constants);
         let mut pass = Pass::new(

@@ -1,21 +1,24 @@
 //! Rendering: acceleration structures, the scene on the GPU, and the
 //! renderers built on the frame graph (gpu::graph).
 
-pub mod accel;
-pub mod display;
-pub mod frame;
-pub mod pipelines;
-pub mod post;
-pub mod realtime;
-pub mod reference;
-pub mod scene_gpu;
+mod accel;
+mod display;
+mod frame;
+mod pipelines;
+mod post;
+mod realtime;
+mod reference;
+mod scene_gpu;
+/// GPU self-tests of the shaders' own code (sampling, encodings, the
+/// display transforms), for the test suite; not part of the embedding API.
+#[doc(hidden)]
 pub mod selftest;
 
-pub use display::{DisplayPass, DisplaySettings, DisplayView};
+pub use display::{Accumulation, DisplayPass, DisplaySettings, DisplayView};
 pub use post::{PostSettings, Tonemapper};
 pub use realtime::{
     nan_watch_default, unpack_normal_roughness, FrameState, FrameTimings, HostTarget,
-    RealtimeRenderer, RealtimeSettings, Signal, SignalPacking,
+    RealtimeRenderer, RealtimeSettings, SettingsChange, Signal, SignalPacking,
 };
 pub use reference::{Checkpoint, Kernel, ReferenceRenderer, RenderOutput, RenderSettings};
 pub use scene_gpu::{EnvParams, GpuScene, SceneFeatures};
@@ -39,6 +42,7 @@ pub fn render_reference(
 }
 
 impl RenderOutput {
+    /// The radiance as an [`RgbImage`].
     pub fn image(&self) -> RgbImage {
         RgbImage {
             width: self.width,

@@ -26,6 +26,7 @@ pub enum Tonemapper {
 }
 
 impl Tonemapper {
+    /// Every display transform, in the panel's order.
     pub const ALL: [Tonemapper; 5] = [
         Tonemapper::Clip,
         Tonemapper::Aces,
@@ -45,6 +46,7 @@ impl Tonemapper {
         }
     }
 
+    /// Its name, as the CLI's `--tonemap` and the panel use it.
     pub fn name(self) -> &'static str {
         match self {
             Tonemapper::Clip => "clip",
@@ -59,12 +61,14 @@ impl Tonemapper {
 /// TAA and display settings.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PostSettings {
+    /// Temporal anti-aliasing on (else the composed frame goes to the display transform).
     pub taa: bool,
     /// Weight of the current frame in a long history (0.05: about twenty frames);
     /// younger histories average their frames equally.
     pub taa_blend: f32,
     /// Half-width of the variance-clipping box, in standard deviations.
     pub taa_clip_gamma: f32,
+    /// The display transform after exposure.
     pub tonemapper: Tonemapper,
     /// Exposure in stops, applied before the display transform.
     pub exposure_stops: f32,
@@ -168,10 +172,6 @@ impl PostPasses {
     /// The next frame starts TAA from its own samples.
     pub fn reset_history(&mut self) {
         self.history_valid = false;
-    }
-
-    pub fn memory_bytes(&self) -> u64 {
-        self.history.as_ref().map_or(0, Image::memory_bytes)
     }
 
     /// Records TAA, the history copy and the display transform.

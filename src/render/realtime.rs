@@ -58,6 +58,7 @@ pub enum Signal {
 }
 
 impl Signal {
+    /// Every signal, in binding order.
     pub const ALL: [Signal; 14] = [
         Signal::DiffRadianceHitDist,
         Signal::SpecRadianceHitDist,
@@ -99,6 +100,7 @@ impl Signal {
         }
     }
 
+    /// The image format the renderer stores it in.
     pub fn format(self) -> vk::Format {
         match self {
             Signal::DiffRadianceHitDist
@@ -118,6 +120,7 @@ impl Signal {
         }
     }
 
+    /// Bytes per texel of [`Signal::format`].
     pub fn bytes_per_pixel(self) -> u64 {
         match self.format() {
             vk::Format::R16G16B16A16_SFLOAT => 8,
@@ -184,7 +187,15 @@ impl Signal {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum SignalPacking {
     /// REBLUR: YCoCg radiance, normalized hit distance with these parameters (A, B, C).
-    Reblur { a: f32, b: f32, c: f32 },
+    Reblur {
+        /// hitDistanceParameters A: the base distance, metres. The
+        /// normalizing distance is (A + |viewZ|·B)·lerp(C, 1, smc(roughness)).
+        a: f32,
+        /// B: the share of the view depth added to A.
+        b: f32,
+        /// C: the factor applied at low roughness.
+        c: f32,
+    },
     /// RELAX: RGB radiance, hit distance in world units.
     Relax,
 }
@@ -198,17 +209,25 @@ impl SignalPacking {
     };
 }
 
-#[derive(Clone, Debug)]
+/// What a real-time frame computes and how; change a running renderer's
+/// with [`RealtimeRenderer::apply`].
+#[derive(Clone, Debug, PartialEq)]
 pub struct RealtimeSettings {
+    /// Render width, pixels.
     pub width: u32,
+    /// Render height, pixels.
     pub height: u32,
+    /// Maximum path length in bounces (Russian roulette ends most paths earlier).
     pub max_bounces: u32,
+    /// Seed of the per-pixel random sequences.
     pub seed: u32,
+    /// Environment intensity and rotation.
     pub env: EnvParams,
     /// Primary surface replacement through perfect mirrors, up to this many hops (0 = off).
     pub psr_max_hops: u32,
     /// One secondary path per pixel with a random lobe choice, instead of one per lobe.
     pub lobe_choice: bool,
+    /// How the diffuse and specular signals are packed (the denoiser's choice).
     pub packing: SignalPacking,
     /// Sub-pixel camera jitter (Halton 2,3).
     pub jitter: bool,
@@ -244,6 +263,8 @@ pub fn nan_watch_default() -> bool {
 }
 
 impl RealtimeSettings {
+    /// The defaults at `width` × `height`: 64 bounces, PSR on, jitter, one path
+    /// per signal, no denoiser, TAA and ACES.
     pub fn new(width: u32, height: u32) -> Self {
         Self {
             width,
@@ -266,6 +287,36 @@ impl RealtimeSettings {
         }
     }
 
+    /// Settings a renderer can run: a positive size, and the signal packing
+    /// the denoiser eats.
+    pub fn validate(&self) -> GpuResult<()> {
+        if self.width == 0 || self.height == 0 {
+            return Err(GpuError::Unsupported("image size must be positive".into()));
+        }
+        if let Some(d) = self.denoiser {
+            let reblur_packed = matches!(self.packing, SignalPacking::Reblur { .. });
+            if d.wants_reblur_packing() != reblur_packed {
+                return Err(GpuError::Unsupported(format!(
+                    "the {} denoiser needs {} signal packing",
+                    d.name(),
+                    if reblur_packed { "RELAX" } else { "REBLUR" }
+                )));
+            }
+        }
+        Ok(())
+    }
+
+    /// Whether the frame's signals (not only their display) depend on what
+    /// differs between `self` and `other`: then the history is stale.
+    fn signals_differ(&self, other: &Self) -> bool {
+        let mut a = self.clone();
+        // Everything but what only composition, the post passes or the watch read.
+        a.post = other.post;
+        a.compose_noisy = other.compose_noisy;
+        a.nan_watch = other.nan_watch;
+        a != *other
+    }
+
     /// Runs `denoiser` and packs the signals the way it eats them.
     pub fn with_denoiser(mut self, denoiser: Option<DenoiserSettings>) -> Self {
         let reblur_packed = matches!(self.packing, SignalPacking::Reblur { .. });
@@ -281,9 +332,21 @@ impl RealtimeSettings {
     }
 }
 
+/// What [`RealtimeRenderer::apply`] had to do for new settings.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct SettingsChange {
+    /// The images were created anew (another size or signal packing).
+    pub images_recreated: bool,
+    /// The denoiser was created anew (another size, denoiser or denoiser setting).
+    pub denoiser_recreated: bool,
+    /// The frame's signals change: the history restarted.
+    pub history_reset: bool,
+}
+
 /// What the denoisers and TAA read about the frame besides its images.
 #[derive(Clone, Debug)]
 pub struct FrameState {
+    /// Frames since the renderer started.
     pub frame_index: u32,
     /// This frame's camera, its position relative to the scene's
     /// `GpuScene::render_origin` (as every position the GPU sees).
@@ -292,6 +355,7 @@ pub struct FrameState {
     pub prev_camera: CameraBasis,
     /// Sub-pixel jitter in pixels, in [-0.5, 0.5].
     pub jitter: [f32; 2],
+    /// Last frame's jitter, pixels.
     pub prev_jitter: [f32; 2],
 }
 
@@ -317,7 +381,9 @@ pub struct HostTarget<'a> {
 /// GPU time per pass of the last frame (ms) and its numerical health.
 #[derive(Clone, Debug, Default)]
 pub struct FrameTimings {
+    /// Each timed pass's name and GPU time, ms.
     pub passes: Vec<(&'static str, f64)>,
+    /// Rays the trace pass cast.
     pub rays: u64,
     /// Texels whose radiance the trace pass found NaN or infinite and wrote
     /// as 0 (NRD's front-end sanitising): hidden from the denoisers, but
@@ -347,11 +413,15 @@ pub fn halton(mut i: u32, b: u32) -> f32 {
     r
 }
 
+/// The real-time renderer: per frame, NRD's signals traced, denoised,
+/// composed, TAA and the display transform (see [`RealtimeRenderer::record`]).
+/// It owns its images and history; create it once per scene upload and size.
 pub struct RealtimeRenderer {
     ctx: Arc<GpuContext>,
-    scene: GpuScene,
+    scene: Arc<GpuScene>,
+    /// The tracing back end it runs (ray queries or ray-tracing pipelines).
     pub backend: Backend,
-    pub settings: RealtimeSettings,
+    settings: RealtimeSettings,
     set_layout: vk::DescriptorSetLayout,
     pool: vk::DescriptorPool,
     set: vk::DescriptorSet,
@@ -375,27 +445,18 @@ pub struct RealtimeRenderer {
 }
 
 impl RealtimeRenderer {
+    /// A renderer of `scene` (owned, or shared with a [`ReferenceRenderer`](super::ReferenceRenderer)
+    /// as an `Arc`) with either tracing back end (None: the best the device has).
     pub fn new(
         ctx: Arc<GpuContext>,
-        scene: GpuScene,
+        scene: impl Into<Arc<GpuScene>>,
         backend: Option<Backend>,
         settings: RealtimeSettings,
     ) -> GpuResult<Self> {
-        if settings.width == 0 || settings.height == 0 {
-            return Err(GpuError::Unsupported("image size must be positive".into()));
-        }
+        let scene = scene.into();
+        settings.validate()?;
         let backend = ctx.caps.resolve_backend(backend)?;
         let set_layout = pipelines::tracing_set_layout(&ctx, scene.texture_count())?;
-        if let Some(d) = settings.denoiser {
-            let reblur_packed = matches!(settings.packing, SignalPacking::Reblur { .. });
-            if d.wants_reblur_packing() != reblur_packed {
-                return Err(GpuError::Unsupported(format!(
-                    "the {} denoiser needs {} signal packing",
-                    d.name(),
-                    if reblur_packed { "RELAX" } else { "REBLUR" }
-                )));
-            }
-        }
         let pool = pipelines::tracing_pool(&ctx, scene.texture_count(), 3)?;
         let layouts = [set_layout, set_layout, set_layout];
         let alloc = vk::DescriptorSetAllocateInfo::default()
@@ -578,7 +639,8 @@ impl RealtimeRenderer {
     /// pipelines take seconds to compile on lavapipe, even from Mesa's cache):
     /// only the descriptor sets are rewritten. Any other scene gets pipelines
     /// of its own, as a new renderer would.
-    pub fn set_scene(&mut self, scene: GpuScene) -> GpuResult<()> {
+    pub fn set_scene(&mut self, scene: impl Into<Arc<GpuScene>>) -> GpuResult<()> {
+        let scene = scene.into();
         let keeps_pipelines = scene.features == self.scene.features
             && scene.texture_count() == self.scene.texture_count();
         if !keeps_pipelines {
@@ -600,58 +662,97 @@ impl RealtimeRenderer {
         Ok(())
     }
 
-    /// A resolution change recreates the images and restarts the history.
-    pub fn resize(&mut self, width: u32, height: u32) -> GpuResult<()> {
-        if width == 0 || height == 0 {
-            return Err(GpuError::Unsupported("image size must be positive".into()));
-        }
-        self.ctx.wait_idle();
-        self.settings.width = width;
-        self.settings.height = height;
-        self.state = None;
-        // The denoiser's pools have the render size: make them anew.
-        if let Some(d) = self.settings.denoiser {
-            self.denoiser = None;
-            let signals = denoised_signals(&self.scene.features);
-            self.denoiser = Some(Denoiser::new(self.ctx.clone(), width, height, d, signals)?);
-        }
-        self.create_images()
+    /// The settings the renderer runs with; change them with [`Self::apply`].
+    pub fn settings(&self) -> &RealtimeSettings {
+        &self.settings
     }
 
-    /// Switches the denoiser (None: compose the noisy signals), with the signal
-    /// packing it eats, and restarts the history.
-    pub fn set_denoiser(&mut self, denoiser: Option<DenoiserSettings>) -> GpuResult<()> {
-        self.ctx.wait_idle();
-        let settings = self.settings.clone().with_denoiser(denoiser);
-        self.denoiser = None;
-        self.reset_history();
-        let signals = denoised_signals(&self.scene.features);
-        match denoiser
-            .map(|d| {
-                Denoiser::new(
-                    self.ctx.clone(),
-                    settings.width,
-                    settings.height,
-                    d,
-                    signals,
-                )
-            })
-            .transpose()
-        {
-            Ok(d) => {
-                self.denoiser = d;
-                self.settings = settings;
-                // Composition's slots follow the denoiser's signals.
-                self.write_sets();
-                self.watch_denoised_specular();
-                Ok(())
-            }
-            Err(e) => {
-                // Left without one, consistently.
-                self.settings = self.settings.clone().with_denoiser(None);
-                Err(e)
+    /// Runs with `new` from the next frame on, doing only what the change
+    /// calls for: images are created anew for another size or signal
+    /// packing, the denoiser for another size, denoiser or denoiser
+    /// setting, and the history restarts whenever the frame's signals would
+    /// differ from those it holds (anything but the post-processing, the
+    /// noisy composition and the NaN watch). Changes of the post settings
+    /// alone take effect without a reset (TAA restarts its own history when
+    /// it is switched back on).
+    ///
+    /// On an error the renderer keeps running: with `new`'s settings but
+    /// without a denoiser if only the denoiser failed, else unchanged.
+    ///
+    /// ```no_run
+    /// # use vk_denoise::render::{RealtimeRenderer, SettingsChange};
+    /// # fn brighter(renderer: &mut RealtimeRenderer) -> vk_denoise::gpu::GpuResult<()> {
+    /// let mut settings = renderer.settings().clone();
+    /// settings.post.exposure_stops += 1.0;
+    /// // Only the display transform changes: the history is kept.
+    /// assert_eq!(renderer.apply(&settings)?, SettingsChange::default());
+    /// settings.max_bounces = 2;
+    /// assert!(renderer.apply(&settings)?.history_reset);
+    /// # Ok(())
+    /// # }
+    /// ```
+    pub fn apply(&mut self, new: &RealtimeSettings) -> GpuResult<SettingsChange> {
+        new.validate()?;
+        let old = self.settings.clone();
+        if *new == old {
+            return Ok(SettingsChange::default());
+        }
+        let resized = (new.width, new.height) != (old.width, old.height);
+        let packing_kind = |s: &RealtimeSettings| matches!(s.packing, SignalPacking::Relax);
+        let change = SettingsChange {
+            images_recreated: resized || packing_kind(new) != packing_kind(&old),
+            denoiser_recreated: resized || new.denoiser != old.denoiser,
+            history_reset: new.signals_differ(&old),
+        };
+        if change.images_recreated || change.denoiser_recreated {
+            self.ctx.wait_idle();
+        }
+        if new.nan_watch && !old.nan_watch {
+            let ctx = self.ctx.clone();
+            self.graph.enable_nan_watch(&ctx)?;
+        } else if !new.nan_watch {
+            self.graph.disable_nan_watch();
+        }
+        self.settings = new.clone();
+        let mut result = Ok(change);
+        if change.denoiser_recreated {
+            self.denoiser = None;
+            let signals = denoised_signals(&self.scene.features);
+            let created = new
+                .denoiser
+                .map(|d| Denoiser::new(self.ctx.clone(), new.width, new.height, d, signals))
+                .transpose();
+            match created {
+                Ok(d) => self.denoiser = d,
+                Err(e) => {
+                    // Left without one, consistently.
+                    self.settings.denoiser = None;
+                    result = Err(e);
+                }
             }
         }
+        if change.images_recreated {
+            self.state = None;
+            self.create_images()?;
+        } else if change.denoiser_recreated {
+            // Composition's slots follow the denoiser's signals.
+            self.write_sets();
+            self.watch_denoised_specular();
+        }
+        if change.history_reset || change.denoiser_recreated {
+            self.reset_history();
+        }
+        result
+    }
+
+    /// A resolution change: [`Self::apply`] with another size.
+    pub fn resize(&mut self, width: u32, height: u32) -> GpuResult<()> {
+        let new = RealtimeSettings {
+            width,
+            height,
+            ..self.settings.clone()
+        };
+        self.apply(&new).map(|_| ())
     }
 
     /// Forgets the previous frame (camera cut): the next frame's motion is zero
@@ -678,6 +779,8 @@ impl RealtimeRenderer {
         )
     }
 
+    /// The frame graph that tracks the renderer's images (for passes a host
+    /// records after the frame).
     pub fn graph_mut(&mut self) -> &mut FrameGraph {
         &mut self.graph
     }
@@ -709,18 +812,32 @@ impl RealtimeRenderer {
         self.denoiser.as_ref().map_or(0, |d| d.memory_bytes())
     }
 
+    /// The last frame's cameras and jitter (None before the first frame or after a reset).
     pub fn frame_state(&self) -> Option<&FrameState> {
         self.state.as_ref()
     }
 
+    /// The scene it renders.
     pub fn scene(&self) -> &GpuScene {
         &self.scene
     }
 
-    pub fn scene_mut(&mut self) -> &mut GpuScene {
-        &mut self.scene
+    /// The scene, shared (a reference renderer of the same upload takes it).
+    pub fn shared_scene(&self) -> Arc<GpuScene> {
+        self.scene.clone()
     }
 
+    /// The scene, to move its instances (animation); an error while it is
+    /// shared with another renderer.
+    pub fn scene_mut(&mut self) -> GpuResult<&mut GpuScene> {
+        Arc::get_mut(&mut self.scene).ok_or_else(|| {
+            GpuError::Unsupported(
+                "the scene is shared with another renderer: its instances cannot move".into(),
+            )
+        })
+    }
+
+    /// The image of signal `s`.
     pub fn image(&self, s: Signal) -> &Image {
         &self.images[Signal::ALL.iter().position(|x| *x == s).unwrap_or(0)]
     }

@@ -6,7 +6,7 @@ use super::frame::{
 };
 use super::pipelines::{self, TraceKernel};
 use super::scene_gpu::{EnvParams, GpuScene};
-use crate::gpu::graph::{BufferUse, FrameGraph, ImageUse, Pass, Work};
+use crate::gpu::graph::{BufferUse, FrameGraph, ImageState, ImageUse, Pass, Work};
 use crate::gpu::{
     Backend, Buffer, DescriptorWriter, GpuContext, GpuError, GpuResult, GpuTimer, Image, VkContext,
 };
@@ -26,13 +26,19 @@ pub(crate) struct PassConstants {
 /// What a reference render computes.
 #[derive(Clone, Debug)]
 pub struct RenderSettings {
+    /// Image width, pixels.
     pub width: u32,
+    /// Image height, pixels.
     pub height: u32,
+    /// Samples per pixel.
     pub spp: u32,
     /// Maximum path length in bounces (Russian roulette ends most paths earlier).
     pub max_bounces: u32,
+    /// Seed of the per-pixel random sequences.
     pub seed: u32,
+    /// The camera.
     pub camera: Camera,
+    /// Environment intensity and rotation.
     pub env: EnvParams,
     /// Samples per pixel in one submission; None picks about 512k paths per submission.
     pub samples_per_pass: Option<u32>,
@@ -56,6 +62,8 @@ pub struct RenderSettings {
 }
 
 impl RenderSettings {
+    /// The defaults: 64 bounces, Russian roulette from the default depth,
+    /// environment sampling on, jittered camera rays, texture prefiltering.
     pub fn new(width: u32, height: u32, spp: u32, camera: Camera) -> Self {
         Self {
             width,
@@ -91,6 +99,7 @@ pub struct Checkpoint<'a> {
 /// Which kernel runs.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Kernel {
+    /// Unidirectional path tracing with next-event estimation and MIS.
     PathTrace,
     /// Camera rays only, closest hit, no shading: the device's ray-cast ceiling.
     RayCast,
@@ -99,21 +108,31 @@ pub enum Kernel {
 /// A finished render: linear RGB radiance, row-major from the top row.
 #[derive(Clone, Debug)]
 pub struct RenderOutput {
+    /// Image width, pixels.
     pub width: u32,
+    /// Image height, pixels.
     pub height: u32,
+    /// The mean radiance: linear RGB, row-major from the top row.
     pub pixels: Vec<[f32; 3]>,
     /// Samples dropped because they were NaN or infinite (should be 0).
     pub dropped_samples: u64,
+    /// Rays traced.
     pub rays: u64,
     /// GPU time of the tracing passes (timestamps), ms.
     pub gpu_ms: f64,
+    /// Submissions the render took.
     pub passes: u32,
+    /// The tracing back end that ran.
     pub backend: Backend,
 }
 
+/// The reference renderer: progressive path tracing into an accumulation
+/// image (see [`ReferenceRenderer::render_progressive`] and, recording into a
+/// host's command buffer, [`ReferenceRenderer::record_samples`]).
 pub struct ReferenceRenderer {
     ctx: Arc<GpuContext>,
     scene: Arc<GpuScene>,
+    /// The tracing back end it runs.
     pub backend: Backend,
     set_layout: vk::DescriptorSetLayout,
     pool: vk::DescriptorPool,
@@ -131,6 +150,7 @@ pub struct ReferenceRenderer {
 }
 
 impl ReferenceRenderer {
+    /// A renderer of `scene` with either back end (None: the best the device has).
     pub fn new(
         ctx: Arc<GpuContext>,
         scene: Arc<GpuScene>,
@@ -199,12 +219,14 @@ impl ReferenceRenderer {
             shaders::RAYCAST_RGEN,
             features,
         )?);
+        // Written in the command stream (vkCmdUpdateBuffer), so batches can
+        // be recorded before earlier ones ran.
         self.uniforms = Some(Buffer::new(
             &ctx,
             "frame uniforms",
             std::mem::size_of::<FrameUniforms>() as u64,
-            vk::BufferUsageFlags::UNIFORM_BUFFER,
-            MemoryLocation::CpuToGpu,
+            vk::BufferUsageFlags::UNIFORM_BUFFER | vk::BufferUsageFlags::TRANSFER_DST,
+            MemoryLocation::GpuOnly,
         )?);
         self.counter = Some(Buffer::new(
             &ctx,
@@ -259,7 +281,7 @@ impl ReferenceRenderer {
         Ok(())
     }
 
-    fn write_uniforms(&mut self, s: &RenderSettings) {
+    fn uniforms_of(&self, s: &RenderSettings) -> FrameUniforms {
         let mut u = FrameUniforms::new(&self.scene, &s.camera, s.width, s.height, s.env);
         u.max_bounces = s.max_bounces;
         u.seed = s.seed;
@@ -270,10 +292,169 @@ impl ReferenceRenderer {
         if s.pixel_centre {
             u.flags |= FLAG_PIXEL_CENTRE;
         }
-        if let Some(b) = self.uniforms.as_mut() {
-            b.write(0, bytemuck::bytes_of(&u));
-        }
+        u
     }
+
+    /// Records one batch into `cmd`: the frame constants, `count` samples
+    /// per pixel from sample `sample_base` on (0 restarts the accumulation)
+    /// added to the accumulation image, the ray counter made host-visible,
+    /// and with `readback` the image copied into the readback buffer.
+    fn record_batch(
+        &mut self,
+        cmd: vk::CommandBuffer,
+        uniforms: &FrameUniforms,
+        kernel: Kernel,
+        sample_base: u32,
+        count: u32,
+        readback: bool,
+    ) -> GpuResult<()> {
+        let push = PassConstants {
+            sample_base,
+            sample_count: count,
+        };
+        let (Some(accum), Some(counter), Some(readback_buffer), Some(uniform_buffer)) =
+            (&self.accum, &self.counter, &self.readback, &self.uniforms)
+        else {
+            return Err(GpuError::Unsupported("renderer not initialised".into()));
+        };
+        let kernels = match kernel {
+            Kernel::PathTrace => &self.path_trace,
+            Kernel::RayCast => &self.ray_cast,
+        };
+        let Some(kernels) = kernels.as_ref() else {
+            return Err(GpuError::Unsupported("renderer not initialised".into()));
+        };
+        let ctx = &self.ctx;
+        let graph = &mut self.graph;
+        let (counter, uniform_buffer) = (counter.raw, uniform_buffer.raw);
+        self.timer.reset(cmd);
+        graph.record(
+            ctx,
+            cmd,
+            Pass::update_buffer(
+                "frame constants",
+                uniform_buffer,
+                bytemuck::bytes_of(uniforms),
+            ),
+            None,
+        );
+        graph.record(
+            ctx,
+            cmd,
+            Pass::fill_buffer("clear ray counter", counter, 0),
+            None,
+        );
+        let push_bytes = bytemuck::bytes_of(&push);
+        let extent = self.extent;
+        let work = kernels.work(
+            self.layout,
+            self.set,
+            push_bytes,
+            [extent.width, extent.height],
+        );
+        let name = match kernel {
+            Kernel::PathTrace => "path trace",
+            Kernel::RayCast => "ray cast",
+        };
+        graph.record(
+            ctx,
+            cmd,
+            Pass::new(name, work)
+                .image(accum, ImageUse::StorageReadWrite)
+                .buffer(uniform_buffer, BufferUse::UniformRead)
+                .buffer(counter, BufferUse::StorageReadWrite),
+            Some(&mut self.timer),
+        );
+        if readback {
+            graph.record(
+                ctx,
+                cmd,
+                Pass::new(
+                    "readback",
+                    Work::CopyImageToBuffer {
+                        image: accum,
+                        buffer: readback_buffer.raw,
+                    },
+                )
+                .image(accum, ImageUse::TransferSrc),
+                None,
+            );
+            graph.record(
+                ctx,
+                cmd,
+                Pass::host_read("host read", readback_buffer.raw),
+                None,
+            );
+        }
+        graph.record(
+            ctx,
+            cmd,
+            Pass::host_read("host read counter", counter),
+            None,
+        );
+        Ok(())
+    }
+
+    /// Records `count` more path-traced samples per pixel of `settings` (its
+    /// size, camera and path options; `spp` is not read) into the caller's
+    /// command buffer, which the caller submits. They are added to the
+    /// accumulation image, where `sample_base` samples already are (0
+    /// restarts it): RGBA32F, the sum of the samples' radiance in RGB and
+    /// the count of dropped non-finite samples in A, so the mean is the sum
+    /// over `sample_base + count`. The image is left in the state
+    /// [`ReferenceRenderer::ACCUMULATION_STATE`] names, for a host's frame
+    /// graph to import, read and release back into. Batches run in the
+    /// order recorded, on one queue (they share the image).
+    pub fn record_samples(
+        &mut self,
+        cmd: vk::CommandBuffer,
+        settings: &RenderSettings,
+        sample_base: u32,
+        count: u32,
+    ) -> GpuResult<&Image> {
+        if settings.width == 0 || settings.height == 0 || count == 0 {
+            return Err(GpuError::Unsupported(
+                "image size and sample count must be positive".into(),
+            ));
+        }
+        self.ensure_size(settings.width, settings.height)?;
+        let uniforms = self.uniforms_of(settings);
+        self.record_batch(cmd, &uniforms, Kernel::PathTrace, sample_base, count, false)?;
+        self.accum
+            .as_ref()
+            .ok_or_else(|| GpuError::Unsupported("renderer not initialised".into()))
+    }
+
+    /// The accumulation image (None before the first batch).
+    pub fn accumulation(&self) -> Option<&Image> {
+        self.accum.as_ref()
+    }
+
+    /// The mean of the `samples` samples per pixel the accumulation holds
+    /// (after [`Self::record_samples`] batches completed): linear RGB,
+    /// row-major from the top row.
+    pub fn read_mean(&mut self, samples: u32) -> GpuResult<Vec<[f32; 3]>> {
+        let Some(accum) = self.accum.as_ref() else {
+            return Err(GpuError::Unsupported("nothing accumulated yet".into()));
+        };
+        let raw = self.graph.read_image(&self.ctx, accum, 16)?;
+        let inv = 1.0 / samples.max(1) as f32;
+        Ok(bytemuck::pod_collect_to_vec::<u8, f32>(&raw)
+            .chunks_exact(4)
+            .map(|p| [p[0] * inv, p[1] * inv, p[2] * inv])
+            .collect())
+    }
+
+    /// The accumulation image's state after [`Self::record_samples`]: GENERAL,
+    /// last written by a compute or ray-tracing shader.
+    pub const ACCUMULATION_STATE: ImageState = ImageState {
+        layout: vk::ImageLayout::GENERAL,
+        access: vk::AccessFlags::SHADER_WRITE,
+        stage: vk::PipelineStageFlags::from_raw(
+            vk::PipelineStageFlags::COMPUTE_SHADER.as_raw()
+                | vk::PipelineStageFlags::RAY_TRACING_SHADER_KHR.as_raw(),
+        ),
+    };
 
     /// Renders `settings.spp` samples per pixel in passes; `progress(done, total)`
     /// is called after each pass.
@@ -306,7 +487,7 @@ impl ReferenceRenderer {
             ));
         }
         self.ensure_size(settings.width, settings.height)?;
-        self.write_uniforms(settings);
+        let uniforms = self.uniforms_of(settings);
         let mut stops: Vec<u32> = checkpoints
             .iter()
             .copied()
@@ -330,71 +511,10 @@ impl ReferenceRenderer {
         let ctx = self.ctx.clone();
         while done < settings.spp {
             let count = per_pass.min(stops[next_stop] - done);
-            let push = PassConstants {
-                sample_base: done,
-                sample_count: count,
-            };
             let at_stop = done + count == stops[next_stop];
-            let (accum, counter, readback) = match (&self.accum, &self.counter, &self.readback) {
-                (Some(a), Some(c), Some(r)) => (a, c.raw, r.raw),
-                _ => return Err(GpuError::Unsupported("renderer not initialised".into())),
-            };
-            let kernels = match kernel {
-                Kernel::PathTrace => &self.path_trace,
-                Kernel::RayCast => &self.ray_cast,
-            };
-            let Some(kernels) = kernels.as_ref() else {
-                return Err(GpuError::Unsupported("renderer not initialised".into()));
-            };
-            let graph = &mut self.graph;
-            let timer = &mut self.timer;
-            let (layout, set) = (self.layout, self.set);
-            let extent = self.extent;
+            // The counter is read after every batch; the image only at a stop.
             ctx.submit_and_wait(|cmd| {
-                timer.reset(cmd);
-                graph.record(
-                    &ctx,
-                    cmd,
-                    Pass::fill_buffer("clear ray counter", counter, 0),
-                    None,
-                );
-                let push_bytes = bytemuck::bytes_of(&push);
-                let work = kernels.work(layout, set, push_bytes, [extent.width, extent.height]);
-                let name = match kernel {
-                    Kernel::PathTrace => "path trace",
-                    Kernel::RayCast => "ray cast",
-                };
-                graph.record(
-                    &ctx,
-                    cmd,
-                    Pass::new(name, work)
-                        .image(accum, ImageUse::StorageReadWrite)
-                        .buffer(counter, BufferUse::StorageReadWrite),
-                    Some(timer),
-                );
-                if at_stop {
-                    graph.record(
-                        &ctx,
-                        cmd,
-                        Pass::new(
-                            "readback",
-                            Work::CopyImageToBuffer {
-                                image: accum,
-                                buffer: readback,
-                            },
-                        )
-                        .image(accum, ImageUse::TransferSrc),
-                        None,
-                    );
-                    graph.record(&ctx, cmd, Pass::host_read("host read", readback), None);
-                }
-                graph.record(
-                    &ctx,
-                    cmd,
-                    Pass::host_read("host read counter", counter),
-                    None,
-                );
-                Ok(())
+                self.record_batch(cmd, &uniforms, kernel, done, count, at_stop)
             })?;
             if let Some(c) = &self.counter {
                 rays += c.read_u32(0) as u64;

@@ -212,10 +212,15 @@ type PrimRange = (u32, u32, u32, u32, u32);
 /// [`crate::scene::Features`].
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub struct SceneFeatures {
+    /// Alpha-tested (MASK) materials: the any-hit test runs.
     pub alpha_test: bool,
+    /// An environment map to sample.
     pub env_map: bool,
+    /// Emissive triangles to sample.
     pub emissive_triangles: bool,
+    /// Punctual (point, spot, directional) lights.
     pub punctual_lights: bool,
+    /// Textures of any kind.
     pub textures: bool,
     /// Normal textures (only read where `textures` is on too).
     pub normal_maps: bool,
@@ -311,9 +316,11 @@ fn dielectric_f0(m: &crate::scene::Material) -> glam::Vec3 {
 pub const MIN_TEXTURE_SLOTS: u32 = 32;
 
 /// Environment parameters that can change without re-uploading the scene.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct EnvParams {
+    /// Multiplier of the environment's radiance.
     pub intensity: f32,
+    /// Rotation of the environment about +Y, degrees.
     pub rotation_deg: f32,
 }
 
@@ -326,6 +333,9 @@ impl Default for EnvParams {
     }
 }
 
+/// A scene on the GPU: geometry, materials, textures, lights, the environment
+/// with its importance-sampling tables, and the acceleration structures.
+/// Renderers take it (owned or shared through an `Arc`).
 pub struct GpuScene {
     ctx: Arc<GpuContext>,
 
@@ -334,12 +344,16 @@ pub struct GpuScene {
     /// [`SceneFeatures::ALL`] before creating a renderer to run the
     /// unspecialised pipeline.
     pub features: SceneFeatures,
+    /// Punctual lights uploaded.
     pub num_lights: u32,
+    /// Emissive triangles uploaded (the light-sampling list).
     pub num_emissive: u32,
+    /// Environment map size (1×1 without one).
     pub env_size: (u32, u32),
     /// Whether the scene has an environment; without one the GPU holds a
     /// black 1x1 stand-in that must not be sampled (see `FrameUniforms::new`).
     pub(crate) has_env: bool,
+    /// Triangles in the scene (all instances).
     pub triangle_count: u64,
     /// The scene's size in metres, at most 1: self-intersection offsets near
     /// the origin scale with it, so a scene 1e-4 m across is not offset
@@ -467,6 +481,7 @@ const STORAGE: vk::BufferUsageFlags = vk::BufferUsageFlags::from_raw(
 );
 
 impl GpuScene {
+    /// Uploads `scene` and builds its acceleration structures.
     pub fn new(ctx: Arc<GpuContext>, scene: &Scene) -> GpuResult<Self> {
         let bounds = scene.bounds();
         let mut s = Self {
@@ -1009,6 +1024,7 @@ impl GpuScene {
         self.write_instance_state(&t, &t)
     }
 
+    /// The top-level acceleration structure.
     pub fn tlas(&self) -> vk::AccelerationStructureKHR {
         self.tlas
             .as_ref()
@@ -1016,7 +1032,7 @@ impl GpuScene {
     }
 
     /// Number of entries in the bindless texture array (binding 13): the
-    /// scene's textures and a stand-in, padded (see [`MIN_TEXTURE_SLOTS`]).
+    /// scene's textures and a stand-in, padded (at least 32, so scenes with up to 31 textures share one pipeline layout).
     pub fn texture_count(&self) -> u32 {
         self.texture_bindings.len() as u32
     }

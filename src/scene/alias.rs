@@ -13,9 +13,12 @@ pub struct AliasEntry {
     pub _pad: u32,
 }
 
+/// An alias table over a discrete distribution.
 #[derive(Clone, Debug, Default)]
 pub struct AliasTable {
+    /// One entry per bin.
     pub entries: Vec<AliasEntry>,
+    /// The sum of the weights it was built from.
     pub total: f64,
 }
 

@@ -3,37 +3,54 @@
 //! Evaluating at a time gives every instance's world transform.
 use glam::{Mat4, Quat, Vec3};
 
+/// A glTF node: its parent and local translation, rotation and scale.
 #[derive(Clone, Debug)]
 pub struct Node {
+    /// The parent node (None for a root).
     pub parent: Option<usize>,
+    /// Local translation.
     pub translation: Vec3,
+    /// Local rotation.
     pub rotation: Quat,
+    /// Local scale.
     pub scale: Vec3,
 }
 
 impl Node {
+    /// The local transform (T · R · S).
     pub fn local(&self) -> Mat4 {
         Mat4::from_scale_rotation_translation(self.scale, self.rotation, self.translation)
     }
 }
 
+/// A sampler's interpolation.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Interpolation {
+    /// Linear (spherical linear for rotations).
     Linear,
+    /// The earlier key's value, held.
     Step,
+    /// Hermite spline with in- and out-tangents per key.
     CubicSpline,
 }
 
+/// The keyed values of a channel.
 #[derive(Clone, Debug)]
 pub enum Values {
+    /// Translations.
     Translation(Vec<Vec3>),
+    /// Rotations (unit quaternions).
     Rotation(Vec<Quat>),
+    /// Scales.
     Scale(Vec<Vec3>),
 }
 
+/// One animated property of one node.
 #[derive(Clone, Debug)]
 pub struct Channel {
+    /// The node it animates.
     pub node: usize,
+    /// How values between keys are found.
     pub interpolation: Interpolation,
     /// Key times, seconds, non-decreasing.
     pub times: Vec<f32>,
@@ -41,13 +58,17 @@ pub struct Channel {
     pub values: Values,
 }
 
+/// A glTF animation: channels played together.
 #[derive(Clone, Debug, Default)]
 pub struct Animation {
+    /// Its name in the file.
     pub name: String,
+    /// Its channels.
     pub channels: Vec<Channel>,
 }
 
 impl Animation {
+    /// Its length: the latest key time of any channel, seconds.
     pub fn duration(&self) -> f32 {
         self.channels
             .iter()

@@ -111,9 +111,13 @@ const TALL_BLOCK: [Quad; 5] = [
 /// Reflectances and emission of the box, per surface.
 #[derive(Clone, Copy, Debug)]
 pub struct CornellColors {
+    /// Reflectance of the white walls, floor and ceiling.
     pub white: Vec3,
+    /// Reflectance of the red (left) wall.
     pub red: Vec3,
+    /// Reflectance of the green (right) wall.
     pub green: Vec3,
+    /// Emitted radiance of the light.
     pub light: Vec3,
 }
 
@@ -170,6 +174,7 @@ pub fn cornell_box() -> Scene {
     cornell_box_with(CornellColors::default())
 }
 
+/// The Cornell box with `colors`.
 pub fn cornell_box_with(colors: CornellColors) -> Scene {
     let inside = Vec3::new(0.278, 0.274, 0.280);
     let materials = vec![

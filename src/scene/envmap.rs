@@ -13,9 +13,12 @@ use std::path::Path;
 /// RGBA f32), so a hostile header cannot make the loader allocate more.
 pub const MAX_ENV_TEXELS: usize = 16384 * 8192;
 
+/// An equirectangular environment map (linear RGB radiance).
 #[derive(Clone, Debug)]
 pub struct EnvMap {
+    /// Width, texels.
     pub width: u32,
+    /// Height, texels.
     pub height: u32,
     /// Linear RGB radiance, row-major from the top row, RGBA with A = 1.
     pub texels: Vec<[f32; 4]>,
@@ -124,7 +127,7 @@ impl EnvMap {
 
     /// Decodes an environment map already in memory; `path` names it in
     /// errors and its extension (.hdr or .exr) gives the format. Maps over
-    /// [`MAX_ENV_TEXELS`] are refused before their texels are allocated.
+    /// 16384 × 8192 texels are refused before their texels are allocated.
     pub fn from_bytes(bytes: &[u8], path: &Path) -> SceneResult<Self> {
         let err = |reason: String| SceneError::EnvMap {
             path: path.to_path_buf(),

@@ -29,12 +29,17 @@ pub struct Features {
     /// Any material with a specular lobe (not pure Lambert): reflection,
     /// transmission or a coat.
     pub specular_lobes: bool,
+    /// KHR_materials_transmission.
     pub transmission: bool,
+    /// KHR_materials_volume.
     pub volume: bool,
     /// KHR_materials_clearcoat layers.
     pub clearcoat: bool,
+    /// KHR_materials_sheen.
     pub sheen: bool,
+    /// KHR_materials_iridescence.
     pub iridescence: bool,
+    /// KHR_materials_anisotropy.
     pub anisotropy: bool,
     /// KHR_materials_unlit materials.
     pub unlit: bool,

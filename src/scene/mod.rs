@@ -2,10 +2,10 @@
 //! lights, cameras and the environment map; imported from glTF or built in code.
 //! Everything here is validated before it can reach the GPU.
 
-pub mod alias;
+mod alias;
 pub mod animation;
 pub mod cornell;
-pub mod envmap;
+pub(crate) mod envmap;
 mod features;
 mod gltf_import;
 pub mod procedural;
@@ -26,88 +26,165 @@ use std::path::PathBuf;
 /// Errors of scene import and validation; each names the file and the element.
 #[derive(Debug, thiserror::Error)]
 pub enum SceneError {
+    /// The file could not be read.
     #[error("{path}: cannot read file: {source}")]
     Io {
+        /// The file.
         path: PathBuf,
+        /// The error.
         #[source]
         source: std::io::Error,
     },
+    /// The file is not glTF (JSON or GLB).
     #[error("{path}: not a glTF file: {reason}")]
-    NotGltf { path: PathBuf, reason: String },
+    NotGltf {
+        /// The file.
+        path: PathBuf,
+        /// Why not.
+        reason: String,
+    },
+    /// The glTF breaks the specification.
     #[error("{path}: invalid glTF: {reason}")]
-    Invalid { path: PathBuf, reason: String },
+    Invalid {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong.
+        reason: String,
+    },
+    /// The file requires an extension this importer does not implement.
     #[error("{path}: required extension {extension} is not supported")]
-    UnsupportedRequiredExtension { path: PathBuf, extension: String },
+    UnsupportedRequiredExtension {
+        /// The file.
+        path: PathBuf,
+        /// The extension's name.
+        extension: String,
+    },
+    /// A buffer is missing, short or malformed.
     #[error("{path}: buffer {index}: {reason}")]
     Buffer {
+        /// The file.
         path: PathBuf,
+        /// The buffer's index.
         index: usize,
+        /// What is wrong.
         reason: String,
     },
+    /// An image is missing or cannot be decoded.
     #[error("{path}: image {index}: {reason}")]
     Image {
+        /// The file.
         path: PathBuf,
+        /// The image's index.
         index: usize,
+        /// What is wrong.
         reason: String,
     },
+    /// A mesh primitive's accessors or indices are unusable.
     #[error("{path}: mesh {mesh} ('{name}') primitive {primitive}: {reason}")]
     Primitive {
+        /// The file.
         path: PathBuf,
+        /// The mesh's index.
         mesh: usize,
+        /// The mesh's name.
         name: String,
+        /// The primitive's index in the mesh.
         primitive: usize,
+        /// What is wrong.
         reason: String,
     },
+    /// A material's values or textures are unusable.
     #[error("{path}: material {index} ('{name}'): {reason}")]
     Material {
+        /// The file.
         path: PathBuf,
+        /// The material's index.
         index: usize,
+        /// Its name.
         name: String,
+        /// What is wrong.
         reason: String,
     },
+    /// A node's transform or hierarchy is unusable.
     #[error("{path}: node {index}: {reason}")]
     Node {
+        /// The file.
         path: PathBuf,
+        /// The node's index.
         index: usize,
+        /// What is wrong.
         reason: String,
     },
+    /// A camera cannot be used.
     #[error("{path}: camera {index} ('{name}'): {reason}")]
     Camera {
+        /// The file.
         path: PathBuf,
+        /// The camera's index.
         index: usize,
+        /// Its name.
         name: String,
+        /// What is wrong.
         reason: String,
     },
+    /// The glTF reader panicked on malformed input (caught).
     #[error(
         "{path}: the glTF reader failed on malformed input ({reason}); please report this file"
     )]
-    ReaderPanic { path: PathBuf, reason: String },
+    ReaderPanic {
+        /// The file.
+        path: PathBuf,
+        /// The panic's message.
+        reason: String,
+    },
+    /// The environment map cannot be read.
     #[error("{path}: environment map: {reason}")]
-    EnvMap { path: PathBuf, reason: String },
+    EnvMap {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong.
+        reason: String,
+    },
+    /// The camera asked for does not exist.
     #[error("camera {index} requested, but the scene has {count} camera(s)")]
-    CameraIndex { index: usize, count: usize },
+    CameraIndex {
+        /// The index asked for.
+        index: usize,
+        /// How many cameras the scene has.
+        count: usize,
+    },
+    /// Nothing to render.
     #[error("the scene has no triangles to render")]
     Empty,
 }
 
+/// The result of scene import.
 pub type SceneResult<T> = Result<T, SceneError>;
 
 /// One vertex as the shaders read it (scalar layout).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, bytemuck::Pod, bytemuck::Zeroable)]
 pub struct Vertex {
+    /// Object-space position.
     pub position: [f32; 3],
+    /// Object-space shading normal (unit length).
     pub normal: [f32; 3],
+    /// TEXCOORD_0.
     pub uv0: [f32; 2],
+    /// TEXCOORD_1.
     pub uv1: [f32; 2],
     /// xyz tangent, w bitangent sign; zero when the primitive has no normal map.
     pub tangent: [f32; 4],
 }
 
+/// Indexed triangles with one material.
 #[derive(Clone, Debug)]
 pub struct Primitive {
+    /// The vertices.
     pub vertices: Vec<Vertex>,
+    /// Three indices per triangle.
     pub indices: Vec<u32>,
+    /// Index into [`Scene::materials`].
     pub material: u32,
 }
 
@@ -124,13 +201,17 @@ impl Primitive {
     }
 }
 
+/// A glTF mesh: its primitives.
 #[derive(Clone, Debug)]
 pub struct Mesh {
+    /// Its name in the file.
     pub name: String,
+    /// Its primitives.
     pub primitives: Vec<Primitive>,
 }
 
 impl Mesh {
+    /// Triangles in all its primitives.
     pub fn triangle_count(&self) -> usize {
         self.primitives.iter().map(|p| p.indices.len() / 3).sum()
     }
@@ -148,18 +229,25 @@ impl Mesh {
     }
 }
 
+/// A mesh placed in the world.
 #[derive(Clone, Debug)]
 pub struct Instance {
+    /// Index into [`Scene::meshes`].
     pub mesh: usize,
+    /// Object to world.
     pub transform: Mat4,
+    /// The node's name (or the mesh's).
     pub name: String,
     /// The glTF node it came from (its animated world transform), if any.
     pub node: Option<usize>,
 }
 
+/// glTF's alphaMode.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum AlphaMode {
+    /// Alpha ignored.
     Opaque,
+    /// Alpha-tested against the material's cutoff.
     Mask,
     /// Rendered as stochastic coverage (alpha = probability the surface is hit).
     Blend,
@@ -168,29 +256,46 @@ pub enum AlphaMode {
 /// A texture reference with its texcoord set and KHR_texture_transform.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct TextureRef {
+    /// Index into [`Scene::textures`].
     pub texture: u32,
+    /// The texture coordinate set (0 or 1).
     pub texcoord: u32,
     /// Row-major 2x3 affine UV transform.
     pub transform: [f32; 6],
 }
 
+/// The identity KHR_texture_transform.
 pub const IDENTITY_UV_TRANSFORM: [f32; 6] = [1.0, 0.0, 0.0, 0.0, 1.0, 0.0];
 
+/// A glTF metallic-roughness material with the extensions the renderer
+/// implements (see the README's "What is rendered").
 #[derive(Clone, Debug)]
 pub struct Material {
+    /// Its name in the file.
     pub name: String,
+    /// baseColorFactor (linear RGBA).
     pub base_color: Vec4,
+    /// baseColorTexture (sRGB).
     pub base_color_texture: Option<TextureRef>,
+    /// metallicFactor.
     pub metallic: f32,
+    /// roughnessFactor (perceptual roughness).
     pub roughness: f32,
+    /// metallicRoughnessTexture: roughness in G, metalness in B.
     pub metallic_roughness_texture: Option<TextureRef>,
+    /// normalTexture (tangent space).
     pub normal_texture: Option<TextureRef>,
+    /// normalTexture's scale.
     pub normal_scale: f32,
     /// Emissive factor times KHR_materials_emissive_strength.
     pub emissive: Vec3,
+    /// emissiveTexture (sRGB).
     pub emissive_texture: Option<TextureRef>,
+    /// alphaMode.
     pub alpha_mode: AlphaMode,
+    /// alphaCutoff (MASK).
     pub alpha_cutoff: f32,
+    /// doubleSided.
     pub double_sided: bool,
     /// KHR_materials_specular specularFactor: weight of the dielectric
     /// specular layer (1 = the plain glTF BRDF, 0 = pure Lambert).
@@ -247,6 +352,7 @@ pub struct Clearcoat {
     /// clearcoatNormalTexture; without it the coat follows the interpolated
     /// vertex normal, not the base layer's normal map (as the extension says).
     pub normal_texture: Option<TextureRef>,
+    /// clearcoatNormalTexture's scale.
     pub normal_scale: f32,
 }
 
@@ -307,6 +413,7 @@ pub struct Iridescence {
     /// the thickness texture's green channel picks between them; without the
     /// texture the film is `thickness_max` thick.
     pub thickness_min: f32,
+    /// iridescenceThicknessMaximum, nanometres.
     pub thickness_max: f32,
     /// iridescenceThicknessTexture.
     pub thickness_texture: Option<TextureRef>,
@@ -361,6 +468,7 @@ pub struct Volume {
     /// thicknessFactor (> 0: a volume at all; a path tracer uses the actual
     /// geometry, so its value and texture are not otherwise needed).
     pub thickness: f32,
+    /// attenuationColor: the colour white light takes after `attenuation_distance`.
     pub attenuation_color: Vec3,
     /// attenuationDistance; infinite (no absorption) by default.
     pub attenuation_distance: f32,
@@ -420,6 +528,7 @@ impl Material {
         }
     }
 
+    /// A double-sided Lambertian material of `color`.
     pub fn diffuse(name: &str, color: Vec3) -> Self {
         Self {
             name: name.into(),
@@ -431,25 +540,37 @@ impl Material {
         }
     }
 
+    /// Whether it emits light.
     pub fn is_emissive(&self) -> bool {
         self.emissive.max_element() > 0.0
     }
 }
 
+/// A sampler's wrap mode.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum WrapMode {
+    /// Tiled.
     Repeat,
+    /// Edge texels extended.
     ClampToEdge,
+    /// Tiled, every other tile mirrored.
     MirroredRepeat,
 }
 
+/// A glTF sampler.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub struct SamplerDesc {
+    /// Wrap mode along u.
     pub wrap_s: WrapMode,
+    /// Wrap mode along v.
     pub wrap_t: WrapMode,
+    /// Linear magnification (else nearest).
     pub mag_linear: bool,
+    /// Linear minification within a level (else nearest).
     pub min_linear: bool,
+    /// Linear between mip levels (else nearest).
     pub mip_linear: bool,
+    /// Mipmaps are used.
     pub mipmaps: bool,
 }
 
@@ -469,44 +590,69 @@ impl Default for SamplerDesc {
 /// A decoded texture, RGBA8. `srgb` is set for colour data (base colour, emission).
 #[derive(Clone, Debug)]
 pub struct Texture {
+    /// Its name (or URI) in the file.
     pub name: String,
+    /// Width, texels.
     pub width: u32,
+    /// Height, texels.
     pub height: u32,
+    /// RGBA8 texels, row-major from the top row.
     pub rgba8: Vec<u8>,
+    /// Colour data (sRGB-encoded), else linear data.
     pub srgb: bool,
+    /// How it is sampled.
     pub sampler: SamplerDesc,
 }
 
+/// The kind of punctual light.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum LightKind {
+    /// Emits equally in every direction from a point.
     Point,
-    Spot { inner_cone: f32, outer_cone: f32 },
+    /// A point emitting into a cone, with KHR_lights_punctual's smooth falloff.
+    Spot {
+        /// Angle from the axis where the falloff starts, radians.
+        inner_cone: f32,
+        /// Angle from the axis where the light ends, radians.
+        outer_cone: f32,
+    },
+    /// Parallel light from infinitely far away (radiance is illuminance, lux).
     Directional,
 }
 
 /// KHR_lights_punctual light in world space.
 #[derive(Clone, Debug)]
 pub struct PunctualLight {
+    /// Its kind.
     pub kind: LightKind,
     /// Colour times intensity (intensity for point/spot, illuminance for directional).
     pub radiance: Vec3,
+    /// World position (unused for directional lights).
     pub position: Vec3,
     /// Direction the light travels (points and spots: the cone axis).
     pub direction: Vec3,
+    /// KHR_lights_punctual's range (None: infinite).
     pub range: Option<f32>,
 }
 
+/// A pinhole camera.
 #[derive(Clone, Debug)]
 pub struct Camera {
+    /// World position.
     pub position: Vec3,
+    /// Unit view direction.
     pub forward: Vec3,
+    /// Unit up direction (orthogonal to `forward`).
     pub up: Vec3,
     /// Vertical field of view, radians.
     pub yfov: f32,
+    /// Its name (the glTF camera's, or how it was made).
     pub name: String,
 }
 
 impl Camera {
+    /// A camera at `from` looking at `at` with +Y up and a vertical field of
+    /// view of `yfov_deg` degrees.
     pub fn look_at(from: Vec3, at: Vec3, yfov_deg: f32) -> Self {
         let forward = (at - from).normalize_or(Vec3::Z);
         let mut up = Vec3::Y;
@@ -537,15 +683,22 @@ impl Camera {
 /// An orthonormal camera frame: image right, image up, forward.
 #[derive(Clone, Copy, Debug)]
 pub struct CameraBasis {
+    /// World position.
     pub position: Vec3,
+    /// Unit image right.
     pub right: Vec3,
+    /// Unit image up.
     pub up: Vec3,
+    /// Unit forward.
     pub forward: Vec3,
+    /// tan(vertical field of view / 2).
     pub tan_half_fov_y: f32,
+    /// Width over height.
     pub aspect: f32,
 }
 
 impl CameraBasis {
+    /// The frame of `c` for a `width` × `height` image.
     pub fn new(c: &Camera, width: u32, height: u32) -> Self {
         let forward = c.forward.normalize_or(Vec3::Z);
         let right = forward.cross(c.up).normalize_or(Vec3::X);
@@ -583,23 +736,37 @@ impl CameraBasis {
 /// A feature found in the file and not rendered (or rendered approximately).
 #[derive(Clone, Debug, Default)]
 pub struct ImportReport {
+    /// What was not rendered, or rendered approximately.
     pub warnings: Vec<String>,
+    /// extensionsUsed of the file.
     pub extensions_used: Vec<String>,
 }
 
+/// A scene ready to upload: meshes, instances, materials, textures, lights,
+/// cameras, an environment and animations, from glTF or made by code.
 #[derive(Clone, Debug, Default)]
 pub struct Scene {
+    /// Its name (the file's stem for a loaded scene).
     pub name: String,
+    /// Its meshes.
     pub meshes: Vec<Mesh>,
+    /// Mesh instances in the world.
     pub instances: Vec<Instance>,
+    /// Its materials.
     pub materials: Vec<Material>,
+    /// Its decoded textures.
     pub textures: Vec<Texture>,
+    /// KHR_lights_punctual lights in world space.
     pub lights: Vec<PunctualLight>,
+    /// Its cameras (world space).
     pub cameras: Vec<Camera>,
+    /// The environment map, if any.
     pub env: Option<EnvMap>,
+    /// What the importer could not render.
     pub report: ImportReport,
     /// Node hierarchy (for animation), and the animations.
     pub nodes: Vec<animation::Node>,
+    /// The animations.
     pub animations: Vec<animation::Animation>,
 }
 
@@ -671,6 +838,7 @@ impl Scene {
         h.0
     }
 
+    /// Triangles of all instances.
     pub fn triangle_count(&self) -> usize {
         self.instances
             .iter()
@@ -728,10 +896,12 @@ impl Scene {
             .collect()
     }
 
+    /// Whether it has an animation with any channel.
     pub fn is_animated(&self) -> bool {
         self.animations.iter().any(|a| !a.channels.is_empty())
     }
 
+    /// Whether any instanced primitive's material emits.
     pub fn has_emissive_triangles(&self) -> bool {
         self.instances.iter().any(|i| {
             self.meshes[i.mesh]

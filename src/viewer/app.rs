@@ -5,14 +5,13 @@
 use super::camera::{CameraController, CameraMode, MoveKeys};
 use super::script::{self, Command};
 use super::swapchain::Swapchain;
-use super::ui::{self, DenoiserChoice, ErrorDialog, FrameInfo, RenderMode, UiAction, UiState};
+use super::ui::{self, ErrorDialog, FrameInfo, RenderMode, UiAction, UiState};
 use super::{ViewerError, ViewerOptions};
-use crate::denoise::{DenoiserSettings, NrdKind};
 use crate::gpu::graph::{ImageUse, Pass, Work};
-use crate::gpu::{Buffer, ContextDesc, GpuContext, Image, VkContext};
+use crate::gpu::{Buffer, ContextDesc, GpuContext, VkContext};
 use crate::image_io::{linear_to_srgb, write_image, write_png_srgb8, RgbImage};
 use crate::render::{
-    DisplayPass, DisplaySettings, DisplayView, GpuScene, Kernel, RealtimeRenderer,
+    Accumulation, DisplayPass, DisplaySettings, DisplayView, GpuScene, RealtimeRenderer,
     RealtimeSettings, ReferenceRenderer, RenderSettings, Signal,
 };
 use crate::scene::{self, Camera, EnvMap, Scene};
@@ -138,19 +137,13 @@ enum ScriptState {
 }
 
 /// The progressive reference: 1 sample per pixel per frame, averaged on the CPU.
+/// The progressive reference: path-traced samples summed on the GPU in
+/// the reference renderer's own accumulation image, from the real-time
+/// renderer's scene upload.
 struct Reference {
     renderer: ReferenceRenderer,
-    sum: Vec<[f32; 3]>,
+    /// Samples per pixel accumulated (0: restart with the next frame).
     samples: u32,
-    image: Image,
-}
-
-impl Reference {
-    /// The mean of the samples so far, per pixel.
-    fn mean(&self) -> impl Iterator<Item = [f32; 3]> + '_ {
-        let inv = 1.0 / self.samples.max(1) as f32;
-        self.sum.iter().map(move |p| p.map(|c| c * inv))
-    }
 }
 
 struct Input {
@@ -434,70 +427,51 @@ impl Viewer {
         ]
     }
 
-    fn denoiser_settings(&self) -> Option<DenoiserSettings> {
-        match self.ui.denoiser {
-            DenoiserChoice::None => None,
-            DenoiserChoice::Reblur => Some(DenoiserSettings::Reblur(self.ui.reblur)),
-            DenoiserChoice::Relax => Some(DenoiserSettings::Relax(self.ui.relax)),
-            DenoiserChoice::Nrd => Some(DenoiserSettings::Nrd(self.ui.nrd_kind)),
-        }
-    }
-
-    /// Brings the renderer in line with the panel; history restarts where the
-    /// change would otherwise leave stale frames on screen.
+    /// Brings the renderer in line with the panel: the renderer's
+    /// [`RealtimeRenderer::apply`] decides what the change needs; the views
+    /// restart where it reset the history (or the mode changed).
     fn apply_settings(&mut self) -> Result<(), ViewerError> {
-        let (u, a) = (&self.ui, &self.applied);
-        let denoiser_changed = u.denoiser != a.denoiser
-            || (u.denoiser == DenoiserChoice::Reblur && u.reblur != a.reblur)
-            || (u.denoiser == DenoiserChoice::Relax && u.relax != a.relax)
-            || (u.denoiser == DenoiserChoice::Nrd && u.nrd_kind != a.nrd_kind);
-        let lighting_changed = u.max_bounces != a.max_bounces
-            || u.psr_max_hops != a.psr_max_hops
-            || u.lobe_choice != a.lobe_choice
-            || u.jitter != a.jitter
-            || u.paths_per_pixel != a.paths_per_pixel
-            || u.env_intensity != a.env_intensity
-            || u.env_rotation_deg != a.env_rotation_deg
-            || u.mode != a.mode;
-        if u.vsync != a.vsync {
-            self.swapchain.vsync = u.vsync;
+        if self.ui.vsync != self.applied.vsync {
+            self.swapchain.vsync = self.ui.vsync;
             self.swapchain_stale = true;
         }
-        if u.camera_mode != a.camera_mode {
-            self.controller.mode = u.camera_mode;
+        if self.ui.camera_mode != self.applied.camera_mode {
+            self.controller.mode = self.ui.camera_mode;
         }
-        self.controller.speed = u.fly_speed;
-        {
-            let s = &mut self.renderer.settings;
-            s.max_bounces = u.max_bounces;
-            s.psr_max_hops = u.psr_max_hops;
-            s.lobe_choice = u.lobe_choice;
-            s.jitter = u.jitter;
-            s.paths_per_pixel = u.paths_per_pixel.max(1);
-            s.env.intensity = u.env_intensity;
-            s.env.rotation_deg = u.env_rotation_deg;
-            s.post.taa = u.taa;
-            s.post.tonemapper = u.tonemapper;
-            s.post.exposure_stops = u.exposure_stops;
-            s.compose_noisy = u.split || u.view.needs_noisy_composition();
-        }
-        if denoiser_changed {
-            let d = self.denoiser_settings();
-            if let Err(e) = self.renderer.set_denoiser(d) {
+        self.controller.speed = self.ui.fly_speed;
+        let [width, height] = self.render_size();
+        let denoiser = self.ui.realtime.denoiser;
+        let new = RealtimeSettings {
+            width,
+            height,
+            paths_per_pixel: self.ui.realtime.paths_per_pixel.max(1),
+            compose_noisy: self.ui.split || self.ui.view.needs_noisy_composition(),
+            ..self.ui.realtime.clone().with_denoiser(denoiser)
+        };
+        let resized = (width, height)
+            != (
+                self.renderer.settings().width,
+                self.renderer.settings().height,
+            );
+        let reset = match self.renderer.apply(&new) {
+            Ok(change) => change.history_reset,
+            Err(e) if self.renderer.settings().denoiser != new.denoiser => {
                 self.show_error(
                     "Could not switch the denoiser",
                     format!("cannot switch the denoiser: {e}"),
                     "The viewer renders without one.",
                 );
-                self.ui.denoiser = DenoiserChoice::None;
+                true
             }
-        }
-        if lighting_changed {
+            Err(e) => return Err(e.into()),
+        };
+        // The panel shows what runs (the packing follows the denoiser; a
+        // denoiser that failed is gone).
+        self.ui.realtime = self.renderer.settings().clone();
+        if reset || self.ui.mode != self.applied.mode {
             self.restart();
         }
-        let size = self.render_size();
-        if size != [self.renderer.settings.width, self.renderer.settings.height] {
-            self.renderer.resize(size[0], size[1])?;
+        if resized {
             self.reference = None;
         }
         self.applied = self.ui.clone();
@@ -649,7 +623,7 @@ impl Viewer {
             }
         };
         let gpu_scene = GpuScene::new(self.ctx.clone(), &scene).map_err(|e| e.to_string())?;
-        let mut settings: RealtimeSettings = self.renderer.settings.clone();
+        let mut settings: RealtimeSettings = self.renderer.settings().clone();
         let size = self.render_size();
         settings.width = size[0];
         settings.height = size[1];
@@ -686,68 +660,41 @@ impl Viewer {
             view,
             split: (self.ui.split && self.ui.mode == RenderMode::Realtime)
                 .then_some(self.ui.split_position),
-            tonemapper: self.ui.tonemapper,
-            exposure_stops: self.ui.exposure_stops,
+            tonemapper: self.ui.realtime.post.tonemapper,
+            exposure_stops: self.ui.realtime.post.exposure_stops,
             distance_scale: extent,
             motion_scale: 8.0,
             linear_output: self.swapchain.is_srgb(),
         }
     }
 
-    /// One progressive reference sample per pixel, averaged, uploaded for display.
-    fn accumulate_reference(&mut self) -> Result<(), ViewerError> {
-        let [w, h] = [self.renderer.settings.width, self.renderer.settings.height];
+    /// Records one more progressive reference sample per pixel into `cmd`
+    /// (the reference renderer made on first use, from the real-time
+    /// renderer's scene upload).
+    fn record_reference(&mut self, cmd: vk::CommandBuffer) -> Result<(), ViewerError> {
         if self.reference.is_none() {
-            let scene = Arc::new(GpuScene::new(self.ctx.clone(), &self.scene)?);
-            let renderer = ReferenceRenderer::new(self.ctx.clone(), scene, self.backend_choice)?;
-            let image = Image::new(
-                &self.ctx,
-                "reference accumulation",
-                vk::Extent2D {
-                    width: w,
-                    height: h,
-                },
-                vk::Format::R32G32B32A32_SFLOAT,
-                vk::ImageUsageFlags::STORAGE | vk::ImageUsageFlags::TRANSFER_DST,
-                1,
+            let renderer = ReferenceRenderer::new(
+                self.ctx.clone(),
+                self.renderer.shared_scene(),
+                self.backend_choice,
             )?;
             self.reference = Some(Reference {
                 renderer,
-                sum: vec![[0.0; 3]; (w * h) as usize],
                 samples: 0,
-                image,
             });
         }
         let Some(r) = self.reference.as_mut() else {
             return Ok(());
         };
-        if r.samples == 0 {
-            r.sum.iter_mut().for_each(|p| *p = [0.0; 3]);
-        }
-        let mut s = RenderSettings::new(w, h, 1, self.camera.clone());
-        s.max_bounces = self.ui.max_bounces;
-        s.env = self.renderer.settings.env;
-        s.seed = self
-            .renderer
-            .settings
-            .seed
-            .wrapping_add(r.samples.wrapping_mul(0x9E37_79B9));
-        let out = r.renderer.render(&s, Kernel::PathTrace, &mut |_, _| {})?;
-        for (acc, p) in r.sum.iter_mut().zip(&out.pixels) {
-            for c in 0..3 {
-                acc[c] += p[c];
-            }
-        }
+        let rt = self.renderer.settings();
+        let mut s = RenderSettings::new(rt.width, rt.height, 1, self.camera.clone());
+        s.max_bounces = rt.max_bounces;
+        s.env = rt.env;
+        s.seed = rt.seed;
+        s.rr_start = rt.rr_start;
+        s.texture_prefilter = rt.texture_prefilter;
+        r.renderer.record_samples(cmd, &s, r.samples, 1)?;
         r.samples += 1;
-        let bytes: Vec<u8> = r
-            .mean()
-            .flat_map(|[r, g, b]| [r, g, b, 1.0])
-            .flat_map(f32::to_le_bytes)
-            .collect();
-        let ctx = self.ctx.clone();
-        self.renderer
-            .graph_mut()
-            .write_image(&ctx, &r.image, &bytes)?;
         Ok(())
     }
 
@@ -785,10 +732,8 @@ impl Viewer {
                 let t = self.renderer.render_frame(&self.camera)?;
                 self.passes = t.passes;
             }
-            RenderMode::Reference => {
-                self.accumulate_reference()?;
-                self.passes.clear();
-            }
+            // Recorded into this frame's command buffer, before the display.
+            RenderMode::Reference => self.passes.clear(),
         }
 
         // The UI.
@@ -800,13 +745,15 @@ impl Viewer {
             device: &device,
             backend: self.renderer.backend.name(),
             scene: &self.scene_name,
-            render_size: [self.renderer.settings.width, self.renderer.settings.height],
+            render_size: [
+                self.renderer.settings().width,
+                self.renderer.settings().height,
+            ],
             window_size: [self.swapchain.extent.width, self.swapchain.extent.height],
             frame_ms: self.frame_ms,
             passes: &self.passes,
             denoiser_mb,
             accumulated: self.reference.as_ref().map_or(0, |r| r.samples),
-            nrd_available: nrd_sys::AVAILABLE,
             has_env_map: self.scene.env.is_some(),
             last_screenshot: self.last_screenshot.as_deref(),
         };
@@ -867,13 +814,34 @@ impl Viewer {
             }
             _ => None,
         };
-        let reference_image = self.reference.as_ref().map(|r| &r.image);
+        if self.ui.mode == RenderMode::Reference {
+            self.record_reference(self.sync.cmd)?;
+        }
+        // The accumulation is the reference renderer's: the display's graph
+        // takes it over for the pass and hands it back as it found it.
+        let accumulation = self.reference.as_ref().and_then(|r| {
+            let image = r.renderer.accumulation()?;
+            Some(Accumulation {
+                image,
+                samples: r.samples,
+            })
+        });
+        let handover = ReferenceRenderer::ACCUMULATION_STATE;
+        if let Some(a) = accumulation {
+            self.renderer.graph_mut().import_image(a.image, handover);
+        }
         self.display.record(
             self.sync.cmd,
             &mut self.renderer,
             &display_settings,
-            reference_image,
+            accumulation,
         )?;
+        if let Some(a) = accumulation {
+            let ctx = self.ctx.clone();
+            self.renderer
+                .graph_mut()
+                .release_image(&ctx, self.sync.cmd, a.image, handover);
+        }
         let Some(picture) = self.display.output() else {
             return Err(ViewerError::Unsupported(
                 "display pass made no picture".into(),
@@ -1095,9 +1063,15 @@ impl Viewer {
             .collect();
         let io = |e: crate::image_io::ImageIoError| ViewerError::Io(e.to_string());
         write_png_srgb8(&png, w, h, &rgb).map_err(io)?;
-        let hdr: Vec<[f32; 3]> = match (&self.reference, self.ui.mode) {
-            (Some(r), RenderMode::Reference) if r.samples > 0 => r.mean().collect(),
-            _ => self
+        let reference = match (self.reference.as_mut(), self.ui.mode) {
+            (Some(r), RenderMode::Reference) if r.samples > 0 => {
+                Some(r.renderer.read_mean(r.samples)?)
+            }
+            _ => None,
+        };
+        let hdr: Vec<[f32; 3]> = match reference {
+            Some(mean) => mean,
+            None => self
                 .renderer
                 .read(Signal::Taa)?
                 .iter()
@@ -1125,7 +1099,13 @@ impl Viewer {
                 Command::Frames(n) => self.frames_shown >= start_frame + *n as u64,
                 Command::Screenshot(stem) => {
                     self.screenshot(stem)?;
-                    eprintln!("viewer: saved {}.png / .exr", stem.display());
+                    let what = match (&self.reference, self.ui.mode) {
+                        (Some(r), RenderMode::Reference) => {
+                            format!(" (reference, {} samples per pixel)", r.samples)
+                        }
+                        _ => String::new(),
+                    };
+                    eprintln!("viewer: saved {}.png / .exr{what}", stem.display());
                     true
                 }
                 Command::Resize(w, h) => {
@@ -1181,6 +1161,14 @@ impl Viewer {
                     self.ui.split = *on;
                     true
                 }
+                Command::Reference(on) => {
+                    self.ui.mode = if *on {
+                        RenderMode::Reference
+                    } else {
+                        RenderMode::Realtime
+                    };
+                    true
+                }
                 Command::Quit => return Ok(ScriptState::Quit),
             };
             if !done {
@@ -1194,49 +1182,10 @@ impl Viewer {
 }
 
 fn ui_state_from(s: &RealtimeSettings, vsync: bool) -> UiState {
-    let (denoiser, nrd_kind, reblur, relax) = match s.denoiser {
-        None => (
-            DenoiserChoice::None,
-            NrdKind::Reblur,
-            Default::default(),
-            Default::default(),
-        ),
-        Some(DenoiserSettings::Reblur(r)) => (
-            DenoiserChoice::Reblur,
-            NrdKind::Reblur,
-            r,
-            Default::default(),
-        ),
-        Some(DenoiserSettings::Relax(r)) => (
-            DenoiserChoice::Relax,
-            NrdKind::Reblur,
-            Default::default(),
-            r,
-        ),
-        Some(DenoiserSettings::Nrd(k)) => (
-            DenoiserChoice::Nrd,
-            k,
-            Default::default(),
-            Default::default(),
-        ),
-    };
     UiState {
         show_panel: true,
         mode: RenderMode::Realtime,
-        denoiser,
-        nrd_kind,
-        reblur,
-        relax,
-        max_bounces: s.max_bounces,
-        psr_max_hops: s.psr_max_hops,
-        lobe_choice: s.lobe_choice,
-        jitter: s.jitter,
-        paths_per_pixel: s.paths_per_pixel,
-        taa: s.post.taa,
-        tonemapper: s.post.tonemapper,
-        exposure_stops: s.post.exposure_stops,
-        env_intensity: s.env.intensity,
-        env_rotation_deg: s.env.rotation_deg,
+        realtime: s.clone(),
         view: DisplayView::Final,
         split: false,
         split_position: 0.5,
@@ -1251,8 +1200,5 @@ impl Drop for Viewer {
     fn drop(&mut self) {
         // The fields release the rest (FrameSync, Swapchain, the renderers).
         self.ctx.wait_idle();
-        if let Some(r) = self.reference.take() {
-            r.image.free(&self.ctx);
-        }
     }
 }

@@ -3,46 +3,60 @@
 //! display pass's debug views, and an egui panel drawn by egui-ash-renderer.
 //! It depends on `render`, `scene` and `gpu`; nothing depends on it.
 mod app;
-pub mod camera;
-pub mod script;
+mod camera;
+mod script;
 mod swapchain;
-pub mod ui;
+mod ui;
 
 use crate::gpu::{Backend, GpuError};
 use crate::render::RealtimeSettings;
 use crate::scene::{Camera, Scene};
 use std::path::PathBuf;
 
+/// What can stop the viewer.
 #[derive(Debug, thiserror::Error)]
 pub enum ViewerError {
+    /// No window (no display, or the windowing system refused).
     #[error("cannot open a window: {0}")]
     Window(String),
+    /// A GPU error.
     #[error(transparent)]
     Gpu(#[from] GpuError),
+    /// Something the device or surface cannot do.
     #[error("{0}")]
     Unsupported(String),
+    /// The egui renderer failed.
     #[error("UI renderer: {0}")]
     Ui(String),
+    /// A script line that cannot run, or a script that timed out.
     #[error("script: {0}")]
     Script(String),
+    /// A file could not be read or written.
     #[error("{0}")]
     Io(String),
 }
 
 /// How to start the viewer.
 pub struct ViewerOptions {
+    /// The scene shown first.
     pub scene: Scene,
     /// Where `scene` came from (None for a built-in scene); shown in the title.
     pub scene_path: Option<PathBuf>,
+    /// The starting camera.
     pub camera: Camera,
+    /// The tracing back end (None: the device's best).
     pub backend: Option<Backend>,
+    /// The Vulkan device's index (None: the first that can run it).
     pub device: Option<usize>,
     /// Real-time settings; width and height are the window's inner size.
     pub settings: RealtimeSettings,
-    /// Commands to run (see [`script`]); the viewer then exits when the script says `quit`.
+    /// Commands to run (`frames N`, `screenshot STEM`, `resize W H`, `open PATH`,
+    /// `view NAME`, `split on|off`, `mode realtime|reference`, `quit`, ...: see
+    /// the README's viewer section); the viewer then exits when the script says `quit`.
     pub script: Option<PathBuf>,
     /// Where the screenshot key writes.
     pub screenshot_dir: PathBuf,
+    /// Wait for vertical sync when presenting.
     pub vsync: bool,
 }
 

@@ -11,6 +11,7 @@
 //! expect-error        fail unless an error dialog is up; then dismiss it
 //! view NAME           show a debug view (names as in the panel, e.g. IN_VIEWZ)
 //! split on|off        split screen against the noisy composition
+//! mode realtime|reference   real-time frames, or the progressive reference
 //! quit                close the viewer
 //! ```
 //! `#` starts a comment.
@@ -28,6 +29,8 @@ pub enum Command {
     ExpectError,
     View(String),
     Split(bool),
+    /// Reference mode on (true) or real-time frames.
+    Reference(bool),
     Quit,
 }
 
@@ -71,6 +74,11 @@ pub fn parse(text: &str, origin: &Path) -> Result<Vec<Command>, ViewerError> {
                 "on" => Command::Split(true),
                 "off" => Command::Split(false),
                 _ => return Err(bad("expected: split on|off")),
+            },
+            "mode" => match rest {
+                "realtime" => Command::Reference(false),
+                "reference" => Command::Reference(true),
+                _ => return Err(bad("expected: mode realtime|reference")),
             },
             "quit" => Command::Quit,
             _ => return Err(bad("unknown command or missing argument")),

@@ -2,8 +2,8 @@
 //! edits a [`UiState`]; the app compares it with what runs and applies the
 //! difference, so every control has one path into the renderer.
 use super::camera::CameraMode;
-use crate::denoise::{NrdKind, ReblurSettings, RelaxSettings};
-use crate::render::{DisplayView, Tonemapper};
+use crate::denoise::{DenoiserSettings, ReblurSettings, RelaxSettings};
+use crate::render::{DisplayView, RealtimeSettings, Tonemapper};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum RenderMode {
@@ -13,33 +13,15 @@ pub enum RenderMode {
     Reference,
 }
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum DenoiserChoice {
-    None,
-    Reblur,
-    Relax,
-    Nrd,
-}
-
 /// Everything the panel can change.
 #[derive(Clone, Debug, PartialEq)]
 pub struct UiState {
     pub show_panel: bool,
     pub mode: RenderMode,
-    pub denoiser: DenoiserChoice,
-    pub nrd_kind: NrdKind,
-    pub reblur: ReblurSettings,
-    pub relax: RelaxSettings,
-    pub max_bounces: u32,
-    pub psr_max_hops: u32,
-    pub lobe_choice: bool,
-    pub jitter: bool,
-    pub paths_per_pixel: u32,
-    pub taa: bool,
-    pub tonemapper: Tonemapper,
-    pub exposure_stops: f32,
-    pub env_intensity: f32,
-    pub env_rotation_deg: f32,
+    /// What the renderer runs with: the panel edits it in place, and
+    /// [`RealtimeRenderer::apply`](crate::render::RealtimeRenderer::apply)
+    /// decides what a change needs (its size follows the window).
+    pub realtime: RealtimeSettings,
     pub view: DisplayView,
     pub split: bool,
     pub split_position: f32,
@@ -61,7 +43,6 @@ pub struct FrameInfo<'a> {
     pub passes: &'a [(&'static str, f64)],
     pub denoiser_mb: f64,
     pub accumulated: u32,
-    pub nrd_available: bool,
     pub has_env_map: bool,
     pub last_screenshot: Option<&'a str>,
 }
@@ -158,52 +139,48 @@ fn panel(ui: &mut egui::Ui, s: &mut UiState, info: &FrameInfo, actions: &mut Vec
             if s.mode == RenderMode::Reference {
                 ui.label(format!("{} samples per pixel", info.accumulated));
             }
+            let r = &mut s.realtime;
+            let current = DenoiserSettings::choice_name(&r.denoiser);
             egui::ComboBox::from_label("denoiser")
-                .selected_text(denoiser_name(s.denoiser))
+                .selected_text(current)
                 .show_ui(ui, |ui| {
-                    for d in [
-                        DenoiserChoice::None,
-                        DenoiserChoice::Reblur,
-                        DenoiserChoice::Relax,
-                    ] {
-                        ui.selectable_value(&mut s.denoiser, d, denoiser_name(d));
-                    }
-                    if info.nrd_available {
-                        ui.selectable_value(&mut s.denoiser, DenoiserChoice::Nrd, "NRD");
+                    for choice in DenoiserSettings::choices() {
+                        if choice.is_some_and(|d| !d.available()) {
+                            continue;
+                        }
+                        let name = DenoiserSettings::choice_name(&choice);
+                        if ui.selectable_label(name == current, name).clicked() && name != current {
+                            r.denoiser = choice;
+                        }
                     }
                 });
-            if s.denoiser == DenoiserChoice::Nrd {
-                ui.horizontal(|ui| {
-                    ui.selectable_value(&mut s.nrd_kind, NrdKind::Reblur, "REBLUR");
-                    ui.selectable_value(&mut s.nrd_kind, NrdKind::Relax, "RELAX");
-                });
-            }
-            ui.add(egui::Slider::new(&mut s.max_bounces, 1..=64).text("bounces"));
-            ui.add(egui::Slider::new(&mut s.paths_per_pixel, 1..=16).text("paths per signal"));
-            ui.add(egui::Slider::new(&mut s.psr_max_hops, 0..=8).text("PSR mirror hops (0 off)"));
-            ui.checkbox(&mut s.lobe_choice, "one path, random lobe");
-            ui.checkbox(&mut s.jitter, "sub-pixel jitter");
+            ui.add(egui::Slider::new(&mut r.max_bounces, 1..=64).text("bounces"));
+            ui.add(egui::Slider::new(&mut r.paths_per_pixel, 1..=16).text("paths per signal"));
+            ui.add(egui::Slider::new(&mut r.psr_max_hops, 0..=8).text("PSR mirror hops (0 off)"));
+            ui.checkbox(&mut r.lobe_choice, "one path, random lobe");
+            ui.checkbox(&mut r.jitter, "sub-pixel jitter");
             ui.add(egui::Slider::new(&mut s.render_scale, 0.25..=1.0).text("resolution scale"));
             ui.checkbox(&mut s.vsync, "vsync");
         });
 
     egui::CollapsingHeader::new("Frame").show(ui, |ui| {
-        ui.checkbox(&mut s.taa, "TAA");
+        let (post, env) = (&mut s.realtime.post, &mut s.realtime.env);
+        ui.checkbox(&mut post.taa, "TAA");
         egui::ComboBox::from_label("tonemapper")
-            .selected_text(s.tonemapper.name())
+            .selected_text(post.tonemapper.name())
             .show_ui(ui, |ui| {
                 for t in Tonemapper::ALL {
-                    ui.selectable_value(&mut s.tonemapper, t, t.name());
+                    ui.selectable_value(&mut post.tonemapper, t, t.name());
                 }
             });
-        ui.add(egui::Slider::new(&mut s.exposure_stops, -8.0..=8.0).text("exposure (stops)"));
+        ui.add(egui::Slider::new(&mut post.exposure_stops, -8.0..=8.0).text("exposure (stops)"));
         ui.add_enabled(
             info.has_env_map,
-            egui::Slider::new(&mut s.env_intensity, 0.0..=8.0).text("env intensity"),
+            egui::Slider::new(&mut env.intensity, 0.0..=8.0).text("env intensity"),
         );
         ui.add_enabled(
             info.has_env_map,
-            egui::Slider::new(&mut s.env_rotation_deg, -180.0..=180.0).text("env rotation (°)"),
+            egui::Slider::new(&mut env.rotation_deg, -180.0..=180.0).text("env rotation (°)"),
         );
     });
 
@@ -221,12 +198,12 @@ fn panel(ui: &mut egui::Ui, s: &mut UiState, info: &FrameInfo, actions: &mut Vec
         }
     });
 
-    match s.denoiser {
-        DenoiserChoice::Reblur => {
-            egui::CollapsingHeader::new("reblur settings").show(ui, |ui| reblur(ui, &mut s.reblur));
+    match &mut s.realtime.denoiser {
+        Some(DenoiserSettings::Reblur(r)) => {
+            egui::CollapsingHeader::new("reblur settings").show(ui, |ui| reblur(ui, r));
         }
-        DenoiserChoice::Relax => {
-            egui::CollapsingHeader::new("relax settings").show(ui, |ui| relax(ui, &mut s.relax));
+        Some(DenoiserSettings::Relax(r)) => {
+            egui::CollapsingHeader::new("relax settings").show(ui, |ui| relax(ui, r));
         }
         _ => {}
     }
@@ -265,15 +242,6 @@ fn panel(ui: &mut egui::Ui, s: &mut UiState, info: &FrameInfo, actions: &mut Vec
                 ui.label(format!("denoiser memory {:.1} MB", info.denoiser_mb));
             }
         });
-}
-
-fn denoiser_name(d: DenoiserChoice) -> &'static str {
-    match d {
-        DenoiserChoice::None => "none",
-        DenoiserChoice::Reblur => "reblur",
-        DenoiserChoice::Relax => "relax",
-        DenoiserChoice::Nrd => "NRD",
-    }
 }
 
 fn reblur(ui: &mut egui::Ui, r: &mut ReblurSettings) {

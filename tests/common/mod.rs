@@ -178,7 +178,7 @@ pub fn read_rgb(
     r: &mut vk_denoise::render::RealtimeRenderer,
     signal: vk_denoise::render::Signal,
 ) -> vk_denoise::image_io::RgbImage {
-    let (w, h) = (r.settings.width, r.settings.height);
+    let (w, h) = (r.settings().width, r.settings().height);
     let px = r.read(signal).expect("read the signal back");
     vk_denoise::image_io::RgbImage::new(w, h, px.iter().map(|p| [p[0], p[1], p[2]]).collect())
         .expect("a whole image")
