@@ -151,7 +151,7 @@ fn non_finite_inputs_do_not_reach_the_outputs() {
                 }
                 drop(d);
                 for img in images {
-                    img.free(&ctx);
+                    drop(img);
                 }
                 cases += 1;
             }

@@ -324,7 +324,7 @@ fn a_hosts_own_signals_denoised_alone_match_the_built_in_path() {
     // denoiser only reads them, so their contents must be what the host put
     // there; its outputs must equal the built-in path's on the same signals.
     use std::collections::HashMap;
-    use vk_denoise::denoise::{resource as r, DenoiseFrame, Denoiser, DenoiserSettings};
+    use vk_denoise::denoise::{resource as r, Denoiser, DenoiserSettings};
     use vk_denoise::gpu::graph::{FrameGraph, ImageState};
     use vk_denoise::gpu::Image;
     use vk_denoise::render::{GpuScene, RealtimeRenderer, RealtimeSettings, Signal};
@@ -382,14 +382,7 @@ fn a_hosts_own_signals_denoised_alone_match_the_built_in_path() {
         for (img, bytes) in host_in.iter().zip(&uploaded) {
             host_graph.write_image(&ctx, img, bytes).unwrap();
         }
-        let denoise_frame = DenoiseFrame {
-            camera: &state.camera,
-            prev_camera: &state.prev_camera,
-            frame_index: state.frame_index,
-            jitter: state.jitter,
-            prev_jitter: state.prev_jitter,
-            hit_dist_params: [0.0; 3],
-        };
+        let denoise_frame = state.denoise_frame([0.0; 3]);
         ctx.submit_and_wait(|cmd| {
             // The host makes its signals shader-readable, then hands them over.
             for img in &host_in {
@@ -437,7 +430,7 @@ fn a_hosts_own_signals_denoised_alone_match_the_built_in_path() {
         "the denoiser changed a host input it only reads"
     );
     for img in host_in.into_iter().chain(host_out) {
-        img.free(&ctx);
+        drop(img);
     }
     common::assert_no_validation_errors(&ctx);
 }
@@ -598,5 +591,101 @@ fn applied_settings_do_only_what_the_change_needs() {
     assert!(e.contains("REBLUR signal packing"), "{e}");
     assert_eq!(r.settings(), &resized);
     r.render_frame(&camera).unwrap();
+    common::assert_no_validation_errors(&ctx);
+}
+
+/// Resources are retired by fences: frames vk-denoise submits itself, and
+/// frames a host recorded and confirmed (`frame_completed`), never make the
+/// device wait idle on a resize, a settings change or a drop; a host frame
+/// not yet confirmed makes exactly one device-wide wait when resources go.
+#[test]
+fn resources_are_retired_by_fences_not_device_waits() {
+    use vk_denoise::denoise::DenoiserSettings;
+    use vk_denoise::render::{GpuScene, RealtimeRenderer, RealtimeSettings};
+    let (_lock, ctx) = common::gpu();
+    ctx.work_completed();
+    let scene = cornell_box();
+    let camera = scene.camera(None).unwrap();
+    let settings = RealtimeSettings::new(16, 16)
+        .with_denoiser(Some(DenoiserSettings::Relax(Default::default())));
+    let make = || {
+        let gpu_scene = GpuScene::new(ctx.clone(), &scene).expect("scene");
+        RealtimeRenderer::new(ctx.clone(), gpu_scene, None, settings.clone()).expect("renderer")
+    };
+    let waits = ctx.device_waits();
+    let mut r = make();
+    for i in 0..6 {
+        r.render_frame(&camera).unwrap();
+        r.resize(16 + i, 16 + i % 3).unwrap();
+        let mut s = r.settings().clone();
+        s.max_bounces = 2 + i;
+        let reblur = Some(DenoiserSettings::Reblur(Default::default()));
+        r.apply(&s.with_denoiser(reblur)).unwrap();
+    }
+    r.render_frame(&camera).unwrap();
+    drop(r);
+    assert_eq!(
+        ctx.device_waits() - waits,
+        0,
+        "frames vk-denoise waited for itself must retire resources without a device-wide wait"
+    );
+
+    // A host's own command buffer, pool and fence.
+    let device = &ctx.device;
+    let pool = unsafe {
+        device.create_command_pool(
+            &vk::CommandPoolCreateInfo::default()
+                .queue_family_index(ctx.queue_family_index)
+                .flags(vk::CommandPoolCreateFlags::RESET_COMMAND_BUFFER),
+            None,
+        )
+    }
+    .unwrap();
+    let cmd = unsafe {
+        device.allocate_command_buffers(
+            &vk::CommandBufferAllocateInfo::default()
+                .command_pool(pool)
+                .command_buffer_count(1),
+        )
+    }
+    .unwrap()[0];
+    let fence = unsafe { device.create_fence(&vk::FenceCreateInfo::default(), None) }.unwrap();
+    let host_frame = |r: &mut RealtimeRenderer| unsafe {
+        device
+            .begin_command_buffer(cmd, &vk::CommandBufferBeginInfo::default())
+            .unwrap();
+        r.record(cmd, &camera, None).unwrap();
+        device.end_command_buffer(cmd).unwrap();
+        let cmds = [cmd];
+        let submit = [vk::SubmitInfo::default().command_buffers(&cmds)];
+        device.queue_submit(ctx.queue, &submit, fence).unwrap();
+        device.wait_for_fences(&[fence], true, u64::MAX).unwrap();
+        device.reset_fences(&[fence]).unwrap();
+    };
+    let mut r = make();
+    let waits = ctx.device_waits();
+    host_frame(&mut r);
+    r.frame_completed().unwrap();
+    r.resize(20, 20).unwrap();
+    assert_eq!(
+        ctx.device_waits() - waits,
+        0,
+        "a confirmed host frame needs no device wait"
+    );
+    host_frame(&mut r);
+    // Not confirmed: vk-denoise cannot know the frame is done.
+    r.resize(24, 24).unwrap();
+    assert_eq!(
+        ctx.device_waits() - waits,
+        1,
+        "an unconfirmed host frame must be waited for"
+    );
+    r.render_frame(&camera).unwrap();
+    drop(r);
+    assert_eq!(ctx.device_waits() - waits, 1);
+    unsafe {
+        device.destroy_fence(fence, None);
+        device.destroy_command_pool(pool, None);
+    }
     common::assert_no_validation_errors(&ctx);
 }

@@ -195,7 +195,7 @@ fn hand_written_description_matches_cpu() {
     }];
     assert!(ex.run(&mut graph, &bad, &user).is_err());
     drop(ex);
-    input.free(&ctx);
-    output.free(&ctx);
+    drop(input);
+    drop(output);
     common::assert_no_validation_errors(&ctx);
 }

@@ -62,7 +62,7 @@ fn a_missing_barrier_is_counted_by_synchronization_validation() {
         Ok(())
     })
     .expect("submit");
-    buffer.free(&ctx);
+    drop(buffer);
     assert!(
         ctx.validation_errors() >= 1,
         "the write-after-write hazard was not reported"
@@ -98,7 +98,7 @@ fn a_barrier_between_the_writes_is_clean() {
         Ok(())
     })
     .expect("submit");
-    buffer.free(&ctx);
+    drop(buffer);
     assert_eq!(ctx.validation_errors(), 0);
     assert_eq!(ctx.validation_warnings(), 0);
 }

@@ -550,7 +550,7 @@ impl Executor {
 impl Drop for Executor {
     fn drop(&mut self) {
         let ctx = self.ctx.clone();
-        ctx.wait_idle();
+        ctx.retire();
         unsafe {
             for p in self.pipelines.drain(..) {
                 if p.pipeline != vk::Pipeline::null() {
@@ -568,8 +568,8 @@ impl Drop for Executor {
             }
         }
         for img in self.permanent.drain(..).chain(self.transient.drain(..)) {
-            img.free(&ctx);
+            drop(img);
         }
-        self.constants.release(&ctx);
+        self.constants.release();
     }
 }

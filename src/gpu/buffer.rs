@@ -171,13 +171,9 @@ impl Buffer {
             .unwrap_or(&[])
     }
 
-    /// Frees the buffer now (dropping it does the same).
-    pub fn free(mut self, _ctx: &GpuContext) {
-        self.release_now();
-    }
-
-    /// Frees the buffer in place (for owners that hold it by value).
-    pub fn release(&mut self, _ctx: &GpuContext) {
+    /// Frees the buffer in place (for owners that hold it by value; dropping
+    /// it does the same).
+    pub fn release(&mut self) {
         self.release_now();
     }
 

@@ -223,6 +223,13 @@ pub struct GpuContext {
     stats: Arc<ValidationStats>,
     validation_enabled: bool,
     owns_device: bool,
+    /// Command buffers recorded for a caller (a host engine, the viewer)
+    /// whose completion the caller has not confirmed
+    /// ([`GpuContext::work_completed`]); while there are any, releasing a
+    /// resource waits for the device first.
+    unconfirmed_recordings: Mutex<std::collections::HashSet<vk::CommandBuffer>>,
+    /// Device-wide waits so far ([`GpuContext::device_waits`]).
+    device_waits: std::sync::atomic::AtomicU64,
 }
 
 struct Candidate {
@@ -662,6 +669,8 @@ impl GpuContext {
             stats,
             validation_enabled,
             owns_device,
+            unconfirmed_recordings: Mutex::new(std::collections::HashSet::new()),
+            device_waits: std::sync::atomic::AtomicU64::new(0),
         })
     }
 
@@ -773,6 +782,8 @@ impl GpuContext {
             unsafe { self.device.queue_submit(self.queue, &submit, fence) }.vk("vkQueueSubmit")?;
             unsafe { self.device.wait_for_fences(&[fence], true, u64::MAX) }
                 .vk("vkWaitForFences")?;
+            // What was recorded into it has completed.
+            self.recordings().remove(&cmd);
             Ok(r)
         })();
         unsafe {
@@ -782,8 +793,58 @@ impl GpuContext {
         result
     }
 
+    /// Notes that work was recorded into a caller's command buffer: until
+    /// the caller confirms it completed ([`Self::work_completed`]), resources
+    /// it may use are released only after waiting for the device.
+    pub(crate) fn note_recorded(&self, cmd: vk::CommandBuffer) {
+        self.recordings().insert(cmd);
+    }
+
+    fn recordings(
+        &self,
+    ) -> std::sync::MutexGuard<'_, std::collections::HashSet<vk::CommandBuffer>> {
+        self.unconfirmed_recordings
+            .lock()
+            .unwrap_or_else(|p| p.into_inner())
+    }
+
+    /// Tells vk-denoise that everything it recorded into the caller's
+    /// command buffers so far has completed (the caller waited on its fence
+    /// or timeline semaphore). Renderers and denoisers then retire their
+    /// resources (on a resize, a settings change, a drop) at once, without
+    /// waiting for the device; [`RealtimeRenderer::frame_completed`](crate::render::RealtimeRenderer::frame_completed)
+    /// calls it. A caller that never does gets a device-wide wait at each
+    /// such release instead: correct, only slower.
+    pub fn work_completed(&self) {
+        self.recordings().clear();
+    }
+
+    /// Makes it safe to release resources the GPU may still use: nothing to
+    /// do when all recorded work was confirmed complete (vk-denoise's own
+    /// submissions are waited for by their fences), else a device-wide
+    /// wait. Every renderer's, pass's and denoiser's release goes through it.
+    pub(crate) fn retire(&self) {
+        let unconfirmed = {
+            let mut r = self.recordings();
+            let any = !r.is_empty();
+            r.clear();
+            any
+        };
+        if unconfirmed {
+            self.wait_idle();
+        }
+    }
+
+    /// How many device-wide waits ([`Self::wait_idle`]) this context made:
+    /// the test suite checks that normal operation makes none.
+    #[doc(hidden)]
+    pub fn device_waits(&self) -> u64 {
+        self.device_waits.load(Ordering::Relaxed)
+    }
+
     /// Waits until the device is idle (errors are logged: nothing to recover).
     pub fn wait_idle(&self) {
+        self.device_waits.fetch_add(1, Ordering::Relaxed);
         // Errors here mean device loss; nothing useful remains to do with them.
         let _ = unsafe { self.device.device_wait_idle() };
     }

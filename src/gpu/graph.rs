@@ -404,7 +404,7 @@ impl FrameGraph {
             Ok(())
         });
         let out = r.map(|()| buffer.read()[..size as usize].to_vec());
-        buffer.free(ctx);
+        drop(buffer);
         out
     }
 
@@ -430,7 +430,7 @@ impl FrameGraph {
             );
             Ok(())
         });
-        staging.free(ctx);
+        drop(staging);
         r
     }
 
@@ -592,6 +592,8 @@ impl FrameGraph {
         pass: Pass,
         timer: Option<&mut GpuTimer>,
     ) {
+        // Until `cmd` is known to have completed, releasing what it uses waits.
+        ctx.note_recorded(cmd);
         self.pass_log.push(pass.name);
         let stage = pass.work.stage();
         let mut src_stages = vk::PipelineStageFlags::empty();

@@ -201,11 +201,6 @@ impl Image {
         Self::full_range_of(self.mip_levels)
     }
 
-    /// Frees the image now (dropping it does the same).
-    pub fn free(mut self, _ctx: &GpuContext) {
-        self.release_now();
-    }
-
     fn release_now(&mut self) {
         if let (Some(a), Some(allocator)) = (self.allocation.take(), self.allocator.as_ref()) {
             let (device, raw, view) = (&self.device, self.raw, self.view);
@@ -363,11 +358,11 @@ pub fn upload_image(
         );
         Ok(())
     });
-    staging.free(ctx);
+    drop(staging);
     match result {
         Ok(()) => Ok(image),
         Err(e) => {
-            image.free(ctx);
+            drop(image);
             Err(e)
         }
     }

@@ -325,7 +325,7 @@ impl NanWatch {
 impl Drop for NanWatch {
     fn drop(&mut self) {
         let ctx = self.ctx.clone();
-        ctx.wait_idle();
+        ctx.retire();
         unsafe {
             ctx.device.destroy_pipeline(self.watch, None);
             ctx.device.destroy_pipeline(self.inject, None);
@@ -334,7 +334,7 @@ impl Drop for NanWatch {
             ctx.device
                 .destroy_descriptor_set_layout(self.set_layout, None);
         }
-        self.counts.release(&ctx);
+        self.counts.release();
     }
 }
 

@@ -13,7 +13,7 @@ pub struct AccelStruct {
 impl AccelStruct {
     pub fn free(self, ctx: &GpuContext) {
         unsafe { ctx.accel.destroy_acceleration_structure(self.raw, None) };
-        self.buffer.free(ctx);
+        drop(self.buffer);
     }
 }
 
@@ -86,7 +86,7 @@ fn build(
                     buffer,
                 }),
                 Err(e) => {
-                    buffer.free(ctx);
+                    drop(buffer);
                     return Err(e);
                 }
             }
@@ -148,7 +148,7 @@ fn build(
         }
         Ok(())
     });
-    scratch.free(ctx);
+    drop(scratch);
     if let Err(e) = result {
         fail(created);
         return Err(e);
@@ -255,7 +255,7 @@ pub fn build_tlas(
         "tlas",
         existing,
     );
-    instance_buffer.free(ctx);
+    drop(instance_buffer);
     result
 }
 

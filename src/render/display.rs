@@ -3,12 +3,12 @@
 //! guide, the denoiser's history lengths, or a reference accumulation, with an
 //! optional split screen against the noisy composition. The viewer blits its
 //! output to the swapchain; anything else can read it back.
-use super::pipelines::StorageImageKernels;
+use super::pipelines::{StorageBindings, StorageImageKernels};
 use super::post::Tonemapper;
 use super::realtime::{RealtimeRenderer, Signal, SignalPacking};
 use super::scene_gpu::SceneFeatures;
 use crate::gpu::graph::{ImageUse, Pass, Work};
-use crate::gpu::{DescriptorWriter, GpuContext, GpuResult, Image};
+use crate::gpu::{GpuContext, GpuResult, Image};
 use crate::shaders;
 use ash::vk;
 use std::sync::Arc;
@@ -198,11 +198,9 @@ const FLAG_LINEAR: u32 = 2;
 const FLAG_HAS_HISTORY: u32 = 4;
 const FLAG_SPLIT: u32 = 8;
 
-// The signals are bound at bindings 0..=13 in the order of `Signal::ALL`.
-const BINDING_HISTORY_DIFF: u32 = 14;
-const BINDING_HISTORY_SPEC: u32 = 15;
-const BINDING_REFERENCE: u32 = 16;
-const BINDING_OUTPUT: u32 = 17;
+/// Storage images of the display pass's set: the signals, two history
+/// images, the reference accumulation and the output (see `record`).
+const DISPLAY_BINDINGS: u32 = Signal::ALL.len() as u32 + 4;
 
 /// The viewer's display pass: any of the frame's images (or a reference
 /// accumulation) made displayable as RGBA8, optionally split against the noisy composition.
@@ -219,7 +217,7 @@ impl DisplayPass {
     pub fn new(ctx: Arc<GpuContext>) -> GpuResult<Self> {
         let kernels = StorageImageKernels::new(
             &ctx,
-            BINDING_OUTPUT + 1,
+            DISPLAY_BINDINGS,
             std::mem::size_of::<DisplayConstants>() as u32,
             &[shaders::DISPLAY_COMP],
             SceneFeatures::NONE,
@@ -269,10 +267,10 @@ impl DisplayPass {
             .as_ref()
             .is_none_or(|o| o.extent.width != w || o.extent.height != h);
         if stale {
-            ctx.wait_idle();
+            ctx.retire();
             if let Some(old) = self.output.take() {
                 renderer.graph_mut().forget_image(&old);
-                old.free(&ctx);
+                drop(old);
             }
             self.output = Some(Image::new(
                 &ctx,
@@ -304,21 +302,23 @@ impl DisplayPass {
         let taa_on = renderer.settings().post.taa;
         let (images, graph) = renderer.images_and_graph();
         let history = images.history;
-        let mut writer = DescriptorWriter::default();
-        for (b, s) in Signal::ALL.iter().enumerate() {
-            writer = writer.storage_image(b as u32, images.get(*s).view);
-        }
         let (hd, hs) = match &history {
             Some(hl) => (hl.diffuse, hl.specular),
             None => (placeholder_f16, placeholder_f16),
         };
-        let reference_image = reference.unwrap_or(placeholder_f32);
-        writer
-            .storage_image(BINDING_HISTORY_DIFF, hd.view)
-            .storage_image(BINDING_HISTORY_SPEC, hs.view)
-            .storage_image(BINDING_REFERENCE, reference_image.view)
-            .storage_image(BINDING_OUTPUT, output.view)
-            .apply(&ctx, self.kernels.set);
+        // The pass's images in binding order (shaders/post/display.comp):
+        // the signals in the order of `Signal::ALL`, the history lengths,
+        // the reference accumulation, the output.
+        let bindings = Signal::ALL
+            .iter()
+            .fold(StorageBindings::default(), |b, s| {
+                b.bind(images.get(*s), ImageUse::StorageRead)
+            })
+            .bind(hd, ImageUse::StorageRead)
+            .bind(hs, ImageUse::StorageRead)
+            .bind(reference.unwrap_or(placeholder_f32), ImageUse::StorageRead)
+            .bind(output, ImageUse::StorageWrite);
+        self.kernels.write(&ctx, &bindings)?;
 
         // With TAA off its image is not written: the frame is the composition.
         let view = if settings.view == DisplayView::Taa && !taa_on {
@@ -363,7 +363,7 @@ impl DisplayPass {
             reference_scale,
         };
         let push = bytemuck::bytes_of(&constants);
-        let mut pass = Pass::new(
+        let pass = Pass::new(
             "display",
             Work::Dispatch {
                 pipeline: self.kernels.pipelines[0],
@@ -373,18 +373,7 @@ impl DisplayPass {
                 groups: [w.div_ceil(8), h.div_ceil(8), 1],
             },
         );
-        // Every bound image must be in GENERAL while the set is used.
-        for s in Signal::ALL {
-            pass = pass.image(images.get(s), ImageUse::StorageRead);
-        }
-        pass = pass
-            .image(hd, ImageUse::StorageRead)
-            .image(reference_image, ImageUse::StorageRead)
-            .image(output, ImageUse::StorageWrite);
-        if !std::ptr::eq(hs, hd) {
-            pass = pass.image(hs, ImageUse::StorageRead);
-        }
-        graph.record(&ctx, cmd, pass, None);
+        graph.record(&ctx, cmd, bindings.declare(pass), None);
         Ok(())
     }
 }
@@ -392,7 +381,7 @@ impl DisplayPass {
 impl Drop for DisplayPass {
     fn drop(&mut self) {
         let ctx = self.ctx.clone();
-        ctx.wait_idle();
+        ctx.retire();
         self.kernels.destroy(&ctx);
         for img in self
             .output
@@ -400,7 +389,7 @@ impl Drop for DisplayPass {
             .into_iter()
             .chain(self.placeholders.drain(..))
         {
-            img.free(&ctx);
+            drop(img);
         }
     }
 }

@@ -2,8 +2,10 @@
 //! creation for both backends (compute with ray queries; ray-tracing pipeline
 //! with its shader binding table).
 use super::scene_gpu::SceneFeatures;
+use crate::gpu::graph::{ImageUse, Pass};
 use crate::gpu::{
-    create_shader_module, Buffer, GpuContext, GpuError, GpuResult, ShaderStage, VkContext,
+    create_shader_module, Buffer, DescriptorWriter, GpuContext, GpuError, GpuResult, Image,
+    ShaderStage, VkContext,
 };
 use ash::vk;
 use gpu_allocator::MemoryLocation;
@@ -23,6 +25,8 @@ pub mod binding {
     /// KHR_materials_sheen's albedo table (`SHEEN_ALBEDO_BINDING` in
     /// shaders/include/bsdf.glsl), a combined image sampler.
     pub const SHEEN_ALBEDO: u32 = 26;
+    /// The noisy composition beside a denoised one (the viewer's split screen).
+    pub const COMPOSED_NOISY: u32 = 27;
 }
 
 pub fn tracing_set_layout(
@@ -73,6 +77,7 @@ pub fn tracing_set_layout(
         .iter()
         .chain([&binding::COMPOSED])
         .chain(binding::DENOISED.iter())
+        .chain([&binding::COMPOSED_NOISY])
     {
         bindings.push(b(*i, vk::DescriptorType::STORAGE_IMAGE, 1));
     }
@@ -505,7 +510,7 @@ impl TraceKernel {
             TraceKernel::Compute(p) => unsafe { ctx.device.destroy_pipeline(p, None) },
             TraceKernel::RayTracing(rt) => {
                 unsafe { ctx.device.destroy_pipeline(rt.pipeline, None) };
-                rt.sbt.free(ctx);
+                drop(rt.sbt);
             }
         }
     }
@@ -513,7 +518,44 @@ impl TraceKernel {
 
 /// Compute passes that share one descriptor set of storage images (bindings
 /// `0..count`) and one push-constant block: the post and display passes.
+/// A pass's storage images in binding order (binding i is the i-th, as the
+/// shader declares them): the one list its descriptor set is written from
+/// ([`StorageImageKernels::write`]) and its frame-graph uses are declared
+/// from ([`StorageBindings::declare`]), so a pass states each image once.
+#[derive(Default)]
+pub struct StorageBindings<'a> {
+    images: Vec<(&'a Image, ImageUse)>,
+}
+
+impl<'a> StorageBindings<'a> {
+    /// The next binding: `image`, used as `usage`.
+    pub fn bind(mut self, image: &'a Image, usage: ImageUse) -> Self {
+        self.images.push((image, usage));
+        self
+    }
+
+    /// How many bindings.
+    pub fn len(&self) -> u32 {
+        self.images.len() as u32
+    }
+
+    /// `pass` with each bound image's use declared (an image bound at
+    /// several bindings once, with its first use: every bound image is in
+    /// GENERAL while the set is used).
+    pub fn declare(&self, mut pass: Pass<'a>) -> Pass<'a> {
+        let mut seen = std::collections::HashSet::new();
+        for &(image, usage) in &self.images {
+            if seen.insert(image.raw) {
+                pass = pass.image(image, usage);
+            }
+        }
+        pass
+    }
+}
+
 pub struct StorageImageKernels {
+    /// Storage images in the set (bindings 0..count).
+    pub count: u32,
     pub set_layout: vk::DescriptorSetLayout,
     pub pool: vk::DescriptorPool,
     pub set: vk::DescriptorSet,
@@ -531,6 +573,7 @@ impl StorageImageKernels {
         features: SceneFeatures,
     ) -> GpuResult<Self> {
         let mut k = Self {
+            count,
             set_layout: vk::DescriptorSetLayout::null(),
             pool: vk::DescriptorPool::null(),
             set: vk::DescriptorSet::null(),
@@ -599,6 +642,27 @@ impl StorageImageKernels {
             let p = compute_pipeline(ctx, self.layout, *shader, features)?;
             self.pipelines.push(p);
         }
+        Ok(())
+    }
+
+    /// Points the set at `bindings` (binding i at the i-th image); they must
+    /// be as many as the set has.
+    pub fn write(&self, ctx: &GpuContext, bindings: &StorageBindings) -> GpuResult<()> {
+        if bindings.len() != self.count {
+            return Err(GpuError::Unsupported(format!(
+                "{} storage images bound to a set of {}",
+                bindings.len(),
+                self.count
+            )));
+        }
+        bindings
+            .images
+            .iter()
+            .enumerate()
+            .fold(DescriptorWriter::default(), |w, (i, (image, _))| {
+                w.storage_image(i as u32, image.view)
+            })
+            .apply(ctx, self.set);
         Ok(())
     }
 

@@ -1,10 +1,10 @@
 //! The frame's last passes: TAA in HDR (shaders/post/taa.comp) and the display
 //! transform (shaders/post/tonemap.comp). This module owns the TAA history; the
 //! images it reads and writes are the real-time renderer's.
-use super::pipelines::StorageImageKernels;
+use super::pipelines::{StorageBindings, StorageImageKernels};
 use super::scene_gpu::SceneFeatures;
 use crate::gpu::graph::{FrameGraph, ImageUse, Pass, Work};
-use crate::gpu::{DescriptorWriter, GpuContext, GpuResult, GpuTimer, Image};
+use crate::gpu::{GpuContext, GpuResult, GpuTimer, Image};
 use crate::shaders;
 use ash::vk;
 use std::sync::Arc;
@@ -98,6 +98,25 @@ struct PostConstants {
     clip_gamma: f32,
 }
 
+/// Storage images of the post passes' set (see [`post_bindings`]).
+const POST_BINDINGS: u32 = 6;
+
+/// The post passes' storage images in binding order (shaders/post/taa.comp
+/// and tonemap.comp declare them so), with the TAA output's use in this pass.
+fn post_bindings<'a>(
+    images: &PostImages<'a>,
+    history: &'a Image,
+    taa_use: ImageUse,
+) -> StorageBindings<'a> {
+    StorageBindings::default()
+        .bind(images.composed, ImageUse::StorageRead)
+        .bind(images.motion, ImageUse::StorageRead)
+        .bind(images.view_z, ImageUse::StorageRead)
+        .bind(history, ImageUse::StorageRead)
+        .bind(images.taa, taa_use)
+        .bind(images.final_image, ImageUse::StorageWrite)
+}
+
 const FLAG_TAA: u32 = 1;
 const FLAG_RESET: u32 = 2;
 
@@ -126,7 +145,7 @@ impl PostPasses {
     pub fn new(ctx: Arc<GpuContext>, features: SceneFeatures) -> GpuResult<Self> {
         let kernels = StorageImageKernels::new(
             &ctx,
-            6,
+            POST_BINDINGS,
             std::mem::size_of::<PostConstants>() as u32,
             &[shaders::TAA_COMP, shaders::TONEMAP_COMP],
             features,
@@ -146,7 +165,7 @@ impl PostPasses {
         let ctx = self.ctx.clone();
         if let Some(h) = self.history.take() {
             graph.forget_image(&h);
-            h.free(&ctx);
+            drop(h);
         }
         let history = Image::new(
             &ctx,
@@ -156,14 +175,10 @@ impl PostPasses {
             vk::ImageUsageFlags::STORAGE | vk::ImageUsageFlags::TRANSFER_DST,
             1,
         )?;
-        DescriptorWriter::default()
-            .storage_image(0, images.composed.view)
-            .storage_image(1, images.motion.view)
-            .storage_image(2, images.view_z.view)
-            .storage_image(3, history.view)
-            .storage_image(4, images.taa.view)
-            .storage_image(5, images.final_image.view)
-            .apply(&ctx, self.kernels.set);
+        self.kernels.write(
+            &ctx,
+            &post_bindings(images, &history, ImageUse::StorageWrite),
+        )?;
         self.history = Some(history);
         self.history_valid = false;
         Ok(())
@@ -222,17 +237,10 @@ impl PostPasses {
             push,
             groups,
         };
-        // Both passes bind the one set, whose descriptors name every image:
-        // each must be in GENERAL while bound. Only the TAA output's use
-        // differs (written by the TAA pass, read by the tonemapper).
+        // Both passes bind the one set: only the TAA output's use differs
+        // (written by the TAA pass, read by the tonemapper).
         let set_pass = |name, pipeline, taa_use| {
-            Pass::new(name, dispatch(pipeline))
-                .image(images.composed, ImageUse::StorageRead)
-                .image(images.motion, ImageUse::StorageRead)
-                .image(images.view_z, ImageUse::StorageRead)
-                .image(history, ImageUse::StorageRead)
-                .image(images.taa, taa_use)
-                .image(images.final_image, ImageUse::StorageWrite)
+            post_bindings(images, history, taa_use).declare(Pass::new(name, dispatch(pipeline)))
         };
         // With TAA off neither the TAA pass nor its history copy runs: the
         // tonemapper reads the composition directly (`Signal::Taa` then reads
@@ -271,10 +279,10 @@ fn taa_blend(blend: f32, history_frames: u32) -> f32 {
 impl Drop for PostPasses {
     fn drop(&mut self) {
         let ctx = self.ctx.clone();
-        ctx.wait_idle();
+        ctx.retire();
         self.kernels.destroy(&ctx);
         if let Some(h) = self.history.take() {
-            h.free(&ctx);
+            drop(h);
         }
     }
 }

@@ -76,10 +76,6 @@ impl Signal {
         Signal::ComposedNoisy,
     ];
 
-    /// How many of the first signals the trace pass writes (those with a
-    /// binding in `binding::SIGNALS`).
-    const TRACED: usize = binding::SIGNALS.len();
-
     /// The file name stem used for AOV dumps.
     pub fn name(self) -> &'static str {
         match self {
@@ -135,7 +131,8 @@ impl Signal {
             Signal::Composed => Some(binding::COMPOSED),
             Signal::OutDiffRadianceHitDist => Some(binding::DENOISED[0]),
             Signal::OutSpecRadianceHitDist => Some(binding::DENOISED[1]),
-            Signal::Taa | Signal::Final | Signal::ComposedNoisy => None,
+            Signal::ComposedNoisy => Some(binding::COMPOSED_NOISY),
+            Signal::Taa | Signal::Final => None,
             s => binding::SIGNALS.get(s as usize).copied(),
         }
     }
@@ -332,6 +329,128 @@ impl RealtimeSettings {
     }
 }
 
+/// What one composition pass reads and writes: the diffuse and specular
+/// signals it remodulates (the noisy inputs or the denoiser's outputs) and
+/// the image it writes (compose.comp's or compose_noisy.comp's). The shader
+/// picks its inputs by the `COMPOSE_*` bits (shaders/include/compose.glsl);
+/// the frame graph's uses come from the same choice.
+#[derive(Clone, Copy)]
+struct ComposeSources {
+    traced: Traced,
+    diffuse: Signal,
+    specular: Signal,
+    out: Signal,
+}
+
+impl ComposeSources {
+    fn new(traced: &Traced, diffuse: Signal, specular: Signal, out: Signal) -> Self {
+        Self {
+            traced: *traced,
+            diffuse,
+            specular,
+            out,
+        }
+    }
+
+    /// The push-constant bits.
+    fn bits(self) -> u32 {
+        (self.diffuse == Signal::OutDiffRadianceHitDist) as u32
+            | ((self.specular == Signal::OutSpecRadianceHitDist) as u32) << 1
+    }
+
+    /// Every image the composition shader binds, with this pass's use: its
+    /// output written, every input binding read (both the noisy and the
+    /// denoised slots are bound: each must be in GENERAL while the pass runs).
+    fn images(self) -> impl Iterator<Item = (Signal, ImageUse)> {
+        let t = self.traced;
+        [
+            t.diffuse,
+            t.specular,
+            t.normal_roughness,
+            t.direct,
+            t.base_color_metalness,
+            t.layer_factors,
+            Signal::OutDiffRadianceHitDist,
+            Signal::OutSpecRadianceHitDist,
+        ]
+        .into_iter()
+        .map(|s| (s, ImageUse::StorageRead))
+        .chain([(self.out, ImageUse::StorageWrite)])
+    }
+}
+
+/// One frame's cameras, jitter and constants, as its stages read them.
+struct FrameSetup {
+    state: FrameState,
+    uniforms: FrameUniforms,
+    /// The tracing and composition passes' push constants.
+    push: PassConstants,
+    /// REBLUR's hit-distance normalization the signals are packed with (0 for RELAX).
+    hit_dist_params: [f32; 3],
+    /// Workgroups of the full-screen passes.
+    groups: [u32; 3],
+}
+
+/// What the trace stage wrote, by name: NRD's inputs and the G-buffer.
+#[derive(Clone, Copy)]
+struct Traced {
+    diffuse: Signal,
+    specular: Signal,
+    normal_roughness: Signal,
+    view_z: Signal,
+    motion: Signal,
+    direct: Signal,
+    base_color_metalness: Signal,
+    layer_factors: Signal,
+}
+
+impl Traced {
+    /// The trace pass's images (its bindings, `Signal::binding`).
+    const SIGNALS: Traced = Traced {
+        diffuse: Signal::DiffRadianceHitDist,
+        specular: Signal::SpecRadianceHitDist,
+        normal_roughness: Signal::NormalRoughness,
+        view_z: Signal::ViewZ,
+        motion: Signal::MotionVectors,
+        direct: Signal::DirectLighting,
+        base_color_metalness: Signal::BaseColorMetalness,
+        layer_factors: Signal::LayerFactors,
+    };
+
+    /// Every image the pass writes.
+    fn written(self) -> impl Iterator<Item = Signal> {
+        [
+            self.diffuse,
+            self.specular,
+            self.normal_roughness,
+            self.view_z,
+            self.motion,
+            self.direct,
+            self.base_color_metalness,
+            self.layer_factors,
+        ]
+        .into_iter()
+    }
+}
+
+/// What composition remodulates: the denoiser's outputs, or (without a
+/// denoiser, or a diffuse-only one's specular) the noisy inputs.
+struct Denoised {
+    diffuse: Signal,
+    specular: Signal,
+}
+
+/// What the composition stage wrote for the post stage.
+struct Composed {
+    composed: Signal,
+}
+
+/// What the post stage wrote for a host's target.
+struct PostOutput {
+    /// Display-referred RGBA8.
+    final_image: Signal,
+}
+
 /// What [`RealtimeRenderer::apply`] had to do for new settings.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct SettingsChange {
@@ -357,6 +476,21 @@ pub struct FrameState {
     pub jitter: [f32; 2],
     /// Last frame's jitter, pixels.
     pub prev_jitter: [f32; 2],
+}
+
+impl FrameState {
+    /// What a denoiser reads about this frame, with the signals packed with
+    /// REBLUR's hit-distance normalization `hit_dist_params` (0 for RELAX).
+    pub fn denoise_frame(&self, hit_dist_params: [f32; 3]) -> DenoiseFrame<'_> {
+        DenoiseFrame {
+            camera: &self.camera,
+            prev_camera: &self.prev_camera,
+            frame_index: self.frame_index,
+            jitter: self.jitter,
+            prev_jitter: self.prev_jitter,
+            hit_dist_params,
+        }
+    }
 }
 
 // The frame constants go through vkCmdUpdateBuffer (at most 64 KiB, whole words).
@@ -425,14 +559,12 @@ pub struct RealtimeRenderer {
     set_layout: vk::DescriptorSetLayout,
     pool: vk::DescriptorPool,
     set: vk::DescriptorSet,
-    /// The same bindings, with the signals' slots pointing at the denoiser's outputs (for composition).
-    denoised_set: vk::DescriptorSet,
-    /// The noisy signals again, composed into [`Signal::ComposedNoisy`].
-    noisy_set: vk::DescriptorSet,
     layout: vk::PipelineLayout,
     trace: Option<TraceKernel>,
     denoiser: Option<Denoiser>,
     compose: vk::Pipeline,
+    /// The noisy composition beside a denoised one, made when first needed.
+    compose_noisy: vk::Pipeline,
     post: PostPasses,
     images: Vec<Image>,
     uniforms: Buffer,
@@ -457,14 +589,13 @@ impl RealtimeRenderer {
         settings.validate()?;
         let backend = ctx.caps.resolve_backend(backend)?;
         let set_layout = pipelines::tracing_set_layout(&ctx, scene.texture_count())?;
-        let pool = pipelines::tracing_pool(&ctx, scene.texture_count(), 3)?;
-        let layouts = [set_layout, set_layout, set_layout];
+        let pool = pipelines::tracing_pool(&ctx, scene.texture_count(), 1)?;
+        let layouts = [set_layout];
         let alloc = vk::DescriptorSetAllocateInfo::default()
             .descriptor_pool(pool)
             .set_layouts(&layouts);
-        let sets = unsafe { ctx.device.allocate_descriptor_sets(&alloc) }
-            .vk("vkAllocateDescriptorSets")?;
-        let (set, denoised_set, noisy_set) = (sets[0], sets[1], sets[2]);
+        let set = unsafe { ctx.device.allocate_descriptor_sets(&alloc) }
+            .vk("vkAllocateDescriptorSets")?[0];
         let signals = denoised_signals(&scene.features);
         let denoiser = settings
             .denoiser
@@ -510,12 +641,11 @@ impl RealtimeRenderer {
             set_layout,
             pool,
             set,
-            denoised_set,
-            noisy_set,
             layout,
             trace,
             denoiser,
             compose,
+            compose_noisy: vk::Pipeline::null(),
             post,
             images: Vec::new(),
             uniforms,
@@ -549,7 +679,7 @@ impl RealtimeRenderer {
         let ctx = self.ctx.clone();
         for img in self.images.drain(..) {
             self.graph.forget_image(&img);
-            img.free(&ctx);
+            drop(img);
         }
         let extent = vk::Extent2D {
             width: self.settings.width,
@@ -586,8 +716,10 @@ impl RealtimeRenderer {
         }
         self.write_sets();
         self.watch_denoised_specular();
-        self.post
-            .bind(&mut self.graph, &post_images(&self.images))?;
+        self.post.bind(
+            &mut self.graph,
+            &post_images(&self.images, Signal::Composed),
+        )?;
         Ok(())
     }
 
@@ -604,34 +736,17 @@ impl RealtimeRenderer {
 
     /// Writes the scene's and the images' bindings into the three sets.
     fn write_sets(&self) {
-        let ctx = &self.ctx;
-        // The three sets differ only in which image sits in some signals' slots.
-        let write_set = |set, slot: &dyn Fn(Signal) -> Signal| {
-            let mut w = self
-                .scene
-                .write_bindings(DescriptorWriter::default())
-                .uniform_buffer(binding::FRAME, self.uniforms.raw)
-                .storage_buffer(binding::RAY_COUNTER, self.counter.raw);
-            for s in Signal::ALL {
-                if let Some(b) = s.binding() {
-                    w = w.storage_image(b, self.images[slot(s) as usize].view);
-                }
+        let mut w = self
+            .scene
+            .write_bindings(DescriptorWriter::default())
+            .uniform_buffer(binding::FRAME, self.uniforms.raw)
+            .storage_buffer(binding::RAY_COUNTER, self.counter.raw);
+        for s in Signal::ALL {
+            if let Some(b) = s.binding() {
+                w = w.storage_image(b, self.images[s as usize].view);
             }
-            w.apply(ctx, set);
-        };
-        write_set(self.set, &|s| s);
-        // Composition of denoised frames reads the outputs where the inputs were.
-        let (diff, spec) = self.composed_signals();
-        write_set(self.denoised_set, &|s| match s {
-            Signal::DiffRadianceHitDist => diff,
-            Signal::SpecRadianceHitDist => spec,
-            s => s,
-        });
-        // The noisy composition writes its own image.
-        write_set(self.noisy_set, &|s| match s {
-            Signal::Composed => Signal::ComposedNoisy,
-            s => s,
-        });
+        }
+        w.apply(&self.ctx, self.set);
     }
 
     /// Replaces the scene and restarts the history. A scene with the same
@@ -652,7 +767,7 @@ impl RealtimeRenderer {
             )?;
             return Ok(());
         }
-        self.ctx.wait_idle();
+        self.ctx.retire();
         self.scene = scene;
         self.reset_history();
         // Frames number from 0 again, as in a new renderer (same jitter and
@@ -705,7 +820,7 @@ impl RealtimeRenderer {
             history_reset: new.signals_differ(&old),
         };
         if change.images_recreated || change.denoiser_recreated {
-            self.ctx.wait_idle();
+            self.ctx.retire();
         }
         if new.nan_watch && !old.nan_watch {
             let ctx = self.ctx.clone();
@@ -847,7 +962,7 @@ impl RealtimeRenderer {
     pub fn render_frame(&mut self, camera: &Camera) -> GpuResult<FrameTimings> {
         let ctx = self.ctx.clone();
         ctx.submit_and_wait(|cmd| self.record(cmd, camera, None))?;
-        self.frame_completed()
+        self.frame_results()
     }
 
     /// Records one frame seen from `camera` into `cmd`, a command buffer of
@@ -869,6 +984,32 @@ impl RealtimeRenderer {
         camera: &Camera,
         target: Option<&HostTarget>,
     ) -> GpuResult<()> {
+        let frame = self.next_frame(camera);
+        self.graph.take_pass_log();
+        self.timer.reset(cmd);
+        // The stages, each taking what the earlier ones produced.
+        let traced = self.trace(cmd, &frame)?;
+        let denoised = self.denoise(cmd, &frame, &traced)?;
+        let composed = self.compose(cmd, &frame, &traced, &denoised)?;
+        let post = self.post_process(cmd, &frame, &composed)?;
+        if let Some(t) = target {
+            self.copy_to_target(cmd, post.final_image, t);
+        }
+        let ctx = self.ctx.clone();
+        let counter = self.counter.raw;
+        self.graph.record(
+            &ctx,
+            cmd,
+            Pass::host_read("host read counter", counter),
+            None,
+        );
+        self.frame_passes = self.graph.take_pass_log();
+        self.state = Some(frame.state);
+        Ok(())
+    }
+
+    /// The next frame's cameras, jitter and constants.
+    fn next_frame(&mut self, camera: &Camera) -> FrameSetup {
         let (w, h) = (self.settings.width, self.settings.height);
         // Relative to the scene's render origin, as the GPU sees positions
         // (the denoisers reconstruct positions from these bases too).
@@ -885,14 +1026,6 @@ impl RealtimeRenderer {
             Some(s) => (s.camera, s.jitter),
             None => (basis, jitter),
         };
-        let state = FrameState {
-            frame_index: index,
-            camera: basis,
-            prev_camera,
-            jitter,
-            prev_jitter,
-        };
-
         let mut u = FrameUniforms::new(&self.scene, camera, w, h, self.settings.env);
         u.set_prev_camera(&prev_camera);
         u.max_bounces = self.settings.max_bounces;
@@ -902,11 +1035,13 @@ impl RealtimeRenderer {
         u.set_path_options(self.settings.rr_start, self.settings.texture_prefilter);
         u.jitter = jitter;
         u.signal_flags = 0;
+        let mut hit_dist_params = [0.0; 3];
         if let SignalPacking::Reblur { a, b, c } = self.settings.packing {
             u.signal_flags |= 1;
             u.hit_dist_a = a;
             u.hit_dist_b = b;
             u.hit_dist_c = c;
+            hit_dist_params = [a, b, c];
         }
         if self.settings.lobe_choice {
             u.signal_flags |= 2;
@@ -914,42 +1049,38 @@ impl RealtimeRenderer {
         if self.settings.psr_max_hops > 0 {
             u.signal_flags |= 4;
         }
-        let uniforms = self.uniforms.raw;
+        FrameSetup {
+            state: FrameState {
+                frame_index: index,
+                camera: basis,
+                prev_camera,
+                jitter,
+                prev_jitter,
+            },
+            uniforms: u,
+            push: PassConstants {
+                sample_base: 0,
+                sample_count: self.settings.paths_per_pixel.max(1),
+                ..Default::default()
+            },
+            hit_dist_params,
+            groups: [w.div_ceil(8), h.div_ceil(8), 1],
+        }
+    }
 
+    /// The frame's constants, then the trace pass: NRD's inputs and the G-buffer.
+    fn trace(&mut self, cmd: vk::CommandBuffer, frame: &FrameSetup) -> GpuResult<Traced> {
         let ctx = self.ctx.clone();
-        let push = PassConstants {
-            sample_base: 0,
-            sample_count: self.settings.paths_per_pixel.max(1),
-        };
-        let push_bytes = bytemuck::bytes_of(&push);
-        let hit_dist_params = match self.settings.packing {
-            SignalPacking::Reblur { a, b, c } => [a, b, c],
-            SignalPacking::Relax => [0.0; 3],
-        };
-        let (layout, set, noisy_set) = (self.layout, self.set, self.noisy_set);
-        let compose_noisy = self.settings.compose_noisy && self.denoiser.is_some();
-        let compose_set = if self.denoiser.is_some() {
-            self.denoised_set
-        } else {
-            self.set
-        };
-        let (diff, spec) = self.composed_signals();
-        let denoiser = &mut self.denoiser;
-        let post = &mut self.post;
-        let post_settings = self.settings.post;
-        let counter = self.counter.raw;
-        let images = &self.images;
+        let (uniforms, counter) = (self.uniforms.raw, self.counter.raw);
         let graph = &mut self.graph;
-        let timer = &mut self.timer;
-        let trace = &self.trace;
-        let compose = self.compose;
-        let groups = [w.div_ceil(8), h.div_ceil(8), 1];
-        graph.take_pass_log();
-        timer.reset(cmd);
         graph.record(
             &ctx,
             cmd,
-            Pass::update_buffer("frame constants", uniforms, bytemuck::bytes_of(&u)),
+            Pass::update_buffer(
+                "frame constants",
+                uniforms,
+                bytemuck::bytes_of(&frame.uniforms),
+            ),
             None,
         );
         graph.record(
@@ -958,146 +1089,193 @@ impl RealtimeRenderer {
             Pass::fill_buffer("clear ray counter", counter, 0),
             None,
         );
-        let Some(trace) = trace.as_ref() else {
+        let Some(trace) = self.trace.as_ref() else {
             return Err(GpuError::Unsupported("renderer not initialised".into()));
         };
-        let work = trace.work(layout, set, push_bytes, [w, h]);
-        let mut pass = Pass::new("trace signals", work)
-            .buffer(counter, BufferUse::StorageReadWrite)
-            .buffer(uniforms, BufferUse::UniformRead);
-        for img in &images[..Signal::TRACED] {
-            pass = pass.image(img, ImageUse::StorageWrite);
+        let size = [self.settings.width, self.settings.height];
+        let work = trace.work(self.layout, self.set, bytemuck::bytes_of(&frame.push), size);
+        let traced = Traced::SIGNALS;
+        let pass = traced.written().fold(
+            Pass::new("trace signals", work)
+                .buffer(counter, BufferUse::StorageReadWrite)
+                .buffer(uniforms, BufferUse::UniformRead),
+            |pass, s| pass.image(&self.images[s as usize], ImageUse::StorageWrite),
+        );
+        graph.record(&ctx, cmd, pass, Some(&mut self.timer));
+        Ok(traced)
+    }
+
+    /// The denoiser, when one runs; returns the diffuse and specular signals
+    /// composition remodulates (its outputs, or the noisy inputs).
+    fn denoise(
+        &mut self,
+        cmd: vk::CommandBuffer,
+        frame: &FrameSetup,
+        traced: &Traced,
+    ) -> GpuResult<Denoised> {
+        let (diffuse, specular) = self.composed_signals();
+        let Some(d) = self.denoiser.as_mut() else {
+            return Ok(Denoised { diffuse, specular });
+        };
+        use crate::denoise::resource as r;
+        let img = |s: Signal| &self.images[s as usize];
+        let map: HashMap<u32, &Image> = [
+            (r::IN_MV, img(traced.motion)),
+            (r::IN_NORMAL_ROUGHNESS, img(traced.normal_roughness)),
+            (r::IN_VIEWZ, img(traced.view_z)),
+            (r::IN_DIFF_RADIANCE_HITDIST, img(traced.diffuse)),
+            (r::IN_SPEC_RADIANCE_HITDIST, img(traced.specular)),
+            (
+                r::OUT_DIFF_RADIANCE_HITDIST,
+                img(Signal::OutDiffRadianceHitDist),
+            ),
+            (
+                r::OUT_SPEC_RADIANCE_HITDIST,
+                img(Signal::OutSpecRadianceHitDist),
+            ),
+        ]
+        .into_iter()
+        .collect();
+        let scope = self.timer.begin(cmd, d.name());
+        let denoise_frame = frame.state.denoise_frame(frame.hit_dist_params);
+        d.record(cmd, &mut self.graph, &denoise_frame, &map)?;
+        self.timer.end(cmd, scope);
+        Ok(Denoised { diffuse, specular })
+    }
+
+    /// Composition: the denoised (or noisy) signals remodulated into
+    /// [`Signal::Composed`]; beside a denoised one, with the split screen on,
+    /// the noisy one into [`Signal::ComposedNoisy`] too.
+    fn compose(
+        &mut self,
+        cmd: vk::CommandBuffer,
+        frame: &FrameSetup,
+        traced: &Traced,
+        denoised: &Denoised,
+    ) -> GpuResult<Composed> {
+        let noisy = self.settings.compose_noisy && self.denoiser.is_some();
+        if noisy && self.compose_noisy == vk::Pipeline::null() {
+            self.compose_noisy = pipelines::compute_pipeline(
+                &self.ctx,
+                self.layout,
+                shaders::COMPOSE_NOISY_COMP,
+                self.scene.features,
+            )?;
         }
-        graph.record(&ctx, cmd, pass, Some(&mut *timer));
-        if let Some(d) = denoiser.as_mut() {
-            use crate::denoise::resource as r;
-            let map: HashMap<u32, &Image> = [
-                (r::IN_MV, &images[Signal::MotionVectors as usize]),
-                (
-                    r::IN_NORMAL_ROUGHNESS,
-                    &images[Signal::NormalRoughness as usize],
+        let mut passes = vec![(
+            "compose",
+            self.compose,
+            ComposeSources::new(
+                traced,
+                denoised.diffuse,
+                denoised.specular,
+                Signal::Composed,
+            ),
+        )];
+        if noisy {
+            passes.push((
+                "compose noisy",
+                self.compose_noisy,
+                ComposeSources::new(
+                    traced,
+                    traced.diffuse,
+                    traced.specular,
+                    Signal::ComposedNoisy,
                 ),
-                (r::IN_VIEWZ, &images[Signal::ViewZ as usize]),
-                (
-                    r::IN_DIFF_RADIANCE_HITDIST,
-                    &images[Signal::DiffRadianceHitDist as usize],
-                ),
-                (
-                    r::IN_SPEC_RADIANCE_HITDIST,
-                    &images[Signal::SpecRadianceHitDist as usize],
-                ),
-                (
-                    r::OUT_DIFF_RADIANCE_HITDIST,
-                    &images[Signal::OutDiffRadianceHitDist as usize],
-                ),
-                (
-                    r::OUT_SPEC_RADIANCE_HITDIST,
-                    &images[Signal::OutSpecRadianceHitDist as usize],
-                ),
-            ]
-            .into_iter()
-            .collect();
-            let scope = timer.begin(cmd, d.name());
-            let frame = DenoiseFrame {
-                camera: &basis,
-                prev_camera: &prev_camera,
-                frame_index: index,
-                jitter,
-                prev_jitter,
-                hit_dist_params,
+            ));
+        }
+        let ctx = self.ctx.clone();
+        for (name, pipeline, sources) in passes {
+            let constants = PassConstants {
+                compose_sources: sources.bits(),
+                ..frame.push
             };
-            d.record(cmd, graph, &frame, &map)?;
-            timer.end(cmd, scope);
+            let work = Work::Dispatch {
+                pipeline,
+                layout: self.layout,
+                set: self.set,
+                push: bytemuck::bytes_of(&constants),
+                groups: frame.groups,
+            };
+            let pass = sources.images().fold(
+                Pass::new(name, work).buffer(self.uniforms.raw, BufferUse::UniformRead),
+                |pass, (s, usage)| pass.image(&self.images[s as usize], usage),
+            );
+            self.graph.record(&ctx, cmd, pass, Some(&mut self.timer));
         }
-        // Composition: the (denoised or noisy) signals remodulated into `out`.
-        let compose_pass = |name, set, diff: Signal, spec: Signal, out: Signal| {
-            let mut pass = Pass::new(
-                name,
-                Work::Dispatch {
-                    pipeline: compose,
-                    layout,
-                    set,
-                    push: push_bytes,
-                    groups,
+        Ok(Composed {
+            composed: Signal::Composed,
+        })
+    }
+
+    /// TAA (when on) and the display transform.
+    fn post_process(
+        &mut self,
+        cmd: vk::CommandBuffer,
+        frame: &FrameSetup,
+        composed: &Composed,
+    ) -> GpuResult<PostOutput> {
+        let images = post_images(&self.images, composed.composed);
+        let post = self.settings.post;
+        self.post.record(
+            cmd,
+            &mut self.graph,
+            &mut self.timer,
+            &images,
+            frame.state.jitter,
+            &post,
+        )?;
+        Ok(PostOutput {
+            final_image: Signal::Final,
+        })
+    }
+
+    /// The final picture copied (same size and format, any queue) or blitted
+    /// (a graphics queue) into a host's image, taken over and handed back in
+    /// the states the host names.
+    fn copy_to_target(&mut self, cmd: vk::CommandBuffer, final_image: Signal, t: &HostTarget) {
+        let ctx = self.ctx.clone();
+        let final_image = &self.images[final_image as usize];
+        let graph = &mut self.graph;
+        graph.import_image(t.image, t.before);
+        let same = t.image.extent == final_image.extent && t.image.format == final_image.format;
+        let (name, work) = if same {
+            (
+                "copy to the host's target",
+                Work::CopyImage {
+                    src: final_image,
+                    dst: t.image,
                 },
             )
-            .buffer(uniforms, BufferUse::UniformRead);
-            for s in [
-                diff,
-                spec,
-                Signal::NormalRoughness,
-                Signal::DirectLighting,
-                Signal::BaseColorMetalness,
-                Signal::LayerFactors,
-            ] {
-                pass = pass.image(&images[s as usize], ImageUse::StorageRead);
-            }
-            pass.image(&images[out as usize], ImageUse::StorageWrite)
+        } else {
+            (
+                "blit to the host's target",
+                Work::Blit {
+                    src: final_image,
+                    dst: t.image,
+                    filter: vk::Filter::LINEAR,
+                },
+            )
         };
-        let pass = compose_pass("compose", compose_set, diff, spec, Signal::Composed);
-        graph.record(&ctx, cmd, pass, Some(&mut *timer));
-        if compose_noisy {
-            let pass = compose_pass(
-                "compose noisy",
-                noisy_set,
-                Signal::DiffRadianceHitDist,
-                Signal::SpecRadianceHitDist,
-                Signal::ComposedNoisy,
-            );
-            graph.record(&ctx, cmd, pass, Some(&mut *timer));
-        }
-        post.record(
-            cmd,
-            graph,
-            timer,
-            &post_images(images),
-            jitter,
-            &post_settings,
-        )?;
-        if let Some(t) = target {
-            let final_image = &images[Signal::Final as usize];
-            graph.import_image(t.image, t.before);
-            // A copy where size and format match (any queue); else a
-            // blit, which needs a graphics queue.
-            let same = t.image.extent == final_image.extent && t.image.format == final_image.format;
-            let (name, work) = if same {
-                (
-                    "copy to the host's target",
-                    Work::CopyImage {
-                        src: final_image,
-                        dst: t.image,
-                    },
-                )
-            } else {
-                (
-                    "blit to the host's target",
-                    Work::Blit {
-                        src: final_image,
-                        dst: t.image,
-                        filter: vk::Filter::LINEAR,
-                    },
-                )
-            };
-            let pass = Pass::new(name, work)
-                .image(final_image, ImageUse::TransferSrc)
-                .image(t.image, ImageUse::TransferDst);
-            graph.record(&ctx, cmd, pass, None);
-            graph.release_image(&ctx, cmd, t.image, t.after);
-        }
-        graph.record(
-            &ctx,
-            cmd,
-            Pass::host_read("host read counter", counter),
-            None,
-        );
-        self.frame_passes = self.graph.take_pass_log();
-        self.state = Some(state);
-        Ok(())
+        let pass = Pass::new(name, work)
+            .image(final_image, ImageUse::TransferSrc)
+            .image(t.image, ImageUse::TransferDst);
+        graph.record(&ctx, cmd, pass, None);
+        graph.release_image(&ctx, cmd, t.image, t.after);
     }
 
     /// The timings and counters of the last recorded frame; call once its
     /// submission completed (the timestamps are waited for).
+    /// It also tells the context that the caller's recorded work completed
+    /// ([`GpuContext::work_completed`]).
     pub fn frame_completed(&mut self) -> GpuResult<FrameTimings> {
+        // The caller waited for its submission: what it recorded is done.
+        self.ctx.work_completed();
+        self.frame_results()
+    }
+
+    /// The last frame's timings and counters, read back.
+    fn frame_results(&mut self) -> GpuResult<FrameTimings> {
         let rays = self.counter.read_u32(0) as u64;
         let sanitized = self.counter.read_u32(4) as u64;
         Ok(FrameTimings {
@@ -1168,22 +1346,23 @@ impl RealtimeRenderer {
 impl Drop for RealtimeRenderer {
     fn drop(&mut self) {
         let ctx = self.ctx.clone();
-        ctx.wait_idle();
+        ctx.retire();
         unsafe {
             if let Some(k) = self.trace.take() {
                 k.destroy(&ctx);
             }
             ctx.device.destroy_pipeline(self.compose, None);
+            ctx.device.destroy_pipeline(self.compose_noisy, None);
             ctx.device.destroy_pipeline_layout(self.layout, None);
             ctx.device.destroy_descriptor_pool(self.pool, None);
             ctx.device
                 .destroy_descriptor_set_layout(self.set_layout, None);
         }
         for img in self.images.drain(..) {
-            img.free(&ctx);
+            drop(img);
         }
-        self.uniforms.release(&ctx);
-        self.counter.release(&ctx);
+        self.uniforms.release();
+        self.counter.release();
     }
 }
 
@@ -1211,10 +1390,10 @@ fn denoised_signals(features: &SceneFeatures) -> DenoisedSignals {
 }
 
 /// The renderer's images the post passes touch (`images` in [`Signal::ALL`] order).
-fn post_images(images: &[Image]) -> PostImages<'_> {
+fn post_images(images: &[Image], composed: Signal) -> PostImages<'_> {
     let img = |s: Signal| &images[s as usize];
     PostImages {
-        composed: img(Signal::Composed),
+        composed: img(composed),
         motion: img(Signal::MotionVectors),
         view_z: img(Signal::ViewZ),
         taa: img(Signal::Taa),
@@ -1234,4 +1413,20 @@ pub fn unpack_normal_roughness(p: [f32; 4]) -> (glam::Vec3, f32, u32) {
         t.abs(),
         (p[3] * 3.0).round() as u32,
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{binding, Signal, Traced};
+
+    /// The trace stage's named images are the signals at the trace pass's
+    /// bindings, in binding order.
+    #[test]
+    fn traced_signals_are_the_trace_bindings() {
+        let written: Vec<Signal> = Traced::SIGNALS.written().collect();
+        assert_eq!(written.len(), binding::SIGNALS.len());
+        for (s, b) in written.iter().zip(binding::SIGNALS) {
+            assert_eq!(s.binding(), Some(b), "{s:?}");
+        }
+    }
 }

@@ -21,6 +21,10 @@ use std::sync::Arc;
 pub(crate) struct PassConstants {
     pub sample_base: u32,
     pub sample_count: u32,
+    /// Composition only: where its inputs and output are (`COMPOSE_*` bits,
+    /// shaders/include/compose.glsl).
+    pub compose_sources: u32,
+    pub pad: u32,
 }
 
 /// What a reference render computes.
@@ -243,13 +247,13 @@ impl ReferenceRenderer {
             return Ok(());
         }
         let ctx = self.ctx.clone();
-        ctx.wait_idle();
+        ctx.retire();
         if let Some(a) = self.accum.take() {
             self.graph.forget_image(&a);
-            a.free(&ctx);
+            drop(a);
         }
         if let Some(b) = self.readback.take() {
-            b.free(&ctx);
+            drop(b);
         }
         let extent = vk::Extent2D { width, height };
         let accum = Image::new(
@@ -311,6 +315,7 @@ impl ReferenceRenderer {
         let push = PassConstants {
             sample_base,
             sample_count: count,
+            ..Default::default()
         };
         let (Some(accum), Some(counter), Some(readback_buffer), Some(uniform_buffer)) =
             (&self.accum, &self.counter, &self.readback, &self.uniforms)
@@ -571,7 +576,7 @@ impl ReferenceRenderer {
 impl Drop for ReferenceRenderer {
     fn drop(&mut self) {
         let ctx = self.ctx.clone();
-        ctx.wait_idle();
+        ctx.retire();
         unsafe {
             for k in [self.path_trace.take(), self.ray_cast.take()]
                 .into_iter()
@@ -585,7 +590,7 @@ impl Drop for ReferenceRenderer {
                 .destroy_descriptor_set_layout(self.set_layout, None);
         }
         if let Some(a) = self.accum.take() {
-            a.free(&ctx);
+            drop(a);
         }
         for b in [
             self.readback.take(),
@@ -595,7 +600,7 @@ impl Drop for ReferenceRenderer {
         .into_iter()
         .flatten()
         {
-            b.free(&ctx);
+            drop(b);
         }
     }
 }

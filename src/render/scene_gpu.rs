@@ -432,7 +432,7 @@ impl SheenAlbedoTable {
         {
             Ok(s) => s,
             Err(e) => {
-                image.free(ctx);
+                drop(image);
                 return Err(e);
             }
         };
@@ -449,7 +449,7 @@ impl SheenAlbedoTable {
 
     pub(crate) fn free(self, ctx: &GpuContext) {
         unsafe { ctx.device.destroy_sampler(self.sampler, None) };
-        self.image.free(ctx);
+        drop(self.image);
     }
 }
 
@@ -479,6 +479,17 @@ const STORAGE: vk::BufferUsageFlags = vk::BufferUsageFlags::from_raw(
     vk::BufferUsageFlags::STORAGE_BUFFER.as_raw()
         | vk::BufferUsageFlags::ACCELERATION_STRUCTURE_BUILD_INPUT_READ_ONLY_KHR.as_raw(),
 );
+
+/// The geometry buffers' contents and addresses, as the later upload steps
+/// need them.
+struct GeometryUpload {
+    vertices: Vec<Vertex>,
+    indices: Vec<u32>,
+    /// Per mesh, per primitive: (first vertex, vertex count, first index, index count, material).
+    prim_ranges: Vec<Vec<PrimRange>>,
+    vertex_address: vk::DeviceAddress,
+    index_address: vk::DeviceAddress,
+}
 
 impl GpuScene {
     /// Uploads `scene` and builds its acceleration structures.
@@ -524,9 +535,20 @@ impl GpuScene {
         Ok(s)
     }
 
+    /// Uploads `scene` step by step; each step's buffers land in `self`.
     fn upload(&mut self, scene: &Scene) -> GpuResult<()> {
+        let geometry = self.upload_geometry(scene)?;
+        let blas_of_mesh = self.build_blases(scene, &geometry)?;
+        self.upload_instances(scene, &geometry, &blas_of_mesh)?;
+        self.upload_materials(scene)?;
+        self.upload_lights(scene)?;
+        self.upload_textures(scene)?;
+        self.upload_environment(scene)
+    }
+
+    /// All primitives of all meshes in one vertex and one index buffer.
+    fn upload_geometry(&mut self, scene: &Scene) -> GpuResult<GeometryUpload> {
         let ctx = self.ctx.clone();
-        // Geometry: all primitives of all meshes in one vertex and one index buffer.
         let mut vertices: Vec<Vertex> = Vec::new();
         let mut indices: Vec<u32> = Vec::new();
         let mut prim_ranges: Vec<Vec<PrimRange>> = Vec::new();
@@ -549,26 +571,40 @@ impl GpuScene {
         }
         let vbuf = Buffer::device_local_from_data(&ctx, "vertices", &vertices, STORAGE)?;
         let ibuf = Buffer::device_local_from_data(&ctx, "indices", &indices, STORAGE)?;
-        let (vaddr, iaddr) = (vbuf.address, ibuf.address);
+        let (vertex_address, index_address) = (vbuf.address, ibuf.address);
         self.vertices = Some(vbuf);
         self.indices = Some(ibuf);
+        Ok(GeometryUpload {
+            vertices,
+            indices,
+            prim_ranges,
+            vertex_address,
+            index_address,
+        })
+    }
 
-        // One BLAS per mesh that is instanced.
+    /// One BLAS per mesh that is instanced; returns each such mesh's BLAS index.
+    fn build_blases(
+        &mut self,
+        scene: &Scene,
+        g: &GeometryUpload,
+    ) -> GpuResult<HashMap<usize, usize>> {
+        let ctx = self.ctx.clone();
         let mut blas_of_mesh: HashMap<usize, usize> = HashMap::new();
         let stride = std::mem::size_of::<Vertex>() as u64;
         for inst in &scene.instances {
             if blas_of_mesh.contains_key(&inst.mesh) {
                 continue;
             }
-            let geos: Vec<TriangleGeometry> = prim_ranges[inst.mesh]
+            let geos: Vec<TriangleGeometry> = g.prim_ranges[inst.mesh]
                 .iter()
                 .map(|&(voff, vcount, ioff, icount, mat)| {
                     let opaque = scene.materials[mat as usize].alpha_mode == AlphaMode::Opaque;
                     TriangleGeometry {
-                        vertex_address: vaddr + voff as u64 * stride,
+                        vertex_address: g.vertex_address + voff as u64 * stride,
                         vertex_stride: stride,
                         vertex_count: vcount,
-                        index_address: iaddr + ioff as u64 * 4,
+                        index_address: g.index_address + ioff as u64 * 4,
                         triangle_count: icount / 3,
                         opaque,
                     }
@@ -578,8 +614,19 @@ impl GpuScene {
             blas_of_mesh.insert(inst.mesh, self.blases.len());
             self.blases.push(blas);
         }
+        Ok(blas_of_mesh)
+    }
 
-        // Per-instance geometry records, and the emissive triangles in object
+    /// Per-instance geometry records, the emissive triangles in object space
+    /// with their emitted radiance (world positions follow the transforms),
+    /// and the instances' first state (records, TLAS, emitter table).
+    fn upload_instances(
+        &mut self,
+        scene: &Scene,
+        g: &GeometryUpload,
+        blas_of_mesh: &HashMap<usize, usize>,
+    ) -> GpuResult<()> {
+        let ctx = self.ctx.clone();
         // space with their emitted radiance (world positions follow the transforms).
         let mut geometry_records = Vec::new();
         let texture_average = |t: &Texture| -> Vec3 {
@@ -604,7 +651,7 @@ impl GpuScene {
         for (ii, inst) in scene.instances.iter().enumerate() {
             let base = geometry_records.len() as u32;
             for (pi, &(voff, _vcount, ioff, icount, mat)) in
-                prim_ranges[inst.mesh].iter().enumerate()
+                g.prim_ranges[inst.mesh].iter().enumerate()
             {
                 let material = &scene.materials[mat as usize];
                 let mut light_offset = -1;
@@ -621,7 +668,8 @@ impl GpuScene {
                     for t in 0..icount / 3 {
                         let p = |k: u32| {
                             Vec3::from(
-                                vertices[(indices[(ioff + t * 3 + k) as usize] + voff) as usize]
+                                g.vertices
+                                    [(g.indices[(ioff + t * 3 + k) as usize] + voff) as usize]
                                     .position,
                             )
                         };
@@ -668,8 +716,12 @@ impl GpuScene {
             .collect();
         self.tlas_order = spatially_coherent_order(&instance_centres);
         self.write_instance_state(&transforms, &transforms)?;
+        Ok(())
+    }
 
-        // Materials.
+    /// The material records the shaders index.
+    fn upload_materials(&mut self, scene: &Scene) -> GpuResult<()> {
+        let ctx = self.ctx.clone();
         let records: Vec<MaterialRecord> = scene
             .materials
             .iter()
@@ -731,8 +783,12 @@ impl GpuScene {
             &records,
             STORAGE,
         )?);
+        Ok(())
+    }
 
-        // Punctual lights.
+    /// The punctual lights (a zero record stands in when there are none).
+    fn upload_lights(&mut self, scene: &Scene) -> GpuResult<()> {
+        let ctx = self.ctx.clone();
         let mut lights: Vec<LightRecord> = scene
             .lights
             .iter()
@@ -763,8 +819,13 @@ impl GpuScene {
         self.lights = Some(Buffer::device_local_from_data(
             &ctx, "lights", &lights, STORAGE,
         )?);
+        Ok(())
+    }
 
-        // Textures and samplers.
+    /// Textures with their mip chains and samplers (shared per sampler
+    /// description), and the texture array padded with a 1x1 stand-in.
+    fn upload_textures(&mut self, scene: &Scene) -> GpuResult<()> {
+        let ctx = self.ctx.clone();
         let mut sampler_cache: HashMap<crate::scene::SamplerDesc, vk::Sampler> = HashMap::new();
         for t in &scene.textures {
             let mips = if t.sampler.mipmaps {
@@ -853,8 +914,12 @@ impl GpuScene {
         self.texture_bindings
             .resize(padded as usize, (dummy.view, dummy_sampler));
         self.textures.push(dummy);
+        Ok(())
+    }
 
-        // Environment.
+    /// The environment map and its alias table (a black 1x1 without one).
+    fn upload_environment(&mut self, scene: &Scene) -> GpuResult<()> {
+        let ctx = self.ctx.clone();
         let (env_texels, w, h, table) = match &scene.env {
             Some(env) => (env.texels.clone(), env.width, env.height, env.importance()),
             None => (vec![[0.0f32; 4]], 1, 1, AliasTable::new(&[1.0])),
@@ -1011,7 +1076,7 @@ impl GpuScene {
                 self.instance_static.len()
             )));
         }
-        self.ctx.wait_idle();
+        self.ctx.retire();
         let prev = std::mem::take(&mut self.transforms);
         self.write_instance_state(transforms, &prev)
     }
@@ -1020,7 +1085,7 @@ impl GpuScene {
     /// after a camera cut or when time stands still.
     pub fn settle_instances(&mut self) -> GpuResult<()> {
         let t = self.transforms.clone();
-        self.ctx.wait_idle();
+        self.ctx.retire();
         self.write_instance_state(&t, &t)
     }
 
@@ -1090,7 +1155,7 @@ impl GpuScene {
 impl Drop for GpuScene {
     fn drop(&mut self) {
         let ctx = self.ctx.clone();
-        ctx.wait_idle();
+        ctx.retire();
         for b in [
             self.vertices.take(),
             self.indices.take(),
@@ -1105,7 +1170,7 @@ impl Drop for GpuScene {
         .into_iter()
         .flatten()
         {
-            b.free(&ctx);
+            drop(b);
         }
         if let Some(t) = self.tlas.take() {
             t.free(&ctx);
@@ -1114,10 +1179,10 @@ impl Drop for GpuScene {
             b.free(&ctx);
         }
         for t in self.textures.drain(..) {
-            t.free(&ctx);
+            drop(t);
         }
         if let Some(e) = self.env_image.take() {
-            e.free(&ctx);
+            drop(e);
         }
         if let Some(t) = self.sheen_albedo.take() {
             t.free(&ctx);

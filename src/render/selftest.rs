@@ -177,8 +177,8 @@ pub fn tonemap_curve(ctx: &GpuContext, inputs: &[[f32; 3]], op: u32) -> GpuResul
                 .collect()
         });
     k.destroy(ctx);
-    input.free(ctx);
-    output.free(ctx);
+    drop(input);
+    drop(output);
     out
 }
 
@@ -300,10 +300,10 @@ pub fn encoding_round_trip(
             .collect()
     });
     k.destroy(ctx);
-    signal.free(ctx);
-    nr.free(ctx);
+    drop(signal);
+    drop(nr);
     for b in [ubo, input, output] {
-        b.free(ctx);
+        drop(b);
     }
     out
 }
@@ -535,7 +535,7 @@ impl BsdfKernels {
             &output,
             count as usize,
         );
-        output.free(ctx);
+        drop(output);
         out
     }
 
@@ -583,8 +583,8 @@ fn run_scene_kernel(
         .apply(ctx, k.set);
     let out = k.run_1d(ctx, name, push, count, &output, entries as usize);
     k.destroy(ctx);
-    ubo.free(ctx);
-    output.free(ctx);
+    drop(ubo);
+    drop(output);
     out
 }
 

@@ -7,18 +7,16 @@ pub mod animation;
 pub mod cornell;
 pub(crate) mod envmap;
 mod features;
-mod gltf_import;
+mod gltf;
 pub mod procedural;
-mod spec_gloss;
+
 mod tangents;
 
 pub use features::Features;
 
 pub use alias::AliasTable;
 pub use envmap::EnvMap;
-pub use gltf_import::{
-    load_gltf, load_gltf_from_bytes, SUPPORTED_EXTENSIONS, UNIMPLEMENTED_EXTENSIONS,
-};
+pub use gltf::{load_gltf, load_gltf_from_bytes, SUPPORTED_EXTENSIONS, UNIMPLEMENTED_EXTENSIONS};
 
 use glam::{Mat4, Vec3, Vec4};
 use std::path::PathBuf;
