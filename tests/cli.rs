@@ -334,3 +334,50 @@ fn no_normal_maps_renders_the_mesh_normals() {
     assert!(mapped != plain, "--no-normal-maps changed nothing");
     assert!(plain == again, "the same options must give the same image");
 }
+
+/// `bench --profile` prints its ablation table: every stage row, with the
+/// rays per sample each cut implies (one camera ray a sample until the first
+/// bounce adds NEE and a bounce ray; more with more bounces).
+#[test]
+fn bench_profile_prints_every_stage() {
+    let out = bin()
+        .args([
+            "bench",
+            "--validate",
+            "--size",
+            "16x16",
+            "--spp",
+            "2",
+            "--cast-rays",
+            "2",
+            "--profile",
+        ])
+        .output()
+        .expect("run bench");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stdout}\n{stderr}");
+    assert_no_validation_output(&stderr);
+    let rays = |stage: &str| -> f64 {
+        let row = stdout
+            .lines()
+            .find(|l| l.starts_with(&format!("| {stage}")))
+            .unwrap_or_else(|| panic!("no '{stage}' row:\n{stdout}"));
+        row.split('|').nth(2).unwrap().trim().parse().unwrap()
+    };
+    assert_eq!(rays("camera rays only"), 1.0);
+    assert_eq!(rays("+ primary hit shading"), 1.0);
+    let (one, full) = (rays("+ NEE at the primary hit"), rays("+ the rest"));
+    assert!(
+        one > 1.0 && full >= one,
+        "rays per sample {one}, {full}:\n{stdout}"
+    );
+    for stage in [
+        "+ bounces up to 2",
+        "+ bounces up to 4",
+        "full, environment light sampling off",
+        "full, texture prefiltering off",
+    ] {
+        rays(stage);
+    }
+}

@@ -25,6 +25,12 @@ pub struct BenchArgs {
     /// 10k, 100k and 1M triangles (traversal cost against scene size)
     #[arg(long)]
     scaling: bool,
+    /// Also print where the path tracer's time goes, by ablation: the same
+    /// samples rendered with the path cut after each bounce, without
+    /// environment light sampling and without texture prefiltering, beside the
+    /// camera rays alone (ns per sample, and each stage's share)
+    #[arg(long)]
+    profile: bool,
 }
 
 /// Seconds from GPU timestamps, or the wall clock where the device has none.
@@ -96,6 +102,9 @@ pub fn run(args: BenchArgs) -> Result<()> {
         "path tracer reaches {:.1} % of the ray-cast ceiling",
         100.0 * (out.rays as f64 / secs / 1e6) / ceiling
     );
+    if args.profile {
+        profile(&mut renderer, &args.scene, args.spp, &camera)?;
+    }
     drop(renderer);
     if args.realtime_frames > 0 {
         let gpu_scene = super::upload_scene(&ctx, &scene, &args.scene)?;
@@ -144,6 +153,102 @@ pub fn run(args: BenchArgs) -> Result<()> {
                 rt.denoiser_memory_bytes() as f64 / (1024.0 * 1024.0)
             );
         }
+    }
+    Ok(())
+}
+
+/// Where the path tracer's time goes, by ablation. Each row renders the
+/// same samples with one change from the row above (or from the full
+/// render), so the difference between rows is the cost of what the change
+/// removed: camera rays alone (the ray-cast kernel: traversal to the closest
+/// hit, no shading), then paths cut after 0, 1, 2 and 4 bounces, then full
+/// paths; and the full render without environment light sampling (NEE's
+/// environment share) and without texture prefiltering (the ray-cone LOD).
+fn profile(
+    renderer: &mut ReferenceRenderer,
+    scene: &SceneArgs,
+    spp: u32,
+    camera: &vk_denoise::scene::Camera,
+) -> Result<()> {
+    let (w, h) = scene.size;
+    let samples = w as f64 * h as f64 * spp as f64;
+    let full = settings(scene, spp, camera.clone());
+    // The fastest of a few runs: on a shared CPU (lavapipe) single runs vary
+    // by ±20 %, more than some stages cost.
+    const RUNS: usize = 3;
+    let mut run = |label: String,
+                   s: &vk_denoise::render::RenderSettings,
+                   kernel|
+     -> Result<(String, f64, f64)> {
+        let (mut best, mut rays) = (f64::INFINITY, 0.0);
+        for _ in 0..RUNS {
+            let t = std::time::Instant::now();
+            let out = renderer.render(s, kernel, &mut |_, _| {})?;
+            let secs = gpu_or_wall_secs(out.gpu_ms, t.elapsed().as_secs_f64());
+            best = best.min(secs * 1e9 / samples);
+            rays = out.rays as f64 / samples;
+        }
+        Ok((label, best, rays))
+    };
+    let mut rows = vec![run(
+        "camera rays only (ray-cast kernel)".into(),
+        &full,
+        Kernel::RayCast,
+    )?];
+    for bounces in [0u32, 1, 2, 4] {
+        if bounces < full.max_bounces {
+            let mut s = full.clone();
+            s.max_bounces = bounces;
+            let label = match bounces {
+                0 => "+ primary hit shading and emission (0 bounces)".to_string(),
+                1 => "+ NEE at the primary hit and the first bounce (1)".to_string(),
+                b => format!("+ bounces up to {b}"),
+            };
+            rows.push(run(label, &s, Kernel::PathTrace)?);
+        }
+    }
+    rows.push(run(
+        format!(
+            "+ the rest (full paths, up to {} bounces)",
+            full.max_bounces
+        ),
+        &full,
+        Kernel::PathTrace,
+    )?);
+    let total = rows.last().map_or(1.0, |r| r.1).max(1e-9);
+    println!(
+        "profile ({w}x{h}, {spp} spp; ns per sample per pixel, GPU timestamps, fastest of {RUNS} runs):"
+    );
+    println!("| stage | rays/sample | ns/sample | this stage | share of full |");
+    println!("| --- | ---: | ---: | ---: | ---: |");
+    let mut prev = 0.0;
+    for (label, ns, rays) in &rows {
+        let stage = ns - prev;
+        println!(
+            "| {label} | {rays:.2} | {ns:.0} | {stage:.0} | {:.0} % |",
+            100.0 * stage / total
+        );
+        prev = *ns;
+    }
+    let mut no_env = full.clone();
+    no_env.env_light_sampling = false;
+    let mut no_prefilter = full.clone();
+    no_prefilter.texture_prefilter = !full.texture_prefilter;
+    let prefilter_label = if full.texture_prefilter {
+        "full, texture prefiltering off"
+    } else {
+        "full, texture prefiltering on"
+    };
+    for (label, s) in [
+        ("full, environment light sampling off", &no_env),
+        (prefilter_label, &no_prefilter),
+    ] {
+        let (_, ns, rays) = run(label.into(), s, Kernel::PathTrace)?;
+        println!(
+            "| {label} | {rays:.2} | {ns:.0} | {:+.0} | {:+.0} % |",
+            ns - total,
+            100.0 * (ns - total) / total
+        );
     }
     Ok(())
 }
