@@ -380,4 +380,36 @@ fn bench_profile_prints_every_stage() {
     ] {
         rays(stage);
     }
+    // The shaders' counters: every sample's path ends exactly once, and the
+    // closest-hit and shadow rays they count are the rays the run traced.
+    let counters = stdout
+        .lines()
+        .find(|l| l.starts_with("path counters ("))
+        .unwrap_or_else(|| panic!("no path counters:\n{stdout}"));
+    let numbers: Vec<u64> = counters
+        .split(|c: char| !c.is_ascii_digit())
+        .filter_map(|t| t.parse().ok())
+        .collect();
+    assert_eq!(numbers, [16 * 16 * 2, 16 * 16 * 2], "{counters}");
+    let per_sample = stdout
+        .lines()
+        .find(|l| l.trim_start().starts_with("per sample:"))
+        .expect("per-sample counters");
+    let values: Vec<f64> = per_sample
+        .split(|c: char| !(c.is_ascii_digit() || c == '.'))
+        .filter_map(|t| t.parse().ok())
+        .collect();
+    let (closest, shadow) = (values[0], values[1]);
+    assert!(
+        (closest + shadow - full).abs() <= 0.02,
+        "{closest} + {shadow} rays counted, {full} traced:\n{stdout}"
+    );
+    let ended: f64 = stdout
+        .lines()
+        .find(|l| l.trim_start().starts_with("paths ended:"))
+        .expect("path ends")
+        .split(|c: char| !(c.is_ascii_digit() || c == '.'))
+        .filter_map(|t| t.parse::<f64>().ok())
+        .sum();
+    assert!((ended - 100.0).abs() < 0.5, "path ends sum to {ended} %");
 }

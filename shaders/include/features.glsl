@@ -19,6 +19,7 @@
 #define SC_ID_IRIDESCENCE 11
 #define SC_ID_ANISOTROPY 12
 #define SC_ID_SPECULAR_LOBES 13
+#define SC_ID_PROFILE 14
 
 layout(constant_id = SC_ID_ALPHA_TEST) const bool SC_ALPHA_TEST = true;
 layout(constant_id = SC_ID_ENV_MAP) const bool SC_ENV_MAP = true;
@@ -45,5 +46,8 @@ layout(constant_id = SC_ID_ANISOTROPY) const bool SC_ANISOTROPY = true;
 // Any specular lobe at all (reflection, transmission or coat): without one,
 // real-time mode traces no specular secondary path (its weight would be 0).
 layout(constant_id = SC_ID_SPECULAR_LOBES) const bool SC_SPECULAR_LOBES = true;
+// Not a scene feature: the reference kernel counts what its paths do
+// (`bench --profile`); off, the counting is compiled out.
+layout(constant_id = SC_ID_PROFILE) const bool SC_PROFILE = false;
 
 #endif

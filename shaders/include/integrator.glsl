@@ -15,7 +15,26 @@
 
 // ray_count: rays traced; sanitized_count: real-time texels whose radiance was
 // NaN/Inf and written as 0 (reported, so a hidden NaN is still seen).
-layout(set = 0, binding = 14, scalar) buffer RayCounter { uint ray_count; uint sanitized_count; };
+// profile: with SC_PROFILE, the PROFILE_* counts below (src/render/reference.rs: PathProfile).
+#define PROFILE_CLOSEST_RAYS 0
+#define PROFILE_SHADOW_RAYS 1
+#define PROFILE_SHADOW_BLOCKED 2
+#define PROFILE_SURFACES 3
+#define PROFILE_END_MISS 4
+#define PROFILE_END_MAX_BOUNCES 5
+#define PROFILE_END_UNLIT 6
+#define PROFILE_END_BSDF 7
+#define PROFILE_END_RR 8
+#define PROFILE_END_ZERO_THROUGHPUT 9
+// Closest-hit segments per path: 1..7, then 8 or more.
+#define PROFILE_SEGMENTS 10
+#define PROFILE_SEGMENT_BINS 8
+#define PROFILE_COUNTERS 18
+layout(set = 0, binding = 14, scalar) buffer RayCounter {
+    uint ray_count;
+    uint sanitized_count;
+    uint profile[PROFILE_COUNTERS];
+};
 
 layout(push_constant) uniform PassConstants {
     uint sample_base;
@@ -24,6 +43,24 @@ layout(push_constant) uniform PassConstants {
 
 
 uint rays_traced = 0u;
+// This invocation's profile counts, added to `profile` once per pixel.
+uint profile_local[PROFILE_COUNTERS] = uint[](0u, 0u, 0u, 0u, 0u, 0u, 0u, 0u, 0u, 0u, 0u, 0u, 0u, 0u, 0u, 0u, 0u, 0u);
+
+void profile_count(uint counter) {
+    if (SC_PROFILE) {
+        profile_local[counter]++;
+    }
+}
+
+void profile_flush() {
+    if (SC_PROFILE) {
+        for (uint i = 0u; i < PROFILE_COUNTERS; ++i) {
+            if (profile_local[i] > 0u) {
+                atomicAdd(profile[i], profile_local[i]);
+            }
+        }
+    }
+}
 
 // Where next-event estimation puts its estimates. With `split`, the diffuse and
 // specular lobes are separate estimators (each weighted against its own lobe's
@@ -71,7 +108,9 @@ void add_light_sample(LightSample ls, Surface s, BsdfParams bp, vec3 n, vec3 v, 
     }
     vec3 o = offset_ray(s.position, dot(ls.wi, s.ng) > 0.0 ? s.ng : -s.ng, frame.ray_offset_scale);
     rays_traced++;
+    profile_count(PROFILE_SHADOW_RAYS);
     if (!trace_visible(o, ls.wi, ls.dist, seed)) {
+        profile_count(PROFILE_SHADOW_BLOCKED);
         return;
     }
     vec3 e = cos_l * ls.li;
@@ -158,15 +197,20 @@ vec3 trace_path(vec3 ray_origin, vec3 ray_dir, float prev_pdf, bool from_camera,
     vec3 radiance = vec3(0.0);
     vec3 throughput = vec3(1.0);
     first_hit_t = 0.0;
+    uint segments = 0u;
+    uint end = PROFILE_END_ZERO_THROUGHPUT;
 
     for (;; ++depth) {
         HitInfo hit;
         rays_traced++;
+        segments++;
+        profile_count(PROFILE_CLOSEST_RAYS);
         if (!trace_closest(ray_origin, ray_dir, FLT_MAX, pcg_hash(rng.state), hit)) {
             if (SC_ENV_MAP) {
                 float w = (from_camera || (frame.flags & FLAG_NO_ENV_LIGHT_SAMPLING) != 0u) ? 1.0 : power_heuristic(prev_pdf, env_pdf(ray_dir));
                 radiance += throughput * env_radiance(ray_dir) * w;
             }
+            end = PROFILE_END_MISS;
             break;
         }
         if (first_hit_t == 0.0) {
@@ -177,12 +221,14 @@ vec3 trace_path(vec3 ray_origin, vec3 ray_dir, float prev_pdf, bool from_camera,
         }
         cone_width += hit.t * frame.pixel_spread;
         Surface s = surface_at(hit, ray_dir, cone_width);
+        profile_count(PROFILE_SURFACES);
 
         if (SC_EMISSIVE_TRIANGLES && max3(s.emission) > 0.0) {
             float w = from_camera ? 1.0 : emission_mis_weight(hit, s, ray_dir, prev_pdf);
             radiance += throughput * s.emission * w;
         }
         if (depth >= frame.max_bounces || s.unlit) {
+            end = s.unlit ? PROFILE_END_UNLIT : PROFILE_END_MAX_BOUNCES;
             break;
         }
 
@@ -198,10 +244,12 @@ vec3 trace_path(vec3 ray_origin, vec3 ray_dir, float prev_pdf, bool from_camera,
         vec2 u = rng_next2(rng);
         vec3 l;
         if (!bsdf_sample(bp, n, v, u_lobe, u, l)) {
+            end = PROFILE_END_BSDF;
             break;
         }
         float pdf = bsdf_pdf(bp, n, v, l);
         if (!(pdf > 0.0)) {
+            end = PROFILE_END_BSDF;
             break;
         }
         throughput *= bsdf_eval(bp, n, v, l) * (abs(dot(n, l)) / pdf);
@@ -216,14 +264,18 @@ vec3 trace_path(vec3 ray_origin, vec3 ray_dir, float prev_pdf, bool from_camera,
         if (depth + 1u >= frame.rr_start) {
             float q = clamp(max3(throughput), 0.05, 0.95);
             if (rng_next(rng) >= q) {
+                end = PROFILE_END_RR;
                 break;
             }
             throughput /= q;
         }
         if (max3(throughput) <= 0.0) {
+            end = PROFILE_END_ZERO_THROUGHPUT;
             break;
         }
     }
+    profile_count(end);
+    profile_count(PROFILE_SEGMENTS + min(segments, uint(PROFILE_SEGMENT_BINS)) - 1u);
     return radiance;
 }
 

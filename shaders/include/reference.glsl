@@ -29,6 +29,7 @@ void render_pixel(uvec2 pixel) {
     vec4 prev = pass.sample_base == 0u ? vec4(0.0) : imageLoad(accum_image, ivec2(pixel));
     imageStore(accum_image, ivec2(pixel), prev + vec4(sum, dropped));
     atomicAdd(ray_count, rays_traced);
+    profile_flush();
 }
 
 #endif

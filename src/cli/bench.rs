@@ -104,6 +104,20 @@ pub fn run(args: BenchArgs) -> Result<()> {
     );
     if args.profile {
         profile(&mut renderer, &args.scene, args.spp, &camera)?;
+        // The counters need pipelines of their own (counting is compiled out
+        // of every other): a second upload with `profile` on.
+        let mut counted = super::upload_scene(&ctx, &scene, &args.scene)?;
+        counted.features.profile = true;
+        let mut counting = ReferenceRenderer::new(
+            ctx.clone(),
+            Arc::new(counted),
+            args.scene.backend.to_backend(),
+        )?;
+        let s = settings(&args.scene, args.spp, camera.clone());
+        let out = counting.render(&s, Kernel::PathTrace, &mut |_, _| {})?;
+        if let Some(p) = out.profile {
+            print_path_profile(&p, w as u64 * h as u64 * args.spp as u64);
+        }
     }
     drop(renderer);
     if args.realtime_frames > 0 {
@@ -251,6 +265,43 @@ fn profile(
         );
     }
     Ok(())
+}
+
+/// The shaders' counters of a profiled run, per sample.
+fn print_path_profile(p: &vk_denoise::render::PathProfile, samples: u64) {
+    let per = |n: u64| n as f64 / samples.max(1) as f64;
+    let pct = |n: u64| 100.0 * n as f64 / p.paths().max(1) as f64;
+    println!("path counters ({samples} samples, {} paths):", p.paths());
+    println!(
+        "  per sample: {:.2} closest-hit rays, {:.2} shadow rays ({:.0} % blocked), {:.2} surfaces shaded",
+        per(p.closest_rays),
+        per(p.shadow_rays),
+        100.0 * p.shadow_blocked as f64 / p.shadow_rays.max(1) as f64,
+        per(p.surfaces)
+    );
+    println!(
+        "  paths ended: {:.1} % missed, {:.1} % max bounces, {:.1} % Russian roulette, {:.1} % BSDF sample failed, {:.1} % unlit, {:.1} % zero throughput",
+        pct(p.ended_miss),
+        pct(p.ended_max_bounces),
+        pct(p.ended_russian_roulette),
+        pct(p.ended_bsdf),
+        pct(p.ended_unlit),
+        pct(p.ended_zero_throughput)
+    );
+    let bins: Vec<String> = p
+        .segments
+        .iter()
+        .enumerate()
+        .map(|(i, &n)| {
+            let label = if i + 1 == p.segments.len() {
+                format!("{}+", i + 1)
+            } else {
+                format!("{}", i + 1)
+            };
+            format!("{label}: {:.1} %", pct(n))
+        })
+        .collect();
+    println!("  closest-hit segments per path: {}", bins.join(", "));
 }
 
 /// Camera-ray cost against triangle count: the same view of a sphere made of

@@ -20,7 +20,9 @@ pub use realtime::{
     nan_watch_default, unpack_normal_roughness, FrameState, FrameTimings, HostTarget,
     RealtimeRenderer, RealtimeSettings, SettingsChange, Signal, SignalPacking,
 };
-pub use reference::{Checkpoint, Kernel, ReferenceRenderer, RenderOutput, RenderSettings};
+pub use reference::{
+    Checkpoint, Kernel, PathProfile, ReferenceRenderer, RenderOutput, RenderSettings,
+};
 pub use scene_gpu::{EnvParams, GpuScene, SceneFeatures};
 
 use crate::gpu::{Backend, GpuContext, GpuResult};

@@ -162,10 +162,11 @@ enum SpecId {
     Iridescence = 11,
     Anisotropy = 12,
     SpecularLobes = 13,
+    Profile = 14,
 }
 
 impl SpecId {
-    const ALL: [SpecId; 14] = [
+    const ALL: [SpecId; 15] = [
         SpecId::AlphaTest,
         SpecId::EnvMap,
         SpecId::EmissiveTriangles,
@@ -180,6 +181,7 @@ impl SpecId {
         SpecId::Iridescence,
         SpecId::Anisotropy,
         SpecId::SpecularLobes,
+        SpecId::Profile,
     ];
 
     /// The GLSL name of the id's `#define` (`SC_ID_...`).
@@ -200,6 +202,7 @@ impl SpecId {
             SpecId::Iridescence => "SC_ID_IRIDESCENCE",
             SpecId::Anisotropy => "SC_ID_ANISOTROPY",
             SpecId::SpecularLobes => "SC_ID_SPECULAR_LOBES",
+            SpecId::Profile => "SC_ID_PROFILE",
         }
     }
 
@@ -219,6 +222,7 @@ impl SpecId {
             SpecId::Iridescence => f.iridescence,
             SpecId::Anisotropy => f.anisotropy,
             SpecId::SpecularLobes => f.specular_lobes,
+            SpecId::Profile => f.profile,
         }
     }
 }

@@ -626,7 +626,7 @@ impl RealtimeRenderer {
         let counter = Buffer::new(
             &ctx,
             "ray counter",
-            16,
+            super::reference::COUNTER_BYTES,
             vk::BufferUsageFlags::STORAGE_BUFFER | vk::BufferUsageFlags::TRANSFER_DST,
             MemoryLocation::GpuToCpu,
         )?;

@@ -27,6 +27,10 @@ pub(crate) struct PassConstants {
     pub pad: u32,
 }
 
+/// The ray counter buffer (shaders/include/integrator.glsl: RayCounter):
+/// ray_count, sanitized_count and the profile counters.
+pub(crate) const COUNTER_BYTES: u64 = 8 + 4 * PathProfile::COUNTERS as u64;
+
 /// What a reference render computes.
 #[derive(Clone, Debug)]
 pub struct RenderSettings {
@@ -128,6 +132,72 @@ pub struct RenderOutput {
     pub passes: u32,
     /// The tracing back end that ran.
     pub backend: Backend,
+    /// What the paths did, where the scene's pipelines count it
+    /// ([`SceneFeatures::profile`](super::SceneFeatures::profile)).
+    pub profile: Option<PathProfile>,
+}
+
+/// Counters of a profiled path-tracing run (`bench --profile`), summed over
+/// every sample: rays by kind, shaded surfaces, why paths ended and how
+/// long they were. Each path ends exactly once, so the `ended_*` counts and
+/// the `segments` bins each sum to the number of samples.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct PathProfile {
+    /// Closest-hit rays: camera rays and bounce rays.
+    pub closest_rays: u64,
+    /// Shadow rays of next-event estimation.
+    pub shadow_rays: u64,
+    /// Shadow rays that something blocked.
+    pub shadow_blocked: u64,
+    /// Hits whose surface was evaluated (material, textures, normal maps).
+    pub surfaces: u64,
+    /// Paths that left the scene.
+    pub ended_miss: u64,
+    /// Paths cut at the maximum bounce count.
+    pub ended_max_bounces: u64,
+    /// Paths that ended on an unlit (KHR_materials_unlit) surface.
+    pub ended_unlit: u64,
+    /// Paths whose BSDF sample failed (below the surface, zero pdf).
+    pub ended_bsdf: u64,
+    /// Paths ended by Russian roulette.
+    pub ended_russian_roulette: u64,
+    /// Paths whose throughput became zero.
+    pub ended_zero_throughput: u64,
+    /// Paths by closest-hit segments: 1 to 7, and 8 or more in the last bin.
+    pub segments: [u64; 8],
+}
+
+impl PathProfile {
+    /// Counters in the order the shaders keep them (`PROFILE_*` in
+    /// shaders/include/integrator.glsl).
+    const COUNTERS: usize = 18;
+
+    fn add(&mut self, raw: &[u32; Self::COUNTERS]) {
+        let r = |i: usize| raw[i] as u64;
+        self.closest_rays += r(0);
+        self.shadow_rays += r(1);
+        self.shadow_blocked += r(2);
+        self.surfaces += r(3);
+        self.ended_miss += r(4);
+        self.ended_max_bounces += r(5);
+        self.ended_unlit += r(6);
+        self.ended_bsdf += r(7);
+        self.ended_russian_roulette += r(8);
+        self.ended_zero_throughput += r(9);
+        for (bin, count) in self.segments.iter_mut().enumerate() {
+            *count += r(10 + bin);
+        }
+    }
+
+    /// Paths counted (one per sample).
+    pub fn paths(&self) -> u64 {
+        self.ended_miss
+            + self.ended_max_bounces
+            + self.ended_unlit
+            + self.ended_bsdf
+            + self.ended_russian_roulette
+            + self.ended_zero_throughput
+    }
 }
 
 /// The reference renderer: progressive path tracing into an accumulation
@@ -235,7 +305,7 @@ impl ReferenceRenderer {
         self.counter = Some(Buffer::new(
             &ctx,
             "ray counter",
-            16,
+            COUNTER_BYTES,
             vk::BufferUsageFlags::STORAGE_BUFFER | vk::BufferUsageFlags::TRANSFER_DST,
             MemoryLocation::GpuToCpu,
         )?);
@@ -513,6 +583,8 @@ impl ReferenceRenderer {
         let mut dropped = 0u64;
         let mut next_stop = 0usize;
         let mut final_pixels = Vec::new();
+        let mut profile =
+            (self.scene.features.profile && kernel == Kernel::PathTrace).then(PathProfile::default);
         let ctx = self.ctx.clone();
         while done < settings.spp {
             let count = per_pass.min(stops[next_stop] - done);
@@ -523,6 +595,10 @@ impl ReferenceRenderer {
             })?;
             if let Some(c) = &self.counter {
                 rays += c.read_u32(0) as u64;
+                if let Some(p) = profile.as_mut() {
+                    // After ray_count and sanitized_count.
+                    p.add(&std::array::from_fn(|i| c.read_u32(8 + 4 * i)));
+                }
             }
             gpu_ms += self.timer.read_ms()?.iter().map(|(_, ms)| ms).sum::<f64>();
             done += count;
@@ -569,6 +645,7 @@ impl ReferenceRenderer {
             gpu_ms,
             passes,
             backend: self.backend,
+            profile,
         })
     }
 }

@@ -241,6 +241,10 @@ pub struct SceneFeatures {
     /// Any specular lobe (reflection, transmission, coat): without one the
     /// real-time mode traces no specular path and denoises no specular signal.
     pub specular_lobes: bool,
+    /// Not a scene feature: the reference kernel counts what its paths do
+    /// ([`PathProfile`](super::PathProfile), `bench --profile`); off in
+    /// [`SceneFeatures::ALL`] and every scene's set.
+    pub profile: bool,
 }
 
 impl SceneFeatures {
@@ -260,6 +264,7 @@ impl SceneFeatures {
         iridescence: false,
         anisotropy: false,
         specular_lobes: false,
+        profile: false,
     };
 
     /// All on: the unspecialised pipeline, which must give the same image as
@@ -279,6 +284,7 @@ impl SceneFeatures {
         iridescence: true,
         anisotropy: true,
         specular_lobes: true,
+        profile: false,
     };
 
     /// The switches for a scene with these features.
@@ -300,6 +306,7 @@ impl SceneFeatures {
             iridescence: f.iridescence,
             anisotropy: f.anisotropy,
             specular_lobes: f.specular_lobes,
+            profile: false,
         }
     }
 }
