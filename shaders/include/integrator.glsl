@@ -26,10 +26,12 @@
 #define PROFILE_END_BSDF 7
 #define PROFILE_END_RR 8
 #define PROFILE_END_ZERO_THROUGHPUT 9
+// The surface was hit from behind (a single-sided material's back: black).
+#define PROFILE_END_BACK_FACE 10
 // Closest-hit segments per path: 1..7, then 8 or more.
-#define PROFILE_SEGMENTS 10
+#define PROFILE_SEGMENTS 11
 #define PROFILE_SEGMENT_BINS 8
-#define PROFILE_COUNTERS 18
+#define PROFILE_COUNTERS 19
 layout(set = 0, binding = 14, scalar) buffer RayCounter {
     uint ray_count;
     uint sanitized_count;
@@ -44,7 +46,7 @@ layout(push_constant) uniform PassConstants {
 
 uint rays_traced = 0u;
 // This invocation's profile counts, added to `profile` once per pixel.
-uint profile_local[PROFILE_COUNTERS] = uint[](0u, 0u, 0u, 0u, 0u, 0u, 0u, 0u, 0u, 0u, 0u, 0u, 0u, 0u, 0u, 0u, 0u, 0u);
+uint profile_local[PROFILE_COUNTERS] = uint[](0u, 0u, 0u, 0u, 0u, 0u, 0u, 0u, 0u, 0u, 0u, 0u, 0u, 0u, 0u, 0u, 0u, 0u, 0u);
 
 void profile_count(uint counter) {
     if (SC_PROFILE) {
@@ -244,7 +246,8 @@ vec3 trace_path(vec3 ray_origin, vec3 ray_dir, float prev_pdf, bool from_camera,
         vec2 u = rng_next2(rng);
         vec3 l;
         if (!bsdf_sample(bp, n, v, u_lobe, u, l)) {
-            end = PROFILE_END_BSDF;
+            // bsdf_sample refuses a surface seen from behind outright.
+            end = dot(v, n) <= 0.0 ? PROFILE_END_BACK_FACE : PROFILE_END_BSDF;
             break;
         }
         float pdf = bsdf_pdf(bp, n, v, l);

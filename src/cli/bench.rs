@@ -280,10 +280,11 @@ fn print_path_profile(p: &vk_denoise::render::PathProfile, samples: u64) {
         per(p.surfaces)
     );
     println!(
-        "  paths ended: {:.1} % missed, {:.1} % max bounces, {:.1} % Russian roulette, {:.1} % BSDF sample failed, {:.1} % unlit, {:.1} % zero throughput",
+        "  paths ended: {:.1} % missed, {:.1} % max bounces, {:.1} % Russian roulette, {:.1} % back face, {:.1} % BSDF sample failed, {:.1} % unlit, {:.1} % zero throughput",
         pct(p.ended_miss),
         pct(p.ended_max_bounces),
         pct(p.ended_russian_roulette),
+        pct(p.ended_back_face),
         pct(p.ended_bsdf),
         pct(p.ended_unlit),
         pct(p.ended_zero_throughput)

@@ -157,12 +157,15 @@ pub struct PathProfile {
     pub ended_max_bounces: u64,
     /// Paths that ended on an unlit (KHR_materials_unlit) surface.
     pub ended_unlit: u64,
-    /// Paths whose BSDF sample failed (below the surface, zero pdf).
+    /// Paths whose BSDF sample failed (a lobe sampled below the surface, zero pdf).
     pub ended_bsdf: u64,
     /// Paths ended by Russian roulette.
     pub ended_russian_roulette: u64,
     /// Paths whose throughput became zero.
     pub ended_zero_throughput: u64,
+    /// Paths that hit a surface from behind (a single-sided material's
+    /// back, black as in glTF and Mitsuba).
+    pub ended_back_face: u64,
     /// Paths by closest-hit segments: 1 to 7, and 8 or more in the last bin.
     pub segments: [u64; 8],
 }
@@ -170,7 +173,7 @@ pub struct PathProfile {
 impl PathProfile {
     /// Counters in the order the shaders keep them (`PROFILE_*` in
     /// shaders/include/integrator.glsl).
-    const COUNTERS: usize = 18;
+    const COUNTERS: usize = 19;
 
     fn add(&mut self, raw: &[u32; Self::COUNTERS]) {
         let r = |i: usize| raw[i] as u64;
@@ -184,8 +187,9 @@ impl PathProfile {
         self.ended_bsdf += r(7);
         self.ended_russian_roulette += r(8);
         self.ended_zero_throughput += r(9);
+        self.ended_back_face += r(10);
         for (bin, count) in self.segments.iter_mut().enumerate() {
-            *count += r(10 + bin);
+            *count += r(11 + bin);
         }
     }
 
@@ -197,6 +201,7 @@ impl PathProfile {
             + self.ended_bsdf
             + self.ended_russian_roulette
             + self.ended_zero_throughput
+            + self.ended_back_face
     }
 }
 
