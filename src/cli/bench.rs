@@ -190,10 +190,8 @@ fn profile(
     // The fastest of a few runs: on a shared CPU (lavapipe) single runs vary
     // by ±20 %, more than some stages cost.
     const RUNS: usize = 3;
-    let mut run = |label: String,
-                   s: &vk_denoise::render::RenderSettings,
-                   kernel|
-     -> Result<(String, f64, f64)> {
+    // (ns per sample, rays per sample)
+    let mut run = |s: &vk_denoise::render::RenderSettings, kernel| -> Result<(f64, f64)> {
         let (mut best, mut rays) = (f64::INFINITY, 0.0);
         for _ in 0..RUNS {
             let t = std::time::Instant::now();
@@ -202,13 +200,10 @@ fn profile(
             best = best.min(secs * 1e9 / samples);
             rays = out.rays as f64 / samples;
         }
-        Ok((label, best, rays))
+        Ok((best, rays))
     };
-    let mut rows = vec![run(
-        "camera rays only (ray-cast kernel)".into(),
-        &full,
-        Kernel::RayCast,
-    )?];
+    let (ns, rays) = run(&full, Kernel::RayCast)?;
+    let mut rows = vec![("camera rays only (ray-cast kernel)".to_string(), ns, rays)];
     for bounces in [0u32, 1, 2, 4] {
         if bounces < full.max_bounces {
             let mut s = full.clone();
@@ -218,17 +213,16 @@ fn profile(
                 1 => "+ NEE at the primary hit and the first bounce (1)".to_string(),
                 b => format!("+ bounces up to {b}"),
             };
-            rows.push(run(label, &s, Kernel::PathTrace)?);
+            let (ns, rays) = run(&s, Kernel::PathTrace)?;
+            rows.push((label, ns, rays));
         }
     }
-    rows.push(run(
-        format!(
-            "+ the rest (full paths, up to {} bounces)",
-            full.max_bounces
-        ),
-        &full,
-        Kernel::PathTrace,
-    )?);
+    let (ns, rays) = run(&full, Kernel::PathTrace)?;
+    let label = format!(
+        "+ the rest (full paths, up to {} bounces)",
+        full.max_bounces
+    );
+    rows.push((label, ns, rays));
     let total = rows.last().map_or(1.0, |r| r.1).max(1e-9);
     println!(
         "profile ({w}x{h}, {spp} spp; ns per sample per pixel, GPU timestamps, fastest of {RUNS} runs):"
@@ -257,7 +251,7 @@ fn profile(
         ("full, environment light sampling off", &no_env),
         (prefilter_label, &no_prefilter),
     ] {
-        let (_, ns, rays) = run(label.into(), s, Kernel::PathTrace)?;
+        let (ns, rays) = run(s, Kernel::PathTrace)?;
         println!(
             "| {label} | {rays:.2} | {ns:.0} | {:+.0} | {:+.0} % |",
             ns - total,

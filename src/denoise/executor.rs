@@ -567,9 +567,6 @@ impl Drop for Executor {
                 ctx.device.destroy_sampler(s, None);
             }
         }
-        for img in self.permanent.drain(..).chain(self.transient.drain(..)) {
-            drop(img);
-        }
-        self.constants.release();
+        // The pool images and the constant buffer free themselves after this.
     }
 }

@@ -171,12 +171,6 @@ impl Buffer {
             .unwrap_or(&[])
     }
 
-    /// Frees the buffer in place (for owners that hold it by value; dropping
-    /// it does the same).
-    pub fn release(&mut self) {
-        self.release_now();
-    }
-
     fn release_now(&mut self) {
         if let Some(a) = self.allocation.take() {
             let (device, raw) = (&self.device, self.raw);

@@ -403,9 +403,7 @@ impl FrameGraph {
             self.record(ctx, cmd, Pass::host_read("host read", buffer.raw), None);
             Ok(())
         });
-        let out = r.map(|()| buffer.read()[..size as usize].to_vec());
-        drop(buffer);
-        out
+        r.map(|()| buffer.read()[..size as usize].to_vec())
     }
 
     /// Uploads tightly packed texels into an image (its own submission).
@@ -430,7 +428,6 @@ impl FrameGraph {
             );
             Ok(())
         });
-        drop(staging);
         r
     }
 

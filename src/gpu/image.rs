@@ -358,12 +358,5 @@ pub fn upload_image(
         );
         Ok(())
     });
-    drop(staging);
-    match result {
-        Ok(()) => Ok(image),
-        Err(e) => {
-            drop(image);
-            Err(e)
-        }
-    }
+    result.map(|()| image)
 }

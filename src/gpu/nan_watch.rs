@@ -334,7 +334,7 @@ impl Drop for NanWatch {
             ctx.device
                 .destroy_descriptor_set_layout(self.set_layout, None);
         }
-        self.counts.release();
+        // The counts buffer frees itself after this.
     }
 }
 

@@ -12,8 +12,8 @@ pub struct AccelStruct {
 
 impl AccelStruct {
     pub fn free(self, ctx: &GpuContext) {
+        // The buffer frees itself after this.
         unsafe { ctx.accel.destroy_acceleration_structure(self.raw, None) };
-        drop(self.buffer);
     }
 }
 
@@ -77,19 +77,13 @@ fn build(
                 .buffer(buffer.raw)
                 .size(sizes.acceleration_structure_size)
                 .ty(ty);
-            match unsafe { ctx.accel.create_acceleration_structure(&create, None) }
-                .vk("vkCreateAccelerationStructureKHR")
-            {
-                Ok(raw) => Some(AccelStruct {
-                    raw,
-                    address: 0,
-                    buffer,
-                }),
-                Err(e) => {
-                    drop(buffer);
-                    return Err(e);
-                }
-            }
+            let raw = unsafe { ctx.accel.create_acceleration_structure(&create, None) }
+                .vk("vkCreateAccelerationStructureKHR")?;
+            Some(AccelStruct {
+                raw,
+                address: 0,
+                buffer,
+            })
         }
     };
     let raw = existing
@@ -247,16 +241,15 @@ pub fn build_tlas(
     let geo = [vk::AccelerationStructureGeometryKHR::default()
         .geometry_type(vk::GeometryTypeKHR::INSTANCES)
         .geometry(vk::AccelerationStructureGeometryDataKHR { instances: data })];
-    let result = build(
+    // `instance_buffer` lives until the build (waited for) is done.
+    build(
         ctx,
         vk::AccelerationStructureTypeKHR::TOP_LEVEL,
         &geo,
         &[instances.len() as u32],
         "tlas",
         existing,
-    );
-    drop(instance_buffer);
-    result
+    )
 }
 
 /// Reorders a triangle list (`indices`, three per triangle, into

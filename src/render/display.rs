@@ -270,7 +270,6 @@ impl DisplayPass {
             ctx.retire();
             if let Some(old) = self.output.take() {
                 renderer.graph_mut().forget_image(&old);
-                drop(old);
             }
             self.output = Some(Image::new(
                 &ctx,
@@ -383,13 +382,6 @@ impl Drop for DisplayPass {
         let ctx = self.ctx.clone();
         ctx.retire();
         self.kernels.destroy(&ctx);
-        for img in self
-            .output
-            .take()
-            .into_iter()
-            .chain(self.placeholders.drain(..))
-        {
-            drop(img);
-        }
+        // The images free themselves after this.
     }
 }

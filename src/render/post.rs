@@ -165,7 +165,6 @@ impl PostPasses {
         let ctx = self.ctx.clone();
         if let Some(h) = self.history.take() {
             graph.forget_image(&h);
-            drop(h);
         }
         let history = Image::new(
             &ctx,
@@ -281,9 +280,7 @@ impl Drop for PostPasses {
         let ctx = self.ctx.clone();
         ctx.retire();
         self.kernels.destroy(&ctx);
-        if let Some(h) = self.history.take() {
-            drop(h);
-        }
+        // The history image frees itself after this.
     }
 }
 

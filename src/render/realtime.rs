@@ -679,7 +679,6 @@ impl RealtimeRenderer {
         let ctx = self.ctx.clone();
         for img in self.images.drain(..) {
             self.graph.forget_image(&img);
-            drop(img);
         }
         let extent = vk::Extent2D {
             width: self.settings.width,
@@ -734,7 +733,7 @@ impl RealtimeRenderer {
         self.images[Signal::OutSpecRadianceHitDist as usize].values = values;
     }
 
-    /// Writes the scene's and the images' bindings into the three sets.
+    /// Writes the scene's and the images' bindings into the set.
     fn write_sets(&self) {
         let mut w = self
             .scene
@@ -850,8 +849,8 @@ impl RealtimeRenderer {
             self.state = None;
             self.create_images()?;
         } else if change.denoiser_recreated {
-            // Composition's slots follow the denoiser's signals.
-            self.write_sets();
+            // The bindings stay (composition picks its inputs per pass); the
+            // NaN watch follows what the new denoiser writes.
             self.watch_denoised_specular();
         }
         if change.history_reset || change.denoiser_recreated {
@@ -1358,11 +1357,7 @@ impl Drop for RealtimeRenderer {
             ctx.device
                 .destroy_descriptor_set_layout(self.set_layout, None);
         }
-        for img in self.images.drain(..) {
-            drop(img);
-        }
-        self.uniforms.release();
-        self.counter.release();
+        // The images and buffers free themselves after this.
     }
 }
 

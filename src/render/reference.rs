@@ -325,11 +325,8 @@ impl ReferenceRenderer {
         ctx.retire();
         if let Some(a) = self.accum.take() {
             self.graph.forget_image(&a);
-            drop(a);
         }
-        if let Some(b) = self.readback.take() {
-            drop(b);
-        }
+        self.readback = None;
         let extent = vk::Extent2D { width, height };
         let accum = Image::new(
             &ctx,
@@ -671,18 +668,6 @@ impl Drop for ReferenceRenderer {
             ctx.device
                 .destroy_descriptor_set_layout(self.set_layout, None);
         }
-        if let Some(a) = self.accum.take() {
-            drop(a);
-        }
-        for b in [
-            self.readback.take(),
-            self.uniforms.take(),
-            self.counter.take(),
-        ]
-        .into_iter()
-        .flatten()
-        {
-            drop(b);
-        }
+        // The images and buffers free themselves after this.
     }
 }

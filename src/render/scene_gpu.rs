@@ -435,14 +435,7 @@ impl SheenAlbedoTable {
             .address_mode_u(vk::SamplerAddressMode::CLAMP_TO_EDGE)
             .address_mode_v(vk::SamplerAddressMode::CLAMP_TO_EDGE)
             .max_lod(0.0);
-        let sampler = match unsafe { ctx.device.create_sampler(&info, None) }.vk("vkCreateSampler")
-        {
-            Ok(s) => s,
-            Err(e) => {
-                drop(image);
-                return Err(e);
-            }
-        };
+        let sampler = unsafe { ctx.device.create_sampler(&info, None) }.vk("vkCreateSampler")?;
         Ok(Self { image, sampler })
     }
 
@@ -456,7 +449,6 @@ impl SheenAlbedoTable {
 
     pub(crate) fn free(self, ctx: &GpuContext) {
         unsafe { ctx.device.destroy_sampler(self.sampler, None) };
-        drop(self.image);
     }
 }
 
@@ -1163,33 +1155,13 @@ impl Drop for GpuScene {
     fn drop(&mut self) {
         let ctx = self.ctx.clone();
         ctx.retire();
-        for b in [
-            self.vertices.take(),
-            self.indices.take(),
-            self.geometries.take(),
-            self.instances.take(),
-            self.materials.take(),
-            self.lights.take(),
-            self.emissive.take(),
-            self.emissive_alias.take(),
-            self.env_alias.take(),
-        ]
-        .into_iter()
-        .flatten()
-        {
-            drop(b);
-        }
+        // Buffers and images free themselves after this; the acceleration
+        // structures, the sheen table's sampler and the samplers do not.
         if let Some(t) = self.tlas.take() {
             t.free(&ctx);
         }
         for b in self.blases.drain(..) {
             b.free(&ctx);
-        }
-        for t in self.textures.drain(..) {
-            drop(t);
-        }
-        if let Some(e) = self.env_image.take() {
-            drop(e);
         }
         if let Some(t) = self.sheen_albedo.take() {
             t.free(&ctx);

@@ -177,8 +177,6 @@ pub fn tonemap_curve(ctx: &GpuContext, inputs: &[[f32; 3]], op: u32) -> GpuResul
                 .collect()
         });
     k.destroy(ctx);
-    drop(input);
-    drop(output);
     out
 }
 
@@ -300,11 +298,6 @@ pub fn encoding_round_trip(
             .collect()
     });
     k.destroy(ctx);
-    drop(signal);
-    drop(nr);
-    for b in [ubo, input, output] {
-        drop(b);
-    }
     out
 }
 
@@ -535,7 +528,6 @@ impl BsdfKernels {
             &output,
             count as usize,
         );
-        drop(output);
         out
     }
 
@@ -583,8 +575,6 @@ fn run_scene_kernel(
         .apply(ctx, k.set);
     let out = k.run_1d(ctx, name, push, count, &output, entries as usize);
     k.destroy(ctx);
-    drop(ubo);
-    drop(output);
     out
 }
 
