@@ -124,7 +124,7 @@ fn camera_cut_recovers_within_8_frames() {
         }
         let steady = rel_mse(&composed(&mut r), &ref_b);
         println!(
-            "{} cut: relMSE frames 1-8 after the cut {after_cut:.4?}, steady state {steady:.4}",
+            "{} cut: relMSE frames 1-8 after the cut {after_cut:.5?}, steady state {steady:.5}",
             d.name()
         );
         assert!(

@@ -8,7 +8,7 @@ mod common;
 
 use vk_denoise::image_io::{read_exr, RgbImage};
 use vk_denoise::metrics::{mean_rel_diff, psnr_srgb, rel_mse};
-use vk_denoise::render::{render_reference, RenderSettings};
+use vk_denoise::render::{render_reference, RenderSettings, Sampler};
 use vk_denoise::scene::load_gltf;
 
 /// Each 2x2 block averaged (a box filter twice as wide).
@@ -64,4 +64,55 @@ fn cornell_box_matches_mitsuba_reference() {
     );
     common::assert_no_validation_errors(&ctx);
     assert!(psnr >= 42.0, "PSNR {psnr:.2} dB < 42 dB");
+}
+
+/// Reference mode's default sampler (padded Owen-scrambled Sobol') against
+/// white noise, both measured against Mitsuba's render: the same mean (the
+/// sequence is unbiased) and less error at the same sample count.
+#[test]
+fn sobol_sampler_lowers_error_against_mitsuba() {
+    let Some(shared) = common::shared_dir() else {
+        return;
+    };
+    let dir = shared.join("scenes/CornellBox");
+    let scene = load_gltf(&dir.join("cornell_box.gltf")).expect("shared Cornell box loads");
+    let reference = half_size(
+        &read_exr(&dir.join("mitsuba_ref_gltf_4096spp.exr")).expect("reference EXR reads"),
+    );
+    let (_lock, ctx) = common::gpu();
+    let camera = scene.camera(Some(0)).expect("camera 0");
+    let mean_error = |sampler: Sampler| {
+        let mut sum = 0.0;
+        for seed in 1..=3 {
+            let mut settings = RenderSettings::new(128, 128, 16, camera.clone());
+            settings.sampler = sampler;
+            settings.seed = seed;
+            let out =
+                render_reference(&ctx, &scene, &settings, None, &mut |_, _| {}).expect("render");
+            assert_eq!(out.dropped_samples, 0);
+            let image = out.image();
+            let bias = mean_rel_diff(&image, &reference);
+            assert!(
+                bias < 0.01,
+                "{sampler:?}, seed {seed}: image mean {:.2} % off Mitsuba's",
+                bias * 100.0
+            );
+            sum += rel_mse(&image, &reference);
+        }
+        sum / 3.0
+    };
+    let independent = mean_error(Sampler::Independent);
+    let sobol = mean_error(Sampler::Sobol);
+    println!(
+        "16 spp, 128x128, mean relMSE of 3 seeds: independent {independent:.5}, Sobol' {sobol:.5} \
+         ({:.2}x)",
+        sobol / independent
+    );
+    common::assert_no_validation_errors(&ctx);
+    // Measured 0.75x at 16 spp (256x256: 0.0111 against 0.0148); white noise
+    // with another seed scatters by a few per cent.
+    assert!(
+        sobol < 0.85 * independent,
+        "Sobol' relMSE {sobol:.5} is not below 0.85x white noise's {independent:.5}"
+    );
 }

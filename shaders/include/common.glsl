@@ -20,27 +20,113 @@ uint pcg_hash(uint v) {
 
 // Per-sample random stream: seeded from (pixel, sample, user seed) so that a
 // render is the same whatever the split of samples into passes.
+//
+// Two kinds. Independent (rng_init): a PCG stream, white noise in every
+// dimension. Low-discrepancy (rng_init_sobol, reference mode's default): each
+// draw is one dimension (or a 2-D pair) of a padded, Owen-scrambled Sobol'
+// sequence over the pixel's samples (Burley, "Practical Hash-based Owen
+// Scrambling", JCGT 2020): the samples of one pixel stratify every pair they
+// draw (the pixel footprint, the light sample, the BSDF sample of each bounce)
+// while a hash of (pixel, dimension) shuffles the sample order per dimension,
+// so that dimensions are as independent as white noise. Every draw is still
+// uniform on [0, 1), so estimators stay unbiased; only the variance drops.
+// `state` advances on every draw either way: it seeds the stochastic alpha test.
 struct Rng {
     uint state;
+    uint sample_index;
+    uint pixel_seed;
+    uint dimension;
+    bool sobol;
 };
 
 Rng rng_init(uvec2 pixel, uint width, uint sample_index, uint seed) {
     Rng r;
     r.state = pcg_hash(pixel.y * width + pixel.x + pcg_hash(sample_index + pcg_hash(seed)));
+    r.sample_index = sample_index;
+    r.pixel_seed = 0u;
+    r.dimension = 0u;
+    r.sobol = false;
     return r;
 }
 
-float rng_next(inout Rng r) {
+Rng rng_init_sobol(uvec2 pixel, uint width, uint sample_index, uint seed) {
+    Rng r = rng_init(pixel, width, sample_index, seed);
+    r.pixel_seed = pcg_hash(pixel.y * width + pixel.x + pcg_hash(seed ^ 0x5bd1e995u));
+    r.sobol = true;
+    return r;
+}
+
+// Laine and Karras' hash permutation: a nested uniform scramble of the bits
+// read from the least significant up (each bit flipped by a hash of the lower ones).
+uint laine_karras_permutation(uint x, uint seed) {
+    x += seed;
+    x ^= x * 0x6c50b47cu;
+    x ^= x * 0xb82f1e52u;
+    x ^= x * 0xc7afe638u;
+    x ^= x * 0x8d22f6e6u;
+    return x;
+}
+
+// Owen scrambling of a 32-bit fraction (most significant bit first).
+uint owen_scramble(uint x, uint seed) {
+    return bitfieldReverse(laine_karras_permutation(bitfieldReverse(x), seed));
+}
+
+// Sobol' dimension 1 (the Pascal matrix): direction numbers v_{k+1} = v_k ^ (v_k >> 1).
+uint sobol_dimension1(uint index) {
+    uint x = 0u;
+    uint v = 0x80000000u;
+    for (uint bit = 0u; bit < 32u; ++bit) {
+        if ((index & (1u << bit)) != 0u) {
+            x ^= v;
+        }
+        v ^= v >> 1u;
+    }
+    return x;
+}
+
+float unit_float(uint x) {
+    return float(x >> 8u) * (1.0 / 16777216.0);
+}
+
+void rng_advance(inout Rng r) {
     r.state = r.state * 747796405u + 2891336453u;
-    uint word = ((r.state >> ((r.state >> 28u) + 4u)) ^ r.state) * 277803737u;
-    word = (word >> 22u) ^ word;
-    return float(word >> 8u) * (1.0 / 16777216.0);
+}
+
+// One dimension of the pixel's padded Owen-scrambled Sobol' sequence:
+// (dimension 0, dimension 1) of the sample, its order shuffled per dimension.
+uvec2 sobol_draw(inout Rng r) {
+    uint seed = pcg_hash(r.pixel_seed ^ pcg_hash(r.dimension));
+    r.dimension += 1u;
+    uint index = owen_scramble(r.sample_index, seed);
+    uint sx = pcg_hash(seed);
+    return uvec2(owen_scramble(bitfieldReverse(index), sx), owen_scramble(sobol_dimension1(index), pcg_hash(sx)));
+}
+
+float rng_next(inout Rng r) {
+    rng_advance(r);
+    float u;
+    if (r.sobol) {
+        u = unit_float(sobol_draw(r).x);
+    } else {
+        uint word = ((r.state >> ((r.state >> 28u) + 4u)) ^ r.state) * 277803737u;
+        word = (word >> 22u) ^ word;
+        u = float(word >> 8u) * (1.0 / 16777216.0);
+    }
+    return u;
 }
 
 vec2 rng_next2(inout Rng r) {
-    float a = rng_next(r);
-    float b = rng_next(r);
-    return vec2(a, b);
+    vec2 u;
+    if (r.sobol) {
+        rng_advance(r);
+        uvec2 x = sobol_draw(r);
+        u = vec2(unit_float(x.x), unit_float(x.y));
+    } else {
+        u.x = rng_next(r);
+        u.y = rng_next(r);
+    }
+    return u;
 }
 
 float luminance(vec3 c) {

@@ -47,6 +47,7 @@ layout(set = 0, binding = 1, scalar) uniform FrameUniforms {
 // flags bits
 #define FLAG_NO_ENV_LIGHT_SAMPLING 1u
 #define FLAG_PIXEL_CENTRE 2u
+#define FLAG_INDEPENDENT_SAMPLES 4u  // reference mode: white-noise samples instead of Owen-scrambled Sobol'
 
 // signal_flags bits
 #define SIGNAL_REBLUR_PACKING 1u  // YCoCg radiance + normalized hit distance (else RELAX: RGB + hitT)

@@ -21,7 +21,7 @@ use crate::image_io::{ImageIoError, RgbImage};
 use crate::metrics;
 use crate::render::{
     Checkpoint, EnvParams, GpuScene, Kernel, RealtimeRenderer, RealtimeSettings, ReferenceRenderer,
-    RenderSettings, Signal, SignalPacking,
+    RenderSettings, Sampler, Signal, SignalPacking,
 };
 use crate::scene::{Camera, Scene};
 use serde::Serialize;
@@ -98,6 +98,9 @@ pub enum Axis {
     RrStart(Vec<u32>),
     /// Reference mode at the fixed spp: ray-cone texture prefiltering.
     Prefilter(Vec<bool>),
+    /// Reference mode: one progressive run per sampler other than the `spp`
+    /// run's (Sobol'), read at the `spp` axis's values.
+    Sampler(Vec<Sampler>),
     /// Real-time mode: one run per denoiser, read at each of the frames values.
     Denoiser(Vec<DenoiserChoice>),
     /// Real-time mode: the frame counts at which each denoiser's run is read.
@@ -121,6 +124,8 @@ spp=1..1024          reference mode, one progressive run read at each value
 bounces=1,2,4,8,64   reference mode at --fixed-spp: maximum bounces
 rr=1,2,3,5,8         reference mode at --fixed-spp: bounces before Russian roulette
 prefilter=off,on     reference mode at --fixed-spp: ray-cone texture prefiltering
+sampler=independent  reference mode: one more progressive run per sampler, read at the
+                     `spp` values (the spp run itself draws Owen-scrambled Sobol')
 denoiser=none,reblur,relax[,nrd-reblur,nrd-relax]
                      real-time mode: one run per denoiser, read at each `frames` value
 frames=1..64         real-time mode: the frame counts each denoiser run is read at
@@ -196,6 +201,17 @@ impl FromStr for Axis {
             "bounces" => Axis::Bounces(parse_u32_list(values, 1).map_err(bad)?),
             "rr" => Axis::RrStart(parse_u32_list(values, 1).map_err(bad)?),
             "prefilter" => Axis::Prefilter(parse_bools(values).map_err(bad)?),
+            "sampler" => Axis::Sampler(
+                values
+                    .split(',')
+                    .map(|v| {
+                        Sampler::parse(v.trim()).ok_or_else(|| {
+                            format!("sampler '{}' is not one of {:?}", v.trim(), Sampler::NAMES)
+                        })
+                    })
+                    .collect::<Result<_, _>>()
+                    .map_err(bad)?,
+            ),
             "denoiser" => Axis::Denoiser(
                 values
                     .split(',')
@@ -234,6 +250,7 @@ impl Axis {
             Axis::Bounces(vec![1, 2, 4, 8, 64]),
             Axis::RrStart(vec![1, 2, 3, 5, 8]),
             Axis::Prefilter(vec![false, true]),
+            Axis::Sampler(vec![Sampler::Independent]),
             Axis::Denoiser(vec![None, reblur, relax]),
             Axis::Frames((0..=6).map(|i| 1 << i).collect()),
             Axis::Paths(vec![1, 2, 4]),
@@ -297,6 +314,8 @@ pub struct PointSettings {
     pub psr_hops: u32,
     /// One path with a random lobe choice (real-time mode).
     pub lobe_choice: bool,
+    /// The samples' random numbers: "sobol" or "independent" (real-time mode: independent).
+    pub sampler: &'static str,
 }
 
 /// One measured point.
@@ -542,6 +561,25 @@ fn plan(
                     checkpoints: v.clone(),
                 });
             }
+            Axis::Sampler(v) => {
+                let spp_axis = axes.iter().find_map(|a| match a {
+                    Axis::Spp(v) => Some(v.clone()),
+                    _ => None,
+                });
+                let checkpoints = spp_axis.unwrap_or_else(|| vec![o.fixed_spp]);
+                let max = checkpoints.iter().copied().max().unwrap_or(1);
+                for &sampler in v.iter().filter(|&&s| s != Sampler::default()) {
+                    let mut s = reference(w, h, max);
+                    s.sampler = sampler;
+                    refs.push(ReferenceRun {
+                        family: format!("reference spp {}", sampler.name()),
+                        axis: "spp",
+                        value: None,
+                        settings: s,
+                        checkpoints: checkpoints.clone(),
+                    });
+                }
+            }
             Axis::Bounces(v) => {
                 for &b in v {
                     let mut s = reference(w, h, o.fixed_spp);
@@ -774,6 +812,7 @@ pub fn run_sweep(
                                 taa: false,
                                 psr_hops: 0,
                                 lobe_choice: false,
+                                sampler: s.sampler.name(),
                             },
                             rel_mse: 0.0,
                             psnr_db: 0.0,
@@ -860,6 +899,7 @@ pub fn run_sweep(
                             taa: s.post.taa,
                             psr_hops: s.psr_max_hops,
                             lobe_choice: s.lobe_choice,
+                            sampler: Sampler::Independent.name(),
                         },
                         rel_mse: 0.0,
                         psnr_db: 0.0,

@@ -149,7 +149,7 @@ pub fn significant(x: f64, digits: usize) -> String {
 }
 
 const CSV_HEADER: &str = "id,family,axis,value,mode,width,height,spp,frames,max_bounces,rr_start,\
-texture_prefilter,denoiser,taa,psr_hops,lobe_choice,rel_mse,psnr_db,hdr_flip,bias_percent,gpu_ms,\
+texture_prefilter,denoiser,taa,psr_hops,lobe_choice,sampler,rel_mse,psnr_db,hdr_flip,bias_percent,gpu_ms,\
 unit_ms,wall_ms,dropped_samples,pareto,pareto_rel_mse,passes";
 
 /// accuracy.csv: one row per point, every setting and metric (f64 printed
@@ -162,7 +162,7 @@ pub fn csv(report: &Report) -> String {
         let passes: Vec<String> = p.passes.iter().map(|(n, ms)| format!("{n}:{ms}")).collect();
         let _ = writeln!(
             s,
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
             p.id,
             p.family,
             p.axis,
@@ -179,6 +179,7 @@ pub fn csv(report: &Report) -> String {
             st.taa,
             st.psr_hops,
             st.lobe_choice,
+            st.sampler,
             p.rel_mse,
             p.psnr_db,
             p.hdr_flip,

@@ -52,7 +52,7 @@ fn reference_key(scene_hash: u64, s: &RenderSettings) -> u64 {
     let c = &s.camera;
     h.write(
         format!(
-            "{}x{} spp {} seed {} bounces {} rr {} prefilter {} env {} {} camera {:?} {:?} {:?} {}",
+            "{}x{} spp {} seed {} bounces {} rr {} prefilter {} sampler {} env {} {} camera {:?} {:?} {:?} {}",
             s.width,
             s.height,
             s.spp,
@@ -60,6 +60,7 @@ fn reference_key(scene_hash: u64, s: &RenderSettings) -> u64 {
             s.max_bounces,
             s.rr_start,
             s.texture_prefilter,
+            s.sampler.name(),
             s.env.intensity,
             s.env.rotation_deg,
             c.position,

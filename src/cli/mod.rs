@@ -7,7 +7,7 @@ use std::sync::Arc;
 use vk_denoise::denoise::{DenoiserChoice, DenoiserSettings};
 use vk_denoise::gpu::{Backend, ContextDesc, GpuContext};
 use vk_denoise::image_io::{write_image, RgbImage};
-use vk_denoise::render::{EnvParams, GpuScene, Kernel, ReferenceRenderer, RenderSettings};
+use vk_denoise::render::{EnvParams, GpuScene, Kernel, ReferenceRenderer, RenderSettings, Sampler};
 use vk_denoise::scene::{self, Camera, EnvMap, Scene};
 
 mod accuracy;
@@ -131,6 +131,10 @@ pub struct SceneArgs {
     /// texture at full resolution, the pixel's true integral: see README)
     #[arg(long, value_enum)]
     pub texture_prefilter: Option<OnOff>,
+    /// Reference mode's random numbers: `sobol` (padded Owen-scrambled Sobol',
+    /// the default: less error per sample) or `independent` (white noise)
+    #[arg(long, value_enum, default_value_t = SamplerArg::Sobol)]
+    pub sampler: SamplerArg,
     /// Ignore the materials' normal textures (shading normals from the mesh),
     /// as `reference_render.py --no-normal-maps` does: for comparisons with a
     /// renderer whose normal-map tangent frame differs from glTF's
@@ -141,6 +145,12 @@ pub struct SceneArgs {
     /// comparison and debugging; the image is the same)
     #[arg(long, value_enum, default_value_t = FeaturesArg::Scene)]
     pub features: FeaturesArg,
+}
+
+#[derive(Clone, Copy, ValueEnum, PartialEq, Eq, Debug)]
+pub enum SamplerArg {
+    Sobol,
+    Independent,
 }
 
 #[derive(Clone, Copy, ValueEnum, PartialEq, Eq, Debug)]
@@ -457,6 +467,10 @@ pub fn settings(args: &SceneArgs, spp: u32, camera: Camera) -> RenderSettings {
     if let Some(p) = args.texture_prefilter {
         s.texture_prefilter = p == OnOff::On;
     }
+    s.sampler = match args.sampler {
+        SamplerArg::Sobol => Sampler::Sobol,
+        SamplerArg::Independent => Sampler::Independent,
+    };
     s
 }
 

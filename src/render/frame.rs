@@ -6,6 +6,9 @@ use crate::scene::Camera;
 pub const FLAG_NO_ENV_LIGHT_SAMPLING: u32 = 1;
 /// `flags` bit: every camera ray through the pixel centre (no pixel filter).
 pub const FLAG_PIXEL_CENTRE: u32 = 2;
+/// `flags` bit: reference mode draws white-noise samples (PCG) instead of
+/// the padded Owen-scrambled Sobol' sequence.
+pub const FLAG_INDEPENDENT_SAMPLES: u32 = 4;
 
 /// Bounces before Russian roulette may end a path (the integrator's default).
 pub const DEFAULT_RR_START: u32 = 3;

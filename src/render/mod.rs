@@ -21,7 +21,7 @@ pub use realtime::{
     RealtimeRenderer, RealtimeSettings, SettingsChange, Signal, SignalPacking,
 };
 pub use reference::{
-    Checkpoint, Kernel, PathProfile, ReferenceRenderer, RenderOutput, RenderSettings,
+    Checkpoint, Kernel, PathProfile, ReferenceRenderer, RenderOutput, RenderSettings, Sampler,
 };
 pub use scene_gpu::{EnvParams, GpuScene, SceneFeatures};
 

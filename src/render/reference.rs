@@ -2,7 +2,8 @@
 //! accumulation image, with either tracing backend. Also runs the ray-cast
 //! ceiling kernel used by the benchmark.
 use super::frame::{
-    FrameUniforms, DEFAULT_RR_START, FLAG_NO_ENV_LIGHT_SAMPLING, FLAG_PIXEL_CENTRE,
+    FrameUniforms, DEFAULT_RR_START, FLAG_INDEPENDENT_SAMPLES, FLAG_NO_ENV_LIGHT_SAMPLING,
+    FLAG_PIXEL_CENTRE,
 };
 use super::pipelines::{self, TraceKernel};
 use super::scene_gpu::{EnvParams, GpuScene};
@@ -67,6 +68,43 @@ pub struct RenderSettings {
     /// (see README), so full resolution is not yet checked per block; the
     /// accuracy report's `prefilter` axis measures both.
     pub texture_prefilter: bool,
+    /// The random numbers each sample draws (Owen-scrambled Sobol' by default).
+    pub sampler: Sampler,
+}
+
+/// The random numbers a reference render's samples draw.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Sampler {
+    /// A padded, Owen-scrambled Sobol' sequence per pixel (Burley 2020): the
+    /// pixel's samples stratify every 1-D and 2-D draw (pixel footprint, light
+    /// and BSDF samples of each bounce), so error falls faster than with white
+    /// noise at the same sample count, most at powers of two.
+    #[default]
+    Sobol,
+    /// Independent white noise (PCG) in every dimension, as real-time frames use.
+    Independent,
+}
+
+impl Sampler {
+    /// The names `parse` accepts.
+    pub const NAMES: [&'static str; 2] = ["sobol", "independent"];
+
+    /// The sampler of a name in [`Sampler::NAMES`].
+    pub fn parse(name: &str) -> Option<Self> {
+        match name {
+            "sobol" => Some(Self::Sobol),
+            "independent" => Some(Self::Independent),
+            _ => None,
+        }
+    }
+
+    /// The sampler's name, as `parse` reads it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Sobol => "sobol",
+            Self::Independent => "independent",
+        }
+    }
 }
 
 impl RenderSettings {
@@ -86,6 +124,7 @@ impl RenderSettings {
             pixel_centre: false,
             rr_start: DEFAULT_RR_START,
             texture_prefilter: true,
+            sampler: Sampler::Sobol,
         }
     }
 }
@@ -367,6 +406,9 @@ impl ReferenceRenderer {
         }
         if s.pixel_centre {
             u.flags |= FLAG_PIXEL_CENTRE;
+        }
+        if s.sampler == Sampler::Independent {
+            u.flags |= FLAG_INDEPENDENT_SAMPLES;
         }
         u
     }

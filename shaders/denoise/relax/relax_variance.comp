@@ -13,7 +13,7 @@ layout(set = 0, binding = 24) uniform texture2D normals;
 layout(set = 0, binding = 3, rgba16f) uniform writeonly image2D out_diff; // rgb + variance
 layout(set = 0, binding = 4, rgba16f) uniform writeonly image2D out_spec;
 
-const float YOUNG_HISTORY_FRAMES = 12.0;
+const float YOUNG_HISTORY_FRAMES = 16.0;
 
 void main() {
     ivec2 p = ivec2(gl_GlobalInvocationID.xy);
