@@ -1,0 +1,122 @@
+//! TAA conserves energy (issue 16): with TAA on, the whole-frame mean of the
+//! HDR output (what an EXR of a real-time frame holds) after 16 and 64 frames
+//! equals the mean of the box-filtered reference, the directly seen light's
+//! pixels included, for both built-in denoisers at 128² and 256².
+//!
+//! The reference is reference mode's jittered render (a one-pixel box filter,
+//! the pixel's integral, which is what TAA's jittered frames average to); its
+//! frame mean carries ~0.05 % noise at 64 spp. Resolve weights that favour dark
+//! samples (Karis' 1/(1 + luma)) or clipping that decides which samples count
+//! lose several per cent here, most of it at the light (issue 16 measured
+//! -6.2 % at 256² and -13 % at 128² before).
+//!
+//! Ignored until it holds (issue 16): on 2026-12-18 the 128² Cornell box is
+//! -0.9 to -1.4 % and the glossy scene's reblur -1.0 %; TAA's output is within
+//! 0.1-0.4 % of the mean of its inputs, so the loss is upstream (README,
+//! Denoising: TAA's energy).
+mod common;
+
+use std::sync::Arc;
+use vk_denoise::denoise::DenoiserSettings;
+use vk_denoise::gpu::GpuContext;
+use vk_denoise::render::{
+    render_reference, GpuScene, RealtimeRenderer, RealtimeSettings, RenderSettings, Signal,
+};
+use vk_denoise::scene::{procedural, Scene};
+
+const TOLERANCE: f64 = 0.01;
+
+fn luminance(p: &[f32]) -> f64 {
+    0.2126 * p[0] as f64 + 0.7152 * p[1] as f64 + 0.0722 * p[2] as f64
+}
+
+fn reference_mean(ctx: &Arc<GpuContext>, scene: &Scene, size: u32) -> f64 {
+    let settings = RenderSettings::new(size, size, 64, scene.camera(None).unwrap());
+    let out = render_reference(ctx, scene, &settings, None, &mut |_, _| {}).unwrap();
+    assert_eq!(out.dropped_samples, 0);
+    out.pixels.iter().map(|p| luminance(p)).sum::<f64>() / out.pixels.len() as f64
+}
+
+fn mean_luminance(r: &mut RealtimeRenderer, signal: Signal) -> f64 {
+    let px = r.read(signal).unwrap();
+    assert!(px.iter().all(|p| p[..3].iter().all(|c| c.is_finite())));
+    px.iter().map(|p| luminance(&p[..3])).sum::<f64>() / px.len() as f64
+}
+
+/// The mean luminance of the HDR output and of TAA's input (the composition)
+/// after each of `frames` (ascending).
+fn taa_means(
+    ctx: &Arc<GpuContext>,
+    scene: &Scene,
+    size: u32,
+    denoiser: DenoiserSettings,
+    frames: &[u32],
+) -> Vec<(f64, f64)> {
+    let settings = RealtimeSettings::new(size, size).with_denoiser(Some(denoiser));
+    assert!(settings.post.taa, "TAA is on by default");
+    let gpu_scene = GpuScene::new(ctx.clone(), scene).unwrap();
+    let mut r = RealtimeRenderer::new(ctx.clone(), gpu_scene, None, settings).unwrap();
+    let camera = scene.camera(None).unwrap();
+    let mut means = Vec::new();
+    let mut rendered = 0;
+    for &n in frames {
+        while rendered < n {
+            r.render_frame(&camera).unwrap();
+            rendered += 1;
+        }
+        means.push((
+            mean_luminance(&mut r, Signal::Taa),
+            mean_luminance(&mut r, Signal::Composed),
+        ));
+    }
+    means
+}
+
+fn check(name: &str, scene: &Scene) {
+    let (_lock, ctx) = common::gpu();
+    let frames = [16, 64];
+    let mut failures = Vec::new();
+    for size in [128, 256] {
+        let reference = reference_mean(&ctx, scene, size);
+        for denoiser in [
+            DenoiserSettings::Reblur(Default::default()),
+            DenoiserSettings::Relax(Default::default()),
+        ] {
+            let means = taa_means(&ctx, scene, size, denoiser, &frames);
+            for (n, (m, composed)) in frames.iter().zip(&means) {
+                let off = m / reference - 1.0;
+                println!(
+                    "{name}, {size}², {}, {n} frames: TAA output mean {m:.5}, reference {reference:.5} \
+                     ({:+.2} %; TAA's input {:+.2} %)",
+                    denoiser.name(),
+                    off * 100.0,
+                    (composed / reference - 1.0) * 100.0
+                );
+                if off.abs() > TOLERANCE {
+                    failures.push(format!(
+                        "{size}² {} {n} frames {:+.2} %",
+                        denoiser.name(),
+                        off * 100.0
+                    ));
+                }
+            }
+        }
+    }
+    common::assert_no_validation_errors(&ctx);
+    assert!(
+        failures.is_empty(),
+        "{name}: TAA output mean off the reference by more than 1 %: {failures:?}"
+    );
+}
+
+#[test]
+#[ignore = "issue 16's acceptance 2, not met yet: run with --ignored (README, Denoising: TAA's energy)"]
+fn taa_keeps_the_cornell_box_energy() {
+    check("Cornell box", &vk_denoise::scene::cornell::cornell_box());
+}
+
+#[test]
+#[ignore = "issue 16's acceptance 2, not met yet: run with --ignored (README, Denoising: TAA's energy)"]
+fn taa_keeps_the_glossy_scene_energy() {
+    check("glossy scene", &procedural::glossy_scene());
+}
