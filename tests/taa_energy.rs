@@ -10,10 +10,10 @@
 //! lose several per cent here, most of it at the light (issue 16 measured
 //! -6.2 % at 256² and -13 % at 128² before).
 //!
-//! Ignored until it holds (issue 16): on 2026-12-18 the 128² Cornell box is
-//! -0.9 to -1.4 % and the glossy scene's reblur -1.0 %; TAA's output is within
-//! 0.1-0.4 % of the mean of its inputs, so the loss is upstream (README,
-//! Denoising: TAA's energy).
+//! The Cornell box's case is ignored until it holds (issue 16): at 128² relax
+//! is -1.06 % after 64 frames, from the 16-frame jitter's coverage of the
+//! light's edges (README, Denoising: TAA's energy); TAA's output is within
+//! 0.1-0.4 % of the mean of its inputs.
 mod common;
 
 use std::sync::Arc;
@@ -116,7 +116,6 @@ fn taa_keeps_the_cornell_box_energy() {
 }
 
 #[test]
-#[ignore = "issue 16's acceptance 2, not met yet: run with --ignored (README, Denoising: TAA's energy)"]
 fn taa_keeps_the_glossy_scene_energy() {
     check("glossy scene", &procedural::glossy_scene());
 }

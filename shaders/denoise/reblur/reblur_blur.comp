@@ -24,9 +24,9 @@ void main() {
     float z = load_view_z(in_viewz, p);
     vec4 cd = load_signal(in_diff, p);
     if (z >= VIEWZ_SKY) {
-        imageStore(out_diff, p, cd);
+        imageStore(out_diff, p, f16_round(cd));
         if (DENOISE_SPECULAR) {
-            imageStore(out_spec, p, load_signal(in_spec, p));
+            imageStore(out_spec, p, f16_round(load_signal(in_spec, p)));
         }
         return;
     }
@@ -40,7 +40,7 @@ void main() {
     float rd = rc.max_blur_radius * rc.radius_scale * hit_distance_factor(hd, z) * shrink.x;
     rd = max(rd, rc.min_blur_radius);
     vec4 d = poisson_blur(in_diff, in_viewz, in_normal_roughness, p, x, nr, z, rd, false, angle);
-    imageStore(out_diff, p, d);
+    imageStore(out_diff, p, f16_round(d));
 
     if (DENOISE_SPECULAR) {
         vec4 cs = load_signal(in_spec, p);
@@ -49,6 +49,6 @@ void main() {
         float rs = rc.max_blur_radius * rc.radius_scale * hit_distance_factor(hs, z) * lobe * shrink.y;
         rs = max(rs, rc.min_blur_radius * smoothstep(0.0, 0.25, nr.w));
         vec4 s = poisson_blur(in_spec, in_viewz, in_normal_roughness, p, x, nr, z, rs, true, angle);
-        imageStore(out_spec, p, s);
+        imageStore(out_spec, p, f16_round(s));
     }
 }

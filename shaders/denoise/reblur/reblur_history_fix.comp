@@ -22,9 +22,9 @@ void main() {
     }
     float z = load_view_z(in_viewz, p);
     if (z >= VIEWZ_SKY) {
-        imageStore(out_diff, p, load_signal(in_diff, p));
+        imageStore(out_diff, p, f16_round(load_signal(in_diff, p)));
         if (DENOISE_SPECULAR) {
-            imageStore(out_spec, p, load_signal(in_spec, p));
+            imageStore(out_spec, p, f16_round(load_signal(in_spec, p)));
         }
         return;
     }
@@ -32,10 +32,10 @@ void main() {
     vec3 x = world_position(p, z);
     vec2 len = texelFetch(sampler2D(data, nearest_clamp), p, 0).xy;
     float stride = rc.max_blur_radius * 0.2;
-    imageStore(out_diff, p, history_fix_gather(in_diff, in_viewz, in_normal_roughness, data, 0, p, x, nr, z,
-                                               len.x, rc.history_fix_frames, stride, false));
+    imageStore(out_diff, p, f16_round(history_fix_gather(in_diff, in_viewz, in_normal_roughness, data, 0, p, x, nr, z,
+                                               len.x, rc.history_fix_frames, stride, false)));
     if (DENOISE_SPECULAR) {
-        imageStore(out_spec, p, history_fix_gather(in_spec, in_viewz, in_normal_roughness, data, 1, p, x, nr, z,
-                                                   len.y, rc.history_fix_frames, stride, true));
+        imageStore(out_spec, p, f16_round(history_fix_gather(in_spec, in_viewz, in_normal_roughness, data, 1, p, x, nr, z,
+                                                   len.y, rc.history_fix_frames, stride, true)));
     }
 }

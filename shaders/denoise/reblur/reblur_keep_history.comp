@@ -21,9 +21,9 @@ void main() {
     if (!inside(p)) {
         return;
     }
-    imageStore(kept_stab_diff, p, texelFetch(sampler2D(stab_diff, nearest_clamp), p, 0));
+    imageStore(kept_stab_diff, p, f16_round(texelFetch(sampler2D(stab_diff, nearest_clamp), p, 0)));
     if (DENOISE_SPECULAR) {
-        imageStore(kept_stab_spec, p, texelFetch(sampler2D(stab_spec, nearest_clamp), p, 0));
+        imageStore(kept_stab_spec, p, f16_round(texelFetch(sampler2D(stab_spec, nearest_clamp), p, 0)));
     }
     imageStore(kept_viewz, p, vec4(load_view_z(in_viewz, p)));
     imageStore(kept_normal, p, texelFetch(sampler2D(in_normal_roughness, nearest_clamp), p, 0));

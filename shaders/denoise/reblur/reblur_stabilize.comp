@@ -47,11 +47,11 @@ void main() {
         cs = load_signal(cur_spec, p);
     }
     if (z >= VIEWZ_SKY) {
-        imageStore(out_diff, p, cd);
-        imageStore(stab_diff, p, vec4(cd.rgb, 0.0));
+        imageStore(out_diff, p, f16_round(cd));
+        imageStore(stab_diff, p, f16_round(vec4(cd.rgb, 0.0)));
         if (DENOISE_SPECULAR) {
-            imageStore(out_spec, p, cs);
-            imageStore(stab_spec, p, vec4(cs.rgb, 0.0));
+            imageStore(out_spec, p, f16_round(cs));
+            imageStore(stab_spec, p, f16_round(vec4(cs.rgb, 0.0)));
         }
         return;
     }
@@ -104,11 +104,11 @@ void main() {
     }
     float ld, ls;
     vec4 od = stabilize(cd, hd, vd, m1d, sd, ld);
-    imageStore(out_diff, p, od);
-    imageStore(stab_diff, p, vec4(od.rgb, ld));
+    imageStore(out_diff, p, f16_round(od));
+    imageStore(stab_diff, p, f16_round(vec4(od.rgb, ld)));
     if (DENOISE_SPECULAR) {
         vec4 os = stabilize(cs, hs, vs, m1s, ss, ls);
-        imageStore(out_spec, p, os);
-        imageStore(stab_spec, p, vec4(os.rgb, ls));
+        imageStore(out_spec, p, f16_round(os));
+        imageStore(stab_spec, p, f16_round(vec4(os.rgb, ls)));
     }
 }

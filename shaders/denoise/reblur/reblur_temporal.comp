@@ -40,11 +40,11 @@ void main() {
         s = load_signal(cur_spec, p);
     }
     if (z >= VIEWZ_SKY) {
-        imageStore(out_diff, p, d);
+        imageStore(out_diff, p, f16_round(d));
         if (DENOISE_SPECULAR) {
-            imageStore(out_spec, p, s);
+            imageStore(out_spec, p, f16_round(s));
         }
-        imageStore(out_data, p, vec4(0.0));
+        imageStore(out_data, p, f16_round(vec4(0.0)));
         return;
     }
     vec3 x = world_position(p, z);
@@ -91,9 +91,9 @@ void main() {
     len = min(len + 1.0, vec2(rc.max_accumulated_frames));
     vec2 a = 1.0 / len;
     vec2 ah = 1.0 / min(len, vec2(HIT_DIST_MAX_FRAMES));
-    imageStore(out_diff, p, vec4(mix(hd.rgb, d.rgb, a.x), mix(hd.w, d.w, ah.x)));
+    imageStore(out_diff, p, f16_round(vec4(mix(hd.rgb, d.rgb, a.x), mix(hd.w, d.w, ah.x))));
     if (DENOISE_SPECULAR) {
-        imageStore(out_spec, p, vec4(mix(hs.rgb, s.rgb, a.y), mix(hs.w, s.w, ah.y)));
+        imageStore(out_spec, p, f16_round(vec4(mix(hs.rgb, s.rgb, a.y), mix(hs.w, s.w, ah.y))));
     }
-    imageStore(out_data, p, vec4(len, 0.0, 0.0));
+    imageStore(out_data, p, f16_round(vec4(len, 0.0, 0.0)));
 }

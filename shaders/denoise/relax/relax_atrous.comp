@@ -11,9 +11,9 @@ void main() {
     ivec2 p = ivec2(gl_GlobalInvocationID.xy);
     vec4 d, s;
     if (atrous_pixel(p, d, s)) {
-        imageStore(out_diff, p, d);
+        imageStore(out_diff, p, f16_round(d));
         if (DENOISE_SPECULAR) {
-            imageStore(out_spec, p, s);
+            imageStore(out_spec, p, f16_round(s));
         }
     }
 }

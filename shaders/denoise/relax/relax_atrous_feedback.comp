@@ -14,11 +14,11 @@ void main() {
     ivec2 p = ivec2(gl_GlobalInvocationID.xy);
     vec4 d, s;
     if (atrous_pixel(p, d, s)) {
-        imageStore(out_diff, p, d);
-        imageStore(history_diff, p, vec4(d.rgb, imageLoad(history_diff, p).w));
+        imageStore(out_diff, p, f16_round(d));
+        imageStore(history_diff, p, f16_round(vec4(d.rgb, imageLoad(history_diff, p).w)));
         if (DENOISE_SPECULAR) {
-            imageStore(out_spec, p, s);
-            imageStore(history_spec, p, vec4(s.rgb, imageLoad(history_spec, p).w));
+            imageStore(out_spec, p, f16_round(s));
+            imageStore(history_spec, p, f16_round(vec4(s.rgb, imageLoad(history_spec, p).w)));
         }
     }
 }

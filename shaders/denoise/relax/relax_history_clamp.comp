@@ -44,8 +44,8 @@ void main() {
     if (!inside(p)) {
         return;
     }
-    imageStore(out_diff, p, clamp_to_fast(slow_diff, fast_diff, p));
+    imageStore(out_diff, p, f16_round(clamp_to_fast(slow_diff, fast_diff, p)));
     if (DENOISE_SPECULAR) {
-        imageStore(out_spec, p, clamp_to_fast(slow_spec, fast_spec, p));
+        imageStore(out_spec, p, f16_round(clamp_to_fast(slow_spec, fast_spec, p)));
     }
 }

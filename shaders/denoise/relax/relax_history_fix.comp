@@ -22,17 +22,17 @@ void main() {
         return;
     }
     vec4 d = load_signal(in_diff, p);
-    imageStore(history_diff, p, d);
+    imageStore(history_diff, p, f16_round(d));
     vec4 s = vec4(0.0);
     if (DENOISE_SPECULAR) {
         s = load_signal(in_spec, p);
-        imageStore(history_spec, p, s);
+        imageStore(history_spec, p, f16_round(s));
     }
     float z = load_view_z(in_viewz, p);
     if (z >= VIEWZ_SKY) {
-        imageStore(out_diff, p, d);
+        imageStore(out_diff, p, f16_round(d));
         if (DENOISE_SPECULAR) {
-            imageStore(out_spec, p, s);
+            imageStore(out_spec, p, f16_round(s));
         }
         return;
     }
@@ -41,10 +41,10 @@ void main() {
     vec4 fd = history_fix_gather(in_diff, in_viewz, in_normal_roughness, in_diff, 3, p, x, nr, z,
                                  d.w, rc.history_fix_frames, rc.history_fix_stride, false);
     // The gather averages lengths too; the pixel keeps its own.
-    imageStore(out_diff, p, vec4(fd.rgb, d.w));
+    imageStore(out_diff, p, f16_round(vec4(fd.rgb, d.w)));
     if (DENOISE_SPECULAR) {
         vec4 fs = history_fix_gather(in_spec, in_viewz, in_normal_roughness, in_spec, 3, p, x, nr, z,
                                      s.w, rc.history_fix_frames, rc.history_fix_stride, true);
-        imageStore(out_spec, p, vec4(fs.rgb, s.w));
+        imageStore(out_spec, p, f16_round(vec4(fs.rgb, s.w)));
     }
 }

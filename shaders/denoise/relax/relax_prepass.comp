@@ -20,9 +20,9 @@ void main() {
     }
     float z = load_view_z(in_viewz, p);
     if (z >= VIEWZ_SKY) {
-        imageStore(out_diff, p, load_signal(in_diff, p));
+        imageStore(out_diff, p, f16_round(load_signal(in_diff, p)));
         if (DENOISE_SPECULAR) {
-            imageStore(out_spec, p, load_signal(in_spec, p));
+            imageStore(out_spec, p, f16_round(load_signal(in_spec, p)));
         }
         return;
     }
@@ -31,12 +31,12 @@ void main() {
     float angle = hash_pixel(p, rc.frame_index) * 6.2831853;
     float rd = rc.diff_prepass_radius;
     float hd = poisson_blur(in_diff, in_viewz, in_normal_roughness, p, x, nr, z, rd, false, angle).w;
-    vec4 d = poisson_blur(in_diff, in_viewz, in_normal_roughness, p, x, nr, z, rd * hit_distance_factor(hd, z), false, angle);    imageStore(out_diff, p, d);
+    vec4 d = poisson_blur(in_diff, in_viewz, in_normal_roughness, p, x, nr, z, rd * hit_distance_factor(hd, z), false, angle);    imageStore(out_diff, p, f16_round(d));
 
     if (DENOISE_SPECULAR) {
         float rs = rc.spec_prepass_radius * min(specular_lobe_tan(nr.w), 1.0);
         float hs = poisson_blur(in_spec, in_viewz, in_normal_roughness, p, x, nr, z, rs, true, angle).w;
         vec4 s = poisson_blur(in_spec, in_viewz, in_normal_roughness, p, x, nr, z, rs * hit_distance_factor(hs, z), true, angle);
-        imageStore(out_spec, p, s);
+        imageStore(out_spec, p, f16_round(s));
     }
 }

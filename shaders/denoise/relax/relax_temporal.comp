@@ -100,11 +100,11 @@ void main() {
     len = min(len + 1.0, vec2(rc.max_accumulated_frames));
     fast_len = min(fast_len, len);
     vec2 a = 1.0 / len, af = 1.0 / fast_len;
-    imageStore(out_diff, p, vec4(mix(hd.rgb, d.rgb, a.x), len.x));
-    imageStore(out_fast_diff, p, vec4(mix(fd.rgb, d.rgb, af.x), fast_len.x));
+    imageStore(out_diff, p, f16_round(vec4(mix(hd.rgb, d.rgb, a.x), len.x)));
+    imageStore(out_fast_diff, p, f16_round(vec4(mix(fd.rgb, d.rgb, af.x), fast_len.x)));
     if (DENOISE_SPECULAR) {
-        imageStore(out_spec, p, vec4(mix(hs.rgb, s.rgb, a.y), len.y));
-        imageStore(out_fast_spec, p, vec4(mix(fs.rgb, s.rgb, af.y), fast_len.y));
+        imageStore(out_spec, p, f16_round(vec4(mix(hs.rgb, s.rgb, a.y), len.y)));
+        imageStore(out_fast_spec, p, f16_round(vec4(mix(fs.rgb, s.rgb, af.y), fast_len.y)));
     }
-    imageStore(out_moments, p, vec4(mix(md, vec2(ld, ld * ld), a.x), mix(ms, vec2(ls, ls * ls), a.y)));
+    imageStore(out_moments, p, f16_round(vec4(mix(md, vec2(ld, ld * ld), a.x), mix(ms, vec2(ls, ls * ls), a.y))));
 }

@@ -53,9 +53,9 @@ void main() {
     // Young histories (a disocclusion, a camera cut) get a looser luminance
     // stop, so the a-trous blur does what the missing frames cannot.
     var *= 1.0 + 3.0 * max(1.0 - len / YOUNG_HISTORY_FRAMES, 0.0);
-    imageStore(out_diff, p, vec4(d.rgb, var.x));
+    imageStore(out_diff, p, f16_round(vec4(d.rgb, var.x)));
     if (DENOISE_SPECULAR) {
         vec4 s = texelFetch(sampler2D(acc_spec, nearest_clamp), p, 0);
-        imageStore(out_spec, p, vec4(s.rgb, var.y));
+        imageStore(out_spec, p, f16_round(vec4(s.rgb, var.y)));
     }
 }
