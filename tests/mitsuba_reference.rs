@@ -9,7 +9,7 @@ mod common;
 use vk_denoise::image_io::{read_exr, RgbImage};
 use vk_denoise::metrics::{mean_rel_diff, psnr_srgb, rel_mse};
 use vk_denoise::render::{render_reference, RenderSettings, Sampler};
-use vk_denoise::scene::load_gltf;
+use vk_denoise::scene::{load_gltf, Scene};
 
 /// Each 2x2 block averaged (a box filter twice as wide).
 fn half_size(img: &RgbImage) -> RgbImage {
@@ -30,16 +30,22 @@ fn half_size(img: &RgbImage) -> RgbImage {
     RgbImage::new(w, h, px).expect("a whole image")
 }
 
-#[test]
-fn cornell_box_matches_mitsuba_reference() {
-    let Some(shared) = common::shared_dir() else {
-        return;
-    };
-    let dir = shared.join("scenes/CornellBox");
+/// The shared Cornell box and Mitsuba's render of it averaged 2x2 to 128x128
+/// (None, with a message, where ../shared is absent).
+fn shared_cornell_and_reference() -> Option<(Scene, RgbImage)> {
+    let dir = common::shared_dir()?.join("scenes/CornellBox");
     let scene = load_gltf(&dir.join("cornell_box.gltf")).expect("shared Cornell box loads");
     let reference = half_size(
         &read_exr(&dir.join("mitsuba_ref_gltf_4096spp.exr")).expect("reference EXR reads"),
     );
+    Some((scene, reference))
+}
+
+#[test]
+fn cornell_box_matches_mitsuba_reference() {
+    let Some((scene, reference)) = shared_cornell_and_reference() else {
+        return;
+    };
     assert_eq!((reference.width, reference.height), (128, 128));
     let spp: u32 = std::env::var("VK_DENOISE_MITSUBA_SPP")
         .ok()
@@ -71,14 +77,9 @@ fn cornell_box_matches_mitsuba_reference() {
 /// sequence is unbiased) and less error at the same sample count.
 #[test]
 fn sobol_sampler_lowers_error_against_mitsuba() {
-    let Some(shared) = common::shared_dir() else {
+    let Some((scene, reference)) = shared_cornell_and_reference() else {
         return;
     };
-    let dir = shared.join("scenes/CornellBox");
-    let scene = load_gltf(&dir.join("cornell_box.gltf")).expect("shared Cornell box loads");
-    let reference = half_size(
-        &read_exr(&dir.join("mitsuba_ref_gltf_4096spp.exr")).expect("reference EXR reads"),
-    );
     let (_lock, ctx) = common::gpu();
     let camera = scene.camera(Some(0)).expect("camera 0");
     let mean_error = |sampler: Sampler| {

@@ -187,148 +187,99 @@ float emission_mis_weight(HitInfo hit, Surface s, vec3 ray_dir, float bsdf_pdf_p
     return power_heuristic(bsdf_pdf_prev, pdf_light);
 }
 
-// A path in flight: the ray about to be traced and what the path carries.
-// `prev_pdf` is the pdf with which the ray's direction was sampled (0 with
-// `from_camera`, which counts emitters and the sky fully). `depth` is the
-// bounce index of the ray's origin vertex. `first_hit_t` is the first
-// segment's length (0 until something is hit). `medium` is the material whose
-// KHR_materials_volume the ray travels in, plus one (0: none); it absorbs along
-// each segment inside it. Media do not nest: entering a volume replaces the
-// current one, leaving any volume leaves it.
-struct PathState {
-    vec3 origin;
-    vec3 dir;
-    vec3 throughput;
-    vec3 radiance;
-    float prev_pdf;
-    float cone_width;
-    float first_hit_t;
-    uint depth;
-    uint medium;
-    uint segments;
-    bool from_camera;
-};
+// Radiance arriving along a ray, by path tracing. `prev_pdf` is the pdf with
+// which the ray's direction was sampled (0 with `from_camera`, which counts
+// emitters and the sky fully). `depth` is the bounce index of the ray's
+// origin vertex. `first_hit_t` receives the first segment's length (0 when nothing was hit).
+// `medium` is the material whose KHR_materials_volume the ray starts in, plus
+// one (0: none); it absorbs along each segment inside it. Media do not nest:
+// entering a volume replaces the current one, leaving any volume leaves it.
+vec3 trace_path(vec3 ray_origin, vec3 ray_dir, float prev_pdf, bool from_camera, uint depth, float cone_width,
+                uint medium, inout Rng rng, out float first_hit_t) {
+    vec3 radiance = vec3(0.0);
+    vec3 throughput = vec3(1.0);
+    first_hit_t = 0.0;
+    uint segments = 0u;
+    uint end = PROFILE_END_ZERO_THROUGHPUT;
 
-PathState path_start(vec3 ray_origin, vec3 ray_dir, float prev_pdf, bool from_camera, uint depth, float cone_width,
-                     uint medium) {
-    return PathState(ray_origin, ray_dir, vec3(1.0), vec3(0.0), prev_pdf, cone_width, 0.0, depth, medium, 0u,
-                     from_camera);
-}
-
-// Traces the path's next segment and shades its vertex: emission found, NEE,
-// the next direction by BSDF sampling, Russian roulette. Returns false once the
-// path has ended, with the reason (PROFILE_END_*) in `end`; its radiance is then final.
-// A loop of these is the path tracer; the reference renderer's loop starts the
-// pixel's next sample in a lane whose path ended (path regeneration), so that
-// SIMD lanes and GPU warps stay busy while the longest path of the group runs.
-bool path_segment(inout PathState p, inout Rng rng, out uint end) {
-    end = PROFILE_END_ZERO_THROUGHPUT;
-    HitInfo hit;
-    rays_traced++;
-    p.segments++;
-    profile_count(PROFILE_CLOSEST_RAYS);
-    bool alive = true;
-    if (!trace_closest(p.origin, p.dir, FLT_MAX, pcg_hash(rng.state), hit)) {
-        if (SC_ENV_MAP) {
-            float w = (p.from_camera || (frame.flags & FLAG_NO_ENV_LIGHT_SAMPLING) != 0u)
-                          ? 1.0
-                          : power_heuristic(p.prev_pdf, env_pdf(p.dir));
-            p.radiance += p.throughput * env_radiance(p.dir) * w;
+    for (;; ++depth) {
+        HitInfo hit;
+        rays_traced++;
+        segments++;
+        profile_count(PROFILE_CLOSEST_RAYS);
+        if (!trace_closest(ray_origin, ray_dir, FLT_MAX, pcg_hash(rng.state), hit)) {
+            if (SC_ENV_MAP) {
+                float w = (from_camera || (frame.flags & FLAG_NO_ENV_LIGHT_SAMPLING) != 0u) ? 1.0 : power_heuristic(prev_pdf, env_pdf(ray_dir));
+                radiance += throughput * env_radiance(ray_dir) * w;
+            }
+            end = PROFILE_END_MISS;
+            break;
         }
-        end = PROFILE_END_MISS;
-        alive = false;
-    }
-    Surface s;
-    if (alive) {
-        if (p.first_hit_t == 0.0) {
-            p.first_hit_t = hit.t;
+        if (first_hit_t == 0.0) {
+            first_hit_t = hit.t;
         }
-        if (SC_VOLUME && p.medium != 0u) {
-            p.throughput *= exp(-materials[p.medium - 1u].sigma * hit.t);
+        if (SC_VOLUME && medium != 0u) {
+            throughput *= exp(-materials[medium - 1u].sigma * hit.t);
         }
-        p.cone_width += hit.t * frame.pixel_spread;
-        s = surface_at(hit, p.dir, p.cone_width);
+        cone_width += hit.t * frame.pixel_spread;
+        Surface s = surface_at(hit, ray_dir, cone_width);
         profile_count(PROFILE_SURFACES);
 
         if (SC_EMISSIVE_TRIANGLES && max3(s.emission) > 0.0) {
-            float w = p.from_camera ? 1.0 : emission_mis_weight(hit, s, p.dir, p.prev_pdf);
-            p.radiance += p.throughput * s.emission * w;
+            float w = from_camera ? 1.0 : emission_mis_weight(hit, s, ray_dir, prev_pdf);
+            radiance += throughput * s.emission * w;
         }
-        if (p.depth >= frame.max_bounces || s.unlit) {
+        if (depth >= frame.max_bounces || s.unlit) {
             end = s.unlit ? PROFILE_END_UNLIT : PROFILE_END_MAX_BOUNCES;
-            alive = false;
+            break;
         }
-    }
-    if (alive) {
+
         BsdfParams bp = bsdf_params(s);
-        vec3 v = -p.dir;
+        vec3 v = -ray_dir;
         vec3 n = shading_normal(s, v);
         NeeEstimate nee = nee_zero();
         next_event(s, bp, n, v, true, false, rng, nee);
-        p.radiance += p.throughput * (nee.diffuse + nee.delta_diffuse + nee.delta_specular);
+        radiance += throughput * (nee.diffuse + nee.delta_diffuse + nee.delta_specular);
 
         // Continue the path by sampling the BSDF.
         float u_lobe = rng_next(rng);
         vec2 u = rng_next2(rng);
         vec3 l;
-        float pdf = 0.0;
         if (!bsdf_sample(bp, n, v, u_lobe, u, l)) {
             // bsdf_sample refuses a surface seen from behind outright.
             end = dot(v, n) <= 0.0 ? PROFILE_END_BACK_FACE : PROFILE_END_BSDF;
-            alive = false;
-        } else {
-            pdf = bsdf_pdf(bp, n, v, l);
-            if (!(pdf > 0.0)) {
-                end = PROFILE_END_BSDF;
-                alive = false;
-            }
+            break;
         }
-        if (alive) {
-            p.throughput *= bsdf_eval(bp, n, v, l) * (abs(dot(n, l)) / pdf);
-            if (SC_VOLUME) {
-                p.medium = medium_after(s, l, p.medium);
-            }
-            p.origin = offset_ray(s.position, dot(l, s.ng) > 0.0 ? s.ng : -s.ng, frame.ray_offset_scale);
-            p.dir = l;
-            p.prev_pdf = pdf;
-            p.from_camera = false;
+        float pdf = bsdf_pdf(bp, n, v, l);
+        if (!(pdf > 0.0)) {
+            end = PROFILE_END_BSDF;
+            break;
+        }
+        throughput *= bsdf_eval(bp, n, v, l) * (abs(dot(n, l)) / pdf);
+        if (SC_VOLUME) {
+            medium = medium_after(s, l, medium);
+        }
+        ray_origin = offset_ray(s.position, dot(l, s.ng) > 0.0 ? s.ng : -s.ng, frame.ray_offset_scale);
+        ray_dir = l;
+        prev_pdf = pdf;
+        from_camera = false;
 
-            if (p.depth + 1u >= frame.rr_start) {
-                float q = clamp(max3(p.throughput), 0.05, 0.95);
-                if (rng_next(rng) >= q) {
-                    end = PROFILE_END_RR;
-                    alive = false;
-                } else {
-                    p.throughput /= q;
-                }
+        if (depth + 1u >= frame.rr_start) {
+            float q = clamp(max3(throughput), 0.05, 0.95);
+            if (rng_next(rng) >= q) {
+                end = PROFILE_END_RR;
+                break;
             }
-            if (alive && max3(p.throughput) <= 0.0) {
-                end = PROFILE_END_ZERO_THROUGHPUT;
-                alive = false;
-            }
-            p.depth++;
+            throughput /= q;
+        }
+        if (max3(throughput) <= 0.0) {
+            end = PROFILE_END_ZERO_THROUGHPUT;
+            break;
         }
     }
-    return alive;
-}
-
-// Counts how a finished path ended and how many segments it had (SC_PROFILE).
-void profile_path_end(PathState p, uint end) {
     profile_count(end);
-    profile_count(PROFILE_SEGMENTS + min(p.segments, uint(PROFILE_SEGMENT_BINS)) - 1u);
-}
-
-// Radiance arriving along a ray, by path tracing (see PathState for the
-// arguments). `first_hit_t` receives the first segment's length (0 when nothing was hit).
-vec3 trace_path(vec3 ray_origin, vec3 ray_dir, float prev_pdf, bool from_camera, uint depth, float cone_width,
-                uint medium, inout Rng rng, out float first_hit_t) {
-    PathState p = path_start(ray_origin, ray_dir, prev_pdf, from_camera, depth, cone_width, medium);
-    uint end;
-    while (path_segment(p, rng, end)) {
-    }
-    profile_path_end(p, end);
-    first_hit_t = p.first_hit_t;
-    return p.radiance;
+    profile_count(PROFILE_SEGMENTS + min(segments, uint(PROFILE_SEGMENT_BINS)) - 1u);
+    return radiance;
 }
 
 #endif

@@ -6,19 +6,6 @@
 
 layout(set = 0, binding = 12, rgba32f) uniform image2D accum_image;
 
-// Starts sample `k` of this pass at a pixel: its random sequence and camera ray.
-PathState start_sample(uvec2 pixel, uint k, out Rng rng) {
-    uint sample_index = pass.sample_base + k;
-    rng = (frame.flags & FLAG_INDEPENDENT_SAMPLES) != 0u
-              ? rng_init(pixel, frame.image_size.x, sample_index, frame.seed)
-              : rng_init_sobol(pixel, frame.image_size.x, sample_index, frame.seed);
-    vec2 jitter = rng_next2(rng);
-    if ((frame.flags & FLAG_PIXEL_CENTRE) != 0u) {
-        jitter = vec2(0.5);
-    }
-    return path_start(frame.cam_position, camera_ray_dir(vec2(pixel) + jitter), 0.0, true, 0u, 0.0, 0u);
-}
-
 // Adds this pass's samples of one pixel to the accumulation image.
 // RGB holds the radiance sum, A the number of non-finite samples dropped.
 // (Starting the next sample in a lane whose path ended, path regeneration, was
@@ -27,16 +14,21 @@ void render_pixel(uvec2 pixel) {
     vec3 sum = vec3(0.0);
     float dropped = 0.0;
     for (uint k = 0u; k < pass.sample_count; ++k) {
-        Rng rng;
-        PathState p = start_sample(pixel, k, rng);
-        uint end;
-        while (path_segment(p, rng, end)) {
+        uint sample_index = pass.sample_base + k;
+        Rng rng = (frame.flags & FLAG_INDEPENDENT_SAMPLES) != 0u
+                      ? rng_init(pixel, frame.image_size.x, sample_index, frame.seed)
+                      : rng_init_sobol(pixel, frame.image_size.x, sample_index, frame.seed);
+        vec2 jitter = rng_next2(rng);
+        if ((frame.flags & FLAG_PIXEL_CENTRE) != 0u) {
+            jitter = vec2(0.5);
         }
-        profile_path_end(p, end);
-        if (all_finite(p.radiance)) {
-            sum += p.radiance;
-        } else {
+        vec3 dir = camera_ray_dir(vec2(pixel) + jitter);
+        float first_t;
+        vec3 l = trace_path(frame.cam_position, dir, 0.0, true, 0u, 0.0, 0u, rng, first_t);
+        if (any(isnan(l)) || any(isinf(l))) {
             dropped += 1.0;
+        } else {
+            sum += l;
         }
     }
     vec4 prev = pass.sample_base == 0u ? vec4(0.0) : imageLoad(accum_image, ivec2(pixel));
