@@ -24,7 +24,7 @@ bool atrous_pixel(ivec2 p, out vec4 out_d, out vec4 out_s) {
     if (DENOISE_SPECULAR) {
         cs = texelFetch(sampler2D(in_spec, nearest_clamp), p, 0);
     }
-    float z = texelFetch(sampler2D(viewz, nearest_clamp), p, 0).r;
+    float z = load_view_z(viewz, p);
     if (z >= 1e5) {
         out_d = cd;
         out_s = cs;
@@ -43,7 +43,7 @@ bool atrous_pixel(ivec2 p, out vec4 out_d, out vec4 out_s) {
                 continue;
             }
             float k = kernel[abs(x)] * kernel[abs(y)];
-            float qz = texelFetch(sampler2D(viewz, nearest_clamp), q, 0).r;
+            float qz = load_view_z(viewz, q);
             vec4 qnr = load_normal_roughness(normals, q);
             vec3 qn = qnr.xyz;
             // Relative depth difference, widened with the stride (the plane-distance

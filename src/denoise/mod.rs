@@ -223,6 +223,11 @@ pub trait DenoiserBackend {
         None
     }
     /// Records one frame; `images` maps the ids in [`resource`] to the caller's images.
+    ///
+    /// The outputs (RGBA16F, the render size, STORAGE and SAMPLED usage) are
+    /// also the denoisers' scratch between their passes, as NRD's REBLUR uses
+    /// them: they hold the denoised signals only once the frame's last pass
+    /// has run, and nothing of theirs is kept from one frame to the next.
     fn record(
         &mut self,
         cmd: vk::CommandBuffer,

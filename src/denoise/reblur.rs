@@ -166,7 +166,7 @@ impl ReblurDenoiser {
                 p(shaders::REBLUR_KEEP_HISTORY_COMP, 4, 4),
             ],
             permanent_pool,
-            transient_pool: vec![f16, spec_f16, f16, spec_f16],
+            transient_pool: vec![f16, spec_f16],
             constant_buffer_max_size: std::mem::size_of::<Constants>() as u32,
         }
     }
@@ -262,23 +262,28 @@ impl DenoiserBackend for ReblurDenoiser {
         let post_blur = c(2, s.post_blur_radius_scale);
         let grid = [w.div_ceil(8), h.div_ceil(8)];
         let guides = [(T, U(IN_VIEWZ)), (T, U(IN_NORMAL_ROUGHNESS))];
-        // A spatial pass: diffuse and specular transients `input`, `input + 1`
-        // in, with the guides and history lengths, two images out.
-        let filter = |name, pipeline, input: u16, out: [ResourceRef; 2], constants| Dispatch {
-            name,
-            pipeline,
-            resources: vec![
-                (T, Tr(input)),
-                (T, Tr(input + 1)),
-                guides[0],
-                guides[1],
-                (T, P(P_DATA + cur)),
-                (S, out[0]),
-                (S, out[1]),
-            ],
-            constants: bytemuck::bytes_of::<Constants>(constants),
-            grid,
-        };
+        // The outputs double as scratch between passes, as NRD's REBLUR uses
+        // them: with them the frame needs two transients, not four.
+        let out = [U(OUT_DIFF_RADIANCE_HITDIST), U(OUT_SPEC_RADIANCE_HITDIST)];
+        let scratch = [Tr(0), Tr(1)];
+        // A spatial pass: diffuse and specular images `input` in, with the
+        // guides and history lengths, two images out.
+        let filter =
+            |name, pipeline, input: [ResourceRef; 2], out: [ResourceRef; 2], constants| Dispatch {
+                name,
+                pipeline,
+                resources: vec![
+                    (T, input[0]),
+                    (T, input[1]),
+                    guides[0],
+                    guides[1],
+                    (T, P(P_DATA + cur)),
+                    (S, out[0]),
+                    (S, out[1]),
+                ],
+                constants: bytemuck::bytes_of::<Constants>(constants),
+                grid,
+            };
         let dispatches = vec![
             Dispatch {
                 name: "reblur pre-pass",
@@ -288,8 +293,8 @@ impl DenoiserBackend for ReblurDenoiser {
                     (T, U(IN_SPEC_RADIANCE_HITDIST)),
                     guides[0],
                     guides[1],
-                    (S, Tr(0)),
-                    (S, Tr(1)),
+                    (S, scratch[0]),
+                    (S, scratch[1]),
                 ],
                 constants: bytemuck::bytes_of(&prepass),
                 grid,
@@ -298,8 +303,8 @@ impl DenoiserBackend for ReblurDenoiser {
                 name: "reblur temporal accumulation",
                 pipeline: TEMPORAL,
                 resources: vec![
-                    (T, Tr(0)),
-                    (T, Tr(1)),
+                    (T, scratch[0]),
+                    (T, scratch[1]),
                     (T, U(IN_MV)),
                     guides[0],
                     guides[1],
@@ -308,20 +313,20 @@ impl DenoiserBackend for ReblurDenoiser {
                     (T, P(P_DATA + prev)),
                     (T, P(P_VIEWZ)),
                     (T, P(P_NORMAL)),
-                    (S, Tr(2)),
-                    (S, Tr(3)),
+                    (S, out[0]),
+                    (S, out[1]),
                     (S, P(P_DATA + cur)),
                 ],
                 constants: bytemuck::bytes_of(&blur),
                 grid,
             },
-            filter("reblur history fix", HISTORY_FIX, 2, [Tr(0), Tr(1)], &blur),
-            filter("reblur blur", BLUR, 0, [Tr(2), Tr(3)], &blur),
+            filter("reblur history fix", HISTORY_FIX, out, scratch, &blur),
+            filter("reblur blur", BLUR, scratch, out, &blur),
             // The post-blur's output is next frame's history (recurrent).
             filter(
                 "reblur post-blur",
                 BLUR,
-                2,
+                out,
                 [P(P_HIST_DIFF), P(P_HIST_SPEC)],
                 &post_blur,
             ),
@@ -338,10 +343,10 @@ impl DenoiserBackend for ReblurDenoiser {
                     (T, P(P_STAB_SPEC)),
                     (T, P(P_VIEWZ)),
                     (T, P(P_NORMAL)),
-                    (S, U(OUT_DIFF_RADIANCE_HITDIST)),
-                    (S, U(OUT_SPEC_RADIANCE_HITDIST)),
-                    (S, Tr(0)),
-                    (S, Tr(1)),
+                    (S, out[0]),
+                    (S, out[1]),
+                    (S, scratch[0]),
+                    (S, scratch[1]),
                 ],
                 constants: bytemuck::bytes_of(&blur),
                 grid,
@@ -350,8 +355,8 @@ impl DenoiserBackend for ReblurDenoiser {
                 name: "reblur keep history",
                 pipeline: KEEP_HISTORY,
                 resources: vec![
-                    (T, Tr(0)),
-                    (T, Tr(1)),
+                    (T, scratch[0]),
+                    (T, scratch[1]),
                     guides[0],
                     guides[1],
                     (S, P(P_STAB_DIFF)),

@@ -113,14 +113,17 @@ const PREPASS: usize = 4;
 const HISTORY_CLAMP: usize = 5;
 const HISTORY_FIX: usize = 6;
 
-// Permanent pool: ping-pong pairs (index + frame parity).
+// Permanent pool. One image each for the history, kept by the history-clamp
+// pass after the temporal pass has read it, and for last frame's guides,
+// copied there too; the fast histories, which carry the luminance variance,
+// are read at reprojected positions by the pass that writes them, so they are
+// ping-pong pairs (index + frame parity).
 const P_DIFF: u16 = 0;
-const P_SPEC: u16 = 2;
-const P_MOMENTS: u16 = 4;
+const P_SPEC: u16 = 1;
+const P_FAST_DIFF: u16 = 2;
+const P_FAST_SPEC: u16 = 4;
 const P_VIEWZ: u16 = 6;
-const P_NORMAL: u16 = 8;
-const P_FAST_DIFF: u16 = 10;
-const P_FAST_SPEC: u16 = 12;
+const P_NORMAL: u16 = 7;
 
 /// Our SVGF-style RELAX denoiser: pre-pass, temporal accumulation with a
 /// fast history, history fix and clamp, variance, à-trous (see the README's Denoising section).
@@ -140,33 +143,28 @@ impl RelaxDenoiser {
         let p = |shader, textures, storage| signals.pipeline(shader, textures, storage);
         Description {
             pipelines: vec![
-                p(shaders::RELAX_TEMPORAL_COMP, 12, 7),
-                p(shaders::RELAX_VARIANCE_COMP, 5, 2),
+                p(shaders::RELAX_TEMPORAL_COMP, 11, 4),
+                p(shaders::RELAX_VARIANCE_COMP, 8, 2),
                 p(shaders::RELAX_ATROUS_COMP, 4, 2),
                 p(shaders::RELAX_ATROUS_FEEDBACK_COMP, 4, 4),
                 p(shaders::RELAX_PREPASS_COMP, 4, 2),
-                p(shaders::RELAX_HISTORY_CLAMP_COMP, 5, 2),
-                p(shaders::RELAX_HISTORY_FIX_COMP, 4, 4),
+                p(shaders::RELAX_HISTORY_CLAMP_COMP, 6, 4),
+                p(shaders::RELAX_HISTORY_FIX_COMP, 4, 2),
             ],
-            // P_DIFF, P_SPEC, P_MOMENTS, P_VIEWZ, P_NORMAL, P_FAST_DIFF, P_FAST_SPEC pairs.
+            // P_DIFF, P_SPEC, the P_FAST_DIFF and P_FAST_SPEC pairs, P_VIEWZ, P_NORMAL.
             permanent_pool: vec![
                 t(f16),
-                t(f16),
-                ts(f16),
                 ts(f16),
                 t(f16),
                 t(f16),
-                t(vk::Format::R32_SFLOAT),
+                ts(f16),
+                ts(f16),
                 t(vk::Format::R32_SFLOAT),
                 // Normal + roughness in the input's own packing.
                 t(vk::Format::A2B10G10R10_UNORM_PACK32),
-                t(vk::Format::A2B10G10R10_UNORM_PACK32),
-                t(f16),
-                t(f16),
-                ts(f16),
-                ts(f16),
             ],
-            transient_pool: vec![t(f16), ts(f16), t(f16), ts(f16)],
+            // The outputs double as the other half of the scratch (see `record`).
+            transient_pool: vec![t(f16), ts(f16)],
             constant_buffer_max_size: std::mem::size_of::<Constants>() as u32,
         }
     }
@@ -207,9 +205,9 @@ impl DenoiserBackend for RelaxDenoiser {
     fn history_length(&self) -> Option<HistoryLength<'_>> {
         // The temporal pass keeps each history's length in its alpha.
         Some(HistoryLength {
-            diffuse: self.history.last_written(P_DIFF)?,
+            diffuse: self.history.executor.permanent(P_DIFF as usize)?,
             diffuse_channel: 3,
-            specular: self.history.last_written(P_SPEC)?,
+            specular: self.history.executor.permanent(P_SPEC as usize)?,
             specular_channel: 3,
             max_frames: self.settings.max_accumulated_frames.max(1) as f32,
         })
@@ -259,6 +257,18 @@ impl DenoiserBackend for RelaxDenoiser {
             constants.push(c(1 << i, false));
         }
         let grid = [w.div_ceil(8), h.div_ceil(8)];
+        // Two sets of scratch images: the transients and the outputs (which
+        // NRD's REBLUR also uses as scratch). The pre-pass writes the
+        // transients, the temporal pass the outputs; from the history fix on,
+        // each pass writes the set its input is not in, and the fix picks its
+        // set so that the last à-trous iteration lands in the outputs.
+        let scratch = [Tr(0), Tr(1)];
+        let out = [U(OUT_DIFF_RADIANCE_HITDIST), U(OUT_SPEC_RADIANCE_HITDIST)];
+        let (fixed, varied) = if iterations % 2 == 1 {
+            (out, scratch)
+        } else {
+            (scratch, out)
+        };
         let mut dispatches = vec![
             Dispatch {
                 name: "relax pre-pass",
@@ -268,8 +278,8 @@ impl DenoiserBackend for RelaxDenoiser {
                     (T, U(IN_SPEC_RADIANCE_HITDIST)),
                     (T, U(IN_VIEWZ)),
                     (T, U(IN_NORMAL_ROUGHNESS)),
-                    (S, Tr(2)),
-                    (S, Tr(3)),
+                    (S, scratch[0]),
+                    (S, scratch[1]),
                 ],
                 constants: bytemuck::bytes_of(&constants[0]),
                 grid,
@@ -278,57 +288,54 @@ impl DenoiserBackend for RelaxDenoiser {
                 name: "relax temporal accumulation",
                 pipeline: TEMPORAL,
                 resources: vec![
-                    (T, Tr(2)),
-                    (T, Tr(3)),
+                    (T, scratch[0]),
+                    (T, scratch[1]),
                     (T, U(IN_MV)),
                     (T, U(IN_VIEWZ)),
                     (T, U(IN_NORMAL_ROUGHNESS)),
-                    (T, P(P_DIFF + prev)),
-                    (T, P(P_SPEC + prev)),
-                    (T, P(P_MOMENTS + prev)),
-                    (T, P(P_VIEWZ + prev)),
-                    (T, P(P_NORMAL + prev)),
+                    (T, P(P_DIFF)),
+                    (T, P(P_SPEC)),
+                    (T, P(P_VIEWZ)),
+                    (T, P(P_NORMAL)),
                     (T, P(P_FAST_DIFF + prev)),
                     (T, P(P_FAST_SPEC + prev)),
-                    (S, P(P_DIFF + cur)),
-                    (S, P(P_SPEC + cur)),
-                    (S, P(P_MOMENTS + cur)),
-                    (S, P(P_VIEWZ + cur)),
-                    (S, P(P_NORMAL + cur)),
+                    (S, out[0]),
+                    (S, out[1]),
                     (S, P(P_FAST_DIFF + cur)),
                     (S, P(P_FAST_SPEC + cur)),
                 ],
                 constants: bytemuck::bytes_of(&constants[0]),
                 grid,
             },
+            // Keeps the clamped history and this frame's guides for the next.
             Dispatch {
                 name: "relax history clamp",
                 pipeline: HISTORY_CLAMP,
                 resources: vec![
-                    (T, P(P_DIFF + cur)),
-                    (T, P(P_SPEC + cur)),
+                    (T, out[0]),
+                    (T, out[1]),
                     (T, P(P_FAST_DIFF + cur)),
                     (T, P(P_FAST_SPEC + cur)),
                     (T, U(IN_VIEWZ)),
-                    (S, Tr(2)),
-                    (S, Tr(3)),
+                    (T, U(IN_NORMAL_ROUGHNESS)),
+                    (S, P(P_DIFF)),
+                    (S, P(P_SPEC)),
+                    (S, P(P_VIEWZ)),
+                    (S, P(P_NORMAL)),
                 ],
                 constants: bytemuck::bytes_of(&constants[1]),
                 grid,
             },
-            // Writes the clamped history back and the fixed signal on.
             Dispatch {
                 name: "relax disocclusion fix",
                 pipeline: HISTORY_FIX,
                 resources: vec![
-                    (T, Tr(2)),
-                    (T, Tr(3)),
+                    (T, P(P_DIFF)),
+                    (T, P(P_SPEC)),
                     (T, U(IN_VIEWZ)),
                     (T, U(IN_NORMAL_ROUGHNESS)),
-                    (S, P(P_DIFF + cur)),
-                    (S, P(P_SPEC + cur)),
-                    (S, Tr(0)),
-                    (S, Tr(1)),
+                    (S, fixed[0]),
+                    (S, fixed[1]),
                 ],
                 constants: bytemuck::bytes_of(&constants[1]),
                 grid,
@@ -337,39 +344,40 @@ impl DenoiserBackend for RelaxDenoiser {
                 name: "relax variance",
                 pipeline: VARIANCE,
                 resources: vec![
-                    (T, Tr(0)),
-                    (T, Tr(1)),
-                    (T, P(P_MOMENTS + cur)),
-                    (T, P(P_VIEWZ + cur)),
-                    (T, P(P_NORMAL + cur)),
-                    (S, Tr(2)),
-                    (S, Tr(3)),
+                    (T, fixed[0]),
+                    (T, fixed[1]),
+                    (T, P(P_DIFF)),
+                    (T, P(P_SPEC)),
+                    (T, P(P_FAST_DIFF + cur)),
+                    (T, P(P_FAST_SPEC + cur)),
+                    (T, U(IN_VIEWZ)),
+                    (T, U(IN_NORMAL_ROUGHNESS)),
+                    (S, varied[0]),
+                    (S, varied[1]),
                 ],
                 constants: bytemuck::bytes_of(&constants[1]),
                 grid,
             },
         ];
         for i in 0..iterations as usize {
-            let (src, dst) = if i % 2 == 0 { (2u16, 0u16) } else { (0, 2) };
-            let last = i + 1 == iterations as usize;
-            let (out_d, out_s) = if last {
-                (U(OUT_DIFF_RADIANCE_HITDIST), U(OUT_SPEC_RADIANCE_HITDIST))
+            let (src, dst) = if i % 2 == 0 {
+                (varied, fixed)
             } else {
-                (Tr(dst), Tr(dst + 1))
+                (fixed, varied)
             };
             let mut resources = vec![
-                (T, Tr(src)),
-                (T, Tr(src + 1)),
-                (T, P(P_VIEWZ + cur)),
-                (T, P(P_NORMAL + cur)),
-                (S, out_d),
-                (S, out_s),
+                (T, src[0]),
+                (T, src[1]),
+                (T, U(IN_VIEWZ)),
+                (T, U(IN_NORMAL_ROUGHNESS)),
+                (S, dst[0]),
+                (S, dst[1]),
             ];
             // SVGF feeds the first iteration's result back as next frame's history.
             let feedback = i == 0 && s.history_feedback;
             if feedback {
-                resources.push((S, P(P_DIFF + cur)));
-                resources.push((S, P(P_SPEC + cur)));
+                resources.push((S, P(P_DIFF)));
+                resources.push((S, P(P_SPEC)));
             }
             dispatches.push(Dispatch {
                 name: if feedback {

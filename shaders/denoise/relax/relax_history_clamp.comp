@@ -1,7 +1,10 @@
 #version 460
 // RELAX-style history clamping: the slow history is held within the fast
 // history's 3x3 mean ± k·σ (per channel), so it follows lighting changes
-// within a few frames instead of lagging for its full length.
+// within a few frames instead of lagging for its full length. The clamped
+// history is the one kept for the next frame; this pass also keeps this
+// frame's guides for it (the temporal pass, the only reader of last frame's,
+// has run).
 layout(local_size_x = 8, local_size_y = 8, local_size_z = 1) in;
 
 #include "include/relax_common.glsl"
@@ -11,8 +14,13 @@ layout(set = 0, binding = 21) uniform texture2D slow_spec;
 layout(set = 0, binding = 22) uniform texture2D fast_diff;
 layout(set = 0, binding = 23) uniform texture2D fast_spec;
 layout(set = 0, binding = 24) uniform texture2D viewz;
-layout(set = 0, binding = 3, rgba16f) uniform writeonly image2D out_diff;
-layout(set = 0, binding = 4, rgba16f) uniform writeonly image2D out_spec;
+layout(set = 0, binding = 25) uniform texture2D normal_roughness;
+layout(set = 0, binding = 3, rgba16f) uniform writeonly image2D history_diff; // rgb + history length
+layout(set = 0, binding = 4, rgba16f) uniform writeonly image2D history_spec;
+layout(set = 0, binding = 5, r32f) uniform writeonly image2D history_viewz;
+// IN_NORMAL_ROUGHNESS in its own 10:10:10:2 packing (half an RGBA16F texel);
+// readers decode it as they decode the input.
+layout(set = 0, binding = 6, rgb10_a2) uniform writeonly image2D history_normal;
 
 vec4 clamp_to_fast(texture2D slow, texture2D fast, ivec2 p) {
     vec4 h = load_signal(slow, p);
@@ -44,8 +52,10 @@ void main() {
     if (!inside(p)) {
         return;
     }
-    imageStore(out_diff, p, f16_round(clamp_to_fast(slow_diff, fast_diff, p)));
+    imageStore(history_diff, p, f16_round(clamp_to_fast(slow_diff, fast_diff, p)));
     if (DENOISE_SPECULAR) {
-        imageStore(out_spec, p, f16_round(clamp_to_fast(slow_spec, fast_spec, p)));
+        imageStore(history_spec, p, f16_round(clamp_to_fast(slow_spec, fast_spec, p)));
     }
+    imageStore(history_viewz, p, vec4(load_view_z(viewz, p)));
+    imageStore(history_normal, p, texelFetch(sampler2D(normal_roughness, nearest_clamp), p, 0));
 }

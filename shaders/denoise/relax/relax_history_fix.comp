@@ -1,8 +1,8 @@
 #version 460
 // RELAX-style disocclusion fix: histories shorter than a few frames borrow
 // from converged neighbours on the same surface (denoise_filters.glsl) for
-// this frame's output. The history keeps the unfixed (clamped) value: fed
-// back, the fix's blur would stay in it for the history's whole length.
+// this frame's output. It reads the clamped history and leaves it unfixed:
+// fed back, the fix's blur would stay in it for the history's whole length.
 layout(local_size_x = 8, local_size_y = 8, local_size_z = 1) in;
 
 #include "include/relax_common.glsl"
@@ -11,10 +11,8 @@ layout(set = 0, binding = 20) uniform texture2D in_diff; // rgb + history length
 layout(set = 0, binding = 21) uniform texture2D in_spec;
 layout(set = 0, binding = 22) uniform texture2D in_viewz;
 layout(set = 0, binding = 23) uniform texture2D in_normal_roughness;
-layout(set = 0, binding = 3, rgba16f) uniform writeonly image2D history_diff;
-layout(set = 0, binding = 4, rgba16f) uniform writeonly image2D history_spec;
-layout(set = 0, binding = 5, rgba16f) uniform writeonly image2D out_diff; // rgb + history length
-layout(set = 0, binding = 6, rgba16f) uniform writeonly image2D out_spec;
+layout(set = 0, binding = 3, rgba16f) uniform writeonly image2D out_diff; // rgb + history length
+layout(set = 0, binding = 4, rgba16f) uniform writeonly image2D out_spec;
 
 void main() {
     ivec2 p = ivec2(gl_GlobalInvocationID.xy);
@@ -22,11 +20,9 @@ void main() {
         return;
     }
     vec4 d = load_signal(in_diff, p);
-    imageStore(history_diff, p, f16_round(d));
     vec4 s = vec4(0.0);
     if (DENOISE_SPECULAR) {
         s = load_signal(in_spec, p);
-        imageStore(history_spec, p, f16_round(s));
     }
     float z = load_view_z(in_viewz, p);
     if (z >= VIEWZ_SKY) {

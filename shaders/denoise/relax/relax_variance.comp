@@ -1,19 +1,35 @@
 #version 460
-// Variance of the accumulated signals: temporal (moments) once the history is
-// long enough, else estimated spatially over 5x5 with edge stopping.
+// Variance of the accumulated signals: temporal (the history's luminance and
+// its accumulated variance) once the history is long enough, else estimated
+// spatially over 5x5 with edge stopping.
 layout(local_size_x = 8, local_size_y = 8, local_size_z = 1) in;
 
 #include "include/relax_common.glsl"
 
 layout(set = 0, binding = 20) uniform texture2D acc_diff;
 layout(set = 0, binding = 21) uniform texture2D acc_spec;
-layout(set = 0, binding = 22) uniform texture2D moments;
-layout(set = 0, binding = 23) uniform texture2D viewz;
-layout(set = 0, binding = 24) uniform texture2D normals;
+layout(set = 0, binding = 22) uniform texture2D history_diff; // rgb + history length
+layout(set = 0, binding = 23) uniform texture2D history_spec;
+layout(set = 0, binding = 24) uniform texture2D fast_diff;    // rgb + luminance variance
+layout(set = 0, binding = 25) uniform texture2D fast_spec;
+layout(set = 0, binding = 26) uniform texture2D viewz;
+layout(set = 0, binding = 27) uniform texture2D normals;
 layout(set = 0, binding = 3, rgba16f) uniform writeonly image2D out_diff; // rgb + variance
 layout(set = 0, binding = 4, rgba16f) uniform writeonly image2D out_spec;
 
 const float YOUNG_HISTORY_FRAMES = 16.0;
+
+// The luminance moments (m1, m2) of diffuse (xy) and specular (zw) at q.
+vec4 moments(ivec2 q) {
+    float md = luma(texelFetch(sampler2D(history_diff, nearest_clamp), q, 0).rgb);
+    float vd = texelFetch(sampler2D(fast_diff, nearest_clamp), q, 0).w;
+    vec2 s = vec2(0.0);
+    if (DENOISE_SPECULAR) {
+        float ms = luma(texelFetch(sampler2D(history_spec, nearest_clamp), q, 0).rgb);
+        s = vec2(ms, ms * ms + texelFetch(sampler2D(fast_spec, nearest_clamp), q, 0).w);
+    }
+    return vec4(md, md * md + vd, s);
+}
 
 void main() {
     ivec2 p = ivec2(gl_GlobalInvocationID.xy);
@@ -21,13 +37,16 @@ void main() {
         return;
     }
     vec4 d = texelFetch(sampler2D(acc_diff, nearest_clamp), p, 0);
-    vec4 m = texelFetch(sampler2D(moments, nearest_clamp), p, 0);
     float len = d.w;
     // The accumulated colour averages `len` frames: its noise is the samples'
     // variance over len, so edge stopping tightens as the history converges.
-    vec2 var = max(vec2(m.y - m.x * m.x, m.w - m.z * m.z), vec2(0.0)) / max(len, 1.0);
+    vec2 var = vec2(texelFetch(sampler2D(fast_diff, nearest_clamp), p, 0).w, 0.0);
+    if (DENOISE_SPECULAR) {
+        var.y = texelFetch(sampler2D(fast_spec, nearest_clamp), p, 0).w;
+    }
+    var = max(var, vec2(0.0)) / max(len, 1.0);
     if (len < rc.variance_history_threshold) {
-        float z = texelFetch(sampler2D(viewz, nearest_clamp), p, 0).r;
+        float z = load_view_z(viewz, p);
         vec3 n = load_normal_roughness(normals, p).xyz;
         vec3 xp = world_position(p, z);
         vec4 sum = vec4(0.0);
@@ -38,11 +57,11 @@ void main() {
                 if (!inside(q)) {
                     continue;
                 }
-                float qz = texelFetch(sampler2D(viewz, nearest_clamp), q, 0).r;
+                float qz = load_view_z(viewz, q);
                 vec3 qn = load_normal_roughness(normals, q).xyz;
                 float plane = abs(dot(n, world_position(q, qz) - xp)) / (rc.depth_threshold * max(z, 1e-3));
                 float w = (qz < 1e5 ? exp(-plane) : 0.0) * pow(max(dot(qn, n), 0.0), rc.phi_normal);
-                sum += w * texelFetch(sampler2D(moments, nearest_clamp), q, 0);
+                sum += w * moments(q);
                 wsum += w;
             }
         }
