@@ -6,9 +6,12 @@
 //! samples a pixel).
 mod common;
 
+use vk_denoise::denoise::DenoiserSettings;
 use vk_denoise::image_io::{read_exr, RgbImage};
-use vk_denoise::metrics::{mean_rel_diff, psnr_srgb, rel_mse};
-use vk_denoise::render::{render_reference, RenderSettings, Sampler};
+use vk_denoise::metrics::{hdr_flip, mean_rel_diff, psnr_srgb, rel_mse};
+use vk_denoise::render::{
+    render_reference, GpuScene, RealtimeRenderer, RealtimeSettings, RenderSettings, Sampler, Signal,
+};
 use vk_denoise::scene::{load_gltf, Scene};
 
 /// Each 2x2 block averaged (a box filter twice as wide).
@@ -30,15 +33,20 @@ fn half_size(img: &RgbImage) -> RgbImage {
     RgbImage::new(w, h, px).expect("a whole image")
 }
 
-/// The shared Cornell box and Mitsuba's render of it averaged 2x2 to 128x128
-/// (None, with a message, where ../shared is absent).
-fn shared_cornell_and_reference() -> Option<(Scene, RgbImage)> {
+/// The shared Cornell box and Mitsuba's 256x256 render of it (None, with a
+/// message, where ../shared is absent).
+fn shared_cornell_and_full_reference() -> Option<(Scene, RgbImage)> {
     let dir = common::shared_dir()?.join("scenes/CornellBox");
     let scene = load_gltf(&dir.join("cornell_box.gltf")).expect("shared Cornell box loads");
-    let reference = half_size(
-        &read_exr(&dir.join("mitsuba_ref_gltf_4096spp.exr")).expect("reference EXR reads"),
-    );
+    let reference =
+        read_exr(&dir.join("mitsuba_ref_gltf_4096spp.exr")).expect("reference EXR reads");
+    assert_eq!((reference.width, reference.height), (256, 256));
     Some((scene, reference))
+}
+
+/// The shared Cornell box and Mitsuba's render of it averaged 2x2 to 128x128.
+fn shared_cornell_and_reference() -> Option<(Scene, RgbImage)> {
+    shared_cornell_and_full_reference().map(|(scene, reference)| (scene, half_size(&reference)))
 }
 
 #[test]
@@ -116,4 +124,70 @@ fn sobol_sampler_lowers_error_against_mitsuba() {
         sobol < 0.85 * independent,
         "Sobol' relMSE {sobol:.5} is not below 0.85x white noise's {independent:.5}"
     );
+}
+
+fn luminance_mean(img: &RgbImage) -> f64 {
+    let m = img.mean();
+    0.2126 * m[0] + 0.7152 * m[1] + 0.0722 * m[2]
+}
+
+/// Issue 16's bar for the built-in denoisers: the default real-time frame
+/// (one path per signal per frame, denoised, composed, TAA on: the linear HDR
+/// image an EXR of the frame holds) after 16 frames of a static camera,
+/// against Mitsuba's 4096-spp render. Intel Open Image Denoise 2.5 given the
+/// same 16 samples (a 16-spp accumulation) scores HDR-FLIP 0.081 at 256².
+///
+/// Ignored until it holds (README, Denoising: against Mitsuba): measured at
+/// 16 / 32 / 64 frames, 256² reblur 0.0979 / 0.0857 / 0.0760, relax 0.0953 /
+/// 0.0855 / 0.0753; 128² reblur 0.1353 / 0.1195 / 0.1035, relax 0.1300 /
+/// 0.1151 / 0.1057.
+#[test]
+#[ignore = "issue 16's acceptance 1, not met yet: run with --ignored (README, Denoising: against Mitsuba)"]
+fn denoised_frame_matches_mitsuba_reference() {
+    let Some((scene, full)) = shared_cornell_and_full_reference() else {
+        return;
+    };
+    let (_lock, ctx) = common::gpu();
+    let camera = scene.camera(Some(0)).expect("camera 0");
+    let frames = [16u32, 32, 64];
+    let mut failures = Vec::new();
+    for (size, reference, bound) in [(256u32, full.clone(), 0.085), (128, half_size(&full), 0.10)] {
+        let reference_mean = luminance_mean(&reference);
+        for denoiser in [
+            DenoiserSettings::Reblur(Default::default()),
+            DenoiserSettings::Relax(Default::default()),
+        ] {
+            let settings = RealtimeSettings::new(size, size).with_denoiser(Some(denoiser));
+            assert!(settings.post.taa, "TAA is on by default");
+            let gpu_scene = GpuScene::new(ctx.clone(), &scene).expect("scene uploads");
+            let mut r = RealtimeRenderer::new(ctx.clone(), gpu_scene, None, settings)
+                .expect("real-time renderer");
+            let mut rendered = 0;
+            for &n in &frames {
+                while rendered < n {
+                    r.render_frame(&camera).expect("frame");
+                    rendered += 1;
+                }
+                let image = common::read_rgb(&mut r, Signal::Taa);
+                let flip = hdr_flip(&image, &reference);
+                let psnr = psnr_srgb(&image, &reference);
+                let mean_off = luminance_mean(&image) / reference_mean - 1.0;
+                println!(
+                    "Cornell {size}², {}, {n} frames: HDR-FLIP {flip:.4}, PSNR {psnr:.2} dB, \
+                     mean luminance {:+.2} %",
+                    denoiser.name(),
+                    mean_off * 100.0
+                );
+                if n == 16 && (flip > bound || mean_off.abs() > 0.01) {
+                    failures.push(format!(
+                        "{size}² {} 16 frames: HDR-FLIP {flip:.4} (bound {bound}), mean {:+.2} %",
+                        denoiser.name(),
+                        mean_off * 100.0
+                    ));
+                }
+            }
+        }
+    }
+    common::assert_no_validation_errors(&ctx);
+    assert!(failures.is_empty(), "{failures:?}");
 }
