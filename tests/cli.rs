@@ -413,3 +413,147 @@ fn bench_profile_prints_every_stage() {
         .sum();
     assert!((ended - 100.0).abs() < 0.5, "path ends sum to {ended} %");
 }
+
+/// Issue 17: a model without lights (DamagedHelmet: only its visor glows)
+/// renders under the default sky, with one line saying so and how to choose
+/// another; `--no-default-light` keeps glTF's black world.
+#[test]
+fn a_model_without_lights_gets_the_default_sky() {
+    let Some(shared) = common::shared_dir() else {
+        return;
+    };
+    let helmet = shared.join("scenes/DamagedHelmet/DamagedHelmet.glb");
+    let dir = common::temp_dir("cli-default-sky");
+    // The mean sRGB luminance of the helmet's pixels (view Z from the AOV dump).
+    let render = |extra: &[&str], name: &str| {
+        let out = dir.join(format!("{name}.png"));
+        let aov = dir.join(name);
+        let r = bin()
+            .arg("render")
+            .arg(&helmet)
+            .args(["--size", "64x64", "--frames", "4"])
+            .args(extra)
+            .arg("--aov")
+            .arg(&aov)
+            .arg("--out")
+            .arg(&out)
+            .output()
+            .expect("run vk-denoise");
+        let stderr = String::from_utf8_lossy(&r.stderr).to_string();
+        assert!(r.status.success(), "render failed:\n{stderr}");
+        let png = image::open(&out).expect("PNG reads back").to_rgb8();
+        let view_z =
+            vk_denoise::image_io::read_exr(&aov.join("IN_VIEWZ_0003.exr")).expect("view Z AOV");
+        let (mut sum, mut n) = (0.0, 0.0);
+        for (i, p) in png.pixels().enumerate() {
+            let (x, y) = (i as u32 % 64, i as u32 / 64);
+            if view_z.get(x, y)[0] < 1e5 {
+                let c = p.0.map(|v| v as f64 / 255.0);
+                sum += 0.2126 * c[0] + 0.7152 * c[1] + 0.0722 * c[2];
+                n += 1.0;
+            }
+        }
+        assert!(n > 200.0, "the helmet covers only {n} pixels");
+        (sum / n, stderr)
+    };
+    let (lit, stderr) = render(&[], "sky");
+    println!("helmet under the default sky: mean sRGB luminance {lit:.3}");
+    let line = stderr
+        .lines()
+        .find(|l| l.starts_with("lighting:"))
+        .unwrap_or_else(|| panic!("no lighting line:\n{stderr}"));
+    assert!(
+        line.contains("default sky")
+            && line.contains("--envmap")
+            && line.contains("--no-default-light"),
+        "{line}"
+    );
+    assert!(
+        stderr.lines().any(|l| l.starts_with("camera: ")),
+        "{stderr}"
+    );
+    assert!((0.15..=0.6).contains(&lit), "mean sRGB luminance {lit:.3}");
+    let (black, stderr) = render(&["--no-default-light"], "black");
+    println!("with --no-default-light: {black:.3}");
+    assert!(!stderr.contains("default sky"), "{stderr}");
+    assert!(black < 0.05, "--no-default-light: mean {black:.3}");
+}
+
+/// Issue 17: `--exposure auto` meters the frame (log-average luminance to
+/// middle grey), so a user who picks an HDRI, or none, gets a picture of
+/// ordinary brightness: the mean display luminance of the PNG within 0.3-0.6
+/// (at exposure 0: Cornell box 0.14, DamagedHelmet under royal_esplanade 0.20,
+/// under the default sky 0.48).
+#[test]
+fn auto_exposure_gives_an_ordinary_brightness() {
+    let dir = common::temp_dir("cli-auto-exposure");
+    let mean_luminance = |path: &std::path::Path| {
+        let png = image::open(path).expect("PNG reads back").to_rgb8();
+        let n = png.pixels().len() as f64;
+        png.pixels()
+            .map(|p| {
+                let c = p.0.map(|v| v as f64 / 255.0);
+                0.2126 * c[0] + 0.7152 * c[1] + 0.0722 * c[2]
+            })
+            .sum::<f64>()
+            / n
+    };
+    let mut cases: Vec<(&str, Vec<std::ffi::OsString>)> = vec![
+        ("Cornell box", vec!["--builtin".into(), "cornell".into()]),
+        (
+            "Cornell box, reference mode",
+            vec![
+                "--builtin".into(),
+                "cornell".into(),
+                "--mode".into(),
+                "reference".into(),
+                "--spp".into(),
+                "16".into(),
+            ],
+        ),
+    ];
+    if let Some(shared) = common::shared_dir() {
+        let helmet = shared.join("scenes/DamagedHelmet/DamagedHelmet.glb");
+        let env = shared.join("envmaps/royal_esplanade_1k.hdr");
+        cases.push((
+            "DamagedHelmet, royal_esplanade",
+            vec![helmet.clone().into(), "--envmap".into(), env.into()],
+        ));
+        cases.push(("DamagedHelmet, default sky", vec![helmet.into()]));
+    }
+    let mut failures = Vec::new();
+    for (i, (name, args)) in cases.iter().enumerate() {
+        let out = dir.join(format!("{i}.png"));
+        let r = bin()
+            .arg("render")
+            .args(args)
+            .args([
+                "--size",
+                "64x64",
+                "--frames",
+                "4",
+                "--exposure",
+                "auto",
+                "--out",
+            ])
+            .arg(&out)
+            .output()
+            .expect("run vk-denoise");
+        let stderr = String::from_utf8_lossy(&r.stderr);
+        assert!(r.status.success(), "{name}: render failed:\n{stderr}");
+        assert!(stderr.contains("exposure: auto"), "{name}: {stderr}");
+        let m = mean_luminance(&out);
+        println!("{name}: mean display luminance {m:.3} with --exposure auto");
+        if !(0.3..=0.6).contains(&m) {
+            failures.push(format!("{name}: {m:.3}"));
+        }
+    }
+    assert!(failures.is_empty(), "outside 0.3-0.6: {failures:?}");
+    let r = bin()
+        .args(["render", "--exposure", "bright", "--out"])
+        .arg(dir.join("x.png"))
+        .output()
+        .unwrap();
+    assert!(!r.status.success());
+    assert!(String::from_utf8_lossy(&r.stderr).contains("'auto'"));
+}

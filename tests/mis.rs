@@ -6,9 +6,9 @@ mod common;
 use vk_denoise::metrics::mean_rel_diff;
 use vk_denoise::render::{render_reference, RenderSettings};
 use vk_denoise::scene::procedural::uv_sphere;
-use vk_denoise::scene::{Camera, EnvMap, Instance, Material, Scene};
+use vk_denoise::scene::{Camera, EnvMap, Instance, Material, Scene, Sky};
 
-fn sphere_grid() -> Scene {
+fn sphere_grid(env: EnvMap) -> Scene {
     let mut scene = Scene {
         name: "sphere grid".into(),
         ..Default::default()
@@ -39,20 +39,7 @@ fn sphere_grid() -> Scene {
             node: None,
         });
     }
-    // A sky brighter towards +Y, so importance sampling matters.
-    let (w, h) = (64u32, 32u32);
-    let texels = (0..w * h)
-        .map(|i| {
-            let v = (i / w) as f32 / h as f32;
-            let k = 0.2 + 3.0 * (1.0 - v).powi(3);
-            [k, k * 0.9, k * 0.8, 1.0]
-        })
-        .collect();
-    scene.env = Some(EnvMap {
-        width: w,
-        height: h,
-        texels,
-    });
+    scene.env = Some(env);
     scene.cameras.push(Camera::look_at(
         glam::Vec3::new(0.0, 0.0, -4.0),
         glam::Vec3::ZERO,
@@ -61,11 +48,27 @@ fn sphere_grid() -> Scene {
     scene
 }
 
-#[test]
-fn environment_mis_preserves_the_mean() {
+/// A sky brighter towards +Y, so importance sampling matters.
+fn smooth_sky() -> EnvMap {
+    let (w, h) = (64u32, 32u32);
+    let texels = (0..w * h)
+        .map(|i| {
+            let v = (i / w) as f32 / h as f32;
+            let k = 0.2 + 3.0 * (1.0 - v).powi(3);
+            [k, k * 0.9, k * 0.8, 1.0]
+        })
+        .collect();
+    EnvMap {
+        width: w,
+        height: h,
+        texels,
+    }
+}
+
+fn check(name: &str, env: EnvMap, spp: u32, tolerance: f64) {
     let (_lock, ctx) = common::gpu();
-    let scene = sphere_grid();
-    let mut s = RenderSettings::new(64, 48, 512, scene.camera(None).unwrap());
+    let scene = sphere_grid(env);
+    let mut s = RenderSettings::new(64, 48, spp, scene.camera(None).unwrap());
     let mis = render_reference(&ctx, &scene, &s, None, &mut |_, _| {})
         .unwrap()
         .image();
@@ -83,9 +86,30 @@ fn environment_mis_preserves_the_mean() {
         .image();
     let d = mean_rel_diff(&mis, &bsdf_only);
     println!(
-        "NEE+MIS vs BSDF-only: image means differ by {:.3} %",
+        "{name}: NEE+MIS vs BSDF-only: image means differ by {:.3} %",
         d * 100.0
     );
     common::assert_no_validation_errors(&ctx);
-    assert!(d < 0.005, "MIS changed the mean by {:.3} %", d * 100.0);
+    assert!(
+        d < tolerance,
+        "{name}: MIS changed the mean by {:.3} %",
+        d * 100.0
+    );
+}
+
+#[test]
+fn environment_mis_preserves_the_mean() {
+    check("smooth sky", smooth_sky(), 512, 0.005);
+}
+
+/// The default sky (issue 17), box-filtered to 64×32 (5.6° texels, energy
+/// kept), so that BSDF sampling alone finds its sun often enough in 2048
+/// samples a pixel for its mean to settle (measured 0.20 %).
+#[test]
+fn environment_mis_preserves_the_mean_under_the_default_sky() {
+    let sky = Sky::default()
+        .env_map(2048)
+        .expect("default sky")
+        .downsample(32);
+    check("default sky", sky, 2048, 0.005);
 }

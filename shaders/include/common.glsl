@@ -103,17 +103,21 @@ uvec2 sobol_draw(inout Rng r) {
     return uvec2(owen_scramble(bitfieldReverse(index), sx), owen_scramble(sobol_dimension1(index), pcg_hash(sx)));
 }
 
-float rng_next(inout Rng r) {
+// The next dimension as a 32-bit word (rng_next's float is its top 24 bits).
+uint rng_next_u32(inout Rng r) {
     rng_advance(r);
-    float u;
+    uint word;
     if (r.sobol) {
-        u = unit_float(sobol_draw(r).x);
+        word = sobol_draw(r).x;
     } else {
-        uint word = ((r.state >> ((r.state >> 28u) + 4u)) ^ r.state) * 277803737u;
+        word = ((r.state >> ((r.state >> 28u) + 4u)) ^ r.state) * 277803737u;
         word = (word >> 22u) ^ word;
-        u = float(word >> 8u) * (1.0 / 16777216.0);
     }
-    return u;
+    return word;
+}
+
+float rng_next(inout Rng r) {
+    return unit_float(rng_next_u32(r));
 }
 
 vec2 rng_next2(inout Rng r) {

@@ -56,16 +56,28 @@ float env_pdf(vec3 dir) {
     return env_alias[y * w + x].pdf * float(w * h) / (2.0 * PI * PI * sin_theta);
 }
 
-uint alias_pick_env(float u) {
-    uint n = frame.env_width * frame.env_height;
-    float x = u * float(n);
-    uint i = min(uint(x), n - 1u);
-    return (x - float(i)) < env_alias[i].threshold ? i : env_alias[i].alias;
+// A bin of an n-bin alias table from one 32-bit word: the bin from the high
+// word of word·n, the keep-or-alias choice from its low word. (A float's 24
+// bits left a 2M-texel map 3 bits for that choice: thresholds rounded to
+// eighths, a sampling distribution off its stored pdf, the default sky's sun
+// 7 % dark.)
+void alias_bin(uint word, uint n, out uint bin, out float choice) {
+    uint hi, lo;
+    umulExtended(word, n, hi, lo);
+    bin = min(hi, n - 1u);
+    choice = unit_float(lo);
+}
+
+uint alias_pick_env(uint word) {
+    uint i;
+    float choice;
+    alias_bin(word, frame.env_width * frame.env_height, i, choice);
+    return choice < env_alias[i].threshold ? i : env_alias[i].alias;
 }
 
 // Returns the direction and its solid-angle pdf (0 when unusable).
 vec3 sample_env(inout Rng rng, out float pdf) {
-    uint idx = alias_pick_env(rng_next(rng));
+    uint idx = alias_pick_env(rng_next_u32(rng));
     vec2 jitter = rng_next2(rng);
     uint w = frame.env_width;
     uint x = idx % w;
@@ -79,11 +91,11 @@ vec3 sample_env(inout Rng rng, out float pdf) {
 }
 
 // --- emissive triangles ----------------------------------------------------
-uint alias_pick_emissive(float u) {
-    uint n = frame.num_emissive;
-    float x = u * float(n);
-    uint i = min(uint(x), n - 1u);
-    return (x - float(i)) < emissive_alias[i].threshold ? i : emissive_alias[i].alias;
+uint alias_pick_emissive(uint word) {
+    uint i;
+    float choice;
+    alias_bin(word, frame.num_emissive, i, choice);
+    return choice < emissive_alias[i].threshold ? i : emissive_alias[i].alias;
 }
 
 // Emitted radiance of a triangle at barycentrics (b1, b2), front side.
@@ -159,7 +171,7 @@ LightSample sample_emissive(vec3 p, inout Rng rng) {
     LightSample ls;
     ls.delta = false;
     ls.valid = false;
-    uint li = alias_pick_emissive(rng_next(rng));
+    uint li = alias_pick_emissive(rng_next_u32(rng));
     vec2 u = rng_next2(rng);
     EmissiveTriangle tri = emissive_tris[li];
     float su = sqrt(u.x);

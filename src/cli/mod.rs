@@ -8,7 +8,7 @@ use vk_denoise::denoise::{DenoiserChoice, DenoiserSettings};
 use vk_denoise::gpu::{Backend, ContextDesc, GpuContext};
 use vk_denoise::image_io::{write_image, RgbImage};
 use vk_denoise::render::{EnvParams, GpuScene, Kernel, ReferenceRenderer, RenderSettings, Sampler};
-use vk_denoise::scene::{self, Camera, EnvMap, Scene};
+use vk_denoise::scene::{self, Camera, EnvMap, Scene, Sky};
 
 mod accuracy;
 mod bench;
@@ -109,6 +109,25 @@ pub struct SceneArgs {
     /// Equirectangular environment map (.hdr or .exr)
     #[arg(long)]
     pub envmap: Option<PathBuf>,
+    /// Light the scene with the default sky even where it has lights of its own
+    /// (without --envmap, scenes with no lights and no lamps get it anyway)
+    #[arg(long, conflicts_with = "envmap")]
+    pub sky: bool,
+    /// No default sky: a scene without lights stays black (as glTF defines it)
+    #[arg(long, conflicts_with = "sky")]
+    pub no_default_light: bool,
+    /// The default sky's sun elevation, degrees above the horizon
+    #[arg(long, default_value_t = Sky::default().sun_elevation)]
+    pub sun_elevation: f32,
+    /// The default sky's sun azimuth, degrees from +Z towards +X (0: from the front of a model facing +Z)
+    #[arg(long, default_value_t = Sky::default().sun_azimuth)]
+    pub sun_azimuth: f32,
+    /// The default sky's turbidity (Preetham's T: 2 very clear, 3 clear, 6 hazy; 1.7..=10)
+    #[arg(long, default_value_t = Sky::default().turbidity)]
+    pub turbidity: f32,
+    /// The default sky's ground albedo, below the horizon (0..=1)
+    #[arg(long, default_value_t = Sky::default().ground_albedo)]
+    pub ground_albedo: f32,
     /// Environment radiance scale
     #[arg(long, default_value_t = 1.0)]
     pub env_intensity: f32,
@@ -278,9 +297,29 @@ struct RenderArgs {
     spp: u32,
     #[arg(skip)]
     spp_given: bool,
-    /// Exposure in stops applied to PNG output
-    #[arg(long, default_value_t = 0.0)]
-    exposure: f32,
+    /// Exposure applied to PNG output: stops, or `auto` (the frame's log-average
+    /// luminance to middle grey)
+    #[arg(long, default_value = "0", value_parser = parse_exposure)]
+    exposure: Exposure,
+}
+
+/// `--exposure`: stops, or metered from the frame.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Exposure {
+    /// A fixed exposure, stops.
+    Stops(f32),
+    /// The frame's log-average luminance to middle grey (see `auto_exposure_stops`).
+    Auto,
+}
+
+pub(crate) fn parse_exposure(s: &str) -> Result<Exposure, String> {
+    if s.eq_ignore_ascii_case("auto") {
+        return Ok(Exposure::Auto);
+    }
+    match s.trim().parse::<f32>() {
+        Ok(v) if v.is_finite() && v.abs() <= 32.0 => Ok(Exposure::Stops(v)),
+        _ => Err(format!("expected stops (-32..=32) or 'auto', not '{s}'")),
+    }
 }
 
 fn parse_size(s: &str) -> Result<(u32, u32), String> {
@@ -382,8 +421,40 @@ pub fn load_scene(args: &SceneArgs) -> Result<(Scene, Camera)> {
     for w in &scene.report.warnings {
         eprintln!("warning: {w}");
     }
+    let lighting = scene.lighting();
     if let Some(env) = &args.envmap {
         scene.env = Some(EnvMap::load(env)?);
+        eprintln!(
+            "lighting: {} and the environment map {}",
+            lighting.describe(),
+            env.display()
+        );
+    } else if scene.env.is_none()
+        && (args.sky || (!args.no_default_light && !lighting.lights_the_scene()))
+    {
+        let sky = Sky {
+            sun_elevation: args.sun_elevation,
+            sun_azimuth: args.sun_azimuth,
+            turbidity: args.turbidity,
+            ground_albedo: args.ground_albedo,
+        };
+        scene.env = Some(sky.env_map(2048)?);
+        if args.sky {
+            eprintln!(
+                "lighting: {} and {} (--sky)",
+                lighting.describe(),
+                sky.describe()
+            );
+        } else {
+            eprintln!(
+                "lighting: the scene has no lights of its own ({}), so it is lit by {}; \
+                 --envmap FILE for another, --no-default-light for a black world",
+                lighting.describe(),
+                sky.describe()
+            );
+        }
+    } else {
+        eprintln!("lighting: {}", lighting.describe());
     }
     if args.no_normal_maps {
         for m in &mut scene.materials {
@@ -403,6 +474,13 @@ pub fn load_scene(args: &SceneArgs) -> Result<(Scene, Camera)> {
         }
         _ => scene.camera(args.camera)?,
     };
+    let which = match (args.look_from, args.camera, scene.cameras.is_empty()) {
+        (Some(from), _, _) => format!("--look-from {:.3?}", from.to_array()),
+        (None, Some(i), _) => format!("the scene's camera {i} '{}'", camera.name),
+        (None, None, false) => format!("the scene's first camera '{}'", camera.name),
+        (None, None, true) => "one framing the scene's bounds (the file has no camera)".to_string(),
+    };
+    eprintln!("camera: {which}");
     if let Some(fov) = args.fov {
         if !(fov > 0.0 && fov < 180.0) {
             bail!("--fov must be between 0 and 180 degrees");
@@ -549,7 +627,15 @@ fn render(mut args: RenderArgs) -> Result<()> {
         );
     }
     let image = RgbImage::new(out.width, out.height, out.pixels)?;
-    write_image(&args.out, &image, args.exposure)?;
+    let stops = match args.exposure {
+        Exposure::Stops(s) => s,
+        Exposure::Auto => {
+            let s = vk_denoise::render::auto_exposure_stops(image.pixels.iter().copied());
+            eprintln!("exposure: auto, {s:+.2} stops");
+            s
+        }
+    };
+    write_image(&args.out, &image, stops)?;
     eprintln!(
         "wrote {} in {:.2} s ({:.1} Mrays/s, GPU {:.1} ms)",
         args.out.display(),

@@ -64,7 +64,7 @@ pub fn render(
     rt: &RealtimeArgs,
     spp: u32,
     out: &Path,
-    exposure: f32,
+    exposure: super::Exposure,
 ) -> Result<()> {
     if let Some(d) = rt.denoiser {
         let reblur = packing(rt) == PackingArg::Reblur;
@@ -95,7 +95,10 @@ pub fn render(
         gpu_scene.settle_instances()?;
     }
     let mut rt_settings = settings(scene_args, rt, spp);
-    rt_settings.post.exposure_stops = exposure;
+    rt_settings.post.exposure_stops = match exposure {
+        super::Exposure::Stops(s) => s,
+        super::Exposure::Auto => 0.0,
+    };
     let mut renderer = RealtimeRenderer::new(
         ctx.clone(),
         gpu_scene,
@@ -111,15 +114,26 @@ pub fn render(
         scene_args.size.1,
         rt.frames
     );
-    let bar = indicatif::ProgressBar::new(rt.frames as u64);
+    // --exposure auto meters a frame before the last: with one frame, one more.
+    let frames = if exposure == super::Exposure::Auto {
+        rt.frames.max(2)
+    } else {
+        rt.frames
+    };
+    let bar = indicatif::ProgressBar::new(frames as u64);
     let mut total_ms = 0.0;
     let (mut sanitized, mut problems) = (0u64, Vec::new());
-    for f in 0..rt.frames {
+    for f in 0..frames {
         if f > 0 && scene.is_animated() {
             let t = rt.time + f as f32 / rt.fps;
             renderer
                 .scene_mut()?
                 .set_instance_transforms(&scene.instance_transforms_at(t))?;
+        }
+        if exposure == super::Exposure::Auto && f + 1 == frames {
+            // Metered on the frame before the last (one more is rendered for
+            // --frames 1): the last is displayed at the exposure it sets.
+            meter_exposure(&mut renderer, scene_args.size)?;
         }
         let timings = renderer.render_frame(&camera)?;
         total_ms += timings.passes.iter().map(|p| p.1).sum::<f64>();
@@ -174,7 +188,19 @@ pub fn render(
     eprintln!(
         "wrote {} (GPU {:.2} ms per frame)",
         out.display(),
-        total_ms / rt.frames as f64
+        total_ms / frames as f64
     );
+    Ok(())
+}
+
+/// Sets the renderer's exposure from the last frame's linear HDR output.
+fn meter_exposure(renderer: &mut RealtimeRenderer, (w, h): (u32, u32)) -> Result<()> {
+    let px = renderer.read(Signal::Taa)?;
+    debug_assert_eq!(px.len(), (w * h) as usize);
+    let stops = vk_denoise::render::auto_exposure_stops(px.iter().map(|p| [p[0], p[1], p[2]]));
+    let mut settings = renderer.settings().clone();
+    settings.post.exposure_stops = stops;
+    renderer.apply(&settings)?;
+    eprintln!("exposure: auto, {stops:+.2} stops");
     Ok(())
 }

@@ -14,9 +14,9 @@ pub struct ViewArgs {
     /// Paths per signal per frame
     #[arg(long = "spp", default_value_t = 1)]
     spp: u32,
-    /// Exposure in stops
-    #[arg(long, default_value_t = 0.0)]
-    exposure: f32,
+    /// Exposure in stops, or `auto` (metered from the frames, smoothed)
+    #[arg(long, default_value = "0", value_parser = super::parse_exposure)]
+    exposure: super::Exposure,
     /// Wait for vertical sync when presenting
     #[arg(long, value_enum, default_value_t = OnOff::On)]
     vsync: OnOff,
@@ -37,7 +37,10 @@ pub fn run(args: ViewArgs) -> Result<()> {
     }
     let (scene, camera) = load_scene(&args.scene)?;
     let mut settings = realtime::settings(&args.scene, &args.realtime, args.spp);
-    settings.post.exposure_stops = args.exposure;
+    settings.post.exposure_stops = match args.exposure {
+        super::Exposure::Stops(s) => s,
+        super::Exposure::Auto => 0.0,
+    };
     viewer::run(ViewerOptions {
         scene,
         scene_path: args.scene.scene.clone(),
@@ -48,6 +51,7 @@ pub fn run(args: ViewArgs) -> Result<()> {
         script: args.script,
         screenshot_dir: args.screenshot_dir,
         vsync: args.vsync == OnOff::On,
+        auto_exposure: args.exposure == super::Exposure::Auto,
     })?;
     Ok(())
 }

@@ -211,14 +211,24 @@ pub enum Work<'a> {
         /// The destination image.
         dst: &'a Image,
     },
-    /// Scaled whole-image blit (colour conversion included), e.g. onto a swapchain image.
+    /// Scaled blit of the whole source (colour conversion included), e.g.
+    /// onto a swapchain image.
     Blit {
         /// The source image.
         src: &'a Image,
         /// The destination image.
         dst: &'a Image,
+        /// Where in `dst` it goes (None: all of it).
+        dst_rect: Option<vk::Rect2D>,
         /// The filter when scaling.
         filter: vk::Filter,
+    },
+    /// Clears the whole image (mip 0) to one colour.
+    ClearColor {
+        /// The image.
+        image: &'a Image,
+        /// The colour, as the image's format reads it.
+        color: [f32; 4],
     },
     /// Commands the graph does not know (a render pass drawing a UI); the
     /// pass's declared uses still get their barriers first.
@@ -244,7 +254,8 @@ impl Work<'_> {
             | Work::CopyImageToBuffer { .. }
             | Work::CopyBufferToImage { .. }
             | Work::CopyImage { .. }
-            | Work::Blit { .. } => vk::PipelineStageFlags::TRANSFER,
+            | Work::Blit { .. }
+            | Work::ClearColor { .. } => vk::PipelineStageFlags::TRANSFER,
             Work::Commands { stage, .. } => *stage,
             Work::HostRead => vk::PipelineStageFlags::HOST,
         }
@@ -770,18 +781,40 @@ impl FrameGraph {
                         &region,
                     );
                 }
-                Work::Blit { src, dst, filter } => {
+                Work::Blit {
+                    src,
+                    dst,
+                    dst_rect,
+                    filter,
+                } => {
                     let subresource = Image::color_layers(0);
-                    let corner = |e: vk::Extent2D| vk::Offset3D {
-                        x: e.width as i32,
-                        y: e.height as i32,
-                        z: 1,
-                    };
+                    let rect = dst_rect.unwrap_or(vk::Rect2D {
+                        offset: vk::Offset2D::default(),
+                        extent: dst.extent,
+                    });
                     let region = [vk::ImageBlit {
                         src_subresource: subresource,
-                        src_offsets: [vk::Offset3D::default(), corner(src.extent)],
+                        src_offsets: [
+                            vk::Offset3D::default(),
+                            vk::Offset3D {
+                                x: src.extent.width as i32,
+                                y: src.extent.height as i32,
+                                z: 1,
+                            },
+                        ],
                         dst_subresource: subresource,
-                        dst_offsets: [vk::Offset3D::default(), corner(dst.extent)],
+                        dst_offsets: [
+                            vk::Offset3D {
+                                x: rect.offset.x,
+                                y: rect.offset.y,
+                                z: 0,
+                            },
+                            vk::Offset3D {
+                                x: rect.offset.x + rect.extent.width as i32,
+                                y: rect.offset.y + rect.extent.height as i32,
+                                z: 1,
+                            },
+                        ],
                     }];
                     d.cmd_blit_image(
                         cmd,
@@ -791,6 +824,22 @@ impl FrameGraph {
                         vk::ImageLayout::TRANSFER_DST_OPTIMAL,
                         &region,
                         filter,
+                    );
+                }
+                Work::ClearColor { image, color } => {
+                    let range = [vk::ImageSubresourceRange {
+                        aspect_mask: vk::ImageAspectFlags::COLOR,
+                        base_mip_level: 0,
+                        level_count: 1,
+                        base_array_layer: 0,
+                        layer_count: 1,
+                    }];
+                    d.cmd_clear_color_image(
+                        cmd,
+                        image.raw,
+                        vk::ImageLayout::TRANSFER_DST_OPTIMAL,
+                        &vk::ClearColorValue { float32: color },
+                        &range,
                     );
                 }
                 Work::Commands { record, .. } => record(cmd),

@@ -15,7 +15,7 @@ mod scene_gpu;
 pub mod selftest;
 
 pub use display::{Accumulation, DisplayPass, DisplaySettings, DisplayView};
-pub use post::{PostSettings, Tonemapper};
+pub use post::{auto_exposure_stops, PostSettings, Tonemapper};
 pub use realtime::{
     nan_watch_default, unpack_normal_roughness, FrameState, FrameTimings, HostTarget,
     RealtimeRenderer, RealtimeSettings, SettingsChange, Signal, SignalPacking,

@@ -86,6 +86,27 @@ impl Default for PostSettings {
     }
 }
 
+/// The exposure, in stops, that brings a frame's log-average luminance to
+/// middle grey (0.18; Reinhard et al. 2002's key value), for `--exposure
+/// auto`. Pixels darker than 1e-4 (a black world around a model, the void
+/// outside a closed box) are left out, so they do not drag the average down;
+/// an image with none brighter gets 0. Clamped to ±16 stops.
+pub fn auto_exposure_stops(linear_rgb: impl IntoIterator<Item = [f32; 3]>) -> f32 {
+    let (mut sum, mut n) = (0f64, 0u64);
+    for p in linear_rgb {
+        let l = 0.2126 * p[0] as f64 + 0.7152 * p[1] as f64 + 0.0722 * p[2] as f64;
+        if l.is_finite() && l > 1e-4 {
+            sum += l.ln();
+            n += 1;
+        }
+    }
+    if n == 0 {
+        return 0.0;
+    }
+    let log_average = (sum / n as f64).exp();
+    ((0.18 / log_average).log2() as f32).clamp(-16.0, 16.0)
+}
+
 #[repr(C)]
 #[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
 struct PostConstants {

@@ -1252,6 +1252,7 @@ impl RealtimeRenderer {
                 Work::Blit {
                     src: final_image,
                     dst: t.image,
+                    dst_rect: None,
                     filter: vk::Filter::LINEAR,
                 },
             )

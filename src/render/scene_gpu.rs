@@ -6,7 +6,7 @@ use super::accel::{
     TriangleGeometry,
 };
 use crate::gpu::{upload_image, Buffer, DescriptorWriter, GpuContext, GpuResult, Image, VkContext};
-use crate::scene::{envmap, AliasTable, AlphaMode, LightKind, Scene, Texture, Vertex, WrapMode};
+use crate::scene::{envmap, AliasTable, AlphaMode, LightKind, Scene, Vertex, WrapMode};
 use ash::vk;
 use glam::{Mat3, Vec3};
 use std::collections::HashMap;
@@ -628,24 +628,7 @@ impl GpuScene {
         let ctx = self.ctx.clone();
         // space with their emitted radiance (world positions follow the transforms).
         let mut geometry_records = Vec::new();
-        let texture_average = |t: &Texture| -> Vec3 {
-            let mut sum = [0f64; 3];
-            let n = (t.rgba8.len() / 4).max(1) as f64;
-            for px in t.rgba8.chunks_exact(4) {
-                for c in 0..3 {
-                    sum[c] += if t.srgb {
-                        crate::image_io::srgb_to_linear(px[c] as f32 / 255.0) as f64
-                    } else {
-                        px[c] as f64 / 255.0
-                    };
-                }
-            }
-            Vec3::new(
-                (sum[0] / n) as f32,
-                (sum[1] / n) as f32,
-                (sum[2] / n) as f32,
-            )
-        };
+
         let mut avg_cache: HashMap<u32, Vec3> = HashMap::new();
         for (ii, inst) in scene.instances.iter().enumerate() {
             let base = geometry_records.len() as u32;
@@ -659,7 +642,7 @@ impl GpuScene {
                     let avg = material.emissive_texture.map_or(Vec3::ONE, |t| {
                         *avg_cache
                             .entry(t.texture)
-                            .or_insert_with(|| texture_average(&scene.textures[t.texture as usize]))
+                            .or_insert_with(|| scene.textures[t.texture as usize].average_linear())
                     });
                     let radiance =
                         envmap::luminance((material.emissive * avg).extend(1.0).to_array()) as f64;

@@ -252,13 +252,31 @@ impl EnvMap {
     /// the lat-long mapping), so that sampling follows radiance per solid angle.
     pub fn importance(&self) -> AliasTable {
         let (w, h) = (self.width as usize, self.height as usize);
+        let lum: Vec<f64> = self
+            .texels
+            .iter()
+            .map(|t| luminance(*t).max(0.0) as f64)
+            .collect();
         let mut weights = Vec::with_capacity(w * h);
         for y in 0..h {
             let sin_theta = (std::f64::consts::PI * (y as f64 + 0.5) / h as f64).sin();
             for x in 0..w {
+                // The lookup interpolates bilinearly, so a bright texel's light
+                // reaches into its neighbours: each texel is weighted by the
+                // brightest of its 3x3 neighbourhood, or a small sun's spill
+                // would be found only by BSDF samples, a heavy-tailed estimate
+                // (the default sky's white floor, 32², 256 spp: +2.8 % without,
+                // +0.2 % with; 1024 spp, two samplers: +0.5 / +2.3 % without).
+                let mut l = 0f64;
+                for dy in [-1i64, 0, 1] {
+                    let yy = (y as i64 + dy).clamp(0, h as i64 - 1) as usize;
+                    for dx in [-1i64, 0, 1] {
+                        let xx = (x as i64 + dx).rem_euclid(w as i64) as usize;
+                        l = l.max(lum[yy * w + xx]);
+                    }
+                }
                 // A small floor keeps every texel reachable, so the estimator stays
                 // unbiased even where luminance is 0 but chroma is not.
-                let l = luminance(self.texels[y * w + x]).max(0.0) as f64;
                 weights.push((l + 1e-6) * sin_theta);
             }
         }

@@ -8,7 +8,9 @@ pub mod cornell;
 pub(crate) mod envmap;
 mod features;
 mod gltf;
+mod lighting;
 pub mod procedural;
+mod sky;
 
 mod tangents;
 
@@ -17,6 +19,8 @@ pub use features::Features;
 pub use alias::AliasTable;
 pub use envmap::EnvMap;
 pub use gltf::{load_gltf, load_gltf_from_bytes, SUPPORTED_EXTENSIONS, UNIMPLEMENTED_EXTENSIONS};
+pub use lighting::{Lighting, LAMP_RADIANCE, NOTICEABLE_EMITTER_RADIANCE};
+pub use sky::{Sky, SkyError, SKY_UNITS_PER_NIT};
 
 use glam::{Mat4, Vec3, Vec4};
 use std::path::PathBuf;
@@ -961,6 +965,17 @@ impl Scene {
             s,
             "punctual lights: {} (point {p}, spot {sp}, directional {d})",
             self.lights.len()
+        );
+        let lighting = self.lighting();
+        let _ = writeln!(
+            s,
+            "lit by: {}{}",
+            lighting.describe(),
+            if lighting.lights_the_scene() {
+                ""
+            } else {
+                " (not enough: renders get the default sky)"
+            }
         );
         let _ = writeln!(s, "cameras: {}", self.cameras.len());
         for a in &self.animations {

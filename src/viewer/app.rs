@@ -1,5 +1,6 @@
-//! The viewer's event loop and frame: input → settings → render → display
-//! pass → blit to the swapchain image → UI → present. Each frame's GPU work is
+//! The viewer's event loop and frame: input → UI layout (the panel docks at
+//! the side; the picture gets the rest) → settings → render → display pass →
+//! blit into the picture's area of the swapchain image → UI → present. Each frame's GPU work is
 //! waited for before the next begins (one frame in flight): simple, and on a
 //! software rasteriser the trace pass dominates anyway.
 mod present;
@@ -178,18 +179,31 @@ struct Viewer {
     script_mark: Option<(u64, Instant)>,
     /// A window capture asked for: written after the next present.
     window_shot: Option<PathBuf>,
+    /// The part of the window the panel leaves free, in pixels: the render
+    /// size follows it and the picture is blitted into it.
+    picture_area: vk::Rect2D,
+    /// Where the last frame's picture went in the window (logged with window shots).
+    shown_rect: vk::Rect2D,
 }
 
 impl Viewer {
     fn new(event_loop: &ActiveEventLoop, o: ViewerOptions) -> Result<Self, ViewerError> {
+        // `--size` is the picture's: the window opens wider by the panel's width.
         let (w, h) = (o.settings.width.max(1), o.settings.height.max(1));
+        let scale = event_loop
+            .primary_monitor()
+            .map_or(1.0, |m| m.scale_factor());
+        let mut ui = ui_state_from(&o.settings, o.vsync);
+        ui.realtime.compose_noisy = false;
+        ui.auto_exposure = o.auto_exposure;
+        let panel_px = ui::measure_panel_width(&ui, scale as f32);
         let title = match &o.scene_path {
             Some(p) => format!("vk-denoise — {}", p.display()),
             None => format!("vk-denoise — {}", o.scene.name),
         };
         let attributes = Window::default_attributes()
             .with_title(title)
-            .with_inner_size(winit::dpi::PhysicalSize::new(w, h));
+            .with_inner_size(winit::dpi::PhysicalSize::new(w + panel_px, h));
         let window = Arc::new(
             event_loop
                 .create_window(attributes)
@@ -273,7 +287,6 @@ impl Viewer {
         )
         .map_err(ui_err)?;
 
-        let mut ui = ui_state_from(&settings, o.vsync);
         let controller = CameraController::new(&o.camera, o.scene.bounds());
         ui.fly_speed = controller.speed;
         let scene_name = o.scene.name.clone();
@@ -315,13 +328,21 @@ impl Viewer {
             // `screenshot` shows the 16th frame, as `render --frames 16` writes.
             script_mark: Some((0, Instant::now())),
             window_shot: None,
+            picture_area: vk::Rect2D {
+                offset: vk::Offset2D::default(),
+                extent: vk::Extent2D {
+                    width: w,
+                    height: h,
+                },
+            },
+            shown_rect: vk::Rect2D::default(),
         };
         Ok(viewer)
     }
 
-    /// The render size for the window's current size and the resolution scale.
+    /// The render size for the picture's area and the resolution scale.
     fn render_size(&self) -> [u32; 2] {
-        let e = self.swapchain.extent;
+        let e = self.picture_area.extent;
         let s = self.ui.render_scale.clamp(0.25, 1.0);
         [
             ((e.width as f32 * s).round() as u32).max(1),
@@ -424,7 +445,7 @@ impl Viewer {
                         self.controller.rotate(&mut self.camera, dx, dy);
                         self.restart();
                     } else if self.input.pan {
-                        let h = self.swapchain.extent.height as f32;
+                        let h = self.picture_area.extent.height as f32;
                         self.controller.pan(&mut self.camera, dx, dy, h);
                         self.restart();
                     }
@@ -507,9 +528,22 @@ impl Viewer {
                 for w in &s.report.warnings {
                     eprintln!("warning: {w}");
                 }
-                // Keep the environment across scene changes.
+                // Keep the environment across scene changes; a model that
+                // cannot light itself gets the default sky.
                 if s.env.is_none() {
                     s.env = self.scene.env.clone();
+                }
+                let lighting = s.lighting();
+                if s.env.is_none() && !lighting.lights_the_scene() {
+                    let sky = scene::Sky::default();
+                    s.env = Some(sky.env_map(2048).map_err(|e| e.to_string())?);
+                    eprintln!(
+                        "lighting: the scene has no lights of its own ({}), so it is lit by {}",
+                        lighting.describe(),
+                        sky.describe()
+                    );
+                } else {
+                    eprintln!("lighting: {}", lighting.describe());
                 }
                 let camera = s.camera(None).map_err(|e| e.to_string())?;
                 (s, Some(camera))
@@ -561,6 +595,7 @@ fn ui_state_from(s: &RealtimeSettings, vsync: bool) -> UiState {
         render_scale: 1.0,
         camera_mode: CameraMode::Orbit,
         fly_speed: 1.0,
+        auto_exposure: false,
     }
 }
 

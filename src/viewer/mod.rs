@@ -48,7 +48,8 @@ pub struct ViewerOptions {
     pub backend: Option<Backend>,
     /// The Vulkan device's index (None: the first that can run it).
     pub device: Option<usize>,
-    /// Real-time settings; width and height are the window's inner size.
+    /// Real-time settings; width and height are the picture's (the window
+    /// opens wider by the settings panel docked at its side).
     pub settings: RealtimeSettings,
     /// Commands to run (`frames N`, `screenshot STEM`, `resize W H`, `open PATH`,
     /// `view NAME`, `split on|off`, `mode realtime|reference`, `quit`, ...: see
@@ -58,6 +59,9 @@ pub struct ViewerOptions {
     pub screenshot_dir: PathBuf,
     /// Wait for vertical sync when presenting.
     pub vsync: bool,
+    /// Meter the exposure from the frames (see `render::auto_exposure_stops`),
+    /// smoothed over time, instead of the settings' fixed exposure.
+    pub auto_exposure: bool,
 }
 
 /// Opens the window and runs until it is closed (or the script quits).

@@ -26,10 +26,12 @@ pub struct UiState {
     pub split: bool,
     pub split_position: f32,
     pub vsync: bool,
-    /// Render resolution relative to the window (the picture is blitted up).
+    /// Render resolution relative to the picture area (the picture is blitted up).
     pub render_scale: f32,
     pub camera_mode: CameraMode,
     pub fly_speed: f32,
+    /// The exposure follows the frames' metered log-average luminance.
+    pub auto_exposure: bool,
 }
 
 /// What the panel shows besides the settings.
@@ -64,12 +66,66 @@ pub struct ErrorDialog {
     pub consequence: &'static str,
 }
 
+/// The settings panel's width when the viewer opens, in points, unless a row
+/// needs more (the user can drag its edge); the window opens wider than the
+/// picture by the panel ([`measure_panel_width`]).
+pub const PANEL_WIDTH: f32 = 300.0;
+
+/// What [`draw`] leaves for the frame.
+pub struct UiOutcome {
+    pub actions: Vec<UiAction>,
+    /// The window's area the panel leaves free, in points: the picture fills it.
+    pub picture_area: egui::Rect,
+}
+
+/// The panel's width in pixels as it lays out `state` (its widest row can
+/// make it wider than [`PANEL_WIDTH`]), measured on a throwaway context before
+/// the window opens, so that the window can open wide enough for the picture
+/// to have the size asked for.
+pub fn measure_panel_width(state: &UiState, pixels_per_point: f32) -> u32 {
+    let ctx = egui::Context::default();
+    let mut state = state.clone();
+    let info = FrameInfo {
+        device: "",
+        backend: "",
+        scene: "",
+        render_size: [1, 1],
+        window_size: [1, 1],
+        frame_ms: 0.0,
+        passes: &[],
+        denoiser_mb: 0.0,
+        accumulated: 0,
+        has_env_map: true,
+        last_screenshot: None,
+    };
+    let mut width = PANEL_WIDTH;
+    // The second pass lays out with the width the first one stored.
+    for _ in 0..2 {
+        let mut input = egui::RawInput {
+            screen_rect: Some(egui::Rect::from_min_size(
+                egui::Pos2::ZERO,
+                egui::vec2(4096.0, 2048.0),
+            )),
+            ..Default::default()
+        };
+        input
+            .viewports
+            .entry(egui::ViewportId::ROOT)
+            .or_default()
+            .native_pixels_per_point = Some(pixels_per_point);
+        let _ = ctx.run(input, |ctx| {
+            width = draw(ctx, &mut state, &info, None).picture_area.min.x;
+        });
+    }
+    (width * pixels_per_point).ceil() as u32
+}
+
 pub fn draw(
     ctx: &egui::Context,
     state: &mut UiState,
     info: &FrameInfo,
     error: Option<&ErrorDialog>,
-) -> Vec<UiAction> {
+) -> UiOutcome {
     let mut actions = Vec::new();
     if let Some(error) = error {
         egui::Window::new(error.title)
@@ -84,16 +140,21 @@ pub fn draw(
                 }
             });
     }
-    if !state.show_panel {
-        return actions;
+    // Docked at the side, so the picture is never covered: the render area is
+    // what the panel leaves (its resolution follows), and F1 gives it the window.
+    if state.show_panel {
+        egui::SidePanel::left("settings")
+            .resizable(true)
+            .default_width(PANEL_WIDTH)
+            .width_range(200.0..=640.0)
+            .show(ctx, |ui| {
+                egui::ScrollArea::vertical().show(ui, |ui| panel(ui, state, info, &mut actions));
+            });
     }
-    egui::Window::new("vk-denoise")
-        .default_pos([8.0, 8.0])
-        .default_width(260.0)
-        .show(ctx, |ui| {
-            egui::ScrollArea::vertical().show(ui, |ui| panel(ui, state, info, &mut actions));
-        });
-    actions
+    UiOutcome {
+        actions,
+        picture_area: ctx.available_rect(),
+    }
 }
 
 fn panel(ui: &mut egui::Ui, s: &mut UiState, info: &FrameInfo, actions: &mut Vec<UiAction>) {
@@ -173,7 +234,11 @@ fn panel(ui: &mut egui::Ui, s: &mut UiState, info: &FrameInfo, actions: &mut Vec
                     ui.selectable_value(&mut post.tonemapper, t, t.name());
                 }
             });
-        ui.add(egui::Slider::new(&mut post.exposure_stops, -8.0..=8.0).text("exposure (stops)"));
+        ui.add_enabled(
+            !s.auto_exposure,
+            egui::Slider::new(&mut post.exposure_stops, -8.0..=8.0).text("exposure (stops)"),
+        );
+        ui.checkbox(&mut s.auto_exposure, "auto exposure");
         ui.add_enabled(
             info.has_env_map,
             egui::Slider::new(&mut env.intensity, 0.0..=8.0).text("env intensity"),

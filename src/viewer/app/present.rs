@@ -3,6 +3,51 @@
 //! captures (screenshots and window shots).
 use super::*;
 
+/// Auto exposure meters every this many frames (a read-back of the frame).
+const AUTO_EXPOSURE_INTERVAL: u64 = 8;
+
+/// What the window shows where the picture does not reach (linear RGBA).
+const WINDOW_BACKGROUND: [f32; 4] = [0.01, 0.01, 0.01, 1.0];
+
+/// An egui rectangle (points) as the whole pixels inside it, within the window.
+fn pixel_rect(r: egui::Rect, pixels_per_point: f32, window: vk::Extent2D) -> vk::Rect2D {
+    let x0 = ((r.min.x * pixels_per_point).ceil().max(0.0) as u32).min(window.width - 1);
+    let y0 = ((r.min.y * pixels_per_point).ceil().max(0.0) as u32).min(window.height - 1);
+    let x1 = ((r.max.x * pixels_per_point).floor() as u32).clamp(x0 + 1, window.width);
+    let y1 = ((r.max.y * pixels_per_point).floor() as u32).clamp(y0 + 1, window.height);
+    vk::Rect2D {
+        offset: vk::Offset2D {
+            x: x0 as i32,
+            y: y0 as i32,
+        },
+        extent: vk::Extent2D {
+            width: x1 - x0,
+            height: y1 - y0,
+        },
+    }
+}
+
+/// The largest rectangle of the picture's aspect inside `area`, centred. The
+/// picture is rendered at the area's size, so this is the whole area except
+/// for the frame after a resize (or at a render scale that rounds unevenly).
+fn fit(area: vk::Rect2D, picture: vk::Extent2D) -> vk::Rect2D {
+    let (aw, ah) = (area.extent.width as f32, area.extent.height as f32);
+    let (pw, ph) = (picture.width.max(1) as f32, picture.height.max(1) as f32);
+    let s = (aw / pw).min(ah / ph);
+    let w = ((pw * s).round() as u32).clamp(1, area.extent.width);
+    let h = ((ph * s).round() as u32).clamp(1, area.extent.height);
+    vk::Rect2D {
+        offset: vk::Offset2D {
+            x: area.offset.x + ((area.extent.width - w) / 2) as i32,
+            y: area.offset.y + ((area.extent.height - h) / 2) as i32,
+        },
+        extent: vk::Extent2D {
+            width: w,
+            height: h,
+        },
+    }
+}
+
 /// The frame's command buffer and its synchronisation, released together
 /// (also when the viewer fails half-way through its creation).
 pub(super) struct FrameSync {
@@ -114,6 +159,17 @@ impl Viewer {
         }
     }
 
+    /// Auto exposure: reads the frame back and moves the exposure half way to
+    /// the metered one (the panel's slider shows it), so it settles within a
+    /// few meterings instead of jumping with the noise.
+    fn meter_exposure(&mut self) -> Result<(), ViewerError> {
+        let px = self.renderer.read(Signal::Taa)?;
+        let stops = crate::render::auto_exposure_stops(px.iter().map(|p| [p[0], p[1], p[2]]));
+        let e = &mut self.ui.realtime.post.exposure_stops;
+        *e += 0.5 * (stops - *e);
+        Ok(())
+    }
+
     pub(super) fn frame(&mut self) -> Result<(), ViewerError> {
         let now = Instant::now();
         let dt = now.duration_since(self.last_frame).as_secs_f32();
@@ -137,24 +193,10 @@ impl Viewer {
             self.sync.ensure_semaphores(self.swapchain.images.len())?;
             self.swapchain_stale = false;
         }
-        self.apply_settings()?;
-        if self.controller.fly(&mut self.camera, self.input.keys, dt) {
-            self.restart();
-        }
-
-        let cpu_start = Instant::now();
-        match self.ui.mode {
-            RenderMode::Realtime => {
-                let t = self.renderer.render_frame(&self.camera)?;
-                self.passes = t.passes;
-            }
-            // Recorded into this frame's command buffer, before the display.
-            RenderMode::Reference => self.passes.clear(),
-        }
-
-        // The UI.
+        // The UI first: its layout decides the picture's area, which this
+        // frame already renders at (the panel shows the last frame's figures).
         let raw_input = self.egui_state.take_egui_input(&self.window);
-        let mut actions = Vec::new();
+        let mut outcome = None;
         let denoiser_mb = self.renderer.denoiser_memory_bytes() as f64 / 1e6;
         let device = self.ctx.caps.device_name.clone();
         let info = FrameInfo {
@@ -176,8 +218,13 @@ impl Viewer {
         let ui_state = &mut self.ui;
         let error = self.error.as_ref();
         let output = self.egui_ctx.run(raw_input, |ctx| {
-            actions = ui::draw(ctx, ui_state, &info, error);
+            outcome = Some(ui::draw(ctx, ui_state, &info, error));
         });
+        let (actions, area) = match outcome {
+            Some(o) => (o.actions, o.picture_area),
+            None => (Vec::new(), self.egui_ctx.screen_rect()),
+        };
+        self.picture_area = pixel_rect(area, output.pixels_per_point, self.swapchain.extent);
         self.egui_state
             .handle_platform_output(&self.window, output.platform_output);
         let primitives = self
@@ -190,6 +237,24 @@ impl Viewer {
                 &output.textures_delta.set,
             )
             .map_err(ui_err)?;
+
+        let cpu_start = Instant::now();
+        self.apply_settings()?;
+        if self.controller.fly(&mut self.camera, self.input.keys, dt) {
+            self.restart();
+        }
+
+        match self.ui.mode {
+            RenderMode::Realtime => {
+                let t = self.renderer.render_frame(&self.camera)?;
+                self.passes = t.passes;
+                if self.ui.auto_exposure && self.frames_shown % AUTO_EXPOSURE_INTERVAL == 0 {
+                    self.meter_exposure()?;
+                }
+            }
+            // Recorded into this frame's command buffer, before the display.
+            RenderMode::Reference => self.passes.clear(),
+        }
 
         // Display, blit, UI, present.
         let Some(index) = self.swapchain.acquire(self.sync.acquired)? else {
@@ -274,7 +339,22 @@ impl Viewer {
             let graph = self.renderer.graph_mut();
             // Whatever the presentation engine left there is overwritten.
             graph.forget_image(target);
-            let scaled = picture.extent != extent;
+            graph.record(
+                &ctx,
+                self.sync.cmd,
+                Pass::new(
+                    "clear window",
+                    Work::ClearColor {
+                        image: target,
+                        color: WINDOW_BACKGROUND,
+                    },
+                )
+                .image(target, ImageUse::TransferDst),
+                None,
+            );
+            let shown = fit(self.picture_area, picture.extent);
+            self.shown_rect = shown;
+            let scaled = picture.extent != shown.extent;
             graph.record(
                 &ctx,
                 self.sync.cmd,
@@ -283,6 +363,7 @@ impl Viewer {
                     Work::Blit {
                         src: picture,
                         dst: target,
+                        dst_rect: Some(shown),
                         filter: if scaled {
                             vk::Filter::LINEAR
                         } else {
@@ -407,7 +488,17 @@ impl Viewer {
             if let Some(path) = path {
                 write_png_srgb8(&path, e.width, e.height, &rgb)
                     .map_err(|e| ViewerError::Io(e.to_string()))?;
-                eprintln!("viewer: saved window capture {}", path.display());
+                let r = self.shown_rect;
+                eprintln!(
+                    "viewer: saved window capture {} (window {}×{}, picture {}×{} at {},{})",
+                    path.display(),
+                    e.width,
+                    e.height,
+                    r.extent.width,
+                    r.extent.height,
+                    r.offset.x,
+                    r.offset.y
+                );
             }
         }
         self.egui_renderer
