@@ -14,6 +14,15 @@ fn main() {
     println!("cargo::rustc-check-cfg=cfg(nrd_linked)");
     if std::env::var_os("DEP_NRD_LINKED").is_some() {
         println!("cargo:rustc-cfg=nrd_linked");
+        // libNRD is a shared library: the binaries, tests and examples find
+        // it where it was linked from without LD_LIBRARY_PATH.
+        if let Some(dir) = std::env::var_os("DEP_NRD_LIB_DIR") {
+            if std::env::var("CARGO_CFG_TARGET_OS").is_ok_and(|os| os != "windows") {
+                let dir = Path::new(&dir);
+                let dir = dir.canonicalize().unwrap_or_else(|_| dir.to_path_buf());
+                println!("cargo:rustc-link-arg=-Wl,-rpath,{}", dir.display());
+            }
+        }
     }
     let out = PathBuf::from(std::env::var("OUT_DIR").expect("cargo sets OUT_DIR"));
     let src = Path::new("shaders");

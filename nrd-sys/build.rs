@@ -14,6 +14,8 @@ fn main() {
             println!("cargo:rustc-link-lib=dylib=NRD");
             println!("cargo:rustc-cfg=nrd_linked");
             println!("cargo:linked=1");
+            // vk-denoise's build script puts it on its binaries' run path.
+            println!("cargo:lib_dir={}", dir.display());
         }
         Some(dir) => {
             println!(

@@ -5,6 +5,10 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 cargo fmt --all -- --check
+# The stand-in libNRD is its own workspace (scripts/test-nrd-stand-in.sh).
+cargo fmt --manifest-path nrd-sys/stand-in/Cargo.toml -- --check
+env -u NRD_LIB_DIR -u NRD_DIR cargo clippy --release --manifest-path nrd-sys/stand-in/Cargo.toml \
+  --target-dir target/nrd-stand-in -- -D warnings
 cargo clippy --release --workspace --all-targets -- -D warnings
 RUSTDOCFLAGS="-D warnings" cargo doc --release --workspace --no-deps
 echo "lint: fmt, clippy and rustdoc clean"

@@ -248,7 +248,8 @@ fn nrd_without_the_library_is_a_clear_error() {
     }
     let (_lock, ctx) = common::gpu();
     let scene = vk_denoise::scene::cornell::cornell_box();
-    let s = RealtimeSettings::new(16, 16).with_denoiser(Some(DenoiserSettings::NrdReblur));
+    let s = RealtimeSettings::new(16, 16)
+        .with_denoiser(Some(DenoiserSettings::NrdReblur(Default::default())));
     assert!(
         s.packing != SignalPacking::Relax,
         "NRD's REBLUR eats REBLUR packing"

@@ -147,6 +147,29 @@ pub struct Executor {
     pub height: u32,
 }
 
+/// Pool images are sampled and written as storage images.
+fn check_pool_format(
+    ctx: &GpuContext,
+    pool: &str,
+    index: usize,
+    format: vk::Format,
+) -> GpuResult<()> {
+    // SAFETY: a valid physical device of this instance.
+    let props = unsafe {
+        ctx.instance
+            .get_physical_device_format_properties(ctx.physical_device, format)
+    };
+    let need = vk::FormatFeatureFlags::SAMPLED_IMAGE | vk::FormatFeatureFlags::STORAGE_IMAGE;
+    if props.optimal_tiling_features.contains(need) {
+        Ok(())
+    } else {
+        Err(GpuError::Unsupported(format!(
+            "the denoiser's {pool} pool entry {index} has format {format:?}, which {} cannot sample and write as a storage image",
+            ctx.caps.device_name
+        )))
+    }
+}
+
 fn pool_extent(width: u32, height: u32, downsample: u16) -> vk::Extent2D {
     let d = downsample.max(1) as u32;
     vk::Extent2D {
@@ -167,6 +190,17 @@ impl Executor {
             return Err(GpuError::Unsupported(
                 "executor needs a positive size and dispatch count".into(),
             ));
+        }
+        // Before anything is created: a pool the device cannot sample and
+        // write is an error naming it, not a validation error at vkCreateImage.
+        let pools = [
+            ("permanent", &desc.permanent_pool),
+            ("transient", &desc.transient_pool),
+        ];
+        for (pool, entries) in pools {
+            for (i, t) in entries.iter().enumerate() {
+                check_pool_format(&ctx, pool, i, t.format)?;
+            }
         }
         let d = &ctx.device;
         let sampler = |filter: vk::Filter| {

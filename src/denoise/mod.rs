@@ -56,9 +56,20 @@ pub enum DenoiserSettings {
     /// Our SVGF-style RELAX; eats RELAX packing (RGB, hit distance in world units).
     Relax(RelaxSettings),
     /// NVIDIA's REBLUR_DIFFUSE_SPECULAR, where the build linked NRD (NRD's default settings).
-    NrdReblur,
+    NrdReblur(NrdSettings),
     /// NVIDIA's RELAX_DIFFUSE_SPECULAR, where the build linked NRD (NRD's default settings).
-    NrdRelax,
+    NrdRelax(NrdSettings),
+}
+
+/// How vk-denoise drives NVIDIA's denoisers (their own settings stay NRD's
+/// defaults).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct NrdSettings {
+    /// `CommonSettings::enableValidation`: NRD draws its validation view into
+    /// OUT_VALIDATION (RGBA8, the render size) every frame, which
+    /// [`RealtimeRenderer::read_denoiser_validation`](crate::render::RealtimeRenderer::read_denoiser_validation)
+    /// reads back.
+    pub validation: bool,
 }
 
 /// The whole denoiser choice: `None` composes the noisy signals.
@@ -80,8 +91,8 @@ impl DenoiserSettings {
             None,
             Some(Self::Reblur(ReblurSettings::default())),
             Some(Self::Relax(RelaxSettings::default())),
-            Some(Self::NrdReblur),
-            Some(Self::NrdRelax),
+            Some(Self::NrdReblur(NrdSettings::default())),
+            Some(Self::NrdRelax(NrdSettings::default())),
         ]
     }
 
@@ -95,7 +106,7 @@ impl DenoiserSettings {
     ///     DenoiserSettings::parse("relax"),
     ///     Ok(Some(DenoiserSettings::Relax(RelaxSettings::default())))
     /// );
-    /// assert_eq!(DenoiserSettings::parse("nrd"), Ok(Some(DenoiserSettings::NrdReblur)));
+    /// assert!(DenoiserSettings::parse("nrd").unwrap().is_some_and(|d| d.name() == "nrd-reblur"));
     /// let e = DenoiserSettings::parse("svgf").unwrap_err();
     /// assert!(e.to_string().contains("one of: none, reblur, relax"));
     /// ```
@@ -117,8 +128,8 @@ impl DenoiserSettings {
         match self {
             DenoiserSettings::Reblur(_) => "reblur",
             DenoiserSettings::Relax(_) => "relax",
-            DenoiserSettings::NrdReblur => "nrd-reblur",
-            DenoiserSettings::NrdRelax => "nrd-relax",
+            DenoiserSettings::NrdReblur(_) => "nrd-reblur",
+            DenoiserSettings::NrdRelax(_) => "nrd-relax",
         }
     }
 
@@ -126,7 +137,7 @@ impl DenoiserSettings {
     pub fn is_nrd(&self) -> bool {
         matches!(
             self,
-            DenoiserSettings::NrdReblur | DenoiserSettings::NrdRelax
+            DenoiserSettings::NrdReblur(_) | DenoiserSettings::NrdRelax(_)
         )
     }
 
@@ -139,7 +150,7 @@ impl DenoiserSettings {
     pub fn wants_reblur_packing(&self) -> bool {
         matches!(
             self,
-            DenoiserSettings::Reblur(_) | DenoiserSettings::NrdReblur
+            DenoiserSettings::Reblur(_) | DenoiserSettings::NrdReblur(_)
         )
     }
 }
@@ -222,6 +233,12 @@ pub trait DenoiserBackend {
     fn history_length(&self) -> Option<HistoryLength<'_>> {
         None
     }
+    /// NRD's OUT_VALIDATION (RGBA8, the render size) as the last recorded
+    /// frame drew it, where the denoiser draws one (NRD with
+    /// [`NrdSettings::validation`]).
+    fn validation(&self) -> Option<&Image> {
+        None
+    }
     /// Records one frame; `images` maps the ids in [`resource`] to the caller's images.
     ///
     /// The outputs (RGBA16F, the render size, STORAGE and SAMPLED usage) are
@@ -273,11 +290,11 @@ impl Denoiser {
             DenoiserSettings::Relax(s) => {
                 Box::new(RelaxDenoiser::new(ctx, width, height, s, signals)?)
             }
-            DenoiserSettings::NrdReblur => {
-                Box::new(NrdDenoiser::new(ctx, width, height, NrdKind::Reblur)?)
+            DenoiserSettings::NrdReblur(s) => {
+                Box::new(NrdDenoiser::new(ctx, width, height, NrdKind::Reblur, s)?)
             }
-            DenoiserSettings::NrdRelax => {
-                Box::new(NrdDenoiser::new(ctx, width, height, NrdKind::Relax)?)
+            DenoiserSettings::NrdRelax(s) => {
+                Box::new(NrdDenoiser::new(ctx, width, height, NrdKind::Relax, s)?)
             }
         }))
     }

@@ -7,7 +7,7 @@
 //!
 //! Compiled only when nrd-sys linked NRD (`cfg(nrd_linked)`); otherwise
 //! [`NrdDenoiser::new`] answers "NRD not available in this build".
-use super::{DenoiseFrame, DenoiserBackend};
+use super::{DenoiseFrame, DenoiserBackend, NrdSettings};
 use crate::gpu::graph::FrameGraph;
 use crate::gpu::{GpuContext, GpuError, GpuResult, Image};
 use ash::vk;
@@ -42,7 +42,13 @@ pub struct NrdDenoiser {
 
 #[cfg(not(nrd_linked))]
 impl NrdDenoiser {
-    pub(crate) fn new(_: Arc<GpuContext>, _: u32, _: u32, _: NrdKind) -> GpuResult<Self> {
+    pub(crate) fn new(
+        _: Arc<GpuContext>,
+        _: u32,
+        _: u32,
+        _: NrdKind,
+        _: NrdSettings,
+    ) -> GpuResult<Self> {
         Err(GpuError::Unsupported(
             "NRD not available in this build (set NRD_DIR or NRD_LIB_DIR when building; see README)"
                 .into(),
@@ -98,27 +104,36 @@ mod linked {
     };
     const IDENTIFIER: nrd::Identifier = 0;
 
+    /// OUT_VALIDATION (NRD 4.17 ResourceType).
+    const OUT_VALIDATION: u32 = nrd::ResourceType::OUT_VALIDATION.0;
+
+    /// NVIDIA's NRD denoiser, through the library this build linked.
     pub struct NrdDenoiser {
         instance: *mut nrd::Instance,
         executor: Executor,
         kind: NrdKind,
         frame_index: u32,
         reset: bool,
+        /// OUT_VALIDATION, with [`NrdSettings::validation`].
+        validation: Option<Image>,
     }
 
     fn unsupported(what: impl Into<String>) -> GpuError {
         GpuError::Unsupported(what.into())
     }
 
-    fn check(call: &str, r: nrd::NrdResult) -> GpuResult<()> {
-        if r == nrd::NrdResult::SUCCESS {
-            Ok(())
-        } else {
-            Err(unsupported(format!(
-                "NRD {call} failed with result {}",
-                r.0
-            )))
-        }
+    /// An NRD result as an error naming the entry point and the result.
+    fn check(call: &'static str, r: nrd::NrdResult) -> GpuResult<()> {
+        use nrd::NrdResult as R;
+        let result = match r {
+            R::SUCCESS => return Ok(()),
+            R::FAILURE => "FAILURE".to_string(),
+            R::INVALID_ARGUMENT => "INVALID_ARGUMENT".to_string(),
+            R::UNSUPPORTED => "UNSUPPORTED".to_string(),
+            R::NON_UNIQUE_IDENTIFIER => "NON_UNIQUE_IDENTIFIER".to_string(),
+            other => format!("result {}", other.0),
+        };
+        Err(GpuError::Nrd { call, result })
     }
 
     fn vk_format(f: nrd::Format) -> GpuResult<vk::Format> {
@@ -232,8 +247,22 @@ mod linked {
             width: u32,
             height: u32,
             kind: NrdKind,
+            settings: NrdSettings,
         ) -> GpuResult<Self> {
-            let lib = nrd::check_library_version().map_err(unsupported)?;
+            // SAFETY: GetLibraryDesc returns static data owned by the library.
+            let lib = unsafe { nrd::GetLibraryDesc().as_ref() }.ok_or(GpuError::Nrd {
+                call: "GetLibraryDesc",
+                result: "a null description".into(),
+            })?;
+            if (lib.version_major, lib.version_minor) != (nrd::VERSION_MAJOR, nrd::VERSION_MINOR) {
+                return Err(GpuError::NrdVersion {
+                    linked: format!(
+                        "{}.{}.{}",
+                        lib.version_major, lib.version_minor, lib.version_build
+                    ),
+                    expected: format!("{}.{}", nrd::VERSION_MAJOR, nrd::VERSION_MINOR),
+                });
+            }
             if !ctx.caps.storage_image_without_format {
                 return Err(unsupported(format!(
                     "{} lacks shaderStorageImageRead/WriteWithoutFormat, which NRD's shaders need",
@@ -274,25 +303,37 @@ mod linked {
             check("CreateInstance", unsafe {
                 nrd::CreateInstance(&creation, &mut instance)
             })?;
-            match Self::describe(instance) {
-                Ok((desc, max_dispatches)) => {
-                    match Executor::new(ctx, &desc, width, height, max_dispatches) {
-                        Ok(executor) => Ok(Self {
-                            instance,
-                            executor,
-                            kind,
-                            frame_index: 0,
-                            reset: true,
-                        }),
-                        Err(e) => {
-                            // SAFETY: the instance was created above and is not used again.
-                            unsafe { nrd::DestroyInstance(instance) };
-                            Err(e)
-                        }
-                    }
+            let validation = |ctx: &Arc<GpuContext>| -> GpuResult<Option<Image>> {
+                if !settings.validation {
+                    return Ok(None);
                 }
+                Image::new(
+                    ctx,
+                    "OUT_VALIDATION",
+                    vk::Extent2D { width, height },
+                    vk::Format::R8G8B8A8_UNORM,
+                    vk::ImageUsageFlags::STORAGE
+                        | vk::ImageUsageFlags::SAMPLED
+                        | vk::ImageUsageFlags::TRANSFER_SRC,
+                    1,
+                )
+                .map(Some)
+            };
+            let objects = Self::describe(instance).and_then(|(desc, max_dispatches)| {
+                let executor = Executor::new(ctx.clone(), &desc, width, height, max_dispatches)?;
+                Ok((executor, validation(&ctx)?))
+            });
+            match objects {
+                Ok((executor, validation)) => Ok(Self {
+                    instance,
+                    executor,
+                    kind,
+                    frame_index: 0,
+                    reset: true,
+                    validation,
+                }),
                 Err(e) => {
-                    // SAFETY: as above.
+                    // SAFETY: the instance was created above and is not used again.
                     unsafe { nrd::DestroyInstance(instance) };
                     Err(e)
                 }
@@ -390,7 +431,11 @@ mod linked {
         }
 
         fn memory_bytes(&self) -> u64 {
-            self.executor.memory_bytes()
+            self.executor.memory_bytes() + self.validation.as_ref().map_or(0, |v| v.memory_bytes())
+        }
+
+        fn validation(&self) -> Option<&Image> {
+            self.validation.as_ref()
         }
 
         /// SetCommonSettings for this frame, GetComputeDispatches, then the
@@ -424,6 +469,7 @@ mod linked {
                 } else {
                     nrd::AccumulationMode::CONTINUE
                 },
+                enable_validation: self.validation.is_some(),
                 ..Default::default()
             };
             // SAFETY: a live instance and a settings struct that outlives the call.
@@ -473,7 +519,11 @@ mod linked {
                     grid: [d.grid_width as u32, d.grid_height as u32],
                 });
             }
-            self.executor.record(cmd, graph, &dispatches, images)?;
+            let mut images = images.clone();
+            if let Some(v) = self.validation.as_ref() {
+                images.insert(OUT_VALIDATION, v);
+            }
+            self.executor.record(cmd, graph, &dispatches, &images)?;
             self.frame_index += 1;
             self.reset = false;
             Ok(())

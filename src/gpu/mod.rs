@@ -73,6 +73,22 @@ pub enum GpuError {
     /// A shader's SPIR-V is malformed.
     #[error("invalid SPIR-V for shader {0}")]
     Spirv(String),
+    /// The linked NRD library is not the version vk-denoise was written for.
+    #[error("NRD {linked} is linked, but vk-denoise was written for NRD {expected}")]
+    NrdVersion {
+        /// The linked library's version (major.minor.build).
+        linked: String,
+        /// The version vk-denoise's declarations describe (major.minor).
+        expected: String,
+    },
+    /// An NRD entry point returned a failure code.
+    #[error("NRD {call} failed with {result}")]
+    Nrd {
+        /// The entry point, as NRD names it (e.g. `CreateInstance`).
+        call: &'static str,
+        /// NRD's result code, by name (e.g. `INVALID_ARGUMENT`), or its number.
+        result: String,
+    },
 }
 
 /// The result of the Vulkan layer's operations.

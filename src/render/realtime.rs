@@ -1341,6 +1341,23 @@ impl RealtimeRenderer {
             .read_image(&ctx, image, signal.bytes_per_pixel())?;
         Ok(signal.decode(&raw))
     }
+
+    /// NRD's OUT_VALIDATION (RGBA8 texels, row-major) as the last frame drew
+    /// it, where the denoiser draws one (an NRD denoiser with
+    /// [`NrdSettings::validation`](crate::denoise::NrdSettings::validation));
+    /// None otherwise.
+    pub fn read_denoiser_validation(&mut self) -> GpuResult<Option<Vec<[u8; 4]>>> {
+        let ctx = self.ctx.clone();
+        let Some(image) = self.denoiser.as_ref().and_then(|d| d.validation()) else {
+            return Ok(None);
+        };
+        let raw = self.graph.read_image(&ctx, image, 4)?;
+        Ok(Some(
+            raw.chunks_exact(4)
+                .map(|p| [p[0], p[1], p[2], p[3]])
+                .collect(),
+        ))
+    }
 }
 
 impl Drop for RealtimeRenderer {
