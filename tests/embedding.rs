@@ -253,7 +253,9 @@ fn the_headless_example_writes_the_frame_render_writes() {
 
 #[test]
 fn renderers_created_and_resized_on_a_host_device_leave_its_memory_flat() {
-    const CYCLES: u32 = 100;
+    // Each cycle creates every pipeline (about a second on lavapipe); a leak
+    // shows in the first cycles, since the check is exact (below).
+    const CYCLES: u32 = 12;
     use vk_denoise::render::{GpuScene, RealtimeRenderer, RealtimeSettings};
     let (_lock, host) = common::gpu();
     let ctx = Arc::new(GpuContext::from_host(handles_of(&host)).expect("wrap"));
@@ -300,14 +302,16 @@ fn renderers_created_and_resized_on_a_host_device_leave_its_memory_flat() {
         "allocated: {before} B before, {after_cycles} B after {CYCLES} create/render/destroy cycles; \
          {with_renderer} B with a renderer, {after_resizes} B after {CYCLES} resizes"
     );
-    const MIB: u64 = 1 << 20;
+    // Exact: the allocator's live allocations are what the objects alive
+    // hold, so one image or buffer left behind per cycle shows (the
+    // allocator's own blocks are not counted).
     assert!(
-        after_cycles <= before + MIB,
-        "{before} -> {after_cycles} bytes"
+        after_cycles == before && grown.is_empty(),
+        "{before} -> {after_cycles} bytes after {CYCLES} cycles; allocations left: {grown:?}"
     );
-    assert!(
-        after_resizes <= with_renderer + MIB,
-        "{with_renderer} -> {after_resizes} bytes"
+    assert_eq!(
+        after_resizes, with_renderer,
+        "{with_renderer} -> {after_resizes} bytes after {CYCLES} resizes back to 16x16"
     );
     drop(ctx);
     // The host's device is still usable.
