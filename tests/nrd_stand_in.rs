@@ -543,7 +543,16 @@ fn nrd_failures_are_typed_errors_and_leak_nothing() {
         ),
         (
             "pool-format",
-            &|e| matches!(e, GpuError::Unsupported(_)),
+            &|e| {
+                matches!(
+                    e,
+                    GpuError::PoolFormat {
+                        pool: "permanent",
+                        index: 4,
+                        ..
+                    }
+                )
+            },
             "permanent pool entry 4 has format E5B9G9R9_UFLOAT_PACK32",
         ),
         (

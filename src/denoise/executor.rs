@@ -150,7 +150,7 @@ pub struct Executor {
 /// Pool images are sampled and written as storage images.
 fn check_pool_format(
     ctx: &GpuContext,
-    pool: &str,
+    pool: &'static str,
     index: usize,
     format: vk::Format,
 ) -> GpuResult<()> {
@@ -163,10 +163,12 @@ fn check_pool_format(
     if props.optimal_tiling_features.contains(need) {
         Ok(())
     } else {
-        Err(GpuError::Unsupported(format!(
-            "the denoiser's {pool} pool entry {index} has format {format:?}, which {} cannot sample and write as a storage image",
-            ctx.caps.device_name
-        )))
+        Err(GpuError::PoolFormat {
+            pool,
+            index,
+            format,
+            device: ctx.caps.device_name.clone(),
+        })
     }
 }
 

@@ -81,6 +81,19 @@ pub enum GpuError {
         /// The version vk-denoise's declarations describe (major.minor).
         expected: String,
     },
+    /// A denoiser's pool texture has a format the device cannot sample and
+    /// write as a storage image (refused before anything is created).
+    #[error("the denoiser's {pool} pool entry {index} has format {format:?}, which {device} cannot sample and write as a storage image")]
+    PoolFormat {
+        /// `permanent` or `transient`.
+        pool: &'static str,
+        /// The entry's index in its pool.
+        index: usize,
+        /// Its format.
+        format: ash::vk::Format,
+        /// The device's name.
+        device: String,
+    },
     /// An NRD entry point returned a failure code.
     #[error("NRD {call} failed with {result}")]
     Nrd {
