@@ -108,7 +108,7 @@ fn environment_mis_preserves_the_mean() {
 #[test]
 fn environment_mis_preserves_the_mean_under_the_default_sky() {
     let sky = Sky::default()
-        .env_map(2048)
+        .env_map(Sky::MAP_WIDTH)
         .expect("default sky")
         .downsample(32);
     check("default sky", sky, 2048, 0.005);

@@ -312,6 +312,16 @@ pub enum Exposure {
     Auto,
 }
 
+impl Exposure {
+    /// The stops a renderer starts with (metering sets them later for `auto`).
+    pub(crate) fn initial_stops(self) -> f32 {
+        match self {
+            Exposure::Stops(s) => s,
+            Exposure::Auto => 0.0,
+        }
+    }
+}
+
 pub(crate) fn parse_exposure(s: &str) -> Result<Exposure, String> {
     if s.eq_ignore_ascii_case("auto") {
         return Ok(Exposure::Auto);
@@ -438,7 +448,7 @@ pub fn load_scene(args: &SceneArgs) -> Result<(Scene, Camera)> {
             turbidity: args.turbidity,
             ground_albedo: args.ground_albedo,
         };
-        scene.env = Some(sky.env_map(2048)?);
+        scene.env = Some(sky.env_map(Sky::MAP_WIDTH)?);
         if args.sky {
             eprintln!(
                 "lighting: {} and {} (--sky)",

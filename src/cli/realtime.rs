@@ -95,10 +95,7 @@ pub fn render(
         gpu_scene.settle_instances()?;
     }
     let mut rt_settings = settings(scene_args, rt, spp);
-    rt_settings.post.exposure_stops = match exposure {
-        super::Exposure::Stops(s) => s,
-        super::Exposure::Auto => 0.0,
-    };
+    rt_settings.post.exposure_stops = exposure.initial_stops();
     let mut renderer = RealtimeRenderer::new(
         ctx.clone(),
         gpu_scene,

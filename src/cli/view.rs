@@ -37,10 +37,7 @@ pub fn run(args: ViewArgs) -> Result<()> {
     }
     let (scene, camera) = load_scene(&args.scene)?;
     let mut settings = realtime::settings(&args.scene, &args.realtime, args.spp);
-    settings.post.exposure_stops = match args.exposure {
-        super::Exposure::Stops(s) => s,
-        super::Exposure::Auto => 0.0,
-    };
+    settings.post.exposure_stops = args.exposure.initial_stops();
     viewer::run(ViewerOptions {
         scene,
         scene_path: args.scene.scene.clone(),

@@ -6,7 +6,7 @@ use super::accel::{
     TriangleGeometry,
 };
 use crate::gpu::{upload_image, Buffer, DescriptorWriter, GpuContext, GpuResult, Image, VkContext};
-use crate::scene::{envmap, AliasTable, AlphaMode, LightKind, Scene, Vertex, WrapMode};
+use crate::scene::{AliasTable, AlphaMode, LightKind, Scene, Vertex, WrapMode};
 use ash::vk;
 use glam::{Mat3, Vec3};
 use std::collections::HashMap;
@@ -626,10 +626,8 @@ impl GpuScene {
         blas_of_mesh: &HashMap<usize, usize>,
     ) -> GpuResult<()> {
         let ctx = self.ctx.clone();
-        // space with their emitted radiance (world positions follow the transforms).
         let mut geometry_records = Vec::new();
-
-        let mut avg_cache: HashMap<u32, Vec3> = HashMap::new();
+        let mut averages = HashMap::new();
         for (ii, inst) in scene.instances.iter().enumerate() {
             let base = geometry_records.len() as u32;
             for (pi, &(voff, _vcount, ioff, icount, mat)) in
@@ -639,13 +637,7 @@ impl GpuScene {
                 let mut light_offset = -1;
                 if material.is_emissive() {
                     light_offset = self.emissive_local.len() as i32;
-                    let avg = material.emissive_texture.map_or(Vec3::ONE, |t| {
-                        *avg_cache
-                            .entry(t.texture)
-                            .or_insert_with(|| scene.textures[t.texture as usize].average_linear())
-                    });
-                    let radiance =
-                        envmap::luminance((material.emissive * avg).extend(1.0).to_array()) as f64;
+                    let radiance = scene.emitted_luminance(material, &mut averages);
                     let sides = if material.double_sided { 2.0 } else { 1.0 };
                     for t in 0..icount / 3 {
                         let p = |k: u32| {

@@ -28,6 +28,20 @@ pub fn luminance(c: [f32; 4]) -> f32 {
     0.2126 * c[0] + 0.7152 * c[1] + 0.0722 * c[2]
 }
 
+/// The unit direction of map coordinates (u, v) (the orientation above, as
+/// the shaders read the map).
+pub(crate) fn direction_of_uv(u: f64, v: f64) -> [f64; 3] {
+    let (phi, theta) = (
+        2.0 * std::f64::consts::PI * (u - 0.5),
+        std::f64::consts::PI * v,
+    );
+    [
+        -theta.sin() * phi.sin(),
+        theta.cos(),
+        theta.sin() * phi.cos(),
+    ]
+}
+
 impl EnvMap {
     /// A uniform environment (used by the white-furnace test). The grid is
     /// finer than 1×1 so that sampling follows sin θ.

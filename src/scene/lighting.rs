@@ -1,8 +1,9 @@
 //! What lights a scene, and whether it needs the default sky: most glTF
 //! models carry no lights (they expect the viewer to light them), and an
 //! emissive visor or a lit screen does not light a model either.
-use super::{Scene, Texture};
+use super::{envmap, Material, Scene, Texture};
 use glam::Vec3;
+use std::collections::HashMap;
 
 /// Emitters light a scene noticeably where the lamps among them (emitters
 /// brighter than [`LAMP_RADIANCE`]), their power spread over the scene's whole
@@ -101,6 +102,27 @@ impl Texture {
 }
 
 impl Scene {
+    /// The luminance `material` emits: its emissive factor times its emissive
+    /// texture's mean, 0 for a material that emits nothing. `averages` caches
+    /// the texture means by texture index across calls.
+    pub(crate) fn emitted_luminance(
+        &self,
+        material: &Material,
+        averages: &mut HashMap<u32, Vec3>,
+    ) -> f64 {
+        if !material.is_emissive() {
+            return 0.0;
+        }
+        let avg = material.emissive_texture.map_or(Vec3::ONE, |t| {
+            *averages.entry(t.texture).or_insert_with(|| {
+                self.textures
+                    .get(t.texture as usize)
+                    .map_or(Vec3::ONE, Texture::average_linear)
+            })
+        });
+        envmap::luminance((material.emissive * avg).extend(1.0).to_array()) as f64
+    }
+
     /// What lights it (see [`Lighting`]).
     pub fn lighting(&self) -> Lighting {
         let mut total_area = 0f64;
@@ -109,7 +131,7 @@ impl Scene {
         let mut brightest = 0f64;
         let mut lamps = 0f64;
         let mut emissive_materials = std::collections::HashSet::new();
-        let mut average = std::collections::HashMap::new();
+        let mut averages = HashMap::new();
         for inst in &self.instances {
             let Some(mesh) = self.meshes.get(inst.mesh) else {
                 continue;
@@ -118,19 +140,7 @@ impl Scene {
                 let Some(material) = self.materials.get(prim.material as usize) else {
                     continue;
                 };
-                let radiance = if material.is_emissive() {
-                    let avg = material.emissive_texture.map_or(Vec3::ONE, |t| {
-                        *average.entry(t.texture).or_insert_with(|| {
-                            self.textures
-                                .get(t.texture as usize)
-                                .map_or(Vec3::ONE, Texture::average_linear)
-                        })
-                    });
-                    let e = material.emissive * avg;
-                    (0.2126 * e.x + 0.7152 * e.y + 0.0722 * e.z) as f64
-                } else {
-                    0.0
-                };
+                let radiance = self.emitted_luminance(material, &mut averages);
                 let sides = if material.double_sided { 2.0 } else { 1.0 };
                 for tri in prim.indices.chunks_exact(3) {
                     let p = |k: usize| {

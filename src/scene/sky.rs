@@ -21,7 +21,7 @@
 //! default render of a model looks as bright as under a typical HDRI
 //! (DamagedHelmet's pixels, 64², 4 frames: mean sRGB luminance 0.27 under this sky at
 //! exposure 0, 0.22 under royal_esplanade; at EV100 15 it was 0.155).
-use super::envmap::EnvMap;
+use super::envmap::{direction_of_uv, EnvMap};
 use glam::Vec3;
 use std::f64::consts::PI;
 
@@ -190,16 +190,6 @@ fn transmittance(lambda: f64, m: f64, turbidity: f64) -> f64 {
     (-m * (rayleigh + aerosol)).exp()
 }
 
-/// (u, v) of the map → unit direction (the env map's convention, see envmap.rs).
-fn direction(u: f64, v: f64) -> [f64; 3] {
-    let (phi, theta) = (2.0 * PI * (u - 0.5), PI * v);
-    [
-        -theta.sin() * phi.sin(),
-        theta.cos(),
-        theta.sin() * phi.cos(),
-    ]
-}
-
 impl Sky {
     /// Checks the parameters.
     pub fn validate(&self) -> Result<(), SkyError> {
@@ -287,8 +277,12 @@ impl Sky {
         e
     }
 
+    /// The map width the CLI and the viewer build the default sky at: it
+    /// resolves the sun's disc over about three texels.
+    pub const MAP_WIDTH: u32 = 2048;
+
     /// The sky as an equirectangular map of `width` × `width / 2` texels
-    /// (2048 resolves the sun's disc over about three texels). Each texel holds
+    /// ([`Self::MAP_WIDTH`] resolves the sun's disc over about three texels). Each texel holds
     /// the mean radiance over its solid angle: the sun's disc is supersampled,
     /// so the map carries exactly the sun's power wherever its disc falls.
     pub fn env_map(&self, width: u32) -> Result<EnvMap, SkyError> {
@@ -313,7 +307,7 @@ impl Sky {
                     (x as f64 + 0.5) / width as f64,
                     (y as f64 + 0.5) / height as f64,
                 );
-                let d = direction(u, v);
+                let d = direction_of_uv(u, v);
                 let mut c = if d[1] >= 0.0 {
                     model.sky_rgb(d)
                 } else {
@@ -328,7 +322,7 @@ impl Sky {
                         for sx in 0..16 {
                             let su = (x as f64 + (sx as f64 + 0.5) / 16.0) / width as f64;
                             let sv = (y as f64 + (sy as f64 + 0.5) / 16.0) / height as f64;
-                            let sd = direction(su, sv);
+                            let sd = direction_of_uv(su, sv);
                             let w = (PI * sv).sin();
                             total += w;
                             if sd[0] * sun[0] + sd[1] * sun[1] + sd[2] * sun[2] >= cos_sun_radius {

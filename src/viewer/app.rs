@@ -536,7 +536,10 @@ impl Viewer {
                 let lighting = s.lighting();
                 if s.env.is_none() && !lighting.lights_the_scene() {
                     let sky = scene::Sky::default();
-                    s.env = Some(sky.env_map(2048).map_err(|e| e.to_string())?);
+                    s.env = Some(
+                        sky.env_map(scene::Sky::MAP_WIDTH)
+                            .map_err(|e| e.to_string())?,
+                    );
                     eprintln!(
                         "lighting: the scene has no lights of its own ({}), so it is lit by {}",
                         lighting.describe(),
