@@ -15,6 +15,7 @@
 mod common;
 
 use glam::{Mat4, Vec3, Vec4};
+use nrd_sys::stand_in::{words as w, BINDING_BASE, BINDING_STRIDE};
 use std::sync::{Arc, Mutex, MutexGuard};
 use vk_denoise::denoise::{DenoiserSettings, NrdSettings};
 use vk_denoise::gpu::{GpuContext, GpuError};
@@ -29,29 +30,15 @@ fn serial() -> MutexGuard<'static, ()> {
     LOCK.lock().unwrap_or_else(|e| e.into_inner())
 }
 
-/// Word indices of the stand-in's constant buffer (`words` in
-/// nrd-sys/stand-in/src/lib.rs).
-mod w {
-    pub const VIEW_TO_CLIP: usize = 0;
-    pub const VIEW_TO_CLIP_PREV: usize = 16;
-    pub const WORLD_TO_VIEW: usize = 32;
-    pub const WORLD_TO_VIEW_PREV: usize = 48;
-    pub const WORLD_PREV_TO_WORLD: usize = 64;
-    pub const MOTION_VECTOR_SCALE: usize = 80;
-    pub const CAMERA_JITTER: usize = 83;
-    pub const CAMERA_JITTER_PREV: usize = 85;
-    pub const RESOURCE_SIZE: usize = 87;
-    pub const VIEW_Z_SCALE: usize = 95;
-    pub const DENOISING_RANGE: usize = 97;
-    pub const DISOCCLUSION_THRESHOLD: usize = 98;
-    pub const FRAME_INDEX: usize = 99;
-    pub const ACCUMULATION_MODE: usize = 100;
-    pub const MOTION_VECTOR_IN_WORLD_SPACE: usize = 101;
-    pub const ENABLE_VALIDATION: usize = 102;
-    pub const HISTORY_PARITY: usize = 103;
-    pub const RESTART: usize = 104;
-    pub const DENOISER: usize = 105;
-    pub const DISPATCH_CALLS: usize = 108;
+/// Whether this build links NRD (the stand-in, under
+/// scripts/test-nrd-stand-in.sh); says it is skipping where not.
+fn stand_in_linked() -> bool {
+    if !nrd_sys::AVAILABLE {
+        eprintln!(
+            "skipping: NRD is not linked in this build (scripts/test-nrd-stand-in.sh links the stand-in)"
+        );
+    }
+    nrd_sys::AVAILABLE
 }
 
 /// The report's texture bindings, in the order the stand-in binds them.
@@ -105,11 +92,12 @@ impl Report {
     }
     /// Binding `k`'s size.
     fn size(&self, k: usize) -> [u32; 2] {
-        [self.u(128 + 16 * k), self.u(129 + 16 * k)]
+        let at = BINDING_BASE + BINDING_STRIDE * k;
+        [self.u(at), self.u(at + 1)]
     }
     /// Binding `k`'s texel at probe `j` (0: (0,0), 1: (w/2, h/3), 2: (w-1, h-1)).
     fn texel(&self, k: usize, j: usize) -> [f32; 4] {
-        self.floats::<4>(130 + 16 * k + 4 * j)
+        self.floats::<4>(BINDING_BASE + BINDING_STRIDE * k + 2 + 4 * j)
     }
 }
 
@@ -442,8 +430,7 @@ fn run_and_check(reblur: bool) {
 #[test]
 fn nrd_relax_through_the_stand_in_gets_the_right_settings_and_resources() {
     let _serial = serial();
-    if !nrd_sys::AVAILABLE {
-        eprintln!("skipping: NRD is not linked in this build (scripts/test-nrd-stand-in.sh links the stand-in)");
+    if !stand_in_linked() {
         return;
     }
     run_and_check(false);
@@ -452,8 +439,7 @@ fn nrd_relax_through_the_stand_in_gets_the_right_settings_and_resources() {
 #[test]
 fn nrd_reblur_through_the_stand_in_gets_the_right_settings_and_resources() {
     let _serial = serial();
-    if !nrd_sys::AVAILABLE {
-        eprintln!("skipping: NRD is not linked in this build (scripts/test-nrd-stand-in.sh links the stand-in)");
+    if !stand_in_linked() {
         return;
     }
     // REBLUR's temporal pass binds IN_MV as a storage image, as NRD's does.
@@ -513,8 +499,7 @@ fn render_with_nrd_runs_under_validation() {
 #[test]
 fn nrd_failures_are_typed_errors_and_leak_nothing() {
     let _serial = serial();
-    if !nrd_sys::AVAILABLE {
-        eprintln!("skipping: NRD is not linked in this build (scripts/test-nrd-stand-in.sh links the stand-in)");
+    if !stand_in_linked() {
         return;
     }
     let (_lock, ctx) = common::gpu();

@@ -362,18 +362,51 @@ extern "C" {
     ) -> NrdResult;
 }
 
-/// Checks that a linked library is the version these declarations describe.
-#[cfg(nrd_linked)]
-pub fn check_library_version() -> Result<&'static LibraryDesc, String> {
-    // SAFETY: GetLibraryDesc returns a pointer to static data owned by the library.
-    let desc = unsafe { GetLibraryDesc().as_ref() }.ok_or("NRD GetLibraryDesc returned null")?;
-    if desc.version_major != VERSION_MAJOR || desc.version_minor != VERSION_MINOR {
-        return Err(format!(
-            "NRD {}.{}.{} is linked, but vk-denoise was written for NRD {VERSION_MAJOR}.{VERSION_MINOR}",
-            desc.version_major, desc.version_minor, desc.version_build
-        ));
+/// The report of the stand-in libNRD (`nrd-sys/stand-in`, vk-denoise's own
+/// test double; nothing of NRD's): the layout its report pass writes into
+/// OUT_VALIDATION, one 32-bit word per texel, shared here by the stand-in and
+/// the test that reads it (`tests/nrd_stand_in.rs`). Its shaders
+/// (`report.comp`, `common.glsl`) spell the same numbers.
+#[doc(hidden)]
+pub mod stand_in {
+    /// Word indices of the constant buffer (the first [`words::COUNT`] words
+    /// of the report): the CommonSettings fields, f32 and u32 as their bits.
+    pub mod words {
+        pub const VIEW_TO_CLIP: usize = 0;
+        pub const VIEW_TO_CLIP_PREV: usize = 16;
+        pub const WORLD_TO_VIEW: usize = 32;
+        pub const WORLD_TO_VIEW_PREV: usize = 48;
+        pub const WORLD_PREV_TO_WORLD: usize = 64;
+        pub const MOTION_VECTOR_SCALE: usize = 80;
+        pub const CAMERA_JITTER: usize = 83;
+        pub const CAMERA_JITTER_PREV: usize = 85;
+        pub const RESOURCE_SIZE: usize = 87;
+        pub const RESOURCE_SIZE_PREV: usize = 89;
+        pub const RECT_SIZE: usize = 91;
+        pub const RECT_SIZE_PREV: usize = 93;
+        pub const VIEW_Z_SCALE: usize = 95;
+        pub const TIME_DELTA: usize = 96;
+        pub const DENOISING_RANGE: usize = 97;
+        pub const DISOCCLUSION_THRESHOLD: usize = 98;
+        pub const FRAME_INDEX: usize = 99;
+        pub const ACCUMULATION_MODE: usize = 100;
+        pub const MOTION_VECTOR_IN_WORLD_SPACE: usize = 101;
+        pub const ENABLE_VALIDATION: usize = 102;
+        /// Which ping-pong history entry this frame writes (0 or 1).
+        pub const HISTORY_PARITY: usize = 103;
+        /// 1 when the history restarts this frame (RESTART, CLEAR_AND_RESTART, the first frame).
+        pub const RESTART: usize = 104;
+        pub const DENOISER: usize = 105;
+        pub const RECT_ORIGIN: usize = 106;
+        /// GetComputeDispatches calls so far, this one included.
+        pub const DISPATCH_CALLS: usize = 108;
+        pub const COUNT: usize = 128;
     }
-    Ok(desc)
+
+    /// The report's word at which the texture bindings' records start.
+    pub const BINDING_BASE: usize = words::COUNT;
+    /// Words per binding record: width, height, then three probe texels (RGBA).
+    pub const BINDING_STRIDE: usize = 16;
 }
 
 #[cfg(test)]

@@ -1,5 +1,5 @@
-// The stand-in's constant buffer: 128 32-bit words, laid out by src/lib.rs
-// (`Constants`); the report pass copies it out word for word.
+// The stand-in's constant buffer: 128 32-bit words, laid out as nrd-sys's
+// `stand_in::words` says; the report pass copies it out word for word.
 #extension GL_EXT_samplerless_texture_functions : require
 // Storage images without a format, as NRD's shaders use them.
 #extension GL_EXT_shader_image_load_formatted : require

@@ -24,39 +24,9 @@
 use nrd_sys as nrd;
 use std::ffi::{c_char, c_void};
 
-/// The constant buffer: 128 words, as `shaders/common.glsl` reads them.
-/// Word indices of the CommonSettings fields (f32 and u32 as their bits):
-pub mod words {
-    pub const VIEW_TO_CLIP: usize = 0;
-    pub const VIEW_TO_CLIP_PREV: usize = 16;
-    pub const WORLD_TO_VIEW: usize = 32;
-    pub const WORLD_TO_VIEW_PREV: usize = 48;
-    pub const WORLD_PREV_TO_WORLD: usize = 64;
-    pub const MOTION_VECTOR_SCALE: usize = 80;
-    pub const CAMERA_JITTER: usize = 83;
-    pub const CAMERA_JITTER_PREV: usize = 85;
-    pub const RESOURCE_SIZE: usize = 87;
-    pub const RESOURCE_SIZE_PREV: usize = 89;
-    pub const RECT_SIZE: usize = 91;
-    pub const RECT_SIZE_PREV: usize = 93;
-    pub const VIEW_Z_SCALE: usize = 95;
-    pub const TIME_DELTA: usize = 96;
-    pub const DENOISING_RANGE: usize = 97;
-    pub const DISOCCLUSION_THRESHOLD: usize = 98;
-    pub const FRAME_INDEX: usize = 99;
-    pub const ACCUMULATION_MODE: usize = 100;
-    pub const MOTION_VECTOR_IN_WORLD_SPACE: usize = 101;
-    pub const ENABLE_VALIDATION: usize = 102;
-    /// Which ping-pong history entry this frame writes (0 or 1).
-    pub const HISTORY_PARITY: usize = 103;
-    /// 1 when the history restarts this frame (RESTART, CLEAR_AND_RESTART, the first frame).
-    pub const RESTART: usize = 104;
-    pub const DENOISER: usize = 105;
-    pub const RECT_ORIGIN: usize = 106;
-    /// GetComputeDispatches calls so far, this one included.
-    pub const DISPATCH_CALLS: usize = 108;
-    pub const COUNT: usize = 128;
-}
+/// The constant buffer's word layout (shared with the test that reads the
+/// report back, so it lives in nrd-sys).
+use nrd::stand_in::words;
 
 const SPIRV_CLEAR: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/clear.spv"));
 const SPIRV_TEMPORAL: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/temporal.spv"));
