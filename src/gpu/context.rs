@@ -214,11 +214,15 @@ pub struct GpuContext {
     pub rt_pipeline: Option<ash::khr::ray_tracing_pipeline::Device>,
     allocator: SharedAllocator,
     command_pool: vk::CommandPool,
-    /// One in-memory pipeline cache for every pipeline this context makes:
-    /// a renderer created again (a resize, a second scene, the next test)
-    /// then skips the driver's SPIR-V translation and optimisation, which on
-    /// lavapipe costs seconds per renderer even with Mesa's disk cache warm.
+    /// One in-memory pipeline cache for every pipeline this context makes
+    /// (drivers that keep their compiled code in it skip recompiling; lavapipe
+    /// keeps only NIR there, so its LLVM code generation still runs: see
+    /// `shared`).
     pipeline_cache: vk::PipelineCache,
+    /// Objects made once per key and shared by every renderer on this context
+    /// ([`Self::shared`]): the path-tracing kernels, whose compilation is most
+    /// of what creating a renderer costs (2.5 s each on lavapipe).
+    shared: Mutex<SharedObjects>,
     debug: Option<(ash::ext::debug_utils::Instance, vk::DebugUtilsMessengerEXT)>,
     stats: Arc<ValidationStats>,
     validation_enabled: bool,
@@ -230,6 +234,31 @@ pub struct GpuContext {
     unconfirmed_recordings: Mutex<std::collections::HashSet<vk::CommandBuffer>>,
     /// Device-wide waits so far ([`GpuContext::device_waits`]).
     device_waits: std::sync::atomic::AtomicU64,
+}
+
+/// An object kept in a context's shared store ([`GpuContext::shared`]).
+pub(crate) trait SharedObject: std::any::Any + Send + Sync {
+    /// Releases the object's Vulkan handles; called once, when the context
+    /// drops (the device is idle and nothing else holds the object).
+    fn destroy(&self, ctx: &GpuContext);
+}
+
+type DestroyShared = fn(&(dyn std::any::Any + Send + Sync), &GpuContext);
+
+fn destroy_shared<T: SharedObject>(object: &(dyn std::any::Any + Send + Sync), ctx: &GpuContext) {
+    if let Some(o) = object.downcast_ref::<T>() {
+        o.destroy(ctx);
+    }
+}
+
+/// [`GpuContext::shared`]'s objects by (type, key).
+#[derive(Default)]
+struct SharedObjects {
+    #[allow(clippy::type_complexity)]
+    objects: std::collections::HashMap<
+        (std::any::TypeId, Vec<u8>),
+        (Arc<dyn std::any::Any + Send + Sync>, DestroyShared),
+    >,
 }
 
 struct Candidate {
@@ -671,7 +700,47 @@ impl GpuContext {
             owns_device,
             unconfirmed_recordings: Mutex::new(std::collections::HashSet::new()),
             device_waits: std::sync::atomic::AtomicU64::new(0),
+            shared: Mutex::new(SharedObjects::default()),
         })
+    }
+
+    /// The object stored under `key` (its type is part of the key), made by
+    /// `make` the first time and kept until the context drops: for immutable
+    /// objects that several renderers would otherwise each create, such as
+    /// compiled pipelines. `make` runs without the store locked, so another
+    /// thread's compilation does not wait for this one; where two threads make
+    /// the same object at once, the first stored is kept and the other copy is
+    /// destroyed. The store calls [`SharedObject::destroy`] when the context
+    /// drops, after the device is idle.
+    pub(crate) fn shared<T: SharedObject>(
+        &self,
+        key: Vec<u8>,
+        make: impl FnOnce() -> GpuResult<T>,
+    ) -> GpuResult<Arc<T>> {
+        let key = (std::any::TypeId::of::<T>(), key);
+        let found = |store: &SharedObjects| {
+            store
+                .objects
+                .get(&key)
+                .and_then(|(o, _)| o.clone().downcast::<T>().ok())
+        };
+        if let Some(o) = found(&self.shared_objects()) {
+            return Ok(o);
+        }
+        let made = Arc::new(make()?);
+        let mut store = self.shared_objects();
+        if let Some(o) = found(&store) {
+            made.destroy(self);
+            return Ok(o);
+        }
+        store
+            .objects
+            .insert(key, (made.clone(), destroy_shared::<T>));
+        Ok(made)
+    }
+
+    fn shared_objects(&self) -> std::sync::MutexGuard<'_, SharedObjects> {
+        self.shared.lock().unwrap_or_else(|p| p.into_inner())
     }
 
     /// The pipeline cache every pipeline of this context is created with
@@ -854,6 +923,10 @@ impl Drop for GpuContext {
     fn drop(&mut self) {
         unsafe {
             let _ = self.device.device_wait_idle();
+            let shared = std::mem::take(&mut self.shared_objects().objects);
+            for (object, destroy) in shared.into_values() {
+                destroy(&*object, self);
+            }
             self.device.destroy_command_pool(self.command_pool, None);
             self.device
                 .destroy_pipeline_cache(self.pipeline_cache, None);

@@ -13,6 +13,7 @@ pub mod requirements;
 mod timer;
 
 pub use buffer::Buffer;
+pub(crate) use context::SharedObject;
 pub use context::{Backend, ContextDesc, DeviceCaps, GpuContext, HostHandles, ValidationCounter};
 pub use image::{upload_image, Image, ValueRange};
 pub use nan_watch::{NanCount, NanWatch};

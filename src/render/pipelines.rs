@@ -282,7 +282,9 @@ pub fn compute_pipeline(
 /// raygen, one miss, one hit group (closest hit + any hit).
 pub struct RtPipeline {
     pub pipeline: vk::Pipeline,
-    pub sbt: Buffer,
+    /// The table `regions` point into: held only to keep it alive.
+    #[allow(dead_code)]
+    sbt: Buffer,
     /// raygen, miss, hit, callable.
     pub regions: [vk::StridedDeviceAddressRegionKHR; 4],
 }
@@ -455,30 +457,112 @@ pub enum TraceKernel {
     RayTracing(Box<RtPipeline>),
 }
 
+/// A [`TraceKernel`] kept in the context's shared store, with the layout it
+/// was created with (its own copy of the tracing layout: a renderer binds
+/// the kernel with its own, identically defined one, which Vulkan accepts as
+/// compatible).
+pub struct SharedTraceKernel {
+    kernel: TraceKernel,
+    set_layout: vk::DescriptorSetLayout,
+    layout: vk::PipelineLayout,
+}
+
+impl std::ops::Deref for SharedTraceKernel {
+    type Target = TraceKernel;
+    fn deref(&self) -> &TraceKernel {
+        &self.kernel
+    }
+}
+
+impl crate::gpu::SharedObject for SharedTraceKernel {
+    fn destroy(&self, ctx: &GpuContext) {
+        unsafe {
+            match &self.kernel {
+                TraceKernel::Compute(p) => ctx.device.destroy_pipeline(*p, None),
+                // Its shader binding table frees itself when the store drops it.
+                TraceKernel::RayTracing(rt) => ctx.device.destroy_pipeline(rt.pipeline, None),
+            }
+            ctx.device.destroy_pipeline_layout(self.layout, None);
+            ctx.device
+                .destroy_descriptor_set_layout(self.set_layout, None);
+        }
+    }
+}
+
 impl TraceKernel {
-    pub fn new(
+    /// The kernel for `compute` (query backend) or `raygen` (pipeline
+    /// backend) specialised to `features`, for the tracing layout of
+    /// [`tracing_set_layout`]`(texture_count)` and [`pipeline_layout`] with
+    /// `push_bytes` of constants. Compiled once per context and shared by
+    /// every renderer that asks for the same kernel: on lavapipe compiling a
+    /// path-tracing kernel is 2.5 s, nearly all of a renderer's creation, and
+    /// a renderer made again (another denoiser, a scene with the same
+    /// features, the next test) would compile the same code again.
+    pub fn shared(
         ctx: &GpuContext,
-        layout: vk::PipelineLayout,
+        texture_count: u32,
+        push_bytes: u32,
         backend: crate::gpu::Backend,
         compute: ShaderStage,
         raygen: ShaderStage,
         features: SceneFeatures,
-    ) -> GpuResult<Self> {
-        Ok(match backend {
-            crate::gpu::Backend::Query => {
-                TraceKernel::Compute(compute_pipeline(ctx, layout, compute, features)?)
+    ) -> GpuResult<std::sync::Arc<SharedTraceKernel>> {
+        let shader = match backend {
+            crate::gpu::Backend::Query => compute,
+            crate::gpu::Backend::Pipeline => raygen,
+        };
+        // Everything the pipeline is made from: the shader (embedded, so its
+        // address names its bytes), the backend, the specialization and the
+        // layout's two parameters.
+        let mut key = Vec::with_capacity(128);
+        key.extend_from_slice(shader.name.as_bytes());
+        key.push(0);
+        key.extend_from_slice(&(shader.spirv.as_ptr() as usize).to_le_bytes());
+        key.extend_from_slice(&shader.spirv.len().to_le_bytes());
+        key.push(matches!(backend, crate::gpu::Backend::Pipeline) as u8);
+        key.extend_from_slice(bytemuck::cast_slice(&Specialization::new(features).data));
+        key.extend_from_slice(&texture_count.to_le_bytes());
+        key.extend_from_slice(&push_bytes.to_le_bytes());
+        ctx.shared(key, || {
+            let set_layout = tracing_set_layout(ctx, texture_count)?;
+            let layout = match pipeline_layout(ctx, set_layout, push_bytes) {
+                Ok(l) => l,
+                Err(e) => {
+                    unsafe { ctx.device.destroy_descriptor_set_layout(set_layout, None) };
+                    return Err(e);
+                }
+            };
+            let kernel = match backend {
+                crate::gpu::Backend::Query => {
+                    compute_pipeline(ctx, layout, compute, features).map(TraceKernel::Compute)
+                }
+                crate::gpu::Backend::Pipeline => rt_pipeline(
+                    ctx,
+                    layout,
+                    &RtShaders {
+                        raygen,
+                        miss: crate::shaders::MISS_RMISS,
+                        closest_hit: crate::shaders::HIT_RCHIT,
+                        any_hit: crate::shaders::ALPHA_RAHIT,
+                    },
+                    features,
+                )
+                .map(|rt| TraceKernel::RayTracing(Box::new(rt))),
+            };
+            match kernel {
+                Ok(kernel) => Ok(SharedTraceKernel {
+                    kernel,
+                    set_layout,
+                    layout,
+                }),
+                Err(e) => {
+                    unsafe {
+                        ctx.device.destroy_pipeline_layout(layout, None);
+                        ctx.device.destroy_descriptor_set_layout(set_layout, None);
+                    }
+                    Err(e)
+                }
             }
-            crate::gpu::Backend::Pipeline => TraceKernel::RayTracing(Box::new(rt_pipeline(
-                ctx,
-                layout,
-                &RtShaders {
-                    raygen,
-                    miss: crate::shaders::MISS_RMISS,
-                    closest_hit: crate::shaders::HIT_RCHIT,
-                    any_hit: crate::shaders::ALPHA_RAHIT,
-                },
-                features,
-            )?)),
         })
     }
 
@@ -506,16 +590,6 @@ impl TraceKernel {
                 regions: &rt.regions,
                 size,
             },
-        }
-    }
-
-    pub fn destroy(self, ctx: &GpuContext) {
-        match self {
-            TraceKernel::Compute(p) => unsafe { ctx.device.destroy_pipeline(p, None) },
-            TraceKernel::RayTracing(rt) => {
-                unsafe { ctx.device.destroy_pipeline(rt.pipeline, None) };
-                drop(rt.sbt);
-            }
         }
     }
 }

@@ -3,7 +3,7 @@
 //! vectors), direct lighting and base colour + metalness, then composition.
 //! It owns its images and a frame state (jitter, previous camera).
 use super::frame::{CameraBasis, FrameUniforms};
-use super::pipelines::{self, binding, TraceKernel};
+use super::pipelines::{self, binding, SharedTraceKernel, TraceKernel};
 use super::post::{PostImages, PostPasses, PostSettings};
 use super::reference::PassConstants;
 use super::scene_gpu::{EnvParams, GpuScene, SceneFeatures};
@@ -560,7 +560,8 @@ pub struct RealtimeRenderer {
     pool: vk::DescriptorPool,
     set: vk::DescriptorSet,
     layout: vk::PipelineLayout,
-    trace: Option<TraceKernel>,
+    /// The context's shared kernel (see [`TraceKernel::shared`]).
+    trace: Option<Arc<SharedTraceKernel>>,
     denoiser: Option<Denoiser>,
     compose: vk::Pipeline,
     /// The noisy composition beside a denoised one, made when first needed.
@@ -607,9 +608,10 @@ impl RealtimeRenderer {
             std::mem::size_of::<PassConstants>() as u32,
         )?;
         let features = scene.features;
-        let trace = Some(TraceKernel::new(
+        let trace = Some(TraceKernel::shared(
             &ctx,
-            layout,
+            scene.texture_count(),
+            std::mem::size_of::<PassConstants>() as u32,
             backend,
             shaders::REALTIME_QUERY_COMP,
             shaders::REALTIME_RGEN,
@@ -749,10 +751,11 @@ impl RealtimeRenderer {
     }
 
     /// Replaces the scene and restarts the history. A scene with the same
-    /// feature set and texture array size keeps the pipelines (a renderer's
-    /// pipelines take seconds to compile on lavapipe, even from Mesa's cache):
-    /// only the descriptor sets are rewritten. Any other scene gets pipelines
-    /// of its own, as a new renderer would.
+    /// feature set and texture array size keeps the pipelines: only the
+    /// descriptor sets are rewritten. Any other scene gets pipelines of its
+    /// own, as a new renderer would (its path-tracing kernel, seconds of
+    /// compilation on lavapipe, from the context's kernels where a renderer
+    /// on this context already compiled one for those features).
     pub fn set_scene(&mut self, scene: impl Into<Arc<GpuScene>>) -> GpuResult<()> {
         let scene = scene.into();
         let keeps_pipelines = scene.features == self.scene.features
@@ -1365,9 +1368,6 @@ impl Drop for RealtimeRenderer {
         let ctx = self.ctx.clone();
         ctx.retire();
         unsafe {
-            if let Some(k) = self.trace.take() {
-                k.destroy(&ctx);
-            }
             ctx.device.destroy_pipeline(self.compose, None);
             ctx.device.destroy_pipeline(self.compose_noisy, None);
             ctx.device.destroy_pipeline_layout(self.layout, None);

@@ -5,7 +5,7 @@ use super::frame::{
     FrameUniforms, DEFAULT_RR_START, FLAG_INDEPENDENT_SAMPLES, FLAG_NO_ENV_LIGHT_SAMPLING,
     FLAG_PIXEL_CENTRE,
 };
-use super::pipelines::{self, TraceKernel};
+use super::pipelines::{self, SharedTraceKernel, TraceKernel};
 use super::scene_gpu::{EnvParams, GpuScene};
 use crate::gpu::graph::{BufferUse, FrameGraph, ImageState, ImageUse, Pass, Work};
 use crate::gpu::{
@@ -256,8 +256,9 @@ pub struct ReferenceRenderer {
     pool: vk::DescriptorPool,
     set: vk::DescriptorSet,
     layout: vk::PipelineLayout,
-    path_trace: Option<TraceKernel>,
-    ray_cast: Option<TraceKernel>,
+    /// The context's shared kernels (see [`TraceKernel::shared`]).
+    path_trace: Option<Arc<SharedTraceKernel>>,
+    ray_cast: Option<Arc<SharedTraceKernel>>,
     accum: Option<Image>,
     readback: Option<Buffer>,
     uniforms: Option<Buffer>,
@@ -321,17 +322,19 @@ impl ReferenceRenderer {
             std::mem::size_of::<PassConstants>() as u32,
         )?;
         let features = self.scene.features;
-        self.path_trace = Some(TraceKernel::new(
+        self.path_trace = Some(TraceKernel::shared(
             &ctx,
-            self.layout,
+            self.scene.texture_count(),
+            std::mem::size_of::<PassConstants>() as u32,
             self.backend,
             shaders::PATHTRACE_QUERY_COMP,
             shaders::PATHTRACE_RGEN,
             features,
         )?);
-        self.ray_cast = Some(TraceKernel::new(
+        self.ray_cast = Some(TraceKernel::shared(
             &ctx,
-            self.layout,
+            self.scene.texture_count(),
+            std::mem::size_of::<PassConstants>() as u32,
             self.backend,
             shaders::RAYCAST_QUERY_COMP,
             shaders::RAYCAST_RGEN,
@@ -699,12 +702,6 @@ impl Drop for ReferenceRenderer {
         let ctx = self.ctx.clone();
         ctx.retire();
         unsafe {
-            for k in [self.path_trace.take(), self.ray_cast.take()]
-                .into_iter()
-                .flatten()
-            {
-                k.destroy(&ctx);
-            }
             ctx.device.destroy_pipeline_layout(self.layout, None);
             ctx.device.destroy_descriptor_pool(self.pool, None);
             ctx.device

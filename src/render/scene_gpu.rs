@@ -268,7 +268,7 @@ impl SceneFeatures {
     };
 
     /// All on: the unspecialised pipeline, which must give the same image as
-    /// the specialised one (see tests/specialization.rs).
+    /// the specialised one (see tests/suite/specialization.rs).
     pub const ALL: SceneFeatures = SceneFeatures {
         alpha_test: true,
         env_map: true,

@@ -187,7 +187,7 @@ pub fn read_rgb(
 /// Renders `scene` in reference mode with the unspecialised pipelines
 /// (`SceneFeatures::ALL`): every case of a test binary then shares one
 /// compile instead of one per feature mix, which on lavapipe's cold cache
-/// (CI) is most of a small case's time. `tests/specialization.rs` shows the
+/// (CI) is most of a small case's time. `tests/suite/specialization.rs` shows the
 /// specialised pipelines render the same image.
 pub fn render_unspecialised(
     ctx: &Arc<GpuContext>,

@@ -1,7 +1,7 @@
 //! Khronos' material-extension test assets (from ../shared/scenes), checked
 //! for what their READMEs say they should show, measured on the reference
 //! renderer's output.
-mod common;
+use crate::common;
 
 use glam::Vec3;
 use vk_denoise::render::RenderSettings;

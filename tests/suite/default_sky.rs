@@ -2,13 +2,13 @@
 //! a white Lambertian floor under it reflects the sky's horizontal
 //! irradiance over π, the irradiance integrated on the CPU from the analytic
 //! model (Preetham's sky and the attenuated sun's disc), independently of
-//! the map and of the renderer's importance sampling (`tests/mis.rs` checks
+//! the map and of the renderer's importance sampling (`tests/suite/mis.rs` checks
 //! that MIS leaves the mean of a sphere grid under it unchanged).
 //!
 //! This test found the alias tables' keep-or-alias choice quantized to
 //! eighths on a 2048×1024 map (a float's 24 bits, 21 of them spent on the
 //! bin): the sun came out 7 % dark (shaders/include/lights.glsl).
-mod common;
+use crate::common;
 
 use vk_denoise::render::{render_reference, RenderSettings};
 use vk_denoise::scene::procedural::plane;

@@ -6,7 +6,7 @@
 //! different noise realisation (another CPU's floating point) still passes,
 //! while a 5 % brightness change, a missing light or swapped wall colours
 //! fail (asserted below). Re-bless with VK_DENOISE_BLESS=1.
-mod common;
+use crate::common;
 
 use std::path::PathBuf;
 use vk_denoise::image_io::{read_exr, write_exr, RgbImage};

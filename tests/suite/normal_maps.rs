@@ -4,7 +4,7 @@
 //! imitates: rendered face-on under an environment, the two must look alike.
 //! An inverted handedness sign (what generating tangents from glTF's v-down
 //! UVs gave) makes the mapped bumps reflect the room another way.
-mod common;
+use crate::common;
 
 use glam::Vec3;
 use vk_denoise::image_io::RgbImage;

@@ -10,9 +10,9 @@
 //! single-threaded cold compiles takes about 10 minutes for the 28 scenes
 //! (all bit-identical, measured 2026-12-17), too long for CI; CI runs the
 //! Cornell box (which lacks an environment, punctual lights, textures and
-//! alpha testing), and `cargo test --release --test specialization --
-//! --ignored` runs every scene.
-mod common;
+//! alpha testing), and `cargo test --release --test suite specialization::
+//! -- --ignored` runs every scene.
+use crate::common;
 
 use glam::{Mat4, Vec3};
 use std::sync::Arc;

@@ -1,7 +1,7 @@
 //! Temporal behaviour of the built-in denoisers (Cornell box, 64², one path per
 //! signal per frame, no jitter): a moving camera keeps the error bounded, a
 //! camera cut recovers within 8 frames, and a static camera is stable.
-mod common;
+use crate::common;
 
 use glam::Vec3;
 use std::sync::Arc;

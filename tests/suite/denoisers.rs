@@ -9,7 +9,7 @@
 //! reference against it block by block, so a path-tracer change that moves
 //! the converged image fails here with a request to re-bless, instead of
 //! being read as a denoiser regression.
-mod common;
+use crate::common;
 
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -97,7 +97,7 @@ fn converged_reference(ctx: &Arc<GpuContext>, name: &str, scene: &Scene) -> RgbI
     }
     let reference = read_exr(&path).unwrap_or_else(|e| {
         panic!(
-            "{}: {e} (render it with VK_DENOISE_BLESS=1 cargo test --release --test denoisers)",
+            "{}: {e} (render it with VK_DENOISE_BLESS=1 cargo test --release --test suite denoisers::)",
             path.display()
         )
     });

@@ -2,7 +2,7 @@
 //! images (trace, each denoiser pass, compose, TAA) is watched; a clean frame reports zero everywhere;
 //! a NaN injected right after any one pass is caught at that pass; and the
 //! trace pass's sanitising of non-finite radiance is counted, not hidden.
-mod common;
+use crate::common;
 
 use glam::Vec3;
 use std::collections::BTreeSet;

@@ -2,7 +2,7 @@
 //! converges to its albedo everywhere (and the background to exactly 1).
 //! The material has no specular layer (KHR_materials_specular factor 0): the
 //! glTF BRDF's single-scattering GGX layer is not energy-conserving.
-mod common;
+use crate::common;
 
 use vk_denoise::render::{render_reference, RenderSettings};
 use vk_denoise::scene::procedural::furnace;

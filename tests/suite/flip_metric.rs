@@ -1,7 +1,7 @@
 //! Our FLIP implementation against the figures NVIDIA's FLIP tool gave for the
 //! shared Mitsuba renders (their JSON files quote HDR-FLIP), plus its use as a
 //! regression metric: HDR-FLIP must grow with the error.
-mod common;
+use crate::common;
 
 use vk_denoise::image_io::{read_exr, RgbImage};
 use vk_denoise::metrics::hdr_flip;

@@ -14,7 +14,7 @@
 //! is -1.06 % after 64 frames, from the 16-frame jitter's coverage of the
 //! light's edges (README, Denoising: TAA's energy); TAA's output is within
 //! 0.1-0.4 % of the mean of its inputs.
-mod common;
+use crate::common;
 
 use std::sync::Arc;
 use vk_denoise::denoise::DenoiserSettings;

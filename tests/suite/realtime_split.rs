@@ -2,7 +2,7 @@
 //! signals (direct + remodulated diffuse + remodulated specular, no denoiser,
 //! no TAA) matches the reference path tracer (512 spp, or more where the
 //! noise is heavy-tailed).
-mod common;
+use crate::common;
 
 use std::sync::{Arc, Mutex};
 use vk_denoise::image_io::RgbImage;

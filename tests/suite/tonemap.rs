@@ -1,6 +1,6 @@
 //! The display transforms on the GPU: each maps 0 to 0, stays in [0, 1] and
 //! is monotonic, for grey and for each primary, from 0 to 10⁴.
-mod common;
+use crate::common;
 
 use vk_denoise::render::selftest::tonemap_curve;
 use vk_denoise::render::Tonemapper;

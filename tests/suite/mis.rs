@@ -1,7 +1,7 @@
 //! MIS must not change the mean: environment light sampling + BSDF sampling
 //! (power heuristic) equals BSDF sampling alone, on glossy and rough spheres
 //! of every metal/roughness under a smooth sky.
-mod common;
+use crate::common;
 
 use vk_denoise::metrics::mean_rel_diff;
 use vk_denoise::render::{render_reference, RenderSettings};

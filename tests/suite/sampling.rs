@@ -5,7 +5,7 @@
 //! per bin; a pdf scaled by 1.1 must fail the same test. Also: BSDF
 //! reciprocity, and the mixture's sample weights f·cos/pdf against the
 //! albedo integrated by quadrature.
-mod common;
+use crate::common;
 
 use vk_denoise::render::selftest::{BsdfKernels, SamplingCase, SamplingMode};
 

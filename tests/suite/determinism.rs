@@ -1,6 +1,6 @@
 //! Same seed, scene, size and spp give the same image; the split of samples
 //! into submissions does not change it beyond float summation order.
-mod common;
+use crate::common;
 
 use vk_denoise::metrics::psnr_srgb;
 use vk_denoise::render::{render_reference, RenderSettings};

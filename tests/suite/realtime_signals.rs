@@ -1,5 +1,5 @@
 //! Real-time signals: PSR G-buffer, demodulation, motion vectors, NaN-free outputs.
-mod common;
+use crate::common;
 
 use glam::Vec3;
 use std::sync::Arc;
@@ -373,7 +373,7 @@ fn no_nan_or_inf_in_any_signal_of_the_shared_scenes() {
             let camera = scene.camera(None).unwrap();
             // Every effect compiled in, and one renderer whose scene is
             // replaced (one pipeline set for all scenes, compiled once: 18 s a
-            // scene otherwise on lavapipe); tests/specialization.rs shows the
+            // scene otherwise on lavapipe); tests/suite/specialization.rs shows the
             // specialised pipelines render these scenes the same.
             let mut g = GpuScene::new(ctx.clone(), &scene).unwrap();
             g.features = SceneFeatures::ALL;

@@ -10,7 +10,7 @@
 //! window, shadow-ray visibility, and that both BRDF lobes reach the image
 //! (the path tracer once dropped punctual lights' specular lobe), and the
 //! dielectric F0 from KHR_materials_ior and KHR_materials_specular's colour.
-mod common;
+use crate::common;
 
 use glam::{DVec3, Mat4, Vec3};
 use std::sync::Arc;

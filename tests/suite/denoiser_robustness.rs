@@ -1,7 +1,7 @@
 //! Robustness of the built-in denoisers, run the way an embedding engine runs
 //! them (its own images, its own command buffer): a NaN or Inf texel in any
 //! input never reaches the outputs; resizing and history resets keep working.
-mod common;
+use crate::common;
 
 use ash::vk;
 use half::f16;

@@ -2,7 +2,7 @@
 //! permanent and transient pools (one downsampled), a write-after-write and a
 //! read-modify-write on one image, both samplers, per-dispatch constants —
 //! and matches a CPU computation.
-mod common;
+use crate::common;
 
 use ash::vk;
 use std::collections::HashMap;

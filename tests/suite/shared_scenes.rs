@@ -1,6 +1,6 @@
 //! Every scene in ../shared/scenes imports, renders without error, NaN or
 //! Inf on both available backends' default, and `info` summarises it.
-mod common;
+use crate::common;
 
 use std::sync::Arc;
 use vk_denoise::metrics::all_finite;
@@ -60,7 +60,7 @@ fn every_shared_scene_imports_and_renders_finite() {
         }
         let settings = RenderSettings::new(48, 48, 4, scene.camera(None).expect("camera"));
         // Every effect compiled in: one pipeline for all scenes instead of one
-        // per feature mix (tests/specialization.rs shows the specialised ones
+        // per feature mix (tests/suite/specialization.rs shows the specialised ones
         // render these scenes bit for bit the same).
         let mut gpu_scene = GpuScene::new(ctx.clone(), &scene)
             .unwrap_or_else(|e| panic!("{}: upload failed: {e}", file.display()));

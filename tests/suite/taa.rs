@@ -1,6 +1,6 @@
 //! TAA: a static camera converges without shimmer, a pan across an edge leaves
 //! no ghost trail beyond 4 frames, and the output is always finite.
-mod common;
+use crate::common;
 
 use glam::Vec3;
 use std::sync::Arc;

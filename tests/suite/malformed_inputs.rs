@@ -1,5 +1,5 @@
 //! Bad input gets a clear, typed error naming the problem; nothing panics.
-mod common;
+use crate::common;
 
 use common::*;
 use vk_denoise::scene::{load_gltf, SceneError};

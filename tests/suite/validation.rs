@@ -1,7 +1,7 @@
 //! The validation counters that every Vulkan test asserts on really count:
 //! a deliberately invalid call and a deliberately missing barrier are both
 //! reported, and in CI a missing layer is a failure rather than a skip.
-mod common;
+use crate::common;
 
 use ash::vk;
 use vk_denoise::gpu::{Buffer, ContextDesc, GpuContext};

@@ -4,7 +4,7 @@
 //! block of 256x256 ones: ours renders 128x128 at 512 spp (an eighth of the
 //! cost of 256x256 at 1024 spp) against Mitsuba's image averaged 2x2 (16 384
 //! samples a pixel).
-mod common;
+use crate::common;
 
 use vk_denoise::denoise::DenoiserSettings;
 use vk_denoise::image_io::{read_exr, RgbImage};

@@ -1,5 +1,5 @@
 //! The ray-query and ray-tracing-pipeline backends give the same image.
-mod common;
+use crate::common;
 
 use vk_denoise::gpu::Backend;
 use vk_denoise::metrics::psnr_srgb;

@@ -4,7 +4,7 @@
 //! spread of other noise realisations (other seeds) and real regressions (a
 //! 10 % brighter frame, swapped wall colours, TAA off), all asserted below.
 //! Re-bless with VK_DENOISE_BLESS=1.
-mod common;
+use crate::common;
 
 use std::path::PathBuf;
 use std::sync::Arc;

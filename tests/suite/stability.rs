@@ -6,7 +6,7 @@
 //! and must give: no dropped (non-finite) reference sample, no NaN/Inf/
 //! negative texel in any watched image of any pass, no sanitised texel, no
 //! validation error, and its known answer where it has one.
-mod common;
+use crate::common;
 
 use glam::{Mat4, Vec3};
 use std::sync::Arc;
@@ -187,9 +187,18 @@ fn cornell_unit(out: &RenderOutput) -> Result<(), String> {
 
 /// Same mean as the unit box within 2 % (same seed: the same samples).
 fn cornell_same_as_unit(out: &RenderOutput) -> Result<(), String> {
-    let unit = *CORNELL_MEAN
-        .get()
-        .ok_or("the unit-scale box did not run first")?;
+    // The unit box comes before the moved ones in the list, so a worker has
+    // taken it already; it may still be rendering it, so wait for its mean.
+    let waited = std::time::Instant::now();
+    let unit = loop {
+        if let Some(unit) = CORNELL_MEAN.get() {
+            break *unit;
+        }
+        if waited.elapsed().as_secs() > 300 {
+            return Err("the unit-scale box gave no mean (did it fail?)".into());
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    };
     let m = mean_luminance(out);
     let rel = m / unit - 1.0;
     println!(

@@ -1,5 +1,5 @@
 //! NRD encodings round-trip on the GPU through the real formats, within their precision.
-mod common;
+use crate::common;
 
 use glam::Vec3;
 use vk_denoise::render::selftest::{encoding_round_trip, EncodingCase};
