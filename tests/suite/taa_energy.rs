@@ -72,33 +72,35 @@ fn taa_means(
     means
 }
 
-fn check(name: &str, scene: &Scene) {
+fn both() -> [DenoiserSettings; 2] {
+    [
+        DenoiserSettings::Reblur(Default::default()),
+        DenoiserSettings::Relax(Default::default()),
+    ]
+}
+
+fn check(name: &str, scene: &Scene, size: u32, denoisers: &[DenoiserSettings]) {
     let (_lock, ctx) = common::gpu();
     let frames = [16, 64];
     let mut failures = Vec::new();
-    for size in [128, 256] {
-        let reference = reference_mean(&ctx, scene, size);
-        for denoiser in [
-            DenoiserSettings::Reblur(Default::default()),
-            DenoiserSettings::Relax(Default::default()),
-        ] {
-            let means = taa_means(&ctx, scene, size, denoiser, &frames);
-            for (n, (m, composed)) in frames.iter().zip(&means) {
-                let off = m / reference - 1.0;
-                println!(
-                    "{name}, {size}², {}, {n} frames: TAA output mean {m:.5}, reference {reference:.5} \
-                     ({:+.2} %; TAA's input {:+.2} %)",
+    let reference = reference_mean(&ctx, scene, size);
+    for &denoiser in denoisers {
+        let means = taa_means(&ctx, scene, size, denoiser, &frames);
+        for (n, (m, composed)) in frames.iter().zip(&means) {
+            let off = m / reference - 1.0;
+            println!(
+                "{name}, {size}², {}, {n} frames: TAA output mean {m:.5}, reference {reference:.5} \
+                 ({:+.2} %; TAA's input {:+.2} %)",
+                denoiser.name(),
+                off * 100.0,
+                (composed / reference - 1.0) * 100.0
+            );
+            if off.abs() > TOLERANCE {
+                failures.push(format!(
+                    "{size}² {} {n} frames {:+.2} %",
                     denoiser.name(),
-                    off * 100.0,
-                    (composed / reference - 1.0) * 100.0
-                );
-                if off.abs() > TOLERANCE {
-                    failures.push(format!(
-                        "{size}² {} {n} frames {:+.2} %",
-                        denoiser.name(),
-                        off * 100.0
-                    ));
-                }
+                    off * 100.0
+                ));
             }
         }
     }
@@ -112,10 +114,38 @@ fn check(name: &str, scene: &Scene) {
 #[test]
 #[ignore = "issue 16's acceptance 2, not met yet: run with --ignored (README, Denoising: TAA's energy)"]
 fn taa_keeps_the_cornell_box_energy() {
-    check("Cornell box", &vk_denoise::scene::cornell::cornell_box());
+    for size in [128, 256] {
+        check(
+            "Cornell box",
+            &vk_denoise::scene::cornell::cornell_box(),
+            size,
+            &both(),
+        );
+    }
+}
+
+// Three tests of about equal cost, which run side by side.
+#[test]
+fn taa_keeps_the_glossy_scene_energy_at_128() {
+    check("glossy scene", &procedural::glossy_scene(), 128, &both());
 }
 
 #[test]
-fn taa_keeps_the_glossy_scene_energy() {
-    check("glossy scene", &procedural::glossy_scene());
+fn taa_keeps_the_glossy_scene_energy_at_256_reblur() {
+    check(
+        "glossy scene",
+        &procedural::glossy_scene(),
+        256,
+        &both()[..1],
+    );
+}
+
+#[test]
+fn taa_keeps_the_glossy_scene_energy_at_256_relax() {
+    check(
+        "glossy scene",
+        &procedural::glossy_scene(),
+        256,
+        &both()[1..],
+    );
 }
