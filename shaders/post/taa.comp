@@ -1,7 +1,8 @@
 #version 460
-// Temporal anti-aliasing in HDR, before tonemapping. The current frame is
-// resolved at the pixel centre from its jittered 3x3 neighbourhood (a
-// Blackman-Harris-like Gaussian of each sample's offset); last frame's output
+// Temporal anti-aliasing in HDR, before tonemapping. Without a history the
+// current frame is resolved at the pixel centre from its jittered 3x3
+// neighbourhood (a Blackman-Harris-like Gaussian of each sample's offset);
+// with one it adds the pixel's own sample (see the blend); last frame's output
 // is reprojected through the motion vectors (bilinear), rejected where its
 // stored view Z disagrees with this surface's (disocclusion) or it falls off
 // screen, and clipped towards the neighbourhood's YCoCg mean within ±γσ
@@ -105,7 +106,11 @@ void main() {
                 hy = m1 + off / m;
             }
             vec3 hist = max(ycocg_to_rgb_post(hy), vec3(0.0));
-            out_color = mix(hist, resolved, pc.taa_blend);
+            // With a history, this frame adds its own sample only: the pixel's
+            // jittered samples then average to its box-filtered integral, as
+            // the reference's do, where the resolve's Gaussian over the 3x3
+            // neighbours would blur every frame into the history.
+            out_color = mix(hist, load_color(p), pc.taa_blend);
         }
     }
     imageStore(taa_out, p, vec4(out_color, z));

@@ -11,9 +11,9 @@
 //! -6.2 % at 256² and -13 % at 128² before).
 //!
 //! The Cornell box's case is ignored until it holds (issue 16): at 128² relax
-//! is -1.06 % after 64 frames, from the 16-frame jitter's coverage of the
-//! light's edges (README, Denoising: TAA's energy); TAA's output is within
-//! 0.1-0.4 % of the mean of its inputs.
+//! is -1.35 % after 64 frames, from the 16-frame jitter's coverage of the
+//! light's edges (README, Denoising: TAA's energy; a centred Sobol' net as the
+//! jitter passes, but raises the static shimmer over tests/suite/taa.rs's bound).
 use crate::common;
 
 use std::sync::Arc;
