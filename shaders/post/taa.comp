@@ -47,6 +47,23 @@ vec4 history_at(vec2 pos, vec2 z_range) {
     return vec4(wsum > 1e-3 ? sum / wsum : vec3(0.0), wsum);
 }
 
+// The jittered samples of the 3x3 neighbourhood resolved at the pixel centre
+// (a Blackman-Harris-like Gaussian of each sample's offset): the output where
+// there is no history to add this frame's own sample to.
+vec3 gaussian_resolve(ivec2 p) {
+    vec3 resolved = vec3(0.0);
+    float wsum = 0.0;
+    for (int y = -1; y <= 1; ++y) {
+        for (int x = -1; x <= 1; ++x) {
+            vec2 d = vec2(x, y) + pc.jitter;
+            float w = exp(-2.29 * dot(d, d));
+            resolved += w * load_color(p + ivec2(x, y));
+            wsum += w;
+        }
+    }
+    return resolved / wsum;
+}
+
 float luma(vec3 c) {
     return dot(c, vec3(0.2126, 0.7152, 0.0722));
 }
@@ -64,9 +81,8 @@ void main() {
         imageStore(taa_out, p, vec4(load_color(p), z));
         return;
     }
-    // Resolve the jittered samples at the pixel centre; gather moments in YCoCg.
-    vec3 resolved = vec3(0.0), m1 = vec3(0.0), m2 = vec3(0.0);
-    float wsum = 0.0;
+    // The neighbourhood's moments in YCoCg and its depth range.
+    vec3 m1 = vec3(0.0), m2 = vec3(0.0);
     vec2 z_range = vec2(z, z);
     for (int y = -1; y <= 1; ++y) {
         for (int x = -1; x <= 1; ++x) {
@@ -75,21 +91,16 @@ void main() {
             if (!(isnan(qz) || isinf(qz))) {
                 z_range = vec2(min(z_range.x, qz), max(z_range.y, qz));
             }
-            vec3 c = load_color(p + ivec2(x, y));
-            vec2 d = vec2(x, y) + pc.jitter;
-            float w = exp(-2.29 * dot(d, d));
-            resolved += w * c;
-            wsum += w;
-            vec3 ycc = rgb_to_ycocg_post(c);
+            vec3 ycc = rgb_to_ycocg_post(load_color(p + ivec2(x, y)));
             m1 += ycc;
             m2 += ycc * ycc;
         }
     }
-    resolved /= wsum;
     m1 /= 9.0;
     vec3 sigma = sqrt(max(m2 / 9.0 - m1 * m1, vec3(0.0)));
 
-    vec3 out_color = resolved;
+    vec3 out_color;
+    bool has_history = false;
     vec3 mv = imageLoad(in_mv, p).xyz;
     bool finite_mv = !(any(isnan(mv)) || any(isinf(mv)));
     if ((pc.flags & POST_RESET) == 0u && finite_mv) {
@@ -111,7 +122,11 @@ void main() {
             // the reference's do, where the resolve's Gaussian over the 3x3
             // neighbours would blur every frame into the history.
             out_color = mix(hist, load_color(p), pc.taa_blend);
+            has_history = true;
         }
+    }
+    if (!has_history) {
+        out_color = gaussian_resolve(p);
     }
     imageStore(taa_out, p, vec4(out_color, z));
 }
