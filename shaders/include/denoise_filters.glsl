@@ -21,11 +21,33 @@ float hit_distance_factor(float hit_world, float view_z) {
 // --- Reprojection -----------------------------------------------------------
 // The four bilinear taps around last frame's position, each kept only if last
 // frame's surface there lies on this pixel's plane and faces the same way.
+// Where none does, the nearest of the 8 texels around that position that
+// does: the jitter moves a pixel's sample across any crease or edge inside
+// the pixel, so its own history holds the other surface every other frame.
+// Restarting those pixels' histories left them to the history fix, which
+// fills them from one side (brighter lines along every concave corner of the
+// Cornell box); the neighbour's history is the same surface one pixel away.
+// (Accepting the other surface's history instead keeps a mixed history that
+// a blur then spreads across the edge.)
 struct Taps {
     ivec2 base;
     vec4 w;
     float sum;
 };
+
+bool history_holds_surface(ivec2 q, vec3 x, vec3 n, float z, texture2D prev_viewz,
+                           texture2D prev_normal) {
+    if (!inside(q)) {
+        return false;
+    }
+    float pz = load_view_z(prev_viewz, q);
+    vec3 pn = load_normal_roughness(prev_normal, q).xyz;
+    float plane = abs(dot(n, prev_world_position(q, pz) - x));
+    return pz < VIEWZ_SKY && plane <= DENOISE_PLANE_DISTANCE * max(z, 1e-3) && dot(pn, n) >= 0.9;
+}
+
+const ivec2 RING8[8] = ivec2[](ivec2(1, 0), ivec2(-1, 0), ivec2(0, 1), ivec2(0, -1),
+                               ivec2(1, 1), ivec2(-1, 1), ivec2(1, -1), ivec2(-1, -1));
 
 Taps reprojection_taps(vec2 uv_prev, vec3 x, vec3 n, float z, texture2D prev_viewz,
                        texture2D prev_normal) {
@@ -40,18 +62,24 @@ Taps reprojection_taps(vec2 uv_prev, vec3 x, vec3 n, float z, texture2D prev_vie
     vec2 f = pos - vec2(t.base);
     for (int k = 0; k < 4; ++k) {
         ivec2 q = t.base + ivec2(k & 1, k >> 1);
-        if (!inside(q)) {
-            continue;
-        }
-        float pz = load_view_z(prev_viewz, q);
-        vec3 pn = load_normal_roughness(prev_normal, q).xyz;
-        float plane = abs(dot(n, prev_world_position(q, pz) - x));
-        if (pz >= VIEWZ_SKY || plane > DENOISE_PLANE_DISTANCE * max(z, 1e-3) || dot(pn, n) < 0.9) {
+        if (!history_holds_surface(q, x, n, z, prev_viewz, prev_normal)) {
             continue;
         }
         float w = ((k & 1) == 1 ? f.x : 1.0 - f.x) * ((k >> 1) == 1 ? f.y : 1.0 - f.y);
         t.w[k] = w;
         t.sum += w;
+    }
+    if (t.sum <= 1e-3) {
+        ivec2 c = ivec2(floor(pos + 0.5));
+        for (int k = 0; k < 8; ++k) {
+            ivec2 q = c + RING8[k];
+            if (history_holds_surface(q, x, n, z, prev_viewz, prev_normal)) {
+                t.base = q;
+                t.w = vec4(1.0, 0.0, 0.0, 0.0);
+                t.sum = 1.0;
+                break;
+            }
+        }
     }
     return t;
 }

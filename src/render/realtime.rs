@@ -547,6 +547,24 @@ pub fn halton(mut i: u32, b: u32) -> f32 {
     r
 }
 
+/// Frame `index`'s sub-pixel jitter in pixels: Halton (2, 3) points
+/// 1..=`period`, less their mean over the period, so the offsets average to
+/// the pixel's centre. (Less 0.5 they average to (−0.029, −0.037) px at period
+/// 16, which moves every edge of a converged frame by that much: the light's
+/// near and far edges of the Cornell box come out one too bright, one too
+/// dark.)
+pub fn jitter_offset(index: u32, period: u32) -> [f32; 2] {
+    let period = period.max(1);
+    let i = index % period + 1;
+    let mean = |b| (1..=period).map(|k| halton(k, b)).sum::<f32>() / period as f32;
+    // Within NRD's allowed [−0.5, 0.5] for every period (the points lie in
+    // [0, 1) and their mean near the middle); the clamp only makes it certain.
+    [
+        (halton(i, 2) - mean(2)).clamp(-0.5, 0.5),
+        (halton(i, 3) - mean(3)).clamp(-0.5, 0.5),
+    ]
+}
+
 /// The real-time renderer: per frame, NRD's signals traced, denoised,
 /// composed, TAA and the display transform (see [`RealtimeRenderer::record`]).
 /// It owns its images and history; create it once per scene upload and size.
@@ -1019,8 +1037,7 @@ impl RealtimeRenderer {
         let index = self.frame_counter;
         self.frame_counter += 1;
         let jitter = if self.settings.jitter {
-            let i = index % self.settings.jitter_period.max(1) + 1;
-            [halton(i, 2) - 0.5, halton(i, 3) - 0.5]
+            jitter_offset(index, self.settings.jitter_period)
         } else {
             [0.0, 0.0]
         };

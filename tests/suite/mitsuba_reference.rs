@@ -138,9 +138,9 @@ fn luminance_mean(img: &RgbImage) -> f64 {
 /// same 16 samples (a 16-spp accumulation) scores HDR-FLIP 0.081 at 256².
 ///
 /// Ignored until it holds (README, Denoising: against Mitsuba): measured at
-/// 16 / 32 / 64 frames, 256² reblur 0.0979 / 0.0857 / 0.0760, relax 0.0953 /
-/// 0.0855 / 0.0753; 128² reblur 0.1353 / 0.1195 / 0.1035, relax 0.1300 /
-/// 0.1151 / 0.1057.
+/// 16 / 32 / 64 frames (2026-12-20), 256² reblur 0.0945 / 0.0809 / 0.0693,
+/// relax 0.0873 / 0.0751 / 0.0609; 128² reblur 0.1260 / 0.1098 / 0.0929, relax
+/// 0.1141 / 0.0951 / 0.0802.
 #[test]
 #[ignore = "issue 16's acceptance 1, not met yet: run with --ignored (README, Denoising: against Mitsuba)"]
 fn denoised_frame_matches_mitsuba_reference() {
