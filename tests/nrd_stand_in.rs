@@ -8,7 +8,7 @@
 //! texture it binds, the size and three texels. These tests read it back and
 //! check every value against what the CPU knows: the camera's matrices by
 //! what they must do to points (not by recomputing them as the backend
-//! does), the jitter from its own Halton sequence, the frame index and the
+//! does), the jitter from its own Sobol' net, the frame index and the
 //! restart across a camera cut, each binding against the renderer's own
 //! images, the pools' formats and sizes. Without NRD linked (an ordinary
 //! build) they check that NRD is refused clearly instead.
@@ -109,14 +109,34 @@ fn probe_pixel(size: [u32; 2], j: usize) -> [u32; 2] {
     }
 }
 
-fn halton(mut i: u32, base: u32) -> f32 {
-    let (mut f, mut r) = (1.0f64, 0.0f64);
-    while i > 0 {
-        f /= base as f64;
-        r += f * (i % base) as f64;
-        i /= base;
-    }
-    r as f32
+/// The renderer's jitter for `frame`, computed independently of it: the 2D
+/// Sobol' points (the base-2 radical inverse and Sobol's second dimension,
+/// whose generator is Pascal's triangle mod 2: bit j of y is the XOR over the
+/// index's bits k >= j with C(k, j) odd, i.e. j a bit-subset of k) in Gray-code
+/// order, less their mean over the period.
+fn sobol_net_jitter(frame: u32, period: u32) -> [f32; 2] {
+    let point = |k: u32| {
+        let g = k ^ (k >> 1);
+        let (mut x, mut y) = (0.0f64, 0.0f64);
+        for j in 0..32u32 {
+            let scale = 0.5f64.powi(j as i32 + 1);
+            if (g >> j) & 1 == 1 {
+                x += scale;
+            }
+            let bit = (j..32)
+                .filter(|&k| (g >> k) & 1 == 1 && (k & j) == j)
+                .count()
+                % 2;
+            y += scale * bit as f64;
+        }
+        [x, y]
+    };
+    let mean = (0..period).fold([0.0f64; 2], |m, k| {
+        let q = point(k);
+        [m[0] + q[0] / period as f64, m[1] + q[1] / period as f64]
+    });
+    let q = point(frame % period);
+    [(q[0] - mean[0]) as f32, (q[1] - mean[1]) as f32]
 }
 
 /// The Cornell camera moved sideways by `dx`, still looking at the box.
@@ -267,8 +287,7 @@ fn run_and_check(reblur: bool) {
             [1.0, 1.0, 1.0],
             "{what}: motion-vector scale"
         );
-        let i = frame % period + 1;
-        let jitter = [halton(i, 2) - 0.5, halton(i, 3) - 0.5];
+        let jitter = sobol_net_jitter(frame, period);
         let got = rep.floats::<2>(w::CAMERA_JITTER);
         assert!(
             close(got[0], jitter[0], 1e-6) && close(got[1], jitter[1], 1e-6),

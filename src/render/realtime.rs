@@ -226,7 +226,7 @@ pub struct RealtimeSettings {
     pub lobe_choice: bool,
     /// How the diffuse and specular signals are packed (the denoiser's choice).
     pub packing: SignalPacking,
-    /// Sub-pixel camera jitter (Halton 2,3).
+    /// Sub-pixel camera jitter (a centred 16-point Sobol' net in Gray-code order: README, TAA's energy).
     pub jitter: bool,
     /// Paths per signal per pixel and frame (NEE + secondary path each).
     pub paths_per_pixel: u32,
@@ -535,34 +535,57 @@ impl FrameTimings {
     }
 }
 
-/// Radical inverse in base `b` (Halton sequence).
-pub fn halton(mut i: u32, b: u32) -> f32 {
-    let mut f = 1.0;
-    let mut r = 0.0;
-    while i > 0 {
-        f /= b as f32;
-        r += f * (i % b) as f32;
-        i /= b;
-    }
-    r
-}
-
-/// Frame `index`'s sub-pixel jitter in pixels: Halton (2, 3) points
-/// 1..=`period`, less their mean over the period, so the offsets average to
-/// the pixel's centre. (Less 0.5 they average to (−0.029, −0.037) px at period
-/// 16, which moves every edge of a converged frame by that much: the light's
-/// near and far edges of the Cornell box come out one too bright, one too
-/// dark.)
+/// Frame `index`'s sub-pixel jitter in pixels: the points of a 2D Sobol'
+/// sequence (the base-2 radical inverse and Sobol's second dimension, a
+/// (0, 2)-sequence: any 2^k of them in an aligned block form a net, one point
+/// in each 1/2^k stratum of x, of y and of every elementary grid) in Gray-code
+/// order, less their mean over the period, so the offsets average to the
+/// pixel's centre. A static pixel's TAA output is the mean of its samples at
+/// these offsets, so an edge inside a pixel is covered in proportion to its
+/// area within 1/(2·period). Halton (2, 3), which it replaces, does not divide
+/// 16 into base-3 rows (no y offset above 0.93 of the pixel: the Cornell box's
+/// light lost 1 % of the 128² frame at its edges) and its mean is 0.03 / 0.04
+/// px off the centre. The Gray-code order, where consecutive offsets differ
+/// in one direction number, keeps the static displayed shimmer at Halton's
+/// (summed over 48², 64², 80² and 96² Cornell boxes: 2.26 % against Halton's
+/// 2.38 %; natural order: 0.51 % at 64² alone, over `tests/suite/taa.rs`'s bound).
 pub fn jitter_offset(index: u32, period: u32) -> [f32; 2] {
     let period = period.max(1);
-    let i = index % period + 1;
-    let mean = |b| (1..=period).map(|k| halton(k, b)).sum::<f32>() / period as f32;
+    let point = |k: u32| {
+        let gray = k ^ (k >> 1);
+        [radical_inverse_base2(gray), sobol_second_dimension(gray)]
+    };
+    let mut mean = [0.0f64; 2];
+    for k in 0..period {
+        let q = point(k);
+        mean[0] += q[0] / period as f64;
+        mean[1] += q[1] / period as f64;
+    }
+    let q = point(index % period);
     // Within NRD's allowed [−0.5, 0.5] for every period (the points lie in
     // [0, 1) and their mean near the middle); the clamp only makes it certain.
     [
-        (halton(i, 2) - mean(2)).clamp(-0.5, 0.5),
-        (halton(i, 3) - mean(3)).clamp(-0.5, 0.5),
+        ((q[0] - mean[0]) as f32).clamp(-0.5, 0.5),
+        ((q[1] - mean[1]) as f32).clamp(-0.5, 0.5),
     ]
+}
+
+fn radical_inverse_base2(i: u32) -> f64 {
+    i.reverse_bits() as f64 / 4294967296.0
+}
+
+/// Sobol's second dimension: the direction numbers of the Pascal matrix mod 2.
+fn sobol_second_dimension(mut i: u32) -> f64 {
+    let mut v = 1u32 << 31;
+    let mut r = 0u32;
+    while i > 0 {
+        if i & 1 == 1 {
+            r ^= v;
+        }
+        i >>= 1;
+        v ^= v >> 1;
+    }
+    r as f64 / 4294967296.0
 }
 
 /// The real-time renderer: per frame, NRD's signals traced, denoised,

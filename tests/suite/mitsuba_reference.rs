@@ -138,9 +138,9 @@ fn luminance_mean(img: &RgbImage) -> f64 {
 /// same 16 samples (a 16-spp accumulation) scores HDR-FLIP 0.081 at 256².
 ///
 /// Ignored until it holds (README, Denoising: against Mitsuba): measured at
-/// 16 / 32 / 64 frames (2026-12-20), 256² reblur 0.0945 / 0.0809 / 0.0693,
-/// relax 0.0873 / 0.0751 / 0.0609; 128² reblur 0.1260 / 0.1098 / 0.0929, relax
-/// 0.1141 / 0.0951 / 0.0802.
+/// 16 / 32 / 64 frames (2026-12-20), 256² reblur 0.0954 / 0.0810 / 0.0694,
+/// relax 0.0883 / 0.0754 / 0.0605; 128² reblur 0.1299 / 0.1103 / 0.0912, relax
+/// 0.1179 / 0.0963 / 0.0787.
 #[test]
 #[ignore = "issue 16's acceptance 1, not met yet: run with --ignored (README, Denoising: against Mitsuba)"]
 fn denoised_frame_matches_mitsuba_reference() {

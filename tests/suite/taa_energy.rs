@@ -10,10 +10,12 @@
 //! lose several per cent here, most of it at the light (issue 16 measured
 //! -6.2 % at 256² and -13 % at 128² before).
 //!
-//! The Cornell box's case is ignored until it holds (issue 16): at 128² relax
-//! is -1.35 % after 64 frames, from the 16-frame jitter's coverage of the
-//! light's edges (README, Denoising: TAA's energy; a centred Sobol' net as the
-//! jitter passes, but raises the static shimmer over tests/suite/taa.rs's bound).
+//! The Cornell box's light is where the jitter shows: a static pixel's TAA
+//! output is the mean of its samples at the 16 jitter offsets, so the light's
+//! edges are covered only as well as the offsets stratify the pixel. With
+//! Halton (2, 3) offsets (no y offset above 0.93 of the pixel) 128² relax was
+//! -1.35 % after 64 frames; with the centred Sobol' net (one offset in each
+//! 1/16 of x and of y) every case is within 0.65 % (2026-12-20).
 use crate::common;
 
 use std::sync::Arc;
@@ -112,16 +114,15 @@ fn check(name: &str, scene: &Scene, size: u32, denoisers: &[DenoiserSettings]) {
 }
 
 #[test]
-#[ignore = "issue 16's acceptance 2, not met yet: run with --ignored (README, Denoising: TAA's energy)"]
-fn taa_keeps_the_cornell_box_energy() {
-    for size in [128, 256] {
-        check(
-            "Cornell box",
-            &vk_denoise::scene::cornell::cornell_box(),
-            size,
-            &both(),
-        );
-    }
+fn taa_keeps_the_cornell_box_energy_at_128() {
+    let scene = vk_denoise::scene::cornell::cornell_box();
+    check("Cornell box", &scene, 128, &both());
+}
+
+#[test]
+fn taa_keeps_the_cornell_box_energy_at_256() {
+    let scene = vk_denoise::scene::cornell::cornell_box();
+    check("Cornell box", &scene, 256, &both());
 }
 
 // Three tests of about equal cost, which run side by side.
