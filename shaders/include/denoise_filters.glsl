@@ -183,6 +183,12 @@ vec4 poisson_blur(texture2D src, texture2D viewz, texture2D normal_roughness, iv
             continue;
         }
         float w = surface_weight(viewz, normal_roughness, q, x, nr, z, max_angle, specular);
+        // Symmetric: a tap counts only as much as its mirror image through x
+        // does, so beside a crease or a contact the disk shrinks towards the
+        // edge instead of sitting on the open side of the plane (which
+        // carries its light into the darkening towards the corner).
+        ivec2 m = pixel_of(x - t * o.x - b * o.y);
+        w = inside(m) ? min(w, surface_weight(viewz, normal_roughness, m, x, nr, z, max_angle, specular)) : 0.0;
         w *= exp(-2.0 * dot(POISSON8[i], POISSON8[i]));
         sum += w * load_signal(src, q);
         wsum += w;

@@ -138,8 +138,8 @@ fn luminance_mean(img: &RgbImage) -> f64 {
 /// same 16 samples (a 16-spp accumulation) scores HDR-FLIP 0.081 at 256².
 ///
 /// Ignored until it holds (README, Denoising: against Mitsuba): measured at
-/// 16 / 32 / 64 frames (2026-12-20), 256² reblur 0.0954 / 0.0810 / 0.0694,
-/// relax 0.0883 / 0.0754 / 0.0605; 128² reblur 0.1299 / 0.1103 / 0.0912, relax
+/// 16 / 32 / 64 frames (2026-12-20), 256² reblur 0.0935 / 0.0784 / 0.0656,
+/// relax 0.0883 / 0.0754 / 0.0605; 128² reblur 0.1279 / 0.1073 / 0.0880, relax
 /// 0.1179 / 0.0963 / 0.0787.
 #[test]
 #[ignore = "issue 16's acceptance 1, not met yet: run with --ignored (README, Denoising: against Mitsuba)"]
