@@ -12,6 +12,29 @@ layout(set = 0, binding = 22) uniform texture2D viewz;
 layout(set = 0, binding = 23) uniform texture2D normals;
 
 const float kernel[3] = float[](3.0 / 8.0, 1.0 / 4.0, 1.0 / 16.0);
+// How far each tap's geometry weight moves towards its mirror image's (see
+// atrous_pixel). 1 (fully symmetric) scored best against Mitsuba at 128² but
+// slowed the recovery from a camera cut, where young histories lean on the
+// spatial filter, past 2x the steady error 8 frames later (2.5x); 0.5 keeps
+// most of the gain (2.0x).
+const float MIRROR_WEIGHT = 0.5;
+
+// Depth and normal weight of tap q for a pixel at view depth z with normal n
+// (0 off the image and on the sky); qnr returns the tap's normal and roughness.
+// The relative depth difference is widened with the stride (the plane-distance
+// form over-blurs lighting gradients on large planes at this radius).
+float geometry_weight(ivec2 q, float z, vec3 n, float plane_scale, out vec4 qnr) {
+    qnr = vec4(0.0);
+    if (!inside(q)) {
+        return 0.0;
+    }
+    float qz = load_view_z(viewz, q);
+    if (qz >= 1e5) {
+        return 0.0;
+    }
+    qnr = load_normal_roughness(normals, q);
+    return exp(-abs(qz - z) * plane_scale / float(rc.step)) * pow(max(dot(qnr.xyz, n), 0.0), rc.phi_normal);
+}
 
 // Filters pixel p; returns false (outputs untouched) outside the image. The
 // specular result is 0 in the diffuse-only variant.
@@ -38,19 +61,24 @@ bool atrous_pixel(ivec2 p, out vec4 out_d, out vec4 out_s) {
     float wd_sum = 0.0, ws_sum = 0.0;
     for (int y = -2; y <= 2; ++y) {
         for (int x = -2; x <= 2; ++x) {
-            ivec2 q = p + ivec2(x, y) * int(rc.step);
-            if (!inside(q)) {
+            ivec2 o = ivec2(x, y) * int(rc.step);
+            ivec2 q = p + o;
+            vec4 qnr;
+            float g = geometry_weight(q, z, n, plane_scale, qnr);
+            if (g <= 0.0) {
                 continue;
             }
-            float k = kernel[abs(x)] * kernel[abs(y)];
-            float qz = load_view_z(viewz, q);
-            vec4 qnr = load_normal_roughness(normals, q);
-            vec3 qn = qnr.xyz;
-            // Relative depth difference, widened with the stride (the plane-distance
-            // form over-blurs lighting gradients on large planes at this radius).
-            float w_geo = k * exp(-abs(qz - z) * plane_scale / float(rc.step)) * pow(max(dot(qn, n), 0.0), rc.phi_normal);
-            if (qz >= 1e5) {
-                w_geo = 0.0;
+            // Half symmetric: a tap counts partly as much as its mirror image
+            // through p does. Beside a crease or a contact the other surface's
+            // taps drop out, and without their mirrors the kernel sits on the
+            // open side of the plane and carries its light into the darkening
+            // towards the corner (bright lines along the Cornell box's
+            // corners); with them a gradient's two sides cancel.
+            vec4 mnr;
+            g = mix(g, min(g, geometry_weight(p - o, z, n, plane_scale, mnr)), MIRROR_WEIGHT);
+            float w_geo = kernel[abs(x)] * kernel[abs(y)] * g;
+            if (w_geo <= 0.0) {
+                continue;
             }
             vec4 qd = texelFetch(sampler2D(in_diff, nearest_clamp), q, 0);
             // The luminance stop uses the larger of the two variances: a pixel

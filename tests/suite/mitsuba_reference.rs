@@ -139,8 +139,8 @@ fn luminance_mean(img: &RgbImage) -> f64 {
 ///
 /// Ignored until it holds (README, Denoising: against Mitsuba): measured at
 /// 16 / 32 / 64 frames (2026-12-20), 256² reblur 0.0935 / 0.0784 / 0.0656,
-/// relax 0.0883 / 0.0754 / 0.0605; 128² reblur 0.1279 / 0.1073 / 0.0880, relax
-/// 0.1179 / 0.0963 / 0.0787.
+/// relax 0.0863 / 0.0739 / 0.0591; 128² reblur 0.1279 / 0.1073 / 0.0880, relax
+/// 0.1145 / 0.0941 / 0.0759.
 #[test]
 #[ignore = "issue 16's acceptance 1, not met yet: run with --ignored (README, Denoising: against Mitsuba)"]
 fn denoised_frame_matches_mitsuba_reference() {
