@@ -29,7 +29,7 @@ float geometry_weight(ivec2 q, float z, vec3 n, float plane_scale, out vec4 qnr)
         return 0.0;
     }
     float qz = load_view_z(viewz, q);
-    if (qz >= 1e5) {
+    if (qz >= VIEWZ_SKY) {
         return 0.0;
     }
     qnr = load_normal_roughness(normals, q);
@@ -48,7 +48,7 @@ bool atrous_pixel(ivec2 p, out vec4 out_d, out vec4 out_s) {
         cs = texelFetch(sampler2D(in_spec, nearest_clamp), p, 0);
     }
     float z = load_view_z(viewz, p);
-    if (z >= 1e5) {
+    if (z >= VIEWZ_SKY) {
         out_d = cd;
         out_s = cs;
         return true;
