@@ -42,7 +42,16 @@ vec3 primary_dir(uvec2 pixel) {
 
 void realtime_pixel(uvec2 pixel) {
     ivec2 ip = ivec2(pixel);
-    Rng rng = rng_init(pixel, frame.image_size.x, frame.frame_index * 65536u + pass.sample_base, frame.seed);
+    // Low-discrepancy across frames (SIGNAL_SOBOL): path k of frame f is
+    // sample f·paths + k of the pixel's Owen-scrambled Sobol' sequence, so a
+    // pixel's paths over consecutive frames stratify every draw as reference
+    // mode's samples do (the history averages them); the same dimensions
+    // restart for each path. Otherwise white noise per frame.
+    bool sobol = (frame.signal_flags & SIGNAL_SOBOL) != 0u;
+    uint frame_paths = max(pass.sample_count, 1u);
+    uint first_sample = frame.frame_index * frame_paths + pass.sample_base;
+    Rng rng = sobol ? rng_init_sobol(pixel, frame.image_size.x, first_sample, frame.seed)
+                    : rng_init(pixel, frame.image_size.x, frame.frame_index * 65536u + pass.sample_base, frame.seed);
     vec3 dir0 = primary_dir(pixel);
     vec3 ray_origin = frame.cam_position;
     vec3 ray_dir = dir0;
@@ -136,7 +145,12 @@ void realtime_pixel(uvec2 pixel) {
     float hit_diff = 0.0, hit_spec = 0.0;
     // An unlit surface is all direct image (its emission): nothing to trace.
     uint paths = s.unlit ? 0u : max(pass.sample_count, 1u);
+    uint path_dimension = rng.dimension;
     for (uint k = 0u; k < paths; ++k) {
+        if (sobol) {
+            rng.sample_index = first_sample + k;
+            rng.dimension = path_dimension;
+        }
         // Punctual lights once, with the first path's NEE (one shadow-ray site
         // in the shader); delta lights have nothing to denoise, so they go to
         // the direct image.

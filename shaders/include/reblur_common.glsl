@@ -27,6 +27,10 @@ layout(set = 1, binding = 2) uniform ReblurConstants {
     uint pass_kind;            // 0 pre-pass, 1 blur, 2 post-blur (rotates the kernel)
     float lobe_angle_fraction;
     float roughness_fraction;
+    float stabilized_history_fraction; // stabilized history cap, a fraction of the main history's length
+    float pad0;
+    float pad1;
+    float pad2;
     DENOISE_CAMERA_FIELDS
 } rc;
 

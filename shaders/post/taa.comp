@@ -1,7 +1,8 @@
 #version 460
-// Temporal anti-aliasing in HDR, before tonemapping. Without a history the
-// current frame is resolved at the pixel centre from its jittered 3x3
-// neighbourhood (a Blackman-Harris-like Gaussian of each sample's offset);
+// Temporal anti-aliasing in HDR, before tonemapping. After a reset a pixel
+// starts from its own jittered sample; disoccluded, from the current frame
+// resolved at the pixel centre from its jittered 3x3 neighbourhood (a
+// Blackman-Harris-like Gaussian of each sample's offset);
 // with one it adds the pixel's own sample (see the blend); last frame's output
 // is reprojected through the motion vectors (bilinear), rejected where its
 // stored view Z disagrees with this surface's (disocclusion) or it falls off
@@ -126,7 +127,15 @@ void main() {
         }
     }
     if (!has_history) {
-        out_color = gaussian_resolve(p);
+        // After a reset every pixel starts from its own sample: the history
+        // then holds only the pixel's samples, which average to its box
+        // integral. The 3x3 resolve is a blurred estimate that stayed in the
+        // running mean at weight 1/n (after 16 frames 1/16 of every edge and
+        // partly covered pixel still came from the neighbours: the Cornell
+        // box's floor edge 40 % dark at 128²; HDR-FLIP against Mitsuba relax
+        // 0.111 -> 0.106). A pixel disoccluded beside long histories still
+        // gets the resolve, which matches their smoothness.
+        out_color = (pc.flags & POST_RESET) != 0u ? load_color(p) : gaussian_resolve(p);
     }
     imageStore(taa_out, p, vec4(out_color, z));
 }

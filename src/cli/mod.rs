@@ -150,10 +150,12 @@ pub struct SceneArgs {
     /// texture at full resolution, the pixel's true integral: see README)
     #[arg(long, value_enum)]
     pub texture_prefilter: Option<OnOff>,
-    /// Reference mode's random numbers: `sobol` (padded Owen-scrambled Sobol',
-    /// the default: less error per sample) or `independent` (white noise)
-    #[arg(long, value_enum, default_value_t = SamplerArg::Sobol)]
-    pub sampler: SamplerArg,
+    /// The paths' random numbers: `sobol` (padded Owen-scrambled Sobol': less
+    /// error per sample; in real-time mode over the frames a history averages)
+    /// or `independent` (white noise). Default: sobol in reference mode,
+    /// independent in real-time mode (see `RealtimeSettings::sampler`)
+    #[arg(long, value_enum)]
+    pub sampler: Option<SamplerArg>,
     /// Ignore the materials' normal textures (shading normals from the mesh),
     /// as `reference_render.py --no-normal-maps` does: for comparisons with a
     /// renderer whose normal-map tangent frame differs from glTF's
@@ -170,6 +172,15 @@ pub struct SceneArgs {
 pub enum SamplerArg {
     Sobol,
     Independent,
+}
+
+impl SamplerArg {
+    pub fn to_sampler(self) -> Sampler {
+        match self {
+            SamplerArg::Sobol => Sampler::Sobol,
+            SamplerArg::Independent => Sampler::Independent,
+        }
+    }
 }
 
 #[derive(Clone, Copy, ValueEnum, PartialEq, Eq, Debug)]
@@ -555,10 +566,9 @@ pub fn settings(args: &SceneArgs, spp: u32, camera: Camera) -> RenderSettings {
     if let Some(p) = args.texture_prefilter {
         s.texture_prefilter = p == OnOff::On;
     }
-    s.sampler = match args.sampler {
-        SamplerArg::Sobol => Sampler::Sobol,
-        SamplerArg::Independent => Sampler::Independent,
-    };
+    if let Some(sampler) = args.sampler {
+        s.sampler = sampler.to_sampler();
+    }
     s
 }
 

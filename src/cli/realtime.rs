@@ -10,6 +10,9 @@ pub fn settings(scene: &SceneArgs, rt: &RealtimeArgs, spp: u32) -> RealtimeSetti
     let mut s = RealtimeSettings::new(scene.size.0, scene.size.1);
     s.max_bounces = scene.bounces;
     s.seed = scene.seed;
+    if let Some(sampler) = scene.sampler {
+        s.sampler = sampler.to_sampler();
+    }
     s.env = EnvParams {
         intensity: scene.env_intensity,
         rotation_deg: scene.env_rotation,

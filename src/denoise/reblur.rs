@@ -34,7 +34,10 @@ pub struct ReblurSettings {
     /// surface is seen at an angle: Cornell box 128², HDR-FLIP 0.116 at 30 px, 0.111 at 45, 0.113
     /// at 60). All radii are pixels at 1080p and scale with the render height.
     pub max_blur_radius: f32,
-    /// Smallest diffuse blur radius, pixels (NRD: minBlurRadius, 1).
+    /// Smallest diffuse blur radius, pixels (NRD: minBlurRadius, 1). Kept small:
+    /// the blur is recurrent, so a floor under its radius compounds frame after
+    /// frame (Cornell box 128² against Mitsuba, 16 / 64 frames: HDR-FLIP 0.113 /
+    /// 0.086 at the default, 0.110 / 0.091 at 1 render pixel, 0.108 / 0.108 at 2).
     pub min_blur_radius: f32,
     /// Pre-pass radii (NRD: diffusePrepassBlurRadius 30, specularPrepassBlurRadius 50). The
     /// diffuse one is off by default: the pre-pass sizes its blur by the pixel's own 1-path
@@ -49,8 +52,19 @@ pub struct ReblurSettings {
     /// Relative plane-distance tolerance of the disocclusion test and the blur weights
     /// (NRD: disocclusionThreshold, 0.01).
     pub plane_distance: f32,
-    /// Stabilized history cap (NRD: maxStabilizedFrameNum, 31; 0 turns stabilization off).
+    /// Stabilized history cap (NRD: maxStabilizedFrameNum, 31; 0 or 1 turns
+    /// stabilization off). With TAA on it costs: averaging the denoiser's
+    /// outputs again keeps its first, blurriest frames in the image, and TAA
+    /// then averages them once more (Cornell box against Mitsuba, TAA on, 16 /
+    /// 64 frames, 128²: HDR-FLIP 0.123 / 0.088 with 31, 0.113 / 0.086 off);
+    /// without TAA it pays (the 64² composed frame's steady relMSE 0.0018 with
+    /// 31, 0.0035 off, and the camera-cut bound fails off), so it stays on.
     pub max_stabilized_frames: u32,
+    /// Caps the stabilized history's length at this fraction of the main
+    /// history's, so that it averages only outputs of like quality (0: no
+    /// cap). With the Sobol' sampler, three seeds at 16 frames, 128²: 0.114
+    /// with no cap, 0.106 with 0.25, 0.103 with stabilization off.
+    pub stabilized_history_fraction: f32,
     /// Neighbourhood clamp of the stabilized history, in standard deviations.
     pub antilag_sigma: f32,
     /// Allowed normal deviation as a fraction of the lobe's half-angle (NRD: lobeAngleFraction, 0.5).
@@ -71,6 +85,7 @@ impl Default for ReblurSettings {
             post_blur_radius_scale: 0.5,
             plane_distance: 0.02,
             max_stabilized_frames: 31,
+            stabilized_history_fraction: 0.0,
             antilag_sigma: 1.5,
             lobe_angle_fraction: 0.5,
             roughness_fraction: 0.15,
@@ -100,8 +115,13 @@ struct Constants {
     pass_kind: u32,
     lobe_angle_fraction: f32,
     roughness_fraction: f32,
+    stabilized_history_fraction: f32,
+    pad: [f32; 3],
     camera: CameraConstants,
 }
+
+// std140: the camera block starts on a 16-byte boundary in the shaders.
+const _: () = assert!(std::mem::offset_of!(Constants, camera) % 16 == 0);
 
 /// The render height the radii are given for.
 const REFERENCE_HEIGHT: f32 = 1080.0;
@@ -162,7 +182,7 @@ impl ReblurDenoiser {
                 p(shaders::REBLUR_TEMPORAL_COMP, 10, 3),
                 p(shaders::REBLUR_HISTORY_FIX_COMP, 5, 2),
                 p(shaders::REBLUR_BLUR_COMP, 5, 2),
-                p(shaders::REBLUR_STABILIZE_COMP, 9, 4),
+                p(shaders::REBLUR_STABILIZE_COMP, 10, 4),
                 p(shaders::REBLUR_KEEP_HISTORY_COMP, 4, 4),
             ],
             permanent_pool,
@@ -255,6 +275,8 @@ impl DenoiserBackend for ReblurDenoiser {
             pass_kind,
             lobe_angle_fraction: s.lobe_angle_fraction.clamp(0.01, 1.0),
             roughness_fraction: s.roughness_fraction.max(0.01),
+            stabilized_history_fraction: s.stabilized_history_fraction.max(0.0),
+            pad: [0.0; 3],
             camera: CameraConstants::new(frame),
         };
         let prepass = c(0, 1.0);
@@ -343,6 +365,7 @@ impl DenoiserBackend for ReblurDenoiser {
                     (T, P(P_STAB_SPEC)),
                     (T, P(P_VIEWZ)),
                     (T, P(P_NORMAL)),
+                    (T, P(P_DATA + cur)),
                     (S, out[0]),
                     (S, out[1]),
                     (S, scratch[0]),

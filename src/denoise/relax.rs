@@ -105,6 +105,9 @@ struct Constants {
     camera: CameraConstants,
 }
 
+// std140: the camera block starts on a 16-byte boundary in the shaders.
+const _: () = assert!(std::mem::offset_of!(Constants, camera) % 16 == 0);
+
 const TEMPORAL: usize = 0;
 const VARIANCE: usize = 1;
 const ATROUS: usize = 2;

@@ -5,7 +5,7 @@
 use super::frame::{CameraBasis, FrameUniforms};
 use super::pipelines::{self, binding, SharedTraceKernel, TraceKernel};
 use super::post::{PostImages, PostPasses, PostSettings};
-use super::reference::PassConstants;
+use super::reference::{PassConstants, Sampler};
 use super::scene_gpu::{EnvParams, GpuScene, SceneFeatures};
 use crate::denoise::{DenoiseFrame, DenoisedSignals, Denoiser, DenoiserSettings};
 use crate::gpu::graph::{BufferUse, FrameGraph, ImageState, ImageUse, Pass, Work};
@@ -218,6 +218,17 @@ pub struct RealtimeSettings {
     pub max_bounces: u32,
     /// Seed of the per-pixel random sequences.
     pub seed: u32,
+    /// The paths' random numbers. [`Sampler::Independent`] (the default):
+    /// white noise per frame. [`Sampler::Sobol`]: path k of frame f is sample
+    /// f·paths + k of the pixel's Owen-scrambled Sobol' sequence, so the paths
+    /// a history averages over consecutive frames are stratified as reference
+    /// mode's samples are. Against Mitsuba (Cornell box, 16 frames, TAA on)
+    /// it lowers HDR-FLIP by 8–12 % (256² relax 0.086 → 0.077, reblur
+    /// 0.087 → 0.079; 128² relax 0.106 → 0.099); not the default yet because
+    /// the converged error falls further than a young history's, so relax's
+    /// camera-cut recovery (8 frames after a cut, against the steady error,
+    /// bound 2×) rises from 1.98× to 2.2× (six seeds' mean; README, Denoising).
+    pub sampler: Sampler,
     /// Environment intensity and rotation.
     pub env: EnvParams,
     /// Primary surface replacement through perfect mirrors, up to this many hops (0 = off).
@@ -268,6 +279,7 @@ impl RealtimeSettings {
             height,
             max_bounces: 64,
             seed: 0,
+            sampler: Sampler::Independent,
             env: EnvParams::default(),
             psr_max_hops: 4,
             lobe_choice: false,
@@ -1090,6 +1102,9 @@ impl RealtimeRenderer {
         }
         if self.settings.psr_max_hops > 0 {
             u.signal_flags |= 4;
+        }
+        if self.settings.sampler == Sampler::Sobol {
+            u.signal_flags |= 8;
         }
         FrameSetup {
             state: FrameState {

@@ -81,7 +81,7 @@ pub enum Sampler {
     /// noise at the same sample count, most at powers of two.
     #[default]
     Sobol,
-    /// Independent white noise (PCG) in every dimension, as real-time frames use.
+    /// Independent white noise (PCG) in every dimension.
     Independent,
 }
 

@@ -135,12 +135,15 @@ fn luminance_mean(img: &RgbImage) -> f64 {
 /// (one path per signal per frame, denoised, composed, TAA on: the linear HDR
 /// image an EXR of the frame holds) after 16 frames of a static camera,
 /// against Mitsuba's 4096-spp render. Intel Open Image Denoise 2.5 given the
-/// same 16 samples (a 16-spp accumulation) scores HDR-FLIP 0.081 at 256².
+/// same 16 samples (a 16-spp accumulation) scores HDR-FLIP 0.081 at 256²
+/// (measured again 2026-12-21 on reference mode's 16-spp Sobol' render with
+/// colour only: 0.075 at 256², 0.098 at 128²).
 ///
 /// Ignored until it holds (README, Denoising: against Mitsuba): measured at
-/// 16 / 32 / 64 frames (2026-12-20), 256² reblur 0.0935 / 0.0784 / 0.0656,
-/// relax 0.0863 / 0.0739 / 0.0591; 128² reblur 0.1279 / 0.1073 / 0.0880, relax
-/// 0.1145 / 0.0941 / 0.0759.
+/// 16 / 32 / 64 frames (2026-12-21), 256² reblur 0.0934 / 0.0783 / 0.0656,
+/// relax 0.0860 / 0.0738 / 0.0590; 128² reblur 0.1232 / 0.1053 / 0.0875, relax
+/// 0.1089 / 0.0918 / 0.0754. With `Sampler::Sobol` at 16 frames, relax 256²
+/// 0.077, 128² 0.099 (README, Denoising: "First frames").
 #[test]
 #[ignore = "issue 16's acceptance 1, not met yet: run with --ignored (README, Denoising: against Mitsuba)"]
 fn denoised_frame_matches_mitsuba_reference() {

@@ -3,6 +3,9 @@
 // output, reprojected like the main one, clamped to the mean ± k·σ of this
 // frame's 3x3 neighbourhood (YCoCg) so it cannot lag; the clamp's pull is the
 // anti-lag signal that shortens the stabilized history where lighting changed.
+// Its length can be held under a fraction of the main history's, so that it
+// does not keep the first, blurriest outputs
+// (ReblurSettings::stabilized_history_fraction).
 layout(local_size_x = 8, local_size_y = 8, local_size_z = 1) in;
 
 #include "include/reblur_common.glsl"
@@ -16,13 +19,14 @@ layout(set = 0, binding = 25) uniform texture2D prev_stab_diff;
 layout(set = 0, binding = 26) uniform texture2D prev_stab_spec;
 layout(set = 0, binding = 27) uniform texture2D prev_viewz;
 layout(set = 0, binding = 28) uniform texture2D prev_normal;
+layout(set = 0, binding = 29) uniform texture2D data; // main history lengths (diffuse, specular)
 layout(set = 0, binding = 3, rgba16f) uniform writeonly image2D out_diff;
 layout(set = 0, binding = 4, rgba16f) uniform writeonly image2D out_spec;
 layout(set = 0, binding = 5, rgba16f) uniform writeonly image2D stab_diff; // rgb + stabilized length
 layout(set = 0, binding = 6, rgba16f) uniform writeonly image2D stab_spec;
 
 // Clamps the reprojected history to this frame's neighbourhood and blends.
-vec4 stabilize(vec4 c, vec4 hist, bool valid, vec3 mean, vec3 sigma, out float len) {
+vec4 stabilize(vec4 c, vec4 hist, bool valid, vec3 mean, vec3 sigma, float main_len, out float len) {
     if (!valid) {
         len = 1.0;
         return c;
@@ -32,6 +36,9 @@ vec4 stabilize(vec4 c, vec4 hist, bool valid, vec3 mean, vec3 sigma, out float l
     // Anti-lag: the further the history sat outside the box, the shorter it gets.
     float pull = abs(hist.x - clamped.x) / max(sigma.x, 1e-4 * max(mean.x, 1e-4));
     len = min(hist.w / (1.0 + pull * pull) + 1.0, rc.max_stabilized_frames);
+    if (rc.stabilized_history_fraction > 0.0) {
+        len = min(len, max(1.0, rc.stabilized_history_fraction * main_len));
+    }
     return vec4(mix(clamped, c.rgb, 1.0 / len), c.w);
 }
 
@@ -103,11 +110,12 @@ void main() {
         }
     }
     float ld, ls;
-    vec4 od = stabilize(cd, hd, vd, m1d, sd, ld);
+    vec2 main_len = texelFetch(sampler2D(data, nearest_clamp), p, 0).xy;
+    vec4 od = stabilize(cd, hd, vd, m1d, sd, main_len.x, ld);
     imageStore(out_diff, p, f16_round(od));
     imageStore(stab_diff, p, f16_round(vec4(od.rgb, ld)));
     if (DENOISE_SPECULAR) {
-        vec4 os = stabilize(cs, hs, vs, m1s, ss, ls);
+        vec4 os = stabilize(cs, hs, vs, m1s, ss, main_len.y, ls);
         imageStore(out_spec, p, f16_round(os));
         imageStore(stab_spec, p, f16_round(vec4(os.rgb, ls)));
     }
