@@ -222,9 +222,10 @@ pub struct RealtimeSettings {
     /// white noise per frame. [`Sampler::Sobol`]: path k of frame f is sample
     /// f·paths + k of the pixel's Owen-scrambled Sobol' sequence, so the paths
     /// a history averages over consecutive frames are stratified as reference
-    /// mode's samples are. Against Mitsuba (Cornell box, 16 frames, TAA on)
-    /// it lowers HDR-FLIP by 8–12 % (256² relax 0.086 → 0.077, reblur
-    /// 0.087 → 0.079; 128² relax 0.106 → 0.099); not the default yet because
+    /// mode's samples are. Against Mitsuba (Cornell box, 16 frames, TAA on,
+    /// seed 0) it lowers HDR-FLIP by 5–8 % (256² relax 0.0860 → 0.0801,
+    /// reblur 0.0934 → 0.0892; 128² relax 0.1089 → 0.1005, reblur 0.1232 →
+    /// 0.1166); not the default yet because
     /// the converged error falls further than a young history's, so relax's
     /// camera-cut recovery (8 frames after a cut, against the steady error,
     /// bound 2×) rises from 1.98× to 2.2× (six seeds' mean; README, Denoising).
