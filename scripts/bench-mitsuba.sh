@@ -14,6 +14,7 @@
 #   SPP       samples per pixel of the timed renders (default 1024), SIZE the square size (256)
 #   SAMPLERS  our samplers to time (default "sobol independent")
 #   ROUNDS    timed renders per renderer and setting (default 2; the fastest counts)
+#   SCENES    which scenes (default "cornell helmet")
 # Scenes: the shared Cornell box (camera 0; reference: Mitsuba's 4096-spp render in shared/)
 # and DamagedHelmet under royal_esplanade (reference: Mitsuba at 4096 spp, made once, cached in
 # OUT). Normal maps are off on both sides for the helmet (the two renderers' tangent frames
@@ -28,6 +29,7 @@ SPP=${SPP:-1024}
 SIZE=${SIZE:-256}
 SAMPLERS=${SAMPLERS:-sobol independent}
 ROUNDS=${ROUNDS:-2}
+SCENES=${SCENES:-cornell helmet}
 PY="$VENV/bin/python"
 TOOLS="$SHARED/tools"
 if [ ! -x "$PY" ] || ! "$PY" -c "import mitsuba" 2>/dev/null; then
@@ -79,7 +81,7 @@ TABLE="$OUT/time_to_error.md"
   echo "| scene | renderer | spp | render s (fastest of $ROUNDS) | relMSE | without 0.1 % worst px | time x relMSE | ratio to Mitsuba |"
   echo "| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: |"
 } >"$TABLE"
-for scene in cornell helmet; do
+for scene in $SCENES; do
   "scene_$scene"
   declare -A best=()
   for round in $(seq "$ROUNDS"); do

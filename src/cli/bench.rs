@@ -306,7 +306,7 @@ fn scaling(args: &BenchArgs) -> Result<()> {
     let ctx = context(args.scene.device)?;
     let (w, h) = args.scene.size;
     println!(
-        "device: {} ({}), camera rays, {}x{}, {} per pixel",
+        "device: {} ({}), camera rays, {}x{}, {} per pixel, fastest of 3 runs",
         ctx.caps.device_name, ctx.caps.driver_name, w, h, args.cast_rays
     );
     println!("| triangles | upload + BVH build ms | Mrays/s | ns per ray | x of the smallest |");
@@ -323,16 +323,22 @@ fn scaling(args: &BenchArgs) -> Result<()> {
         let mut warm = settings(&args.scene, 1, camera.clone());
         renderer.render(&warm, Kernel::RayCast, &mut |_, _| {})?;
         warm.spp = args.cast_rays;
-        let t = std::time::Instant::now();
-        let cast = renderer.render(&warm, Kernel::RayCast, &mut |_, _| {})?;
-        let secs = gpu_or_wall_secs(cast.gpu_ms, t.elapsed().as_secs_f64());
-        let ns = secs * 1e9 / cast.rays.max(1) as f64;
+        // The fastest of 3 runs: on a shared CPU (lavapipe) single runs vary
+        // by ±20 %, as much as a step of the table.
+        let (mut secs, mut rays) = (f64::INFINITY, 0u64);
+        for _ in 0..3 {
+            let t = std::time::Instant::now();
+            let cast = renderer.render(&warm, Kernel::RayCast, &mut |_, _| {})?;
+            secs = secs.min(gpu_or_wall_secs(cast.gpu_ms, t.elapsed().as_secs_f64()));
+            rays = cast.rays;
+        }
+        let ns = secs * 1e9 / rays.max(1) as f64;
         let base = *first_ns.get_or_insert(ns);
         println!(
             "| {} | {:.0} | {:.3} | {:.1} | {:.2} |",
             scene.triangle_count(),
             build_ms,
-            cast.rays as f64 / secs / 1e6,
+            rays as f64 / secs / 1e6,
             ns,
             ns / base
         );

@@ -254,34 +254,35 @@ pub fn build_tlas(
 
 /// Reorders a triangle list (`indices`, three per triangle, into
 /// `positions`) so that triangles near each other in space are near each
-/// other in the list: the leaf order of a median-split k-d tree over the
-/// triangle centroids (split at the median of the widest axis, recursively).
+/// other in the list: the leaf order of a balanced k-d tree over the
+/// triangles (see [`spatially_coherent_boxes`]).
 ///
-/// Why: lavapipe's BVH builder groups triangles largely in the order it is
-/// given them, so a mesh stored in vertex-cache order (most exported assets)
-/// or at random gets a tree whose boxes overlap almost everywhere. Measured
-/// on lavapipe (camera rays, 64x64): a shuffled 100k-triangle sphere 0.001 ->
-/// 0.55 Mrays/s, ToyCar 0.001 -> 0.15, MetalRoughSpheresNoTextures 0.057 ->
-/// 0.70, DamagedHelmet 0.37 -> 0.78; a Morton order did less well on the
-/// last two (0.49, 0.75). Hardware builders sort spatially themselves, so for
-/// them the order changes nothing.
+/// Why: lavapipe's BVH builder (Mesa 25.0) does not sort at all: it builds a
+/// balanced binary tree over the primitives in the order it is given them,
+/// the first `ceil(n / 2)` on the left, recursively. A mesh stored in
+/// vertex-cache order (most exported assets) or at random gets a tree whose
+/// boxes overlap almost everywhere; given this order, its tree is ours.
+/// Measured on lavapipe (camera rays, 64x64): a shuffled 100k-triangle sphere
+/// 0.001 -> 0.55 Mrays/s, ToyCar 0.001 -> 0.15, MetalRoughSpheresNoTextures
+/// 0.057 -> 0.70, DamagedHelmet 0.37 -> 0.78; a Morton order did less well on
+/// the last two (0.49, 0.75). Hardware builders sort spatially themselves, so
+/// for them the order changes nothing.
 pub(crate) fn spatially_coherent_triangles(positions: &[[f32; 3]], indices: &[u32]) -> Vec<u32> {
-    let centroids: Vec<[f32; 3]> = indices
+    let boxes: Vec<Aabb> = indices
         .chunks_exact(3)
         .map(|t| {
-            let mut c = [0f32; 3];
+            let mut b = Aabb::EMPTY;
             for &i in t {
                 // An index past the vertex list is the importer's to refuse;
                 // here it only must not panic.
-                let p = positions.get(i as usize).copied().unwrap_or([0.0; 3]);
-                for a in 0..3 {
-                    c[a] += p[a] / 3.0;
-                }
+                b.grow(&Aabb::point(
+                    positions.get(i as usize).copied().unwrap_or([0.0; 3]),
+                ));
             }
-            c
+            b
         })
         .collect();
-    spatially_coherent_order(&centroids)
+    spatially_coherent_boxes(&boxes)
         .iter()
         .flat_map(|&t| {
             let t = t as usize * 3;
@@ -290,47 +291,122 @@ pub(crate) fn spatially_coherent_triangles(positions: &[[f32; 3]], indices: &[u3
         .collect()
 }
 
-/// The indices of `points` in the leaf order of a median-split k-d tree (see
-/// [`spatially_coherent_triangles`]); non-finite coordinates sort as equal.
-pub(crate) fn spatially_coherent_order(points: &[[f32; 3]]) -> Vec<u32> {
-    let mut ids: Vec<u32> = (0..points.len() as u32).collect();
-    median_split(points, &mut ids);
+/// The indices of `points` in the leaf order of a balanced k-d tree (see
+/// [`spatially_coherent_boxes`]); non-finite coordinates sort as equal.
+#[cfg(test)]
+fn spatially_coherent_order(points: &[[f32; 3]]) -> Vec<u32> {
+    let boxes: Vec<Aabb> = points.iter().map(|&p| Aabb::point(p)).collect();
+    spatially_coherent_boxes(&boxes)
+}
+
+/// The indices of `boxes` in the leaf order of a balanced k-d tree over their
+/// centres whose every split puts the first `ceil(n / 2)` on the left, exactly
+/// where lavapipe's builder splits the list (a tree split at `floor(n / 2)`
+/// leaves one primitive of the other half in every odd-sized node's box), and
+/// whose axis at each split is the one with the smaller surface-area cost of
+/// the two halves.
+pub(crate) fn spatially_coherent_boxes(boxes: &[Aabb]) -> Vec<u32> {
+    let centres: Vec<[f32; 3]> = boxes.iter().map(Aabb::centre).collect();
+    let mut ids: Vec<u32> = (0..boxes.len() as u32).collect();
+    let mut keyed = vec![(0f32, 0u32); boxes.len()];
+    balanced_split(boxes, &centres, &mut ids, &mut keyed);
     ids
 }
 
-fn median_split(points: &[[f32; 3]], ids: &mut [u32]) {
-    // Recursion depth is log2(len): every split halves the range.
-    if ids.len() <= 2 {
-        return;
-    }
-    let mut lo = [f32::INFINITY; 3];
-    let mut hi = [f32::NEG_INFINITY; 3];
-    for &i in ids.iter() {
-        for a in 0..3 {
-            let v = points[i as usize][a];
+/// An axis-aligned box; non-finite coordinates are left out of it.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Aabb {
+    lo: [f32; 3],
+    hi: [f32; 3],
+}
+
+impl Aabb {
+    const EMPTY: Aabb = Aabb {
+        lo: [f32::INFINITY; 3],
+        hi: [f32::NEG_INFINITY; 3],
+    };
+
+    /// The box of one point.
+    pub(crate) fn point(p: [f32; 3]) -> Aabb {
+        let mut b = Aabb::EMPTY;
+        for (a, &v) in p.iter().enumerate() {
             if v.is_finite() {
-                lo[a] = lo[a].min(v);
-                hi[a] = hi[a].max(v);
+                b.lo[a] = v;
+                b.hi[a] = v;
             }
         }
+        b
     }
-    let extent = |a: usize| if hi[a] > lo[a] { hi[a] - lo[a] } else { 0.0 };
-    let axis = (0..3)
-        .max_by(|&a, &b| extent(a).total_cmp(&extent(b)))
-        .unwrap_or(0);
-    let coord = |i: u32| {
-        let v = points[i as usize][axis];
-        if v.is_finite() {
-            v
+
+    /// This box grown to hold `other`.
+    pub(crate) fn grow(&mut self, other: &Aabb) {
+        for a in 0..3 {
+            self.lo[a] = self.lo[a].min(other.lo[a]);
+            self.hi[a] = self.hi[a].max(other.hi[a]);
+        }
+    }
+
+    fn extent(&self, a: usize) -> f32 {
+        if self.hi[a] > self.lo[a] {
+            self.hi[a] - self.lo[a]
         } else {
             0.0
         }
+    }
+
+    /// Half the surface area: the surface-area heuristic's weight.
+    fn half_area(&self) -> f64 {
+        let [x, y, z] = [0, 1, 2].map(|a| self.extent(a) as f64);
+        x * y + y * z + z * x
+    }
+
+    /// The centre, 0 on an axis where the box is empty.
+    fn centre(&self) -> [f32; 3] {
+        [0, 1, 2].map(|a| {
+            if self.hi[a] >= self.lo[a] {
+                0.5 * self.lo[a] + 0.5 * self.hi[a]
+            } else {
+                0.0
+            }
+        })
+    }
+}
+
+fn balanced_split(boxes: &[Aabb], centres: &[[f32; 3]], ids: &mut [u32], keyed: &mut [(f32, u32)]) {
+    // Recursion depth is log2(len): every split halves the range.
+    let n = ids.len();
+    if n <= 2 {
+        return;
+    }
+    let left = n.div_ceil(2);
+    let bounds = |keyed: &[(f32, u32)]| {
+        let mut b = Aabb::EMPTY;
+        for &(_, i) in keyed {
+            b.grow(&boxes[i as usize]);
+        }
+        b
     };
-    let mid = ids.len() / 2;
-    ids.select_nth_unstable_by(mid, |&x, &y| coord(x).total_cmp(&coord(y)));
-    let (left, right) = ids.split_at_mut(mid);
-    median_split(points, left);
-    median_split(points, right);
+    let mut best = f64::INFINITY;
+    for axis in [0usize, 1, 2] {
+        // (key, id) pairs side by side: the selection then runs over one
+        // contiguous array, not through the ids into the centres.
+        for (k, &i) in keyed.iter_mut().zip(ids.iter()) {
+            *k = (centres[i as usize][axis], i);
+        }
+        keyed.select_nth_unstable_by(left, |x, y| x.0.total_cmp(&y.0));
+        let (l, r) = keyed.split_at(left);
+        let cost = bounds(l).half_area() * l.len() as f64 + bounds(r).half_area() * r.len() as f64;
+        if axis == 0 || cost < best {
+            best = cost;
+            for (i, &(_, k)) in ids.iter_mut().zip(keyed.iter()) {
+                *i = k;
+            }
+        }
+    }
+    let (ids_l, ids_r) = ids.split_at_mut(left);
+    let (keyed_l, keyed_r) = keyed.split_at_mut(left);
+    balanced_split(boxes, centres, ids_l, keyed_l);
+    balanced_split(boxes, centres, ids_r, keyed_r);
 }
 
 #[cfg(test)]
@@ -350,7 +426,7 @@ mod tests {
         let sorted = spatially_coherent_triangles(&positions, &indices);
         let mut original: Vec<[u32; 3]> = indices.chunks(3).map(|c| [c[0], c[1], c[2]]).collect();
         let mut reordered: Vec<[u32; 3]> = sorted.chunks(3).map(|c| [c[0], c[1], c[2]]).collect();
-        // Leaves of a median split: pairs {0,1} {2,3} {4,5} {6,7} in order.
+        // Leaves of a balanced split: pairs {0,1} {2,3} {4,5} {6,7} in order.
         let xs_after: Vec<u32> = reordered
             .iter()
             .map(|t| positions[t[0] as usize][0] as u32 / 2)
@@ -359,6 +435,44 @@ mod tests {
         original.sort();
         reordered.sort();
         assert_eq!(original, reordered);
+    }
+
+    #[test]
+    fn every_node_of_the_builders_tree_splits_by_a_plane() {
+        // lavapipe's builder takes the list as it is and splits [first, last]
+        // after (first + last) / 2. Over our order, each of its nodes must
+        // then be one of our k-d cells: the two children's points lie on the
+        // two sides of one axis-aligned plane (a split at floor(n / 2) would
+        // put a point of the other cell in every odd-sized node).
+        let mut state = 12345u32;
+        let mut next = || {
+            state = state.wrapping_mul(747796405).wrapping_add(2891336453);
+            (state >> 8) as f32 / 16777216.0
+        };
+        for n in [5usize, 37, 101, 999] {
+            let points: Vec<[f32; 3]> = (0..n).map(|_| [next(), next(), next()]).collect();
+            let order = spatially_coherent_order(&points);
+            let mut stack = vec![(0usize, n - 1)];
+            while let Some((first, last)) = stack.pop() {
+                if first >= last {
+                    continue;
+                }
+                let split = (first + last) / 2;
+                let side = |range: std::ops::RangeInclusive<usize>, a: usize| {
+                    let v = range.map(|i| points[order[i] as usize][a]);
+                    v.fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), x| {
+                        (lo.min(x), hi.max(x))
+                    })
+                };
+                let separable = (0..3).any(|a| {
+                    let (l, r) = (side(first..=split, a), side(split + 1..=last, a));
+                    l.1 <= r.0 || r.1 <= l.0
+                });
+                assert!(separable, "n = {n}: node {first}..={last} mixes two cells");
+                stack.push((first, split));
+                stack.push((split + 1, last));
+            }
+        }
     }
 
     #[test]

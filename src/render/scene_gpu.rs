@@ -2,8 +2,8 @@
 //! materials, textures, lights, emissive triangles, the environment map with
 //! its sampling table, and the acceleration structures.
 use super::accel::{
-    build_blas, build_tlas, spatially_coherent_order, spatially_coherent_triangles, AccelStruct,
-    TriangleGeometry,
+    build_blas, build_tlas, spatially_coherent_boxes, spatially_coherent_triangles, Aabb,
+    AccelStruct, TriangleGeometry,
 };
 use crate::gpu::{upload_image, Buffer, DescriptorWriter, GpuContext, GpuResult, Image, VkContext};
 use crate::scene::{AliasTable, AlphaMode, LightKind, Scene, Vertex, WrapMode};
@@ -674,21 +674,29 @@ impl GpuScene {
             STORAGE,
         )?);
         let transforms: Vec<glam::Mat4> = scene.instances.iter().map(|i| i.transform).collect();
-        let mesh_centres: Vec<Vec3> = scene
-            .meshes
-            .iter()
-            .map(|m| m.bounds().map_or(Vec3::ZERO, |(lo, hi)| 0.5 * (lo + hi)))
-            .collect();
-        let instance_centres: Vec<[f32; 3]> = scene
+        // The TLAS is built like a BLAS (see `spatially_coherent_triangles`),
+        // over the instances' world boxes: the box of the mesh box's corners.
+        let mesh_bounds: Vec<Option<(Vec3, Vec3)>> =
+            scene.meshes.iter().map(|m| m.bounds()).collect();
+        let instance_boxes: Vec<Aabb> = scene
             .instances
             .iter()
             .map(|i| {
-                i.transform
-                    .transform_point3(mesh_centres[i.mesh])
-                    .to_array()
+                let (lo, hi) = mesh_bounds[i.mesh].unwrap_or((Vec3::ZERO, Vec3::ZERO));
+                let mut b = Aabb::point(i.transform.transform_point3(lo).to_array());
+                for corner in 1..8 {
+                    let pick = |bit: usize, a: f32, b: f32| if corner & bit != 0 { b } else { a };
+                    let c = Vec3::new(
+                        pick(1, lo.x, hi.x),
+                        pick(2, lo.y, hi.y),
+                        pick(4, lo.z, hi.z),
+                    );
+                    b.grow(&Aabb::point(i.transform.transform_point3(c).to_array()));
+                }
+                b
             })
             .collect();
-        self.tlas_order = spatially_coherent_order(&instance_centres);
+        self.tlas_order = spatially_coherent_boxes(&instance_boxes);
         self.write_instance_state(&transforms, &transforms)?;
         Ok(())
     }
