@@ -56,6 +56,35 @@ Rng rng_init_sobol(uvec2 pixel, uint width, uint sample_index, uint seed) {
     return r;
 }
 
+// A Sobol' stream drawn from one sequence shared by every pixel (scrambled by
+// `sequence_seed`, not by the pixel): the caller picks which of its samples
+// the pixel takes (see screen_order).
+Rng rng_init_sobol_shared(uvec2 pixel, uint width, uint sample_index, uint sequence_seed) {
+    Rng r = rng_init(pixel, width, sample_index, sequence_seed);
+    r.pixel_seed = sequence_seed;
+    r.sobol = true;
+    return r;
+}
+
+// The pixel's place in a quadtree (Morton) order over the screen whose every
+// node permutes its four children by a hash of the node (Ahmed and Wonka,
+// "Screen-space blue-noise diffusion of Monte Carlo sampling error via
+// hierarchical ordering of pixels", 2020): neighbours get consecutive
+// indices, so consecutive blocks of one Sobol' sequence land side by side and
+// every 2x2, 4x4, ... tile holds a stratified set. 12 levels: 4096 pixels a
+// side before the order repeats.
+uint screen_order(uvec2 p, uint seed) {
+    uint order = 0u;
+    uint node = 1u;
+    for (int level = 11; level >= 0; --level) {
+        uint quadrant = ((p.x >> uint(level)) & 1u) | (((p.y >> uint(level)) & 1u) << 1u);
+        uint flip = pcg_hash(node ^ seed) & 3u;
+        node = (node << 2u) | quadrant;
+        order = (order << 2u) | (quadrant ^ flip);
+    }
+    return order;
+}
+
 // Laine and Karras' hash permutation: a nested uniform scramble of the bits
 // read from the least significant up (each bit flipped by a hash of the lower ones).
 uint laine_karras_permutation(uint x, uint seed) {

@@ -53,7 +53,7 @@ layout(set = 0, binding = 1, scalar) uniform FrameUniforms {
 #define SIGNAL_REBLUR_PACKING 1u  // YCoCg radiance + normalized hit distance (else RELAX: RGB + hitT)
 #define SIGNAL_LOBE_CHOICE 2u     // one secondary path per pixel, lobe picked at random
 #define SIGNAL_PSR 4u             // primary surface replacement through mirrors
-#define SIGNAL_SOBOL 8u           // paths draw from the pixel's Sobol' sequence over frames (else white noise)
+#define SIGNAL_SOBOL 8u           // paths draw from a Sobol' sequence over the screen and frames (else white noise)
 
 // Direction of the camera ray through a point of the image (in pixels).
 vec3 camera_ray_dir(vec2 pixel_pos) {

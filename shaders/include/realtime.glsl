@@ -40,18 +40,32 @@ vec3 primary_dir(uvec2 pixel) {
     return camera_ray_dir(vec2(pixel) + 0.5 + frame.jitter);
 }
 
+// Frames per block of a pixel's Sobol' samples in real-time mode.
+const uint SOBOL_BLOCK_FRAMES = 4u;
+
 void realtime_pixel(uvec2 pixel) {
     ivec2 ip = ivec2(pixel);
-    // Low-discrepancy across frames (SIGNAL_SOBOL): path k of frame f is
-    // sample f·paths + k of the pixel's Owen-scrambled Sobol' sequence, so a
-    // pixel's paths over consecutive frames stratify every draw as reference
-    // mode's samples do (the history averages them); the same dimensions
-    // restart for each path. Otherwise white noise per frame.
+    // Low-discrepancy (SIGNAL_SOBOL): one Owen-scrambled Sobol' sequence laid
+    // over the screen in blocks of b = SOBOL_BLOCK_FRAMES frames: path k of
+    // frame f is sample (o·b + f mod b)·paths + k, o the pixel's screen_order,
+    // under a scramble renewed every b frames. A pixel's b frames are
+    // stratified, and so are a tile's pixels together, which is what a young
+    // history's spatial filter averages. b = 4 gave the lowest error 8 frames
+    // after a camera cut of 1, 2, 4, 8, 16, 32 (README, Denoising).
+    // Otherwise white noise per frame.
     bool sobol = (frame.signal_flags & SIGNAL_SOBOL) != 0u;
     uint frame_paths = max(pass.sample_count, 1u);
-    uint first_sample = frame.frame_index * frame_paths + pass.sample_base;
-    Rng rng = sobol ? rng_init_sobol(pixel, frame.image_size.x, first_sample, frame.seed)
-                    : rng_init(pixel, frame.image_size.x, frame.frame_index * 65536u + pass.sample_base, frame.seed);
+    uint first_sample = 0u;
+    Rng rng;
+    if (sobol) {
+        const uint b = SOBOL_BLOCK_FRAMES;
+        uint scramble = pcg_hash(frame.seed ^ pcg_hash((frame.frame_index / b) ^ 0x9e3779b9u));
+        first_sample = (screen_order(pixel, scramble) * b + frame.frame_index % b) * frame_paths
+            + pass.sample_base;
+        rng = rng_init_sobol_shared(pixel, frame.image_size.x, first_sample, scramble);
+    } else {
+        rng = rng_init(pixel, frame.image_size.x, frame.frame_index * 65536u + pass.sample_base, frame.seed);
+    }
     vec3 dir0 = primary_dir(pixel);
     vec3 ray_origin = frame.cam_position;
     vec3 ray_dir = dir0;

@@ -314,7 +314,7 @@ pub struct PointSettings {
     pub psr_hops: u32,
     /// One path with a random lobe choice (real-time mode).
     pub lobe_choice: bool,
-    /// The samples' random numbers: "sobol" or "independent" (real-time mode: independent).
+    /// The samples' random numbers: "sobol" or "independent".
     pub sampler: &'static str,
 }
 
@@ -899,7 +899,7 @@ pub fn run_sweep(
                             taa: s.post.taa,
                             psr_hops: s.psr_max_hops,
                             lobe_choice: s.lobe_choice,
-                            sampler: Sampler::Independent.name(),
+                            sampler: s.sampler.name(),
                         },
                         rel_mse: 0.0,
                         psnr_db: 0.0,

@@ -150,10 +150,10 @@ pub struct SceneArgs {
     /// texture at full resolution, the pixel's true integral: see README)
     #[arg(long, value_enum)]
     pub texture_prefilter: Option<OnOff>,
-    /// The paths' random numbers: `sobol` (padded Owen-scrambled Sobol': less
-    /// error per sample; in real-time mode over the frames a history averages)
-    /// or `independent` (white noise). Default: sobol in reference mode,
-    /// independent in real-time mode (see `RealtimeSettings::sampler`)
+    /// The paths' random numbers: `sobol` (the default; Owen-scrambled
+    /// Sobol': less error per sample; in real-time mode one sequence over the
+    /// screen and the frames, see `RealtimeSettings::sampler`) or
+    /// `independent` (white noise)
     #[arg(long, value_enum)]
     pub sampler: Option<SamplerArg>,
     /// Ignore the materials' normal textures (shading normals from the mesh),

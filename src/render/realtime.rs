@@ -218,17 +218,17 @@ pub struct RealtimeSettings {
     pub max_bounces: u32,
     /// Seed of the per-pixel random sequences.
     pub seed: u32,
-    /// The paths' random numbers. [`Sampler::Independent`] (the default):
-    /// white noise per frame. [`Sampler::Sobol`]: path k of frame f is sample
-    /// f·paths + k of the pixel's Owen-scrambled Sobol' sequence, so the paths
-    /// a history averages over consecutive frames are stratified as reference
-    /// mode's samples are. Against Mitsuba (Cornell box, 16 frames, TAA on,
-    /// seed 0) it lowers HDR-FLIP by 5–8 % (256² relax 0.0860 → 0.0801,
-    /// reblur 0.0934 → 0.0892; 128² relax 0.1089 → 0.1005, reblur 0.1232 →
-    /// 0.1166); not the default yet because
-    /// the converged error falls further than a young history's, so relax's
-    /// camera-cut recovery (8 frames after a cut, against the steady error,
-    /// bound 2×) rises from 1.98× to 2.2× (six seeds' mean; README, Denoising).
+    /// The paths' random numbers. [`Sampler::Sobol`] (the default): one
+    /// Owen-scrambled Sobol' sequence laid over the screen in a hierarchical
+    /// pixel order (Ahmed and Wonka 2020), each pixel taking a block of 4
+    /// frames' paths, so that a pixel's paths over those frames are
+    /// stratified and so are the paths of neighbouring pixels together: what
+    /// both the history and a young history's spatial filter average. Against
+    /// Mitsuba (Cornell box, 16 frames, TAA on, seed 0) it lowers HDR-FLIP by
+    /// 10–14 % from white noise (256² relax 0.0860 → 0.0742, reblur 0.0934 →
+    /// 0.0849; 128² relax 0.1089 → 0.0956, reblur 0.1232 → 0.1105), and the
+    /// error 8 frames after a camera cut by 25–31 %.
+    /// [`Sampler::Independent`]: white noise per frame.
     pub sampler: Sampler,
     /// Environment intensity and rotation.
     pub env: EnvParams,
@@ -280,7 +280,7 @@ impl RealtimeSettings {
             height,
             max_bounces: 64,
             seed: 0,
-            sampler: Sampler::Independent,
+            sampler: Sampler::Sobol,
             env: EnvParams::default(),
             psr_max_hops: 4,
             lobe_choice: false,
