@@ -134,63 +134,70 @@ fn luminance_mean(img: &RgbImage) -> f64 {
 /// Issue 16's bar for the built-in denoisers: the default real-time frame
 /// (one path per signal per frame, denoised, composed, TAA on: the linear HDR
 /// image an EXR of the frame holds) after 16 frames of a static camera,
-/// against Mitsuba's 4096-spp render. Intel Open Image Denoise 2.5 given the
-/// same 16 samples (a 16-spp accumulation) scores HDR-FLIP 0.081 at 256²
-/// (measured again 2026-12-21 on reference mode's 16-spp Sobol' render with
-/// colour only: 0.075 at 256², 0.098 at 128²).
-///
-/// Ignored until it holds (README, Denoising: against Mitsuba): measured at
-/// 16 / 32 / 64 frames (2026-12-21), 256² reblur 0.0934 / 0.0783 / 0.0656,
-/// relax 0.0860 / 0.0738 / 0.0590; 128² reblur 0.1232 / 0.1053 / 0.0875, relax
-/// 0.1089 / 0.0918 / 0.0754. With `Sampler::Sobol` at 16 frames, relax 256²
-/// 0.077, 128² 0.099 (README, Denoising: "First frames").
-#[test]
-#[ignore = "issue 16's acceptance 1, not met yet: run with --ignored (README, Denoising: against Mitsuba)"]
-fn denoised_frame_matches_mitsuba_reference() {
+/// against Mitsuba's 4096-spp render: HDR-FLIP ≤ 0.085 at 256² and ≤ 0.10 at
+/// 128², the mean luminance within 1 %. Intel Open Image Denoise 2.5 given
+/// the same 16 samples (a 16-spp accumulation) scores HDR-FLIP 0.081 at 256²
+/// (0.075 at 256², 0.098 at 128² on reference mode's 16-spp Sobol' render,
+/// colour only). Returns the failures; prints every figure.
+fn denoised_against_mitsuba(denoiser: DenoiserSettings, frames: &[u32]) -> Vec<String> {
     let Some((scene, full)) = shared_cornell_and_full_reference() else {
-        return;
+        return Vec::new();
     };
     let (_lock, ctx) = common::gpu();
     let camera = scene.camera(Some(0)).expect("camera 0");
-    let frames = [16u32, 32, 64];
     let mut failures = Vec::new();
     for (size, reference, bound) in [(256u32, full.clone(), 0.085), (128, half_size(&full), 0.10)] {
         let reference_mean = luminance_mean(&reference);
-        for denoiser in [
-            DenoiserSettings::Reblur(Default::default()),
-            DenoiserSettings::Relax(Default::default()),
-        ] {
-            let settings = RealtimeSettings::new(size, size).with_denoiser(Some(denoiser));
-            assert!(settings.post.taa, "TAA is on by default");
-            let gpu_scene = GpuScene::new(ctx.clone(), &scene).expect("scene uploads");
-            let mut r = RealtimeRenderer::new(ctx.clone(), gpu_scene, None, settings)
-                .expect("real-time renderer");
-            let mut rendered = 0;
-            for &n in &frames {
-                while rendered < n {
-                    r.render_frame(&camera).expect("frame");
-                    rendered += 1;
-                }
-                let image = common::read_rgb(&mut r, Signal::Taa);
-                let flip = hdr_flip(&image, &reference);
-                let psnr = psnr_srgb(&image, &reference);
-                let mean_off = luminance_mean(&image) / reference_mean - 1.0;
-                println!(
-                    "Cornell {size}², {}, {n} frames: HDR-FLIP {flip:.4}, PSNR {psnr:.2} dB, \
-                     mean luminance {:+.2} %",
+        let settings = RealtimeSettings::new(size, size).with_denoiser(Some(denoiser));
+        assert!(settings.post.taa, "TAA is on by default");
+        let gpu_scene = GpuScene::new(ctx.clone(), &scene).expect("scene uploads");
+        let mut r = RealtimeRenderer::new(ctx.clone(), gpu_scene, None, settings)
+            .expect("real-time renderer");
+        let mut rendered = 0;
+        for &n in frames {
+            while rendered < n {
+                r.render_frame(&camera).expect("frame");
+                rendered += 1;
+            }
+            let image = common::read_rgb(&mut r, Signal::Taa);
+            let flip = hdr_flip(&image, &reference);
+            let psnr = psnr_srgb(&image, &reference);
+            let mean_off = luminance_mean(&image) / reference_mean - 1.0;
+            println!(
+                "Cornell {size}², {}, {n} frames: HDR-FLIP {flip:.4}, PSNR {psnr:.2} dB, \
+                 mean luminance {:+.2} %",
+                denoiser.name(),
+                mean_off * 100.0
+            );
+            if n == 16 && (flip > bound || mean_off.abs() > 0.01) {
+                failures.push(format!(
+                    "{size}² {} 16 frames: HDR-FLIP {flip:.4} (bound {bound}), mean {:+.2} %",
                     denoiser.name(),
                     mean_off * 100.0
-                );
-                if n == 16 && (flip > bound || mean_off.abs() > 0.01) {
-                    failures.push(format!(
-                        "{size}² {} 16 frames: HDR-FLIP {flip:.4} (bound {bound}), mean {:+.2} %",
-                        denoiser.name(),
-                        mean_off * 100.0
-                    ));
-                }
+                ));
             }
         }
     }
     common::assert_no_validation_errors(&ctx);
+    failures
+}
+
+/// relax meets issue 16's bar (measured 2026-12-21, 16 / 32 / 64 frames:
+/// 256² 0.0743 / 0.0639 / 0.0525, 128² 0.0954 / 0.0807 / 0.0693; means
+/// within −0.50 … +0.28 %). 16 frames only here, to keep CI short.
+#[test]
+fn relax_frame_matches_mitsuba_reference() {
+    let failures = denoised_against_mitsuba(DenoiserSettings::Relax(Default::default()), &[16]);
+    assert!(failures.is_empty(), "{failures:?}");
+}
+
+/// reblur against the same bar, ignored until it holds: measured 2026-12-21,
+/// 16 / 32 / 64 frames, 256² 0.0851 / 0.0732 / 0.0612, 128² 0.1103 / 0.0949 /
+/// 0.0827 (README, Denoising: against Mitsuba).
+#[test]
+#[ignore = "issue 16's acceptance 1 for reblur, not met yet: run with --ignored (README, Denoising: against Mitsuba)"]
+fn reblur_frame_matches_mitsuba_reference() {
+    let failures =
+        denoised_against_mitsuba(DenoiserSettings::Reblur(Default::default()), &[16, 32, 64]);
     assert!(failures.is_empty(), "{failures:?}");
 }
