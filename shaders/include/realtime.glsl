@@ -158,7 +158,7 @@ void realtime_pixel(uvec2 pixel) {
     vec3 diff = vec3(0.0), spec = vec3(0.0);
     float hit_diff = 0.0, hit_spec = 0.0;
     // An unlit surface is all direct image (its emission): nothing to trace.
-    uint paths = s.unlit ? 0u : max(pass.sample_count, 1u);
+    uint paths = s.unlit ? 0u : frame_paths;
     uint path_dimension = rng.dimension;
     for (uint k = 0u; k < paths; ++k) {
         if (sobol) {

@@ -187,20 +187,10 @@ fn profile(
     let (w, h) = scene.size;
     let samples = w as f64 * h as f64 * spp as f64;
     let full = settings(scene, spp, camera.clone());
-    // The fastest of a few runs: on a shared CPU (lavapipe) single runs vary
-    // by ±20 %, more than some stages cost.
-    const RUNS: usize = 3;
     // (ns per sample, rays per sample)
     let mut run = |s: &vk_denoise::render::RenderSettings, kernel| -> Result<(f64, f64)> {
-        let (mut best, mut rays) = (f64::INFINITY, 0.0);
-        for _ in 0..RUNS {
-            let t = std::time::Instant::now();
-            let out = renderer.render(s, kernel, &mut |_, _| {})?;
-            let secs = gpu_or_wall_secs(out.gpu_ms, t.elapsed().as_secs_f64());
-            best = best.min(secs * 1e9 / samples);
-            rays = out.rays as f64 / samples;
-        }
-        Ok((best, rays))
+        let (secs, rays) = fastest_render(renderer, s, kernel)?;
+        Ok((secs * 1e9 / samples, rays as f64 / samples))
     };
     let (ns, rays) = run(&full, Kernel::RayCast)?;
     let mut rows = vec![("camera rays only (ray-cast kernel)".to_string(), ns, rays)];
@@ -299,6 +289,26 @@ fn print_path_profile(p: &vk_denoise::render::PathProfile, samples: u64) {
     println!("  closest-hit segments per path: {}", bins.join(", "));
 }
 
+/// Timed runs per measurement of `--profile` and `--scaling`: on a shared CPU
+/// (lavapipe) single runs vary by ±20 %, more than some stages cost.
+const RUNS: usize = 3;
+
+/// The fastest of [`RUNS`] renders of the same settings: (seconds, rays).
+fn fastest_render(
+    renderer: &mut ReferenceRenderer,
+    s: &vk_denoise::render::RenderSettings,
+    kernel: Kernel,
+) -> Result<(f64, u64)> {
+    let (mut best, mut rays) = (f64::INFINITY, 0);
+    for _ in 0..RUNS {
+        let t = std::time::Instant::now();
+        let out = renderer.render(s, kernel, &mut |_, _| {})?;
+        best = best.min(gpu_or_wall_secs(out.gpu_ms, t.elapsed().as_secs_f64()));
+        rays = out.rays;
+    }
+    Ok((best, rays))
+}
+
 /// Camera-ray cost against triangle count: the same view of a sphere made of
 /// 1k to 1M triangles in scrambled order. A BVH that works grows the per-ray
 /// time with the tree depth (logarithmically), not with the triangle count.
@@ -306,7 +316,7 @@ fn scaling(args: &BenchArgs) -> Result<()> {
     let ctx = context(args.scene.device)?;
     let (w, h) = args.scene.size;
     println!(
-        "device: {} ({}), camera rays, {}x{}, {} per pixel, fastest of 3 runs",
+        "device: {} ({}), camera rays, {}x{}, {} per pixel, fastest of {RUNS} runs",
         ctx.caps.device_name, ctx.caps.driver_name, w, h, args.cast_rays
     );
     println!("| triangles | upload + BVH build ms | Mrays/s | ns per ray | x of the smallest |");
@@ -323,15 +333,7 @@ fn scaling(args: &BenchArgs) -> Result<()> {
         let mut warm = settings(&args.scene, 1, camera.clone());
         renderer.render(&warm, Kernel::RayCast, &mut |_, _| {})?;
         warm.spp = args.cast_rays;
-        // The fastest of 3 runs: on a shared CPU (lavapipe) single runs vary
-        // by ±20 %, as much as a step of the table.
-        let (mut secs, mut rays) = (f64::INFINITY, 0u64);
-        for _ in 0..3 {
-            let t = std::time::Instant::now();
-            let cast = renderer.render(&warm, Kernel::RayCast, &mut |_, _| {})?;
-            secs = secs.min(gpu_or_wall_secs(cast.gpu_ms, t.elapsed().as_secs_f64()));
-            rays = cast.rays;
-        }
+        let (secs, rays) = fastest_render(&mut renderer, &warm, Kernel::RayCast)?;
         let ns = secs * 1e9 / rays.max(1) as f64;
         let base = *first_ns.get_or_insert(ns);
         println!(

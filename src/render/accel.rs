@@ -321,7 +321,8 @@ pub(crate) struct Aabb {
 }
 
 impl Aabb {
-    const EMPTY: Aabb = Aabb {
+    /// The box of nothing (every `grow` replaces it).
+    pub(crate) const EMPTY: Aabb = Aabb {
         lo: [f32::INFINITY; 3],
         hi: [f32::NEG_INFINITY; 3],
     };

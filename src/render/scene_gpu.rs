@@ -683,17 +683,14 @@ impl GpuScene {
             .iter()
             .map(|i| {
                 let (lo, hi) = mesh_bounds[i.mesh].unwrap_or((Vec3::ZERO, Vec3::ZERO));
-                let mut b = Aabb::point(i.transform.transform_point3(lo).to_array());
-                for corner in 1..8 {
-                    let pick = |bit: usize, a: f32, b: f32| if corner & bit != 0 { b } else { a };
-                    let c = Vec3::new(
-                        pick(1, lo.x, hi.x),
-                        pick(2, lo.y, hi.y),
-                        pick(4, lo.z, hi.z),
-                    );
-                    b.grow(&Aabb::point(i.transform.transform_point3(c).to_array()));
-                }
-                b
+                (0..8).fold(Aabb::EMPTY, |mut b, c: u32| {
+                    let mask = glam::BVec3::new(c & 1 != 0, c & 2 != 0, c & 4 != 0);
+                    let corner = Vec3::select(mask, hi, lo);
+                    b.grow(&Aabb::point(
+                        i.transform.transform_point3(corner).to_array(),
+                    ));
+                    b
+                })
             })
             .collect();
         self.tlas_order = spatially_coherent_boxes(&instance_boxes);
