@@ -313,6 +313,7 @@ fn main() -> Result<()> {
                 jitter: [0.0; 2],
                 prev_jitter: [0.0; 2],
                 hit_dist_params: [0.0; 3],
+                taa_follows: false,
             };
             denoiser.record(cmd, &mut graph, &frame_info, &images)?;
             for img in &gbuffer[..4] {

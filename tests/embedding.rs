@@ -386,7 +386,7 @@ fn a_hosts_own_signals_denoised_alone_match_the_built_in_path() {
         for (img, bytes) in host_in.iter().zip(&uploaded) {
             host_graph.write_image(&ctx, img, bytes).unwrap();
         }
-        let denoise_frame = state.denoise_frame([0.0; 3]);
+        let denoise_frame = state.denoise_frame([0.0; 3], true);
         ctx.submit_and_wait(|cmd| {
             // The host makes its signals shader-readable, then hands them over.
             for img in &host_in {

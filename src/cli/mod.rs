@@ -271,6 +271,10 @@ pub struct RealtimeArgs {
     /// Temporal anti-aliasing (real-time mode)
     #[arg(long, value_enum, default_value_t = OnOff::On)]
     pub taa: OnOff,
+    /// Sub-pixel camera jitter (real-time mode; default: on with TAA, off without, where it
+    /// would only make the frame shimmer)
+    #[arg(long, value_enum)]
+    pub jitter: Option<OnOff>,
     /// Display transform of the PNG output (real-time mode; EXR keeps linear HDR)
     #[arg(long, value_enum, default_value_t = TonemapArg::Aces)]
     pub tonemap: TonemapArg,

@@ -35,6 +35,7 @@ fn apply(s: &mut RealtimeSettings, rt: &RealtimeArgs) {
     };
     s.denoiser = rt.denoiser;
     s.post.taa = rt.taa == OnOff::On;
+    s.jitter = rt.jitter.map_or(s.post.taa, |j| j == OnOff::On);
     s.post.tonemapper = rt.tonemap.to_tonemapper();
     s.nan_watch |= rt.nan_watch;
 }
@@ -203,4 +204,32 @@ fn meter_exposure(renderer: &mut RealtimeRenderer, (w, h): (u32, u32)) -> Result
     renderer.apply(&settings)?;
     eprintln!("exposure: auto, {stops:+.2} stops");
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::{RealtimeArgs, SceneArgs};
+    use clap::Parser;
+
+    #[derive(Parser)]
+    struct Args {
+        #[command(flatten)]
+        scene: SceneArgs,
+        #[command(flatten)]
+        rt: RealtimeArgs,
+    }
+
+    fn jitter(args: &[&str]) -> bool {
+        let a = Args::try_parse_from(std::iter::once("test").chain(args.iter().copied()))
+            .expect("arguments parse");
+        super::settings(&a.scene, &a.rt, 1).jitter
+    }
+
+    #[test]
+    fn jitter_follows_taa_unless_asked_for() {
+        assert!(jitter(&[]), "TAA on: jittered");
+        assert!(!jitter(&["--taa", "off"]), "TAA off: pixel centres");
+        assert!(jitter(&["--taa", "off", "--jitter", "on"]));
+        assert!(!jitter(&["--jitter", "off"]));
+    }
 }

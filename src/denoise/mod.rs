@@ -214,6 +214,12 @@ pub struct DenoiseFrame<'a> {
     pub prev_jitter: [f32; 2],
     /// REBLUR's hit-distance normalization (A, B, C) the signals were packed with.
     pub hit_dist_params: [f32; 3],
+    /// A temporal anti-aliasing resolve (a running mean of the composed
+    /// output) follows the denoiser this frame. reblur then skips its own
+    /// temporal stabilization unless [`crate::denoise::ReblurSettings::stabilize_before_taa`]
+    /// asks for it: two running means in a row keep the first, blurriest
+    /// outputs in the image (README, Denoising). NRD's denoisers ignore it.
+    pub taa_follows: bool,
 }
 
 /// What every denoiser (ours and NRD's) does for the renderer.

@@ -27,7 +27,10 @@ use std::sync::Arc;
 pub struct ReblurSettings {
     /// History length cap (NRD: maxAccumulatedFrameNum, 30).
     pub max_accumulated_frames: u32,
-    /// Histories shorter than this get the history fix (NRD: historyFixFrameNum, 3).
+    /// Histories shorter than this get the history fix (NRD: historyFixFrameNum, 3). At 2 the
+    /// TAA-resolved frame gains a little (Cornell box against Mitsuba, 128², seeds 0-3, 16
+    /// frames: HDR-FLIP 0.1025 mean at 3, 0.1011 at 2) but the unstabilized composed frame 8
+    /// frames after a camera cut is 2.14x its steady error (bound 2x).
     pub history_fix_frames: u32,
     /// Blur radius at a full hit-distance factor and a one-frame history (NRD: maxBlurRadius, 30;
     /// ours is wider because its disk lies on the surface, which narrows it on screen wherever a
@@ -47,19 +50,26 @@ pub struct ReblurSettings {
     pub diffuse_prepass_radius: f32,
     /// Specular pre-pass blur radius, pixels at 1080p (0: off).
     pub specular_prepass_radius: f32,
-    /// Post-blur radius relative to the blur's.
+    /// Post-blur radius relative to the blur's. A wider post-blur helps a young history and
+    /// costs a converged one, whose recurrent blur it compounds (Cornell box against Mitsuba,
+    /// 128², seeds 0-3, history fix at 2 frames, 16 / 64 frames: HDR-FLIP 0.1011 / 0.0816 at
+    /// 0.5, 0.1000 / 0.0840 at 0.75, 0.0996 / 0.0872 at 1, the mean luminance +0.9 % at 64).
     pub post_blur_radius_scale: f32,
     /// Relative plane-distance tolerance of the disocclusion test and the blur weights
     /// (NRD: disocclusionThreshold, 0.01).
     pub plane_distance: f32,
     /// Stabilized history cap (NRD: maxStabilizedFrameNum, 31; 0 or 1 turns
-    /// stabilization off). With TAA on it costs: averaging the denoiser's
-    /// outputs again keeps its first, blurriest frames in the image, and TAA
-    /// then averages them once more (Cornell box against Mitsuba, TAA on, 16 /
-    /// 64 frames, 128²: HDR-FLIP 0.123 / 0.088 with 31, 0.113 / 0.086 off);
-    /// without TAA it pays (the 64² composed frame's steady relMSE 0.0018 with
-    /// 31, 0.0035 off, and the camera-cut bound fails off), so it stays on.
+    /// stabilization off). Without TAA after the denoiser it pays (the 64²
+    /// composed frame's steady relMSE 0.00192 with 31, 0.00279 off); with TAA
+    /// it costs, see [`ReblurSettings::stabilize_before_taa`].
     pub max_stabilized_frames: u32,
+    /// Whether to stabilize when TAA resolves the output
+    /// ([`crate::denoise::DenoiseFrame::taa_follows`]); off by default. TAA's
+    /// running mean is a stabilizer already: a second running mean before it
+    /// keeps the denoiser's first, blurriest outputs in the image twice over
+    /// (Cornell box against Mitsuba, TAA on, 16 frames, seed 0: HDR-FLIP 128²
+    /// 0.1103 stabilized, 0.1019 not; 256² 0.0851, 0.0799).
+    pub stabilize_before_taa: bool,
     /// Caps the stabilized history's length at this fraction of the main
     /// history's, so that it averages only outputs of like quality (0: no
     /// cap). With the Sobol' sampler, three seeds at 16 frames, 128²: 0.114
@@ -85,6 +95,7 @@ impl Default for ReblurSettings {
             post_blur_radius_scale: 0.5,
             plane_distance: 0.02,
             max_stabilized_frames: 31,
+            stabilize_before_taa: false,
             stabilized_history_fraction: 0.0,
             antilag_sigma: 1.5,
             lobe_angle_fraction: 0.5,
@@ -255,6 +266,12 @@ impl DenoiserBackend for ReblurDenoiser {
         // keeps pixels; a recurrent blur at NRD's radii over-blurs small images,
         // e.g. the Cornell box at 64²: FLIP 0.33 at 30 px against 0.13 at 2 px.)
         let px = h as f32 / REFERENCE_HEIGHT;
+        // A cap of one frame passes the post-blurred history through.
+        let stabilized_frames = if frame.taa_follows && !s.stabilize_before_taa {
+            1
+        } else {
+            s.max_stabilized_frames.max(1)
+        };
         let c = |pass_kind: u32, radius_scale: f32| Constants {
             size: [w, h],
             frame_index: frame.frame_index,
@@ -266,7 +283,7 @@ impl DenoiserBackend for ReblurDenoiser {
             diff_prepass_radius: s.diffuse_prepass_radius.max(0.0) * px,
             spec_prepass_radius: s.specular_prepass_radius.max(0.0) * px,
             plane_distance: s.plane_distance.max(1e-4),
-            max_stabilized_frames: s.max_stabilized_frames.max(1) as f32,
+            max_stabilized_frames: stabilized_frames as f32,
             antilag_sigma: s.antilag_sigma.max(0.0),
             hit_a,
             hit_b,

@@ -493,8 +493,9 @@ pub struct FrameState {
 
 impl FrameState {
     /// What a denoiser reads about this frame, with the signals packed with
-    /// REBLUR's hit-distance normalization `hit_dist_params` (0 for RELAX).
-    pub fn denoise_frame(&self, hit_dist_params: [f32; 3]) -> DenoiseFrame<'_> {
+    /// REBLUR's hit-distance normalization `hit_dist_params` (0 for RELAX),
+    /// and whether TAA resolves its output (`taa_follows`).
+    pub fn denoise_frame(&self, hit_dist_params: [f32; 3], taa_follows: bool) -> DenoiseFrame<'_> {
         DenoiseFrame {
             camera: &self.camera,
             prev_camera: &self.prev_camera,
@@ -502,6 +503,7 @@ impl FrameState {
             jitter: self.jitter,
             prev_jitter: self.prev_jitter,
             hit_dist_params,
+            taa_follows,
         }
     }
 }
@@ -1195,7 +1197,9 @@ impl RealtimeRenderer {
         .into_iter()
         .collect();
         let scope = self.timer.begin(cmd, d.name());
-        let denoise_frame = frame.state.denoise_frame(frame.hit_dist_params);
+        let denoise_frame = frame
+            .state
+            .denoise_frame(frame.hit_dist_params, self.settings.post.taa);
         d.record(cmd, &mut self.graph, &denoise_frame, &map)?;
         self.timer.end(cmd, scope);
         Ok(Denoised { diffuse, specular })

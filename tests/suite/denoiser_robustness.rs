@@ -136,6 +136,7 @@ fn non_finite_inputs_do_not_reach_the_outputs() {
                         jitter: [0.0; 2],
                         prev_jitter: [0.0; 2],
                         hit_dist_params: [3.0, 0.1, 20.0],
+                        taa_follows: false,
                     };
                     ctx.submit_and_wait(|cmd| d.record(cmd, &mut graph, &frame, &map))
                         .unwrap();

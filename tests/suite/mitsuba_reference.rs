@@ -191,11 +191,11 @@ fn relax_frame_matches_mitsuba_reference() {
     assert!(failures.is_empty(), "{failures:?}");
 }
 
-/// reblur against the same bar, ignored until it holds: measured 2026-12-21,
-/// 16 / 32 / 64 frames, 256² 0.0851 / 0.0732 / 0.0612, 128² 0.1103 / 0.0949 /
-/// 0.0827 (README, Denoising: against Mitsuba).
+/// reblur against the same bar, ignored until it holds: measured 2026-12-21
+/// with TAA as its stabilizer, 16 / 32 / 64 frames, 256² 0.0799 / 0.0674 /
+/// 0.0596 (met), 128² 0.1018 / 0.0881 / 0.0825 (over 0.10) (README, Denoising: against Mitsuba).
 #[test]
-#[ignore = "issue 16's acceptance 1 for reblur, not met yet: run with --ignored (README, Denoising: against Mitsuba)"]
+#[ignore = "issue 16's acceptance 1 for reblur, not met yet at 128²: run with --ignored (README, Denoising: against Mitsuba)"]
 fn reblur_frame_matches_mitsuba_reference() {
     let failures =
         denoised_against_mitsuba(DenoiserSettings::Reblur(Default::default()), &[16, 32, 64]);
