@@ -68,7 +68,7 @@ pub struct ReblurSettings {
     /// running mean is a stabilizer already: a second running mean before it
     /// keeps the denoiser's first, blurriest outputs in the image twice over
     /// (Cornell box against Mitsuba, TAA on, 16 frames, seed 0: HDR-FLIP 128²
-    /// 0.1103 stabilized, 0.1019 not; 256² 0.0851, 0.0799).
+    /// 0.1103 stabilized, 0.1018 not; 256² 0.0851, 0.0799).
     pub stabilize_before_taa: bool,
     /// Caps the stabilized history's length at this fraction of the main
     /// history's, so that it averages only outputs of like quality (0: no
