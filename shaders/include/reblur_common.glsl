@@ -24,7 +24,7 @@ layout(set = 1, binding = 2) uniform ReblurConstants {
     float hit_b;
     float hit_c;
     float radius_scale;        // per pass: blur 1, post-blur its own
-    uint pass_kind;            // 0 pre-pass, 1 blur, 2 post-blur (rotates the kernel)
+    uint pass_kind;            // 0 pre-pass, 1 blur, 2 post-blur, 3 keep-history of the output, 4 display-only post-blur
     float lobe_angle_fraction;
     float roughness_fraction;
     float stabilized_history_fraction; // stabilized history cap, a fraction of the main history's length

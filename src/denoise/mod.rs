@@ -217,8 +217,10 @@ pub struct DenoiseFrame<'a> {
     /// A temporal anti-aliasing resolve (a running mean of the composed
     /// output) follows the denoiser this frame. reblur then skips its own
     /// temporal stabilization unless [`crate::denoise::ReblurSettings::stabilize_before_taa`]
-    /// asks for it: two running means in a row keep the first, blurriest
-    /// outputs in the image (README, Denoising). NRD's denoisers ignore it.
+    /// asks for it (two running means in a row keep the first, blurriest
+    /// outputs in the image), and its post-blur filters the output alone
+    /// instead of next frame's history (README, Denoising). NRD's denoisers
+    /// ignore it.
     pub taa_follows: bool,
 }
 

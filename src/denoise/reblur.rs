@@ -8,7 +8,9 @@
 //! reprojection, per-pixel history length, plane-distance/normal disocclusion)
 //! → history fix (short histories) → blur → post-blur (next frame's history)
 //! → temporal stabilization with anti-lag → keep history (the stabilized
-//! history and this frame's guides, for the next). Blur radii follow the hit-distance
+//! history and this frame's guides, for the next). When TAA follows (and
+//! stabilizes), the blur's output is the history, the post-blur writes the
+//! outputs alone and no stabilization runs. Blur radii follow the hit-distance
 //! factor and the specular lobe and shrink as the history grows.
 use super::executor::{Access, Description, Dispatch, ResourceRef, TextureSpec};
 use super::{
@@ -55,6 +57,14 @@ pub struct ReblurSettings {
     /// 128², seeds 0-3, history fix at 2 frames, 16 / 64 frames: HDR-FLIP 0.1011 / 0.0816 at
     /// 0.5, 0.1000 / 0.0840 at 0.75, 0.0996 / 0.0872 at 1, the mean luminance +0.9 % at 64).
     pub post_blur_radius_scale: f32,
+    /// Post-blur radius relative to the blur's when TAA resolves the output and stabilization
+    /// is off ([`ReblurSettings::stabilize_before_taa`]). Then the blur's output is the history
+    /// and the post-blur filters the displayed frame alone: nothing compounds it, so it can be
+    /// wide. Cornell box against Mitsuba, 128², 16 frames, seeds 0-3, HDR-FLIP: 0.1025 with the
+    /// recurrent post-blur at 0.5, 0.1031 / 0.1020 / 0.1013 / 0.1009 / 0.1012 / 0.1054 with a
+    /// display-only one at 0.5 / 1.5 / 2 / 3 / 4 / 6; the glossy scene (README) 0.0762 →
+    /// 0.0716 at 3.
+    pub taa_post_blur_radius_scale: f32,
     /// Relative plane-distance tolerance of the disocclusion test and the blur weights
     /// (NRD: disocclusionThreshold, 0.01).
     pub plane_distance: f32,
@@ -64,7 +74,9 @@ pub struct ReblurSettings {
     /// it costs, see [`ReblurSettings::stabilize_before_taa`].
     pub max_stabilized_frames: u32,
     /// Whether to stabilize when TAA resolves the output
-    /// ([`crate::denoise::DenoiseFrame::taa_follows`]); off by default. TAA's
+    /// ([`crate::denoise::DenoiseFrame::taa_follows`]); off by default, and
+    /// then the post-blur is the output's alone
+    /// ([`ReblurSettings::taa_post_blur_radius_scale`]). TAA's
     /// running mean is a stabilizer already: a second running mean before it
     /// keeps the denoiser's first, blurriest outputs in the image twice over
     /// (Cornell box against Mitsuba, TAA on, 16 frames, seed 0: HDR-FLIP 128²
@@ -93,6 +105,7 @@ impl Default for ReblurSettings {
             diffuse_prepass_radius: 0.0,
             specular_prepass_radius: 50.0,
             post_blur_radius_scale: 0.5,
+            taa_post_blur_radius_scale: 3.0,
             plane_distance: 0.02,
             max_stabilized_frames: 31,
             stabilize_before_taa: false,
@@ -144,9 +157,16 @@ const BLUR: usize = 3;
 const STABILIZE: usize = 4;
 const KEEP_HISTORY: usize = 5;
 
+/// `pass_kind` of the keep-history pass when the output is kept as the
+/// stabilized history (reblur_keep_history.comp).
+const KEEP_OUTPUT: u32 = 3;
+/// `pass_kind` of the post-blur whose output is the displayed frame's alone
+/// (reblur_blur.comp: its kernel does not turn from frame to frame).
+const DISPLAY_POST_BLUR: u32 = 4;
+
 // Permanent pool, one image each where a later pass can overwrite what an
 // earlier one read: the history (read by the temporal pass, overwritten by
-// the post-blur), the stabilized history and last frame's guides (read by the
+// the post-blur, or by the blur under TAA), the stabilized history and last frame's guides (read by the
 // temporal and stabilization passes, overwritten by the keep-history pass at
 // the end). The history lengths are read at reprojected positions by the
 // pass that writes them, so they are a ping-pong pair (index + frame parity).
@@ -266,12 +286,9 @@ impl DenoiserBackend for ReblurDenoiser {
         // keeps pixels; a recurrent blur at NRD's radii over-blurs small images,
         // e.g. the Cornell box at 64²: FLIP 0.33 at 30 px against 0.13 at 2 px.)
         let px = h as f32 / REFERENCE_HEIGHT;
-        // A cap of one frame passes the post-blurred history through.
-        let stabilized_frames = if frame.taa_follows && !s.stabilize_before_taa {
-            1
-        } else {
-            s.max_stabilized_frames.max(1)
-        };
+        // TAA's running mean is the stabilizer: no stabilization pass, and the
+        // post-blur filters the displayed frame alone (see the dispatches).
+        let taa_stabilizes = frame.taa_follows && !s.stabilize_before_taa;
         let c = |pass_kind: u32, radius_scale: f32| Constants {
             size: [w, h],
             frame_index: frame.frame_index,
@@ -283,7 +300,7 @@ impl DenoiserBackend for ReblurDenoiser {
             diff_prepass_radius: s.diffuse_prepass_radius.max(0.0) * px,
             spec_prepass_radius: s.specular_prepass_radius.max(0.0) * px,
             plane_distance: s.plane_distance.max(1e-4),
-            max_stabilized_frames: stabilized_frames as f32,
+            max_stabilized_frames: s.max_stabilized_frames.max(1) as f32,
             antilag_sigma: s.antilag_sigma.max(0.0),
             hit_a,
             hit_b,
@@ -298,7 +315,12 @@ impl DenoiserBackend for ReblurDenoiser {
         };
         let prepass = c(0, 1.0);
         let blur = c(1, 1.0);
-        let post_blur = c(2, s.post_blur_radius_scale);
+        let post_blur = if taa_stabilizes {
+            c(DISPLAY_POST_BLUR, s.taa_post_blur_radius_scale)
+        } else {
+            c(2, s.post_blur_radius_scale)
+        };
+        let keep_output = c(KEEP_OUTPUT, 1.0);
         let grid = [w.div_ceil(8), h.div_ceil(8)];
         let guides = [(T, U(IN_VIEWZ)), (T, U(IN_NORMAL_ROUGHNESS))];
         // The outputs double as scratch between passes, as NRD's REBLUR uses
@@ -323,7 +345,7 @@ impl DenoiserBackend for ReblurDenoiser {
                 constants: bytemuck::bytes_of::<Constants>(constants),
                 grid,
             };
-        let dispatches = vec![
+        let mut dispatches = vec![
             Dispatch {
                 name: "reblur pre-pass",
                 pipeline: PREPASS,
@@ -360,54 +382,64 @@ impl DenoiserBackend for ReblurDenoiser {
                 grid,
             },
             filter("reblur history fix", HISTORY_FIX, out, scratch, &blur),
-            filter("reblur blur", BLUR, scratch, out, &blur),
-            // The post-blur's output is next frame's history (recurrent).
-            filter(
-                "reblur post-blur",
-                BLUR,
-                out,
-                [P(P_HIST_DIFF), P(P_HIST_SPEC)],
-                &post_blur,
-            ),
-            Dispatch {
-                name: "reblur temporal stabilization",
-                pipeline: STABILIZE,
-                resources: vec![
-                    (T, P(P_HIST_DIFF)),
-                    (T, P(P_HIST_SPEC)),
-                    (T, U(IN_MV)),
-                    guides[0],
-                    guides[1],
-                    (T, P(P_STAB_DIFF)),
-                    (T, P(P_STAB_SPEC)),
-                    (T, P(P_VIEWZ)),
-                    (T, P(P_NORMAL)),
-                    (T, P(P_DATA + cur)),
-                    (S, out[0]),
-                    (S, out[1]),
-                    (S, scratch[0]),
-                    (S, scratch[1]),
-                ],
-                constants: bytemuck::bytes_of(&blur),
-                grid,
-            },
-            Dispatch {
-                name: "reblur keep history",
-                pipeline: KEEP_HISTORY,
-                resources: vec![
-                    (T, scratch[0]),
-                    (T, scratch[1]),
-                    guides[0],
-                    guides[1],
-                    (S, P(P_STAB_DIFF)),
-                    (S, P(P_STAB_SPEC)),
-                    (S, P(P_VIEWZ)),
-                    (S, P(P_NORMAL)),
-                ],
-                constants: bytemuck::bytes_of(&blur),
-                grid,
-            },
         ];
+        let history = [P(P_HIST_DIFF), P(P_HIST_SPEC)];
+        let keep_history = |stabilized: [ResourceRef; 2], constants| Dispatch {
+            name: "reblur keep history",
+            pipeline: KEEP_HISTORY,
+            resources: vec![
+                (T, stabilized[0]),
+                (T, stabilized[1]),
+                guides[0],
+                guides[1],
+                (S, P(P_STAB_DIFF)),
+                (S, P(P_STAB_SPEC)),
+                (S, P(P_VIEWZ)),
+                (S, P(P_NORMAL)),
+            ],
+            constants: bytemuck::bytes_of::<Constants>(constants),
+            grid,
+        };
+        if taa_stabilizes {
+            // The blur's output is next frame's history (recurrent); the
+            // post-blur is the displayed frame's alone, so it can be wide
+            // without compounding, and the output stands in for the
+            // stabilized history.
+            dispatches.extend([
+                filter("reblur blur", BLUR, scratch, history, &blur),
+                filter("reblur post-blur", BLUR, history, out, &post_blur),
+                keep_history(out, &keep_output),
+            ]);
+        } else {
+            dispatches.extend([
+                filter("reblur blur", BLUR, scratch, out, &blur),
+                // The post-blur's output is next frame's history (recurrent).
+                filter("reblur post-blur", BLUR, out, history, &post_blur),
+                Dispatch {
+                    name: "reblur temporal stabilization",
+                    pipeline: STABILIZE,
+                    resources: vec![
+                        (T, history[0]),
+                        (T, history[1]),
+                        (T, U(IN_MV)),
+                        guides[0],
+                        guides[1],
+                        (T, P(P_STAB_DIFF)),
+                        (T, P(P_STAB_SPEC)),
+                        (T, P(P_VIEWZ)),
+                        (T, P(P_NORMAL)),
+                        (T, P(P_DATA + cur)),
+                        (S, out[0]),
+                        (S, out[1]),
+                        (S, scratch[0]),
+                        (S, scratch[1]),
+                    ],
+                    constants: bytemuck::bytes_of(&blur),
+                    grid,
+                },
+                keep_history(scratch, &blur),
+            ]);
+        }
         self.history.record(cmd, graph, &dispatches, images)
     }
 }

@@ -328,6 +328,10 @@ fn reblur(ui: &mut egui::Ui, r: &mut ReblurSettings) {
         egui::Slider::new(&mut r.max_stabilized_frames, 0..=63).text("stabilized frames (0 off)"),
     );
     ui.checkbox(&mut r.stabilize_before_taa, "stabilize before TAA too");
+    ui.add(
+        egui::Slider::new(&mut r.taa_post_blur_radius_scale, 0.0..=6.0)
+            .text("post-blur scale under TAA"),
+    );
     ui.add(egui::Slider::new(&mut r.antilag_sigma, 0.5..=8.0).text("anti-lag sigma"));
 }
 

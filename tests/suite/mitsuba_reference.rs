@@ -191,13 +191,12 @@ fn relax_frame_matches_mitsuba_reference() {
     assert!(failures.is_empty(), "{failures:?}");
 }
 
-/// reblur against the same bar, ignored until it holds: measured 2026-12-21
-/// with TAA as its stabilizer, 16 / 32 / 64 frames, 256² 0.0799 / 0.0674 /
-/// 0.0596 (met), 128² 0.1018 / 0.0881 / 0.0825 (over 0.10) (README, Denoising: against Mitsuba).
+/// reblur meets the same bar since its post-blur under TAA filters the displayed
+/// frame alone (measured 2026-12-21, 16 / 32 / 64 frames: 256² 0.0776 / 0.0669 /
+/// 0.0585, 128² 0.0995 / 0.0872 / 0.0808; means within −0.57 … +0.75 %; README,
+/// Denoising: against Mitsuba). 16 frames only here, to keep CI short.
 #[test]
-#[ignore = "issue 16's acceptance 1 for reblur, not met yet at 128²: run with --ignored (README, Denoising: against Mitsuba)"]
 fn reblur_frame_matches_mitsuba_reference() {
-    let failures =
-        denoised_against_mitsuba(DenoiserSettings::Reblur(Default::default()), &[16, 32, 64]);
+    let failures = denoised_against_mitsuba(DenoiserSettings::Reblur(Default::default()), &[16]);
     assert!(failures.is_empty(), "{failures:?}");
 }

@@ -2,7 +2,8 @@
 // ReBLUR-style end of frame: keeps what the next frame reprojects from — the
 // stabilized history (written to transients by the stabilization, which reads
 // the kept one at reprojected positions) and this frame's guides. One copy
-// each instead of ping-pong pairs: 24 bytes a pixel less.
+// each instead of ping-pong pairs: 24 bytes a pixel less. When TAA is the
+// stabilizer no stabilization runs, and the output is kept in its place.
 layout(local_size_x = 8, local_size_y = 8, local_size_z = 1) in;
 
 #include "include/reblur_common.glsl"
@@ -16,14 +17,25 @@ layout(set = 0, binding = 4, rgba16f) uniform writeonly image2D kept_stab_spec;
 layout(set = 0, binding = 5, r32f) uniform writeonly image2D kept_viewz;
 layout(set = 0, binding = 6, rgb10_a2) uniform writeonly image2D kept_normal; // the input's packing
 
+// pass_kind of the frames whose stabilized history is the output itself.
+const uint KEEP_OUTPUT = 3u;
+
 void main() {
     ivec2 p = ivec2(gl_GlobalInvocationID.xy);
     if (!inside(p)) {
         return;
     }
-    imageStore(kept_stab_diff, p, f16_round(texelFetch(sampler2D(stab_diff, nearest_clamp), p, 0)));
+    vec4 d = texelFetch(sampler2D(stab_diff, nearest_clamp), p, 0);
+    vec4 s = texelFetch(sampler2D(stab_spec, nearest_clamp), p, 0);
+    if (rc.pass_kind == KEEP_OUTPUT) {
+        // The output as a one-frame stabilized history, for when the
+        // stabilization runs again (TAA turned off).
+        d.w = 1.0;
+        s.w = 1.0;
+    }
+    imageStore(kept_stab_diff, p, f16_round(d));
     if (DENOISE_SPECULAR) {
-        imageStore(kept_stab_spec, p, f16_round(texelFetch(sampler2D(stab_spec, nearest_clamp), p, 0)));
+        imageStore(kept_stab_spec, p, f16_round(s));
     }
     imageStore(kept_viewz, p, vec4(load_view_z(in_viewz, p)));
     imageStore(kept_normal, p, texelFetch(sampler2D(in_normal_roughness, nearest_clamp), p, 0));

@@ -110,7 +110,7 @@ void main() {
         }
     }
     float ld, ls;
-    vec2 main_len = texelFetch(sampler2D(data, nearest_clamp), p, 0).xy;
+    vec2 main_len = min(texelFetch(sampler2D(data, nearest_clamp), p, 0).xy, vec2(rc.max_accumulated_frames));
     vec4 od = stabilize(cd, hd, vd, m1d, sd, main_len.x, ld);
     imageStore(out_diff, p, f16_round(od));
     imageStore(stab_diff, p, f16_round(vec4(od.rgb, ld)));

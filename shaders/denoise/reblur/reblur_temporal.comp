@@ -20,11 +20,13 @@ layout(set = 0, binding = 28) uniform texture2D prev_viewz;
 layout(set = 0, binding = 29) uniform texture2D prev_normal;
 layout(set = 0, binding = 3, rgba16f) uniform writeonly image2D out_diff;
 layout(set = 0, binding = 4, rgba16f) uniform writeonly image2D out_spec;
-layout(set = 0, binding = 5, rg16f) uniform writeonly image2D out_data;   // x: diffuse, y: specular history length
+layout(set = 0, binding = 5, rg16f) uniform writeonly image2D out_data;   // x: diffuse, y: specular frames since the history started
 
 // Hit distances converge faster than radiance: they shape the blur, and a
 // lagging hit distance would blur new detail.
 const float HIT_DIST_MAX_FRAMES = 8.0;
+// Largest integer an f16 holds exactly.
+const float HISTORY_COUNT_MAX = 2048.0;
 
 void main() {
     ivec2 p = ivec2(gl_GlobalInvocationID.xy);
@@ -88,8 +90,13 @@ void main() {
             len.y = len_surface * (1.0 - va);
         }
     }
-    len = min(len + 1.0, vec2(rc.max_accumulated_frames));
-    vec2 a = 1.0 / len;
+    // The stored length counts on past the accumulation cap (to HISTORY_COUNT_MAX)
+    // so that the blur radius, which shrinks with it, keeps shrinking on static
+    // pixels; the blend weight stops at the cap. With the radius frozen at the
+    // cap's, the recurrent blur compounds without end at a fixed radius (Cornell
+    // box 128², reblur, 64 frames: HDR-FLIP 0.0804 capped, 0.0784 counting on).
+    len = min(len + 1.0, vec2(HISTORY_COUNT_MAX));
+    vec2 a = 1.0 / min(len, vec2(rc.max_accumulated_frames));
     vec2 ah = 1.0 / min(len, vec2(HIT_DIST_MAX_FRAMES));
     imageStore(out_diff, p, f16_round(vec4(mix(hd.rgb, d.rgb, a.x), mix(hd.w, d.w, ah.x))));
     if (DENOISE_SPECULAR) {
