@@ -8,6 +8,7 @@ layout(set = 0, binding = 2, r32f) uniform readonly image2D in_viewz;
 layout(set = 0, binding = 3, rgba32f) uniform readonly image2D taa_history; // rgb + view Z
 layout(set = 0, binding = 4, rgba32f) uniform image2D taa_out;               // rgb + view Z
 layout(set = 0, binding = 5, rgba8) uniform writeonly image2D final_out;      // sRGB-encoded
+layout(set = 0, binding = 6, r32f) uniform image2D taa_flicker;               // luma variance over time
 
 layout(push_constant, std430) uniform PostConstants {
     uvec2 size;
@@ -17,6 +18,8 @@ layout(push_constant, std430) uniform PostConstants {
     float exposure;       // linear multiplier
     float taa_blend;      // weight of the current frame once the history is valid
     float clip_gamma;     // variance-clipping box half-width, in standard deviations
+    float flicker_sigma;  // its widening by the pixel's own luma deviation over time
+    float flicker_floor;  // relative deviation that does not widen it
 } pc;
 
 #define POST_TAA 1u

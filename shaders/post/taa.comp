@@ -7,7 +7,8 @@
 // is reprojected through the motion vectors (bilinear), rejected where its
 // stored view Z disagrees with this surface's (disocclusion) or it falls off
 // screen, and clipped towards the neighbourhood's YCoCg mean within ±γσ
-// (variance clipping). The resolve and the blend are linear in radiance: a
+// (variance clipping), the box widened by the pixel's own flicker over time
+// (see there). The resolve and the blend are linear in radiance: a
 // 1/(1 + luma) weight (Karis 2014) keeps fireflies out but pulls every pixel
 // that flickers between a bright and a dark sample towards the dark one, and
 // cost a directly seen light (the Cornell box's) about 7 % of the frame's
@@ -102,6 +103,7 @@ void main() {
 
     vec3 out_color;
     bool has_history = false;
+    float flicker = 0.0;
     vec3 mv = imageLoad(in_mv, p).xyz;
     bool finite_mv = !(any(isnan(mv)) || any(isinf(mv)));
     if ((pc.flags & POST_RESET) == 0u && finite_mv) {
@@ -110,7 +112,19 @@ void main() {
         if (h.w > 1e-3) {
             // Clip the history towards the mean, into the ±γσ box.
             vec3 hy = rgb_to_ycocg_post(h.rgb);
-            vec3 ext = pc.clip_gamma * sigma + 1e-6;
+            // The box also holds what this pixel's own input has been over
+            // time: a highlight or an edge smaller than a pixel that the
+            // jitter finds one frame in many is far outside its neighbours'
+            // box in the others, and clipping it there every frame took its
+            // energy (glossy scene, 256², no denoiser: −7.9 % of the frame's
+            // mean with the neighbourhood's box alone). Kept at the pixel,
+            // not reprojected: where the history is rejected it restarts.
+            float prev_flicker = imageLoad(taa_flicker, p).r;
+            // A young denoiser history's frame-to-frame change (a fraction of
+            // the luma) is what clipping is for: only flicker above
+            // flicker_floor × luma widens the box.
+            float flicker_ext = max(sqrt(max(prev_flicker, 0.0)) - pc.flicker_floor * max(hy.x, 0.0), 0.0);
+            vec3 ext = pc.clip_gamma * sigma + pc.flicker_sigma * flicker_ext + 1e-6;
             vec3 off = hy - m1;
             vec3 ratio = abs(off) / ext;
             float m = max(ratio.x, max(ratio.y, ratio.z));
@@ -122,8 +136,13 @@ void main() {
             // jittered samples then average to its box-filtered integral, as
             // the reference's do, where the resolve's Gaussian over the 3x3
             // neighbours would blur every frame into the history.
-            out_color = mix(hist, load_color(p), pc.taa_blend);
+            vec3 c = load_color(p);
+            out_color = mix(hist, c, pc.taa_blend);
             has_history = true;
+            // Exponential Welford update of the input's luma variance about the
+            // (clipped) history.
+            float d = rgb_to_ycocg_post(c).x - rgb_to_ycocg_post(hist).x;
+            flicker = (1.0 - pc.taa_blend) * (prev_flicker + pc.taa_blend * d * d);
         }
     }
     if (!has_history) {
@@ -138,4 +157,5 @@ void main() {
         out_color = (pc.flags & POST_RESET) != 0u ? load_color(p) : gaussian_resolve(p);
     }
     imageStore(taa_out, p, vec4(out_color, z));
+    imageStore(taa_flicker, p, vec4(isnan(flicker) || isinf(flicker) ? 0.0 : flicker));
 }

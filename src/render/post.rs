@@ -66,8 +66,20 @@ pub struct PostSettings {
     /// Weight of the current frame in a long history (0.05: about twenty frames);
     /// younger histories average their frames equally.
     pub taa_blend: f32,
-    /// Half-width of the variance-clipping box, in standard deviations.
+    /// Half-width of the variance-clipping box, in standard deviations of the 3x3 neighbourhood.
     pub taa_clip_gamma: f32,
+    /// How far the clipping box widens by the pixel's own flicker, in standard deviations of
+    /// its input's luma over time (0: the neighbourhood alone decides). A highlight or edge
+    /// smaller than a pixel, which the jitter finds one frame in many, sits far outside its
+    /// neighbours' box in the other frames, and clipping it there took its energy: glossy
+    /// scene (README), 256², 16 frames, no denoiser / reblur / relax, frame mean −7.9 / −3.1 /
+    /// −2.6 % without, −2.4 / −2.1 / −1.9 % with the default (TAA's input: −1.2 %).
+    pub taa_flicker_sigma: f32,
+    /// Flicker below this fraction of the history's luma does not widen the box: a young
+    /// denoiser history changes that much from frame to frame, and clipping it is what keeps
+    /// its first, blurriest frames out (Cornell box 128², reblur, seed 0, HDR-FLIP against
+    /// Mitsuba: 0.0997 without widening, 0.1003 / 0.1001 / 0.0997 at 0.2 / 0.25 / 0.5).
+    pub taa_flicker_floor: f32,
     /// The display transform after exposure.
     pub tonemapper: Tonemapper,
     /// Exposure in stops, applied before the display transform.
@@ -80,6 +92,8 @@ impl Default for PostSettings {
             taa: true,
             taa_blend: 0.05,
             taa_clip_gamma: 2.0,
+            taa_flicker_sigma: 1.0,
+            taa_flicker_floor: 0.5,
             tonemapper: Tonemapper::Aces,
             exposure_stops: 0.0,
         }
@@ -117,25 +131,42 @@ struct PostConstants {
     exposure: f32,
     taa_blend: f32,
     clip_gamma: f32,
+    flicker_sigma: f32,
+    flicker_floor: f32,
 }
 
 /// Storage images of the post passes' set (see [`post_bindings`]).
-const POST_BINDINGS: u32 = 6;
+const POST_BINDINGS: u32 = 7;
 
 /// The post passes' storage images in binding order (shaders/post/taa.comp
 /// and tonemap.comp declare them so), with the TAA output's use in this pass.
 fn post_bindings<'a>(
     images: &PostImages<'a>,
-    history: &'a Image,
+    history: &'a TaaHistory,
     taa_use: ImageUse,
 ) -> StorageBindings<'a> {
+    // Only the TAA pass reads and writes the flicker variance; the tonemapper
+    // binds the same set.
+    let variance_use = if taa_use == ImageUse::StorageWrite {
+        ImageUse::StorageReadWrite
+    } else {
+        ImageUse::StorageRead
+    };
     StorageBindings::default()
         .bind(images.composed, ImageUse::StorageRead)
         .bind(images.motion, ImageUse::StorageRead)
         .bind(images.view_z, ImageUse::StorageRead)
-        .bind(history, ImageUse::StorageRead)
+        .bind(&history.color, ImageUse::StorageRead)
         .bind(images.taa, taa_use)
         .bind(images.final_image, ImageUse::StorageWrite)
+        .bind(&history.flicker, variance_use)
+}
+
+/// What TAA keeps between frames: last frame's output (RGB + view Z) and each
+/// pixel's running variance of its own input's luma (see shaders/post/taa.comp).
+struct TaaHistory {
+    color: Image,
+    flicker: Image,
 }
 
 const FLAG_TAA: u32 = 1;
@@ -156,7 +187,7 @@ pub struct PostPasses {
     ctx: Arc<GpuContext>,
     /// TAA, then the display transform.
     kernels: StorageImageKernels,
-    history: Option<Image>,
+    history: Option<TaaHistory>,
     history_valid: bool,
     /// Frames blended into the history since its last reset.
     history_frames: u32,
@@ -185,16 +216,27 @@ impl PostPasses {
     pub fn bind(&mut self, graph: &mut FrameGraph, images: &PostImages) -> GpuResult<()> {
         let ctx = self.ctx.clone();
         if let Some(h) = self.history.take() {
-            graph.forget_image(&h);
+            graph.forget_image(&h.color);
+            graph.forget_image(&h.flicker);
         }
-        let history = Image::new(
-            &ctx,
-            "TAA history",
-            images.taa.extent,
-            images.taa.format,
-            vk::ImageUsageFlags::STORAGE | vk::ImageUsageFlags::TRANSFER_DST,
-            1,
-        )?;
+        let history = TaaHistory {
+            color: Image::new(
+                &ctx,
+                "TAA history",
+                images.taa.extent,
+                images.taa.format,
+                vk::ImageUsageFlags::STORAGE | vk::ImageUsageFlags::TRANSFER_DST,
+                1,
+            )?,
+            flicker: Image::new(
+                &ctx,
+                "TAA flicker variance",
+                images.taa.extent,
+                vk::Format::R32_SFLOAT,
+                vk::ImageUsageFlags::STORAGE,
+                1,
+            )?,
+        };
         self.kernels.write(
             &ctx,
             &post_bindings(images, &history, ImageUse::StorageWrite),
@@ -247,6 +289,8 @@ impl PostPasses {
             exposure: settings.exposure_stops.exp2(),
             taa_blend: taa_blend(settings.taa_blend, self.history_frames),
             clip_gamma: settings.taa_clip_gamma.max(0.0),
+            flicker_sigma: settings.taa_flicker_sigma.max(0.0),
+            flicker_floor: settings.taa_flicker_floor.max(0.0),
         };
         let push = bytemuck::bytes_of(&constants);
         let groups = [w.div_ceil(8), h.div_ceil(8), 1];
@@ -272,11 +316,11 @@ impl PostPasses {
                 "taa history copy",
                 Work::CopyImage {
                     src: images.taa,
-                    dst: history,
+                    dst: &history.color,
                 },
             )
             .image(images.taa, ImageUse::TransferSrc)
-            .image(history, ImageUse::TransferDst);
+            .image(&history.color, ImageUse::TransferDst);
             graph.record(&ctx, cmd, copy, None);
         }
         let pass = set_pass("tonemap", self.kernels.pipelines[1], ImageUse::StorageRead);

@@ -32,8 +32,8 @@ fn luminance(p: &[f32]) -> f64 {
     0.2126 * p[0] as f64 + 0.7152 * p[1] as f64 + 0.0722 * p[2] as f64
 }
 
-fn reference_mean(ctx: &Arc<GpuContext>, scene: &Scene, size: u32) -> f64 {
-    let settings = RenderSettings::new(size, size, 64, scene.camera(None).unwrap());
+fn reference_mean(ctx: &Arc<GpuContext>, scene: &Scene, size: u32, spp: u32) -> f64 {
+    let settings = RenderSettings::new(size, size, spp, scene.camera(None).unwrap());
     let out = render_reference(ctx, scene, &settings, None, &mut |_, _| {}).unwrap();
     assert_eq!(out.dropped_samples, 0);
     out.pixels.iter().map(|p| luminance(p)).sum::<f64>() / out.pixels.len() as f64
@@ -82,10 +82,21 @@ fn both() -> [DenoiserSettings; 2] {
 }
 
 fn check(name: &str, scene: &Scene, size: u32, denoisers: &[DenoiserSettings]) {
+    check_against(name, scene, size, denoisers, 64);
+}
+
+/// [`check`] against a reference of `reference_spp` paths a pixel.
+fn check_against(
+    name: &str,
+    scene: &Scene,
+    size: u32,
+    denoisers: &[DenoiserSettings],
+    reference_spp: u32,
+) {
     let (_lock, ctx) = common::gpu();
     let frames = [16, 64];
     let mut failures = Vec::new();
-    let reference = reference_mean(&ctx, scene, size);
+    let reference = reference_mean(&ctx, scene, size, reference_spp);
     for &denoiser in denoisers {
         let means = taa_means(&ctx, scene, size, denoiser, &frames);
         for (n, (m, composed)) in frames.iter().zip(&means) {
@@ -148,5 +159,36 @@ fn taa_keeps_the_glossy_scene_energy_at_256_relax() {
         &procedural::glossy_scene(),
         256,
         &both()[1..],
+    );
+}
+
+/// The issue's glossy scene itself, MetalRoughSpheresNoTextures under the
+/// full-resolution royal_esplanade: sun glints smaller than a pixel, which the
+/// jitter finds one frame in many, are what TAA's clip took (README, "The real
+/// glossy scene and TAA's clip"). 128², both denoisers, 16 and 64 frames,
+/// against 256 paths a pixel of reference mode (+0.30 % off a 4096-spp
+/// render's mean; 64 would be ±1 %: the sun's rare paths). Measured
+/// 2026-12-21 at 16 / 64 frames: reblur −0.02 / +0.59 %, relax −0.18 / −0.38 %
+/// against the 4096-spp mean (at 256² reblur −2.1 / −0.8 %, relax −1.9 /
+/// −0.8 %, its 16-frame input −1.2 %; with the neighbourhood's box alone −3.0 /
+/// −1.5 % and −2.6 / −1.5 %).
+#[test]
+fn taa_keeps_the_metal_rough_spheres_energy_at_128() {
+    let Some(shared) = common::shared_dir() else {
+        return;
+    };
+    let mut scene = vk_denoise::scene::load_gltf(
+        &shared.join("scenes/MetalRoughSpheresNoTextures/MetalRoughSpheresNoTextures.glb"),
+    )
+    .unwrap();
+    scene.env = Some(
+        vk_denoise::scene::EnvMap::load(&shared.join("envmaps/royal_esplanade_1k.hdr")).unwrap(),
+    );
+    check_against(
+        "MetalRoughSpheres + royal_esplanade",
+        &scene,
+        128,
+        &both(),
+        256,
     );
 }
