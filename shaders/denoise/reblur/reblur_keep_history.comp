@@ -25,17 +25,14 @@ void main() {
     if (!inside(p)) {
         return;
     }
+    // The output kept as a one-frame stabilized history (alpha: its length),
+    // for when the stabilization runs again (TAA turned off).
+    bool output_kept = rc.pass_kind == KEEP_OUTPUT;
     vec4 d = texelFetch(sampler2D(stab_diff, nearest_clamp), p, 0);
-    vec4 s = texelFetch(sampler2D(stab_spec, nearest_clamp), p, 0);
-    if (rc.pass_kind == KEEP_OUTPUT) {
-        // The output as a one-frame stabilized history, for when the
-        // stabilization runs again (TAA turned off).
-        d.w = 1.0;
-        s.w = 1.0;
-    }
-    imageStore(kept_stab_diff, p, f16_round(d));
+    imageStore(kept_stab_diff, p, f16_round(output_kept ? vec4(d.rgb, 1.0) : d));
     if (DENOISE_SPECULAR) {
-        imageStore(kept_stab_spec, p, f16_round(s));
+        vec4 s = texelFetch(sampler2D(stab_spec, nearest_clamp), p, 0);
+        imageStore(kept_stab_spec, p, f16_round(output_kept ? vec4(s.rgb, 1.0) : s));
     }
     imageStore(kept_viewz, p, vec4(load_view_z(in_viewz, p)));
     imageStore(kept_normal, p, texelFetch(sampler2D(in_normal_roughness, nearest_clamp), p, 0));
