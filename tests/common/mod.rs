@@ -89,6 +89,22 @@ pub fn shared_dir() -> Option<PathBuf> {
     }
 }
 
+/// The glossy scene from `shared` (`../shared`): MetalRoughSpheresNoTextures
+/// (1.04 M triangles) under the full-resolution royal_esplanade.
+pub fn metal_rough_spheres_under_royal_esplanade(
+    shared: &std::path::Path,
+) -> vk_denoise::scene::Scene {
+    let mut scene = vk_denoise::scene::load_gltf(
+        &shared.join("scenes/MetalRoughSpheresNoTextures/MetalRoughSpheresNoTextures.glb"),
+    )
+    .expect("MetalRoughSpheresNoTextures loads");
+    scene.env = Some(
+        vk_denoise::scene::EnvMap::load(&shared.join("envmaps/royal_esplanade_1k.hdr"))
+            .expect("royal_esplanade loads"),
+    );
+    scene
+}
+
 pub fn assets_dir() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("assets")
 }

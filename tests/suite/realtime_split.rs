@@ -180,17 +180,10 @@ fn metal_rough_spheres_under_env_map_split_is_unbiased() {
     let Some(shared) = common::shared_dir() else {
         return;
     };
-    let mut scene = vk_denoise::scene::load_gltf(
-        &shared.join("scenes/MetalRoughSpheresNoTextures/MetalRoughSpheresNoTextures.glb"),
-    )
-    .unwrap();
+    let mut scene = common::metal_rough_spheres_under_royal_esplanade(&shared);
     // Box-filtered 64x (16x8 texels): the full map's tiny windows of radiance
     // ~5e4 make the noise so heavy-tailed that a CI-sized run cannot average it.
-    scene.env = Some(
-        vk_denoise::scene::EnvMap::load(&shared.join("envmaps/royal_esplanade_1k.hdr"))
-            .unwrap()
-            .downsample(64),
-    );
+    scene.env = scene.env.as_ref().map(|env| env.downsample(64));
     check_against(
         "MetalRoughSpheres + royal_esplanade (64x box-filtered)",
         &scene,

@@ -177,13 +177,7 @@ fn taa_keeps_the_metal_rough_spheres_energy_at_128() {
     let Some(shared) = common::shared_dir() else {
         return;
     };
-    let mut scene = vk_denoise::scene::load_gltf(
-        &shared.join("scenes/MetalRoughSpheresNoTextures/MetalRoughSpheresNoTextures.glb"),
-    )
-    .unwrap();
-    scene.env = Some(
-        vk_denoise::scene::EnvMap::load(&shared.join("envmaps/royal_esplanade_1k.hdr")).unwrap(),
-    );
+    let scene = common::metal_rough_spheres_under_royal_esplanade(&shared);
     check_against(
         "MetalRoughSpheres + royal_esplanade",
         &scene,
