@@ -1,6 +1,7 @@
 //! Robustness of the built-in denoisers, run the way an embedding engine runs
 //! them (its own images, its own command buffer): a NaN or Inf texel in any
-//! input never reaches the outputs; resizing and history resets keep working.
+//! input never reaches the outputs; resizing, history resets and switching TAA
+//! keep working.
 use crate::common;
 
 use ash::vk;
@@ -235,6 +236,107 @@ fn resize_and_history_reset_keep_denoising() {
         assert!(
             e_reset > e,
             "{}: a reset did not restart the history",
+            d.name()
+        );
+    }
+    common::assert_no_validation_errors(&ctx);
+}
+
+/// The viewer's TAA checkbox, switched mid-run: with TAA following, reblur's
+/// post-blur output is the displayed frame's alone and the kept output stands
+/// in for its stabilized history (length 1); without, the stabilization pass
+/// blends a history of its own. Each switch must leave every history
+/// describing the current view. After 8 frames with TAA off, 12 panning with
+/// it on and 3 off again where the pan stopped, the frame matches a renderer
+/// that ran TAA off all along (Cornell box 64²: reblur relMSE 0.0006; with the
+/// kept output not written, so that the stabilized history from before the
+/// pan survives, 0.0033; relax has one chain: 0). Switched on again, TAA
+/// restarts from the current frame: after 8 frames as a renderer switched on
+/// there (reblur 0.00000; 0.0012 with that stale history).
+#[test]
+fn switching_taa_mid_run_keeps_every_history_current() {
+    let (_lock, ctx) = common::gpu();
+    let scene = vk_denoise::scene::cornell::cornell_box();
+    let base = scene.camera(None).unwrap();
+    let right = base.forward.cross(base.up).normalize();
+    // About one pixel per frame at the boxes' depth.
+    let depth = 1.0;
+    let pixel = 2.0 * (base.yfov * 0.5).tan() * depth / SIZE as f32;
+    let at = |k: u32| vk_denoise::scene::Camera {
+        position: base.position + right * (pixel * k as f32),
+        ..base.clone()
+    };
+    const PAN: u32 = 12;
+    for d in [
+        DenoiserSettings::Reblur(Default::default()),
+        DenoiserSettings::Relax(Default::default()),
+    ] {
+        let settings = |taa: bool| {
+            let mut s = RealtimeSettings::new(SIZE, SIZE).with_denoiser(Some(d));
+            s.post.taa = taa;
+            s
+        };
+        let new_renderer = |taa: bool| {
+            RealtimeRenderer::new(
+                ctx.clone(),
+                GpuScene::new(ctx.clone(), &scene).unwrap(),
+                None,
+                settings(taa),
+            )
+            .unwrap()
+        };
+        // Off (a long stabilized history before the pan), on while panning,
+        // off again where the pan stopped.
+        let run = |r: &mut RealtimeRenderer, taa_while_panning: bool| {
+            for _ in 0..8 {
+                r.render_frame(&at(0)).unwrap();
+            }
+            r.apply(&settings(taa_while_panning)).unwrap();
+            for k in 1..=PAN {
+                r.render_frame(&at(k)).unwrap();
+            }
+            r.apply(&settings(false)).unwrap();
+            for _ in 0..3 {
+                r.render_frame(&at(PAN)).unwrap();
+            }
+        };
+        let mut switched = new_renderer(false);
+        run(&mut switched, true);
+        let mut never_on = new_renderer(false);
+        run(&mut never_on, false);
+        let truth = common::read_rgb(&mut never_on, Signal::Composed);
+        let off_after_on = common::read_rgb(&mut switched, Signal::Composed);
+        let e_off = rel_mse(&off_after_on, &truth);
+
+        // On again: TAA restarts where it stands; against a renderer with TAA
+        // on from that frame (its denoiser history as long).
+        switched.apply(&settings(true)).unwrap();
+        let mut on_again = new_renderer(false);
+        run(&mut on_again, false);
+        on_again.apply(&settings(true)).unwrap();
+        for _ in 0..8 {
+            switched.render_frame(&at(PAN)).unwrap();
+            on_again.render_frame(&at(PAN)).unwrap();
+        }
+        let on_after_off = common::read_rgb(&mut switched, Signal::Taa);
+        let e_on = rel_mse(&on_after_off, &common::read_rgb(&mut on_again, Signal::Taa));
+        println!(
+            "{}: TAA off after a pan with it on, relMSE {e_off:.6} against TAA off all along; \
+             on again, after 8 frames {e_on:.6} against TAA switched on there",
+            d.name()
+        );
+        assert!(
+            vk_denoise::metrics::all_finite(&off_after_on)
+                && vk_denoise::metrics::all_finite(&on_after_off)
+        );
+        assert!(
+            e_off < 0.0015,
+            "{}: after switching TAA off the frame is not the one TAA-off renders (relMSE {e_off})",
+            d.name()
+        );
+        assert!(
+            e_on < 2e-4,
+            "{}: after switching TAA on again its output is not a fresh TAA's (relMSE {e_on})",
             d.name()
         );
     }
