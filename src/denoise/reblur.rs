@@ -92,7 +92,7 @@ pub struct ReblurSettings {
     /// Allowed normal deviation as a fraction of the lobe's half-angle (NRD's lobeAngleFraction
     /// is 0.5). 0.35: reblur's wide disk otherwise averaged the reflections of small curved
     /// surfaces over too wide a turn of their normals (glossy scene of the README, 256², HDR-FLIP
-    /// after 16 frames, seeds 0–3: 0.0695 at 0.5, 0.0669 at 0.35; 0.0797 → 0.0745 after 64;
+    /// after 16 frames, seeds 0–3: 0.0695 at 0.5, 0.0669 at 0.35; 0.0800 → 0.0747 after 64;
     /// 0.25 / 0.3 / 0.4 at 16, seeds 0–1: 0.0687 / 0.0675 / 0.0675); flat walls do not care
     /// (the Cornell box's figures are unchanged).
     pub lobe_angle_fraction: f32,

@@ -276,12 +276,12 @@ fn switching_taa_mid_run_keeps_every_history_current() {
             s.post.taa = taa;
             s
         };
-        let new_renderer = |taa: bool| {
+        let new_renderer = || {
             RealtimeRenderer::new(
                 ctx.clone(),
                 GpuScene::new(ctx.clone(), &scene).unwrap(),
                 None,
-                settings(taa),
+                settings(false),
             )
             .unwrap()
         };
@@ -300,9 +300,9 @@ fn switching_taa_mid_run_keeps_every_history_current() {
                 r.render_frame(&at(PAN)).unwrap();
             }
         };
-        let mut switched = new_renderer(false);
+        let mut switched = new_renderer();
         run(&mut switched, true);
-        let mut never_on = new_renderer(false);
+        let mut never_on = new_renderer();
         run(&mut never_on, false);
         let truth = common::read_rgb(&mut never_on, Signal::Composed);
         let off_after_on = common::read_rgb(&mut switched, Signal::Composed);
@@ -311,7 +311,7 @@ fn switching_taa_mid_run_keeps_every_history_current() {
         // On again: TAA restarts where it stands; against a renderer with TAA
         // on from that frame (its denoiser history as long).
         switched.apply(&settings(true)).unwrap();
-        let mut on_again = new_renderer(false);
+        let mut on_again = new_renderer();
         run(&mut on_again, false);
         on_again.apply(&settings(true)).unwrap();
         for _ in 0..8 {
