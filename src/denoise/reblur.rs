@@ -173,8 +173,9 @@ const DISPLAY_POST_BLUR: u32 = 4;
 // earlier one read: the history (read by the temporal pass, overwritten by
 // the post-blur, or by the blur under TAA), the stabilized history and last
 // frame's guides (read by the temporal and stabilization passes, overwritten
-// by the keep-history pass at the end). The history lengths are read at reprojected positions by the
-// pass that writes them, so they are a ping-pong pair (index + frame parity).
+// by the keep-history pass at the end). The history lengths are read at
+// reprojected positions by the pass that writes them, so they are a ping-pong
+// pair (index + frame parity).
 const P_HIST_DIFF: u16 = 0;
 const P_HIST_SPEC: u16 = 1;
 const P_STAB_DIFF: u16 = 2;

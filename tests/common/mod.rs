@@ -105,6 +105,21 @@ pub fn metal_rough_spheres_under_royal_esplanade(
     scene
 }
 
+/// A real-time renderer of `scene` with `settings`, on the best tracing backend the device has.
+pub fn realtime_renderer(
+    ctx: &Arc<GpuContext>,
+    scene: &vk_denoise::scene::Scene,
+    settings: vk_denoise::render::RealtimeSettings,
+) -> vk_denoise::render::RealtimeRenderer {
+    vk_denoise::render::RealtimeRenderer::new(
+        ctx.clone(),
+        vk_denoise::render::GpuScene::new(ctx.clone(), scene).expect("scene upload"),
+        None,
+        settings,
+    )
+    .expect("real-time renderer")
+}
+
 pub fn assets_dir() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("assets")
 }

@@ -77,13 +77,7 @@ fn non_finite_inputs_do_not_reach_the_outputs() {
         } else {
             SignalPacking::Relax
         };
-        let mut r = RealtimeRenderer::new(
-            ctx.clone(),
-            GpuScene::new(ctx.clone(), &scene).unwrap(),
-            None,
-            s,
-        )
-        .unwrap();
+        let mut r = common::realtime_renderer(&ctx, &scene, s);
         r.render_frame(&camera).unwrap();
         let clean: Vec<Vec<u8>> = INPUTS
             .iter()
@@ -177,13 +171,7 @@ fn resize_and_history_reset_keep_denoising() {
     ] {
         let mut s = RealtimeSettings::new(SIZE, SIZE).with_denoiser(Some(d));
         s.jitter = false;
-        let mut r = RealtimeRenderer::new(
-            ctx.clone(),
-            GpuScene::new(ctx.clone(), &scene).unwrap(),
-            None,
-            s.clone(),
-        )
-        .unwrap();
+        let mut r = common::realtime_renderer(&ctx, &scene, s.clone());
         for _ in 0..4 {
             r.render_frame(&camera).unwrap();
         }
@@ -205,13 +193,7 @@ fn resize_and_history_reset_keep_denoising() {
         // A renderer made at the new size from the start sees the same picture.
         s.width = w;
         s.height = h;
-        let mut fresh = RealtimeRenderer::new(
-            ctx.clone(),
-            GpuScene::new(ctx.clone(), &scene).unwrap(),
-            None,
-            s,
-        )
-        .unwrap();
+        let mut fresh = common::realtime_renderer(&ctx, &scene, s);
         for _ in 0..12 {
             fresh.render_frame(&camera).unwrap();
         }
@@ -276,15 +258,7 @@ fn switching_taa_mid_run_keeps_every_history_current() {
             s.post.taa = taa;
             s
         };
-        let new_renderer = || {
-            RealtimeRenderer::new(
-                ctx.clone(),
-                GpuScene::new(ctx.clone(), &scene).unwrap(),
-                None,
-                settings(false),
-            )
-            .unwrap()
-        };
+        let new_renderer = || common::realtime_renderer(&ctx, &scene, settings(false));
         // Off (a long stabilized history before the pan), on while panning,
         // off again where the pan stopped.
         let run = |r: &mut RealtimeRenderer, taa_while_panning: bool| {
