@@ -1,6 +1,7 @@
 #!/bin/bash
 # Everything still to be measured on the device tool's NVIDIA GPU, in one call, most wanted first, each
-# part's log written as soon as it is done: issue 15's profile (bench --profile, pipeline backend,
+# part's log written as soon as it is done: the denoisers on real content at 1080p
+# (scripts/device-denoisers.sh, its reports as tar files), issue 15's profile (bench --profile, pipeline backend,
 # 1080p, Cornell box and DamagedHelmet), issue 16's denoiser times and memory (scripts/device-bench.sh's
 # loop), issue 13's renders and specialisation benchmark (scripts/device-materials.sh).
 # Prepare .gl/ and .devbin/ as scripts/device-bench.sh and scripts/device-materials.sh say
@@ -11,6 +12,7 @@
 B=.devbin/vk-denoise
 H=".devbin/DamagedHelmet.glb --envmap .devbin/royal_esplanade_1k.hdr --look-from 0,0,3.5 --look-at 0,0,0 --fov 40"
 O=${OUT:-/tmp}
+timeout 330 bash scripts/device-denoisers.sh 2>&1 | tee "$O/denoisers-accuracy.log"
 step() {
   local t=$1
   shift

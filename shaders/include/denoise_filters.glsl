@@ -21,18 +21,27 @@ float hit_distance_factor(float hit_world, float view_z) {
 // --- Reprojection -----------------------------------------------------------
 // The four bilinear taps around last frame's position, each kept only if last
 // frame's surface there lies on this pixel's plane and faces the same way.
-// Where none does, the nearest of the 8 texels around that position that
-// does: the jitter moves a pixel's sample across any crease or edge inside
-// the pixel, so its own history holds the other surface every other frame.
-// Restarting those pixels' histories left them to the history fix, which
-// fills them from one side (brighter lines along every concave corner of the
-// Cornell box); the neighbour's history is the same surface one pixel away.
-// (Accepting the other surface's history instead keeps a mixed history that
-// a blur then spreads across the edge.)
+// Where none does, the diffuse signal takes the nearest of the 8 texels
+// around that position that does: the jitter moves a pixel's sample across
+// any crease or edge inside the pixel, so its own history holds the other
+// surface every other frame. Restarting those pixels' histories left them to
+// the history fix, which fills them from one side (brighter lines along every
+// concave corner of the Cornell box); the neighbour's history is the same
+// surface one pixel away, and diffuse irradiance changes little over a
+// pixel. (Accepting the other surface's history instead keeps a mixed
+// history that a blur then spreads across the edge.) The specular signal
+// never takes a neighbour's history: a reflection can change completely from
+// one pixel to the next (a sun glint on glossy metal, beside a pixel that
+// misses it), and on DamagedHelmet at 128² a quarter of the pixels take the
+// fallback every frame (normal-map detail and small creases inside the
+// pixel): copying neighbours into their specular histories smeared the
+// reflections and carried glints into the pixels beside them (HDR-FLIP after
+// 64 frames 0.069 with the fallback, 0.063 without; TAA alone 0.054).
 struct Taps {
     ivec2 base;
     vec4 w;
     float sum;
+    bool from_neighbour; // a neighbour's history, not the pixel's own
 };
 
 bool history_holds_surface(ivec2 q, vec3 x, vec3 n, float z, texture2D prev_viewz,
@@ -49,11 +58,13 @@ bool history_holds_surface(ivec2 q, vec3 x, vec3 n, float z, texture2D prev_view
 const ivec2 RING8[8] = ivec2[](ivec2(1, 0), ivec2(-1, 0), ivec2(0, 1), ivec2(0, -1),
                                ivec2(1, 1), ivec2(-1, 1), ivec2(1, -1), ivec2(-1, -1));
 
+// neighbour_fallback: the diffuse signal's fallback to a neighbour's history.
 Taps reprojection_taps(vec2 uv_prev, vec3 x, vec3 n, float z, texture2D prev_viewz,
-                       texture2D prev_normal) {
+                       texture2D prev_normal, bool neighbour_fallback) {
     Taps t;
     t.w = vec4(0.0);
     t.sum = 0.0;
+    t.from_neighbour = false;
     vec2 pos = uv_prev * vec2(rc.size) - 0.5;
     t.base = ivec2(floor(pos));
     if (!(all(greaterThan(uv_prev, vec2(-0.5))) && all(lessThan(uv_prev, vec2(1.5))))) {
@@ -69,7 +80,7 @@ Taps reprojection_taps(vec2 uv_prev, vec3 x, vec3 n, float z, texture2D prev_vie
         t.w[k] = w;
         t.sum += w;
     }
-    if (t.sum <= 1e-3) {
+    if (neighbour_fallback && t.sum <= 1e-3) {
         ivec2 c = ivec2(floor(pos + 0.5));
         for (int k = 0; k < 8; ++k) {
             ivec2 q = c + RING8[k];
@@ -77,6 +88,7 @@ Taps reprojection_taps(vec2 uv_prev, vec3 x, vec3 n, float z, texture2D prev_vie
                 t.base = q;
                 t.w = vec4(1.0, 0.0, 0.0, 0.0);
                 t.sum = 1.0;
+                t.from_neighbour = true;
                 break;
             }
         }
@@ -94,11 +106,39 @@ vec4 gather_taps(texture2D t, Taps taps) {
     return taps.sum > 0.0 ? s / taps.sum : vec4(0.0);
 }
 
+// A pixel whose sample sees the sky this frame keeps the history of the
+// surface it saw before (signals, lengths and, in the pass that keeps them,
+// the guides), so that a silhouette pixel, whose jittered samples fall on the
+// surface in some frames and on the sky in others, goes on accumulating its
+// surface samples instead of restarting every time it sees the sky (and
+// leaving its history to the history fix and the widest blur). Kept only
+// while the sky does not move on screen (the camera does not turn) and no
+// reset was asked for: otherwise the surface test against the kept guides
+// fails and the history restarts as before. DamagedHelmet at 128², reblur:
+// HDR-FLIP after 64 frames 0.063 -> 0.058, relMSE after 16 frames 1.3 -> 0.06.
+bool sky_keeps_history(float view_z, vec3 motion) {
+    return view_z >= VIEWZ_SKY && rc.reset == 0u && all(equal(motion.xy, vec2(0.0)));
+}
+
+// Whether the pass that keeps this frame's guides for the next one writes
+// them at a pixel whose sample sees the sky (see sky_keeps_history).
+bool sky_keeps_guides(float view_z) {
+    return view_z >= VIEWZ_SKY && rc.reset == 0u;
+}
+
 // Specular reflections move with the reflected point, not the surface: the
 // virtual image of a hit at distance d lies d further along the view ray.
+// Like the surface's motion vector, this is a motion: the history pixel of
+// this pixel's centre, not of its jittered sample. x is the jittered sample's
+// point, so the virtual point projects to the jittered position now; without
+// taking this frame's jitter off, a static camera read every mirror-like
+// history at a new sub-pixel offset each frame, and the bilinear taps blurred
+// it a little more with every frame (DamagedHelmet: error rising with the
+// frame count, with jitter on only).
 vec2 virtual_prev_uv(vec3 x, float hit_world) {
     vec3 v = normalize(x - rc.cam_position.xyz);
-    return prev_uv(x + v * hit_world);
+    vec2 uv = prev_uv(x + v * hit_world);
+    return uv.x < -0.5 ? uv : uv - rc.jitter.xy / vec2(rc.size);
 }
 
 // How much specular follows the virtual image instead of the surface: all

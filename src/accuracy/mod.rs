@@ -849,11 +849,12 @@ pub fn run_sweep(
             let s = &run.settings;
             let what = format!("{} {}", run.family, run.value.as_deref().unwrap_or(""));
             renderer.apply(s)?;
-            // Warm-up (pipelines compile at their first dispatch), then a cut.
+            // Warm-up (pipelines compile at their first dispatch), then a cut
+            // back to the first frame: every run draws the same samples.
             for _ in 0..2 {
                 renderer.render_frame(&o.camera)?;
             }
-            renderer.reset_history();
+            renderer.restart();
             done += units(s.width, s.height, 4 * s.paths_per_pixel as u64);
             let max_frames = run.frames.iter().copied().max().unwrap_or(1);
             let (mut gpu_ms, mut wall_ms) = (0.0f64, 0.0f64);

@@ -938,6 +938,16 @@ impl RealtimeRenderer {
         }
     }
 
+    /// A camera cut that also starts the frame sequence (jitter, samples,
+    /// kernel rotations) again from its first frame: the frames that follow
+    /// are those a new renderer with these settings would draw. Runs that
+    /// are compared (the accuracy report's denoisers) then see the same
+    /// samples, whatever ran before them.
+    pub fn restart(&mut self) {
+        self.reset_history();
+        self.frame_counter = 0;
+    }
+
     /// The frame graph that tracks this renderer's images, with a lookup of
     /// those images: passes recorded after a frame (a display, a blit to a
     /// window) go through it so their barriers are derived like the frame's.

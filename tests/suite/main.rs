@@ -18,6 +18,7 @@ mod common;
 
 mod backends;
 mod default_sky;
+mod denoiser_convergence;
 mod denoiser_robustness;
 mod denoiser_temporal;
 mod denoisers;

@@ -34,6 +34,9 @@ void main() {
         vec4 s = texelFetch(sampler2D(stab_spec, nearest_clamp), p, 0);
         imageStore(kept_stab_spec, p, f16_round(output_kept ? vec4(s.rgb, 1.0) : s));
     }
-    imageStore(kept_viewz, p, vec4(load_view_z(in_viewz, p)));
-    imageStore(kept_normal, p, texelFetch(sampler2D(in_normal_roughness, nearest_clamp), p, 0));
+    float z = load_view_z(in_viewz, p);
+    if (!sky_keeps_guides(z)) {
+        imageStore(kept_viewz, p, vec4(z));
+        imageStore(kept_normal, p, texelFetch(sampler2D(in_normal_roughness, nearest_clamp), p, 0));
+    }
 }

@@ -94,7 +94,7 @@ void main() {
     bool vd = false, vs = false;
     if (rc.reset == 0u) {
         vec2 uv = (vec2(p) + 0.5) / vec2(rc.size);
-        Taps t = reprojection_taps(uv + mv.xy, x, nr.xyz, z, prev_viewz, prev_normal);
+        Taps t = reprojection_taps(uv + mv.xy, x, nr.xyz, z, prev_viewz, prev_normal, true);
         if (t.sum > 1e-3) {
             hd = gather_taps(prev_stab_diff, t);
             vd = true;
@@ -102,7 +102,9 @@ void main() {
         float va = virtual_motion_amount(nr.w);
         Taps ts = t;
         if (DENOISE_SPECULAR && va > 0.5) {
-            ts = reprojection_taps(virtual_prev_uv(x, hit_dist_world(cs.w, z, nr.w)), x, nr.xyz, z, prev_viewz, prev_normal);
+            ts = reprojection_taps(virtual_prev_uv(x, hit_dist_world(cs.w, z, nr.w)), x, nr.xyz, z, prev_viewz, prev_normal, false);
+        } else if (t.from_neighbour) {
+            ts.sum = 0.0; // the specular history is never a neighbour's (see reprojection_taps)
         }
         if (DENOISE_SPECULAR && ts.sum > 1e-3) {
             hs = gather_taps(prev_stab_spec, ts);

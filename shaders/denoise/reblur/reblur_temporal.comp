@@ -42,11 +42,12 @@ void main() {
         s = load_signal(cur_spec, p);
     }
     if (z >= VIEWZ_SKY) {
-        imageStore(out_diff, p, f16_round(d));
+        bool keep = sky_keeps_history(z, mv);
+        imageStore(out_diff, p, f16_round(keep ? load_signal(prev_diff, p) : d));
         if (DENOISE_SPECULAR) {
-            imageStore(out_spec, p, f16_round(s));
+            imageStore(out_spec, p, f16_round(keep ? load_signal(prev_spec, p) : s));
         }
-        imageStore(out_data, p, f16_round(vec4(0.0)));
+        imageStore(out_data, p, f16_round(keep ? texelFetch(sampler2D(prev_data, nearest_clamp), p, 0) : vec4(0.0)));
         return;
     }
     vec3 x = world_position(p, z);
@@ -54,24 +55,24 @@ void main() {
     vec4 hd = vec4(0.0), hs = vec4(0.0);
     vec2 len = vec2(0.0);
     if (rc.reset == 0u) {
-        Taps t = reprojection_taps(uv + mv.xy, x, nr.xyz, z, prev_viewz, prev_normal);
+        Taps t = reprojection_taps(uv + mv.xy, x, nr.xyz, z, prev_viewz, prev_normal, true);
         vec4 hs_surface = vec4(0.0);
         float len_surface = 0.0;
         if (t.sum > 1e-3) {
             hd = gather_taps(prev_diff, t);
-            if (DENOISE_SPECULAR) {
+            len.x = gather_taps(prev_data, t).x;
+            // The specular history is never a neighbour's (see reprojection_taps).
+            if (DENOISE_SPECULAR && !t.from_neighbour) {
                 hs_surface = gather_taps(prev_spec, t);
+                len_surface = gather_taps(prev_data, t).y;
             }
-            vec2 l = gather_taps(prev_data, t).xy;
-            len.x = l.x;
-            len_surface = l.y;
         }
         float va = virtual_motion_amount(nr.w);
         vec4 hs_virtual = vec4(0.0);
         float len_virtual = 0.0;
         if (DENOISE_SPECULAR && va > 0.0) {
             float hit = hit_dist_world(s.w, z, nr.w);
-            Taps tv = reprojection_taps(virtual_prev_uv(x, hit), x, nr.xyz, z, prev_viewz, prev_normal);
+            Taps tv = reprojection_taps(virtual_prev_uv(x, hit), x, nr.xyz, z, prev_viewz, prev_normal, false);
             if (tv.sum > 1e-3) {
                 hs_virtual = gather_taps(prev_spec, tv);
                 len_virtual = gather_taps(prev_data, tv).y;

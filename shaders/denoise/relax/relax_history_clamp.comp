@@ -42,8 +42,11 @@ vec4 clamp_to_fast(texture2D slow, texture2D fast, ivec2 p) {
         return h;
     }
     m1 /= n;
-    vec3 sigma = sqrt(max(m2 / n - m1 * m1, vec3(0.0)));
-    vec3 k = rc.history_clamp_sigma * sigma;
+    vec3 sigma2 = max(m2 / n - m1 * m1, vec3(0.0));
+    // The fast history is itself a mean of few frames: its own sampling noise
+    // (the pixel's temporal variance over the fast length) widens the box.
+    float v = max(load_signal(fast, p).w, 0.0) / rc.max_fast_accumulated_frames;
+    vec3 k = rc.history_clamp_sigma * sqrt(sigma2 + v);
     return vec4(clamp(h.rgb, m1 - k, m1 + k), h.w);
 }
 
@@ -52,10 +55,20 @@ void main() {
     if (!inside(p)) {
         return;
     }
+    float z = load_view_z(viewz, p);
+    if (sky_keeps_guides(z)) {
+        // A kept surface history (see sky_keeps_history) passes unclamped,
+        // and the guides it was accumulated with stay.
+        imageStore(history_diff, p, load_signal(slow_diff, p));
+        if (DENOISE_SPECULAR) {
+            imageStore(history_spec, p, load_signal(slow_spec, p));
+        }
+        return;
+    }
     imageStore(history_diff, p, f16_round(clamp_to_fast(slow_diff, fast_diff, p)));
     if (DENOISE_SPECULAR) {
         imageStore(history_spec, p, f16_round(clamp_to_fast(slow_spec, fast_spec, p)));
     }
-    imageStore(history_viewz, p, vec4(load_view_z(viewz, p)));
+    imageStore(history_viewz, p, vec4(z));
     imageStore(history_normal, p, texelFetch(sampler2D(normal_roughness, nearest_clamp), p, 0));
 }

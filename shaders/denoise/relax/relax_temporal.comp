@@ -49,22 +49,32 @@ void main() {
     vec4 nr = load_normal_roughness(in_normal_roughness, p);
     vec3 mv = load_motion(in_mv, p);
     float ld = luma(d.rgb), ls = luma(s.rgb);
+    if (sky_keeps_history(z, mv)) {
+        imageStore(out_diff, p, load_signal(prev_diff, p));
+        imageStore(out_fast_diff, p, load_signal(prev_fast_diff, p));
+        if (DENOISE_SPECULAR) {
+            imageStore(out_spec, p, load_signal(prev_spec, p));
+            imageStore(out_fast_spec, p, load_signal(prev_fast_spec, p));
+        }
+        return;
+    }
 
     vec4 hd = vec4(0.0), hs = vec4(0.0), fd = vec4(0.0), fs = vec4(0.0);
     vec2 len = vec2(0.0); // diffuse, specular
     if (rc.reset == 0u && z < VIEWZ_SKY) {
         vec3 x = world_position(p, z);
         vec2 uv = (vec2(p) + 0.5) / vec2(rc.size);
-        Taps t = reprojection_taps(uv + mv.xy, x, nr.xyz, z, prev_viewz, prev_normal);
+        Taps t = reprojection_taps(uv + mv.xy, x, nr.xyz, z, prev_viewz, prev_normal, true);
         vec4 hs_surface = vec4(0.0), fs_surface = vec4(0.0);
         if (t.sum > 1e-3) {
             hd = gather_taps(prev_diff, t);
             fd = gather_taps(prev_fast_diff, t);
-            if (DENOISE_SPECULAR) {
+            len.x = hd.w;
+            // The specular history is never a neighbour's (see reprojection_taps).
+            if (DENOISE_SPECULAR && !t.from_neighbour) {
                 hs_surface = gather_taps(prev_spec, t);
                 fs_surface = gather_taps(prev_fast_spec, t);
             }
-            len.x = hd.w;
         }
         // Specular: blend in the virtual image's history by roughness.
         float va = virtual_motion_amount(nr.w);
@@ -73,7 +83,7 @@ void main() {
         fs = fs_surface;
         len.y = len_surface * (1.0 - va);
         if (DENOISE_SPECULAR && va > 0.0) {
-            Taps tv = reprojection_taps(virtual_prev_uv(x, s.w), x, nr.xyz, z, prev_viewz, prev_normal);
+            Taps tv = reprojection_taps(virtual_prev_uv(x, s.w), x, nr.xyz, z, prev_viewz, prev_normal, false);
             if (tv.sum > 1e-3) {
                 vec4 hv = gather_taps(prev_spec, tv);
                 vec4 fv = gather_taps(prev_fast_spec, tv);
