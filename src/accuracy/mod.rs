@@ -28,7 +28,7 @@ use serde::Serialize;
 use std::path::PathBuf;
 use std::str::FromStr;
 use std::sync::Arc;
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 /// What can go wrong while measuring or writing a report.
 #[derive(Debug, thiserror::Error)]
@@ -117,6 +117,12 @@ pub enum Axis {
     /// reference's, upsampled (bilinear) to it for the error.
     Scale(Vec<f32>),
 }
+
+/// Each real-time run's warm-up before its measured frames: at least this many
+/// frames, and on until this much wall time has passed (at most the max).
+const WARM_UP_FRAMES_MIN: u32 = 2;
+const WARM_UP_FRAMES_MAX: u32 = 64;
+const WARM_UP_TIME: Duration = Duration::from_millis(250);
 
 /// The names `--sweep` accepts, with what each means (for `--help`).
 pub const AXIS_HELP: &str = "\
@@ -849,10 +855,16 @@ pub fn run_sweep(
             let s = &run.settings;
             let what = format!("{} {}", run.family, run.value.as_deref().unwrap_or(""));
             renderer.apply(s)?;
-            // Warm-up (pipelines compile at their first dispatch), then a cut
-            // back to the first frame: every run draws the same samples.
-            for _ in 0..2 {
+            // Warm-up (pipelines compile at their first dispatch, and a GPU's
+            // clocks and caches settle: on an NVIDIA GPU the first run's first
+            // frame took 5x a later run's after two frames), then a cut back
+            // to the first frame: every run draws the same samples.
+            let warm_up = Instant::now();
+            for k in 0..WARM_UP_FRAMES_MAX {
                 renderer.render_frame(&o.camera)?;
+                if k + 1 >= WARM_UP_FRAMES_MIN && warm_up.elapsed() >= WARM_UP_TIME {
+                    break;
+                }
             }
             renderer.restart();
             done += units(s.width, s.height, 4 * s.paths_per_pixel as u64);
