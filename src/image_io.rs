@@ -1,6 +1,7 @@
 //! Image files: linear float EXR and tonemapped sRGB PNG, written atomically
 //! (temporary file in the same directory, then rename) so a failed render
 //! never leaves a partial file.
+use exr::prelude::WritableImage as _;
 use std::path::{Path, PathBuf};
 
 /// What can go wrong reading or writing an image.
@@ -174,14 +175,32 @@ fn write_atomically(
 /// file renamed into place, so a failure leaves no partial file).
 pub fn write_exr(path: &Path, image: &RgbImage) -> Result<(), ImageIoError> {
     let w = image.width as usize;
-    write_atomically(path, |tmp| {
-        exr::prelude::write_rgb_file(tmp, w, image.height as usize, |x, y| {
+    let channels =
+        exr::prelude::SpecificChannels::rgb(|exr::math::Vec2(x, y): exr::math::Vec2<usize>| {
             let p = image.pixels[y * w + x];
             (p[0], p[1], p[2])
-        })
+        });
+    write_atomically(path, |tmp| {
+        exr::prelude::Image::from_encoded_channels(
+            (w, image.height as usize),
+            EXR_ENCODING,
+            channels,
+        )
+        .write()
+        .to_file(tmp)
         .map_err(|e| e.to_string())
     })
 }
+
+/// How every EXR is written: the exr crate's default (RLE in 64² tiles), with
+/// the tiles in increasing order. Its default order is "unspecified", which
+/// writes the tiles as the parallel compressor finishes them, so two runs of
+/// the same command wrote the same pixels in files whose bytes differed;
+/// golden-image pipelines and content-addressed caches compare files.
+const EXR_ENCODING: exr::prelude::Encoding = exr::prelude::Encoding {
+    line_order: exr::prelude::LineOrder::Increasing,
+    ..exr::prelude::Encoding::FAST_LOSSLESS
+};
 
 /// Writes four float channels (an AOV such as radiance + hit distance) as EXR.
 pub fn write_exr_rgba(
@@ -198,12 +217,16 @@ pub fn write_exr_rgba(
         });
     }
     let w = width as usize;
-    write_atomically(path, |tmp| {
-        exr::prelude::write_rgba_file(tmp, w, height as usize, |x, y| {
+    let channels =
+        exr::prelude::SpecificChannels::rgba(|exr::math::Vec2(x, y): exr::math::Vec2<usize>| {
             let p = pixels[y * w + x];
             (p[0], p[1], p[2], p[3])
-        })
-        .map_err(|e| e.to_string())
+        });
+    write_atomically(path, |tmp| {
+        exr::prelude::Image::from_encoded_channels((w, height as usize), EXR_ENCODING, channels)
+            .write()
+            .to_file(tmp)
+            .map_err(|e| e.to_string())
     })
 }
 

@@ -557,3 +557,61 @@ fn auto_exposure_gives_an_ordinary_brightness() {
     assert!(!r.status.success());
     assert!(String::from_utf8_lossy(&r.stderr).contains("'auto'"));
 }
+
+/// The same command and seed write the same bytes, in two processes, for
+/// reference mode and each real-time denoiser, EXR and PNG: golden-image
+/// pipelines and content-addressed caches compare files, not pixels. The
+/// image spans 15 of the EXR writer's 64² tiles, which a parallel compressor
+/// used to write in the order it finished them.
+#[test]
+fn the_same_command_writes_the_same_bytes() {
+    let dir = common::temp_dir("cli-bytes");
+    let modes: [&[&str]; 4] = [
+        &["--mode", "reference", "--spp", "4"],
+        &["--mode", "realtime", "--frames", "3", "--denoiser", "none"],
+        &[
+            "--mode",
+            "realtime",
+            "--frames",
+            "3",
+            "--denoiser",
+            "reblur",
+        ],
+        &["--mode", "realtime", "--frames", "3", "--denoiser", "relax"],
+    ];
+    let mut differ = Vec::new();
+    for (m, mode) in modes.iter().enumerate() {
+        for ext in ["exr", "png"] {
+            let bytes: Vec<Vec<u8>> = (0..2)
+                .map(|run| {
+                    let out = dir.join(format!("mode{m}_run{run}.{ext}"));
+                    let r = bin()
+                        .args([
+                            "--validate",
+                            "render",
+                            "--builtin",
+                            "cornell",
+                            "--size",
+                            "320x192",
+                        ])
+                        .args(*mode)
+                        .arg("--out")
+                        .arg(&out)
+                        .output()
+                        .expect("run vk-denoise");
+                    let stderr = String::from_utf8_lossy(&r.stderr);
+                    assert!(r.status.success(), "{stderr}");
+                    assert_no_validation_output(&stderr);
+                    std::fs::read(&out).expect("output file")
+                })
+                .collect();
+            if bytes[0] != bytes[1] {
+                differ.push(format!("{} .{ext}", mode.join(" ")));
+            }
+        }
+    }
+    assert!(
+        differ.is_empty(),
+        "outputs whose bytes differ between two runs: {differ:?}"
+    );
+}
