@@ -1,11 +1,75 @@
 //! Every scene in ../shared/scenes imports, renders without error, NaN or
-//! Inf on both available backends' default, and `info` summarises it.
+//! Inf on both available backends' default, and `info` summarises it; the
+//! same file rewritten to require every extension it uses renders the same
+//! image, and one that requires an unimplemented extension is refused by name.
 use crate::common;
 
 use std::sync::Arc;
 use vk_denoise::metrics::all_finite;
 use vk_denoise::render::{GpuScene, Kernel, ReferenceRenderer, RenderSettings, SceneFeatures};
-use vk_denoise::scene::{load_gltf, EnvMap};
+use vk_denoise::scene::{load_gltf, load_gltf_from_bytes, EnvMap};
+
+/// A .gltf or .glb file's glTF JSON, to edit and pack back into the same
+/// kind of file (a GLB's binary chunk kept as it was).
+struct GltfFile<'a> {
+    json: serde_json::Value,
+    /// A GLB's chunks after the JSON one; None for a .gltf.
+    glb_rest: Option<&'a [u8]>,
+}
+
+impl<'a> GltfFile<'a> {
+    fn parse(bytes: &'a [u8]) -> Self {
+        if !bytes.starts_with(b"glTF") {
+            let json = serde_json::from_slice(bytes).expect("glTF JSON");
+            return Self {
+                json,
+                glb_rest: None,
+            };
+        }
+        let json_len = u32::from_le_bytes(bytes[12..16].try_into().expect("4 bytes")) as usize;
+        assert_eq!(&bytes[16..20], b"JSON", "GLB's first chunk is JSON");
+        Self {
+            json: serde_json::from_slice(&bytes[20..20 + json_len]).expect("GLB JSON chunk"),
+            glb_rest: Some(&bytes[20 + json_len..]),
+        }
+    }
+
+    fn pack(&self) -> Vec<u8> {
+        let mut chunk = serde_json::to_vec(&self.json).expect("JSON");
+        let Some(rest) = self.glb_rest else {
+            return chunk;
+        };
+        while chunk.len() % 4 != 0 {
+            chunk.push(b' ');
+        }
+        let total = 12 + 8 + chunk.len() + rest.len();
+        let mut out = Vec::with_capacity(total);
+        out.extend_from_slice(b"glTF");
+        out.extend_from_slice(&2u32.to_le_bytes());
+        out.extend_from_slice(&(total as u32).to_le_bytes());
+        out.extend_from_slice(&(chunk.len() as u32).to_le_bytes());
+        out.extend_from_slice(b"JSON");
+        out.extend_from_slice(&chunk);
+        out.extend_from_slice(rest);
+        out
+    }
+}
+
+/// The file's bytes with `extensionsRequired` set to `required` (None: every
+/// extension it uses).
+fn with_required(bytes: &[u8], required: Option<&[&str]>) -> Vec<u8> {
+    let mut file = GltfFile::parse(bytes);
+    let list = match required {
+        Some(r) => serde_json::json!(r),
+        None => file
+            .json
+            .get("extensionsUsed")
+            .cloned()
+            .unwrap_or(serde_json::json!([])),
+    };
+    file.json["extensionsRequired"] = list;
+    file.pack()
+}
 
 fn scene_files(dir: &std::path::Path) -> Vec<std::path::PathBuf> {
     let mut out = Vec::new();
@@ -62,12 +126,27 @@ fn every_shared_scene_imports_and_renders_finite() {
         // Every effect compiled in: one pipeline for all scenes instead of one
         // per feature mix (tests/suite/specialization.rs shows the specialised ones
         // render these scenes bit for bit the same).
-        let mut gpu_scene = GpuScene::new(ctx.clone(), &scene)
-            .unwrap_or_else(|e| panic!("{}: upload failed: {e}", file.display()));
-        gpu_scene.features = SceneFeatures::ALL;
-        let out = ReferenceRenderer::new(ctx.clone(), Arc::new(gpu_scene), None)
-            .and_then(|mut r| r.render(&settings, Kernel::PathTrace, &mut |_, _| {}))
-            .unwrap_or_else(|e| panic!("{}: render failed: {e}", file.display()));
+        let render = |scene: &vk_denoise::scene::Scene| {
+            let mut gpu_scene = GpuScene::new(ctx.clone(), scene)
+                .unwrap_or_else(|e| panic!("{}: upload failed: {e}", file.display()));
+            gpu_scene.features = SceneFeatures::ALL;
+            ReferenceRenderer::new(ctx.clone(), Arc::new(gpu_scene), None)
+                .and_then(|mut r| r.render(&settings, Kernel::PathTrace, &mut |_, _| {}))
+                .unwrap_or_else(|e| panic!("{}: render failed: {e}", file.display()))
+        };
+        let out = render(&scene);
+        // The same file requiring every extension it uses loads and renders
+        // the same image (real files mark the extensions their look depends
+        // on as required; the importer checks them against its own list).
+        let bytes = std::fs::read(&file).expect("scene bytes");
+        let mut strict = load_gltf_from_bytes(&with_required(&bytes, None), &file)
+            .unwrap_or_else(|e| panic!("{} with its extensions required: {e}", file.display()));
+        strict.env = scene.env.clone();
+        assert!(
+            render(&strict).pixels == out.pixels,
+            "{}: requiring its extensions changed the image",
+            file.display()
+        );
         let image = out.image();
         assert_eq!(
             out.dropped_samples,
@@ -85,4 +164,27 @@ fn every_shared_scene_imports_and_renders_finite() {
         println!("mean radiance {mean:.4?}, {} rays", out.rays);
     }
     common::assert_no_validation_errors(&ctx);
+}
+
+/// A real file that requires an extension the importer does not implement
+/// is refused with an error naming the extension (and one that requires the
+/// extensions it implements loads, above).
+#[test]
+fn a_required_unimplemented_extension_is_refused_by_name() {
+    let Some(shared) = common::shared_dir() else {
+        return;
+    };
+    let file = shared.join("scenes/DamagedHelmet/DamagedHelmet.glb");
+    let bytes = std::fs::read(&file).expect("DamagedHelmet.glb");
+    let required = ["KHR_materials_clearcoat", "KHR_draco_mesh_compression"];
+    let err = load_gltf_from_bytes(&with_required(&bytes, Some(&required)), &file)
+        .expect_err("a file requiring Draco is refused");
+    let message = err.to_string();
+    assert!(
+        message.contains("KHR_draco_mesh_compression")
+            && !message.contains("KHR_materials_clearcoat"),
+        "{message}"
+    );
+    let ok = load_gltf_from_bytes(&with_required(&bytes, Some(&required[..1])), &file);
+    assert!(ok.is_ok(), "requiring clearcoat: {:?}", ok.err());
 }

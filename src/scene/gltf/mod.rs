@@ -110,6 +110,25 @@ pub fn load_gltf_from_bytes(bytes: &[u8], path: &Path) -> SceneResult<Scene> {
 }
 
 impl Importer {
+    /// The gltf crate's validation of everything but `extensionsRequired`
+    /// (see `import`), its errors listed by JSON path.
+    fn validated(&self, gltf: gltf::Gltf) -> SceneResult<gltf::Gltf> {
+        let gltf::Gltf { document, blob } = gltf;
+        let mut json = document.into_json();
+        json.extensions_required.clear();
+        let document = gltf::Document::from_json(json).map_err(|e| match e {
+            gltf::Error::Validation(errors) => self.invalid(
+                errors
+                    .iter()
+                    .map(|(path, error)| format!("{path}: {error}"))
+                    .collect::<Vec<_>>()
+                    .join("; "),
+            ),
+            other => self.invalid(other.to_string()),
+        })?;
+        Ok(gltf::Gltf { document, blob })
+    }
+
     fn invalid(&self, reason: impl Into<String>) -> SceneError {
         SceneError::Invalid {
             path: self.path.clone(),
@@ -168,8 +187,12 @@ impl Importer {
         // range-checks them; those are checked here first.
         self.prevalidate(gltf.document.as_json())?;
         // Validation (index ranges of every reference) after the extension check,
-        // so an unsupported required extension is reported as such.
-        let gltf = gltf::Gltf::from_slice(bytes).map_err(|e| self.invalid(format!("{e}")))?;
+        // so an unsupported required extension is reported as such. The gltf
+        // crate also checks `extensionsRequired`, against its own list, which
+        // lacks extensions implemented here (clearcoat, sheen, iridescence,
+        // anisotropy): a file that required them was refused. That list was
+        // checked above against ours, and is left out of the crate's check.
+        let gltf = self.validated(gltf)?;
         self.validate_images_and_cameras(gltf.document.as_json())?;
         self.validate_accessor_formats(gltf.document.as_json())?;
         let buffers = self.load_buffers(&gltf)?;
