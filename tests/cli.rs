@@ -615,3 +615,144 @@ fn the_same_command_writes_the_same_bytes() {
         "outputs whose bytes differ between two runs: {differ:?}"
     );
 }
+
+/// A one-triangle glTF in `dir/scene/` whose buffer and emissive image URIs
+/// are `buffer` and `image`; the data and a red PNG are written to
+/// `dir/outside/` and `dir/scene/` both, and `dir/scene/link.bin` and
+/// `link.png` are symbolic links to the ones outside.
+fn confinement_fixture(dir: &std::path::Path, buffer: &str, image: &str) -> std::path::PathBuf {
+    let scene = dir.join("scene");
+    let outside = dir.join("outside");
+    for d in [&scene, &outside] {
+        std::fs::create_dir_all(d).unwrap();
+        let mut data = Vec::new();
+        for v in [
+            0f32, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 1.0,
+        ] {
+            data.extend_from_slice(&v.to_le_bytes());
+        }
+        for i in [0u16, 1, 2] {
+            data.extend_from_slice(&i.to_le_bytes());
+        }
+        std::fs::write(d.join("data.bin"), &data).unwrap();
+        vk_denoise::image_io::write_png_srgb8(&d.join("red.png"), 2, 2, &[255, 0, 0].repeat(4))
+            .unwrap();
+    }
+    for (link, target) in [("link.bin", "data.bin"), ("link.png", "red.png")] {
+        let _ = std::fs::remove_file(scene.join(link));
+        std::os::unix::fs::symlink(outside.join(target), scene.join(link)).unwrap();
+    }
+    let json = format!(
+        r#"{{"asset":{{"version":"2.0"}},"scene":0,"scenes":[{{"nodes":[0]}}],
+        "nodes":[{{"mesh":0}}],
+        "meshes":[{{"primitives":[{{"attributes":{{"POSITION":0,"TEXCOORD_0":1}},"indices":2,"material":0}}]}}],
+        "materials":[{{"emissiveFactor":[1,1,1],"emissiveTexture":{{"index":0}}}}],
+        "textures":[{{"source":0}}],"images":[{{"uri":"{image}"}}],
+        "buffers":[{{"uri":"{buffer}","byteLength":66}}],
+        "bufferViews":[{{"buffer":0,"byteOffset":0,"byteLength":36}},
+                       {{"buffer":0,"byteOffset":36,"byteLength":24}},
+                       {{"buffer":0,"byteOffset":60,"byteLength":6}}],
+        "accessors":[{{"bufferView":0,"componentType":5126,"count":3,"type":"VEC3","min":[0,0,0],"max":[1,1,0]}},
+                     {{"bufferView":1,"componentType":5126,"count":3,"type":"VEC2"}},
+                     {{"bufferView":2,"componentType":5123,"count":3,"type":"SCALAR"}}]}}"#
+    );
+    let file = scene.join("quad.gltf");
+    std::fs::write(&file, json).unwrap();
+    file
+}
+
+/// Buffer and image URIs that resolve outside the scene's folder (by `..`,
+/// an absolute path or a symbolic link) are refused with the URI in the
+/// message, by every command that loads a scene and by the library; with
+/// `--asset-root` (`ImportOptions::asset_root`) at a common parent they load.
+#[test]
+fn scene_files_cannot_read_outside_their_folder() {
+    let dir = common::temp_dir("cli-confine");
+    let outside = dir.join("outside");
+    let absolute_bin = outside.join("data.bin").display().to_string();
+    let absolute_png = outside.join("red.png").display().to_string();
+    let cases = [
+        ("../outside/data.bin", "red.png"),
+        (absolute_bin.as_str(), "red.png"),
+        ("link.bin", "red.png"),
+        ("data.bin", "../outside/red.png"),
+        ("data.bin", absolute_png.as_str()),
+        ("data.bin", "link.png"),
+    ];
+    let report = dir.join("report");
+    for (buffer, image) in cases {
+        let file = confinement_fixture(&dir, buffer, image);
+        let uri = if buffer == "data.bin" { image } else { buffer };
+        let commands: [Vec<std::ffi::OsString>; 4] = [
+            vec!["info".into(), file.clone().into()],
+            vec![
+                "render".into(),
+                file.clone().into(),
+                "--size".into(),
+                "8x8".into(),
+                "--spp".into(),
+                "1".into(),
+                "--out".into(),
+                dir.join("r.png").into(),
+            ],
+            vec![
+                "accuracy".into(),
+                file.clone().into(),
+                "--size".into(),
+                "8x8".into(),
+                "--reference-spp".into(),
+                "4".into(),
+                "--sweep".into(),
+                "spp=1".into(),
+                "--out".into(),
+                report.clone().into(),
+            ],
+            vec!["view".into(), file.clone().into()],
+        ];
+        for args in &commands {
+            let r = bin().args(args).output().expect("run vk-denoise");
+            let stderr = String::from_utf8_lossy(&r.stderr);
+            assert!(
+                !r.status.success() && stderr.contains(uri) && stderr.contains("outside"),
+                "{} with '{uri}': not refused by name:\n{stderr}",
+                args[0].to_string_lossy()
+            );
+        }
+        let err = vk_denoise::scene::load_gltf(&file).expect_err("the library refuses it");
+        assert!(err.to_string().contains(uri), "{err}");
+        // Widened to the common parent, the same file loads.
+        let options = vk_denoise::scene::ImportOptions {
+            asset_root: Some(dir.clone()),
+        };
+        vk_denoise::scene::load_gltf_with(&file, &options)
+            .unwrap_or_else(|e| panic!("'{uri}' with the asset root at its parent: {e}"));
+        let r = bin()
+            .args(["info", "--asset-root"])
+            .arg(&dir)
+            .arg(&file)
+            .output()
+            .unwrap();
+        assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    }
+    // A render with the asset root widened draws the red emitter from outside.
+    let file = confinement_fixture(&dir, "../outside/data.bin", "../outside/red.png");
+    let r = bin()
+        .args([
+            "--validate",
+            "render",
+            "--size",
+            "8x8",
+            "--spp",
+            "1",
+            "--asset-root",
+        ])
+        .arg(&dir)
+        .arg(&file)
+        .arg("--out")
+        .arg(dir.join("ok.png"))
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&r.stderr);
+    assert!(r.status.success(), "{stderr}");
+    assert_no_validation_output(&stderr);
+}

@@ -47,6 +47,10 @@ enum Command {
     Info {
         /// .gltf or .glb file
         scene: PathBuf,
+        /// The folder the scene's buffer and image files must lie in (default:
+        /// the scene file's own folder; a file naming one outside it is refused)
+        #[arg(long)]
+        asset_root: Option<PathBuf>,
         /// Also list the passes a real-time frame of this scene runs with the
         /// real-time options given (renders one 16x16 frame on the GPU)
         #[arg(long)]
@@ -88,6 +92,10 @@ impl BackendArg {
 pub struct SceneArgs {
     /// .gltf or .glb scene; the embedded Cornell box when omitted
     pub scene: Option<PathBuf>,
+    /// The folder the scene's buffer and image files must lie in (default: the
+    /// scene file's own folder; a file naming one outside it is refused)
+    #[arg(long)]
+    pub asset_root: Option<PathBuf>,
     /// A scene built in code instead of a file: cornell, mirror, furnace, checker
     #[arg(long, conflicts_with = "scene", value_parser = ["cornell", "mirror", "furnace", "checker"])]
     pub builtin: Option<String>,
@@ -402,10 +410,11 @@ fn run_command(command: Command) -> Result<()> {
         Command::Render(args) => render(args),
         Command::Info {
             scene,
+            asset_root,
             passes,
             realtime: rt,
         } => {
-            let s = scene::load_gltf(&scene)?;
+            let s = scene::load_gltf_with(&scene, &scene::ImportOptions { asset_root })?;
             print!("{}", s.summary());
             let unimplemented: Vec<String> = scene::UNIMPLEMENTED_EXTENSIONS
                 .iter()
@@ -434,10 +443,19 @@ fn run_command(command: Command) -> Result<()> {
     }
 }
 
+impl SceneArgs {
+    /// How the scene file is imported (`--asset-root`).
+    pub fn import_options(&self) -> scene::ImportOptions {
+        scene::ImportOptions {
+            asset_root: self.asset_root.clone(),
+        }
+    }
+}
+
 /// Loads the scene, env map and camera the arguments describe.
 pub fn load_scene(args: &SceneArgs) -> Result<(Scene, Camera)> {
     let mut scene = match (&args.scene, args.builtin.as_deref()) {
-        (Some(p), _) => scene::load_gltf(p)?,
+        (Some(p), _) => scene::load_gltf_with(p, &args.import_options())?,
         (None, Some("mirror")) => scene::procedural::mirror_scene(),
         (None, Some("furnace")) => scene::procedural::furnace(1.0),
         (None, Some("checker")) => scene::procedural::textured_plane(8),

@@ -18,7 +18,10 @@ pub use features::Features;
 
 pub use alias::AliasTable;
 pub use envmap::EnvMap;
-pub use gltf::{load_gltf, load_gltf_from_bytes, SUPPORTED_EXTENSIONS, UNIMPLEMENTED_EXTENSIONS};
+pub use gltf::{
+    load_gltf, load_gltf_from_bytes, load_gltf_from_bytes_with, load_gltf_with, ImportOptions,
+    SUPPORTED_EXTENSIONS, UNIMPLEMENTED_EXTENSIONS,
+};
 pub use lighting::{Lighting, LAMP_RADIANCE, NOTICEABLE_EMITTER_RADIANCE};
 pub use sky::{Sky, SkyError, SKY_UNITS_PER_NIT};
 

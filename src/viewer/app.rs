@@ -169,6 +169,7 @@ struct Viewer {
     input: Input,
     error: Option<ErrorDialog>,
     screenshot_dir: PathBuf,
+    import: scene::ImportOptions,
     last_screenshot: Option<String>,
     screenshot_count: u32,
     passes: Vec<(&'static str, f64)>,
@@ -318,6 +319,7 @@ impl Viewer {
             },
             error: None,
             screenshot_dir: o.screenshot_dir,
+            import: o.import,
             last_screenshot: None,
             screenshot_count: 0,
             passes: Vec::new(),
@@ -524,7 +526,7 @@ impl Viewer {
             .unwrap_or_default();
         let (scene, new_camera) = match ext.as_str() {
             "gltf" | "glb" => {
-                let mut s = scene::load_gltf(path).map_err(|e| e.to_string())?;
+                let mut s = scene::load_gltf_with(path, &self.import).map_err(|e| e.to_string())?;
                 for w in &s.report.warnings {
                     eprintln!("warning: {w}");
                 }

@@ -62,6 +62,9 @@ pub struct ViewerOptions {
     /// Meter the exposure from the frames (see `render::auto_exposure_stops`),
     /// smoothed over time, instead of the settings' fixed exposure.
     pub auto_exposure: bool,
+    /// How scenes opened later (`open PATH`, a dropped file) are imported:
+    /// the folder their files must lie in (see `scene::ImportOptions`).
+    pub import: crate::scene::ImportOptions,
 }
 
 /// Opens the window and runs until it is closed (or the script quits).

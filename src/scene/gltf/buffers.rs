@@ -148,7 +148,34 @@ impl Importer {
         }
         let decoded = percent_decode(uri);
         let file = self.base_dir.join(&decoded);
+        self.check_inside_asset_root(&file)?;
         std::fs::read(&file).map_err(|e| format!("cannot read {}: {e}", file.display()))
+    }
+
+    /// Refuses a file that resolves (`..`, an absolute path, a symbolic
+    /// link) outside the asset root (`ImportOptions::asset_root`).
+    fn check_inside_asset_root(&self, file: &Path) -> Result<(), String> {
+        let root = if self.asset_root.as_os_str().is_empty() {
+            Path::new(".")
+        } else {
+            self.asset_root.as_path()
+        };
+        let root = root
+            .canonicalize()
+            .map_err(|e| format!("asset root {}: {e}", root.display()))?;
+        let resolved = file
+            .canonicalize()
+            .map_err(|e| format!("cannot read {}: {e}", file.display()))?;
+        if resolved.starts_with(&root) {
+            Ok(())
+        } else {
+            Err(format!(
+                "resolves to {}, outside {} (files a scene reads must lie in its folder \
+                 or below; --asset-root widens that)",
+                resolved.display(),
+                root.display()
+            ))
+        }
     }
 
     /// Checks that every accessor (and its sparse parts) lies inside its buffer view

@@ -68,16 +68,37 @@ const MAX_TEXTURE_TEXELS: u64 = 8192 * 8192;
 struct Importer {
     path: PathBuf,
     base_dir: PathBuf,
+    /// The folder every buffer and image file must lie in (see [`ImportOptions`]).
+    asset_root: PathBuf,
     report: ImportReport,
 }
 
-/// Loads and validates a .gltf or .glb file.
+/// How a glTF file is imported.
+#[derive(Clone, Debug, Default)]
+pub struct ImportOptions {
+    /// The folder that the file's buffers and images must lie in, once their
+    /// URIs are resolved (`..`, absolute paths and symbolic links included);
+    /// `None`: the scene file's own folder. A file that names a buffer or
+    /// image outside it is refused with an error naming the URI, so a file
+    /// from elsewhere (a golden-image job on a pull request, a conversion
+    /// service) cannot read other files of the process into its output.
+    /// Widen it for assets that share a parent folder.
+    pub asset_root: Option<PathBuf>,
+}
+
+/// Loads and validates a .gltf or .glb file; its buffers and images must lie
+/// in its own folder or below (see [`ImportOptions`]).
 pub fn load_gltf(path: &Path) -> SceneResult<Scene> {
+    load_gltf_with(path, &ImportOptions::default())
+}
+
+/// [`load_gltf`] with options.
+pub fn load_gltf_with(path: &Path, options: &ImportOptions) -> SceneResult<Scene> {
     let bytes = std::fs::read(path).map_err(|source| SceneError::Io {
         path: path.to_path_buf(),
         source,
     })?;
-    load_gltf_from_bytes(&bytes, path)
+    load_gltf_from_bytes_with(&bytes, path, options)
 }
 
 /// Loads and validates glTF or GLB bytes already in memory. `path` names the
@@ -88,9 +109,23 @@ pub fn load_gltf(path: &Path) -> SceneResult<Scene> {
 /// this validation missed is contained and reported as
 /// [`SceneError::ReaderPanic`] (a bug worth reporting, with the file).
 pub fn load_gltf_from_bytes(bytes: &[u8], path: &Path) -> SceneResult<Scene> {
+    load_gltf_from_bytes_with(bytes, path, &ImportOptions::default())
+}
+
+/// [`load_gltf_from_bytes`] with options.
+pub fn load_gltf_from_bytes_with(
+    bytes: &[u8],
+    path: &Path,
+    options: &ImportOptions,
+) -> SceneResult<Scene> {
+    let base_dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
     let mut imp = Importer {
         path: path.to_path_buf(),
-        base_dir: path.parent().map(Path::to_path_buf).unwrap_or_default(),
+        asset_root: options
+            .asset_root
+            .clone()
+            .unwrap_or_else(|| base_dir.clone()),
+        base_dir,
         report: ImportReport::default(),
     };
     match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| imp.import(bytes))) {
