@@ -7,6 +7,13 @@ fn bin() -> Command {
     Command::new(env!("CARGO_BIN_EXE_vk-denoise"))
 }
 
+/// `render --validate` of an 8x8 image at 1 spp (the scene and output follow).
+fn tiny_render() -> Command {
+    let mut c = bin();
+    c.args(["--validate", "render", "--size", "8x8", "--spp", "1"]);
+    c
+}
+
 fn assert_no_validation_output(stderr: &str) {
     assert!(
         !stderr.contains("[vulkan validation error]"),
@@ -247,16 +254,8 @@ fn realtime_denoised_render_dumps_the_denoiser_outputs() {
 fn validate_fails_the_run_on_a_validation_error() {
     let dir = common::temp_dir("cli-validate");
     let out = dir.join("out.exr");
-    let r = bin()
-        .args([
-            "--validate",
-            "render",
-            "--size",
-            "8x8",
-            "--spp",
-            "1",
-            "--out",
-        ])
+    let r = tiny_render()
+        .arg("--out")
         .arg(&out)
         .env("VK_DENOISE_TEST_INVALID_CALL", "1")
         .output()
@@ -275,16 +274,8 @@ fn validate_fails_the_run_on_a_validation_error() {
         "the error is not named:\n{stderr}"
     );
     // The same run without the deliberate error passes.
-    let r = bin()
-        .args([
-            "--validate",
-            "render",
-            "--size",
-            "8x8",
-            "--spp",
-            "1",
-            "--out",
-        ])
+    let r = tiny_render()
+        .arg("--out")
         .arg(&out)
         .output()
         .expect("run vk-denoise");
@@ -736,16 +727,8 @@ fn scene_files_cannot_read_outside_their_folder() {
     }
     // A render with the asset root widened draws the red emitter from outside.
     let file = confinement_fixture(&dir, "../outside/data.bin", "../outside/red.png");
-    let r = bin()
-        .args([
-            "--validate",
-            "render",
-            "--size",
-            "8x8",
-            "--spp",
-            "1",
-            "--asset-root",
-        ])
+    let r = tiny_render()
+        .arg("--asset-root")
         .arg(&dir)
         .arg(&file)
         .arg("--out")

@@ -13,8 +13,8 @@ use vk_denoise::scene::{load_gltf, load_gltf_from_bytes, EnvMap};
 /// kind of file (a GLB's binary chunk kept as it was).
 struct GltfFile<'a> {
     json: serde_json::Value,
-    /// A GLB's chunks after the JSON one; None for a .gltf.
-    glb_rest: Option<&'a [u8]>,
+    /// A GLB's binary chunk; None for a .gltf.
+    glb_bin: Option<&'a [u8]>,
 }
 
 impl<'a> GltfFile<'a> {
@@ -23,35 +23,27 @@ impl<'a> GltfFile<'a> {
             let json = serde_json::from_slice(bytes).expect("glTF JSON");
             return Self {
                 json,
-                glb_rest: None,
+                glb_bin: None,
             };
         }
-        let json_len = u32::from_le_bytes(bytes[12..16].try_into().expect("4 bytes")) as usize;
+        let u32_at =
+            |o: usize| u32::from_le_bytes(bytes[o..o + 4].try_into().expect("4 bytes")) as usize;
+        let json_len = u32_at(12);
         assert_eq!(&bytes[16..20], b"JSON", "GLB's first chunk is JSON");
+        let bin = 20 + json_len;
+        let glb_bin = (bytes.len() >= bin + 8).then(|| &bytes[bin + 8..bin + 8 + u32_at(bin)]);
         Self {
-            json: serde_json::from_slice(&bytes[20..20 + json_len]).expect("GLB JSON chunk"),
-            glb_rest: Some(&bytes[20 + json_len..]),
+            json: serde_json::from_slice(&bytes[20..bin]).expect("GLB JSON chunk"),
+            glb_bin,
         }
     }
 
     fn pack(&self) -> Vec<u8> {
-        let mut chunk = serde_json::to_vec(&self.json).expect("JSON");
-        let Some(rest) = self.glb_rest else {
-            return chunk;
-        };
-        while chunk.len() % 4 != 0 {
-            chunk.push(b' ');
+        let json = serde_json::to_string(&self.json).expect("JSON");
+        match self.glb_bin {
+            Some(bin) => common::glb(&json, bin),
+            None => json.into_bytes(),
         }
-        let total = 12 + 8 + chunk.len() + rest.len();
-        let mut out = Vec::with_capacity(total);
-        out.extend_from_slice(b"glTF");
-        out.extend_from_slice(&2u32.to_le_bytes());
-        out.extend_from_slice(&(total as u32).to_le_bytes());
-        out.extend_from_slice(&(chunk.len() as u32).to_le_bytes());
-        out.extend_from_slice(b"JSON");
-        out.extend_from_slice(&chunk);
-        out.extend_from_slice(rest);
-        out
     }
 }
 
