@@ -47,10 +47,8 @@ enum Command {
     Info {
         /// .gltf or .glb file
         scene: PathBuf,
-        /// The folder the scene's buffer and image files must lie in (default:
-        /// the scene file's own folder; a file naming one outside it is refused)
-        #[arg(long)]
-        asset_root: Option<PathBuf>,
+        #[command(flatten)]
+        import: ImportArgs,
         /// Also list the passes a real-time frame of this scene runs with the
         /// real-time options given (renders one 16x16 frame on the GPU)
         #[arg(long)]
@@ -92,10 +90,8 @@ impl BackendArg {
 pub struct SceneArgs {
     /// .gltf or .glb scene; the embedded Cornell box when omitted
     pub scene: Option<PathBuf>,
-    /// The folder the scene's buffer and image files must lie in (default: the
-    /// scene file's own folder; a file naming one outside it is refused)
-    #[arg(long)]
-    pub asset_root: Option<PathBuf>,
+    #[command(flatten)]
+    pub import: ImportArgs,
     /// A scene built in code instead of a file: cornell, mirror, furnace, checker
     #[arg(long, conflicts_with = "scene", value_parser = ["cornell", "mirror", "furnace", "checker"])]
     pub builtin: Option<String>,
@@ -410,11 +406,11 @@ fn run_command(command: Command) -> Result<()> {
         Command::Render(args) => render(args),
         Command::Info {
             scene,
-            asset_root,
+            import,
             passes,
             realtime: rt,
         } => {
-            let s = scene::load_gltf_with(&scene, &scene::ImportOptions { asset_root })?;
+            let s = scene::load_gltf_with(&scene, &import.options())?;
             print!("{}", s.summary());
             let unimplemented: Vec<String> = scene::UNIMPLEMENTED_EXTENSIONS
                 .iter()
@@ -443,9 +439,18 @@ fn run_command(command: Command) -> Result<()> {
     }
 }
 
-impl SceneArgs {
-    /// How the scene file is imported (`--asset-root`).
-    pub fn import_options(&self) -> scene::ImportOptions {
+/// How a scene file is imported (every command that loads one).
+#[derive(Args, Clone, Debug)]
+pub struct ImportArgs {
+    /// The folder the scene's buffer and image files must lie in (default: the
+    /// scene file's own folder; a file naming one outside it is refused)
+    #[arg(long)]
+    pub asset_root: Option<PathBuf>,
+}
+
+impl ImportArgs {
+    /// The library's import options these arguments give.
+    pub fn options(&self) -> scene::ImportOptions {
         scene::ImportOptions {
             asset_root: self.asset_root.clone(),
         }
@@ -455,7 +460,7 @@ impl SceneArgs {
 /// Loads the scene, env map and camera the arguments describe.
 pub fn load_scene(args: &SceneArgs) -> Result<(Scene, Camera)> {
     let mut scene = match (&args.scene, args.builtin.as_deref()) {
-        (Some(p), _) => scene::load_gltf_with(p, &args.import_options())?,
+        (Some(p), _) => scene::load_gltf_with(p, &args.import.options())?,
         (None, Some("mirror")) => scene::procedural::mirror_scene(),
         (None, Some("furnace")) => scene::procedural::furnace(1.0),
         (None, Some("checker")) => scene::procedural::textured_plane(8),

@@ -49,7 +49,7 @@ pub fn run(args: ViewArgs) -> Result<()> {
         screenshot_dir: args.screenshot_dir,
         vsync: args.vsync == OnOff::On,
         auto_exposure: args.exposure == super::Exposure::Auto,
-        import: args.scene.import_options(),
+        import: args.scene.import.options(),
     })?;
     Ok(())
 }

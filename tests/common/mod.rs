@@ -98,11 +98,14 @@ pub fn metal_rough_spheres_under_royal_esplanade(
         &shared.join("scenes/MetalRoughSpheresNoTextures/MetalRoughSpheresNoTextures.glb"),
     )
     .expect("MetalRoughSpheresNoTextures loads");
-    scene.env = Some(
-        vk_denoise::scene::EnvMap::load(&shared.join("envmaps/royal_esplanade_1k.hdr"))
-            .expect("royal_esplanade loads"),
-    );
+    scene.env = Some(royal_esplanade(shared));
     scene
+}
+
+/// The full-resolution royal_esplanade map from `shared` (`../shared`).
+pub fn royal_esplanade(shared: &std::path::Path) -> vk_denoise::scene::EnvMap {
+    vk_denoise::scene::EnvMap::load(&shared.join("envmaps/royal_esplanade_1k.hdr"))
+        .expect("royal_esplanade loads")
 }
 
 /// A real-time renderer of `scene` with `settings`, on the best tracing backend the device has.

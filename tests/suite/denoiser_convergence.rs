@@ -20,7 +20,7 @@ use vk_denoise::gpu::GpuContext;
 use vk_denoise::image_io::RgbImage;
 use vk_denoise::metrics::hdr_flip;
 use vk_denoise::render::{render_reference, RealtimeSettings, RenderSettings, Signal};
-use vk_denoise::scene::{Camera, EnvMap, Scene};
+use vk_denoise::scene::{Camera, Scene};
 
 const SIZE: u32 = 128;
 const REFERENCE_SPP: u32 = 1024;
@@ -110,14 +110,6 @@ fn check(name: &str, scene: &Scene, camera: &Camera) {
     assert!(failures.is_empty(), "{name}: {failures:?}");
 }
 
-fn under_royal_esplanade(shared: &std::path::Path, mut scene: Scene) -> Scene {
-    scene.env = Some(
-        EnvMap::load(&shared.join("envmaps/royal_esplanade_1k.hdr"))
-            .expect("royal_esplanade loads"),
-    );
-    scene
-}
-
 /// Measured 2026-12-24 (lavapipe): TAA alone 0.0644 / 0.0567 / 0.0536, reblur
 /// 0.0701 / 0.0631 / 0.0580, relax 0.0728 / 0.0656 / 0.0626 against a 2048-spp
 /// reference.
@@ -126,10 +118,10 @@ fn denoisers_converge_on_damaged_helmet() {
     let Some(shared) = common::shared_dir() else {
         return;
     };
-    let scene =
+    let mut scene =
         vk_denoise::scene::load_gltf(&shared.join("scenes/DamagedHelmet/DamagedHelmet.glb"))
             .expect("DamagedHelmet loads");
-    let scene = under_royal_esplanade(&shared, scene);
+    scene.env = Some(common::royal_esplanade(&shared));
     let camera = Camera::look_at(Vec3::new(0.0, 0.0, 3.0), Vec3::ZERO, 45.0);
     check("DamagedHelmet + royal_esplanade", &scene, &camera);
 }

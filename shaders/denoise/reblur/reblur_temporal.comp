@@ -60,11 +60,12 @@ void main() {
         float len_surface = 0.0;
         if (t.sum > 1e-3) {
             hd = gather_taps(prev_diff, t);
-            len.x = gather_taps(prev_data, t).x;
+            vec2 l = gather_taps(prev_data, t).xy;
+            len.x = l.x;
             // The specular history is never a neighbour's (see reprojection_taps).
             if (DENOISE_SPECULAR && !t.from_neighbour) {
                 hs_surface = gather_taps(prev_spec, t);
-                len_surface = gather_taps(prev_data, t).y;
+                len_surface = l.y;
             }
         }
         float va = virtual_motion_amount(nr.w);

@@ -147,14 +147,13 @@ impl Importer {
             return Err("remote URIs are not fetched".into());
         }
         let decoded = percent_decode(uri);
-        let file = self.base_dir.join(&decoded);
-        self.check_inside_asset_root(&file)?;
+        let file = self.inside_asset_root(&self.base_dir.join(&decoded))?;
         std::fs::read(&file).map_err(|e| format!("cannot read {}: {e}", file.display()))
     }
 
-    /// Refuses a file that resolves (`..`, an absolute path, a symbolic
-    /// link) outside the asset root (`ImportOptions::asset_root`).
-    fn check_inside_asset_root(&self, file: &Path) -> Result<(), String> {
+    /// The file resolved (`..`, an absolute path, a symbolic link), refused
+    /// when that lies outside the asset root (`ImportOptions::asset_root`).
+    fn inside_asset_root(&self, file: &Path) -> Result<PathBuf, String> {
         let root = if self.asset_root.as_os_str().is_empty() {
             Path::new(".")
         } else {
@@ -167,7 +166,7 @@ impl Importer {
             .canonicalize()
             .map_err(|e| format!("cannot read {}: {e}", file.display()))?;
         if resolved.starts_with(&root) {
-            Ok(())
+            Ok(resolved)
         } else {
             Err(format!(
                 "resolves to {}, outside {} (files a scene reads must lie in its folder \
