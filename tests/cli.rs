@@ -367,7 +367,9 @@ fn bench_profile_prints_every_stage() {
         "+ bounces up to 2",
         "+ bounces up to 4",
         "full, environment light sampling off",
-        "full, texture prefiltering off",
+        // Reference mode's default is full resolution, so the profile's
+        // variant turns the ray cone's prefilter on.
+        "full, texture prefiltering on",
     ] {
         rays(stage);
     }

@@ -171,11 +171,20 @@ float sheen_scaling(BsdfParams p, float n_dot_v, float n_dot_l) {
 }
 
 // Whether transmission refracts: a volume whose IOR differs from the other
-// side's. At a relative IOR of 1 the interface does not bend light and the
-// refraction formulas degenerate (the half vector of v and -v is zero), so
-// such a surface transmits as a thin wall does.
+// side's.
 bool refracts(BsdfParams p) {
     return SC_VOLUME && p.volume && abs(p.eta - 1.0) > 1e-3;
+}
+
+// An index-matched interface: a volume whose IOR equals the other side's.
+// Every microfacet then passes light straight on (the refraction formulas
+// degenerate: the half vector of v and -v is zero) and reflects nothing (the
+// exact Fresnel term is 0, where Schlick's would still reflect at grazing
+// angles), whatever the roughness: the transmission lobe is a delta along -v,
+// which the integrator follows itself (index_matched_transmittance); the lobes
+// here leave it out.
+bool index_matched(BsdfParams p) {
+    return SC_VOLUME && p.volume && abs(p.eta - 1.0) <= 1e-3;
 }
 
 // Schlick's Fresnel weight (1 - cos)^5 of the dielectric interface at the
@@ -214,6 +223,9 @@ vec3 with_iridescence(BsdfParams p, vec3 f, float cos_h, vec3 base_f0) {
 // The dielectric layer's Fresnel term at microfacet cosine cos_h (Schlick
 // weight fw), weighted by the specular factor.
 vec3 dielectric_fresnel(BsdfParams p, float fw, float cos_h) {
+    if (index_matched(p)) {
+        return vec3(0.0);
+    }
     return p.specular * with_iridescence(p, p.f0 + (1.0 - p.f0) * fw, cos_h, p.f0);
 }
 
@@ -247,7 +259,7 @@ void base_lobe_albedos(BsdfParams p, float n_dot_v, out float spec, out float di
 // Probability of sampling the transmission lobe within the base's part of
 // the specular family.
 float transmission_probability(BsdfParams p, float n_dot_v) {
-    if (!SC_TRANSMISSION || p.transmission <= 0.0) {
+    if (!SC_TRANSMISSION || p.transmission <= 0.0 || index_matched(p)) {
         return 0.0;
     }
     float spec, diff, trans;
@@ -275,7 +287,9 @@ float coat_probability(BsdfParams p, vec3 v, float n_dot_v) {
 float specular_probability(BsdfParams p, vec3 v, float n_dot_v) {
     float spec, diff, trans;
     base_lobe_albedos(p, n_dot_v, spec, diff, trans);
-    spec += trans;
+    if (!index_matched(p)) {
+        spec += trans;
+    }
     float blend = coat_blend(p, v);
     if (blend > 0.0) {
         spec = (1.0 - blend) * spec + blend;
@@ -400,6 +414,9 @@ vec3 transmission_btdf(BsdfParams p, vec3 n, vec3 v, vec3 l) {
     float n_dot_v = dot(n, v);
     float n_dot_l = dot(n, l);
     vec3 weight = (1.0 - p.metallic) * p.transmission * p.base_color;
+    if (index_matched(p)) {
+        return vec3(0.0);
+    }
     if (!refracts(p)) {
         // Thin-walled: the reflection lobe at l mirrored to v's side.
         vec3 lm = l - 2.0 * n_dot_l * n;
@@ -430,7 +447,7 @@ vec3 transmission_btdf(BsdfParams p, vec3 n, vec3 v, vec3 l) {
 // Pdf of sample_transmission.
 float pdf_transmission(BsdfParams p, vec3 n, vec3 v, vec3 l) {
     float n_dot_l = dot(n, l);
-    if (n_dot_l >= 0.0 || dot(n, v) <= 0.0) {
+    if (n_dot_l >= 0.0 || dot(n, v) <= 0.0 || index_matched(p)) {
         return 0.0;
     }
     if (!refracts(p)) {
@@ -454,6 +471,9 @@ float pdf_transmission(BsdfParams p, vec3 n, vec3 v, vec3 l) {
 // reflection (thin-walled) or the refraction about it; false on total
 // internal reflection or when the result is not beyond the surface.
 bool sample_transmission(BsdfParams p, vec3 n, vec3 v, vec2 u, out vec3 l) {
+    if (index_matched(p)) {
+        return false;
+    }
     if (!refracts(p)) {
         vec3 lr;
         if (!sample_base_reflection(p, n, v, u, lr)) {
@@ -480,6 +500,21 @@ bool sample_transmission(BsdfParams p, vec3 n, vec3 v, vec2 u, out vec3 l) {
     }
     l = normalize(-v / p.eta + (cos_i / p.eta - sqrt(1.0 - sin2_t)) * h);
     return dot(n, l) < 0.0;
+}
+
+// What an index-matched interface passes straight on along -v (its delta
+// transmission lobe, weighted as the other lobes weigh it): (1 - m) t base,
+// under the coat and the sheen. Zero for any other surface.
+vec3 index_matched_transmittance(BsdfParams p, vec3 n, vec3 v) {
+    if (!SC_TRANSMISSION || p.transmission <= 0.0 || !index_matched(p)) {
+        return vec3(0.0);
+    }
+    float n_dot_v = max(dot(n, v), 0.0);
+    vec3 t = (1.0 - p.metallic) * p.transmission * p.base_color * (1.0 - coat_blend(p, v));
+    if (has_sheen(p)) {
+        t *= sheen_scaling(p, n_dot_v, n_dot_v);
+    }
+    return t;
 }
 
 // The two lobes separately (real-time mode splits the signal at the primary hit).

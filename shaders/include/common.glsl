@@ -198,10 +198,24 @@ vec3 offset_ray(vec3 p, vec3 n, float scale) {
         abs(p.z) < origin ? p.z + float_scale * n.z : p_i.z);
 }
 
+// The normal-incidence Fresnel reflectance ((eta - 1) / (eta + 1))² of an
+// interface of relative IOR eta: 0 when index-matched, 1 at eta = 0
+// (KHR_materials_ior's "ior 0": a Fresnel term of exactly 1).
+float dielectric_f0(float eta) {
+    float r = (eta - 1.0) / (eta + 1.0);
+    return r * r;
+}
+
+// Veach's power heuristic a² / (a² + b²) for the strategy of pdf a, as
+// 1 / (1 + (b/a)²): the ratio stays finite where the squares of the raw pdfs
+// overflow (a point-like emitter's solid-angle pdf exceeds 1e19), and the
+// weight falls to 0 when (b/a)² does. An infinite pdf_a (a delta) weighs 1.
 float power_heuristic(float pdf_a, float pdf_b) {
-    float a = pdf_a * pdf_a;
-    float b = pdf_b * pdf_b;
-    return a + b > 0.0 ? a / (a + b) : 0.0;
+    if (!(pdf_a > 0.0)) {
+        return 0.0;
+    }
+    float r = pdf_b / pdf_a;
+    return 1.0 / (1.0 + r * r);
 }
 
 // (1 - cos)^5, Schlick's Fresnel weight.

@@ -80,6 +80,184 @@ NeeEstimate nee_zero() {
     return NeeEstimate(vec3(0.0), vec3(0.0), vec3(0.0), vec3(0.0));
 }
 
+BsdfParams bsdf_params(Surface s) {
+    return BsdfParams(s.base_color, s.metallic, s.alpha, s.specular, s.f0, s.clearcoat, s.coat_alpha, s.coat_n,
+                      s.transmission, s.volume, s.eta, s.sheen_color, s.sheen_roughness, s.iridescence,
+                      s.iridescence_ior, s.iridescence_thickness, s.anisotropy, s.aniso_t);
+}
+
+// A shading normal facing away from the viewer (normal maps, interpolation)
+// would make the BSDF vanish; fall back to the geometric normal there.
+vec3 shading_normal(Surface s, vec3 v) {
+    return dot(s.n, v) > 0.0 ? s.n : s.ng;
+}
+
+// --- nested media ------------------------------------------------------------
+// The KHR_materials_volume media a path is inside, innermost last: a stack of
+// material indices, MEDIA_DEPTH deep (a path entering a fifth nested medium
+// forgets the outermost). The rule is the innermost volume's (Schmidt and
+// Budge 2002, with the most recently entered medium taking priority): the ray
+// travels in the top medium and is absorbed by it; a volume's front face is
+// entered from the top medium, eta = ior(entered) / ior(top); its back face,
+// when it is the top, leaves into the medium below, eta = ior(below) / ior(it);
+// a back face of a medium below the top is a false intersection (the surface
+// of an outer or overlapping volume inside the one the ray is in: it is
+// skipped and its medium dropped). A back face of a medium the path never
+// entered (a camera inside a volume) leaves it into the top medium.
+#define MEDIA_DEPTH 4u
+#define NO_MEDIUM 0xffffffffu
+
+struct Media {
+    uint m[MEDIA_DEPTH];
+    uint count;
+};
+
+Media media_none() {
+    Media st;
+    for (uint i = 0u; i < MEDIA_DEPTH; ++i) {
+        st.m[i] = NO_MEDIUM;
+    }
+    st.count = 0u;
+    return st;
+}
+
+uint media_top(Media st) {
+    return st.count > 0u ? st.m[st.count - 1u] : NO_MEDIUM;
+}
+
+float medium_ior(uint medium) {
+    return medium == NO_MEDIUM ? 1.0 : materials[medium].ior;
+}
+
+void media_remove(inout Media st, uint at) {
+    for (uint i = at; i + 1u < st.count; ++i) {
+        st.m[i] = st.m[i + 1u];
+    }
+    st.count--;
+    st.m[st.count] = NO_MEDIUM;
+}
+
+void media_push(inout Media st, uint medium) {
+    if (st.count == MEDIA_DEPTH) {
+        media_remove(st, 0u);
+    }
+    st.m[st.count] = medium;
+    st.count++;
+}
+
+// A volume surface as the media see it.
+struct Crossing {
+    bool false_hit; // skip the surface: it is inside a medium of higher priority
+    float eta;      // IOR beyond the surface over the IOR on the ray's side
+    Media beyond;   // the media of a ray that crosses the surface
+};
+
+Crossing crossing_at(Surface s, Media st) {
+    Crossing c;
+    c.false_hit = false;
+    c.beyond = st;
+    float ior = materials[s.material].ior;
+    if (s.front_face) {
+        c.eta = ior / medium_ior(media_top(st));
+        media_push(c.beyond, s.material);
+        return c;
+    }
+    int found = -1;
+    for (uint i = 0u; i < st.count; ++i) {
+        if (st.m[i] == s.material) {
+            found = int(i);
+        }
+    }
+    if (found < 0) {
+        c.eta = medium_ior(media_top(st)) / ior;
+        return c;
+    }
+    media_remove(c.beyond, uint(found));
+    c.false_hit = uint(found) + 1u != st.count;
+    c.eta = medium_ior(media_top(c.beyond)) / ior;
+    return c;
+}
+
+// Applies the media's relative IOR to a volume surface (surface_at takes air
+// on the outside): eta, and the dielectric F0 of that interface.
+void set_relative_ior(inout Surface s, float eta) {
+    s.eta = eta;
+    s.f0 = min(s.specular_tint * dielectric_f0(eta), vec3(1.0));
+}
+
+// The media after a ray leaves surface s along l: crossing a volume's surface
+// (l beyond it) takes the crossing's media, reflecting keeps them.
+Media media_after(Surface s, Crossing c, vec3 l, Media st) {
+    return (s.volume && dot(l, s.ng) < 0.0) ? c.beyond : st;
+}
+
+// The origin of a ray leaving surface s along dir: off the surface on dir's
+// side of the geometric normal, first by the hit point's own error bound
+// (projected on the normal, as pbrt-v4 offsets), then by offset_ray's
+// few ulps of the position.
+vec3 ray_origin_from(Surface s, vec3 dir) {
+    vec3 n = dot(dir, s.ng) > 0.0 ? s.ng : -s.ng;
+    float d = s.position_error * (abs(n.x) + abs(n.y) + abs(n.z));
+    return offset_ray(s.position + d * n, n, frame.ray_offset_scale);
+}
+
+// The offset origin of a ray that goes on through surface s along dir.
+vec3 continue_through(Surface s, vec3 dir) {
+    return ray_origin_from(s, dir);
+}
+
+// Straight-on events (false intersections, index-matched interfaces) one path
+// (or one shadow ray) may take.
+#define MAX_PASSES 64u
+
+// What a shadow ray from `origin` lets through to distance `dist`: every
+// surface stops it but those a path goes straight through, false
+// intersections (free) and index-matched interfaces (their straight-on
+// transmittance); the media absorb along the way. With no volume in the
+// scene (SC_VOLUME off) it is a plain visibility ray.
+vec3 shadow_transmittance(vec3 origin, vec3 dir, float dist, Media media, uint seed) {
+    if (!SC_VOLUME) {
+        return trace_visible(origin, dir, dist, seed) ? vec3(1.0) : vec3(0.0);
+    }
+    vec3 t = vec3(1.0);
+    for (uint i = 0u; i < MAX_PASSES; ++i) {
+        HitInfo hit;
+        if (!trace_closest(origin, dir, dist, seed, hit)) {
+            if (media_top(media) != NO_MEDIUM && dist < FLT_MAX) {
+                t *= exp(-materials[media_top(media)].sigma * dist);
+            }
+            return t;
+        }
+        if (i > 0u) {
+            rays_traced++;
+        }
+        if (media_top(media) != NO_MEDIUM) {
+            t *= exp(-materials[media_top(media)].sigma * hit.t);
+        }
+        Surface s = surface_at(hit, dir, 0.0);
+        if (!s.volume) {
+            return vec3(0.0);
+        }
+        Crossing c = crossing_at(s, media);
+        if (!c.false_hit) {
+            set_relative_ior(s, c.eta);
+            BsdfParams bp = bsdf_params(s);
+            t *= index_matched_transmittance(bp, shading_normal(s, -dir), -dir);
+            if (max3(t) <= 0.0) {
+                return vec3(0.0);
+            }
+        }
+        media = c.beyond;
+        vec3 next = continue_through(s, dir);
+        dist -= dot(next - origin, dir);
+        origin = next;
+        if (!(dist > 0.0)) {
+            return t;
+        }
+    }
+    return vec3(0.0);
+}
+
 // Perfect mirrors (metals of roughness at most ~0.045) are delta reflectors:
 // through them a delta light is as invisible as it is to a camera ray (its
 // image is a point of zero area), so they take no punctual NEE. Real-time
@@ -91,8 +269,10 @@ bool is_perfect_mirror(Surface s) {
 }
 
 // Adds one light sample's contribution, f cos Li w / pdf.
+// `media` are the media on the viewer's side of s, `crossing` the surface's
+// crossing (see Media): a light beyond the surface is reached through its media.
 void add_light_sample(LightSample ls, Surface s, BsdfParams bp, vec3 n, vec3 v, bool split, uint seed,
-                      inout NeeEstimate est) {
+                      Media media, Crossing crossing, inout NeeEstimate est) {
     if (!ls.valid || (ls.delta && is_perfect_mirror(s))) {
         return;
     }
@@ -108,14 +288,16 @@ void add_light_sample(LightSample ls, Surface s, BsdfParams bp, vec3 n, vec3 v, 
     if (max3(fd + fs) <= 0.0) {
         return;
     }
-    vec3 o = offset_ray(s.position, dot(ls.wi, s.ng) > 0.0 ? s.ng : -s.ng, frame.ray_offset_scale);
+    bool beyond = dot(ls.wi, s.ng) <= 0.0;
+    vec3 o = ray_origin_from(s, ls.wi);
     rays_traced++;
     profile_count(PROFILE_SHADOW_RAYS);
-    if (!trace_visible(o, ls.wi, ls.dist, seed)) {
+    vec3 through = shadow_transmittance(o, ls.wi, ls.dist, (beyond && s.volume) ? crossing.beyond : media, seed);
+    if (max3(through) <= 0.0) {
         profile_count(PROFILE_SHADOW_BLOCKED);
         return;
     }
-    vec3 e = cos_l * ls.li;
+    vec3 e = cos_l * ls.li * through;
     if (ls.delta) {
         est.delta_diffuse += fd * e;
         est.delta_specular += fs * e;
@@ -132,8 +314,8 @@ void add_light_sample(LightSample ls, Surface s, BsdfParams bp, vec3 n, vec3 v, 
 // one loop with a run-time trip count, so that the compiled shader holds a
 // single shadow-ray traversal (lavapipe inlines a whole BVH traversal at each
 // trace call site).
-void next_event(Surface s, BsdfParams bp, vec3 n, vec3 v, bool punctual, bool split, inout Rng rng,
-                inout NeeEstimate est) {
+void next_event(Surface s, BsdfParams bp, vec3 n, vec3 v, bool punctual, bool split, Media media, Crossing crossing,
+                inout Rng rng, inout NeeEstimate est) {
     uint n_punctual = (SC_PUNCTUAL_LIGHTS && punctual) ? frame.num_lights : 0u;
     bool emissive = SC_EMISSIVE_TRIANGLES && frame.num_emissive > 0u;
     bool environment = SC_ENV_MAP && (frame.flags & FLAG_NO_ENV_LIGHT_SAMPLING) == 0u;
@@ -151,29 +333,8 @@ void next_event(Surface s, BsdfParams bp, vec3 n, vec3 v, bool punctual, bool sp
             ls = sample_environment(rng);
             seed = pcg_hash(rng.state);
         }
-        add_light_sample(ls, s, bp, n, v, split, seed, est);
+        add_light_sample(ls, s, bp, n, v, split, seed, media, crossing, est);
     }
-}
-
-BsdfParams bsdf_params(Surface s) {
-    return BsdfParams(s.base_color, s.metallic, s.alpha, s.specular, s.f0, s.clearcoat, s.coat_alpha, s.coat_n,
-                      s.transmission, s.volume, s.eta, s.sheen_color, s.sheen_roughness, s.iridescence,
-                      s.iridescence_ior, s.iridescence_thickness, s.anisotropy, s.aniso_t);
-}
-
-// A shading normal facing away from the viewer (normal maps, interpolation)
-// would make the BSDF vanish; fall back to the geometric normal there.
-vec3 shading_normal(Surface s, vec3 v) {
-    return dot(s.n, v) > 0.0 ? s.n : s.ng;
-}
-
-// The medium a ray leaving surface s along l travels in: crossing a volume
-// material's surface enters its medium (front face) or leaves it (back face).
-uint medium_after(Surface s, vec3 l, uint medium) {
-    if (!s.volume || dot(l, s.ng) >= 0.0) {
-        return medium;
-    }
-    return s.front_face ? s.material + 1u : 0u;
 }
 
 // MIS weight of emission found by a BSDF-sampled ray that hit `hit`.
@@ -191,15 +352,21 @@ float emission_mis_weight(HitInfo hit, Surface s, vec3 ray_dir, float bsdf_pdf_p
 // which the ray's direction was sampled (0 with `from_camera`, which counts
 // emitters and the sky fully). `depth` is the bounce index of the ray's
 // origin vertex. `first_hit_t` receives the first segment's length (0 when nothing was hit).
-// `medium` is the material whose KHR_materials_volume the ray starts in, plus
-// one (0: none); it absorbs along each segment inside it. Media do not nest:
-// entering a volume replaces the current one, leaving any volume leaves it.
+// `media` are the KHR_materials_volume media the ray starts in (see Media);
+// the innermost absorbs along each segment inside it.
+// Surfaces the path goes straight through (false intersections, index-matched
+// interfaces) are not bounces, and leave the ray's pdf as it was: shadow rays
+// go through them as well (shadow_transmittance), so MIS weighs what lies
+// beyond as it would without them.
 vec3 trace_path(vec3 ray_origin, vec3 ray_dir, float prev_pdf, bool from_camera, uint depth, float cone_width,
-                uint medium, inout Rng rng, out float first_hit_t) {
+                Media media, inout Rng rng, out float first_hit_t) {
     vec3 radiance = vec3(0.0);
     vec3 throughput = vec3(1.0);
     first_hit_t = 0.0;
     uint segments = 0u;
+    // Straight-on events so far: bounded, so that coincident surfaces cannot
+    // hold a path forever.
+    uint passes = 0u;
     uint end = PROFILE_END_ZERO_THROUGHPUT;
 
     for (;; ++depth) {
@@ -218,27 +385,61 @@ vec3 trace_path(vec3 ray_origin, vec3 ray_dir, float prev_pdf, bool from_camera,
         if (first_hit_t == 0.0) {
             first_hit_t = hit.t;
         }
-        if (SC_VOLUME && medium != 0u) {
-            throughput *= exp(-materials[medium - 1u].sigma * hit.t);
+        if (SC_VOLUME && media_top(media) != NO_MEDIUM) {
+            throughput *= exp(-materials[media_top(media)].sigma * hit.t);
         }
         cone_width += hit.t * frame.pixel_spread;
         Surface s = surface_at(hit, ray_dir, cone_width);
         profile_count(PROFILE_SURFACES);
+        Crossing crossing;
+        crossing.false_hit = false;
+        crossing.eta = s.eta;
+        crossing.beyond = media;
+        if (SC_VOLUME && s.volume) {
+            crossing = crossing_at(s, media);
+            if (crossing.false_hit && passes < MAX_PASSES) {
+                passes++;
+                media = crossing.beyond;
+                ray_origin = continue_through(s, ray_dir);
+                depth--; // not a bounce
+                continue;
+            }
+            set_relative_ior(s, crossing.eta);
+        }
 
         if (SC_EMISSIVE_TRIANGLES && max3(s.emission) > 0.0) {
             float w = from_camera ? 1.0 : emission_mis_weight(hit, s, ray_dir, prev_pdf);
             radiance += throughput * s.emission * w;
         }
+        BsdfParams bp = bsdf_params(s);
+        vec3 v = -ray_dir;
+        vec3 n = shading_normal(s, v);
+        // An index-matched interface passes light straight on (a delta lobe),
+        // chosen in proportion to its weight against the other lobes' albedo.
+        vec3 straight = SC_VOLUME ? index_matched_transmittance(bp, n, v) : vec3(0.0);
+        if (max3(straight) > 0.0 && passes < MAX_PASSES) {
+            float spec, diff, trans;
+            base_lobe_albedos(bp, max(dot(n, v), 0.0), spec, diff, trans);
+            float rest = spec + diff + coat_blend(bp, v);
+            float q = rest > 0.0 ? luminance(straight) / (luminance(straight) + rest) : 1.0;
+            // (No random number when there is no choice: the path then draws
+            // the same numbers as without the surface.)
+            if (q >= 1.0 || rng_next(rng) < q) {
+                passes++;
+                throughput *= straight / q;
+                media = crossing.beyond;
+                ray_origin = continue_through(s, ray_dir);
+                depth--; // not a bounce
+                continue;
+            }
+            throughput /= 1.0 - q;
+        }
         if (depth >= frame.max_bounces || s.unlit) {
             end = s.unlit ? PROFILE_END_UNLIT : PROFILE_END_MAX_BOUNCES;
             break;
         }
-
-        BsdfParams bp = bsdf_params(s);
-        vec3 v = -ray_dir;
-        vec3 n = shading_normal(s, v);
         NeeEstimate nee = nee_zero();
-        next_event(s, bp, n, v, true, false, rng, nee);
+        next_event(s, bp, n, v, true, false, media, crossing, rng, nee);
         radiance += throughput * (nee.diffuse + nee.delta_diffuse + nee.delta_specular);
 
         // Continue the path by sampling the BSDF.
@@ -257,9 +458,9 @@ vec3 trace_path(vec3 ray_origin, vec3 ray_dir, float prev_pdf, bool from_camera,
         }
         throughput *= bsdf_eval(bp, n, v, l) * (abs(dot(n, l)) / pdf);
         if (SC_VOLUME) {
-            medium = medium_after(s, l, medium);
+            media = media_after(s, crossing, l, media);
         }
-        ray_origin = offset_ray(s.position, dot(l, s.ng) > 0.0 ? s.ng : -s.ng, frame.ray_offset_scale);
+        ray_origin = ray_origin_from(s, l);
         ray_dir = l;
         prev_pdf = pdf;
         from_camera = false;

@@ -176,8 +176,8 @@ LightSample sample_emissive(vec3 p, inout Rng rng) {
     EmissiveTriangle tri = emissive_tris[li];
     float su = sqrt(u.x);
     vec2 bary = vec2(u.y * su, 1.0 - su); // weights of p1 and p2
-    vec3 q = (1.0 - bary.x - bary.y) * tri.p0 + bary.x * tri.p1 + bary.y * tri.p2;
-    vec3 nl = normalize(cross(tri.p1 - tri.p0, tri.p2 - tri.p0)) * (tri.pad0 != 0u ? -1.0 : 1.0);
+    vec3 q = tri.p0 + bary.x * tri.e1 + bary.y * tri.e2;
+    vec3 nl = tri.normal;
     vec3 d = q - p;
     float dist2 = dot(d, d);
     float dist = sqrt(dist2);

@@ -79,6 +79,15 @@ void realtime_pixel(uvec2 pixel) {
     HitInfo hit;
     Surface s;
     bool found = false;
+    // The media the primary ray is in (the camera is in air), and the primary
+    // surface's crossing (see Media in integrator.glsl).
+    Media primary_media = media_none();
+    Crossing primary_crossing;
+    // Surfaces the primary ray went straight through: false intersections, and
+    // index-matched interfaces that pass all they do not absorb (nothing of
+    // them is seen: the guides and signals are those of what lies beyond, as
+    // primary surface replacement does for mirrors). Not PSR hops.
+    uint passes = 0u;
     for (uint hop = 0u; hop <= max_hops; ++hop) {
         rays_traced++;
         if (!trace_closest(ray_origin, ray_dir, FLT_MAX, pcg_hash(rng.state), hit)) {
@@ -87,10 +96,42 @@ void realtime_pixel(uvec2 pixel) {
             }
             break;
         }
+        if (SC_VOLUME && media_top(primary_media) != NO_MEDIUM) {
+            throughput *= exp(-materials[media_top(primary_media)].sigma * hit.t);
+        }
         total_t += hit.t;
         cone_width += hit.t * frame.pixel_spread;
         s = surface_at(hit, ray_dir, cone_width);
+        primary_crossing.false_hit = false;
+        primary_crossing.eta = s.eta;
+        primary_crossing.beyond = primary_media;
+        if (SC_VOLUME && s.volume) {
+            primary_crossing = crossing_at(s, primary_media);
+            if (primary_crossing.false_hit && passes < MAX_PASSES) {
+                passes++;
+                primary_media = primary_crossing.beyond;
+                ray_origin = continue_through(s, ray_dir);
+                hop--; // not a hop
+                continue;
+            }
+            set_relative_ior(s, primary_crossing.eta);
+        }
         direct += throughput * s.emission;
+        if (SC_VOLUME && s.volume && passes < MAX_PASSES) {
+            BsdfParams bp_pass = bsdf_params(s);
+            vec3 n_pass = shading_normal(s, -ray_dir);
+            vec3 straight = index_matched_transmittance(bp_pass, n_pass, -ray_dir);
+            float spec, diff, trans;
+            base_lobe_albedos(bp_pass, max(dot(n_pass, -ray_dir), 0.0), spec, diff, trans);
+            if (max3(straight) > 0.0 && spec + diff + coat_blend(bp_pass, -ray_dir) <= 0.0) {
+                passes++;
+                throughput *= straight;
+                primary_media = primary_crossing.beyond;
+                ray_origin = continue_through(s, ray_dir);
+                hop--;
+                continue;
+            }
+        }
         // The same shading normal the path tracer would use; a reflection that
         // leaves below it ends the chain here (the path tracer's sample fails too).
         vec3 n_mirror = shading_normal(s, -ray_dir);
@@ -102,7 +143,7 @@ void realtime_pixel(uvec2 pixel) {
             mat3 reflection = mat3(1.0) - 2.0 * outerProduct(n_mirror, n_mirror);
             mirror = mirror * reflection;
             ray_dir = reflected;
-            ray_origin = offset_ray(s.position, dot(reflected, s.ng) > 0.0 ? s.ng : -s.ng, frame.ray_offset_scale);
+            ray_origin = ray_origin_from(s, reflected);
             psr = true;
             continue;
         }
@@ -135,6 +176,7 @@ void realtime_pixel(uvec2 pixel) {
     BsdfParams bp = bsdf_params(s);
     vec3 v = -ray_dir;
     vec3 n = shading_normal(s, v);
+    vec3 straight = SC_VOLUME ? index_matched_transmittance(bp, n, v) : vec3(0.0);
 
     // G-buffer in virtual (unfolded) space, quantized exactly as stored.
     vec3 virtual_pos = frame.cam_position + dir0 * total_t;
@@ -169,7 +211,7 @@ void realtime_pixel(uvec2 pixel) {
         // in the shader); delta lights have nothing to denoise, so they go to
         // the direct image.
         NeeEstimate nee = nee_zero();
-        next_event(s, bp, n, v, k == 0u, true, rng, nee);
+        next_event(s, bp, n, v, k == 0u, true, primary_media, primary_crossing, rng, nee);
         direct += throughput * (nee.delta_diffuse + nee.delta_specular);
         vec3 d_k = nee.diffuse, s_k = nee.specular;
         bool lobe_choice = (frame.signal_flags & SIGNAL_LOBE_CHOICE) != 0u;
@@ -182,21 +224,41 @@ void realtime_pixel(uvec2 pixel) {
                 continue;
             }
             float choice_pdf = lobe_choice ? (specular_lobe ? p_spec : 1.0 - p_spec) : 1.0;
+            // An index-matched surface's straight-on transmission (a delta,
+            // beside the lobes sample_lobe knows) belongs to the specular
+            // family; it is chosen in proportion to its weight.
+            float q_straight = 0.0;
+            if (specular_lobe && max3(straight) > 0.0) {
+                float spec_a, diff_a, trans_a;
+                base_lobe_albedos(bp, max(dot(n, v), 0.0), spec_a, diff_a, trans_a);
+                float rest = spec_a + coat_blend(bp, v);
+                q_straight = rest > 0.0 ? luminance(straight) / (luminance(straight) + rest) : 1.0;
+            }
             vec3 l;
-            if (!sample_lobe(bp, n, v, specular_lobe, u, l)) {
-                continue;
+            float pdf;
+            vec3 weight;
+            bool through = q_straight >= 1.0 || (q_straight > 0.0 && rng_next(rng) < q_straight);
+            if (through) {
+                // A delta: no light sample finds this direction (MIS weight 1 beyond).
+                l = -v;
+                pdf = FLT_MAX;
+                weight = straight / (q_straight * choice_pdf);
+            } else {
+                if (!sample_lobe(bp, n, v, specular_lobe, u, l)) {
+                    continue;
+                }
+                pdf = specular_lobe ? pdf_specular_lobe(bp, n, v, l) : pdf_diffuse_lobe(n, l);
+                if (!(pdf > 0.0)) {
+                    continue;
+                }
+                vec3 fd, fs;
+                bsdf_eval_split(bp, n, v, l, fd, fs);
+                weight = (specular_lobe ? fs : fd) * (abs(dot(n, l)) / (pdf * choice_pdf * (1.0 - q_straight)));
             }
-            float pdf = specular_lobe ? pdf_specular_lobe(bp, n, v, l) : pdf_diffuse_lobe(n, l);
-            if (!(pdf > 0.0)) {
-                continue;
-            }
-            vec3 fd, fs;
-            bsdf_eval_split(bp, n, v, l, fd, fs);
-            vec3 weight = (specular_lobe ? fs : fd) * (abs(dot(n, l)) / (pdf * choice_pdf));
-            vec3 origin = offset_ray(s.position, dot(l, s.ng) > 0.0 ? s.ng : -s.ng, frame.ray_offset_scale);
+            vec3 origin = ray_origin_from(s, l);
             float first_t;
-            uint medium = SC_VOLUME ? medium_after(s, l, 0u) : 0u;
-            vec3 li = trace_path(origin, l, pdf, false, 1u, cone_width, medium, rng, first_t);
+            Media beyond = SC_VOLUME ? media_after(s, primary_crossing, l, primary_media) : primary_media;
+            vec3 li = trace_path(origin, l, pdf, false, 1u, cone_width, beyond, rng, first_t);
             float hit_t = first_t > 0.0 ? first_t : NRD_INF;
             if (specular_lobe) {
                 s_k += weight * li;

@@ -24,7 +24,7 @@ void render_pixel(uvec2 pixel) {
         }
         vec3 dir = camera_ray_dir(vec2(pixel) + jitter);
         float first_t;
-        vec3 l = trace_path(frame.cam_position, dir, 0.0, true, 0u, 0.0, 0u, rng, first_t);
+        vec3 l = trace_path(frame.cam_position, dir, 0.0, true, 0u, 0.0, media_none(), rng, first_t);
         if (any(isnan(l)) || any(isinf(l))) {
             dropped += 1.0;
         } else {

@@ -73,12 +73,12 @@ struct MaterialRecord {
     int tex[TEXTURE_SLOTS];      // texture index per slot, -1 = none
     uint texcoord[TEXTURE_SLOTS]; // texcoord set per slot
     float xform[6 * TEXTURE_SLOTS]; // row-major 2x3 per slot
-    vec3 dielectric_f0; // ((ior - 1)/(ior + 1))^2 * specularColorFactor
+    vec3 specular_color; // specularColorFactor; F0 = its product with ((eta - 1)/(eta + 1))^2
     float clearcoat;    // KHR_materials_clearcoat factor, 0 = no coat
     float clearcoat_roughness;
     float clearcoat_normal_scale;
     float transmission; // KHR_materials_transmission factor
-    float ior;
+    float ior;          // KHR_materials_ior; 0: a Fresnel term of exactly 1
     vec3 sigma;         // KHR_materials_volume absorption per world unit (MAT_VOLUME)
     vec3 sheen_color;   // KHR_materials_sheen, black = none
     float sheen_roughness;
@@ -107,17 +107,16 @@ struct LightRecord {
     float pad2;
 };
 
+// An emitting triangle in render space (src/render/scene_gpu.rs: EmissiveTriangle).
 struct EmissiveTriangle {
     vec3 p0;
     uint instance;
-    vec3 p1;
-    uint geometry; // index into geometries[]
-    vec3 p2;
+    vec3 e1;        // p1 - p0
+    uint geometry;  // index into geometries[]
+    vec3 e2;        // p2 - p0
     uint primitive;
+    vec3 normal;    // the emitting front's unit normal
     float area;
-    uint pad0;
-    uint pad1;
-    uint pad2;
 };
 
 struct AliasEntry {
@@ -163,10 +162,17 @@ vec4 sample_slot(MaterialRecord m, int slot, vec2 uv0, vec2 uv1, float lod) {
 }
 
 // A slot's texture at the mip level of a ray footprint of `footprint_uv`
-// (footprint width times texels-per-unit-area density, in UV units).
-vec4 sample_slot_footprint(MaterialRecord m, int slot, vec2 uv0, vec2 uv1, float footprint_uv) {
+// (footprint width times texels-per-unit-area density, in the units of each
+// texture coordinate set: x for TEXCOORD_0, y for TEXCOORD_1), carried through
+// the slot's KHR_texture_transform: its linear part scales areas by |det|, so
+// widths by its square root (a scale of 1e6 is 1e6 times the footprint; a
+// rotation none).
+vec4 sample_slot_footprint(MaterialRecord m, int slot, vec2 uv0, vec2 uv1, vec2 footprint_uv) {
     ivec2 ts = textureSize(textures[nonuniformEXT(m.tex[slot])], 0);
-    float lod = log2(max(footprint_uv * sqrt(float(ts.x * ts.y)), 1e-8));
+    int o = slot * 6;
+    float det = m.xform[o + 0] * m.xform[o + 4] - m.xform[o + 1] * m.xform[o + 3];
+    float width = (m.texcoord[slot] == 1u ? footprint_uv.y : footprint_uv.x) * sqrt(abs(det));
+    float lod = log2(max(width * sqrt(float(ts.x * ts.y)), 1e-8));
     return sample_slot(m, slot, uv0, uv1, lod);
 }
 
@@ -226,7 +232,8 @@ struct Surface {
     float metallic;
     float alpha;    // GGX alpha = roughness^2 (clamped)
     float specular; // dielectric specular weight
-    vec3 f0;        // dielectric normal-incidence reflectance (ior, specular colour)
+    vec3 f0;        // dielectric normal-incidence reflectance against air (ior, specular colour)
+    vec3 specular_tint; // the specular colour (factor and texture) that F0 scales
     float roughness; // linear (perceptual) roughness
     float clearcoat; // coat weight (0 = none), KHR_materials_clearcoat
     float coat_alpha; // the coat's GGX alpha
@@ -234,7 +241,8 @@ struct Surface {
     bool unlit;     // KHR_materials_unlit: shows `emission`, reflects nothing
     float transmission; // KHR_materials_transmission weight of the dielectric base
     bool volume;    // KHR_materials_volume: refracts into / out of a medium
-    float eta;      // IOR of the far side over the near side (volume only)
+    float eta;      // IOR of the far side over the near side (volume only;
+                    // against air here: the integrator's media set it)
     vec3 sigma;     // the medium's absorption coefficient
     vec3 sheen_color; // KHR_materials_sheen colour (black: none)
     float sheen_roughness; // perceptual
@@ -244,6 +252,7 @@ struct Surface {
     float anisotropy; // KHR_materials_anisotropy strength (0: isotropic)
     vec3 aniso_t;     // the anisotropy direction (world, in the tangent plane)
     vec3 position_object; // for motion vectors of animated instances
+    float position_error; // bound on |position - the exact hit point|, per axis
     vec3 emission;  // already zero on back faces of single-sided materials
     uint material;
 };
@@ -265,6 +274,18 @@ Surface surface_at(HitInfo hit, vec3 ray_dir, float cone_width) {
     Surface s;
     vec3 p_obj = w.x * v0.position + w.y * v1.position + w.z * v2.position;
     s.position = (inst.object_to_world * vec4(p_obj, 1.0)).xyz;
+    // The rounding error of the barycentric interpolation and the instance
+    // transform in f32 (pbrt-v4's bounds, gamma(7) and gamma(3) of the unit
+    // roundoff 2^-24): it grows with the triangle's own vertex magnitudes,
+    // not with the hit point's, so a 1e6 m ground triangle's hit beside a
+    // 1 cm object is uncertain by centimetres where |p| alone says nanometres.
+    vec3 abs_obj = w.x * abs(v0.position) + w.y * abs(v1.position) + w.z * abs(v2.position);
+    mat3 abs_linear = mat3(abs(inst.object_to_world[0].xyz), abs(inst.object_to_world[1].xyz),
+                           abs(inst.object_to_world[2].xyz));
+    const float unit_roundoff = 5.9604645e-8;
+    vec3 err = 7.0 * unit_roundoff * (abs_linear * abs_obj)
+        + 3.0 * unit_roundoff * (abs_linear * abs(p_obj) + abs(inst.object_to_world[3].xyz));
+    s.position_error = max3(err);
     mat3 nmat = mat3(inst.normal_to_world);
     // The object-space winding normal mapped by the normal matrix is the front
     // side also for mirrored (negative-determinant) instances, as glTF defines.
@@ -282,9 +303,12 @@ Surface surface_at(HitInfo hit, vec3 ray_dir, float cone_width) {
     vec2 d1 = v1.uv0 - v0.uv0;
     vec2 d2 = v2.uv0 - v0.uv0;
     float uv_area = abs(d1.x * d2.y - d1.y * d2.x);
+    vec2 d1_1 = v1.uv1 - v0.uv1;
+    vec2 d2_1 = v2.uv1 - v0.uv1;
+    float uv1_area = abs(d1_1.x * d2_1.y - d1_1.y * d2_1.x);
     float cos_view = max(abs(dot(ng, ray_dir)), 0.05);
     float footprint = cone_width / cos_view;
-    float density = world_area > 0.0 ? sqrt(uv_area / world_area) : 0.0;
+    vec2 density = world_area > 0.0 ? sqrt(vec2(uv_area, uv1_area) / world_area) : vec2(0.0);
 
     s.front_face = dot(ng, ray_dir) < 0.0;
     vec4 base = m.base_color;
@@ -292,7 +316,7 @@ Surface surface_at(HitInfo hit, vec3 ray_dir, float cone_width) {
     float roughness = m.roughness;
     vec3 emission = m.emissive;
     float specular = m.specular;
-    vec3 f0 = m.dielectric_f0;
+    vec3 f0 = m.specular_color;
     float clearcoat = m.clearcoat;
     float transmission = SC_TRANSMISSION ? m.transmission : 0.0;
     vec3 sheen_color = SC_SHEEN ? m.sheen_color : vec3(0.0);
@@ -306,7 +330,7 @@ Surface surface_at(HitInfo hit, vec3 ray_dir, float cone_width) {
     float coat_roughness = m.clearcoat_roughness;
     // Without its own normal texture the coat follows the interpolated normal.
     vec3 coat_n = n;
-    float footprint_uv = footprint * density;
+    vec2 footprint_uv = footprint * density;
     // The interpolated tangent (xyz) and bitangent sign (w): zero where the
     // mesh has none. Normal maps and anisotropy use it.
     vec4 t_obj = w.x * v0.tangent + w.y * v1.tangent + w.z * v2.tangent;
@@ -412,15 +436,17 @@ Surface surface_at(HitInfo hit, vec3 ray_dir, float cone_width) {
     s.emission = emits ? emission : vec3(0.0);
     s.material = g.material;
     s.specular = clamp(specular, 0.0, 1.0);
-    s.f0 = min(f0, vec3(1.0));
+    s.specular_tint = f0;
+    s.f0 = min(f0 * dielectric_f0(m.ior), vec3(1.0));
     s.clearcoat = SC_CLEARCOAT ? clamp(clearcoat, 0.0, 1.0) : 0.0;
     float cr = clamp(coat_roughness, 0.0, 1.0);
     s.coat_alpha = max(cr * cr, 1e-3);
     s.coat_n = coat_n;
     s.unlit = (m.flags & MAT_UNLIT) != 0u;
     s.transmission = clamp(transmission, 0.0, 1.0);
-    s.volume = SC_VOLUME && (m.flags & MAT_VOLUME) != 0u;
-    s.eta = s.front_face ? m.ior : 1.0 / m.ior;
+    // ior 0 reflects everything (F = 1): no light enters, there is no medium.
+    s.volume = SC_VOLUME && (m.flags & MAT_VOLUME) != 0u && m.ior > 0.0;
+    s.eta = m.ior > 0.0 ? (s.front_face ? m.ior : 1.0 / m.ior) : 1.0;
     s.sigma = m.sigma;
     s.sheen_color = clamp(sheen_color, 0.0, 1.0);
     s.sheen_roughness = clamp(sheen_roughness, 0.0, 1.0);

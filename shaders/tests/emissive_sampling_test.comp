@@ -40,8 +40,7 @@ void main() {
         if (first >= 0) {
             uint light = uint(first) + hit.primitive;
             EmissiveTriangle tri = emissive_tris[light];
-            vec3 ng = normalize(cross(tri.p1 - tri.p0, tri.p2 - tri.p0));
-            traced = vec4(emissive_pdf(light, hit.t, abs(dot(ng, ls.wi))), float(light), hit.bary);
+            traced = vec4(emissive_pdf(light, hit.t, abs(dot(tri.normal, ls.wi))), float(light), hit.bary);
         }
     }
     outputs[3u * i + 1u] = traced;

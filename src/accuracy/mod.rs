@@ -373,6 +373,10 @@ pub struct ReferenceInfo {
     pub path: PathBuf,
     /// Our own reference mode's spp (None for a given file).
     pub spp: Option<u32>,
+    /// Whether our own reference mode took the ray cone's texture mip levels
+    /// (false: full-resolution textures, the pixel's true integral; false for
+    /// a given file, which says nothing of it).
+    pub texture_prefilter: bool,
     /// Its mean luminance.
     pub mean_luminance: f64,
 }

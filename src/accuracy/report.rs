@@ -228,7 +228,12 @@ pub fn markdown(report: &Report) -> String {
     let reference = match (r.reference.source, r.reference.spp) {
         ("file", _) => format!("the given file {}", r.reference.path.display()),
         (src, Some(spp)) => format!(
-            "our own reference mode at {spp} spp ({} {}; another seed than the points')",
+            "our own reference mode at {spp} spp ({}; {} {}; another seed than the points')",
+            if r.reference.texture_prefilter {
+                "textures prefiltered by the ray cone, as `--texture-prefilter on` asked"
+            } else {
+                "full-resolution textures: the pixel's true integral"
+            },
             if src == "cached" {
                 "cached from an earlier run in"
             } else {

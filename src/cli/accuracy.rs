@@ -141,6 +141,7 @@ pub fn run(args: AccuracyArgs) -> Result<()> {
                 source: "file",
                 path,
                 spp: None,
+                texture_prefilter: false,
                 mean_luminance: accuracy::luminance_mean(&img),
             };
             (img, info)
@@ -230,6 +231,7 @@ fn own_reference(
                         source: "cached",
                         path,
                         spp,
+                        texture_prefilter: s.texture_prefilter,
                         mean_luminance,
                     },
                 ));
@@ -284,6 +286,7 @@ fn own_reference(
             source: "rendered",
             path,
             spp,
+            texture_prefilter: s.texture_prefilter,
             mean_luminance,
         },
     ))

@@ -27,7 +27,7 @@ pub struct BenchArgs {
     scaling: bool,
     /// Also print where the path tracer's time goes, by ablation: the same
     /// samples rendered with the path cut after each bounce, without
-    /// environment light sampling and without texture prefiltering, beside the
+    /// environment light sampling and with texture prefiltering toggled, beside the
     /// camera rays alone (ns per sample, and each stage's share)
     #[arg(long)]
     profile: bool,
@@ -177,7 +177,7 @@ pub fn run(args: BenchArgs) -> Result<()> {
 /// removed: camera rays alone (the ray-cast kernel: traversal to the closest
 /// hit, no shading), then paths cut after 0, 1, 2 and 4 bounces, then full
 /// paths; and the full render without environment light sampling (NEE's
-/// environment share) and without texture prefiltering (the ray-cone LOD).
+/// environment share) and with the texture prefilter (the ray-cone LOD) toggled.
 fn profile(
     renderer: &mut ReferenceRenderer,
     scene: &SceneArgs,

@@ -150,8 +150,9 @@ pub struct SceneArgs {
     /// Random seed
     #[arg(long, default_value_t = 0)]
     pub seed: u32,
-    /// Texture mip level from the ray cone's footprint (default on; off samples every
-    /// texture at full resolution, the pixel's true integral: see README)
+    /// Texture mip level from the ray cone's footprint. Reference mode defaults to off:
+    /// every texture at full resolution, the pixel's true integral; real-time mode
+    /// defaults to on (less texture noise per frame, at a small bias: see README)
     #[arg(long, value_enum)]
     pub texture_prefilter: Option<OnOff>,
     /// The paths' random numbers: `sobol` (the default; Owen-scrambled
@@ -518,7 +519,9 @@ pub fn load_scene(args: &SceneArgs) -> Result<(Scene, Camera)> {
             if (at - from).length() < 1e-6 {
                 bail!("--look-from and --look-at must differ");
             }
-            Camera::look_at(from, at, args.fov.unwrap_or(45.0))
+            // Given in the file's coordinates; the scene's are relative to its origin.
+            let origin = scene.origin.as_vec3();
+            Camera::look_at(from - origin, at - origin, args.fov.unwrap_or(45.0))
         }
         _ => scene.camera(args.camera)?,
     };

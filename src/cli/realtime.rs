@@ -164,8 +164,13 @@ pub fn render(
             problems.len(),
             problems[..shown].join("\n  ")
         );
-    } else if renderer.settings().nan_watch {
+    } else if renderer.settings().nan_watch && sanitized == 0 {
         eprintln!("nan watch: every watched pass was clean");
+    }
+    if renderer.settings().nan_watch && sanitized > 0 {
+        // The trace pass zeroes what it sanitises before the watch looks, so
+        // the passes look clean: the radiance was not.
+        eprintln!("nan watch: not clean: the trace pass sanitised {sanitized} texel(s)");
     }
     // EXR: linear HDR after TAA, before the display transform; PNG: the
     // tonemapped frame as the GPU made it.

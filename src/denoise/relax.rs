@@ -326,7 +326,7 @@ impl DenoiserBackend for RelaxDenoiser {
                     (S, P(P_VIEWZ)),
                     (S, P(P_NORMAL)),
                 ],
-                constants: bytemuck::bytes_of(&constants[1]),
+                constants: bytemuck::bytes_of(&constants[0]),
                 grid,
             },
             Dispatch {

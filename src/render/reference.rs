@@ -59,14 +59,13 @@ pub struct RenderSettings {
     pub pixel_centre: bool,
     /// Bounces before Russian roulette may end a path.
     pub rr_start: u32,
-    /// Texture mip level from the ray cone's footprint (on by default). Off,
+    /// Texture mip level from the ray cone's footprint (off by default). Off,
     /// every texture is sampled at its full resolution, as Mitsuba does, which
     /// is the pixel's true integral: the BRDF is not linear in roughness,
     /// metalness or the normal, so shading an averaged texel is not averaging
-    /// the shading. Off is not yet the default: on DamagedHelmet it is +2 %
-    /// against Mitsuba, whose normal-map tangent frame differs from glTF's
-    /// (see README), so full resolution is not yet checked per block; the
-    /// accuracy report's `prefilter` axis measures both.
+    /// the shading. On trades that bias for less texture noise per sample, as
+    /// real-time mode does by default; the accuracy report's `prefilter` axis
+    /// measures both.
     pub texture_prefilter: bool,
     /// The random numbers each sample draws (Owen-scrambled Sobol' by default).
     pub sampler: Sampler,
@@ -109,7 +108,8 @@ impl Sampler {
 
 impl RenderSettings {
     /// The defaults: 64 bounces, Russian roulette from the default depth,
-    /// environment sampling on, jittered camera rays, texture prefiltering.
+    /// environment sampling on, jittered camera rays, full-resolution textures
+    /// (the pixel's true integral).
     pub fn new(width: u32, height: u32, spp: u32, camera: Camera) -> Self {
         Self {
             width,
@@ -123,7 +123,7 @@ impl RenderSettings {
             env_light_sampling: true,
             pixel_centre: false,
             rr_start: DEFAULT_RR_START,
-            texture_prefilter: true,
+            texture_prefilter: false,
             sampler: Sampler::Sobol,
         }
     }

@@ -49,10 +49,10 @@ struct MaterialRecord {
     texcoord: [u32; TEXTURE_SLOTS],
     /// Row-major 2x3 UV transform per slot.
     xform: [f32; 6 * TEXTURE_SLOTS],
-    /// The dielectric layer's F0 colour: ((ior - 1) / (ior + 1))² times
-    /// KHR_materials_specular's specularColorFactor (the shader multiplies
-    /// in the colour texture, then clamps to 1).
-    dielectric_f0: [f32; 3],
+    /// KHR_materials_specular's specularColorFactor: the shader multiplies in
+    /// the colour texture and ((η - 1) / (η + 1))², η the IOR relative to the
+    /// medium the ray comes from, then clamps to 1.
+    specular_color: [f32; 3],
     /// KHR_materials_clearcoat: weight (0 = none), roughness, normal scale.
     clearcoat: f32,
     clearcoat_roughness: f32,
@@ -178,15 +178,19 @@ struct LightRecord {
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, bytemuck::Pod, bytemuck::Zeroable)]
 struct EmissiveTriangle {
+    /// The first vertex, in render space.
     p0: [f32; 3],
     instance: u32,
-    p1: [f32; 3],
+    /// The edges p1 − p0 and p2 − p0, transformed as vectors from the mesh's
+    /// own edges (so a nanometre triangle far from the origin keeps them).
+    e1: [f32; 3],
     geometry: u32,
-    p2: [f32; 3],
+    e2: [f32; 3],
     primitive: u32,
+    /// The emitting front's unit normal (glTF's winding rule, mirrored
+    /// instances included).
+    normal: [f32; 3],
     area: f32,
-    mirrored: u32,
-    pad: [u32; 2],
 }
 
 /// The render origin for a scene with world bounds (min, max): its centre when
@@ -309,13 +313,6 @@ impl SceneFeatures {
             profile: false,
         }
     }
-}
-
-/// The normal-incidence reflectance of a material's dielectric layer
-/// (KHR_materials_ior and KHR_materials_specular's colour factor).
-fn dielectric_f0(m: &crate::scene::Material) -> glam::Vec3 {
-    let r = (m.ior - 1.0) / (m.ior + 1.0);
-    r * r * m.specular_color
 }
 
 /// The smallest texture array a scene's pipelines are laid out for: scenes
@@ -738,7 +735,7 @@ impl GpuScene {
                     tex,
                     texcoord,
                     xform,
-                    dielectric_f0: dielectric_f0(m).to_array(),
+                    specular_color: m.specular_color.to_array(),
                     clearcoat: m.clearcoat.factor,
                     clearcoat_roughness: m.clearcoat.roughness,
                     clearcoat_normal_scale: m.clearcoat.normal_scale,
@@ -991,20 +988,32 @@ impl GpuScene {
         let mut power = Vec::with_capacity(self.emissive_local.len());
         for e in &self.emissive_local {
             let t = relative[e.instance as usize];
-            let [p0, p1, p2] = e.p.map(|p| t.transform_point3(p));
-            let area = 0.5 * (p1 - p0).cross(p2 - p0).length();
+            // Edges, normal and area in double precision from the mesh's own
+            // edges: differences of transformed vertices would cancel to zero
+            // for a triangle much smaller than its distance from the origin,
+            // and the cross product of tiny edges underflows in f32.
+            let linear = Mat3::from_mat4(t).as_dmat3();
+            let [v0, v1, v2] = e.p.map(|p| p.as_dvec3());
+            let (e1, e2) = (linear * (v1 - v0), linear * (v2 - v0));
+            let cross = e1.cross(e2);
+            let area = 0.5 * cross.length();
+            let front = if t.determinant() < 0.0 { -1.0 } else { 1.0 };
+            let normal = if area > 0.0 {
+                cross.normalize() * front
+            } else {
+                glam::DVec3::Z
+            };
             emissive.push(EmissiveTriangle {
-                p0: p0.to_array(),
+                p0: t.transform_point3(e.p[0]).to_array(),
                 instance: e.instance,
-                p1: p1.to_array(),
+                e1: e1.as_vec3().to_array(),
                 geometry: e.geometry,
-                p2: p2.to_array(),
+                e2: e2.as_vec3().to_array(),
                 primitive: e.primitive,
-                area,
-                mirrored: (t.determinant() < 0.0) as u32,
-                pad: [0; 2],
+                normal: normal.as_vec3().to_array(),
+                area: area as f32,
             });
-            power.push(area as f64 * e.power_density);
+            power.push(area * e.power_density);
         }
         if emissive.is_empty() {
             emissive.push(EmissiveTriangle::default());

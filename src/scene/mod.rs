@@ -315,7 +315,8 @@ pub struct Material {
     /// `specular_color`.
     pub specular_color_texture: Option<TextureRef>,
     /// KHR_materials_ior index of refraction (1.5 by default): the
-    /// dielectric F0 is ((ior - 1) / (ior + 1))², 0.04 at 1.5.
+    /// dielectric F0 is ((ior - 1) / (ior + 1))², 0.04 at 1.5, and 1 at
+    /// ior 0 (the extension's Fresnel term of exactly 1).
     pub ior: f32,
     /// KHR_materials_clearcoat: a smooth dielectric coat over the material.
     pub clearcoat: Clearcoat,
@@ -773,6 +774,13 @@ pub struct Scene {
     pub nodes: Vec<animation::Node>,
     /// The animations.
     pub animations: Vec<animation::Animation>,
+    /// Where this scene's origin lies in the coordinates of its file: every
+    /// position here (instances, cameras, lights) is relative to it. The
+    /// importer composes the file's node transforms in double precision and
+    /// moves the origin to the scene's centre when the scene lies far from
+    /// the file's origin (geospatial tiles, a model placed kilometres away),
+    /// so that single precision keeps the scene's own detail; zero otherwise.
+    pub origin: glam::DVec3,
 }
 
 /// 64-bit FNV-1a, fed in pieces (a cache key, not a cryptographic hash).
@@ -813,6 +821,7 @@ impl Scene {
             h.write(&i.mesh.to_le_bytes());
             h.write(bytemuck::cast_slice(&i.transform.to_cols_array()));
         }
+        h.write(bytemuck::cast_slice(&self.origin.to_array()));
         for m in &self.materials {
             h.write(
                 format!(
@@ -890,7 +899,12 @@ impl Scene {
         if !self.is_animated() {
             return self.instances.iter().map(|i| i.transform).collect();
         }
-        let world = animation::world_transforms(&self.nodes, self.animations.first(), t);
+        // Animated node transforms are in the file's coordinates.
+        let to_origin = Mat4::from_translation(-self.origin.as_vec3());
+        let world: Vec<Mat4> = animation::world_transforms(&self.nodes, self.animations.first(), t)
+            .into_iter()
+            .map(|m| to_origin * m)
+            .collect();
         self.instances
             .iter()
             .map(|i| {

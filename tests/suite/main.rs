@@ -42,6 +42,7 @@ mod sampling;
 mod shared_scenes;
 mod specialization;
 mod stability;
+mod stability_corners;
 mod taa;
 mod taa_energy;
 mod tonemap;

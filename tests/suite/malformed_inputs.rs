@@ -304,6 +304,15 @@ fn ior_and_specular_colour_are_imported() {
         s.report.warnings
     );
 
+    // ior 0 is the extension's own value for a Fresnel term of exactly 1.
+    let s = load("ior-0.glb", r#""KHR_materials_ior": {"ior": 0.0}"#);
+    assert_eq!(s.materials[0].ior, 0.0);
+    assert!(
+        !s.report.warnings.iter().any(|w| w.contains("ior")),
+        "{:?}",
+        s.report.warnings
+    );
+
     let s = load("default.glb", "");
     assert_eq!(s.materials[0].ior, 1.5);
     assert_eq!(s.materials[0].specular_color, glam::Vec3::ONE);

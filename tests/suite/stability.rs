@@ -24,11 +24,11 @@ use vk_denoise::scene::{
 
 /// Frame options of a case.
 #[derive(Clone, Copy)]
-struct Frame {
-    width: u32,
-    height: u32,
-    spp: u32,
-    bounces: u32,
+pub(crate) struct Frame {
+    pub width: u32,
+    pub height: u32,
+    pub spp: u32,
+    pub bounces: u32,
 }
 
 const SMALL: Frame = Frame {
@@ -38,13 +38,28 @@ const SMALL: Frame = Frame {
     bounces: 8,
 };
 
-type Check = fn(&RenderOutput) -> Result<(), String>;
+/// A case's known answer, checked on an image of one mode.
+pub(crate) type Check = fn(&Shot) -> Result<(), String>;
+
+/// An image a check looks at: reference mode's, or real-time mode's displayed
+/// frame (linear, after TAA) at the end of its script.
+pub(crate) struct Shot {
+    pub width: u32,
+    pub height: u32,
+    pub pixels: Vec<[f32; 3]>,
+    /// "reference", or "real-time, " and the denoiser.
+    pub mode: String,
+}
 
 /// What the real-time run does between its frames.
 #[derive(Clone, Copy)]
-enum Script {
+pub(crate) enum Script {
     /// Two frames from the scene's camera.
     Still,
+    /// This many frames from the scene's camera, and the case's known answer
+    /// checked on the last displayed frame too (reference mode's alone
+    /// otherwise).
+    Converge(u32),
     /// Four frames, each from a camera far from the last (no history reset:
     /// every texel is disoccluded).
     CameraCutEveryFrame,
@@ -54,12 +69,12 @@ enum Script {
     AnimationAt(&'static [f32]),
 }
 
-struct Case {
-    name: &'static str,
-    scene: Scene,
-    frame: Frame,
-    check: Option<Check>,
-    script: Script,
+pub(crate) struct Case {
+    pub name: &'static str,
+    pub scene: Scene,
+    pub frame: Frame,
+    pub check: Option<Check>,
+    pub script: Script,
 }
 
 fn instance(mesh: usize, transform: Mat4) -> Instance {
@@ -171,7 +186,7 @@ fn cornell_moved(scale: f32, offset: Vec3) -> Scene {
 
 static CORNELL_MEAN: std::sync::OnceLock<f64> = std::sync::OnceLock::new();
 
-fn mean_luminance(out: &RenderOutput) -> f64 {
+fn mean_luminance(out: &Shot) -> f64 {
     out.pixels
         .iter()
         .map(|p| (0.2126 * p[0] + 0.7152 * p[1] + 0.0722 * p[2]) as f64)
@@ -180,13 +195,13 @@ fn mean_luminance(out: &RenderOutput) -> f64 {
 }
 
 /// The unit-scale Cornell box: its mean is what the moved ones must match.
-fn cornell_unit(out: &RenderOutput) -> Result<(), String> {
+fn cornell_unit(out: &Shot) -> Result<(), String> {
     let _ = CORNELL_MEAN.set(mean_luminance(out));
     Ok(())
 }
 
 /// Same mean as the unit box within 2 % (same seed: the same samples).
-fn cornell_same_as_unit(out: &RenderOutput) -> Result<(), String> {
+fn cornell_same_as_unit(out: &Shot) -> Result<(), String> {
     // The unit box comes before the moved ones in the list, so a worker has
     // taken it already; it may still be rendering it, so wait for its mean.
     let waited = std::time::Instant::now();
@@ -214,7 +229,7 @@ fn cornell_same_as_unit(out: &RenderOutput) -> Result<(), String> {
 
 /// Share of floor pixels darker than half the median: shadow acne (or rays
 /// that leak through) on a plane every pixel of which is lit.
-fn dark_fraction(out: &RenderOutput) -> f64 {
+fn dark_fraction(out: &Shot) -> f64 {
     let mut lum: Vec<f32> = out
         .pixels
         .iter()
@@ -225,7 +240,7 @@ fn dark_fraction(out: &RenderOutput) -> f64 {
     lum.iter().filter(|l| **l < 0.5 * median).count() as f64 / lum.len() as f64
 }
 
-fn no_acne(out: &RenderOutput) -> Result<(), String> {
+fn no_acne(out: &Shot) -> Result<(), String> {
     let f = dark_fraction(out);
     println!("    dark fraction of the lit floor: {:.4} %", f * 100.0);
     if f <= 0.001 {
@@ -242,7 +257,7 @@ const RADIOSITY_LE: f32 = 0.1;
 const RADIOSITY_RHO: f32 = 0.5;
 
 /// Every pixel of the closed glowing box: Le / (1 − ρ); the image mean within 1 %.
-fn radiosity(out: &RenderOutput) -> Result<(), String> {
+fn radiosity(out: &Shot) -> Result<(), String> {
     let want = (RADIOSITY_LE / (1.0 - RADIOSITY_RHO)) as f64;
     let got = out
         .pixels
@@ -262,14 +277,14 @@ fn radiosity(out: &RenderOutput) -> Result<(), String> {
     }
 }
 
-fn exactly_black(out: &RenderOutput) -> Result<(), String> {
+fn exactly_black(out: &Shot) -> Result<(), String> {
     match out.pixels.iter().find(|p| p.iter().any(|c| *c != 0.0)) {
         None => Ok(()),
         Some(p) => Err(format!("a scene with no light has a pixel {p:?}")),
     }
 }
 
-fn some_light(out: &RenderOutput) -> Result<(), String> {
+fn some_light(out: &Shot) -> Result<(), String> {
     let sum: f64 = out
         .pixels
         .iter()
@@ -735,6 +750,7 @@ fn cases() -> Vec<Case> {
         animated_sphere(),
         Script::AnimationAt(&[0.0, 0.5, 1.0, 1e4, 1e30, f32::MAX]),
     );
+    v.extend(crate::stability_corners::cases());
     v
 }
 
@@ -853,7 +869,12 @@ fn check_reference(ctx: &Arc<GpuContext>, case: &Case) -> Result<RenderOutput, S
         return Err(format!("reference pixel {p:?}"));
     }
     if let Some(check) = case.check {
-        check(&out)?;
+        check(&Shot {
+            width: out.width,
+            height: out.height,
+            pixels: out.pixels.clone(),
+            mode: "reference".into(),
+        })?;
     }
     Ok(out)
 }
@@ -875,6 +896,7 @@ fn check_realtime(
     let cuts = cut_cameras(&camera);
     let frames: Vec<(Camera, Option<f32>)> = match case.script {
         Script::Still => vec![(camera.clone(), None); 2],
+        Script::Converge(n) => vec![(camera.clone(), None); n as usize],
         Script::CameraCutEveryFrame | Script::HistoryResetEveryFrame => {
             (0..4).map(|k| (cuts[k % 3].clone(), None)).collect()
         }
@@ -914,6 +936,20 @@ fn check_realtime(
         .find(|p| !p[..3].iter().all(|c| c.is_finite() && *c >= 0.0))
     {
         problems.push(format!("displayed texel {p:?}"));
+    }
+    if let (Script::Converge(_), Some(check)) = (case.script, case.check) {
+        let shot = Shot {
+            width: f.width,
+            height: f.height,
+            pixels: taa.iter().map(|p| [p[0], p[1], p[2]]).collect(),
+            mode: format!(
+                "real-time, {}",
+                denoiser.map_or("no denoiser", |d| d.name())
+            ),
+        };
+        if let Err(e) = check(&shot) {
+            problems.push(e);
+        }
     }
     if problems.is_empty() {
         Ok(())

@@ -507,14 +507,15 @@ impl Importer {
                 Vec3::ONE
             }
         });
-        // KHR_materials_ior: 1.5 by default, at least 1 (a non-finite or
-        // smaller value is reported and replaced by the default).
+        // KHR_materials_ior: 1.5 by default, at least 1, or exactly 0 (the
+        // extension's Fresnel term of 1: all light reflected); any other value
+        // is reported and replaced by the default.
         let ior = match m.ior() {
             None => 1.5,
-            Some(v) if v.is_finite() && v >= 1.0 => v,
+            Some(v) if v.is_finite() && (v >= 1.0 || v == 0.0) => v,
             Some(v) => {
                 self.warn(format!(
-                    "material {index} '{name}': KHR_materials_ior ior {v} is not a finite value of at least 1; 1.5 is used"
+                    "material {index} '{name}': KHR_materials_ior ior {v} is neither 0 nor a finite value of at least 1; 1.5 is used"
                 ));
                 1.5
             }

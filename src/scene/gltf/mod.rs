@@ -17,7 +17,7 @@ mod validation;
 use materials::TextureSources;
 
 use super::{ImportReport, Material, Scene, SceneError, SceneResult};
-use glam::Mat4;
+
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
@@ -278,14 +278,34 @@ impl Importer {
             }
         };
         let mut on_stack = vec![false; gltf.nodes().count()];
+        let locals = nodes::node_locals(bytes, &gltf.document);
+        let mut placement = nodes::WorldPlacement::default();
         for root in roots {
-            self.visit(&root, Mat4::IDENTITY, 0, &mut on_stack, &mut scene)?;
+            self.visit(
+                &root,
+                glam::DMat4::IDENTITY,
+                &locals,
+                0,
+                &mut on_stack,
+                &mut scene,
+                &mut placement,
+            )?;
         }
         // Drop meshes with no triangles from instances (points/lines only).
+        let keep: Vec<bool> = scene
+            .instances
+            .iter()
+            .map(|inst| meshes[inst.mesh].triangle_count() > 0)
+            .collect();
+        let mut kept = keep.iter();
+        placement
+            .instances
+            .retain(|_| *kept.next().unwrap_or(&false));
         scene
             .instances
             .retain(|inst| meshes[inst.mesh].triangle_count() > 0);
         scene.meshes = meshes;
+        placement.place(&mut scene);
         scene.nodes = self.nodes(&gltf.document);
         scene.animations = self.animations(&gltf.document, &buffers)?;
         if scene.instances.is_empty() {

@@ -4,7 +4,107 @@ use super::*;
 use crate::scene::{
     animation, Camera, Instance, LightKind, PunctualLight, Scene, SceneError, SceneResult,
 };
-use glam::{Mat4, Vec3};
+use glam::{DMat4, DQuat, DVec3, Mat4, Vec3};
+
+/// Every node's local transform in double precision, from the JSON's own
+/// numbers (the gltf crate keeps f32: a translation of 7e4 m is then 8 mm
+/// coarse); the crate's f32 values where the JSON cannot be read again.
+pub(super) fn node_locals(bytes: &[u8], doc: &gltf::Document) -> Vec<DMat4> {
+    let json: Option<serde_json::Value> = if bytes.starts_with(b"glTF") {
+        gltf::Glb::from_slice(bytes)
+            .ok()
+            .and_then(|g| serde_json::from_slice(&g.json).ok())
+    } else {
+        serde_json::from_slice(bytes).ok()
+    };
+    let raw = json
+        .as_ref()
+        .and_then(|j| j.get("nodes"))
+        .and_then(|n| n.as_array());
+    doc.nodes()
+        .map(|n| {
+            let single = Mat4::from_cols_array_2d(&n.transform().matrix()).as_dmat4();
+            let Some(node) = raw.and_then(|r| r.get(n.index())) else {
+                return single;
+            };
+            let numbers = |key: &str, len: usize| -> Option<Vec<f64>> {
+                let a = node.get(key)?.as_array()?;
+                let v: Option<Vec<f64>> = a.iter().map(|x| x.as_f64()).collect();
+                v.filter(|v| v.len() == len && v.iter().all(|x| x.is_finite()))
+            };
+            let double = if let Some(m) = numbers("matrix", 16) {
+                DMat4::from_cols_slice(&m)
+            } else {
+                let t = numbers("translation", 3).map_or(DVec3::ZERO, |v| DVec3::from_slice(&v));
+                let r = numbers("rotation", 4)
+                    .map(|v| DQuat::from_slice(&v))
+                    .filter(|q| q.length() > 0.0)
+                    .map_or(DQuat::IDENTITY, |q| q.normalize());
+                let s = numbers("scale", 3).map_or(DVec3::ONE, |v| DVec3::from_slice(&v));
+                DMat4::from_scale_rotation_translation(s, r, t)
+            };
+            if double.is_finite() {
+                double
+            } else {
+                single
+            }
+        })
+        .collect()
+}
+
+/// What the node walk found in the file's coordinates, in double precision:
+/// kept beside the scene's single-precision copies until the scene's origin
+/// is chosen (see [`Scene::origin`]).
+#[derive(Default)]
+pub(super) struct WorldPlacement {
+    /// Every instance's world transform, in the order of `Scene::instances`.
+    pub instances: Vec<DMat4>,
+    /// Every camera's position, in the order of `Scene::cameras`.
+    pub cameras: Vec<DVec3>,
+    /// Every light's position, in the order of `Scene::lights`.
+    pub lights: Vec<DVec3>,
+}
+
+impl WorldPlacement {
+    /// Chooses the scene's origin (the centre of its bounds when that lies
+    /// more than twice the scene's radius from the file's origin, else zero)
+    /// and writes every position relative to it into `scene`.
+    pub(super) fn place(&self, scene: &mut Scene) {
+        let mut lo = DVec3::splat(f64::INFINITY);
+        let mut hi = DVec3::splat(f64::NEG_INFINITY);
+        for (inst, world) in scene.instances.iter().zip(&self.instances) {
+            for p in &scene.meshes[inst.mesh].primitives {
+                for v in &p.vertices {
+                    let q = world.transform_point3(Vec3::from(v.position).as_dvec3());
+                    lo = lo.min(q);
+                    hi = hi.max(q);
+                }
+            }
+        }
+        let origin = if lo.is_finite() && hi.is_finite() {
+            let centre = 0.5 * (lo + hi);
+            let radius = 0.5 * (hi - lo).length();
+            if centre.length() > 2.0 * radius {
+                centre
+            } else {
+                DVec3::ZERO
+            }
+        } else {
+            DVec3::ZERO
+        };
+        let to_origin = DMat4::from_translation(-origin);
+        for (inst, world) in scene.instances.iter_mut().zip(&self.instances) {
+            inst.transform = (to_origin * *world).as_mat4();
+        }
+        for (cam, p) in scene.cameras.iter_mut().zip(&self.cameras) {
+            cam.position = (*p - origin).as_vec3();
+        }
+        for (light, p) in scene.lights.iter_mut().zip(&self.lights) {
+            light.position = (*p - origin).as_vec3();
+        }
+        scene.origin = origin;
+    }
+}
 
 impl Importer {
     pub(super) fn nodes(&self, doc: &gltf::Document) -> Vec<animation::Node> {
@@ -107,13 +207,16 @@ impl Importer {
         Ok(out)
     }
 
+    #[allow(clippy::too_many_arguments)]
     pub(super) fn visit(
         &mut self,
         node: &gltf::Node,
-        parent: Mat4,
+        parent: DMat4,
+        locals: &[DMat4],
         depth: usize,
         on_stack: &mut Vec<bool>,
         scene: &mut Scene,
+        placement: &mut WorldPlacement,
     ) -> SceneResult<()> {
         let path = self.path.clone();
         let nerr = |reason: &str| SceneError::Node {
@@ -132,7 +235,14 @@ impl Importer {
         if !finite(&local.to_cols_array()) {
             return Err(nerr("transform is not finite"));
         }
-        let world = parent * local;
+        let world64 = parent
+            * locals
+                .get(node.index())
+                .copied()
+                .unwrap_or(local.as_dmat4());
+        // Directions and the determinant in single precision; positions are
+        // rewritten from world64 once the scene's origin is known.
+        let world = world64.as_mat4();
         let name = node.name().unwrap_or("").to_string();
         if let Some(mesh) = node.mesh() {
             if world.determinant().abs() < 1e-20 {
@@ -147,9 +257,11 @@ impl Importer {
                     name: name.clone(),
                     node: Some(node.index()),
                 });
+                placement.instances.push(world64);
             }
         }
         let position = world.transform_point3(Vec3::ZERO);
+        let position64 = world64.transform_point3(DVec3::ZERO);
         // Lights and cameras look down their local -Z.
         let forward = world.transform_vector3(-Vec3::Z).normalize_or(-Vec3::Z);
         if let Some(cam) = node.camera() {
@@ -163,6 +275,7 @@ impl Importer {
                         yfov: p.yfov(),
                         name: cam.name().unwrap_or(&name).to_string(),
                     });
+                    placement.cameras.push(position64);
                 }
                 gltf::camera::Projection::Orthographic(_) => {
                     self.warn(format!(
@@ -198,9 +311,18 @@ impl Importer {
                 direction: forward,
                 range: light.range(),
             });
+            placement.lights.push(position64);
         }
         for child in node.children() {
-            self.visit(&child, world, depth + 1, on_stack, scene)?;
+            self.visit(
+                &child,
+                world64,
+                locals,
+                depth + 1,
+                on_stack,
+                scene,
+                placement,
+            )?;
         }
         on_stack[node.index()] = false;
         Ok(())

@@ -35,7 +35,6 @@ impl Viewer {
         s.env = rt.env;
         s.seed = rt.seed;
         s.rr_start = rt.rr_start;
-        s.texture_prefilter = rt.texture_prefilter;
         r.renderer.record_samples(cmd, &s, r.samples, 1)?;
         r.samples += 1;
         Ok(())
