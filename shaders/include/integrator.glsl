@@ -185,6 +185,24 @@ void set_relative_ior(inout Surface s, float eta) {
     s.f0 = min(s.specular_tint * dielectric_f0(eta), vec3(1.0));
 }
 
+// The crossing of any surface s the ray met in media `st`: a volume's (see
+// crossing_at), with its relative IOR applied to s unless it is a false
+// intersection; for any other surface, one that keeps the media.
+Crossing media_crossing(inout Surface s, Media st) {
+    if (!(SC_VOLUME && s.volume)) {
+        Crossing c;
+        c.false_hit = false;
+        c.eta = s.eta;
+        c.beyond = st;
+        return c;
+    }
+    Crossing c = crossing_at(s, st);
+    if (!c.false_hit) {
+        set_relative_ior(s, c.eta);
+    }
+    return c;
+}
+
 // The media after a ray leaves surface s along l: crossing a volume's surface
 // (l beyond it) takes the crossing's media, reflecting keeps them.
 Media media_after(Surface s, Crossing c, vec3 l, Media st) {
@@ -238,9 +256,8 @@ vec3 shadow_transmittance(vec3 origin, vec3 dir, float dist, Media media, uint s
         if (!s.volume) {
             return vec3(0.0);
         }
-        Crossing c = crossing_at(s, media);
+        Crossing c = media_crossing(s, media);
         if (!c.false_hit) {
-            set_relative_ior(s, c.eta);
             BsdfParams bp = bsdf_params(s);
             t *= index_matched_transmittance(bp, shading_normal(s, -dir), -dir);
             if (max3(t) <= 0.0) {
@@ -391,20 +408,13 @@ vec3 trace_path(vec3 ray_origin, vec3 ray_dir, float prev_pdf, bool from_camera,
         cone_width += hit.t * frame.pixel_spread;
         Surface s = surface_at(hit, ray_dir, cone_width);
         profile_count(PROFILE_SURFACES);
-        Crossing crossing;
-        crossing.false_hit = false;
-        crossing.eta = s.eta;
-        crossing.beyond = media;
-        if (SC_VOLUME && s.volume) {
-            crossing = crossing_at(s, media);
-            if (crossing.false_hit && passes < MAX_PASSES) {
-                passes++;
-                media = crossing.beyond;
-                ray_origin = continue_through(s, ray_dir);
-                depth--; // not a bounce
-                continue;
-            }
-            set_relative_ior(s, crossing.eta);
+        Crossing crossing = media_crossing(s, media);
+        if (crossing.false_hit && passes < MAX_PASSES) {
+            passes++;
+            media = crossing.beyond;
+            ray_origin = continue_through(s, ray_dir);
+            depth--; // not a bounce
+            continue;
         }
 
         if (SC_EMISSIVE_TRIANGLES && max3(s.emission) > 0.0) {

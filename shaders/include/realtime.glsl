@@ -102,19 +102,13 @@ void realtime_pixel(uvec2 pixel) {
         total_t += hit.t;
         cone_width += hit.t * frame.pixel_spread;
         s = surface_at(hit, ray_dir, cone_width);
-        primary_crossing.false_hit = false;
-        primary_crossing.eta = s.eta;
-        primary_crossing.beyond = primary_media;
-        if (SC_VOLUME && s.volume) {
-            primary_crossing = crossing_at(s, primary_media);
-            if (primary_crossing.false_hit && passes < MAX_PASSES) {
-                passes++;
-                primary_media = primary_crossing.beyond;
-                ray_origin = continue_through(s, ray_dir);
-                hop--; // not a hop
-                continue;
-            }
-            set_relative_ior(s, primary_crossing.eta);
+        primary_crossing = media_crossing(s, primary_media);
+        if (primary_crossing.false_hit && passes < MAX_PASSES) {
+            passes++;
+            primary_media = primary_crossing.beyond;
+            ray_origin = continue_through(s, ray_dir);
+            hop--; // not a hop
+            continue;
         }
         direct += throughput * s.emission;
         if (SC_VOLUME && s.volume && passes < MAX_PASSES) {

@@ -198,13 +198,7 @@ struct EmissiveTriangle {
 /// (the float precision there is then much coarser than the scene needs),
 /// else zero, which leaves every ordinary scene's numbers untouched.
 fn render_origin(min: Vec3, max: Vec3) -> Vec3 {
-    let centre = 0.5 * (min + max);
-    let radius = 0.5 * (max - min).length();
-    if centre.length() > 2.0 * radius {
-        centre
-    } else {
-        Vec3::ZERO
-    }
+    crate::scene::far_origin(min.as_dvec3(), max.as_dvec3()).as_vec3()
 }
 
 /// Where one primitive lives in the shared buffers: (first vertex, vertex

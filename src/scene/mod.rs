@@ -783,6 +783,22 @@ pub struct Scene {
     pub origin: glam::DVec3,
 }
 
+/// The origin that keeps a scene of bounds (min, max) precise in f32: its
+/// centre when that lies further from the coordinates' origin than twice
+/// the scene's radius (the float precision there is then much coarser than
+/// the scene needs), else zero, which leaves every ordinary scene's numbers
+/// untouched. The importer's [`Scene::origin`] and the GPU's render origin
+/// both follow it.
+pub(crate) fn far_origin(min: glam::DVec3, max: glam::DVec3) -> glam::DVec3 {
+    let centre = 0.5 * (min + max);
+    let radius = 0.5 * (max - min).length();
+    if centre.length() > 2.0 * radius {
+        centre
+    } else {
+        glam::DVec3::ZERO
+    }
+}
+
 /// 64-bit FNV-1a, fed in pieces (a cache key, not a cryptographic hash).
 #[derive(Clone, Copy, Debug)]
 pub struct Fnv1a(pub u64);

@@ -77,7 +77,7 @@ pub(crate) struct Case {
     pub script: Script,
 }
 
-fn instance(mesh: usize, transform: Mat4) -> Instance {
+pub(crate) fn instance(mesh: usize, transform: Mat4) -> Instance {
     Instance {
         mesh,
         transform,

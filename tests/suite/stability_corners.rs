@@ -5,29 +5,20 @@
 //! with each denoiser. They run with the rest of the suite
 //! (`stability::hard_cases_stay_finite_in_every_mode`, which adds them), under
 //! the same NaN watch and validation.
-use crate::stability::{Case, Frame, Script, Shot};
+use crate::stability::{instance, Case, Frame, Script, Shot};
 
 use glam::{Mat4, Vec3, Vec4};
 use std::collections::BTreeMap;
 use std::sync::Mutex;
 use vk_denoise::scene::procedural::{plane, uv_sphere};
 use vk_denoise::scene::{
-    Camera, EnvMap, Instance, Material, Mesh, Primitive, PunctualLight, SamplerDesc, Scene,
-    Texture, TextureRef, Vertex, Volume,
+    Camera, EnvMap, Material, Mesh, Primitive, PunctualLight, SamplerDesc, Scene, Texture,
+    TextureRef, Vertex, Volume,
 };
 
 /// Real-time frames before a known answer is checked: TAA's mean of that many
 /// jittered one-sample frames.
 const REALTIME_FRAMES: u32 = 16;
-
-fn instance(mesh: usize, transform: Mat4) -> Instance {
-    Instance {
-        mesh,
-        transform,
-        name: format!("instance of mesh {mesh}"),
-        node: None,
-    }
-}
 
 fn luminance(p: &[f32; 3]) -> f64 {
     0.2126 * p[0] as f64 + 0.7152 * p[1] as f64 + 0.0722 * p[2] as f64

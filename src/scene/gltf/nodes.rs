@@ -82,13 +82,7 @@ impl WorldPlacement {
             }
         }
         let origin = if lo.is_finite() && hi.is_finite() {
-            let centre = 0.5 * (lo + hi);
-            let radius = 0.5 * (hi - lo).length();
-            if centre.length() > 2.0 * radius {
-                centre
-            } else {
-                DVec3::ZERO
-            }
+            crate::scene::far_origin(lo, hi)
         } else {
             DVec3::ZERO
         };
