@@ -12,7 +12,7 @@
 B=.devbin/vk-denoise
 H=".devbin/DamagedHelmet.glb --envmap .devbin/royal_esplanade_1k.hdr --look-from 0,0,3.5 --look-at 0,0,0 --fov 40"
 O=${OUT:-/tmp}
-timeout 330 bash scripts/device-denoisers.sh 2>&1 | tee "$O/denoisers-accuracy.log"
+timeout 330 bash scripts/device-denoisers.sh helmet 2>&1 | tee "$O/denoisers-accuracy.log"
 step() {
   local t=$1
   shift

@@ -6,7 +6,8 @@
 # in .devbin/vk-denoise-base (an older build) each scene is measured with both, on one reference.
 # Prepare as for scripts/device-bench.sh, plus in .devbin/ MetalRoughSpheresNoTextures.glb and the
 # ToyCar folder (.devbin/ToyCar/ToyCar.gltf with its .bin and textures) from ../shared; run through
-# the device tool with carry [".gl", ".devbin"]. Each scene's reports come back (less their EXRs)
+# the device tool with carry [".gl", ".devbin"]. COMPARE_BASE=1 also runs .devbin/vk-denoise-base
+# (a baseline build whose reference mode has the same defaults, or its reference is rendered again). Each scene's reports come back (less their EXRs)
 # as $OUT/denoisers_<scene>.tar as soon as they are done.
 set -e
 # shellcheck source=scripts/device-env.sh
@@ -20,6 +21,9 @@ report() {
   local first=""
   for b in vk-denoise vk-denoise-base; do
     [ -x ".devbin/$b" ] || continue
+    # The baseline build doubles the run (about 4 min a scene at 1080p on an
+    # H200): only when asked.
+    [ "$b" = vk-denoise-base ] && [ -z "${COMPARE_BASE:-}" ] && continue
     local out="$R/${scene}_$b"
     mkdir -p "$out"
     # The first binary's reference serves the second (same scene, settings and key).
@@ -31,6 +35,11 @@ report() {
   done
   (cd "$R" && tar --exclude='*.exr' -cf "${OUT:-.}/denoisers_$scene.tar" "${scene}"_*)
 }
-report helmet .devbin/DamagedHelmet.glb --look-from 0,0,3 --look-at 0,0,0 --fov 45
-report spheres .devbin/MetalRoughSpheresNoTextures.glb
-report toycar .devbin/ToyCar/ToyCar.gltf
+# The scenes named as arguments (helmet, spheres, toycar; all three without any): about 4 min
+# each at 1080p on an H200, so one device call (10 min) takes two.
+want() { [ ${#SCENES[@]} -eq 0 ] || [[ " ${SCENES[*]} " == *" $1 "* ]]; }
+SCENES=("$@")
+want helmet && report helmet .devbin/DamagedHelmet.glb --look-from 0,0,3 --look-at 0,0,0 --fov 45
+want spheres && report spheres .devbin/MetalRoughSpheresNoTextures.glb
+want toycar && report toycar .devbin/ToyCar/ToyCar.gltf
+true

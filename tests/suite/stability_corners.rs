@@ -380,7 +380,7 @@ fn lit_floor() -> Scene {
         name: "lit floor".into(),
         meshes: vec![plane("floor", 3.0, 0)],
         instances: vec![instance(0, Mat4::IDENTITY)],
-        materials: vec![Material::diffuse("grey", Vec3::splat(0.5))],
+        materials: vec![Material::lambert("grey", Vec3::splat(0.5))],
         lights: vec![PunctualLight {
             kind: vk_denoise::scene::LightKind::Directional,
             radiance: Vec3::splat(3.0),
@@ -522,14 +522,11 @@ fn nanometre_irradiance(shot: &Shot) -> Result<(), String> {
 }
 
 // --- a texture transform of scale 1e6 -----------------------------------------------
-/// The floor with a flat base colour of 0.5, or with a black-and-white
-/// checkerboard (mean 0.5) repeated 1e6 times across it by KHR_texture_transform.
-fn floor_albedo(checker_scale: Option<f32>) -> Scene {
+/// The lit floor (a flat Lambert albedo of 0.5) with a black-and-white
+/// checkerboard (mean 0.5) repeated `scale` times across it by
+/// KHR_texture_transform instead.
+fn checker_floor(scale: f32) -> Scene {
     let mut s = lit_floor();
-    let Some(scale) = checker_scale else {
-        s.materials[0] = Material::lambert("flat", Vec3::splat(0.5));
-        return s;
-    };
     let n = 64u32;
     let rgba8 = (0..n * n)
         .flat_map(|i| {
@@ -556,15 +553,11 @@ fn floor_albedo(checker_scale: Option<f32>) -> Scene {
     s
 }
 
-fn store_flat(shot: &Shot) -> Result<(), String> {
-    store("flat albedo", shot)
-}
-
 /// The mean within 2 % of the flat floor's (blocks within 10 %: reference
 /// mode samples the full-resolution checker, whose texel noise remains at
 /// 64 spp).
 fn same_as_flat(shot: &Shot) -> Result<(), String> {
-    same_as("flat albedo", shot, 0.02, 0.10)
+    same_as("floor alone", shot, 0.02, 0.10)
 }
 
 // --- Cornell boxes far from the file's origin ---------------------------------------
@@ -785,14 +778,8 @@ pub(crate) fn cases() -> Vec<Case> {
             same_as_patch,
         ),
         case(
-            "flat albedo (baseline)",
-            floor_albedo(None),
-            small,
-            store_flat,
-        ),
-        case(
             "texture transform of scale 1e6: the flat albedo",
-            floor_albedo(Some(1e6)),
+            checker_floor(1e6),
             small,
             same_as_flat,
         ),
