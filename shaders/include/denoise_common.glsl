@@ -35,6 +35,11 @@ layout(set = 1, binding = 0) uniform sampler nearest_clamp;
 layout(set = 1, binding = 1) uniform sampler linear_clamp;
 
 #define VIEWZ_SKY 1e5
+// The smallest view depth the plane-distance tests scale by: only a guard
+// against z = 0, so that they stay relative to depth at any scene scale (a
+// floor of 1 mm loosened them eightfold for a Cornell box 0.1 mm from the
+// camera, and relax blurred across its edges).
+#define MIN_PLANE_DEPTH 1e-20
 
 // The diffuse-only variants (NRD's REBLUR_DIFFUSE and RELAX_DIFFUSE): with
 // this constant false, for a scene without specular lobes, every pass leaves

@@ -52,7 +52,7 @@ bool history_holds_surface(ivec2 q, vec3 x, vec3 n, float z, texture2D prev_view
     float pz = load_view_z(prev_viewz, q);
     vec3 pn = load_normal_roughness(prev_normal, q).xyz;
     float plane = abs(dot(n, prev_world_position(q, pz) - x));
-    return pz < VIEWZ_SKY && plane <= DENOISE_PLANE_DISTANCE * max(z, 1e-3) && dot(pn, n) >= 0.9;
+    return pz < VIEWZ_SKY && plane <= DENOISE_PLANE_DISTANCE * max(z, MIN_PLANE_DEPTH) && dot(pn, n) >= 0.9;
 }
 
 const ivec2 RING8[8] = ivec2[](ivec2(1, 0), ivec2(-1, 0), ivec2(0, 1), ivec2(0, -1),
@@ -155,7 +155,7 @@ const vec2 POISSON8[8] = vec2[](
 
 // Geometry weight: distance of the tap from this pixel's plane, relative to depth.
 float plane_weight(vec3 n, vec3 x, vec3 xq, float z) {
-    return clamp(1.0 - abs(dot(n, xq - x)) / (DENOISE_PLANE_DISTANCE * max(z, 1e-3)), 0.0, 1.0);
+    return clamp(1.0 - abs(dot(n, xq - x)) / (DENOISE_PLANE_DISTANCE * max(z, MIN_PLANE_DEPTH)), 0.0, 1.0);
 }
 
 float normal_weight(vec3 n, vec3 nq, float max_angle) {

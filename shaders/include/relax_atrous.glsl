@@ -55,7 +55,7 @@ bool atrous_pixel(ivec2 p, out vec4 out_d, out vec4 out_s) {
     }
     vec4 nr = load_normal_roughness(normals, p);
     vec3 n = nr.xyz;
-    float plane_scale = 1.0 / (rc.depth_threshold * max(z, 1e-3));
+    float plane_scale = 1.0 / (rc.depth_threshold * max(z, MIN_PLANE_DEPTH));
     float ld = luma(cd.rgb), ls = luma(cs.rgb);
     vec4 sum_d = vec4(0.0), sum_s = vec4(0.0);
     float wd_sum = 0.0, ws_sum = 0.0;

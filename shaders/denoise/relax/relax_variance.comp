@@ -59,7 +59,7 @@ void main() {
                 }
                 float qz = load_view_z(viewz, q);
                 vec3 qn = load_normal_roughness(normals, q).xyz;
-                float plane = abs(dot(n, world_position(q, qz) - xp)) / (rc.depth_threshold * max(z, 1e-3));
+                float plane = abs(dot(n, world_position(q, qz) - xp)) / (rc.depth_threshold * max(z, MIN_PLANE_DEPTH));
                 float w = (qz < 1e5 ? exp(-plane) : 0.0) * pow(max(dot(qn, n), 0.0), rc.phi_normal);
                 sum += w * moments(q);
                 wsum += w;
