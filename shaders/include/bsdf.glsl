@@ -517,6 +517,17 @@ vec3 index_matched_transmittance(BsdfParams p, vec3 n, vec3 v) {
     return t;
 }
 
+// The probability of following an index-matched surface's straight-on
+// transmittance `straight` (> 0) rather than its other lobes: its luminance
+// against their albedos (the specular family's and the coat's, and with
+// `with_diffuse` the diffuse lobe's); 1 exactly when nothing else reflects.
+float straight_probability(BsdfParams p, vec3 n, vec3 v, vec3 straight, bool with_diffuse) {
+    float spec, diff, trans;
+    base_lobe_albedos(p, max(dot(n, v), 0.0), spec, diff, trans);
+    float rest = spec + (with_diffuse ? diff : 0.0) + coat_blend(p, v);
+    return rest > 0.0 ? luminance(straight) / (luminance(straight) + rest) : 1.0;
+}
+
 // The two lobes separately (real-time mode splits the signal at the primary hit).
 void bsdf_eval_split(BsdfParams p, vec3 n, vec3 v, vec3 l, out vec3 f_diffuse, out vec3 f_specular) {
     f_diffuse = vec3(0.0);

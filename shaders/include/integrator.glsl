@@ -219,11 +219,6 @@ vec3 ray_origin_from(Surface s, vec3 dir) {
     return offset_ray(s.position + d * n, n, frame.ray_offset_scale);
 }
 
-// The offset origin of a ray that goes on through surface s along dir.
-vec3 continue_through(Surface s, vec3 dir) {
-    return ray_origin_from(s, dir);
-}
-
 // Straight-on events (false intersections, index-matched interfaces) one path
 // (or one shadow ray) may take.
 #define MAX_PASSES 64u
@@ -265,7 +260,7 @@ vec3 shadow_transmittance(vec3 origin, vec3 dir, float dist, Media media, uint s
             }
         }
         media = c.beyond;
-        vec3 next = continue_through(s, dir);
+        vec3 next = ray_origin_from(s, dir);
         dist -= dot(next - origin, dir);
         origin = next;
         if (!(dist > 0.0)) {
@@ -305,11 +300,10 @@ void add_light_sample(LightSample ls, Surface s, BsdfParams bp, vec3 n, vec3 v, 
     if (max3(fd + fs) <= 0.0) {
         return;
     }
-    bool beyond = dot(ls.wi, s.ng) <= 0.0;
     vec3 o = ray_origin_from(s, ls.wi);
     rays_traced++;
     profile_count(PROFILE_SHADOW_RAYS);
-    vec3 through = shadow_transmittance(o, ls.wi, ls.dist, (beyond && s.volume) ? crossing.beyond : media, seed);
+    vec3 through = shadow_transmittance(o, ls.wi, ls.dist, media_after(s, crossing, ls.wi, media), seed);
     if (max3(through) <= 0.0) {
         profile_count(PROFILE_SHADOW_BLOCKED);
         return;
@@ -412,7 +406,7 @@ vec3 trace_path(vec3 ray_origin, vec3 ray_dir, float prev_pdf, bool from_camera,
         if (crossing.false_hit && passes < MAX_PASSES) {
             passes++;
             media = crossing.beyond;
-            ray_origin = continue_through(s, ray_dir);
+            ray_origin = ray_origin_from(s, ray_dir);
             depth--; // not a bounce
             continue;
         }
@@ -428,17 +422,14 @@ vec3 trace_path(vec3 ray_origin, vec3 ray_dir, float prev_pdf, bool from_camera,
         // chosen in proportion to its weight against the other lobes' albedo.
         vec3 straight = SC_VOLUME ? index_matched_transmittance(bp, n, v) : vec3(0.0);
         if (max3(straight) > 0.0 && passes < MAX_PASSES) {
-            float spec, diff, trans;
-            base_lobe_albedos(bp, max(dot(n, v), 0.0), spec, diff, trans);
-            float rest = spec + diff + coat_blend(bp, v);
-            float q = rest > 0.0 ? luminance(straight) / (luminance(straight) + rest) : 1.0;
+            float q = straight_probability(bp, n, v, straight, true);
             // (No random number when there is no choice: the path then draws
             // the same numbers as without the surface.)
             if (q >= 1.0 || rng_next(rng) < q) {
                 passes++;
                 throughput *= straight / q;
                 media = crossing.beyond;
-                ray_origin = continue_through(s, ray_dir);
+                ray_origin = ray_origin_from(s, ray_dir);
                 depth--; // not a bounce
                 continue;
             }

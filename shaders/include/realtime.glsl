@@ -106,7 +106,7 @@ void realtime_pixel(uvec2 pixel) {
         if (primary_crossing.false_hit && passes < MAX_PASSES) {
             passes++;
             primary_media = primary_crossing.beyond;
-            ray_origin = continue_through(s, ray_dir);
+            ray_origin = ray_origin_from(s, ray_dir);
             hop--; // not a hop
             continue;
         }
@@ -115,13 +115,11 @@ void realtime_pixel(uvec2 pixel) {
             BsdfParams bp_pass = bsdf_params(s);
             vec3 n_pass = shading_normal(s, -ray_dir);
             vec3 straight = index_matched_transmittance(bp_pass, n_pass, -ray_dir);
-            float spec, diff, trans;
-            base_lobe_albedos(bp_pass, max(dot(n_pass, -ray_dir), 0.0), spec, diff, trans);
-            if (max3(straight) > 0.0 && spec + diff + coat_blend(bp_pass, -ray_dir) <= 0.0) {
+            if (max3(straight) > 0.0 && straight_probability(bp_pass, n_pass, -ray_dir, straight, true) >= 1.0) {
                 passes++;
                 throughput *= straight;
                 primary_media = primary_crossing.beyond;
-                ray_origin = continue_through(s, ray_dir);
+                ray_origin = ray_origin_from(s, ray_dir);
                 hop--;
                 continue;
             }
@@ -221,13 +219,8 @@ void realtime_pixel(uvec2 pixel) {
             // An index-matched surface's straight-on transmission (a delta,
             // beside the lobes sample_lobe knows) belongs to the specular
             // family; it is chosen in proportion to its weight.
-            float q_straight = 0.0;
-            if (specular_lobe && max3(straight) > 0.0) {
-                float spec_a, diff_a, trans_a;
-                base_lobe_albedos(bp, max(dot(n, v), 0.0), spec_a, diff_a, trans_a);
-                float rest = spec_a + coat_blend(bp, v);
-                q_straight = rest > 0.0 ? luminance(straight) / (luminance(straight) + rest) : 1.0;
-            }
+            float q_straight = specular_lobe && max3(straight) > 0.0
+                ? straight_probability(bp, n, v, straight, false) : 0.0;
             vec3 l;
             float pdf;
             vec3 weight;
