@@ -113,7 +113,8 @@ fn probe_pixel(size: [u32; 2], j: usize) -> [u32; 2] {
 /// Sobol' points (the base-2 radical inverse and Sobol's second dimension,
 /// whose generator is Pascal's triangle mod 2: bit j of y is the XOR over the
 /// index's bits k >= j with C(k, j) odd, i.e. j a bit-subset of k) in Gray-code
-/// order, less their mean over the period.
+/// order, each aligned block of 16 frames (a net) less its own mean; a period
+/// that 16 does not divide is one block.
 fn sobol_net_jitter(frame: u32, period: u32) -> [f32; 2] {
     let point = |k: u32| {
         let g = k ^ (k >> 1);
@@ -131,11 +132,14 @@ fn sobol_net_jitter(frame: u32, period: u32) -> [f32; 2] {
         }
         [x, y]
     };
-    let mean = (0..period).fold([0.0f64; 2], |m, k| {
-        let q = point(k);
-        [m[0] + q[0] / period as f64, m[1] + q[1] / period as f64]
+    let k = frame % period;
+    let block = if period % 16 == 0 { 16 } else { period };
+    let first = k - k % block;
+    let mean = (first..first + block).fold([0.0f64; 2], |m, j| {
+        let q = point(j);
+        [m[0] + q[0] / block as f64, m[1] + q[1] / block as f64]
     });
-    let q = point(frame % period);
+    let q = point(k);
     [(q[0] - mean[0]) as f32, (q[1] - mean[1]) as f32]
 }
 

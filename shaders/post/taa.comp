@@ -121,9 +121,11 @@ void main() {
             // not reprojected: where the history is rejected it restarts.
             float prev_flicker = imageLoad(taa_flicker, p).r;
             // A young denoiser history's frame-to-frame change (a fraction of
-            // the luma) is what clipping is for: only flicker above
-            // flicker_floor × luma widens the box.
-            float flicker_ext = max(sqrt(max(prev_flicker, 0.0)) - pc.flicker_floor * max(hy.x, 0.0), 0.0);
+            // the luma) is what clipping is for: flicker_floor × luma is taken
+            // off the flicker in quadrature (the host fades the floor out as
+            // the history grows old; PostSettings::taa_flicker_floor_frames).
+            float floor_luma = pc.flicker_floor * max(hy.x, 0.0);
+            float flicker_ext = sqrt(max(prev_flicker - floor_luma * floor_luma, 0.0));
             vec3 ext = pc.clip_gamma * sigma + pc.flicker_sigma * flicker_ext + 1e-6;
             vec3 off = hy - m1;
             vec3 ratio = abs(off) / ext;

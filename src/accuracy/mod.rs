@@ -291,6 +291,11 @@ pub struct SweepOptions {
     pub fixed_frames: u32,
     /// Keep every point's image in the report (`--keep-images`).
     pub keep_images: bool,
+    /// Ray-cone texture prefiltering of every point off the prefilter axis (None: each
+    /// mode's default, off in reference mode and on in real-time mode).
+    pub texture_prefilter: Option<bool>,
+    /// The paths' random numbers of every point (None: each mode's default).
+    pub sampler: Option<Sampler>,
 }
 
 /// Every setting of one point (a CSV row's settings columns).
@@ -523,6 +528,8 @@ fn plan(
         s.max_bounces = o.max_bounces;
         s.seed = o.seed;
         s.env = o.env;
+        s.texture_prefilter = o.texture_prefilter.unwrap_or(s.texture_prefilter);
+        s.sampler = o.sampler.unwrap_or(s.sampler);
         s
     };
     let realtime = |w: u32, h: u32, d: DenoiserChoice| {
@@ -530,6 +537,8 @@ fn plan(
         s.max_bounces = o.max_bounces;
         s.seed = o.seed;
         s.env = o.env;
+        s.texture_prefilter = o.texture_prefilter.unwrap_or(s.texture_prefilter);
+        s.sampler = o.sampler.unwrap_or(s.sampler);
         s.packing = SignalPacking::Relax;
         s.with_denoiser(d)
     };
@@ -870,6 +879,11 @@ pub fn run_sweep(
                     break;
                 }
             }
+            // The first frame after a cut can cost more than the frames after it
+            // (on an NVIDIA GPU, in a report's first run): one such frame is part
+            // of the warm-up.
+            renderer.restart();
+            renderer.render_frame(&o.camera)?;
             renderer.restart();
             done += units(s.width, s.height, 4 * s.paths_per_pixel as u64);
             let max_frames = run.frames.iter().copied().max().unwrap_or(1);

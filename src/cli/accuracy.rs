@@ -1,6 +1,6 @@
 //! `vk-denoise accuracy`: error against a converged reference beside the GPU
 //! time it cost, over sweeps of the settings (see `vk_denoise::accuracy`).
-use super::{context, load_scene, SceneArgs};
+use super::{context, load_scene, OnOff, SceneArgs};
 use anyhow::{bail, Context, Result};
 use clap::Args;
 use std::path::{Path, PathBuf};
@@ -122,6 +122,8 @@ pub fn run(args: AccuracyArgs) -> Result<()> {
         fixed_spp: args.fixed_spp,
         fixed_frames: args.fixed_frames,
         keep_images: args.keep_images,
+        texture_prefilter: args.scene.texture_prefilter.map(|p| p == OnOff::On),
+        sampler: args.scene.sampler.map(|s| s.to_sampler()),
     };
     let plan = accuracy::describe_plan(&args.sweeps, &options)?;
     let ctx = context(args.scene.device)?;

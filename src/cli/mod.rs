@@ -150,9 +150,9 @@ pub struct SceneArgs {
     /// Random seed
     #[arg(long, default_value_t = 0)]
     pub seed: u32,
-    /// Texture mip level from the ray cone's footprint. Reference mode defaults to off:
-    /// every texture at full resolution, the pixel's true integral; real-time mode
-    /// defaults to on (less texture noise per frame, at a small bias: see README)
+    /// Texture mip level from the ray cone's footprint. Both modes default to off: every
+    /// texture at full resolution, the pixel's true integral; on gives less texture noise
+    /// per sample or frame, and converges to the prefiltered image instead (see README)
     #[arg(long, value_enum)]
     pub texture_prefilter: Option<OnOff>,
     /// The paths' random numbers: `sobol` (the default; Owen-scrambled

@@ -75,11 +75,19 @@ pub struct PostSettings {
     /// scene (README), 256², 16 frames, no denoiser / reblur / relax, frame mean −7.9 / −3.1 /
     /// −2.6 % without, −2.4 / −2.1 / −1.9 % with the default (TAA's input: −1.2 %).
     pub taa_flicker_sigma: f32,
-    /// Flicker below this fraction of the history's luma does not widen the box: a young
-    /// denoiser history changes that much from frame to frame, and clipping it is what keeps
-    /// its first, blurriest frames out (Cornell box 128², reblur, seed 0, HDR-FLIP against
-    /// Mitsuba: 0.0997 without widening, 0.1003 / 0.1001 / 0.0997 at 0.2 / 0.25 / 0.5).
+    /// Flicker up to this fraction of the history's luma does not widen the box (it is
+    /// taken off the flicker in quadrature): a young denoiser history changes that much
+    /// from frame to frame, and clipping it is what keeps its first, blurriest frames out
+    /// (Cornell box 128², reblur, seed 0, HDR-FLIP against Mitsuba after 16 frames:
+    /// 0.0997 without widening; with this rule 0.1000 at 0.5, 0.0999 at 0.6).
     pub taa_flicker_floor: f32,
+    /// The floor holds in full while TAA's history is at most this many frames long and
+    /// fades out over as many again: a history that old no longer changes like a young
+    /// one, and the floor then only clipped the sub-pixel glints a long jitter sequence
+    /// finds (MetalRoughSpheresNoTextures under royal_esplanade, 128², after 64 frames:
+    /// frame mean reblur / relax −1.70 / −1.78 % with a floor of 0.5 that never fades,
+    /// −1.00 / −1.09 % with 0.6 fading from 16 to 32; TAA's input −0.01 / −0.08 %).
+    pub taa_flicker_floor_frames: u32,
     /// The display transform after exposure.
     pub tonemapper: Tonemapper,
     /// Exposure in stops, applied before the display transform.
@@ -93,7 +101,8 @@ impl Default for PostSettings {
             taa_blend: 0.05,
             taa_clip_gamma: 2.0,
             taa_flicker_sigma: 1.0,
-            taa_flicker_floor: 0.5,
+            taa_flicker_floor: 0.6,
+            taa_flicker_floor_frames: 16,
             tonemapper: Tonemapper::Aces,
             exposure_stops: 0.0,
         }
@@ -290,7 +299,8 @@ impl PostPasses {
             taa_blend: taa_blend(settings.taa_blend, self.history_frames),
             clip_gamma: settings.taa_clip_gamma.max(0.0),
             flicker_sigma: settings.taa_flicker_sigma.max(0.0),
-            flicker_floor: settings.taa_flicker_floor.max(0.0),
+            flicker_floor: settings.taa_flicker_floor.max(0.0)
+                * flicker_floor_weight(self.history_frames, settings.taa_flicker_floor_frames),
         };
         let push = bytemuck::bytes_of(&constants);
         let groups = [w.div_ceil(8), h.div_ceil(8), 1];
@@ -340,6 +350,16 @@ fn taa_blend(blend: f32, history_frames: u32) -> f32 {
     blend.max(1.0 / (history_frames as f32 + 1.0))
 }
 
+/// How much of the flicker floor applies with `history_frames` frames in TAA's history:
+/// all of it up to `frames`, then less in a straight line, none from twice `frames` on.
+fn flicker_floor_weight(history_frames: u32, frames: u32) -> f32 {
+    if history_frames <= frames {
+        1.0
+    } else {
+        (2.0 - history_frames as f32 / frames as f32).max(0.0)
+    }
+}
+
 impl Drop for PostPasses {
     fn drop(&mut self) {
         let ctx = self.ctx.clone();
@@ -365,5 +385,18 @@ mod tests {
         assert_eq!(taa_blend(0.05, 19), 0.05);
         assert_eq!(taa_blend(0.05, 1000), 0.05);
         assert_eq!(taa_blend(2.0, 5), 1.0);
+    }
+
+    #[test]
+    fn the_flicker_floor_fades_after_its_frames() {
+        use super::flicker_floor_weight as w;
+        assert_eq!(w(0, 16), 1.0);
+        assert_eq!(w(16, 16), 1.0);
+        assert_eq!(w(24, 16), 0.5);
+        assert_eq!(w(32, 16), 0.0);
+        assert_eq!(w(1000, 16), 0.0);
+        // No floor frames: no floor once there is a history.
+        assert_eq!(w(0, 0), 1.0);
+        assert_eq!(w(1, 0), 0.0);
     }
 }

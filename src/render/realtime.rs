@@ -238,7 +238,8 @@ pub struct RealtimeSettings {
     pub lobe_choice: bool,
     /// How the diffuse and specular signals are packed (the denoiser's choice).
     pub packing: SignalPacking,
-    /// Sub-pixel camera jitter (a centred 16-point Sobol' net in Gray-code order: README, TAA's energy).
+    /// Sub-pixel camera jitter (a 2D Sobol' sequence in Gray-code order, every aligned 16
+    /// of its points a centred net; see `jitter_period`).
     pub jitter: bool,
     /// Paths per signal per pixel and frame (NEE + secondary path each).
     pub paths_per_pixel: u32,
@@ -247,16 +248,23 @@ pub struct RealtimeSettings {
     pub denoiser: Option<DenoiserSettings>,
     /// TAA and the display transform.
     pub post: PostSettings,
-    /// Frames before the jitter sequence repeats (TAA uses 16; a long period
-    /// makes the mean over many frames a continuous box filter, as the reference).
+    /// Frames before the jitter sequence repeats (256). Every 16 consecutive frames from a
+    /// multiple of 16 cover the pixel as a 16-point net; the long period makes a static
+    /// pixel's mean over many frames the box filter's integral, as reference mode's: with
+    /// 16 it stayed a 16-point rule, short of a sub-pixel highlight's share of the pixel
+    /// (DamagedHelmet under royal_esplanade, 256², the plain mean of 64 frames: −2.8 % of the
+    /// reference's energy with 16, −0.75 % with 256; HDR-FLIP 0.043 → 0.039).
     pub jitter_period: u32,
     /// While a denoiser runs, also compose the noisy signals into
     /// [`Signal::ComposedNoisy`] (the viewer's split screen).
     pub compose_noisy: bool,
     /// Bounces before Russian roulette may end a path.
     pub rr_start: u32,
-    /// Texture mip level from the ray cone's footprint (on by default: less
-    /// noise per frame on minified textures, for a small bias; see
+    /// Texture mip level from the ray cone's footprint (off by default, as in reference
+    /// mode: the jittered frames' mean is then the pixel's true integral. On, each frame has
+    /// less texture noise, but the mean converges to the prefiltered image: DamagedHelmet
+    /// under royal_esplanade, 256², TAA alone after 1 / 16 / 64 frames, HDR-FLIP against
+    /// the true integral 0.236 / 0.078 / 0.076 on, 0.241 / 0.059 / 0.050 off; see
     /// [`crate::render::RenderSettings::texture_prefilter`]).
     pub texture_prefilter: bool,
     /// Count NaN, ±Inf and negative texels after every pass (see
@@ -286,13 +294,13 @@ impl RealtimeSettings {
             lobe_choice: false,
             packing: SignalPacking::Relax,
             jitter: true,
-            jitter_period: 16,
+            jitter_period: 256,
             paths_per_pixel: 1,
             denoiser: None,
             post: PostSettings::default(),
             compose_noisy: false,
             rr_start: super::frame::DEFAULT_RR_START,
-            texture_prefilter: true,
+            texture_prefilter: false,
             nan_watch: nan_watch_default(),
         }
     }
@@ -554,29 +562,40 @@ impl FrameTimings {
 /// sequence (the base-2 radical inverse and Sobol's second dimension, a
 /// (0, 2)-sequence: any 2^k of them in an aligned block form a net, one point
 /// in each 1/2^k stratum of x, of y and of every elementary grid) in Gray-code
-/// order, less their mean over the period, so the offsets average to the
-/// pixel's centre. A static pixel's TAA output is the mean of its samples at
-/// these offsets, so an edge inside a pixel is covered in proportion to its
-/// area within 1/(2·period). Halton (2, 3), which it replaces, does not divide
-/// 16 into base-3 rows (no y offset above 0.93 of the pixel: the Cornell box's
-/// light lost 1 % of the 128² frame at its edges) and its mean is 0.03 / 0.04
-/// px off the centre. The Gray-code order, where consecutive offsets differ
-/// in one direction number, keeps the static displayed shimmer at Halton's
-/// (summed over 48², 64², 80² and 96² Cornell boxes: 2.26 % against Halton's
-/// 2.38 %; natural order: 0.51 % at 64² alone, over `tests/suite/taa.rs`'s bound).
+/// order, repeating after `period` frames. Each aligned block of
+/// [`JITTER_NET`] frames is a net of its own, less its own mean, so the
+/// offsets of every 16 frames from a multiple of 16 average to the pixel's
+/// centre (a period that 16 does not divide is one block). A static pixel's
+/// TAA output is the mean of its samples at these offsets, so an edge inside a
+/// pixel is covered in proportion to its area within 1/32 of it after 16
+/// frames, and the later blocks' nets fill the pixel in further. Halton (2, 3)
+/// does not divide 16 into base-3 rows (no y offset above 0.93 of the pixel:
+/// the Cornell box's light lost 1 % of the 128² frame at its edges) and its
+/// mean is 0.03 / 0.04 px off the centre. The Gray-code order, where
+/// consecutive offsets differ in one direction number, keeps the static
+/// displayed shimmer at Halton's (summed over 48², 64², 80² and 96² Cornell
+/// boxes: 2.26 % against Halton's 2.38 %; natural order: 0.51 % at 64² alone,
+/// over `tests/suite/taa.rs`'s bound).
 pub fn jitter_offset(index: u32, period: u32) -> [f32; 2] {
     let period = period.max(1);
     let point = |k: u32| {
         let gray = k ^ (k >> 1);
         [radical_inverse_base2(gray), sobol_second_dimension(gray)]
     };
+    let k = index % period;
+    let block = if period % JITTER_NET == 0 {
+        JITTER_NET
+    } else {
+        period
+    };
+    let start = k / block * block;
     let mut mean = [0.0f64; 2];
-    for k in 0..period {
-        let q = point(k);
-        mean[0] += q[0] / period as f64;
-        mean[1] += q[1] / period as f64;
+    for j in start..start + block {
+        let q = point(j);
+        mean[0] += q[0] / block as f64;
+        mean[1] += q[1] / block as f64;
     }
-    let q = point(index % period);
+    let q = point(k);
     // Within NRD's allowed [−0.5, 0.5] for every period (the points lie in
     // [0, 1) and their mean near the middle); the clamp only makes it certain.
     [
@@ -584,6 +603,10 @@ pub fn jitter_offset(index: u32, period: u32) -> [f32; 2] {
         ((q[1] - mean[1]) as f32).clamp(-0.5, 0.5),
     ]
 }
+
+/// Frames of one jitter net: every aligned block of 16 frames covers the pixel
+/// once (see [`jitter_offset`]).
+const JITTER_NET: u32 = 16;
 
 fn radical_inverse_base2(i: u32) -> f64 {
     i.reverse_bits() as f64 / 4294967296.0

@@ -63,9 +63,8 @@ pub struct RenderSettings {
     /// every texture is sampled at its full resolution, as Mitsuba does, which
     /// is the pixel's true integral: the BRDF is not linear in roughness,
     /// metalness or the normal, so shading an averaged texel is not averaging
-    /// the shading. On trades that bias for less texture noise per sample, as
-    /// real-time mode does by default; the accuracy report's `prefilter` axis
-    /// measures both.
+    /// the shading. On trades that bias for less texture noise per sample;
+    /// the accuracy report's `prefilter` axis measures both.
     pub texture_prefilter: bool,
     /// The random numbers each sample draws (Owen-scrambled Sobol' by default).
     pub sampler: Sampler,

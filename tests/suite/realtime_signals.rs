@@ -566,3 +566,73 @@ fn every_display_view_draws_and_the_layer_view_shows_the_layers() {
     }
     common::assert_no_validation_errors(&ctx);
 }
+
+/// A map of small bright lamps (one texel in 97 at 400× the background) finer
+/// than the test's pixels: what one jittered lookup per pixel gets wrong.
+fn lamps_map() -> EnvMap {
+    let (width, height) = (1024u32, 512u32);
+    let texels = (0..width * height)
+        .map(|i| {
+            let h = i.wrapping_mul(2654435761) >> 7;
+            let v = if h % 97 == 0 { 40.0 } else { 0.1 };
+            [v, v * 0.9, v * 0.8, 1.0]
+        })
+        .collect();
+    EnvMap {
+        width,
+        height,
+        texels,
+    }
+}
+
+/// The environment seen directly is the pixel's whole box from the first frame on
+/// (not one jittered lookup left to TAA): a camera that sees only a map of small
+/// lamps matches reference mode's 1024-spp render after one real-time frame, where one
+/// lookup per pixel (reference mode at 1 spp) is far off.
+#[test]
+fn the_seen_environment_is_the_pixels_box_from_the_first_frame() {
+    let (_lock, ctx) = common::gpu();
+    let mut scene = procedural::furnace(0.5);
+    scene.env = Some(lamps_map());
+    // Looking away from the sphere: every pixel sees the map.
+    let camera = Camera::look_at(Vec3::new(0.0, 0.0, -3.2), Vec3::new(0.3, 0.2, -10.0), 45.0);
+    scene.cameras = vec![camera.clone()];
+    let size = 64;
+    let reference = |spp: u32| {
+        let settings = vk_denoise::render::RenderSettings::new(size, size, spp, camera.clone());
+        vk_denoise::render::render_reference(&ctx, &scene, &settings, None, &mut |_, _| {})
+            .expect("reference render")
+            .pixels
+    };
+    let truth = reference(1024);
+    let mut r = renderer(&ctx, &scene, size, true);
+    r.render_frame(&camera).unwrap();
+    let frame = r.read(Signal::Taa).unwrap();
+    let luminance = |p: &[f32]| 0.2126 * p[0] as f64 + 0.7152 * p[1] as f64 + 0.0722 * p[2] as f64;
+    // Mean absolute difference per pixel, relative to the mean.
+    let error = |img: Vec<[f32; 3]>| {
+        let (mut diff, mut sum) = (0.0, 0.0);
+        for (a, t) in img.iter().zip(&truth) {
+            diff += (luminance(a) - luminance(t)).abs();
+            sum += luminance(t);
+        }
+        diff / sum
+    };
+    let one_frame = error(frame.iter().map(|p| [p[0], p[1], p[2]]).collect());
+    let one_lookup = error(reference(1));
+    eprintln!(
+        "the seen map after one frame: {:.2} % off per pixel (one lookup per pixel: {:.1} %)",
+        100.0 * one_frame,
+        100.0 * one_lookup
+    );
+    common::assert_no_validation_errors(&ctx);
+    assert!(
+        one_lookup > 0.3,
+        "the map is not fine enough to test this: {one_lookup}"
+    );
+    assert!(
+        one_frame < 0.05,
+        "one frame is {:.1} % off per pixel",
+        100.0 * one_frame
+    );
+}
