@@ -44,9 +44,9 @@ vec3 primary_dir(uvec2 pixel) {
 // mirrors `mirrors` (the product of their reflections, in the order the ray
 // met them; the box's rays are reflected as the jittered ray's were, so on a
 // curved mirror the box is the camera's, not the mirror's footprint): the
-// map's mean over the pixel's box, from a K x K grid of lookups with K set so that the grid's spacing is
-// at most a quarter of a texel (K = 1 where a texel spans four pixels or
-// more; at most 8). What reference mode converges to, in one frame: a single
+// map's mean over the pixel's box, from a K x K grid of lookups with K set so
+// that the grid's spacing is at most a quarter of a texel (K = 1 where a
+// texel spans four pixels or more; at most 8). What reference mode converges to, in one frame: a single
 // jittered lookup left the seen sky to TAA, whose clip kept only part of the
 // small bright lamps and the sun a pixel's sample finds one frame in many
 // (DamagedHelmet under royal_esplanade, 256², after 64 frames: −2.2 % of the

@@ -292,7 +292,7 @@ pub struct SweepOptions {
     /// Keep every point's image in the report (`--keep-images`).
     pub keep_images: bool,
     /// Ray-cone texture prefiltering of every point off the prefilter axis (None: each
-    /// mode's default, off in reference mode and on in real-time mode).
+    /// mode's default, off in both).
     pub texture_prefilter: Option<bool>,
     /// The paths' random numbers of every point (None: each mode's default).
     pub sampler: Option<Sampler>,
