@@ -6,13 +6,17 @@
 # loop), issue 13's renders and specialisation benchmark (scripts/device-materials.sh).
 # Prepare .gl/ and .devbin/ as scripts/device-bench.sh and scripts/device-materials.sh say
 # (.devbin/vk-denoise, .devbin/DamagedHelmet.glb, .devbin/royal_esplanade_1k.hdr, .devbin/shared/...),
-# then run `bash scripts/device-all.sh` through the device tool with carry [".gl", ".devbin"].
+# then run `bash scripts/device-all.sh [PART...]` through the device tool with carry [".gl", ".devbin"].
+# PARTs: accuracy, profile, bench, materials (all four, in that order, when none is named), so that a
+# call that must stay under the tool's 10-minute limit can run a few of them.
 # shellcheck source=scripts/device-env.sh
 . scripts/device-env.sh
 B=.devbin/vk-denoise
 H=".devbin/DamagedHelmet.glb --envmap .devbin/royal_esplanade_1k.hdr --look-from 0,0,3.5 --look-at 0,0,0 --fov 40"
 O=${OUT:-/tmp}
-timeout 330 bash scripts/device-denoisers.sh helmet 2>&1 | tee "$O/denoisers-accuracy.log"
+PARTS=${*:-accuracy profile bench materials}
+want() { [[ " $PARTS " == *" $1 "* ]]; }
+want accuracy && timeout 330 bash scripts/device-denoisers.sh helmet 2>&1 | tee "$O/denoisers-accuracy.log"
 step() {
   local t=$1
   shift
@@ -20,14 +24,14 @@ step() {
   timeout "$t" "$@" 2>&1
   echo "=== rc $?"
 }
-{
+want profile && {
   nvidia-smi --query-gpu=name,driver_version,clocks.max.sm --format=csv,noheader
   step 30 $B devices
   step 60 $B bench --profile --backend pipeline --size 1920x1080 --spp 16 --cast-rays 4 --realtime-frames 100
   # shellcheck disable=SC2086
   step 60 $B bench --profile --backend pipeline $H --size 1920x1080 --spp 16 --cast-rays 4 --realtime-frames 100
 } | tee "$O/profile.log"
-{
+want bench && {
   for size in 1920x1080 2560x1440; do
     for d in reblur relax; do
       step 60 $B bench --size $size --spp 4 --cast-rays 4 --realtime-frames 200 --denoiser $d
@@ -36,4 +40,4 @@ step() {
     done
   done
 } | tee "$O/denoisers.log"
-timeout 400 bash scripts/device-materials.sh 2>&1 | tee "$O/materials.log"
+want materials && timeout 400 bash scripts/device-materials.sh 2>&1 | tee "$O/materials.log"

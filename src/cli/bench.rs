@@ -223,7 +223,7 @@ fn profile(
     for (label, ns, rays) in &rows {
         let stage = ns - prev;
         println!(
-            "| {label} | {rays:.2} | {ns:.0} | {stage:.0} | {:.0} % |",
+            "| {label} | {rays:.2} | {ns:.2} | {stage:.2} | {:.0} % |",
             100.0 * stage / total
         );
         prev = *ns;
@@ -243,7 +243,7 @@ fn profile(
     ] {
         let (ns, rays) = run(s, Kernel::PathTrace)?;
         println!(
-            "| {label} | {rays:.2} | {ns:.0} | {:+.0} | {:+.0} % |",
+            "| {label} | {rays:.2} | {ns:.2} | {:+.2} | {:+.0} % |",
             ns - total,
             100.0 * (ns - total) / total
         );

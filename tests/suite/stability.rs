@@ -14,7 +14,7 @@ use vk_denoise::denoise::DenoiserSettings;
 use vk_denoise::gpu::GpuContext;
 use vk_denoise::render::{
     render_reference, GpuScene, RealtimeRenderer, RealtimeSettings, RenderOutput, RenderSettings,
-    Signal,
+    SceneFeatures, Signal,
 };
 use vk_denoise::scene::procedural::{plane, uv_sphere};
 use vk_denoise::scene::{
@@ -75,6 +75,14 @@ pub(crate) struct Case {
     pub frame: Frame,
     pub check: Option<Check>,
     pub script: Script,
+}
+
+impl Case {
+    /// A baseline (named "… (baseline)") stores an image or a figure that
+    /// other cases compare with: baselines run first, as a phase of their own.
+    pub fn is_baseline(&self) -> bool {
+        self.name.ends_with("(baseline)")
+    }
 }
 
 pub(crate) fn instance(mesh: usize, transform: Mat4) -> Instance {
@@ -202,17 +210,9 @@ fn cornell_unit(out: &Shot) -> Result<(), String> {
 
 /// Same mean as the unit box within 2 % (same seed: the same samples).
 fn cornell_same_as_unit(out: &Shot) -> Result<(), String> {
-    // The unit box comes before the moved ones in the list, so a worker has
-    // taken it already; it may still be rendering it, so wait for its mean.
-    let waited = std::time::Instant::now();
-    let unit = loop {
-        if let Some(unit) = CORNELL_MEAN.get() {
-            break *unit;
-        }
-        if waited.elapsed().as_secs() > 300 {
-            return Err("the unit-scale box gave no mean (did it fail?)".into());
-        }
-        std::thread::sleep(std::time::Duration::from_millis(20));
+    // The unit box is a baseline: its phase ended before this case began.
+    let Some(&unit) = CORNELL_MEAN.get() else {
+        return Err("the unit-scale box gave no mean (did it fail?)".into());
     };
     let m = mean_luminance(out);
     let rel = m / unit - 1.0;
@@ -451,7 +451,7 @@ fn cases() -> Vec<Case> {
         bounces: 8,
     };
     add(
-        "Cornell box at unit scale",
+        "Cornell box at unit scale (baseline)",
         cornell_moved(1.0, Vec3::ZERO),
         cornell_frame,
         Some(cornell_unit),
@@ -987,53 +987,101 @@ fn check_case(ctx: &Arc<GpuContext>, case: &Case) -> Vec<String> {
     failures
 }
 
+/// The cases in groups of the same specialised pipelines (scene features),
+/// the largest groups first; within a group, the cases' own order. A group of
+/// more than a worker's share is split into `workers` parts (a compilation
+/// per part buys the parallelism).
+fn feature_groups<'a>(cases: &[&'a Case], workers: usize) -> Vec<Vec<&'a Case>> {
+    let mut groups: Vec<(SceneFeatures, Vec<&Case>)> = Vec::new();
+    for &case in cases {
+        let key = SceneFeatures::of(&case.scene.features());
+        match groups.iter_mut().find(|(k, _)| *k == key) {
+            Some((_, g)) => g.push(case),
+            None => groups.push((key, vec![case])),
+        }
+    }
+    let share = cases.len().div_ceil(workers.max(1));
+    let mut parts: Vec<Vec<&Case>> = Vec::new();
+    for (_, g) in groups {
+        if g.len() > share {
+            parts.extend(g.chunks(g.len().div_ceil(workers)).map(<[&Case]>::to_vec));
+        } else {
+            parts.push(g);
+        }
+    }
+    parts.sort_by_key(|g| std::cmp::Reverse(g.len()));
+    parts
+}
+
 #[test]
 fn hard_cases_stay_finite_in_every_mode() {
     let cases = cases();
     assert!(cases.len() >= 30, "only {} cases", cases.len());
-    // STABILITY_CASE=text runs only the cases whose name contains it (a
-    // unit-scale Cornell box runs too when a moved one is picked).
+    // STABILITY_CASE=text runs only the cases whose name contains it, and
+    // the baselines (which the picked cases may compare with).
     let only = std::env::var("STABILITY_CASE").ok();
     let cases: Vec<Case> = cases
         .into_iter()
         .filter(|c| {
-            only.as_deref().is_none_or(|o| {
-                c.name.contains(o) || (o.contains("Cornell") && c.name.contains("unit scale"))
-            })
+            only.as_deref()
+                .is_none_or(|o| c.name.contains(o) || c.is_baseline())
         })
         .collect();
     // The cases are small (most 24×24), so one context leaves a core idle
-    // while it compiles and records; a worker per core, each with a context
-    // of its own, takes the next case until none is left.
+    // while it compiles and records: a worker per core, each with a context
+    // of its own. Compiling a scene's specialised pipelines costs more than
+    // rendering a case, and a context compiles them once, so a worker takes a
+    // whole group of cases with the same scene features at a time. Baselines
+    // run first, as a phase of their own, so that a case compares with a
+    // finished image and never waits.
     let workers = std::thread::available_parallelism().map_or(1, |n| n.get().min(4));
-    let next = std::sync::atomic::AtomicUsize::new(0);
-    let failures: Vec<String> = std::thread::scope(|s| {
-        let handles: Vec<_> = (0..workers)
-            .map(|_| {
-                s.spawn(|| {
-                    let (_lease, ctx) = common::gpu();
-                    let mut failures = Vec::new();
-                    loop {
-                        let i = next.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
-                        let Some(case) = cases.get(i) else { break };
-                        failures.extend(check_case(&ctx, case));
-                        if ctx.validation_errors() > 0 {
-                            failures.push(format!("{}: validation errors (see stderr)", case.name));
-                            // The rest would only repeat it.
-                            next.store(cases.len(), std::sync::atomic::Ordering::SeqCst);
-                            break;
-                        }
-                    }
-                    common::assert_no_validation_errors(&ctx);
-                    failures
-                })
-            })
+    let leases: Vec<_> = (0..workers).map(|_| common::gpu()).collect();
+    let stop = std::sync::atomic::AtomicBool::new(false);
+    let mut failures = Vec::new();
+    for baselines in [true, false] {
+        let phase: Vec<&Case> = cases
+            .iter()
+            .filter(|c| c.is_baseline() == baselines)
             .collect();
-        handles
-            .into_iter()
-            .flat_map(|h| h.join().unwrap_or_else(|p| std::panic::resume_unwind(p)))
-            .collect()
-    });
+        let groups = feature_groups(&phase, workers);
+        let next = std::sync::atomic::AtomicUsize::new(0);
+        let phase_failures: Vec<String> = std::thread::scope(|s| {
+            let handles: Vec<_> = leases
+                .iter()
+                .map(|(_, ctx)| {
+                    let (groups, next, stop) = (&groups, &next, &stop);
+                    s.spawn(move || {
+                        let mut failures = Vec::new();
+                        while !stop.load(std::sync::atomic::Ordering::SeqCst) {
+                            let g = next.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+                            let Some(group) = groups.get(g) else { break };
+                            for case in group {
+                                failures.extend(check_case(ctx, case));
+                                if ctx.validation_errors() > 0 {
+                                    failures.push(format!(
+                                        "{}: validation errors (see stderr)",
+                                        case.name
+                                    ));
+                                    // The rest would only repeat it.
+                                    stop.store(true, std::sync::atomic::Ordering::SeqCst);
+                                    break;
+                                }
+                            }
+                        }
+                        failures
+                    })
+                })
+                .collect();
+            handles
+                .into_iter()
+                .flat_map(|h| h.join().unwrap_or_else(|p| std::panic::resume_unwind(p)))
+                .collect()
+        });
+        failures.extend(phase_failures);
+    }
+    for (_, ctx) in &leases {
+        common::assert_no_validation_errors(ctx);
+    }
     assert!(
         failures.is_empty(),
         "{} of {} cases failed:\n{}",

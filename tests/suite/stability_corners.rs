@@ -59,25 +59,15 @@ fn store(key: &'static str, shot: &Shot) -> Result<(), String> {
     Ok(())
 }
 
-/// The baseline's image in the same mode; it comes earlier in the case list,
-/// so a worker has taken it already and may still be rendering it.
+/// The baseline's image in the same mode (the baselines' phase ended before
+/// this case began).
 fn baseline(key: &'static str, mode: &str) -> Result<Vec<[f32; 3]>, String> {
-    let waited = std::time::Instant::now();
-    loop {
-        if let Some(p) = BASELINES
-            .lock()
-            .unwrap_or_else(|p| p.into_inner())
-            .get(&(key, mode.to_string()))
-        {
-            return Ok(p.clone());
-        }
-        if waited.elapsed().as_secs() > 600 {
-            return Err(format!(
-                "the baseline '{key}' gave no {mode} image (did it fail?)"
-            ));
-        }
-        std::thread::sleep(std::time::Duration::from_millis(50));
-    }
+    BASELINES
+        .lock()
+        .unwrap_or_else(|p| p.into_inner())
+        .get(&(key, mode.to_string()))
+        .cloned()
+        .ok_or_else(|| format!("the baseline '{key}' gave no {mode} image (did it fail?)"))
 }
 
 /// The image's mean within `mean_tol` of the baseline's, and each 4×4 block's
