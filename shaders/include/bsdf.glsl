@@ -181,10 +181,25 @@ bool refracts(BsdfParams p) {
 // degenerate: the half vector of v and -v is zero) and reflects nothing (the
 // exact Fresnel term is 0, where Schlick's would still reflect at grazing
 // angles), whatever the roughness: the transmission lobe is a delta along -v,
-// which the integrator follows itself (index_matched_transmittance); the lobes
+// which the integrator follows itself (straight_transmittance); the lobes
 // here leave it out.
 bool index_matched(BsdfParams p) {
     return SC_VOLUME && p.volume && abs(p.eta - 1.0) <= 1e-3;
+}
+
+// A smooth thin wall (transmitting, not refracting, alpha at most that of a
+// perfect mirror): its transmission lobe, the reflection lobe mirrored
+// through the surface, is a delta along -v as well, followed by the
+// integrator and by shadow rays (straight_transmittance) instead of sampled
+// as a lobe of width 1e-3, which no light sample could reach.
+bool smooth_thin_wall(BsdfParams p) {
+    return SC_TRANSMISSION && p.transmission > 0.0 && !(SC_VOLUME && p.volume) && max3(vec3(base_alphas(p), 0.0)) <= 2e-3;
+}
+
+// The transmission lobe is a delta straight on: index-matched interfaces and
+// smooth thin walls. The lobes below leave it out.
+bool straight_transmission(BsdfParams p) {
+    return index_matched(p) || smooth_thin_wall(p);
 }
 
 // Schlick's Fresnel weight (1 - cos)^5 of the dielectric interface at the
@@ -259,7 +274,7 @@ void base_lobe_albedos(BsdfParams p, float n_dot_v, out float spec, out float di
 // Probability of sampling the transmission lobe within the base's part of
 // the specular family.
 float transmission_probability(BsdfParams p, float n_dot_v) {
-    if (!SC_TRANSMISSION || p.transmission <= 0.0 || index_matched(p)) {
+    if (!SC_TRANSMISSION || p.transmission <= 0.0 || straight_transmission(p)) {
         return 0.0;
     }
     float spec, diff, trans;
@@ -287,7 +302,7 @@ float coat_probability(BsdfParams p, vec3 v, float n_dot_v) {
 float specular_probability(BsdfParams p, vec3 v, float n_dot_v) {
     float spec, diff, trans;
     base_lobe_albedos(p, n_dot_v, spec, diff, trans);
-    if (!index_matched(p)) {
+    if (!straight_transmission(p)) {
         spec += trans;
     }
     float blend = coat_blend(p, v);
@@ -414,7 +429,7 @@ vec3 transmission_btdf(BsdfParams p, vec3 n, vec3 v, vec3 l) {
     float n_dot_v = dot(n, v);
     float n_dot_l = dot(n, l);
     vec3 weight = (1.0 - p.metallic) * p.transmission * p.base_color;
-    if (index_matched(p)) {
+    if (straight_transmission(p)) {
         return vec3(0.0);
     }
     if (!refracts(p)) {
@@ -447,7 +462,7 @@ vec3 transmission_btdf(BsdfParams p, vec3 n, vec3 v, vec3 l) {
 // Pdf of sample_transmission.
 float pdf_transmission(BsdfParams p, vec3 n, vec3 v, vec3 l) {
     float n_dot_l = dot(n, l);
-    if (n_dot_l >= 0.0 || dot(n, v) <= 0.0 || index_matched(p)) {
+    if (n_dot_l >= 0.0 || dot(n, v) <= 0.0 || straight_transmission(p)) {
         return 0.0;
     }
     if (!refracts(p)) {
@@ -471,7 +486,7 @@ float pdf_transmission(BsdfParams p, vec3 n, vec3 v, vec3 l) {
 // reflection (thin-walled) or the refraction about it; false on total
 // internal reflection or when the result is not beyond the surface.
 bool sample_transmission(BsdfParams p, vec3 n, vec3 v, vec2 u, out vec3 l) {
-    if (index_matched(p)) {
+    if (straight_transmission(p)) {
         return false;
     }
     if (!refracts(p)) {
@@ -502,22 +517,24 @@ bool sample_transmission(BsdfParams p, vec3 n, vec3 v, vec2 u, out vec3 l) {
     return dot(n, l) < 0.0;
 }
 
-// What an index-matched interface passes straight on along -v (its delta
-// transmission lobe, weighted as the other lobes weigh it): (1 - m) t base,
-// under the coat and the sheen. Zero for any other surface.
-vec3 index_matched_transmittance(BsdfParams p, vec3 n, vec3 v) {
-    if (!SC_TRANSMISSION || p.transmission <= 0.0 || !index_matched(p)) {
+// What a straight transmission (index-matched interface or smooth thin wall)
+// passes straight on along -v (its delta lobe, weighted as the other lobes
+// weigh it): (1 - m) t base (1 - F(n.v)), under the coat and the sheen; the
+// index-matched interface's F is 0. Zero for any other surface.
+vec3 straight_transmittance(BsdfParams p, vec3 n, vec3 v) {
+    if (!SC_TRANSMISSION || p.transmission <= 0.0 || !straight_transmission(p)) {
         return vec3(0.0);
     }
     float n_dot_v = max(dot(n, v), 0.0);
-    vec3 t = (1.0 - p.metallic) * p.transmission * p.base_color * (1.0 - coat_blend(p, v));
+    vec3 f_d = dielectric_fresnel(p, schlick_weight(n_dot_v), n_dot_v);
+    vec3 t = (1.0 - p.metallic) * p.transmission * p.base_color * (1.0 - max3(f_d)) * (1.0 - coat_blend(p, v));
     if (has_sheen(p)) {
         t *= sheen_scaling(p, n_dot_v, n_dot_v);
     }
     return t;
 }
 
-// The probability of following an index-matched surface's straight-on
+// The probability of following a surface's straight-on
 // transmittance `straight` (> 0) rather than its other lobes: its luminance
 // against their albedos (the specular family's and the coat's, and with
 // `with_diffuse` the diffuse lobe's); 1 exactly when nothing else reflects.

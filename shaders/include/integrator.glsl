@@ -219,24 +219,25 @@ vec3 ray_origin_from(Surface s, vec3 dir) {
     return offset_ray(s.position + d * n, n, frame.ray_offset_scale);
 }
 
-// Straight-on events (false intersections, index-matched interfaces) one path
-// (or one shadow ray) may take.
+// Straight-on events (false intersections, index-matched interfaces, smooth
+// thin walls) one path (or one shadow ray) may take.
 #define MAX_PASSES 64u
 
 // What a shadow ray from `origin` lets through to distance `dist`: every
 // surface stops it but those a path goes straight through, false
-// intersections (free) and index-matched interfaces (their straight-on
-// transmittance); the media absorb along the way. With no volume in the
-// scene (SC_VOLUME off) it is a plain visibility ray.
+// intersections (free), index-matched interfaces and smooth thin walls (their
+// straight-on transmittance, (1 - F) times the base colour for a thin wall);
+// the media absorb along the way. With neither volumes nor transmission in
+// the scene it is a plain visibility ray.
 vec3 shadow_transmittance(vec3 origin, vec3 dir, float dist, Media media, uint seed) {
-    if (!SC_VOLUME) {
+    if (!SC_VOLUME && !SC_TRANSMISSION) {
         return trace_visible(origin, dir, dist, seed) ? vec3(1.0) : vec3(0.0);
     }
     vec3 t = vec3(1.0);
     for (uint i = 0u; i < MAX_PASSES; ++i) {
         HitInfo hit;
         if (!trace_closest(origin, dir, dist, seed, hit)) {
-            if (media_top(media) != NO_MEDIUM && dist < FLT_MAX) {
+            if (SC_VOLUME && media_top(media) != NO_MEDIUM && dist < FLT_MAX) {
                 t *= exp(-materials[media_top(media)].sigma * dist);
             }
             return t;
@@ -244,17 +245,14 @@ vec3 shadow_transmittance(vec3 origin, vec3 dir, float dist, Media media, uint s
         if (i > 0u) {
             rays_traced++;
         }
-        if (media_top(media) != NO_MEDIUM) {
+        if (SC_VOLUME && media_top(media) != NO_MEDIUM) {
             t *= exp(-materials[media_top(media)].sigma * hit.t);
         }
         Surface s = surface_at(hit, dir, 0.0);
-        if (!s.volume) {
-            return vec3(0.0);
-        }
         Crossing c = media_crossing(s, media);
         if (!c.false_hit) {
             BsdfParams bp = bsdf_params(s);
-            t *= index_matched_transmittance(bp, shading_normal(s, -dir), -dir);
+            t *= straight_transmittance(bp, shading_normal(s, -dir), -dir);
             if (max3(t) <= 0.0) {
                 return vec3(0.0);
             }
@@ -366,7 +364,7 @@ float emission_mis_weight(HitInfo hit, Surface s, vec3 ray_dir, float bsdf_pdf_p
 // `media` are the KHR_materials_volume media the ray starts in (see Media);
 // the innermost absorbs along each segment inside it.
 // Surfaces the path goes straight through (false intersections, index-matched
-// interfaces) are not bounces, and leave the ray's pdf as it was: shadow rays
+// interfaces, smooth thin walls) are not bounces, and leave the ray's pdf as it was: shadow rays
 // go through them as well (shadow_transmittance), so MIS weighs what lies
 // beyond as it would without them.
 vec3 trace_path(vec3 ray_origin, vec3 ray_dir, float prev_pdf, bool from_camera, uint depth, float cone_width,
@@ -418,9 +416,10 @@ vec3 trace_path(vec3 ray_origin, vec3 ray_dir, float prev_pdf, bool from_camera,
         BsdfParams bp = bsdf_params(s);
         vec3 v = -ray_dir;
         vec3 n = shading_normal(s, v);
-        // An index-matched interface passes light straight on (a delta lobe),
-        // chosen in proportion to its weight against the other lobes' albedo.
-        vec3 straight = SC_VOLUME ? index_matched_transmittance(bp, n, v) : vec3(0.0);
+        // An index-matched interface or a smooth thin wall passes light
+        // straight on (a delta lobe), chosen in proportion to its weight
+        // against the other lobes' albedo.
+        vec3 straight = straight_transmittance(bp, n, v);
         if (max3(straight) > 0.0 && passes < MAX_PASSES) {
             float q = straight_probability(bp, n, v, straight, true);
             // (No random number when there is no choice: the path then draws

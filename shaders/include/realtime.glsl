@@ -139,7 +139,7 @@ void realtime_pixel(uvec2 pixel) {
         if (SC_VOLUME && s.volume && passes < MAX_PASSES) {
             BsdfParams bp_pass = bsdf_params(s);
             vec3 n_pass = shading_normal(s, -ray_dir);
-            vec3 straight = index_matched_transmittance(bp_pass, n_pass, -ray_dir);
+            vec3 straight = straight_transmittance(bp_pass, n_pass, -ray_dir);
             if (max3(straight) > 0.0 && straight_probability(bp_pass, n_pass, -ray_dir, straight, true) >= 1.0) {
                 passes++;
                 throughput *= straight;
@@ -193,7 +193,7 @@ void realtime_pixel(uvec2 pixel) {
     BsdfParams bp = bsdf_params(s);
     vec3 v = -ray_dir;
     vec3 n = shading_normal(s, v);
-    vec3 straight = SC_VOLUME ? index_matched_transmittance(bp, n, v) : vec3(0.0);
+    vec3 straight = straight_transmittance(bp, n, v);
 
     // G-buffer in virtual (unfolded) space, quantized exactly as stored.
     vec3 virtual_pos = frame.cam_position + dir0 * total_t;

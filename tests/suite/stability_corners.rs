@@ -436,6 +436,83 @@ fn same_as_metal(shot: &Shot) -> Result<(), String> {
     same_as("white metal", shot, 0.02, 0.05)
 }
 
+// --- sunlight through a smooth thin pane ---------------------------------------------
+/// A Lambert floor under the sun straight above, seen from below a pane:
+/// direct light only (one bounce), so every pixel is exact.
+fn sunlit_floor(pane: bool) -> Scene {
+    let mut s = Scene {
+        name: "sunlit floor".into(),
+        meshes: vec![plane("floor", 3.0, 0)],
+        instances: vec![instance(0, Mat4::IDENTITY)],
+        materials: vec![Material::lambert("grey", Vec3::splat(0.5))],
+        lights: vec![PunctualLight {
+            kind: vk_denoise::scene::LightKind::Directional,
+            radiance: Vec3::splat(3.0),
+            position: Vec3::ZERO,
+            direction: Vec3::NEG_Y,
+            range: None,
+        }],
+        cameras: vec![Camera::look_at(Vec3::new(0.0, 1.0, 0.4), Vec3::ZERO, 45.0)],
+        ..Default::default()
+    };
+    if pane {
+        // Thin-walled (no volume), smooth, IOR 1.5: F(0°) = 0.04.
+        s.materials.push(Material {
+            name: "thin pane".into(),
+            base_color: Vec4::ONE,
+            metallic: 0.0,
+            roughness: 0.0,
+            transmission: 1.0,
+            ior: 1.5,
+            double_sided: true,
+            ..Default::default()
+        });
+        s.meshes.push(plane("pane", 20.0, 1));
+        s.instances.push(instance(
+            1,
+            Mat4::from_translation(Vec3::new(0.0, 1.5, 0.0)),
+        ));
+    }
+    s
+}
+
+fn store_sunlit(shot: &Shot) -> Result<(), String> {
+    store("sunlit floor", shot)
+}
+
+/// The sun through the pane: (1 - F) base = 0.96 of the floor without it,
+/// per 4×4 block within 2 % (a shadow ray that stops at the pane gives 0).
+fn through_thin_pane(shot: &Shot) -> Result<(), String> {
+    let base = baseline("sunlit floor", &shot.mode)?;
+    let want = Shot {
+        width: shot.width,
+        height: shot.height,
+        pixels: base.iter().map(|p| p.map(|c| c * 0.96)).collect(),
+        mode: shot.mode.clone(),
+    };
+    let (m, mw) = (mean(&shot.pixels), mean(&want.pixels));
+    let worst = block_means(shot)
+        .iter()
+        .zip(block_means(&want))
+        .map(|(a, b)| (a - b).abs() / mw)
+        .fold(0.0, f64::max);
+    println!(
+        "    {}: mean {m:.5} vs 0.96 x {:.5} without the pane ({:+.2} %), worst 4×4 block {:.2} %",
+        shot.mode,
+        mw / 0.96,
+        (m / mw - 1.0) * 100.0,
+        worst * 100.0
+    );
+    if (m / mw - 1.0).abs() > 0.01 || worst > 0.02 {
+        return Err(format!(
+            "mean {:+.2} % off (1 - F) x the floor without the pane, worst block {:.2} % (bounds 1 %, 2 %)",
+            (m / mw - 1.0) * 100.0,
+            worst * 100.0
+        ));
+    }
+    Ok(())
+}
+
 // --- a nanometre emitter ------------------------------------------------------------
 const NM_HEIGHT: f64 = 4.0;
 const NM_EDGE: f32 = 1e-9;
@@ -687,6 +764,13 @@ pub(crate) fn cases() -> Vec<Case> {
         spp: 64,
         bounces: 16,
     };
+    // Direct light only: one bounce.
+    let direct = Frame {
+        width: 24,
+        height: 24,
+        spp: 16,
+        bounces: 1,
+    };
     let converge = Script::Converge(REALTIME_FRAMES);
     let case = |name, scene, frame, check: fn(&Shot) -> Result<(), String>| Case {
         name,
@@ -772,6 +856,18 @@ pub(crate) fn cases() -> Vec<Case> {
             checker_floor(1e6),
             small,
             same_as_flat,
+        ),
+        case(
+            "sunlit floor (baseline)",
+            sunlit_floor(false),
+            direct,
+            store_sunlit,
+        ),
+        case(
+            "the sun through a smooth thin-walled pane: (1 - F) base",
+            sunlit_floor(true),
+            direct,
+            through_thin_pane,
         ),
         case(
             "nanometre emitter of finite intensity",
