@@ -196,6 +196,15 @@ bool smooth_thin_wall(BsdfParams p) {
     return SC_TRANSMISSION && p.transmission > 0.0 && !(SC_VOLUME && p.volume) && max3(vec3(base_alphas(p), 0.0)) <= 2e-3;
 }
 
+// Smooth glass: a dielectric that transmits all it does not reflect (no
+// diffuse, no coat, no sheen), each lobe a delta or as narrow as a perfect
+// mirror's, thin-walled or refracting: what is seen in and through it is as
+// sharp as what lies behind. Real-time primary rays follow it (PSR).
+bool smooth_glass(BsdfParams p) {
+    return SC_TRANSMISSION && p.transmission >= 0.999 && p.metallic <= 0.0 && p.clearcoat <= 0.0 && !has_sheen(p)
+        && max3(vec3(base_alphas(p), 0.0)) <= 2e-3;
+}
+
 // The transmission lobe is a delta straight on: index-matched interfaces and
 // smooth thin walls. The lobes below leave it out.
 bool straight_transmission(BsdfParams p) {

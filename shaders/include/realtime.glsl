@@ -99,7 +99,10 @@ void realtime_pixel(uvec2 pixel) {
     float total_t = 0.0;
     float cone_width = 0.0;
     bool psr = false;
-    uint max_hops = SC_MIRRORS && (frame.signal_flags & SIGNAL_PSR) != 0u ? frame.psr_max_hops : 0u;
+    // The chain went through smooth glass: directions bent (or, in total
+    // internal reflection, reflected) without a mirror matrix.
+    bool bent = false;
+    uint max_hops = (SC_MIRRORS || SC_TRANSMISSION) && (frame.signal_flags & SIGNAL_PSR) != 0u ? frame.psr_max_hops : 0u;
     HitInfo hit;
     Surface s;
     bool found = false;
@@ -116,8 +119,9 @@ void realtime_pixel(uvec2 pixel) {
         rays_traced++;
         if (!trace_closest(ray_origin, ray_dir, FLT_MAX, pcg_hash(rng.state), hit)) {
             if (SC_ENV_MAP) {
-                // The pixel's whole box, as the camera or its mirrors see it.
-                direct += throughput * env_pixel_box(pixel, transpose(mirror));
+                // The pixel's whole box, as the camera or its mirrors see it
+                // (through glass, the one direction the chain found).
+                direct += throughput * (bent ? env_radiance(ray_dir) : env_pixel_box(pixel, transpose(mirror)));
             }
             break;
         }
@@ -163,6 +167,54 @@ void realtime_pixel(uvec2 pixel) {
             ray_origin = ray_origin_from(s, reflected);
             psr = true;
             continue;
+        }
+        // Smooth glass: primary surface replacement through its delta
+        // transmission. The chain follows the transmitted ray (refracted,
+        // or straight on through a thin wall) with its weight, (1 - F) base
+        // (over eta² where it refracts), so that the guides and signals are
+        // those of the surface seen through the glass and a denoiser filters
+        // it with that surface's own guides. The reflected share F takes one
+        // path of its own into the direct image (not denoised); total
+        // internal reflection turns the chain as a mirror would.
+        if (SC_TRANSMISSION && hop < max_hops) {
+            BsdfParams bp_glass = bsdf_params(s);
+            if (smooth_glass(bp_glass)) {
+                vec3 v_glass = -ray_dir;
+                vec3 n_glass = shading_normal(s, v_glass);
+                float cos_i = max(dot(n_glass, v_glass), 0.0);
+                vec3 fresnel = dielectric_fresnel(bp_glass, dielectric_fresnel_weight(bp_glass, cos_i), cos_i);
+                vec3 l_t = ray_dir;
+                float eta2 = 1.0;
+                bool tir = false;
+                if (refracts(bp_glass)) {
+                    float eta = bp_glass.eta;
+                    float sin2_t = (1.0 - cos_i * cos_i) / (eta * eta);
+                    tir = sin2_t >= 1.0;
+                    l_t = tir ? l_t : normalize(-v_glass / eta + (cos_i / eta - sqrt(max(1.0 - sin2_t, 0.0))) * n_glass);
+                    eta2 = eta * eta;
+                }
+                vec3 l_r = reflect(ray_dir, n_glass);
+                if (tir) {
+                    ray_dir = l_r;
+                    ray_origin = ray_origin_from(s, l_r);
+                    psr = true;
+                    bent = true;
+                    continue;
+                }
+                if (max3(fresnel) > 0.0 && dot(l_r, s.ng) * dot(v_glass, s.ng) > 0.0) {
+                    float first_t;
+                    vec3 li = trace_path(ray_origin_from(s, l_r), l_r, FLT_MAX, false, 1u + hop, cone_width,
+                                         primary_media, rng, first_t);
+                    direct += throughput * fresnel * li;
+                }
+                throughput *= bp_glass.transmission * bp_glass.base_color * (1.0 - max3(fresnel)) / eta2;
+                primary_media = SC_VOLUME ? media_after(s, primary_crossing, l_t, primary_media) : primary_media;
+                ray_dir = l_t;
+                ray_origin = ray_origin_from(s, l_t);
+                psr = true;
+                bent = true;
+                continue;
+            }
         }
         found = true;
         break;

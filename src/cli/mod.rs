@@ -286,7 +286,7 @@ pub struct RealtimeArgs {
     /// Radiance + hit-distance packing of the diffuse/specular signals (default: the denoiser's)
     #[arg(long, value_enum)]
     pub packing: Option<PackingArg>,
-    /// Primary surface replacement: mirror hops followed (0 = off)
+    /// Primary surface replacement: hops through perfect mirrors and smooth glass followed (0 = off)
     #[arg(long, default_value_t = 4)]
     pub psr_hops: u32,
     /// One secondary path per pixel with a random lobe choice (instead of one per lobe)

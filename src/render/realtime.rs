@@ -232,7 +232,9 @@ pub struct RealtimeSettings {
     pub sampler: Sampler,
     /// Environment intensity and rotation.
     pub env: EnvParams,
-    /// Primary surface replacement through perfect mirrors, up to this many hops (0 = off).
+    /// Primary surface replacement through perfect mirrors and smooth glass (along its
+    /// transmitted ray, the reflected share as a path of its own into the direct image), up to
+    /// this many hops (0 = off).
     pub psr_max_hops: u32,
     /// One secondary path per pixel with a random lobe choice, instead of one per lobe.
     pub lobe_choice: bool,

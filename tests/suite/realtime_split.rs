@@ -239,3 +239,125 @@ fn layered_cornell_box_split_is_unbiased() {
     // from 256 to 1024 frames with 2x2, as noise does: no bias is hidden).
     check_against("layered Cornell box", &scene, 512, 2048, 4, |_| {});
 }
+
+/// Smooth glass filling most of the view: a refracting ball (IOR 1.5, lightly
+/// absorbing) and a thin-walled pane in front of a red floor and a grey wall,
+/// under a sky (no sun: its caustics through the ball would be a path
+/// tracer's fireflies, in both modes). Real-time primary rays go through both (primary
+/// surface replacement along the transmitted ray, the reflected share as a
+/// path of its own).
+fn glass_scene() -> Scene {
+    use glam::{Mat4, Vec3};
+    use vk_denoise::scene::procedural::{plane, uv_sphere};
+    use vk_denoise::scene::{EnvMap, Instance, Material, Volume};
+    let place = |mesh, transform| Instance {
+        mesh,
+        transform,
+        name: format!("instance of mesh {mesh}"),
+        node: None,
+    };
+    let glass = |name: &str, volume: Option<Volume>| Material {
+        name: name.into(),
+        base_color: glam::Vec4::new(0.95, 0.97, 1.0, 1.0),
+        metallic: 0.0,
+        roughness: 0.0,
+        transmission: 1.0,
+        ior: 1.5,
+        double_sided: volume.is_none(),
+        volume,
+        ..Default::default()
+    };
+    Scene {
+        name: "smooth glass ball and pane".into(),
+        materials: vec![
+            Material::lambert("red floor", Vec3::new(0.7, 0.2, 0.15)),
+            Material::lambert("grey wall", Vec3::splat(0.6)),
+            glass(
+                "glass ball",
+                Some(Volume {
+                    thickness: 1.0,
+                    attenuation_color: Vec3::new(0.8, 0.9, 0.95),
+                    attenuation_distance: 2.0,
+                }),
+            ),
+            glass("thin pane", None),
+        ],
+        meshes: vec![
+            plane("floor", 4.0, 0),
+            plane("wall", 4.0, 1),
+            uv_sphere("ball", 0.5, 32, 64, 2),
+            plane("pane", 0.35, 3),
+        ],
+        instances: vec![
+            place(0, Mat4::IDENTITY),
+            place(
+                1,
+                Mat4::from_translation(Vec3::new(0.0, 2.0, -1.5))
+                    * Mat4::from_rotation_x(std::f32::consts::FRAC_PI_2),
+            ),
+            place(2, Mat4::from_translation(Vec3::new(-0.25, 0.5, 0.0))),
+            place(
+                3,
+                Mat4::from_translation(Vec3::new(0.55, 0.45, 0.4))
+                    * Mat4::from_rotation_x(std::f32::consts::FRAC_PI_2),
+            ),
+        ],
+        cameras: vec![Camera::look_at(
+            Vec3::new(0.1, 0.6, 1.9),
+            Vec3::new(0.0, 0.45, 0.0),
+            40.0,
+        )],
+        env: Some(EnvMap::constant([1.0, 1.1, 1.3])),
+        ..Default::default()
+    }
+}
+
+#[test]
+fn smooth_glass_split_is_unbiased() {
+    let scene = glass_scene();
+    assert!(scene.features().transmission && scene.features().volume);
+    check_against("smooth glass ball and pane", &scene, 512, 2048, 2, |_| {});
+}
+
+/// Through smooth glass the guides are those of what lies behind: the view
+/// depth at the ball's centre pixel is the floor's or the wall's, beyond the
+/// ball (its front is 1.4 m away, the wall 3.4 m), and the material ID is PSR's.
+#[test]
+fn smooth_glass_guides_are_what_lies_behind() {
+    let scene = glass_scene();
+    let (_lock, ctx) = common::gpu();
+    let camera = scene.camera(None).unwrap();
+    let gpu_scene = GpuScene::new(ctx.clone(), &scene).expect("scene");
+    let mut r = RealtimeRenderer::new(
+        ctx.clone(),
+        gpu_scene,
+        None,
+        RealtimeSettings::new(SIZE, SIZE),
+    )
+    .expect("renderer");
+    r.render_frame(&camera).expect("frame");
+    let z = r.read(Signal::ViewZ).expect("view z");
+    let nr = r.read(Signal::NormalRoughness).expect("normal roughness");
+    common::assert_no_validation_errors(&ctx);
+    // The ball's centre, seen from the camera: the pixel nearest its projection.
+    let (x, y) = project(&camera, glam::Vec3::new(-0.25, 0.5, 0.0));
+    let i = (y * SIZE + x) as usize;
+    let depth = z[i][0];
+    let (_, _, material) = vk_denoise::render::unpack_normal_roughness(nr[i]);
+    println!("ball centre pixel ({x}, {y}): view z {depth:.3}, material ID {material}");
+    assert!(
+        depth > 2.0 && depth < 1e4,
+        "view z {depth} at the ball's centre: not what lies behind it"
+    );
+    assert_eq!(material, 2, "material ID {material}, not PSR's (2)");
+}
+
+/// The pixel of `camera`'s SIZE² image that sees the world point `p`.
+fn project(camera: &Camera, p: glam::Vec3) -> (u32, u32) {
+    let b = vk_denoise::scene::CameraBasis::new(camera, SIZE, SIZE);
+    let d = p - b.position;
+    let z = d.dot(b.forward);
+    let u = 0.5 + 0.5 * d.dot(b.right) / (z * b.tan_half_fov_y * b.aspect);
+    let v = 0.5 - 0.5 * d.dot(b.up) / (z * b.tan_half_fov_y);
+    ((u * SIZE as f32) as u32, (v * SIZE as f32) as u32)
+}
