@@ -335,11 +335,10 @@ fn overlapping_glass_furnace() -> Scene {
 }
 
 /// Mean within 1 % of 1 and no 4×4 block below 0.95 at 256 spp (reference
-/// mode). Real-time mode's 16 one-sample frames: blocks down to 0.92 are
-/// noise; with a denoiser the mean is within 1 %, with TAA alone within 6 %:
-/// TAA's neighbourhood clamp of the raw, heavy-tailed one-sample glass signal
-/// brightens it (+4.9 % still after 128 frames, where reblur and relax are
-/// within 0.1 %).
+/// mode). Real-time mode's 16 one-sample frames, every mode: the mean within
+/// 1 % (primary rays go through the smooth glass, so what TAA accumulates is
+/// the furnace's own white, not a raw one-sample glass signal: that was
+/// +4.9 % with TAA alone), blocks down to 0.92 (noise).
 fn furnace_is_white(shot: &Shot) -> Result<(), String> {
     let m = mean(&shot.pixels);
     let lowest = block_means(shot).into_iter().fold(f64::MAX, f64::min);
@@ -349,7 +348,6 @@ fn furnace_is_white(shot: &Shot) -> Result<(), String> {
     );
     let (mean_tol, block_min) = match shot.mode.as_str() {
         "reference" => (0.01, 0.95),
-        "real-time, no denoiser" => (0.06, 0.92),
         _ => (0.01, 0.92),
     };
     if (m - 1.0).abs() > mean_tol {
