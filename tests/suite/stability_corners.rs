@@ -74,36 +74,52 @@ fn baseline(key: &'static str, mode: &str) -> Result<Vec<[f32; 3]>, String> {
 /// within `block_tol` of the baseline's block (relative to the image mean, so
 /// that dark blocks' noise does not dominate).
 fn same_as(key: &'static str, shot: &Shot, mean_tol: f64, block_tol: f64) -> Result<(), String> {
+    same_as_scaled(key, 1.0, shot, mean_tol, block_tol)
+}
+
+/// As [`same_as`], against the baseline's image times `scale`.
+fn same_as_scaled(
+    key: &'static str,
+    scale: f32,
+    shot: &Shot,
+    mean_tol: f64,
+    block_tol: f64,
+) -> Result<(), String> {
     let base = baseline(key, &shot.mode)?;
     let base_shot = Shot {
         width: shot.width,
         height: shot.height,
-        pixels: base,
+        pixels: base.iter().map(|p| p.map(|c| c * scale)).collect(),
         mode: shot.mode.clone(),
     };
     let (m, mb) = (mean(&shot.pixels), mean(&base_shot.pixels));
     let rel = m / mb - 1.0;
+    let want = if scale == 1.0 {
+        "the scene without it".to_string()
+    } else {
+        format!("{scale} × the scene without it")
+    };
     let worst = block_means(shot)
         .iter()
         .zip(block_means(&base_shot))
         .map(|(a, b)| (a - b).abs() / mb)
         .fold(0.0, f64::max);
     println!(
-        "    {}: mean {m:.5} vs {mb:.5} without it ({:+.2} %), worst 4×4 block {:.2} % of the mean",
+        "    {}: mean {m:.5} vs {mb:.5}, {want} ({:+.2} %), worst 4×4 block {:.2} % of the mean",
         shot.mode,
         rel * 100.0,
         worst * 100.0
     );
     if rel.abs() > mean_tol {
         return Err(format!(
-            "mean {:+.2} % off the scene without it (bound {} %)",
+            "mean {:+.2} % off {want} (bound {} %)",
             rel * 100.0,
             mean_tol * 100.0
         ));
     }
     if worst > block_tol {
         return Err(format!(
-            "a 4×4 block {:.2} % (of the mean) off the scene without it (bound {} %)",
+            "a 4×4 block {:.2} % (of the mean) off {want} (bound {} %)",
             worst * 100.0,
             block_tol * 100.0
         ));
@@ -438,21 +454,11 @@ fn same_as_metal(shot: &Shot) -> Result<(), String> {
 /// A Lambert floor under the sun straight above, seen from below a pane:
 /// direct light only (one bounce), so every pixel is exact.
 fn sunlit_floor(pane: bool) -> Scene {
-    let mut s = Scene {
-        name: "sunlit floor".into(),
-        meshes: vec![plane("floor", 3.0, 0)],
-        instances: vec![instance(0, Mat4::IDENTITY)],
-        materials: vec![Material::lambert("grey", Vec3::splat(0.5))],
-        lights: vec![PunctualLight {
-            kind: vk_denoise::scene::LightKind::Directional,
-            radiance: Vec3::splat(3.0),
-            position: Vec3::ZERO,
-            direction: Vec3::NEG_Y,
-            range: None,
-        }],
-        cameras: vec![Camera::look_at(Vec3::new(0.0, 1.0, 0.4), Vec3::ZERO, 45.0)],
-        ..Default::default()
-    };
+    let mut s = lit_floor();
+    s.name = "sunlit floor".into();
+    s.lights[0].direction = Vec3::NEG_Y;
+    s.cameras = vec![Camera::look_at(Vec3::new(0.0, 1.0, 0.4), Vec3::ZERO, 45.0)];
+    s.env = None;
     if pane {
         // Thin-walled (no volume), smooth, IOR 1.5: F(0°) = 0.04.
         s.materials.push(Material {
@@ -481,34 +487,7 @@ fn store_sunlit(shot: &Shot) -> Result<(), String> {
 /// The sun through the pane: (1 - F) base = 0.96 of the floor without it,
 /// per 4×4 block within 2 % (a shadow ray that stops at the pane gives 0).
 fn through_thin_pane(shot: &Shot) -> Result<(), String> {
-    let base = baseline("sunlit floor", &shot.mode)?;
-    let want = Shot {
-        width: shot.width,
-        height: shot.height,
-        pixels: base.iter().map(|p| p.map(|c| c * 0.96)).collect(),
-        mode: shot.mode.clone(),
-    };
-    let (m, mw) = (mean(&shot.pixels), mean(&want.pixels));
-    let worst = block_means(shot)
-        .iter()
-        .zip(block_means(&want))
-        .map(|(a, b)| (a - b).abs() / mw)
-        .fold(0.0, f64::max);
-    println!(
-        "    {}: mean {m:.5} vs 0.96 x {:.5} without the pane ({:+.2} %), worst 4×4 block {:.2} %",
-        shot.mode,
-        mw / 0.96,
-        (m / mw - 1.0) * 100.0,
-        worst * 100.0
-    );
-    if (m / mw - 1.0).abs() > 0.01 || worst > 0.02 {
-        return Err(format!(
-            "mean {:+.2} % off (1 - F) x the floor without the pane, worst block {:.2} % (bounds 1 %, 2 %)",
-            (m / mw - 1.0) * 100.0,
-            worst * 100.0
-        ));
-    }
-    Ok(())
+    same_as_scaled("sunlit floor", 0.96, shot, 0.01, 0.02)
 }
 
 // --- a nanometre emitter ------------------------------------------------------------
