@@ -187,13 +187,22 @@ bool index_matched(BsdfParams p) {
     return SC_VOLUME && p.volume && abs(p.eta - 1.0) <= 1e-3;
 }
 
+// The roughness (alpha) up to which a lobe is taken for a delta: perfect
+// mirrors, smooth thin walls and smooth glass.
+#define DELTA_ALPHA 2e-3
+
+// The base's lobes are as narrow as a perfect mirror's (both alphas).
+bool delta_base(BsdfParams p) {
+    return max3(vec3(base_alphas(p), 0.0)) <= DELTA_ALPHA;
+}
+
 // A smooth thin wall (transmitting, not refracting, alpha at most that of a
 // perfect mirror): its transmission lobe, the reflection lobe mirrored
 // through the surface, is a delta along -v as well, followed by the
 // integrator and by shadow rays (straight_transmittance) instead of sampled
 // as a lobe of width 1e-3, which no light sample could reach.
 bool smooth_thin_wall(BsdfParams p) {
-    return SC_TRANSMISSION && p.transmission > 0.0 && !(SC_VOLUME && p.volume) && max3(vec3(base_alphas(p), 0.0)) <= 2e-3;
+    return SC_TRANSMISSION && p.transmission > 0.0 && !(SC_VOLUME && p.volume) && delta_base(p);
 }
 
 // Smooth glass: a dielectric that transmits all it does not reflect (no
@@ -202,7 +211,7 @@ bool smooth_thin_wall(BsdfParams p) {
 // sharp as what lies behind. Real-time primary rays follow it (PSR).
 bool smooth_glass(BsdfParams p) {
     return SC_TRANSMISSION && p.transmission >= 0.999 && p.metallic <= 0.0 && p.clearcoat <= 0.0 && !has_sheen(p)
-        && max3(vec3(base_alphas(p), 0.0)) <= 2e-3;
+        && delta_base(p);
 }
 
 // The transmission lobe is a delta straight on: index-matched interfaces and
@@ -491,6 +500,19 @@ float pdf_transmission(BsdfParams p, vec3 n, vec3 v, vec3 l) {
     return pdf_h * abs(dot(l, h)) / (denom * denom);
 }
 
+// The refraction of direction v (towards the viewer, dot(v, h) > 0) about
+// the normal h at relative IOR eta (beyond over the viewer's side); false in
+// total internal reflection.
+bool refract_about(vec3 v, vec3 h, float eta, out vec3 l) {
+    float cos_i = dot(v, h);
+    float sin2_t = (1.0 - cos_i * cos_i) / (eta * eta);
+    if (sin2_t >= 1.0) {
+        return false;
+    }
+    l = normalize(-v / eta + (cos_i / eta - sqrt(1.0 - sin2_t)) * h);
+    return true;
+}
+
 // Samples the transmission lobe: a GGX visible normal, then the mirrored
 // reflection (thin-walled) or the refraction about it; false on total
 // internal reflection or when the result is not beyond the surface.
@@ -518,11 +540,9 @@ bool sample_transmission(BsdfParams p, vec3 n, vec3 v, vec2 u, out vec3 l) {
     if (cos_i <= 0.0) {
         return false;
     }
-    float sin2_t = (1.0 - cos_i * cos_i) / (p.eta * p.eta);
-    if (sin2_t >= 1.0) {
+    if (!refract_about(v, h, p.eta, l)) {
         return false;
     }
-    l = normalize(-v / p.eta + (cos_i / p.eta - sqrt(1.0 - sin2_t)) * h);
     return dot(n, l) < 0.0;
 }
 

@@ -275,7 +275,7 @@ vec3 shadow_transmittance(vec3 origin, vec3 dir, float dist, Media media, uint s
 // clamped roughness (alpha 1e-3) would paint a glint that is only an artefact
 // of the clamp.
 bool is_perfect_mirror(Surface s) {
-    return s.metallic >= 0.99 && s.alpha <= 2e-3 && s.clearcoat <= 0.0 && s.anisotropy <= 0.0;
+    return s.metallic >= 0.99 && s.alpha <= DELTA_ALPHA && s.clearcoat <= 0.0 && s.anisotropy <= 0.0;
 }
 
 // Adds one light sample's contribution, f cos Li w / pdf.

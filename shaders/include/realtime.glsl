@@ -180,20 +180,16 @@ void realtime_pixel(uvec2 pixel) {
             BsdfParams bp_glass = bsdf_params(s);
             if (smooth_glass(bp_glass)) {
                 vec3 v_glass = -ray_dir;
-                vec3 n_glass = shading_normal(s, v_glass);
-                float cos_i = max(dot(n_glass, v_glass), 0.0);
+                float cos_i = max(dot(n_mirror, v_glass), 0.0);
                 vec3 fresnel = dielectric_fresnel(bp_glass, dielectric_fresnel_weight(bp_glass, cos_i), cos_i);
                 vec3 l_t = ray_dir;
                 float eta2 = 1.0;
                 bool tir = false;
                 if (refracts(bp_glass)) {
-                    float eta = bp_glass.eta;
-                    float sin2_t = (1.0 - cos_i * cos_i) / (eta * eta);
-                    tir = sin2_t >= 1.0;
-                    l_t = tir ? l_t : normalize(-v_glass / eta + (cos_i / eta - sqrt(max(1.0 - sin2_t, 0.0))) * n_glass);
-                    eta2 = eta * eta;
+                    tir = !refract_about(v_glass, n_mirror, bp_glass.eta, l_t);
+                    eta2 = bp_glass.eta * bp_glass.eta;
                 }
-                vec3 l_r = reflect(ray_dir, n_glass);
+                vec3 l_r = reflected;
                 if (tir) {
                     ray_dir = l_r;
                     ray_origin = ray_origin_from(s, l_r);
