@@ -64,6 +64,23 @@ vec3 env_pixel_box(uvec2 pixel, mat3 mirrors) {
     return sum / float(k * k);
 }
 
+// A reflection off smooth glass met by the primary chain: the ray, its weight
+// (the chain's throughput times F) and what its path starts with.
+struct GlassReflection {
+    vec3 origin;
+    vec3 dir;
+    vec3 weight;
+    uint depth;
+    float cone;
+    Media media;
+};
+
+// Reflections the chain keeps a path for, one each (the rest share the last).
+// One path for a reflection picked at random among all of them is unbiased
+// too, but its noise lands in the direct image, which only TAA filters, and
+// TAA's clamp took 1.2 % off the overlapping-glass furnace.
+const uint GLASS_REFLECTIONS = 4u;
+
 // Frames per block of a pixel's Sobol' samples in real-time mode.
 const uint SOBOL_BLOCK_FRAMES = 4u;
 
@@ -115,6 +132,17 @@ void realtime_pixel(uvec2 pixel) {
     // them is seen: the guides and signals are those of what lies beyond, as
     // primary surface replacement does for mirrors). Not PSR hops.
     uint passes = 0u;
+    // The surface's BSDF, once per hop (the chain's tests and the signals share it).
+    BsdfParams bp;
+    // The reflected shares F of the smooth glass the chain went through, each
+    // one path into the direct image, traced after the signal paths by the
+    // same path call (one call site in the shader: each is compiled in full).
+    GlassReflection glass[GLASS_REFLECTIONS];
+    uint glass_count = 0u;
+    // Past GLASS_REFLECTIONS, the last slot keeps one of the rest, chosen in
+    // proportion to its weight (a one-sample reservoir, so the sum stays
+    // unbiased): the total weight it chose from, 0 while it holds one.
+    float glass_overflow = 0.0;
     for (uint hop = 0u; hop <= max_hops; ++hop) {
         rays_traced++;
         if (!trace_closest(ray_origin, ray_dir, FLT_MAX, pcg_hash(rng.state), hit)) {
@@ -140,11 +168,13 @@ void realtime_pixel(uvec2 pixel) {
             continue;
         }
         direct += throughput * s.emission;
+        bp = bsdf_params(s);
+        // The same shading normal the path tracer would use; a reflection that
+        // leaves below it ends the chain here (the path tracer's sample fails too).
+        vec3 n_mirror = shading_normal(s, -ray_dir);
         if (SC_VOLUME && s.volume && passes < MAX_PASSES) {
-            BsdfParams bp_pass = bsdf_params(s);
-            vec3 n_pass = shading_normal(s, -ray_dir);
-            vec3 straight = straight_transmittance(bp_pass, n_pass, -ray_dir);
-            if (max3(straight) > 0.0 && straight_probability(bp_pass, n_pass, -ray_dir, straight, true) >= 1.0) {
+            vec3 straight = straight_transmittance(bp, n_mirror, -ray_dir);
+            if (max3(straight) > 0.0 && straight_probability(bp, n_mirror, -ray_dir, straight, true) >= 1.0) {
                 passes++;
                 throughput *= straight;
                 primary_media = primary_crossing.beyond;
@@ -153,16 +183,12 @@ void realtime_pixel(uvec2 pixel) {
                 continue;
             }
         }
-        // The same shading normal the path tracer would use; a reflection that
-        // leaves below it ends the chain here (the path tracer's sample fails too).
-        vec3 n_mirror = shading_normal(s, -ray_dir);
         vec3 reflected = reflect(ray_dir, n_mirror);
         if (hop < max_hops && is_perfect_mirror(s) && dot(reflected, n_mirror) > 0.0) {
             // A perfect mirror's BRDF·cos/pdf is its Fresnel term at the view angle.
             float n_dot_v = max(dot(n_mirror, -ray_dir), 0.0);
             throughput *= s.base_color + (1.0 - s.base_color) * schlick_weight(n_dot_v);
-            mat3 reflection = mat3(1.0) - 2.0 * outerProduct(n_mirror, n_mirror);
-            mirror = mirror * reflection;
+            mirror = mirror * (mat3(1.0) - 2.0 * outerProduct(n_mirror, n_mirror));
             ray_dir = reflected;
             ray_origin = ray_origin_from(s, reflected);
             psr = true;
@@ -173,51 +199,185 @@ void realtime_pixel(uvec2 pixel) {
         // or straight on through a thin wall) with its weight, (1 - F) base
         // (over eta² where it refracts), so that the guides and signals are
         // those of the surface seen through the glass and a denoiser filters
-        // it with that surface's own guides. The reflected share F takes one
-        // path of its own into the direct image (not denoised); total
+        // it with that surface's own guides. The reflected share F is kept
+        // for one path of its own into the direct image (not denoised); total
         // internal reflection turns the chain as a mirror would.
-        if (SC_TRANSMISSION && hop < max_hops) {
-            BsdfParams bp_glass = bsdf_params(s);
-            if (smooth_glass(bp_glass)) {
-                vec3 v_glass = -ray_dir;
-                float cos_i = max(dot(n_mirror, v_glass), 0.0);
-                vec3 fresnel = dielectric_fresnel(bp_glass, dielectric_fresnel_weight(bp_glass, cos_i), cos_i);
-                vec3 l_t = ray_dir;
-                float eta2 = 1.0;
-                bool tir = false;
-                if (refracts(bp_glass)) {
-                    tir = !refract_about(v_glass, n_mirror, bp_glass.eta, l_t);
-                    eta2 = bp_glass.eta * bp_glass.eta;
-                }
-                vec3 l_r = reflected;
-                if (tir) {
-                    ray_dir = l_r;
-                    ray_origin = ray_origin_from(s, l_r);
-                    psr = true;
-                    bent = true;
-                    continue;
-                }
-                if (max3(fresnel) > 0.0 && dot(l_r, s.ng) * dot(v_glass, s.ng) > 0.0) {
-                    float first_t;
-                    vec3 li = trace_path(ray_origin_from(s, l_r), l_r, FLT_MAX, false, 1u + hop, cone_width,
-                                         primary_media, rng, first_t);
-                    direct += throughput * fresnel * li;
-                }
-                throughput *= bp_glass.transmission * bp_glass.base_color * (1.0 - max3(fresnel)) / eta2;
-                primary_media = SC_VOLUME ? media_after(s, primary_crossing, l_t, primary_media) : primary_media;
-                ray_dir = l_t;
-                ray_origin = ray_origin_from(s, l_t);
+        if (SC_TRANSMISSION && hop < max_hops && smooth_glass(bp)) {
+            vec3 v_glass = -ray_dir;
+            float cos_i = max(dot(n_mirror, v_glass), 0.0);
+            vec3 fresnel = dielectric_fresnel(bp, dielectric_fresnel_weight(bp, cos_i), cos_i);
+            vec3 l_t = ray_dir;
+            float eta2 = 1.0;
+            bool tir = false;
+            if (refracts(bp)) {
+                tir = !refract_about(v_glass, n_mirror, bp.eta, l_t);
+                eta2 = bp.eta * bp.eta;
+            }
+            vec3 l_r = reflected;
+            if (tir) {
+                ray_dir = l_r;
+                ray_origin = ray_origin_from(s, l_r);
                 psr = true;
                 bent = true;
                 continue;
             }
+            if (max3(fresnel) > 0.0 && dot(l_r, s.ng) * dot(v_glass, s.ng) > 0.0) {
+                GlassReflection g = GlassReflection(ray_origin_from(s, l_r), l_r, throughput * fresnel, 1u + hop,
+                                                    cone_width, primary_media);
+                if (glass_count < GLASS_REFLECTIONS) {
+                    glass[glass_count++] = g;
+                } else {
+                    const uint last = GLASS_REFLECTIONS - 1u;
+                    glass_overflow = (glass_overflow > 0.0 ? glass_overflow : max3(glass[last].weight)) + max3(g.weight);
+                    if (rng_next(rng) * glass_overflow < max3(g.weight)) {
+                        glass[last] = g;
+                    }
+                }
+            }
+            throughput *= bp.transmission * bp.base_color * (1.0 - max3(fresnel)) / eta2;
+            primary_media = SC_VOLUME ? media_after(s, primary_crossing, l_t, primary_media) : primary_media;
+            ray_dir = l_t;
+            ray_origin = ray_origin_from(s, l_t);
+            psr = true;
+            bent = true;
+            continue;
         }
         found = true;
         break;
     }
 
+    // The G-buffer of the surface found (none for the sky), quantized exactly as stored.
     float view_z = NRD_INF;
-    vec2 uv = (vec2(pixel) + 0.5) / vec2(frame.image_size);
+    vec3 v = -ray_dir;
+    vec3 n = v, straight = vec3(0.0), virtual_pos = vec3(0.0);
+    vec4 nr = vec4(0.0), bm = vec4(0.0), layers = vec4(0.0);
+    float q_roughness = 1.0;
+    vec3 diffuse_factor = vec3(1.0), specular_factor = vec3(1.0);
+    if (found) {
+        n = shading_normal(s, v);
+        straight = straight_transmittance(bp, n, v);
+        // In virtual (unfolded) space.
+        virtual_pos = frame.cam_position + dir0 * total_t;
+        view_z = dot(virtual_pos - frame.cam_position, frame.cam_forward);
+        vec3 virtual_n = normalize(mirror * n);
+        float material_id = psr ? MATERIAL_ID_PSR : (s.metallic > 0.5 ? MATERIAL_ID_METAL : MATERIAL_ID_DEFAULT);
+        nr = quantize_rgb10a2(pack_normal_roughness(virtual_n, s.roughness, material_id));
+        bm = quantize_unorm8(vec4(srgb_encode3(s.base_color * throughput), s.metallic));
+        float q_material;
+        vec3 q_normal = unpack_normal_roughness(nr, q_roughness, q_material);
+        layers = quantize_unorm8(vec4(SC_TRANSMISSION ? bp.transmission : 0.0, SC_CLEARCOAT ? bp.clearcoat : 0.0,
+                                      SC_CLEARCOAT ? sqrt(bp.coat_alpha) : 0.0, 0.0));
+        material_factors(srgb_decode3(bm.rgb), bm.a, q_roughness, abs(dot(q_normal, -dir0)), layers.xyz,
+                         diffuse_factor, specular_factor);
+    }
+
+    // Noisy lighting, `pass.sample_count` paths per signal: emissive-triangle
+    // and environment NEE split by lobe, plus one secondary path per lobe (or
+    // one path with a random lobe choice). Hit distance: the smallest non-zero
+    // first-segment length over the paths. After them, one job per glass
+    // reflection the chain kept (its path through the same call).
+    vec3 diff = vec3(0.0), spec = vec3(0.0);
+    float hit_diff = 0.0, hit_spec = 0.0;
+    // An unlit surface is all direct image (its emission): nothing to trace.
+    uint paths = found && !s.unlit ? frame_paths : 0u;
+    uint jobs = paths + glass_count;
+    uint path_dimension = rng.dimension;
+    for (uint k = 0u; k < jobs; ++k) {
+        bool reflection_job = k >= paths;
+        if (sobol && !reflection_job) {
+            rng.sample_index = first_sample + k;
+            rng.dimension = path_dimension;
+        }
+        vec3 d_k = vec3(0.0), s_k = vec3(0.0);
+        bool lobe_choice = (frame.signal_flags & SIGNAL_LOBE_CHOICE) != 0u;
+        float p_spec = 1.0;
+        bool pick_spec = true;
+        if (!reflection_job) {
+            // Punctual lights once, with the first path's NEE (one shadow-ray
+            // site in the shader); delta lights have nothing to denoise, so
+            // they go to the direct image.
+            NeeEstimate nee = nee_zero();
+            next_event(s, bp, n, v, k == 0u, true, primary_media, primary_crossing, rng, nee);
+            direct += throughput * (nee.delta_diffuse + nee.delta_specular);
+            d_k = nee.diffuse;
+            s_k = nee.specular;
+            p_spec = lobe_choice ? clamp(specular_probability(bp, v, max(dot(n, v), 0.0)), 0.25, 0.75) : 1.0;
+            pick_spec = rng_next(rng) < p_spec;
+        }
+        for (int lobe = 0; lobe < 2; ++lobe) {
+            bool specular_lobe = lobe == 1;
+            vec2 u = rng_next2(rng);
+            vec3 origin, l, weight;
+            float pdf;
+            uint depth = 1u;
+            float cone = cone_width;
+            Media beyond = primary_media;
+            if (reflection_job) {
+                if (specular_lobe) {
+                    continue;
+                }
+                // A delta: no light sample finds this direction (MIS weight 1 beyond).
+                GlassReflection g = glass[k - paths];
+                origin = g.origin;
+                l = g.dir;
+                pdf = FLT_MAX;
+                weight = g.weight;
+                if (k - paths == GLASS_REFLECTIONS - 1u && glass_overflow > 0.0) {
+                    weight *= glass_overflow / max3(g.weight);
+                }
+                depth = g.depth;
+                cone = g.cone;
+                beyond = g.media;
+            } else {
+                if ((lobe_choice && specular_lobe != pick_spec) || (specular_lobe && !SC_SPECULAR_LOBES)) {
+                    continue;
+                }
+                float choice_pdf = lobe_choice ? (specular_lobe ? p_spec : 1.0 - p_spec) : 1.0;
+                // An index-matched surface's straight-on transmission (a delta,
+                // beside the lobes sample_lobe knows) belongs to the specular
+                // family; it is chosen in proportion to its weight.
+                float q_straight = specular_lobe && max3(straight) > 0.0
+                    ? straight_probability(bp, n, v, straight, false) : 0.0;
+                bool through = q_straight >= 1.0 || (q_straight > 0.0 && rng_next(rng) < q_straight);
+                if (through) {
+                    // A delta: no light sample finds this direction (MIS weight 1 beyond).
+                    l = -v;
+                    pdf = FLT_MAX;
+                    weight = straight / (q_straight * choice_pdf);
+                } else {
+                    if (!sample_lobe(bp, n, v, specular_lobe, u, l)) {
+                        continue;
+                    }
+                    pdf = specular_lobe ? pdf_specular_lobe(bp, n, v, l) : pdf_diffuse_lobe(n, l);
+                    if (!(pdf > 0.0)) {
+                        continue;
+                    }
+                    vec3 fd, fs;
+                    bsdf_eval_split(bp, n, v, l, fd, fs);
+                    weight = (specular_lobe ? fs : fd) * (abs(dot(n, l)) / (pdf * choice_pdf * (1.0 - q_straight)));
+                }
+                origin = ray_origin_from(s, l);
+                beyond = SC_VOLUME ? media_after(s, primary_crossing, l, primary_media) : primary_media;
+            }
+            float first_t;
+            vec3 li = trace_path(origin, l, pdf, false, depth, cone, beyond, rng, first_t);
+            float hit_t = first_t > 0.0 ? first_t : NRD_INF;
+            if (reflection_job) {
+                direct += weight * li;
+            } else if (specular_lobe) {
+                s_k += weight * li;
+                hit_spec = hit_spec > 0.0 ? min(hit_spec, hit_t) : hit_t;
+            } else {
+                d_k += weight * li;
+                hit_diff = hit_diff > 0.0 ? min(hit_diff, hit_t) : hit_t;
+            }
+        }
+        if (!reflection_job) {
+            diff += d_k / float(paths);
+            spec += s_k / float(paths);
+        }
+    }
+
     if (!found) {
         // Sky (possibly through mirrors): no surface for the denoiser.
         vec2 uv_now = project_dir_uv(dir0, frame.cam_right, frame.cam_up, frame.cam_forward, frame.tan_half_fov_y, frame.aspect);
@@ -236,100 +396,6 @@ void realtime_pixel(uvec2 pixel) {
         imageStore(out_layer_factors, ip, vec4(0.0));
         atomicAdd(ray_count, rays_traced);
         return;
-    }
-
-    BsdfParams bp = bsdf_params(s);
-    vec3 v = -ray_dir;
-    vec3 n = shading_normal(s, v);
-    vec3 straight = straight_transmittance(bp, n, v);
-
-    // G-buffer in virtual (unfolded) space, quantized exactly as stored.
-    vec3 virtual_pos = frame.cam_position + dir0 * total_t;
-    view_z = dot(virtual_pos - frame.cam_position, frame.cam_forward);
-    vec3 virtual_n = normalize(mirror * n);
-    float material_id = psr ? MATERIAL_ID_PSR : (s.metallic > 0.5 ? MATERIAL_ID_METAL : MATERIAL_ID_DEFAULT);
-    vec4 nr = quantize_rgb10a2(pack_normal_roughness(virtual_n, s.roughness, material_id));
-    vec4 bm = quantize_unorm8(vec4(srgb_encode3(s.base_color * throughput), s.metallic));
-    float q_roughness, q_material;
-    vec3 q_normal = unpack_normal_roughness(nr, q_roughness, q_material);
-    vec3 diffuse_factor, specular_factor;
-    vec4 layers = quantize_unorm8(vec4(SC_TRANSMISSION ? bp.transmission : 0.0, SC_CLEARCOAT ? bp.clearcoat : 0.0,
-                                       SC_CLEARCOAT ? sqrt(bp.coat_alpha) : 0.0, 0.0));
-    material_factors(srgb_decode3(bm.rgb), bm.a, q_roughness, abs(dot(q_normal, -dir0)), layers.xyz, diffuse_factor,
-                     specular_factor);
-
-    // Noisy lighting, `pass.sample_count` paths per signal: emissive-triangle
-    // and environment NEE split by lobe, plus one secondary path per lobe (or
-    // one path with a random lobe choice). Hit distance: the smallest non-zero
-    // first-segment length over the paths.
-    vec3 diff = vec3(0.0), spec = vec3(0.0);
-    float hit_diff = 0.0, hit_spec = 0.0;
-    // An unlit surface is all direct image (its emission): nothing to trace.
-    uint paths = s.unlit ? 0u : frame_paths;
-    uint path_dimension = rng.dimension;
-    for (uint k = 0u; k < paths; ++k) {
-        if (sobol) {
-            rng.sample_index = first_sample + k;
-            rng.dimension = path_dimension;
-        }
-        // Punctual lights once, with the first path's NEE (one shadow-ray site
-        // in the shader); delta lights have nothing to denoise, so they go to
-        // the direct image.
-        NeeEstimate nee = nee_zero();
-        next_event(s, bp, n, v, k == 0u, true, primary_media, primary_crossing, rng, nee);
-        direct += throughput * (nee.delta_diffuse + nee.delta_specular);
-        vec3 d_k = nee.diffuse, s_k = nee.specular;
-        bool lobe_choice = (frame.signal_flags & SIGNAL_LOBE_CHOICE) != 0u;
-        float p_spec = lobe_choice ? clamp(specular_probability(bp, v, max(dot(n, v), 0.0)), 0.25, 0.75) : 1.0;
-        bool pick_spec = rng_next(rng) < p_spec;
-        for (int lobe = 0; lobe < 2; ++lobe) {
-            bool specular_lobe = lobe == 1;
-            vec2 u = rng_next2(rng);
-            if ((lobe_choice && specular_lobe != pick_spec) || (specular_lobe && !SC_SPECULAR_LOBES)) {
-                continue;
-            }
-            float choice_pdf = lobe_choice ? (specular_lobe ? p_spec : 1.0 - p_spec) : 1.0;
-            // An index-matched surface's straight-on transmission (a delta,
-            // beside the lobes sample_lobe knows) belongs to the specular
-            // family; it is chosen in proportion to its weight.
-            float q_straight = specular_lobe && max3(straight) > 0.0
-                ? straight_probability(bp, n, v, straight, false) : 0.0;
-            vec3 l;
-            float pdf;
-            vec3 weight;
-            bool through = q_straight >= 1.0 || (q_straight > 0.0 && rng_next(rng) < q_straight);
-            if (through) {
-                // A delta: no light sample finds this direction (MIS weight 1 beyond).
-                l = -v;
-                pdf = FLT_MAX;
-                weight = straight / (q_straight * choice_pdf);
-            } else {
-                if (!sample_lobe(bp, n, v, specular_lobe, u, l)) {
-                    continue;
-                }
-                pdf = specular_lobe ? pdf_specular_lobe(bp, n, v, l) : pdf_diffuse_lobe(n, l);
-                if (!(pdf > 0.0)) {
-                    continue;
-                }
-                vec3 fd, fs;
-                bsdf_eval_split(bp, n, v, l, fd, fs);
-                weight = (specular_lobe ? fs : fd) * (abs(dot(n, l)) / (pdf * choice_pdf * (1.0 - q_straight)));
-            }
-            vec3 origin = ray_origin_from(s, l);
-            float first_t;
-            Media beyond = SC_VOLUME ? media_after(s, primary_crossing, l, primary_media) : primary_media;
-            vec3 li = trace_path(origin, l, pdf, false, 1u, cone_width, beyond, rng, first_t);
-            float hit_t = first_t > 0.0 ? first_t : NRD_INF;
-            if (specular_lobe) {
-                s_k += weight * li;
-                hit_spec = hit_spec > 0.0 ? min(hit_spec, hit_t) : hit_t;
-            } else {
-                d_k += weight * li;
-                hit_diff = hit_diff > 0.0 ? min(hit_diff, hit_t) : hit_t;
-            }
-        }
-        diff += d_k / float(paths);
-        spec += s_k / float(paths);
     }
 
     // Motion: where this surface was last frame, seen by last frame's camera.
