@@ -879,19 +879,48 @@ fn check_reference(ctx: &Arc<GpuContext>, case: &Case) -> Result<RenderOutput, S
     Ok(out)
 }
 
+/// The case's real-time renderer, first without a denoiser: the modes run one
+/// after another on it (see [`check_realtime`]).
+fn realtime_renderer(ctx: &Arc<GpuContext>, case: &Case) -> Result<RealtimeRenderer, String> {
+    let s = realtime_settings(ctx, case, None);
+    let scene = GpuScene::new(ctx.clone(), &case.scene).map_err(|e| format!("upload: {e}"))?;
+    RealtimeRenderer::new(ctx.clone(), scene, None, s).map_err(|e| format!("renderer: {e}"))
+}
+
+fn realtime_settings(
+    ctx: &GpuContext,
+    case: &Case,
+    denoiser: Option<DenoiserSettings>,
+) -> RealtimeSettings {
+    let f = case.frame;
+    let mut s = RealtimeSettings::new(f.width, f.height).with_denoiser(denoiser);
+    s.max_bounces = f.bounces;
+    s.nan_watch = ctx.caps.storage_image_without_format;
+    s
+}
+
+/// One real-time mode of a case on the case's renderer `r`, switched to
+/// `denoiser` and restarted, so that it draws the frames a new renderer with
+/// that denoiser would ([`RealtimeRenderer::restart`]); instances an
+/// animation script moved go back to their rest pose first. The three modes
+/// share the scene upload and the renderer's images.
 fn check_realtime(
-    ctx: &Arc<GpuContext>,
+    ctx: &GpuContext,
+    r: &mut RealtimeRenderer,
     case: &Case,
     denoiser: Option<DenoiserSettings>,
 ) -> Result<(), String> {
     let camera = case.scene.camera(None).map_err(|e| e.to_string())?;
     let f = case.frame;
-    let mut s = RealtimeSettings::new(f.width, f.height).with_denoiser(denoiser);
-    s.max_bounces = f.bounces;
-    s.nan_watch = ctx.caps.storage_image_without_format;
-    let scene = GpuScene::new(ctx.clone(), &case.scene).map_err(|e| format!("upload: {e}"))?;
-    let mut r =
-        RealtimeRenderer::new(ctx.clone(), scene, None, s).map_err(|e| format!("renderer: {e}"))?;
+    let settings = realtime_settings(ctx, case, denoiser);
+    r.apply(&settings).map_err(|e| format!("denoiser: {e}"))?;
+    if matches!(case.script, Script::AnimationAt(_)) {
+        let rest = case.scene.instance_transforms_at(0.0);
+        r.scene_mut()
+            .and_then(|scene| scene.set_instance_transforms(&rest))
+            .map_err(|e| format!("rest pose: {e}"))?;
+    }
+    r.restart();
     let mut problems = Vec::new();
     let cuts = cut_cameras(&camera);
     let frames: Vec<(Camera, Option<f32>)> = match case.script {
@@ -965,15 +994,20 @@ fn check_case(ctx: &Arc<GpuContext>, case: &Case) -> Vec<String> {
     if let Err(e) = check_reference(ctx, case) {
         failures.push(format!("{} / reference: {e}", case.name));
     }
-    for d in [
-        None,
-        Some(DenoiserSettings::Reblur(Default::default())),
-        Some(DenoiserSettings::Relax(Default::default())),
-    ] {
-        let mode = d.map_or("no denoiser", |d| d.name());
-        if let Err(e) = check_realtime(ctx, case, d) {
-            failures.push(format!("{} / real-time, {mode}: {e}", case.name));
+    match realtime_renderer(ctx, case) {
+        Ok(mut r) => {
+            for d in [
+                None,
+                Some(DenoiserSettings::Reblur(Default::default())),
+                Some(DenoiserSettings::Relax(Default::default())),
+            ] {
+                let mode = d.map_or("no denoiser", |d| d.name());
+                if let Err(e) = check_realtime(ctx, &mut r, case, d) {
+                    failures.push(format!("{} / real-time, {mode}: {e}", case.name));
+                }
+            }
         }
+        Err(e) => failures.push(format!("{} / real-time: {e}", case.name)),
     }
     println!(
         "{} ({}×{}, {} spp, {} bounces): {:.1} s",
@@ -994,7 +1028,7 @@ fn check_case(ctx: &Arc<GpuContext>, case: &Case) -> Vec<String> {
 fn feature_groups<'a>(cases: &[&'a Case], workers: usize) -> Vec<Vec<&'a Case>> {
     let mut groups: Vec<(SceneFeatures, Vec<&Case>)> = Vec::new();
     for &case in cases {
-        let key = SceneFeatures::of(&case.scene.features());
+        let key = group_features(&[case]);
         match groups.iter_mut().find(|(k, _)| *k == key) {
             Some((_, g)) => g.push(case),
             None => groups.push((key, vec![case])),
@@ -1011,6 +1045,11 @@ fn feature_groups<'a>(cases: &[&'a Case], workers: usize) -> Vec<Vec<&'a Case>> 
     }
     parts.sort_by_key(|g| std::cmp::Reverse(g.len()));
     parts
+}
+
+/// The scene features of a group's cases (the pipelines they compile).
+fn group_features(group: &[&Case]) -> SceneFeatures {
+    SceneFeatures::of(&group[0].scene.features())
 }
 
 #[test]
@@ -1037,25 +1076,40 @@ fn hard_cases_stay_finite_in_every_mode() {
     let workers = std::thread::available_parallelism().map_or(1, |n| n.get().min(4));
     let leases: Vec<_> = (0..workers).map(|_| common::gpu()).collect();
     let stop = std::sync::atomic::AtomicBool::new(false);
+    // The scene features each worker's context has compiled pipelines for:
+    // a worker takes a group it has compiled for before any other, so that
+    // a group after the baselines' phase goes where its baseline ran.
+    let compiled: Vec<std::sync::Mutex<Vec<SceneFeatures>>> =
+        leases.iter().map(|_| Default::default()).collect();
     let mut failures = Vec::new();
     for baselines in [true, false] {
         let phase: Vec<&Case> = cases
             .iter()
             .filter(|c| c.is_baseline() == baselines)
             .collect();
-        let groups = feature_groups(&phase, workers);
-        let next = std::sync::atomic::AtomicUsize::new(0);
+        let queue = std::sync::Mutex::new(feature_groups(&phase, workers));
         let phase_failures: Vec<String> = std::thread::scope(|s| {
             let handles: Vec<_> = leases
                 .iter()
-                .map(|(_, ctx)| {
-                    let (groups, next, stop) = (&groups, &next, &stop);
+                .zip(&compiled)
+                .map(|((_, ctx), compiled)| {
+                    let (queue, stop) = (&queue, &stop);
                     s.spawn(move || {
                         let mut failures = Vec::new();
+                        let mut compiled = compiled.lock().unwrap_or_else(|p| p.into_inner());
                         while !stop.load(std::sync::atomic::Ordering::SeqCst) {
-                            let g = next.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
-                            let Some(group) = groups.get(g) else { break };
-                            for case in group {
+                            let group = {
+                                let mut queue = queue.lock().unwrap_or_else(|p| p.into_inner());
+                                let own = queue
+                                    .iter()
+                                    .position(|g| compiled.contains(&group_features(g)));
+                                match own.or((!queue.is_empty()).then_some(0)) {
+                                    Some(i) => queue.remove(i),
+                                    None => break,
+                                }
+                            };
+                            compiled.push(group_features(&group));
+                            for case in &group {
                                 failures.extend(check_case(ctx, case));
                                 if ctx.validation_errors() > 0 {
                                     failures.push(format!(

@@ -413,6 +413,17 @@ fn with_sphere(material: Material) -> Scene {
     s
 }
 
+/// `scene` without its last instance, which is scaled to nothing: its
+/// material still counts among the scene's features, so a baseline built so
+/// runs the same specialised pipelines as the cases compared with it (one
+/// compilation for both; the images then differ by the object alone).
+fn without_last(mut scene: Scene) -> Scene {
+    if let Some(i) = scene.instances.last_mut() {
+        i.transform = Mat4::ZERO;
+    }
+    scene
+}
+
 fn store_floor(shot: &Shot) -> Result<(), String> {
     store("floor alone", shot)
 }
@@ -453,30 +464,28 @@ fn same_as_metal(shot: &Shot) -> Result<(), String> {
 // --- sunlight through a smooth thin pane ---------------------------------------------
 /// A Lambert floor under the sun straight above, seen from below a pane:
 /// direct light only (one bounce), so every pixel is exact.
-fn sunlit_floor(pane: bool) -> Scene {
+fn sunlit_floor() -> Scene {
     let mut s = lit_floor();
     s.name = "sunlit floor".into();
     s.lights[0].direction = Vec3::NEG_Y;
     s.cameras = vec![Camera::look_at(Vec3::new(0.0, 1.0, 0.4), Vec3::ZERO, 45.0)];
     s.env = None;
-    if pane {
-        // Thin-walled (no volume), smooth, IOR 1.5: F(0°) = 0.04.
-        s.materials.push(Material {
-            name: "thin pane".into(),
-            base_color: Vec4::ONE,
-            metallic: 0.0,
-            roughness: 0.0,
-            transmission: 1.0,
-            ior: 1.5,
-            double_sided: true,
-            ..Default::default()
-        });
-        s.meshes.push(plane("pane", 20.0, 1));
-        s.instances.push(instance(
-            1,
-            Mat4::from_translation(Vec3::new(0.0, 1.5, 0.0)),
-        ));
-    }
+    // Thin-walled (no volume), smooth, IOR 1.5: F(0°) = 0.04.
+    s.materials.push(Material {
+        name: "thin pane".into(),
+        base_color: Vec4::ONE,
+        metallic: 0.0,
+        roughness: 0.0,
+        transmission: 1.0,
+        ior: 1.5,
+        double_sided: true,
+        ..Default::default()
+    });
+    s.meshes.push(plane("pane", 20.0, 1));
+    s.instances.push(instance(
+        1,
+        Mat4::from_translation(Vec3::new(0.0, 1.5, 0.0)),
+    ));
     s
 }
 
@@ -791,7 +800,12 @@ pub(crate) fn cases() -> Vec<Case> {
             },
             furnace_is_white,
         ),
-        case("floor alone (baseline)", lit_floor(), small, store_floor),
+        case(
+            "floor alone (baseline)",
+            without_last(with_sphere(clear_volume("ior 1, smooth", 1.0, 0.0, 1.0))),
+            small,
+            store_floor,
+        ),
         case(
             "smooth ior-1 glass: as if absent",
             with_sphere(clear_volume("ior 1, smooth", 1.0, 0.0, 1.0)),
@@ -836,13 +850,13 @@ pub(crate) fn cases() -> Vec<Case> {
         ),
         case(
             "sunlit floor (baseline)",
-            sunlit_floor(false),
+            without_last(sunlit_floor()),
             direct,
             store_sunlit,
         ),
         case(
             "the sun through a smooth thin-walled pane: (1 - F) base",
-            sunlit_floor(true),
+            sunlit_floor(),
             direct,
             through_thin_pane,
         ),
