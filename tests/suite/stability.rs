@@ -915,7 +915,8 @@ fn check_realtime(
     let settings = realtime_settings(ctx, case, denoiser);
     r.apply(&settings).map_err(|e| format!("denoiser: {e}"))?;
     if matches!(case.script, Script::AnimationAt(_)) {
-        let rest = case.scene.instance_transforms_at(0.0);
+        // What a new renderer's scene upload holds.
+        let rest: Vec<Mat4> = case.scene.instances.iter().map(|i| i.transform).collect();
         r.scene_mut()
             .and_then(|scene| scene.set_instance_transforms(&rest))
             .map_err(|e| format!("rest pose: {e}"))?;
@@ -1028,7 +1029,7 @@ fn check_case(ctx: &Arc<GpuContext>, case: &Case) -> Vec<String> {
 fn feature_groups<'a>(cases: &[&'a Case], workers: usize) -> Vec<Vec<&'a Case>> {
     let mut groups: Vec<(SceneFeatures, Vec<&Case>)> = Vec::new();
     for &case in cases {
-        let key = group_features(&[case]);
+        let key = case_features(case);
         match groups.iter_mut().find(|(k, _)| *k == key) {
             Some((_, g)) => g.push(case),
             None => groups.push((key, vec![case])),
@@ -1047,9 +1048,9 @@ fn feature_groups<'a>(cases: &[&'a Case], workers: usize) -> Vec<Vec<&'a Case>> 
     parts
 }
 
-/// The scene features of a group's cases (the pipelines they compile).
-fn group_features(group: &[&Case]) -> SceneFeatures {
-    SceneFeatures::of(&group[0].scene.features())
+/// The scene features of a case (the specialised pipelines it compiles).
+fn case_features(case: &Case) -> SceneFeatures {
+    SceneFeatures::of(&case.scene.features())
 }
 
 #[test]
@@ -1102,13 +1103,13 @@ fn hard_cases_stay_finite_in_every_mode() {
                                 let mut queue = queue.lock().unwrap_or_else(|p| p.into_inner());
                                 let own = queue
                                     .iter()
-                                    .position(|g| compiled.contains(&group_features(g)));
+                                    .position(|g| compiled.contains(&case_features(g[0])));
                                 match own.or((!queue.is_empty()).then_some(0)) {
                                     Some(i) => queue.remove(i),
                                     None => break,
                                 }
                             };
-                            compiled.push(group_features(&group));
+                            compiled.push(case_features(group[0]));
                             for case in &group {
                                 failures.extend(check_case(ctx, case));
                                 if ctx.validation_errors() > 0 {

@@ -424,6 +424,12 @@ fn without_last(mut scene: Scene) -> Scene {
     scene
 }
 
+/// Smooth index-matched glass on the lit floor (its baseline is this scene
+/// without the sphere).
+fn smooth_ior1_sphere() -> Scene {
+    with_sphere(clear_volume("ior 1, smooth", 1.0, 0.0, 1.0))
+}
+
 fn store_floor(shot: &Shot) -> Result<(), String> {
     store("floor alone", shot)
 }
@@ -802,13 +808,13 @@ pub(crate) fn cases() -> Vec<Case> {
         ),
         case(
             "floor alone (baseline)",
-            without_last(with_sphere(clear_volume("ior 1, smooth", 1.0, 0.0, 1.0))),
+            without_last(smooth_ior1_sphere()),
             small,
             store_floor,
         ),
         case(
             "smooth ior-1 glass: as if absent",
-            with_sphere(clear_volume("ior 1, smooth", 1.0, 0.0, 1.0)),
+            smooth_ior1_sphere(),
             small,
             same_as_floor,
         ),
