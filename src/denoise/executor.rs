@@ -51,6 +51,22 @@ impl PipelineSpec {
         self.constants.push((id, value));
         self
     }
+
+    /// Everything the pipeline is made from, as the key of the context's
+    /// shared pipelines: the SPIR-V itself (a user's NRD hands its own), the
+    /// specialization and the layout's image counts. The name only labels it.
+    fn key(&self) -> Vec<u8> {
+        let mut key = Vec::with_capacity(self.spirv.len() + 16 + 8 * self.constants.len());
+        key.extend_from_slice(&self.textures.to_le_bytes());
+        key.extend_from_slice(&self.storage_textures.to_le_bytes());
+        key.extend_from_slice(&(self.constants.len() as u32).to_le_bytes());
+        for (id, value) in &self.constants {
+            key.extend_from_slice(&id.to_le_bytes());
+            key.extend_from_slice(&value.to_le_bytes());
+        }
+        key.extend_from_slice(&self.spirv);
+        key
+    }
 }
 
 /// A pool texture: format and downsample factor against the render size.
@@ -124,6 +140,88 @@ pub struct Dispatch<'a> {
     pub grid: [u32; 2],
 }
 
+/// Set 1 of every pipeline: the two immutable samplers and the constant
+/// buffer. One per context ([`GpuContext::shared`]), so that pipelines made
+/// for one executor serve every other.
+struct Set1Layout {
+    samplers: [vk::Sampler; 2],
+    layout: vk::DescriptorSetLayout,
+}
+
+impl Set1Layout {
+    fn new(ctx: &GpuContext) -> GpuResult<Self> {
+        let d = &ctx.device;
+        let sampler = |filter: vk::Filter| {
+            let info = vk::SamplerCreateInfo::default()
+                .mag_filter(filter)
+                .min_filter(filter)
+                .address_mode_u(vk::SamplerAddressMode::CLAMP_TO_EDGE)
+                .address_mode_v(vk::SamplerAddressMode::CLAMP_TO_EDGE)
+                .address_mode_w(vk::SamplerAddressMode::CLAMP_TO_EDGE)
+                .max_lod(0.0);
+            unsafe { d.create_sampler(&info, None) }.vk("vkCreateSampler")
+        };
+        let nearest = sampler(vk::Filter::NEAREST)?;
+        let linear = match sampler(vk::Filter::LINEAR) {
+            Ok(s) => s,
+            Err(e) => {
+                unsafe { d.destroy_sampler(nearest, None) };
+                return Err(e);
+            }
+        };
+        let samplers = [nearest, linear];
+        let bindings = [
+            vk::DescriptorSetLayoutBinding::default()
+                .binding(0)
+                .descriptor_type(vk::DescriptorType::SAMPLER)
+                .descriptor_count(1)
+                .stage_flags(vk::ShaderStageFlags::COMPUTE)
+                .immutable_samplers(&samplers[0..1]),
+            vk::DescriptorSetLayoutBinding::default()
+                .binding(1)
+                .descriptor_type(vk::DescriptorType::SAMPLER)
+                .descriptor_count(1)
+                .stage_flags(vk::ShaderStageFlags::COMPUTE)
+                .immutable_samplers(&samplers[1..2]),
+            vk::DescriptorSetLayoutBinding::default()
+                .binding(CONSTANT_BUFFER_BINDING)
+                .descriptor_type(vk::DescriptorType::UNIFORM_BUFFER)
+                .descriptor_count(1)
+                .stage_flags(vk::ShaderStageFlags::COMPUTE),
+        ];
+        let layout = unsafe {
+            d.create_descriptor_set_layout(
+                &vk::DescriptorSetLayoutCreateInfo::default().bindings(&bindings),
+                None,
+            )
+        }
+        .vk("vkCreateDescriptorSetLayout");
+        match layout {
+            Ok(layout) => Ok(Self { samplers, layout }),
+            Err(e) => {
+                unsafe { samplers.iter().for_each(|s| d.destroy_sampler(*s, None)) };
+                Err(e)
+            }
+        }
+    }
+}
+
+impl crate::gpu::SharedObject for Set1Layout {
+    fn destroy(&self, ctx: &GpuContext) {
+        unsafe {
+            ctx.device.destroy_descriptor_set_layout(self.layout, None);
+            for s in self.samplers {
+                ctx.device.destroy_sampler(s, None);
+            }
+        }
+    }
+}
+
+/// One pipeline of a description with its layouts. Made once per context for
+/// each [`PipelineSpec`] ([`PipelineSpec::key`]) and shared by every executor
+/// on it: a denoiser made again (another size, the other denoiser and back, a
+/// second renderer) compiles nothing, where compiling a denoiser's dozen
+/// kernels costs 0.15 s on lavapipe.
 struct PipelineObjects {
     set0_layout: vk::DescriptorSetLayout,
     layout: vk::PipelineLayout,
@@ -132,11 +230,118 @@ struct PipelineObjects {
     storage_textures: u32,
 }
 
+impl PipelineObjects {
+    fn new(ctx: &GpuContext, spec: &PipelineSpec, set1: &Set1Layout) -> GpuResult<Self> {
+        let d = &ctx.device;
+        let mut bindings = Vec::new();
+        for i in 0..spec.textures {
+            bindings.push(
+                vk::DescriptorSetLayoutBinding::default()
+                    .binding(TEXTURE_BINDING_OFFSET + i)
+                    .descriptor_type(vk::DescriptorType::SAMPLED_IMAGE)
+                    .descriptor_count(1)
+                    .stage_flags(vk::ShaderStageFlags::COMPUTE),
+            );
+        }
+        for j in 0..spec.storage_textures {
+            bindings.push(
+                vk::DescriptorSetLayoutBinding::default()
+                    .binding(STORAGE_BINDING_OFFSET + j)
+                    .descriptor_type(vk::DescriptorType::STORAGE_IMAGE)
+                    .descriptor_count(1)
+                    .stage_flags(vk::ShaderStageFlags::COMPUTE),
+            );
+        }
+        let set0_layout = unsafe {
+            d.create_descriptor_set_layout(
+                &vk::DescriptorSetLayoutCreateInfo::default().bindings(&bindings),
+                None,
+            )
+        }
+        .vk("vkCreateDescriptorSetLayout")?;
+        // Filled in as it is made: on an error, what exists so far is
+        // destroyed by `destroy`, which skips null handles.
+        let mut made = Self {
+            set0_layout,
+            layout: vk::PipelineLayout::null(),
+            pipeline: vk::Pipeline::null(),
+            textures: spec.textures,
+            storage_textures: spec.storage_textures,
+        };
+        let result = made.make_pipeline(ctx, spec, set1);
+        match result {
+            Ok(()) => Ok(made),
+            Err(e) => {
+                crate::gpu::SharedObject::destroy(&made, ctx);
+                Err(e)
+            }
+        }
+    }
+
+    fn make_pipeline(
+        &mut self,
+        ctx: &GpuContext,
+        spec: &PipelineSpec,
+        set1: &Set1Layout,
+    ) -> GpuResult<()> {
+        let d = &ctx.device;
+        let set_layouts = [self.set0_layout, set1.layout];
+        self.layout = unsafe {
+            d.create_pipeline_layout(
+                &vk::PipelineLayoutCreateInfo::default().set_layouts(&set_layouts),
+                None,
+            )
+        }
+        .vk("vkCreatePipelineLayout")?;
+        let module = create_shader_module_from(ctx, &spec.name, &spec.spirv)?;
+        let data: Vec<u32> = spec.constants.iter().map(|c| c.1).collect();
+        let entries: Vec<vk::SpecializationMapEntry> = (0..data.len())
+            .map(|i| vk::SpecializationMapEntry {
+                constant_id: spec.constants[i].0,
+                offset: (i * 4) as u32,
+                size: 4,
+            })
+            .collect();
+        let specialization = vk::SpecializationInfo::default()
+            .map_entries(&entries)
+            .data(bytemuck::cast_slice(&data));
+        let stage = vk::PipelineShaderStageCreateInfo::default()
+            .stage(vk::ShaderStageFlags::COMPUTE)
+            .module(module)
+            .name(c"main")
+            .specialization_info(&specialization);
+        let info = [vk::ComputePipelineCreateInfo::default()
+            .stage(stage)
+            .layout(self.layout)];
+        let result = unsafe { d.create_compute_pipelines(ctx.pipeline_cache(), &info, None) };
+        unsafe { d.destroy_shader_module(module, None) };
+        self.pipeline = result.map_err(|(_, e)| GpuError::Vk {
+            call: "vkCreateComputePipelines",
+            result: e,
+        })?[0];
+        Ok(())
+    }
+}
+
+impl crate::gpu::SharedObject for PipelineObjects {
+    fn destroy(&self, ctx: &GpuContext) {
+        unsafe {
+            if self.pipeline != vk::Pipeline::null() {
+                ctx.device.destroy_pipeline(self.pipeline, None);
+            }
+            if self.layout != vk::PipelineLayout::null() {
+                ctx.device.destroy_pipeline_layout(self.layout, None);
+            }
+            ctx.device
+                .destroy_descriptor_set_layout(self.set0_layout, None);
+        }
+    }
+}
+
 pub struct Executor {
     ctx: Arc<GpuContext>,
-    pipelines: Vec<PipelineObjects>,
-    set1_layout: vk::DescriptorSetLayout,
-    samplers: [vk::Sampler; 2],
+    pipelines: Vec<Arc<PipelineObjects>>,
+    set1: Arc<Set1Layout>,
     permanent: Vec<Image>,
     transient: Vec<Image>,
     constants: Buffer,
@@ -205,44 +410,7 @@ impl Executor {
             }
         }
         let d = &ctx.device;
-        let sampler = |filter: vk::Filter| {
-            let info = vk::SamplerCreateInfo::default()
-                .mag_filter(filter)
-                .min_filter(filter)
-                .address_mode_u(vk::SamplerAddressMode::CLAMP_TO_EDGE)
-                .address_mode_v(vk::SamplerAddressMode::CLAMP_TO_EDGE)
-                .address_mode_w(vk::SamplerAddressMode::CLAMP_TO_EDGE)
-                .max_lod(0.0);
-            unsafe { d.create_sampler(&info, None) }.vk("vkCreateSampler")
-        };
-        let samplers = [sampler(vk::Filter::NEAREST)?, sampler(vk::Filter::LINEAR)?];
-        let immutable = [samplers[0], samplers[1]];
-        let set1_bindings = [
-            vk::DescriptorSetLayoutBinding::default()
-                .binding(0)
-                .descriptor_type(vk::DescriptorType::SAMPLER)
-                .descriptor_count(1)
-                .stage_flags(vk::ShaderStageFlags::COMPUTE)
-                .immutable_samplers(&immutable[0..1]),
-            vk::DescriptorSetLayoutBinding::default()
-                .binding(1)
-                .descriptor_type(vk::DescriptorType::SAMPLER)
-                .descriptor_count(1)
-                .stage_flags(vk::ShaderStageFlags::COMPUTE)
-                .immutable_samplers(&immutable[1..2]),
-            vk::DescriptorSetLayoutBinding::default()
-                .binding(CONSTANT_BUFFER_BINDING)
-                .descriptor_type(vk::DescriptorType::UNIFORM_BUFFER)
-                .descriptor_count(1)
-                .stage_flags(vk::ShaderStageFlags::COMPUTE),
-        ];
-        let set1_layout = unsafe {
-            d.create_descriptor_set_layout(
-                &vk::DescriptorSetLayoutCreateInfo::default().bindings(&set1_bindings),
-                None,
-            )
-        }
-        .vk("vkCreateDescriptorSetLayout")?;
+        let set1 = ctx.shared(Vec::new(), || Set1Layout::new(&ctx))?;
         let props = unsafe {
             ctx.instance
                 .get_physical_device_properties(ctx.physical_device)
@@ -294,8 +462,7 @@ impl Executor {
         let mut ex = Self {
             ctx: ctx.clone(),
             pipelines: Vec::new(),
-            set1_layout,
-            samplers,
+            set1,
             permanent: Vec::new(),
             transient: Vec::new(),
             constants,
@@ -306,84 +473,8 @@ impl Executor {
             height,
         };
         for spec in &desc.pipelines {
-            let mut bindings = Vec::new();
-            for i in 0..spec.textures {
-                bindings.push(
-                    vk::DescriptorSetLayoutBinding::default()
-                        .binding(TEXTURE_BINDING_OFFSET + i)
-                        .descriptor_type(vk::DescriptorType::SAMPLED_IMAGE)
-                        .descriptor_count(1)
-                        .stage_flags(vk::ShaderStageFlags::COMPUTE),
-                );
-            }
-            for j in 0..spec.storage_textures {
-                bindings.push(
-                    vk::DescriptorSetLayoutBinding::default()
-                        .binding(STORAGE_BINDING_OFFSET + j)
-                        .descriptor_type(vk::DescriptorType::STORAGE_IMAGE)
-                        .descriptor_count(1)
-                        .stage_flags(vk::ShaderStageFlags::COMPUTE),
-                );
-            }
-            let set0_layout = unsafe {
-                d.create_descriptor_set_layout(
-                    &vk::DescriptorSetLayoutCreateInfo::default().bindings(&bindings),
-                    None,
-                )
-            }
-            .vk("vkCreateDescriptorSetLayout")?;
-            let set_layouts = [set0_layout, set1_layout];
-            let layout = unsafe {
-                d.create_pipeline_layout(
-                    &vk::PipelineLayoutCreateInfo::default().set_layouts(&set_layouts),
-                    None,
-                )
-            }
-            .vk("vkCreatePipelineLayout");
-            let layout = match layout {
-                Ok(l) => l,
-                Err(e) => {
-                    unsafe { d.destroy_descriptor_set_layout(set0_layout, None) };
-                    return Err(e);
-                }
-            };
-            // Pushed before anything else can fail, so Drop cleans up.
-            ex.pipelines.push(PipelineObjects {
-                set0_layout,
-                layout,
-                pipeline: vk::Pipeline::null(),
-                textures: spec.textures,
-                storage_textures: spec.storage_textures,
-            });
-            let module = create_shader_module_from(&ctx, &spec.name, &spec.spirv)?;
-            let data: Vec<u32> = spec.constants.iter().map(|c| c.1).collect();
-            let entries: Vec<vk::SpecializationMapEntry> = (0..data.len())
-                .map(|i| vk::SpecializationMapEntry {
-                    constant_id: spec.constants[i].0,
-                    offset: (i * 4) as u32,
-                    size: 4,
-                })
-                .collect();
-            let specialization = vk::SpecializationInfo::default()
-                .map_entries(&entries)
-                .data(bytemuck::cast_slice(&data));
-            let stage = vk::PipelineShaderStageCreateInfo::default()
-                .stage(vk::ShaderStageFlags::COMPUTE)
-                .module(module)
-                .name(c"main")
-                .specialization_info(&specialization);
-            let info = [vk::ComputePipelineCreateInfo::default()
-                .stage(stage)
-                .layout(layout)];
-            let result = unsafe { d.create_compute_pipelines(ctx.pipeline_cache(), &info, None) };
-            unsafe { d.destroy_shader_module(module, None) };
-            let pipeline = result.map_err(|(_, e)| GpuError::Vk {
-                call: "vkCreateComputePipelines",
-                result: e,
-            })?[0];
-            if let Some(last) = ex.pipelines.last_mut() {
-                last.pipeline = pipeline;
-            }
+            ex.pipelines
+                .push(ctx.shared(spec.key(), || PipelineObjects::new(&ctx, spec, &ex.set1))?);
         }
         let usage = vk::ImageUsageFlags::SAMPLED
             | vk::ImageUsageFlags::STORAGE
@@ -492,7 +583,7 @@ impl Executor {
                 })?;
                 images.push((*access, img));
             }
-            let layouts = [p.set0_layout, self.set1_layout];
+            let layouts = [p.set0_layout, self.set1.layout];
             let pair = unsafe {
                 ctx.device.allocate_descriptor_sets(
                     &vk::DescriptorSetAllocateInfo::default()
@@ -588,21 +679,9 @@ impl Drop for Executor {
         let ctx = self.ctx.clone();
         ctx.retire();
         unsafe {
-            for p in self.pipelines.drain(..) {
-                if p.pipeline != vk::Pipeline::null() {
-                    ctx.device.destroy_pipeline(p.pipeline, None);
-                }
-                ctx.device.destroy_pipeline_layout(p.layout, None);
-                ctx.device
-                    .destroy_descriptor_set_layout(p.set0_layout, None);
-            }
-            ctx.device
-                .destroy_descriptor_set_layout(self.set1_layout, None);
             ctx.device.destroy_descriptor_pool(self.pool, None);
-            for s in self.samplers {
-                ctx.device.destroy_sampler(s, None);
-            }
         }
-        // The pool images and the constant buffer free themselves after this.
+        // The pool images and the constant buffer free themselves after this;
+        // the pipelines and layouts are the context's (see `PipelineObjects`).
     }
 }
