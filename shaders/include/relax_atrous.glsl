@@ -90,7 +90,16 @@ bool atrous_pixel(ivec2 p, out vec4 out_d, out vec4 out_s) {
             wd_sum += wd;
             if (DENOISE_SPECULAR) {
                 vec4 qs = texelFetch(sampler2D(in_spec, nearest_clamp), q, 0);
-                float ss = sqrt(max(max(cs.w, qs.w), 0.0)) * rc.phi_luminance + 1e-4;
+                // Specular uses the geometric mean of the two variances: a
+                // glint (a highlight the jitter finds in a few frames, its
+                // variance huge) beside a pixel that misses it would accept
+                // every neighbour under the larger one, and the filter spread
+                // the glint's energy into them frame after frame, a bias the
+                // history never averages out (DamagedHelmet, 256², HDR-FLIP
+                // after 16 / 64 frames 0.067 / 0.049 with the larger variance,
+                // 0.060 / 0.042 with this; TAA alone 0.060 / 0.042). The
+                // smaller one alone made glossy spheres noisier.
+                float ss = sqrt(sqrt(max(cs.w, 0.0) * max(qs.w, 0.0))) * rc.phi_luminance + 1e-4;
                 // Specular also stops at roughness changes (relative to this pixel's roughness).
                 float w_rough = clamp(1.0 - abs(qnr.w - nr.w) / (rc.roughness_fraction * max(nr.w, 0.05) + 0.01), 0.0, 1.0);
                 float ws = w_geo * w_rough * exp(-abs(luma(qs.rgb) - ls) / ss);
