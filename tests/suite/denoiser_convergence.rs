@@ -28,8 +28,9 @@ const REFERENCE_SPP: u32 = 1024;
 const FRAMES: [u32; 3] = [16, 32, 64];
 /// How much worse doubling the frames may leave a denoiser (HDR-FLIP).
 const CONVERGENCE_SLACK: f64 = 0.003;
-/// A denoiser's HDR-FLIP after 64 frames, at most this times TAA alone's.
-const LATE_RATIO: f64 = 1.2;
+/// A denoiser's HDR-FLIP after 64 frames, at most this times TAA alone's
+/// (measured here: helmet reblur 1.05, relax 1.00; spheres 0.99 and 0.93).
+const LATE_RATIO: f64 = 1.06;
 
 fn reference(ctx: &Arc<GpuContext>, scene: &Scene, camera: &Camera) -> RgbImage {
     let settings = RenderSettings::new(SIZE, SIZE, REFERENCE_SPP, camera.clone());
