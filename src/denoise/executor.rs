@@ -7,7 +7,7 @@
 //! the linear-clamp sampler (1) and the constant buffer (2).
 use crate::gpu::graph::{BufferUse, FrameGraph, ImageUse, Pass, Work};
 use crate::gpu::{
-    create_shader_module_from, Buffer, DescriptorWriter, GpuContext, GpuError, GpuResult, Image,
+    create_compute_pipeline, Buffer, DescriptorWriter, GpuContext, GpuError, GpuResult, Image,
     ShaderStage, VkContext,
 };
 use ash::vk;
@@ -293,7 +293,6 @@ impl PipelineObjects {
             )
         }
         .vk("vkCreatePipelineLayout")?;
-        let module = create_shader_module_from(ctx, &spec.name, &spec.spirv)?;
         let data: Vec<u32> = spec.constants.iter().map(|c| c.1).collect();
         let entries: Vec<vk::SpecializationMapEntry> = (0..data.len())
             .map(|i| vk::SpecializationMapEntry {
@@ -305,20 +304,13 @@ impl PipelineObjects {
         let specialization = vk::SpecializationInfo::default()
             .map_entries(&entries)
             .data(bytemuck::cast_slice(&data));
-        let stage = vk::PipelineShaderStageCreateInfo::default()
-            .stage(vk::ShaderStageFlags::COMPUTE)
-            .module(module)
-            .name(c"main")
-            .specialization_info(&specialization);
-        let info = [vk::ComputePipelineCreateInfo::default()
-            .stage(stage)
-            .layout(self.layout)];
-        let result = unsafe { d.create_compute_pipelines(ctx.pipeline_cache(), &info, None) };
-        unsafe { d.destroy_shader_module(module, None) };
-        self.pipeline = result.map_err(|(_, e)| GpuError::Vk {
-            call: "vkCreateComputePipelines",
-            result: e,
-        })?[0];
+        self.pipeline = create_compute_pipeline(
+            ctx,
+            &spec.name,
+            &spec.spirv,
+            self.layout,
+            Some(&specialization),
+        )?;
         Ok(())
     }
 }

@@ -17,6 +17,7 @@ pub(crate) use context::SharedObject;
 pub use context::{Backend, ContextDesc, DeviceCaps, GpuContext, HostHandles, ValidationCounter};
 pub use image::{upload_image, Image, ValueRange};
 pub use nan_watch::{NanCount, NanWatch};
+pub(crate) use pipeline::create_compute_pipeline;
 pub use pipeline::{
     create_shader_module, create_shader_module_from, DescriptorWriter, ShaderStage,
 };

@@ -137,20 +137,8 @@ impl NanWatch {
             )
         }
         .vk("vkCreatePipelineLayout")?;
-        let pipeline = |shader: super::ShaderStage| -> GpuResult<vk::Pipeline> {
-            let module = super::pipeline::create_shader_module(ctx, shader)?;
-            let stage = vk::PipelineShaderStageCreateInfo::default()
-                .stage(vk::ShaderStageFlags::COMPUTE)
-                .module(module)
-                .name(c"main");
-            let info = vk::ComputePipelineCreateInfo::default()
-                .stage(stage)
-                .layout(layout);
-            let r = unsafe { d.create_compute_pipelines(ctx.pipeline_cache(), &[info], None) };
-            unsafe { d.destroy_shader_module(module, None) };
-            r.map_err(|(_, e)| e)
-                .vk("vkCreateComputePipelines")
-                .map(|p| p[0])
+        let pipeline = |shader: super::ShaderStage| {
+            super::create_compute_pipeline(ctx, shader.name, shader.spirv, layout, None)
         };
         let watch = pipeline(crate::shaders::NAN_WATCH_COMP)?;
         let inject = pipeline(crate::shaders::NAN_INJECT_COMP)?;

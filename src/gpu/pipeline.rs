@@ -42,6 +42,38 @@ pub fn create_shader_module_from(
     unsafe { ctx.device.create_shader_module(&info, None) }.vk("vkCreateShaderModule")
 }
 
+/// A compute pipeline of the SPIR-V's `main` on `layout`, specialised by
+/// `specialization` where given, through the context's pipeline cache (the
+/// shader module lives only while the pipeline is made).
+pub(crate) fn create_compute_pipeline(
+    ctx: &GpuContext,
+    name: &str,
+    spirv: &[u8],
+    layout: vk::PipelineLayout,
+    specialization: Option<&vk::SpecializationInfo>,
+) -> GpuResult<vk::Pipeline> {
+    let module = create_shader_module_from(ctx, name, spirv)?;
+    let mut stage = vk::PipelineShaderStageCreateInfo::default()
+        .stage(vk::ShaderStageFlags::COMPUTE)
+        .module(module)
+        .name(c"main");
+    if let Some(s) = specialization {
+        stage = stage.specialization_info(s);
+    }
+    let info = [vk::ComputePipelineCreateInfo::default()
+        .stage(stage)
+        .layout(layout)];
+    let result = unsafe {
+        ctx.device
+            .create_compute_pipelines(ctx.pipeline_cache(), &info, None)
+    };
+    unsafe { ctx.device.destroy_shader_module(module, None) };
+    result
+        .map(|p| p[0])
+        .map_err(|(_, e)| e)
+        .vk("vkCreateComputePipelines")
+}
+
 /// Collects descriptor writes; keeps the info arrays alive until `apply`.
 #[derive(Default)]
 pub struct DescriptorWriter {

@@ -256,26 +256,8 @@ pub fn compute_pipeline(
     shader: ShaderStage,
     features: SceneFeatures,
 ) -> GpuResult<vk::Pipeline> {
-    let module = create_shader_module(ctx, shader)?;
     let spec = Specialization::new(features);
-    let spec_info = spec.info();
-    let stage = vk::PipelineShaderStageCreateInfo::default()
-        .stage(vk::ShaderStageFlags::COMPUTE)
-        .module(module)
-        .name(c"main")
-        .specialization_info(&spec_info);
-    let info = [vk::ComputePipelineCreateInfo::default()
-        .stage(stage)
-        .layout(layout)];
-    let result = unsafe {
-        ctx.device
-            .create_compute_pipelines(ctx.pipeline_cache(), &info, None)
-    };
-    unsafe { ctx.device.destroy_shader_module(module, None) };
-    result.map(|p| p[0]).map_err(|(_, e)| GpuError::Vk {
-        call: "vkCreateComputePipelines",
-        result: e,
-    })
+    crate::gpu::create_compute_pipeline(ctx, shader.name, shader.spirv, layout, Some(&spec.info()))
 }
 
 /// A ray-tracing pipeline with its shader binding table:
