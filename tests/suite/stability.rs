@@ -1023,34 +1023,32 @@ fn check_case(ctx: &Arc<GpuContext>, case: &Case) -> Vec<String> {
 }
 
 /// The cases in groups of the same specialised pipelines (scene features),
-/// the largest groups first; within a group, the cases' own order. A group of
-/// more than a worker's share is split into `workers` parts (a compilation
-/// per part buys the parallelism).
-fn feature_groups<'a>(cases: &[&'a Case], workers: usize) -> Vec<Vec<&'a Case>> {
+/// each with its features, the largest groups first; within a group, the
+/// cases' own order. A group of more than a worker's share is split into
+/// `workers` parts (a compilation per part buys the parallelism).
+fn feature_groups<'a>(cases: &[&'a Case], workers: usize) -> Vec<(SceneFeatures, Vec<&'a Case>)> {
     let mut groups: Vec<(SceneFeatures, Vec<&Case>)> = Vec::new();
     for &case in cases {
-        let key = case_features(case);
+        let key = SceneFeatures::of(&case.scene.features());
         match groups.iter_mut().find(|(k, _)| *k == key) {
             Some((_, g)) => g.push(case),
             None => groups.push((key, vec![case])),
         }
     }
     let share = cases.len().div_ceil(workers.max(1));
-    let mut parts: Vec<Vec<&Case>> = Vec::new();
-    for (_, g) in groups {
+    let mut parts: Vec<(SceneFeatures, Vec<&Case>)> = Vec::new();
+    for (key, g) in groups {
         if g.len() > share {
-            parts.extend(g.chunks(g.len().div_ceil(workers)).map(<[&Case]>::to_vec));
+            parts.extend(
+                g.chunks(g.len().div_ceil(workers))
+                    .map(|c| (key, c.to_vec())),
+            );
         } else {
-            parts.push(g);
+            parts.push((key, g));
         }
     }
-    parts.sort_by_key(|g| std::cmp::Reverse(g.len()));
+    parts.sort_by_key(|(_, g)| std::cmp::Reverse(g.len()));
     parts
-}
-
-/// The scene features of a case (the specialised pipelines it compiles).
-fn case_features(case: &Case) -> SceneFeatures {
-    SceneFeatures::of(&case.scene.features())
 }
 
 #[test]
@@ -1099,17 +1097,17 @@ fn hard_cases_stay_finite_in_every_mode() {
                         let mut failures = Vec::new();
                         let mut compiled = compiled.lock().unwrap_or_else(|p| p.into_inner());
                         while !stop.load(std::sync::atomic::Ordering::SeqCst) {
-                            let group = {
+                            let (features, group) = {
                                 let mut queue = queue.lock().unwrap_or_else(|p| p.into_inner());
-                                let own = queue
-                                    .iter()
-                                    .position(|g| compiled.contains(&case_features(g[0])));
+                                let own = queue.iter().position(|(f, _)| compiled.contains(f));
                                 match own.or((!queue.is_empty()).then_some(0)) {
                                     Some(i) => queue.remove(i),
                                     None => break,
                                 }
                             };
-                            compiled.push(case_features(group[0]));
+                            if !compiled.contains(&features) {
+                                compiled.push(features);
+                            }
                             for case in &group {
                                 failures.extend(check_case(ctx, case));
                                 if ctx.validation_errors() > 0 {
