@@ -240,6 +240,15 @@ vec4 poisson_blur(texture2D src, texture2D viewz, texture2D normal_roughness, iv
 // gather at a stride that widens as the history shortens, weighted by the
 // neighbours' history lengths (channel `channel` of `lengths`), so newly
 // revealed regions borrow from converged neighbours on the same surface.
+//
+// A specular stride shrinks with the lobe, as the pre-pass radius does. Where
+// it falls under a pixel (a near-mirror), each neighbour reflects another part
+// of the scene, and a restarted pixel beside a glint's long history took the
+// glint: there the gather keeps one-pixel spacing and takes only neighbours
+// no older than the pixel, smoothing one frame's noise among equally young
+// pixels (the first frames, a disocclusion) without handing a young pixel an
+// old neighbour's reflection (DamagedHelmet, 256², relMSE after one frame:
+// relax 1.64 -> 0.29, reblur 2.41 -> 0.35; HDR-FLIP in the README).
 vec4 history_fix_gather(texture2D src, texture2D viewz, texture2D normal_roughness,
                         texture2D lengths, int channel, ivec2 p, vec3 x, vec4 nr, float z,
                         float len, float fix_frames, float base_stride, bool specular) {
@@ -247,7 +256,12 @@ vec4 history_fix_gather(texture2D src, texture2D viewz, texture2D normal_roughne
     if (len >= fix_frames) {
         return c;
     }
-    float stride = max(1.0, base_stride * (fix_frames - len + 1.0) / fix_frames);
+    float stride = base_stride * (fix_frames - len + 1.0) / fix_frames;
+    if (specular) {
+        stride *= min(specular_lobe_tan(nr.w), 1.0);
+    }
+    bool peers_only = specular && stride < 1.0;
+    stride = max(stride, 1.0);
     float max_angle = lobe_angle(specular, nr.w);
     vec4 sum = c * len;
     float wsum = len;
@@ -257,10 +271,13 @@ vec4 history_fix_gather(texture2D src, texture2D viewz, texture2D normal_roughne
             if ((xo == 0 && y == 0) || !inside(q)) {
                 continue;
             }
+            float lq = texelFetch(sampler2D(lengths, nearest_clamp), q, 0)[channel];
+            if (peers_only && lq > len) {
+                continue;
+            }
             float w = surface_weight(viewz, normal_roughness, q, x, nr, z, max_angle, specular);
-            w *= texelFetch(sampler2D(lengths, nearest_clamp), q, 0)[channel];
-            sum += w * load_signal(src, q);
-            wsum += w;
+            sum += w * lq * load_signal(src, q);
+            wsum += w * lq;
         }
     }
     return wsum > 0.0 ? sum / wsum : c;
