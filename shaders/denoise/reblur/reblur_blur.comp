@@ -39,6 +39,17 @@ void main() {
     vec3 x = world_position(p, z);
     vec2 len = max(texelFetch(sampler2D(data, nearest_clamp), p, 0).xy, vec2(1.0));
     vec2 shrink = 1.0 / sqrt(len);
+    // The blurs that feed the history fade out over the second half of its
+    // cap, so a static pixel ends up as the temporal mean of its own samples:
+    // a recurrent blur that never stops compounds frame after frame into the
+    // converged image (MetalRoughSpheresNoTextures, 256², HDR-FLIP after 16 /
+    // 32 / 64 frames 0.069 / 0.061 / 0.060 without the fade; TAA alone
+    // 0.070 / 0.055 / 0.048). Faded over the whole cap, young histories lost
+    // too much (Cornell box, 128², 16 frames, against Mitsuba 0.0995 -> 0.1018).
+    if (rc.pass_kind != DISPLAY_POST_BLUR) {
+        float half_cap = 0.5 * rc.max_accumulated_frames;
+        shrink *= clamp((rc.max_accumulated_frames - len) / half_cap, 0.0, 1.0);
+    }
     // The kernel turns every frame where the result is accumulated; the
     // display-only post-blur keeps one rotation per pixel, as nothing but TAA
     // would average its turning (static frame-to-frame change, 64² Cornell
