@@ -64,6 +64,48 @@ vec3 env_pixel_box(uvec2 pixel, mat3 mirrors) {
     return sum / float(k * k);
 }
 
+// The sky in a perfect mirror seen directly, over the pixel's whole box: a
+// MIRROR_BOX x MIRROR_BOX grid of camera rays, shifted by this frame's jitter
+// so that over the frames the grid covers the box evenly, each traced to the
+// mirror, reflected by the normal found there (normal map included), weighted
+// by the Fresnel term there and looked up in the map if nothing blocks it.
+// One normal per frame (the jittered sample's) left a normal-mapped mirror's
+// pixel to TAA: a glint of the sun that a few of its texels reflect was found
+// in a frame or two out of 64 (DamagedHelmet, 256², TAA alone, frame mean
+// after 64 frames −3.5 % with one normal, −1.4 % with the grid). Grid points
+// that meet another object, a texel that is no perfect mirror, a reflection
+// below the surface or a blocked one are left out: the frames whose sample
+// falls there take their own path, so the mixture stays the pixel's mean.
+// A 2 x 2 grid kept half the gain. False if no grid point counts.
+const int MIRROR_BOX = 4;
+bool mirror_pixel_box(uvec2 pixel, HitInfo mirror_hit, float cone_width, out vec3 radiance) {
+    radiance = vec3(0.0);
+    float count = 0.0;
+    for (int j = 0; j < MIRROR_BOX; ++j) {
+        for (int i = 0; i < MIRROR_BOX; ++i) {
+            vec3 d = camera_ray_dir(vec2(pixel) + (vec2(i, j) + 0.5 + frame.jitter) / float(MIRROR_BOX));
+            uint seed = pcg_hash(uint(i + MIRROR_BOX * j) ^ (pixel.x * 73856093u) ^ (pixel.y * 19349663u));
+            HitInfo h;
+            if (!trace_closest(frame.cam_position, d, FLT_MAX, seed, h) || h.instance != mirror_hit.instance
+                || h.geometry != mirror_hit.geometry) {
+                continue;
+            }
+            Surface m = surface_at(h, d, cone_width);
+            vec3 n = shading_normal(m, -d);
+            vec3 r = reflect(d, n);
+            if (!is_perfect_mirror(m) || dot(r, n) <= 0.0
+                || !trace_visible(ray_origin_from(m, r), r, FLT_MAX, pcg_hash(seed))) {
+                continue;
+            }
+            vec3 fresnel = m.base_color + (1.0 - m.base_color) * schlick_weight(max(dot(n, -d), 0.0));
+            radiance += fresnel * env_radiance(r);
+            count += 1.0;
+        }
+    }
+    radiance /= max(count, 1.0);
+    return count > 0.0;
+}
+
 // A reflection off smooth glass met by the primary chain: the ray, its weight
 // (the chain's throughput times F) and what its path starts with.
 struct GlassReflection {
@@ -121,6 +163,9 @@ void realtime_pixel(uvec2 pixel) {
     bool bent = false;
     uint max_hops = (SC_MIRRORS || SC_TRANSMISSION) && (frame.signal_flags & SIGNAL_PSR) != 0u ? frame.psr_max_hops : 0u;
     HitInfo hit;
+    // The first surface met, the mirror of a one-hop chain to the sky.
+    HitInfo mirror_hit;
+    float mirror_cone = 0.0;
     Surface s;
     bool found = false;
     // The media the primary ray is in (the camera is in air), and the primary
@@ -148,8 +193,15 @@ void realtime_pixel(uvec2 pixel) {
         if (!trace_closest(ray_origin, ray_dir, FLT_MAX, pcg_hash(rng.state), hit)) {
             if (SC_ENV_MAP) {
                 // The pixel's whole box, as the camera or its mirrors see it
-                // (through glass, the one direction the chain found).
-                direct += throughput * (bent ? env_radiance(ray_dir) : env_pixel_box(pixel, transpose(mirror)));
+                // (through glass, the one direction the chain found; in one
+                // mirror seen directly, with the normals across the box).
+                vec3 box;
+                if (hop == 1u && psr && !bent && passes == 0u
+                    && mirror_pixel_box(pixel, mirror_hit, mirror_cone, box)) {
+                    direct += box;
+                } else {
+                    direct += throughput * (bent ? env_radiance(ray_dir) : env_pixel_box(pixel, transpose(mirror)));
+                }
             }
             break;
         }
@@ -158,6 +210,10 @@ void realtime_pixel(uvec2 pixel) {
         }
         total_t += hit.t;
         cone_width += hit.t * frame.pixel_spread;
+        if (hop == 0u) {
+            mirror_hit = hit;
+            mirror_cone = cone_width;
+        }
         s = surface_at(hit, ray_dir, cone_width);
         primary_crossing = media_crossing(s, primary_media);
         if (primary_crossing.false_hit && passes < MAX_PASSES) {
