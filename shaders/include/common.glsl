@@ -232,4 +232,8 @@ float fresnel_schlick_scalar(float f0, float cos_theta) {
     return f0 + (1.0 - f0) * schlick_weight(cos_theta);
 }
 
+vec3 fresnel_schlick(vec3 f0, float cos_theta) {
+    return f0 + (1.0 - f0) * schlick_weight(cos_theta);
+}
+
 #endif

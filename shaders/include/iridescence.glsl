@@ -56,7 +56,7 @@ vec3 thin_film_fresnel(float cos1, float film_ior, float thickness_nm, vec3 base
     // A vanishing film is no film. (The extension blends the film's IOR to
     // air's there instead, but Schlick's form of an interface between equal
     // media is not zero at oblique views, so that leaves a film.)
-    vec3 bare = base_f0 + (1.0 - base_f0) * schlick_weight(cos1);
+    vec3 bare = fresnel_schlick(base_f0, cos1);
     float presence = smoothstep(0.0, 0.03, thickness_nm);
     if (presence <= 0.0) {
         return bare;
@@ -77,7 +77,7 @@ vec3 thin_film_fresnel(float cos1, float film_ior, float thickness_nm, vec3 base
     // Film-base interface at the refracted angle.
     vec3 base_ior = f0_to_ior(base_f0);
     vec3 f0_23 = ior_to_f0(base_ior, eta2);
-    vec3 r23 = f0_23 + (1.0 - f0_23) * schlick_weight(cos2);
+    vec3 r23 = fresnel_schlick(f0_23, cos2);
     vec3 phi23 = mix(vec3(0.0), vec3(PI), lessThan(base_ior, vec3(eta2)));
     float opd = 2.0 * eta2 * thickness_nm * cos2;
     vec3 phi = phi21 + phi23;

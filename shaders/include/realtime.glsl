@@ -97,7 +97,7 @@ bool mirror_pixel_box(uvec2 pixel, HitInfo mirror_hit, float cone_width, out vec
                 || !trace_visible(ray_origin_from(m, r), r, FLT_MAX, pcg_hash(seed))) {
                 continue;
             }
-            vec3 fresnel = m.base_color + (1.0 - m.base_color) * schlick_weight(max(dot(n, -d), 0.0));
+            vec3 fresnel = fresnel_schlick(m.base_color, max(dot(n, -d), 0.0));
             radiance += fresnel * env_radiance(r);
             count += 1.0;
         }
@@ -243,7 +243,7 @@ void realtime_pixel(uvec2 pixel) {
         if (hop < max_hops && is_perfect_mirror(s) && dot(reflected, n_mirror) > 0.0) {
             // A perfect mirror's BRDF·cos/pdf is its Fresnel term at the view angle.
             float n_dot_v = max(dot(n_mirror, -ray_dir), 0.0);
-            throughput *= s.base_color + (1.0 - s.base_color) * schlick_weight(n_dot_v);
+            throughput *= fresnel_schlick(s.base_color, n_dot_v);
             mirror = mirror * (mat3(1.0) - 2.0 * outerProduct(n_mirror, n_mirror));
             ray_dir = reflected;
             ray_origin = ray_origin_from(s, reflected);
