@@ -40,6 +40,12 @@ vec3 primary_dir(uvec2 pixel) {
     return camera_ray_dir(vec2(pixel) + 0.5 + frame.jitter);
 }
 
+// The angle a pixel spans, at the image's centre (the cone's spread; also
+// where texture prefiltering is off and frame.pixel_spread is 0).
+float camera_pixel_angle() {
+    return atan(2.0 * frame.tan_half_fov_y / float(frame.image_size.y));
+}
+
 // The environment seen through a whole pixel, directly or in the perfect
 // mirrors `mirrors` (the product of their reflections, in the order the ray
 // met them; the box's rays are reflected as the jittered ray's were, so on a
@@ -53,7 +59,7 @@ vec3 primary_dir(uvec2 pixel) {
 // frame's energy, in the sky alone).
 vec3 env_pixel_box(uvec2 pixel, mat3 mirrors) {
     float texel = PI / max(float(frame.env_height), 1.0);
-    float pixel_angle = atan(2.0 * frame.tan_half_fov_y / float(frame.image_size.y));
+    float pixel_angle = camera_pixel_angle();
     int k = int(clamp(ceil(4.0 * pixel_angle / texel), 1.0, 8.0));
     vec3 sum = vec3(0.0);
     for (int j = 0; j < k; ++j) {
@@ -64,27 +70,38 @@ vec3 env_pixel_box(uvec2 pixel, mat3 mirrors) {
     return sum / float(k * k);
 }
 
-// The sky in a perfect mirror seen directly, over the pixel's whole box: a
-// MIRROR_BOX x MIRROR_BOX grid of camera rays, shifted by this frame's jitter
-// so that over the frames the grid covers the box evenly, each traced to the
-// mirror, reflected by the normal found there (normal map included), weighted
-// by the Fresnel term there and looked up in the map if nothing blocks it.
-// One normal per frame (the jittered sample's) left a normal-mapped mirror's
-// pixel to TAA: a glint of the sun that a few of its texels reflect was found
-// in a frame or two out of 64 (DamagedHelmet, 256², TAA alone, frame mean
-// after 64 frames −3.5 % with one normal, −1.4 % with the grid). Grid points
-// that meet another object, a texel that is no perfect mirror, a reflection
-// below the surface or a blocked one are left out: the frames whose sample
-// falls there take their own path, so the mixture stays the pixel's mean.
-// A 2 x 2 grid kept half the gain. False if no grid point counts.
+// The sky in a perfect mirror seen directly, over the pixel's whole box,
+// where the pixel spans several texels of the textures that make the mirror
+// (`texels` wide facing the camera: Surface::mirror_texel_density times the
+// pixel's cone there): a K x K grid of camera rays, K = ceil(texels / 2) up
+// to MIRROR_BOX, shifted by this frame's jitter so that over the frames the
+// grid covers the box evenly, each traced to the mirror, reflected by the
+// normal found there (normal map included), weighted by the Fresnel term
+// there and looked up in the map if nothing blocks it. One normal per frame
+// (the jittered sample's) left a minified normal-mapped mirror to TAA: a
+// glint of the sun that a few of its texels reflect was found in a frame or
+// two out of 64 (DamagedHelmet at 256², about 6 texels a pixel, TAA alone:
+// frame mean after 64 frames −3.5 % with one normal, −1.9 % with the grid).
+// Where the pixel spans two texels or fewer the one normal stands (K = 1:
+// false): the same helmet at 1920x1080 spans about 1.4, and a 4 x 4 grid
+// there bought 1 to 3 % of HDR-FLIP for 65 % more frame time on an H100
+// (counting the cosine of incidence too, which sets K > 1 at grazing pixels,
+// 20 % more). Grid points that meet another object, a texel that is no
+// perfect mirror, a reflection below the surface or a blocked one are left
+// out: the frames whose sample falls there take their own path, so the
+// mixture stays the pixel's mean. False if no grid point counts.
 const int MIRROR_BOX = 4;
-bool mirror_pixel_box(uvec2 pixel, HitInfo mirror_hit, float cone_width, out vec3 radiance) {
+bool mirror_pixel_box(uvec2 pixel, HitInfo mirror_hit, float cone_width, float texels, out vec3 radiance) {
     radiance = vec3(0.0);
+    int k = int(clamp(ceil(0.5 * texels), 1.0, float(MIRROR_BOX)));
+    if (k == 1) {
+        return false;
+    }
     float count = 0.0;
-    for (int j = 0; j < MIRROR_BOX; ++j) {
-        for (int i = 0; i < MIRROR_BOX; ++i) {
-            vec3 d = camera_ray_dir(vec2(pixel) + (vec2(i, j) + 0.5 + frame.jitter) / float(MIRROR_BOX));
-            uint seed = pcg_hash(uint(i + MIRROR_BOX * j) ^ (pixel.x * 73856093u) ^ (pixel.y * 19349663u));
+    for (int j = 0; j < k; ++j) {
+        for (int i = 0; i < k; ++i) {
+            vec3 d = camera_ray_dir(vec2(pixel) + (vec2(i, j) + 0.5 + frame.jitter) / float(k));
+            uint seed = pcg_hash(uint(i + k * j) ^ (pixel.x * 73856093u) ^ (pixel.y * 19349663u));
             HitInfo h;
             if (!trace_closest(frame.cam_position, d, FLT_MAX, seed, h) || h.instance != mirror_hit.instance
                 || h.geometry != mirror_hit.geometry) {
@@ -166,6 +183,7 @@ void realtime_pixel(uvec2 pixel) {
     // The first surface met, the mirror of a one-hop chain to the sky.
     HitInfo mirror_hit;
     float mirror_cone = 0.0;
+    float mirror_texels = 0.0;
     Surface s;
     bool found = false;
     // The media the primary ray is in (the camera is in air), and the primary
@@ -197,7 +215,7 @@ void realtime_pixel(uvec2 pixel) {
                 // mirror seen directly, with the normals across the box).
                 vec3 box;
                 if (hop == 1u && psr && !bent && passes == 0u
-                    && mirror_pixel_box(pixel, mirror_hit, mirror_cone, box)) {
+                    && mirror_pixel_box(pixel, mirror_hit, mirror_cone, mirror_texels, box)) {
                     direct += box;
                 } else {
                     direct += throughput * (bent ? env_radiance(ray_dir) : env_pixel_box(pixel, transpose(mirror)));
@@ -215,6 +233,9 @@ void realtime_pixel(uvec2 pixel) {
             mirror_cone = cone_width;
         }
         s = surface_at(hit, ray_dir, cone_width);
+        if (hop == 0u) {
+            mirror_texels = s.mirror_texel_density * hit.t * camera_pixel_angle();
+        }
         primary_crossing = media_crossing(s, primary_media);
         if (primary_crossing.false_hit && passes < MAX_PASSES) {
             passes++;

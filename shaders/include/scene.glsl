@@ -161,19 +161,23 @@ vec4 sample_slot(MaterialRecord m, int slot, vec2 uv0, vec2 uv1, float lod) {
     return textureLod(textures[nonuniformEXT(t)], transform_uv(m, slot, uv), lod);
 }
 
-// A slot's texture at the mip level of a ray footprint of `footprint_uv`
+// The width in a slot's texels of a ray footprint of `footprint_uv`
 // (footprint width times texels-per-unit-area density, in the units of each
 // texture coordinate set: x for TEXCOORD_0, y for TEXCOORD_1), carried through
 // the slot's KHR_texture_transform: its linear part scales areas by |det|, so
 // widths by its square root (a scale of 1e6 is 1e6 times the footprint; a
 // rotation none).
-vec4 sample_slot_footprint(MaterialRecord m, int slot, vec2 uv0, vec2 uv1, vec2 footprint_uv) {
+float slot_texels(MaterialRecord m, int slot, vec2 footprint_uv) {
     ivec2 ts = textureSize(textures[nonuniformEXT(m.tex[slot])], 0);
     int o = slot * 6;
     float det = m.xform[o + 0] * m.xform[o + 4] - m.xform[o + 1] * m.xform[o + 3];
     float width = (m.texcoord[slot] == 1u ? footprint_uv.y : footprint_uv.x) * sqrt(abs(det));
-    float lod = log2(max(width * sqrt(float(ts.x * ts.y)), 1e-8));
-    return sample_slot(m, slot, uv0, uv1, lod);
+    return width * sqrt(float(ts.x * ts.y));
+}
+
+// The slot's texture at the mip level of that footprint, log2 of its width in texels.
+vec4 sample_slot_footprint(MaterialRecord m, int slot, vec2 uv0, vec2 uv1, vec2 footprint_uv) {
+    return sample_slot(m, slot, uv0, uv1, log2(max(slot_texels(m, slot, footprint_uv), 1e-8)));
 }
 
 // A tangent-space normal texel applied to normal n with world tangent t and
@@ -253,6 +257,11 @@ struct Surface {
     vec3 aniso_t;     // the anisotropy direction (world, in the tangent plane)
     vec3 position_object; // for motion vectors of animated instances
     float position_error; // bound on |position - the exact hit point|, per axis
+    // The texels a footprint one unit wide facing the ray spans here in the
+    // most minified of the textures that make a perfect mirror (base colour,
+    // metal-roughness, normal): 0 without them. Set whether or not texture
+    // prefiltering is on.
+    float mirror_texel_density;
     vec3 emission;  // already zero on back faces of single-sided materials
     uint material;
 };
@@ -331,15 +340,19 @@ Surface surface_at(HitInfo hit, vec3 ray_dir, float cone_width) {
     // Without its own normal texture the coat follows the interpolated normal.
     vec3 coat_n = n;
     vec2 footprint_uv = footprint * density;
+    vec2 unit_uv = density;
     // The interpolated tangent (xyz) and bitangent sign (w): zero where the
     // mesh has none. Normal maps and anisotropy use it.
     vec4 t_obj = w.x * v0.tangent + w.y * v1.tangent + w.z * v2.tangent;
+    float mirror_density = 0.0;
     if (SC_TEXTURES) {
         if (m.tex[SLOT_BASE] >= 0) {
             base *= sample_slot_footprint(m, SLOT_BASE, uv0, uv1, footprint_uv);
+            mirror_density = slot_texels(m, SLOT_BASE, unit_uv);
         }
         if (m.tex[SLOT_MR] >= 0) {
             vec4 mr = sample_slot_footprint(m, SLOT_MR, uv0, uv1, footprint_uv);
+            mirror_density = max(mirror_density, slot_texels(m, SLOT_MR, unit_uv));
             roughness *= mr.g;
             metallic *= mr.b;
         }
@@ -395,6 +408,7 @@ Surface surface_at(HitInfo hit, vec3 ray_dir, float cone_width) {
             if (m.tex[SLOT_NORMAL] >= 0) {
                 vec3 texel = sample_slot_footprint(m, SLOT_NORMAL, uv0, uv1, footprint_uv).xyz;
                 n = normal_mapped(n, texel, m.normal_scale, t_world, sign_w);
+                mirror_density = max(mirror_density, slot_texels(m, SLOT_NORMAL, unit_uv));
             }
         }
     }
@@ -432,6 +446,7 @@ Surface surface_at(HitInfo hit, vec3 ray_dir, float cone_width) {
     s.alpha = max(r * r, 1e-3);
     s.roughness = r;
     s.position_object = p_obj;
+    s.mirror_texel_density = mirror_density;
     bool emits = s.front_face || (m.flags & MAT_DOUBLE_SIDED) != 0u;
     s.emission = emits ? emission : vec3(0.0);
     s.material = g.material;
