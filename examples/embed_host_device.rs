@@ -2,12 +2,15 @@
 //!
 //! The host creates the instance, device, queue, command pool, fence and its
 //! own target image with plain ash, enabling only what the README's
-//! "Embedding" section lists. Every frame it records into its own command
-//! buffer: a clear of its target (its own pass), vk-denoise's real-time frame
-//! (which copies the final picture into the target, taking it over in the
-//! clear's state and handing it back ready for a transfer read), and a copy of
-//! the target into its readback buffer; it submits with its own fence. The
-//! last frame is written as PNG.
+//! "Embedding" section lists. It runs two frames in flight, as engines do:
+//! each frame slot has its command buffer and fence, and a slot is reused
+//! once its fence signalled (`frame_completed` tells vk-denoise so). Every
+//! frame it records into the slot's command buffer: a clear of its target
+//! (its own pass), vk-denoise's real-time frame (which copies the final
+//! picture into the target, taking it over in the clear's state and handing
+//! it back ready for a transfer read), and a copy of the target into its
+//! readback buffer; it submits with the slot's fence. The last frame is
+//! written as PNG.
 //!
 //! ```sh
 //! cargo run --release --example embed_host_device -- [SCENE.gltf] [--size WxH] [--frames N] [--out FILE.png]
@@ -26,6 +29,9 @@ use vk_denoise::gpu::graph::ImageState;
 use vk_denoise::gpu::requirements::DeviceFeatures;
 use vk_denoise::gpu::{GpuContext, HostHandles, Image};
 use vk_denoise::render::{GpuScene, HostTarget, RealtimeRenderer, RealtimeSettings};
+
+/// Frames the host lets run on the GPU while it records the next.
+const FRAMES_IN_FLIGHT: usize = 2;
 
 /// Validation messages of error or warning severity.
 static VALIDATION_MESSAGES: AtomicU32 = AtomicU32::new(0);
@@ -291,15 +297,18 @@ fn main() -> Result<()> {
             None,
         )
     }?;
-    let cmd = unsafe {
+    let cmds = unsafe {
         d.allocate_command_buffers(
             &vk::CommandBufferAllocateInfo::default()
                 .command_pool(pool)
                 .level(vk::CommandBufferLevel::PRIMARY)
-                .command_buffer_count(1),
+                .command_buffer_count(FRAMES_IN_FLIGHT as u32),
         )
-    }?[0];
-    let fence = unsafe { d.create_fence(&vk::FenceCreateInfo::default(), None) }?;
+    }?;
+    let mut fences = Vec::new();
+    for _ in 0..FRAMES_IN_FLIGHT {
+        fences.push(unsafe { d.create_fence(&vk::FenceCreateInfo::default(), None) }?);
+    }
 
     // vk-denoise on the host's device.
     let ctx = Arc::new(GpuContext::from_host(HostHandles {
@@ -312,6 +321,7 @@ fn main() -> Result<()> {
         instance_api_version: vk::API_VERSION_1_2,
         enabled_extensions: host.extensions.iter().map(|e| CString::from(*e)).collect(),
         enabled_features: host.features,
+        frames_in_flight: FRAMES_IN_FLIGHT as u32,
     })?);
     let scene = match &args.scene {
         Some(path) => vk_denoise::scene::load_gltf(std::path::Path::new(path))?,
@@ -344,7 +354,18 @@ fn main() -> Result<()> {
         layer_count: 1,
     };
 
+    let mut timings = None;
     for frame in 0..args.frames {
+        let slot = frame as usize % FRAMES_IN_FLIGHT;
+        let (cmd, fence) = (cmds[slot], fences[slot]);
+        if frame as usize >= FRAMES_IN_FLIGHT {
+            // The slot's last frame: waited for, then confirmed.
+            unsafe {
+                d.wait_for_fences(&[fence], true, u64::MAX)?;
+                d.reset_fences(&[fence])?;
+            }
+            timings = Some(renderer.frame_completed()?);
+        }
         unsafe {
             d.reset_command_buffer(cmd, vk::CommandBufferResetFlags::empty())?;
             d.begin_command_buffer(
@@ -441,18 +462,21 @@ fn main() -> Result<()> {
                 &[vk::SubmitInfo::default().command_buffers(&cmds)],
                 fence,
             )?;
-            d.wait_for_fences(&[fence], true, u64::MAX)?;
-            d.reset_fences(&[fence])?;
         }
-        let timings = renderer.frame_completed()?;
-        if frame + 1 == args.frames {
-            let gpu_ms: f64 = timings.passes.iter().map(|p| p.1).sum();
-            println!(
-                "frame {}: {} rays, {gpu_ms:.1} ms of vk-denoise GPU time",
-                frame + 1,
-                timings.rays
-            );
-        }
+    }
+    // The frames still in flight, oldest first.
+    let in_flight = (args.frames as usize).min(FRAMES_IN_FLIGHT);
+    for k in 0..in_flight {
+        let slot = (args.frames as usize - in_flight + k) % FRAMES_IN_FLIGHT;
+        unsafe { d.wait_for_fences(&[fences[slot]], true, u64::MAX) }?;
+        timings = Some(renderer.frame_completed()?);
+    }
+    if let Some(t) = timings {
+        let gpu_ms: f64 = t.passes.iter().map(|p| p.1).sum();
+        println!(
+            "frame {}: {} rays, {gpu_ms:.1} ms of vk-denoise GPU time",
+            args.frames, t.rays
+        );
     }
 
     // The last frame, as the host read it back.
@@ -475,7 +499,9 @@ fn main() -> Result<()> {
     drop(ctx);
     unsafe {
         d.device_wait_idle()?;
-        d.destroy_fence(fence, None);
+        for f in fences {
+            d.destroy_fence(f, None);
+        }
         d.destroy_command_pool(pool, None);
         d.destroy_buffer(readback, None);
         d.free_memory(readback_memory, None);

@@ -38,6 +38,7 @@ fn handles_of(host: &GpuContext) -> HostHandles {
             ray_tracing_pipeline: host.caps.ray_tracing_pipeline,
             ..DeviceFeatures::REQUIRED
         },
+        frames_in_flight: host.frames_in_flight(),
     }
 }
 
@@ -533,8 +534,8 @@ fn applied_settings_do_only_what_the_change_needs() {
             ..none
         }
     );
-    // A denoiser setting recreates the denoiser only; another denoiser brings
-    // its packing (images anew); a size recreates both.
+    // A denoiser setting is taken in place (a_denoiser_setting_is_taken_in_place);
+    // another denoiser brings its packing (images anew); a size recreates both.
     let mut tuned = fewer_bounces.clone();
     let defaults = RelaxSettings::default();
     tuned.denoiser = Some(DenoiserSettings::Relax(RelaxSettings {
@@ -542,9 +543,12 @@ fn applied_settings_do_only_what_the_change_needs() {
         ..defaults
     }));
     let change = r.apply(&tuned).unwrap();
-    assert!(
-        change.denoiser_recreated && !change.images_recreated,
-        "{change:?}"
+    assert_eq!(
+        change,
+        SettingsChange {
+            denoiser_updated: true,
+            ..none
+        }
     );
     let reblur = tuned
         .clone()
@@ -690,6 +694,138 @@ fn resources_are_retired_by_fences_not_device_waits() {
     unsafe {
         device.destroy_fence(fence, None);
         device.destroy_command_pool(pool, None);
+    }
+    common::assert_no_validation_errors(&ctx);
+}
+
+/// Frames in flight: three real-time frames recorded and submitted back to
+/// back, the host waiting for none of them (and, with two frames in flight,
+/// for the first before the third, as an engine's frame loop does), give
+/// the same pictures bit for bit as frames waited for one at a time, with
+/// each denoiser; what the executor, the timer and the NaN watch write per
+/// frame has a copy per frame in flight. Synchronization validation clean.
+#[test]
+fn frames_in_flight_render_what_frames_one_at_a_time_render() {
+    use vk_denoise::denoise::DenoiserSettings;
+    use vk_denoise::gpu::ContextDesc;
+    use vk_denoise::render::RealtimeSettings;
+    let denoisers = [
+        None,
+        Some(DenoiserSettings::Reblur(Default::default())),
+        Some(DenoiserSettings::Relax(Default::default())),
+    ];
+    for fif in [2, 3] {
+        let ctx = Arc::new(
+            GpuContext::new(&ContextDesc {
+                frames_in_flight: fif,
+                ..Default::default()
+            })
+            .expect("a context"),
+        );
+        for denoiser in &denoisers {
+            let settings = RealtimeSettings::new(32, 32).with_denoiser(*denoiser);
+            let alone = common::host_frames(&ctx, settings.clone(), 3, false);
+            let waits = ctx.device_waits();
+            let in_flight = common::host_frames(&ctx, settings, 3, true);
+            assert_eq!(
+                ctx.device_waits(),
+                waits,
+                "a host within its frames in flight needs no device wait"
+            );
+            for (i, (a, b)) in alone.iter().zip(&in_flight).enumerate() {
+                assert!(
+                    a == b,
+                    "frame {i} with {fif} frames in flight and {denoiser:?} differs from the frame rendered alone"
+                );
+            }
+            // The frames differ from one another (the test would see a frame
+            // that rewrote another's constants).
+            assert!(alone[0] != alone[2]);
+        }
+        common::assert_no_validation_errors(&ctx);
+    }
+}
+
+/// A context's frames in flight are checked at creation: 0 or more than
+/// the most it takes is an error naming the setting.
+#[test]
+fn frames_in_flight_out_of_range_is_refused_by_name() {
+    use vk_denoise::gpu::{ContextDesc, MAX_FRAMES_IN_FLIGHT};
+    for n in [0, MAX_FRAMES_IN_FLIGHT + 1] {
+        let e = GpuContext::new(&ContextDesc {
+            frames_in_flight: n,
+            ..Default::default()
+        })
+        .err()
+        .expect("refused");
+        assert!(e.to_string().contains("frames_in_flight"), "{e}");
+    }
+}
+
+/// A setting of the running denoiser (reblur's and relax's) is taken in
+/// place: nothing is allocated, the history stays (a change made and undone
+/// before the next frame leaves that frame exactly what it would have been),
+/// and the next frame uses it (it differs from an unchanged twin's).
+#[test]
+fn a_denoiser_setting_is_taken_in_place() {
+    use vk_denoise::denoise::{DenoiserSettings, ReblurSettings, RelaxSettings};
+    use vk_denoise::render::{RealtimeSettings, SettingsChange, Signal};
+    let (_lock, ctx) = common::gpu();
+    let scene = cornell_box();
+    let camera = scene.camera(None).unwrap();
+    let relax = RelaxSettings::default();
+    let reblur = ReblurSettings::default();
+    let cases = [
+        (
+            DenoiserSettings::Relax(relax),
+            DenoiserSettings::Relax(RelaxSettings {
+                phi_luminance: relax.phi_luminance * 8.0,
+                atrous_iterations: relax.atrous_iterations + 1,
+                ..relax
+            }),
+        ),
+        (
+            DenoiserSettings::Reblur(reblur),
+            DenoiserSettings::Reblur(ReblurSettings {
+                max_blur_radius: reblur.max_blur_radius * 3.0,
+                ..reblur
+            }),
+        ),
+    ];
+    for (base, changed) in cases {
+        let start = RealtimeSettings::new(24, 24).with_denoiser(Some(base));
+        let tuned = start.clone().with_denoiser(Some(changed));
+        let mut a = common::realtime_renderer(&ctx, &scene, start.clone());
+        let mut twin = common::realtime_renderer(&ctx, &scene, start.clone());
+        for _ in 0..4 {
+            a.render_frame(&camera).unwrap();
+            twin.render_frame(&camera).unwrap();
+        }
+        let (bytes, allocations) = (ctx.allocated_bytes(), ctx.live_allocations());
+        let in_place = SettingsChange {
+            denoiser_updated: true,
+            ..SettingsChange::default()
+        };
+        assert_eq!(a.apply(&tuned).unwrap(), in_place, "{changed:?}");
+        assert_eq!(a.apply(&start).unwrap(), in_place);
+        assert_eq!(ctx.allocated_bytes(), bytes, "{changed:?} allocated");
+        assert_eq!(ctx.live_allocations(), allocations);
+        a.render_frame(&camera).unwrap();
+        twin.render_frame(&camera).unwrap();
+        let denoised = Signal::OutDiffRadianceHitDist;
+        assert_eq!(
+            common::read_rgb(&mut a, denoised).pixels,
+            common::read_rgb(&mut twin, denoised).pixels,
+            "{changed:?}: the history must survive a setting change"
+        );
+        assert_eq!(a.apply(&tuned).unwrap(), in_place);
+        a.render_frame(&camera).unwrap();
+        twin.render_frame(&camera).unwrap();
+        assert_ne!(
+            common::read_rgb(&mut a, denoised).pixels,
+            common::read_rgb(&mut twin, denoised).pixels,
+            "{changed:?} must take effect from the next frame"
+        );
     }
     common::assert_no_validation_errors(&ctx);
 }

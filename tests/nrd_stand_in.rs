@@ -618,3 +618,30 @@ fn nrd_failures_are_typed_errors_and_leak_nothing() {
     drop(r);
     common::assert_no_validation_errors(&ctx);
 }
+
+/// Frames in flight with the NRD backend: three frames recorded and
+/// submitted back to back on a context made for three frames in flight give
+/// the pictures of frames waited for one at a time (the executor's
+/// descriptor pools and constants have a copy per frame in flight).
+#[test]
+fn nrd_frames_in_flight_render_what_frames_one_at_a_time_render() {
+    if !stand_in_linked() {
+        return;
+    }
+    let _serial = serial();
+    let ctx = Arc::new(
+        GpuContext::new(&vk_denoise::gpu::ContextDesc {
+            frames_in_flight: 3,
+            ..Default::default()
+        })
+        .expect("a context"),
+    );
+    for denoiser in [with_validation(false), with_validation(true)] {
+        let settings = RealtimeSettings::new(SIZE, SIZE).with_denoiser(Some(denoiser));
+        let alone = common::host_frames(&ctx, settings.clone(), 3, false);
+        let in_flight = common::host_frames(&ctx, settings, 3, true);
+        assert!(alone == in_flight, "{denoiser:?}: frames in flight differ");
+        assert!(alone[0] != alone[2]);
+    }
+    common::assert_no_validation_errors(&ctx);
+}

@@ -336,10 +336,16 @@ pub struct Executor {
     set1: Arc<Set1Layout>,
     permanent: Vec<Image>,
     transient: Vec<Image>,
+    /// The frames' constants: one region of `max_dispatches` slots per frame
+    /// in flight, used in turn as the descriptor pools are.
     constants: Buffer,
     constant_stride: u64,
     max_dispatches: u32,
-    pool: vk::DescriptorPool,
+    /// One descriptor pool per frame in flight ([`GpuContext::frames_in_flight`]):
+    /// a frame's sets are reset only when the frame that used them has run.
+    pools: Vec<vk::DescriptorPool>,
+    /// The pool and constant region the next recorded frame takes.
+    slot: usize,
     pub width: u32,
     pub height: u32,
 }
@@ -410,10 +416,11 @@ impl Executor {
         let align = props.limits.min_uniform_buffer_offset_alignment.max(16);
         let constant_stride =
             (desc.constant_buffer_max_size.max(16) as u64).div_ceil(align) * align;
+        let frames = ctx.frames_in_flight().max(1) as u64;
         let constants = Buffer::new(
             &ctx,
             "denoiser constants",
-            constant_stride * max_dispatches as u64,
+            constant_stride * max_dispatches as u64 * frames,
             vk::BufferUsageFlags::UNIFORM_BUFFER,
             MemoryLocation::CpuToGpu,
         )?;
@@ -442,15 +449,6 @@ impl Executor {
                 descriptor_count: max_dispatches,
             },
         ];
-        let pool = unsafe {
-            d.create_descriptor_pool(
-                &vk::DescriptorPoolCreateInfo::default()
-                    .max_sets(2 * max_dispatches)
-                    .pool_sizes(&sizes),
-                None,
-            )
-        }
-        .vk("vkCreateDescriptorPool")?;
         let mut ex = Self {
             ctx: ctx.clone(),
             pipelines: Vec::new(),
@@ -460,10 +458,24 @@ impl Executor {
             constants,
             constant_stride,
             max_dispatches,
-            pool,
+            pools: Vec::new(),
+            slot: 0,
             width,
             height,
         };
+        // Made one by one into `ex`, so that on a failure Drop destroys those made.
+        for _ in 0..frames {
+            let pool = unsafe {
+                d.create_descriptor_pool(
+                    &vk::DescriptorPoolCreateInfo::default()
+                        .max_sets(2 * max_dispatches)
+                        .pool_sizes(&sizes),
+                    None,
+                )
+            }
+            .vk("vkCreateDescriptorPool")?;
+            ex.pools.push(pool);
+        }
         for spec in &desc.pipelines {
             ex.pipelines
                 .push(ctx.shared(spec.key(), || PipelineObjects::new(&ctx, spec, &ex.set1))?);
@@ -517,7 +529,8 @@ impl Executor {
     /// Records one frame's dispatches into `cmd`; `user` resolves IN_*/OUT_*
     /// ids to the caller's images and `graph` is the caller's frame graph (so
     /// barriers follow from what earlier passes did to those images). The
-    /// dispatches' descriptor sets stay valid until the next call.
+    /// dispatches' descriptor sets and constants are this frame's own until
+    /// [`GpuContext::frames_in_flight`] more frames were recorded.
     pub fn record(
         &mut self,
         cmd: vk::CommandBuffer,
@@ -533,9 +546,12 @@ impl Executor {
             )));
         }
         let ctx = self.ctx.clone();
+        let slot = self.slot;
+        let pool = self.pools[slot];
+        self.slot = (slot + 1) % self.pools.len();
         unsafe {
             ctx.device
-                .reset_descriptor_pool(self.pool, vk::DescriptorPoolResetFlags::empty())
+                .reset_descriptor_pool(pool, vk::DescriptorPoolResetFlags::empty())
         }
         .vk("vkResetDescriptorPool")?;
         // Resolve every dispatch's images and write its descriptor sets.
@@ -579,7 +595,7 @@ impl Executor {
             let pair = unsafe {
                 ctx.device.allocate_descriptor_sets(
                     &vk::DescriptorSetAllocateInfo::default()
-                        .descriptor_pool(self.pool)
+                        .descriptor_pool(pool)
                         .set_layouts(&layouts),
                 )
             }
@@ -599,7 +615,8 @@ impl Executor {
                 }
             }
             w0.apply(&ctx, pair[0]);
-            let offset = k as u64 * self.constant_stride;
+            let offset =
+                (slot as u64 * self.max_dispatches as u64 + k as u64) * self.constant_stride;
             self.constants.write(offset as usize, disp.constants);
             DescriptorWriter::default()
                 .uniform_buffer_range(
@@ -670,8 +687,8 @@ impl Drop for Executor {
     fn drop(&mut self) {
         let ctx = self.ctx.clone();
         ctx.retire();
-        unsafe {
-            ctx.device.destroy_descriptor_pool(self.pool, None);
+        for pool in self.pools.drain(..) {
+            unsafe { ctx.device.destroy_descriptor_pool(pool, None) };
         }
         // The pool images and the constant buffer free themselves after this;
         // the pipelines and layouts are the context's (see `PipelineObjects`).

@@ -234,6 +234,14 @@ pub trait DenoiserBackend {
     }
     /// Forget the history (camera cut); the next frame starts from its input.
     fn reset_history(&mut self);
+    /// Takes `settings` from the next recorded frame, keeping the history
+    /// and making nothing anew, where they are this denoiser's kind and
+    /// change only what its frames' constants carry: true then; false (and
+    /// nothing changed) where the denoiser must be created anew.
+    fn update(&mut self, settings: &DenoiserSettings) -> bool {
+        let _ = settings;
+        false
+    }
     /// Device memory of the denoiser's own images (permanent + transient pools).
     fn memory_bytes(&self) -> u64;
     /// The per-pixel history lengths the last recorded frame wrote, for debug

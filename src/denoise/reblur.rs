@@ -14,8 +14,8 @@
 //! factor and the specular lobe and shrink as the history grows.
 use super::executor::{Access, Description, Dispatch, ResourceRef, TextureSpec};
 use super::{
-    resource, CameraConstants, DenoiseFrame, DenoisedSignals, DenoiserBackend, FrameHistory,
-    HistoryLength,
+    resource, CameraConstants, DenoiseFrame, DenoisedSignals, DenoiserBackend, DenoiserSettings,
+    FrameHistory, HistoryLength,
 };
 use crate::gpu::graph::FrameGraph;
 use crate::gpu::{GpuContext, GpuResult, Image};
@@ -251,6 +251,16 @@ impl DenoiserBackend for ReblurDenoiser {
 
     fn signals(&self) -> DenoisedSignals {
         self.signals
+    }
+
+    fn update(&mut self, settings: &DenoiserSettings) -> bool {
+        match settings {
+            DenoiserSettings::Reblur(s) => {
+                self.settings = *s;
+                true
+            }
+            _ => false,
+        }
     }
 
     fn reset_history(&mut self) {

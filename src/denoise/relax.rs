@@ -6,8 +6,8 @@
 //! and it is described in the executor's NRD-shaped form.
 use super::executor::{Access, Description, Dispatch, ResourceRef, TextureSpec};
 use super::{
-    resource, CameraConstants, DenoiseFrame, DenoisedSignals, DenoiserBackend, FrameHistory,
-    HistoryLength,
+    resource, CameraConstants, DenoiseFrame, DenoisedSignals, DenoiserBackend, DenoiserSettings,
+    FrameHistory, HistoryLength,
 };
 use crate::gpu::graph::FrameGraph;
 use crate::gpu::{GpuContext, GpuResult, Image};
@@ -195,6 +195,16 @@ impl DenoiserBackend for RelaxDenoiser {
 
     fn signals(&self) -> DenoisedSignals {
         self.signals
+    }
+
+    fn update(&mut self, settings: &DenoiserSettings) -> bool {
+        match settings {
+            DenoiserSettings::Relax(s) => {
+                self.settings = *s;
+                true
+            }
+            _ => false,
+        }
     }
 
     fn reset_history(&mut self) {

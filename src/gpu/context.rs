@@ -64,6 +64,22 @@ pub struct ContextDesc {
     pub instance_extensions: Vec<&'static CStr>,
     /// Extra device extensions (VK_KHR_swapchain for a window).
     pub device_extensions: Vec<&'static CStr>,
+    /// How many recorded frames may be unfinished on the GPU at once
+    /// ([`GpuContext::frames_in_flight`]); 1 to [`MAX_FRAMES_IN_FLIGHT`].
+    pub frames_in_flight: u32,
+}
+
+/// The most frames in flight a context takes.
+pub const MAX_FRAMES_IN_FLIGHT: u32 = 8;
+
+fn check_frames_in_flight(n: u32) -> GpuResult<()> {
+    if (1..=MAX_FRAMES_IN_FLIGHT).contains(&n) {
+        Ok(())
+    } else {
+        Err(GpuError::Unsupported(format!(
+            "frames_in_flight is {n}: it must be 1 to {MAX_FRAMES_IN_FLIGHT}"
+        )))
+    }
 }
 
 impl Default for ContextDesc {
@@ -75,6 +91,7 @@ impl Default for ContextDesc {
             device_index: None,
             instance_extensions: Vec::new(),
             device_extensions: Vec::new(),
+            frames_in_flight: 2,
         }
     }
 }
@@ -162,6 +179,9 @@ pub struct HostHandles {
     pub enabled_extensions: Vec<std::ffi::CString>,
     /// The features the device was created with.
     pub enabled_features: DeviceFeatures,
+    /// How many of the host's recorded frames may be unfinished on the GPU
+    /// at once ([`GpuContext::frames_in_flight`]): 2 or 3 in most engines.
+    pub frames_in_flight: u32,
 }
 
 /// A context's allocator, shared with the buffers and images it made so
@@ -227,6 +247,7 @@ pub struct GpuContext {
     stats: Arc<ValidationStats>,
     validation_enabled: bool,
     owns_device: bool,
+    frames_in_flight: u32,
     /// Command buffers recorded for a caller (a host engine, the viewer)
     /// whose completion the caller has not confirmed
     /// ([`GpuContext::work_completed`]); while there are any, releasing a
@@ -307,6 +328,7 @@ fn inspect_device(
 impl GpuContext {
     /// Creates an instance and device of our own.
     pub fn new(desc: &ContextDesc) -> GpuResult<Self> {
+        check_frames_in_flight(desc.frames_in_flight)?;
         let entry = unsafe { ash::Entry::load() }.map_err(|e| GpuError::Loader(e.to_string()))?;
         let layers = unsafe { entry.enumerate_instance_layer_properties() }
             .vk("vkEnumerateInstanceLayerProperties")?;
@@ -428,6 +450,7 @@ impl GpuContext {
             stats,
             validation,
             true,
+            desc.frames_in_flight,
         )
     }
 
@@ -553,6 +576,7 @@ impl GpuContext {
     /// ([`crate::gpu::requirements`]): anything missing is an error naming each
     /// missing extension, feature and property, and nothing is created.
     pub fn from_host(host: HostHandles) -> GpuResult<Self> {
+        check_frames_in_flight(host.frames_in_flight)?;
         let extensions: Vec<&CStr> = host
             .enabled_extensions
             .iter()
@@ -600,6 +624,7 @@ impl GpuContext {
             Arc::default(),
             false,
             false,
+            host.frames_in_flight,
         )
     }
 
@@ -618,6 +643,7 @@ impl GpuContext {
         stats: Arc<ValidationStats>,
         validation_enabled: bool,
         owns_device: bool,
+        frames_in_flight: u32,
     ) -> GpuResult<Self> {
         let mut as_props = vk::PhysicalDeviceAccelerationStructurePropertiesKHR::default();
         let mut rt_props = vk::PhysicalDeviceRayTracingPipelinePropertiesKHR::default();
@@ -698,6 +724,7 @@ impl GpuContext {
             stats,
             validation_enabled,
             owns_device,
+            frames_in_flight,
             unconfirmed_recordings: Mutex::new(std::collections::HashSet::new()),
             device_waits: std::sync::atomic::AtomicU64::new(0),
             shared: Mutex::new(SharedObjects::default()),
@@ -805,6 +832,18 @@ impl GpuContext {
         ValidationCounter(self.stats.clone())
     }
 
+    /// How many recorded frames may be unfinished on the GPU at once: what
+    /// a pass writes from the host for a frame (its constants, its
+    /// descriptor sets) has this many copies, used in turn, so recording
+    /// frame N + k rewrites frame N's only for k = frames_in_flight. The
+    /// caller waits for frame N before recording frame N + frames_in_flight
+    /// (as an engine waits on the fence of the frame slot it reuses).
+    /// Images shared by the frames (histories, signals) are ordered by the
+    /// queue: frames run in the order recorded.
+    pub fn frames_in_flight(&self) -> u32 {
+        self.frames_in_flight
+    }
+
     /// Whether the Khronos validation layer is active on this context.
     pub fn validation_enabled(&self) -> bool {
         self.validation_enabled
@@ -875,6 +914,20 @@ impl GpuContext {
         self.unconfirmed_recordings
             .lock()
             .unwrap_or_else(|p| p.into_inner())
+    }
+
+    /// Whether work recorded into a caller's command buffer may still be
+    /// running (not yet confirmed complete).
+    pub(crate) fn unconfirmed_work(&self) -> bool {
+        !self.recordings().is_empty()
+    }
+
+    /// Tells vk-denoise that what it recorded into `cmd` has completed (the
+    /// caller waited on that submission's fence), where other command
+    /// buffers may still run: one frame of several in flight
+    /// ([`Self::frames_in_flight`]).
+    pub fn work_completed_in(&self, cmd: vk::CommandBuffer) {
+        self.recordings().remove(&cmd);
     }
 
     /// Tells vk-denoise that everything it recorded into the caller's

@@ -25,10 +25,18 @@ pub struct Image {
     /// What its texels may hold, for the NaN watch ([`crate::gpu::NanWatch`]).
     pub values: ValueRange,
     allocation: Option<Allocation>,
+    /// Unique among the images of this process: handles are reused once
+    /// destroyed, serials never are.
+    serial: u64,
     device: ash::Device,
     /// Its context's allocator (None for an external image, whose memory is
     /// someone else's).
     allocator: Option<SharedAllocator>,
+}
+
+fn next_serial() -> u64 {
+    static NEXT: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+    NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed)
 }
 
 /// What an image's texels may legitimately hold, which the NaN watch checks
@@ -120,6 +128,7 @@ impl Image {
             usage,
             values: ValueRange::of_format(format),
             allocation: Some(allocation),
+            serial: next_serial(),
             device: ctx.device.clone(),
             allocator: Some(ctx.shared_allocator()),
         };
@@ -159,9 +168,16 @@ impl Image {
             usage: vk::ImageUsageFlags::empty(),
             values: ValueRange::Unchecked,
             allocation: None,
+            serial: next_serial(),
             device: ctx.device.clone(),
             allocator: None,
         }
+    }
+
+    /// A number no other image of this process has had (what a cache of
+    /// objects made for an image is keyed by, as its handles may be reused).
+    pub(crate) fn serial(&self) -> u64 {
+        self.serial
     }
 
     /// The colour subresource range of `mip_levels` levels, one layer.

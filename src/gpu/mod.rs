@@ -14,7 +14,10 @@ mod timer;
 
 pub use buffer::Buffer;
 pub(crate) use context::SharedObject;
-pub use context::{Backend, ContextDesc, DeviceCaps, GpuContext, HostHandles, ValidationCounter};
+pub use context::{
+    Backend, ContextDesc, DeviceCaps, GpuContext, HostHandles, ValidationCounter,
+    MAX_FRAMES_IN_FLIGHT,
+};
 pub use image::{upload_image, Image, ValueRange};
 pub use nan_watch::{NanCount, NanWatch};
 pub(crate) use pipeline::create_compute_pipeline;

@@ -59,10 +59,15 @@ pub struct NanWatch {
     layout: vk::PipelineLayout,
     watch: vk::Pipeline,
     inject: vk::Pipeline,
-    sets: HashMap<vk::ImageView, vk::DescriptorSet>,
+    /// By image serial ([`Image::serial`]): a destroyed image's set is never
+    /// handed to another image that got its handles.
+    sets: HashMap<u64, vk::DescriptorSet>,
     counts: Buffer,
+    /// The counts already reported, while frames in flight keep the counts
+    /// buffer from being zeroed.
+    reported: Vec<u32>,
     slots: Vec<(&'static str, String)>,
-    slot_of: HashMap<(&'static str, vk::Image), u32>,
+    slot_of: HashMap<(&'static str, u64), u32>,
     inject_after: Option<String>,
     /// Watch dispatches skipped because the slots or sets ran out.
     overflow: u32,
@@ -159,6 +164,7 @@ impl NanWatch {
             inject,
             sets: HashMap::new(),
             counts,
+            reported: Vec::new(),
             slots: Vec::new(),
             slot_of: HashMap::new(),
             inject_after: None,
@@ -181,7 +187,7 @@ impl NanWatch {
 
     fn set_for(&mut self, image: &Image) -> Option<vk::DescriptorSet> {
         let ctx = &*self.ctx;
-        if let Some(s) = self.sets.get(&image.view) {
+        if let Some(s) = self.sets.get(&image.serial()) {
             return Some(*s);
         }
         if self.sets.len() as u32 >= MAX_SETS {
@@ -200,12 +206,12 @@ impl NanWatch {
             .storage_image(0, image.view)
             .storage_buffer(1, self.counts.raw)
             .apply(ctx, set);
-        self.sets.insert(image.view, set);
+        self.sets.insert(image.serial(), set);
         Some(set)
     }
 
     fn slot_for(&mut self, pass: &'static str, image: &Image) -> Option<u32> {
-        if let Some(s) = self.slot_of.get(&(pass, image.raw)) {
+        if let Some(s) = self.slot_of.get(&(pass, image.serial())) {
             return Some(*s);
         }
         let slot = self.slots.len() as u32;
@@ -213,7 +219,7 @@ impl NanWatch {
             return None;
         }
         self.slots.push((pass, image.name.clone()));
-        self.slot_of.insert((pass, image.raw), slot);
+        self.slot_of.insert((pass, image.serial()), slot);
         Some(slot)
     }
 
@@ -268,39 +274,57 @@ impl NanWatch {
     }
 
     /// The counts since the last call (read after the submission's fence),
-    /// every watched (pass, image) listed, clean ones included; then zeroes
-    /// them and releases the descriptor sets, so images destroyed since are
-    /// never referenced. Call it once a frame, with nothing in flight.
+    /// every watched (pass, image) listed, clean ones included. With nothing
+    /// else in flight it then zeroes them and releases the descriptor sets
+    /// and slots; while a caller's later frames may still run
+    /// ([`GpuContext::frames_in_flight`]) they stay, and the next call reports
+    /// what was counted since this one (a frame still running may have
+    /// counted part of its own by now: its rest comes with the next call).
     /// Watch dispatches skipped for lack of slots are an error rather than
     /// silently missing counts.
     pub fn take_counts(&mut self) -> GpuResult<Vec<NanCount>> {
         let raw = self.counts.read();
         let word = |i: usize| {
-            raw.get(4 * i..4 * i + 4)
-                .map_or(0, |b| u32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+            let now = raw
+                .get(4 * i..4 * i + 4)
+                .map_or(0, |b| u32::from_le_bytes([b[0], b[1], b[2], b[3]]));
+            (
+                now,
+                now.wrapping_sub(self.reported.get(i).copied().unwrap_or(0)),
+            )
         };
-        let out = self
-            .slots
-            .iter()
-            .enumerate()
-            .map(|(i, (pass, image))| NanCount {
+        let mut totals = Vec::with_capacity(4 * self.slots.len());
+        let mut out = Vec::with_capacity(self.slots.len());
+        for (i, (pass, image)) in self.slots.iter().enumerate() {
+            let [nan, inf, negative] = [0, 1, 2].map(|c| {
+                let (now, new) = word(4 * i + c);
+                totals.push(now);
+                new
+            });
+            totals.push(0);
+            out.push(NanCount {
                 pass,
                 image: image.clone(),
-                nan: word(4 * i),
-                inf: word(4 * i + 1),
-                negative: word(4 * i + 2),
-            })
-            .collect();
-        self.counts.write(0, &vec![0u8; SLOTS as usize * 16]);
-        self.slots.clear();
-        self.slot_of.clear();
-        self.sets.clear();
-        unsafe {
-            self.ctx
-                .device
-                .reset_descriptor_pool(self.pool, vk::DescriptorPoolResetFlags::empty())
+                nan,
+                inf,
+                negative,
+            });
         }
-        .vk("vkResetDescriptorPool")?;
+        if self.ctx.unconfirmed_work() {
+            self.reported = totals;
+        } else {
+            self.counts.write(0, &vec![0u8; SLOTS as usize * 16]);
+            self.reported.clear();
+            self.slots.clear();
+            self.slot_of.clear();
+            self.sets.clear();
+            unsafe {
+                self.ctx
+                    .device
+                    .reset_descriptor_pool(self.pool, vk::DescriptorPoolResetFlags::empty())
+            }
+            .vk("vkResetDescriptorPool")?;
+        }
         if std::mem::take(&mut self.overflow) > 0 {
             return Err(GpuError::Unsupported(format!(
                 "the NaN watch ran out of its {SLOTS} slots or {MAX_SETS} descriptor sets"

@@ -3,11 +3,15 @@ use super::{GpuContext, GpuResult, VkContext};
 use ash::vk;
 
 /// GPU timestamps around passes: begin/end scopes in a command buffer,
-/// read back in milliseconds after the submission completed.
+/// read back in milliseconds after the submission completed. One region of
+/// queries per frame in flight ([`GpuContext::frames_in_flight`]), used in
+/// turn, so a frame's timestamps survive the recording of the next ones.
 pub struct GpuTimer {
     pool: vk::QueryPool,
     capacity: u32,
-    names: Vec<&'static str>,
+    /// The scopes of each region; `slot` is the one being recorded.
+    names: Vec<Vec<&'static str>>,
+    slot: usize,
     period_ns: f64,
     valid_mask: u64,
     device: ash::Device,
@@ -16,15 +20,17 @@ pub struct GpuTimer {
 impl GpuTimer {
     /// A timer of at most `max_scopes` scopes per command buffer.
     pub fn new(ctx: &GpuContext, max_scopes: u32) -> GpuResult<Self> {
+        let regions = ctx.frames_in_flight().max(1) as usize;
         let info = vk::QueryPoolCreateInfo::default()
             .query_type(vk::QueryType::TIMESTAMP)
-            .query_count(max_scopes * 2);
+            .query_count(max_scopes * 2 * regions as u32);
         let pool = unsafe { ctx.device.create_query_pool(&info, None) }.vk("vkCreateQueryPool")?;
         let bits = ctx.caps.timestamp_valid_bits;
         Ok(Self {
             pool,
             capacity: max_scopes,
-            names: Vec::new(),
+            names: vec![Vec::new(); regions],
+            slot: regions - 1,
             period_ns: ctx.caps.timestamp_period_ns as f64,
             valid_mask: if bits >= 64 {
                 u64::MAX
@@ -40,31 +46,38 @@ impl GpuTimer {
         self.valid_mask != 0
     }
 
-    /// Starts a new set of scopes, recording the query reset into `cmd`
-    /// (before any scope of it): no hostQueryReset needed, so a host's device
-    /// does not have to enable it, and the reset is ordered with the GPU's
-    /// earlier use of the queries.
-    pub fn reset(&mut self, cmd: vk::CommandBuffer) {
+    /// Starts a new set of scopes in the next region, recording its query
+    /// reset into `cmd` (before any scope of it): no hostQueryReset needed,
+    /// so a host's device does not have to enable it, and the reset is
+    /// ordered with the GPU's earlier use of the queries. Returns the region,
+    /// for [`Self::read_ms_of`].
+    pub fn reset(&mut self, cmd: vk::CommandBuffer) -> usize {
+        self.slot = (self.slot + 1) % self.names.len();
         unsafe {
             self.device
-                .cmd_reset_query_pool(cmd, self.pool, 0, self.capacity * 2)
+                .cmd_reset_query_pool(cmd, self.pool, self.first_query(), self.capacity * 2)
         };
-        self.names.clear();
+        self.names[self.slot].clear();
+        self.slot
+    }
+
+    fn first_query(&self) -> u32 {
+        self.slot as u32 * self.capacity * 2
     }
 
     /// Records the start of a scope; returns its index, or None when full.
     pub fn begin(&mut self, cmd: vk::CommandBuffer, name: &'static str) -> Option<u32> {
-        let i = self.names.len() as u32;
+        let i = self.names[self.slot].len() as u32;
         if i >= self.capacity || !self.supported() {
             return None;
         }
-        self.names.push(name);
+        self.names[self.slot].push(name);
         unsafe {
             self.device.cmd_write_timestamp(
                 cmd,
                 vk::PipelineStageFlags::TOP_OF_PIPE,
                 self.pool,
-                i * 2,
+                self.first_query() + i * 2,
             )
         };
         Some(i)
@@ -78,7 +91,7 @@ impl GpuTimer {
                     cmd,
                     vk::PipelineStageFlags::BOTTOM_OF_PIPE,
                     self.pool,
-                    i * 2 + 1,
+                    self.first_query() + i * 2 + 1,
                 )
             };
         }
@@ -86,21 +99,26 @@ impl GpuTimer {
 
     /// Milliseconds per scope of the last submitted recording.
     pub fn read_ms(&self) -> GpuResult<Vec<(&'static str, f64)>> {
-        if self.names.is_empty() {
+        self.read_ms_of(self.slot)
+    }
+
+    /// Milliseconds per scope of region `slot` (from [`Self::reset`]), once
+    /// the submission that recorded it completed.
+    pub fn read_ms_of(&self, slot: usize) -> GpuResult<Vec<(&'static str, f64)>> {
+        let Some(names) = self.names.get(slot).filter(|n| !n.is_empty()) else {
             return Ok(Vec::new());
-        }
-        let mut data = vec![0u64; self.names.len() * 2];
+        };
+        let mut data = vec![0u64; names.len() * 2];
         unsafe {
             self.device.get_query_pool_results(
                 self.pool,
-                0,
+                slot as u32 * self.capacity * 2,
                 &mut data,
                 vk::QueryResultFlags::TYPE_64 | vk::QueryResultFlags::WAIT,
             )
         }
         .vk("vkGetQueryPoolResults")?;
-        Ok(self
-            .names
+        Ok(names
             .iter()
             .enumerate()
             .map(|(i, n)| {

@@ -317,7 +317,7 @@ impl DisplayPass {
             .bind(hs, ImageUse::StorageRead)
             .bind(reference.unwrap_or(placeholder_f32), ImageUse::StorageRead)
             .bind(output, ImageUse::StorageWrite);
-        self.kernels.write(&ctx, &bindings)?;
+        self.kernels.write_next(&ctx, &bindings)?;
 
         // With TAA off its image is not written: the frame is the composition.
         let view = if settings.view == DisplayView::Taa && !taa_on {
@@ -367,7 +367,7 @@ impl DisplayPass {
             Work::Dispatch {
                 pipeline: self.kernels.pipelines[0],
                 layout: self.kernels.layout,
-                set: self.kernels.set,
+                set: self.kernels.set(),
                 push,
                 groups: [w.div_ceil(8), h.div_ceil(8), 1],
             },

@@ -618,7 +618,11 @@ pub struct StorageImageKernels {
     pub count: u32,
     pub set_layout: vk::DescriptorSetLayout,
     pub pool: vk::DescriptorPool,
-    pub set: vk::DescriptorSet,
+    /// One set per frame in flight ([`GpuContext::frames_in_flight`]): a
+    /// pass that binds other images each frame writes the next one
+    /// ([`Self::write_next`]) while earlier frames may still read theirs.
+    sets: Vec<vk::DescriptorSet>,
+    current: usize,
     pub layout: vk::PipelineLayout,
     /// One per shader given to `new`, in that order.
     pub pipelines: Vec<vk::Pipeline>,
@@ -636,7 +640,8 @@ impl StorageImageKernels {
             count,
             set_layout: vk::DescriptorSetLayout::null(),
             pool: vk::DescriptorPool::null(),
-            set: vk::DescriptorSet::null(),
+            sets: Vec::new(),
+            current: 0,
             layout: vk::PipelineLayout::null(),
             pipelines: Vec::new(),
         };
@@ -675,28 +680,29 @@ impl StorageImageKernels {
             )
         }
         .vk("vkCreateDescriptorSetLayout")?;
+        let frames = ctx.frames_in_flight().max(1);
         let sizes = [vk::DescriptorPoolSize {
             ty: vk::DescriptorType::STORAGE_IMAGE,
-            descriptor_count: count,
+            descriptor_count: count * frames,
         }];
         self.pool = unsafe {
             d.create_descriptor_pool(
                 &vk::DescriptorPoolCreateInfo::default()
-                    .max_sets(1)
+                    .max_sets(frames)
                     .pool_sizes(&sizes),
                 None,
             )
         }
         .vk("vkCreateDescriptorPool")?;
-        let layouts = [self.set_layout];
-        self.set = unsafe {
+        let layouts = vec![self.set_layout; frames as usize];
+        self.sets = unsafe {
             d.allocate_descriptor_sets(
                 &vk::DescriptorSetAllocateInfo::default()
                     .descriptor_pool(self.pool)
                     .set_layouts(&layouts),
             )
         }
-        .vk("vkAllocateDescriptorSets")?[0];
+        .vk("vkAllocateDescriptorSets")?;
         self.layout = pipeline_layout(ctx, self.set_layout, push_bytes)?;
         for shader in shaders {
             let p = compute_pipeline(ctx, self.layout, *shader, features)?;
@@ -705,9 +711,35 @@ impl StorageImageKernels {
         Ok(())
     }
 
-    /// Points the set at `bindings` (binding i at the i-th image); they must
-    /// be as many as the set has.
+    /// The set the next dispatch binds.
+    pub fn set(&self) -> vk::DescriptorSet {
+        self.sets[self.current]
+    }
+
+    /// Points every set at `bindings` (binding i at the i-th image; they must
+    /// be as many as the set has), for bindings that stay from frame to
+    /// frame; written while no frame that uses the sets is in flight.
     pub fn write(&self, ctx: &GpuContext, bindings: &StorageBindings) -> GpuResult<()> {
+        for &set in &self.sets {
+            self.write_set(ctx, set, bindings)?;
+        }
+        Ok(())
+    }
+
+    /// Moves on to the next set and points it at `bindings`, for a pass
+    /// whose images change from frame to frame: the sets of the other frames
+    /// in flight stay as they were.
+    pub fn write_next(&mut self, ctx: &GpuContext, bindings: &StorageBindings) -> GpuResult<()> {
+        self.current = (self.current + 1) % self.sets.len().max(1);
+        self.write_set(ctx, self.set(), bindings)
+    }
+
+    fn write_set(
+        &self,
+        ctx: &GpuContext,
+        set: vk::DescriptorSet,
+        bindings: &StorageBindings,
+    ) -> GpuResult<()> {
         if bindings.len() != self.count {
             return Err(GpuError::Unsupported(format!(
                 "{} storage images bound to a set of {}",
@@ -722,7 +754,7 @@ impl StorageImageKernels {
             .fold(DescriptorWriter::default(), |w, (i, (image, _))| {
                 w.storage_image(i as u32, image.view)
             })
-            .apply(ctx, self.set);
+            .apply(ctx, set);
         Ok(())
     }
 

@@ -307,7 +307,7 @@ impl PostPasses {
         let dispatch = |pipeline| Work::Dispatch {
             pipeline,
             layout: self.kernels.layout,
-            set: self.kernels.set,
+            set: self.kernels.set(),
             push,
             groups,
         };

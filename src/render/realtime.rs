@@ -330,8 +330,11 @@ impl RealtimeSettings {
     /// differs between `self` and `other`: then the history is stale.
     fn signals_differ(&self, other: &Self) -> bool {
         let mut a = self.clone();
-        // Everything but what only composition, the post passes or the watch read.
+        // Everything but what only composition, the post passes, the watch
+        // or the denoiser read (another denoiser brings its packing, which
+        // the signals do depend on).
         a.post = other.post;
+        a.denoiser = other.denoiser;
         a.compose_noisy = other.compose_noisy;
         a.nan_watch = other.nan_watch;
         a != *other
@@ -479,9 +482,14 @@ struct PostOutput {
 pub struct SettingsChange {
     /// The images were created anew (another size or signal packing).
     pub images_recreated: bool,
-    /// The denoiser was created anew (another size, denoiser or denoiser setting).
+    /// The denoiser was created anew (another size or denoiser, or a setting
+    /// it cannot take in place).
     pub denoiser_recreated: bool,
-    /// The frame's signals change: the history restarted.
+    /// The denoiser took new settings in place: its history, images and
+    /// pipelines stay, nothing is allocated ([`crate::denoise::DenoiserBackend::update`]).
+    pub denoiser_updated: bool,
+    /// The frame's signals changed or the denoiser was created anew: the
+    /// history restarted.
     pub history_reset: bool,
 }
 
@@ -656,6 +664,10 @@ pub struct RealtimeRenderer {
     state: Option<FrameState>,
     frame_counter: u32,
     frame_passes: Vec<&'static str>,
+    /// The caller's command buffers this renderer recorded frames into whose
+    /// completion [`Self::frame_completed`] has not confirmed yet, oldest first.
+    /// With each, the timer's region its timestamps went to.
+    in_flight: std::collections::VecDeque<(vk::CommandBuffer, usize)>,
 }
 
 impl RealtimeRenderer {
@@ -738,6 +750,7 @@ impl RealtimeRenderer {
             state: None,
             frame_counter: 0,
             frame_passes: Vec::new(),
+            in_flight: std::collections::VecDeque::new(),
         };
         if nan_watch {
             let ctx = r.ctx.clone();
@@ -851,6 +864,7 @@ impl RealtimeRenderer {
             return Ok(());
         }
         self.ctx.retire();
+        self.in_flight.clear();
         self.scene = scene;
         self.reset_history();
         // Frames number from 0 again, as in a new renderer (same jitter and
@@ -867,12 +881,14 @@ impl RealtimeRenderer {
 
     /// Runs with `new` from the next frame on, doing only what the change
     /// calls for: images are created anew for another size or signal
-    /// packing, the denoiser for another size, denoiser or denoiser
-    /// setting, and the history restarts whenever the frame's signals would
+    /// packing, the denoiser for another size or denoiser (or a setting it
+    /// cannot take in place: NRD's), while another setting of reblur or relax
+    /// is taken in place, history kept and nothing allocated. The history
+    /// restarts with a new denoiser and whenever the frame's signals would
     /// differ from those it holds (anything but the post-processing, the
-    /// noisy composition and the NaN watch). Changes of the post settings
-    /// alone take effect without a reset (TAA restarts its own history when
-    /// it is switched back on).
+    /// noisy composition, the denoiser's settings and the NaN watch).
+    /// Changes of the post settings alone take effect without a reset (TAA
+    /// restarts its own history when it is switched back on).
     ///
     /// On an error the renderer keeps running: with `new`'s settings but
     /// without a denoiser if only the denoiser failed, else unchanged.
@@ -897,13 +913,25 @@ impl RealtimeRenderer {
         }
         let resized = (new.width, new.height) != (old.width, old.height);
         let packing_kind = |s: &RealtimeSettings| matches!(s.packing, SignalPacking::Relax);
+        let images_recreated = resized || packing_kind(new) != packing_kind(&old);
+        // Another setting of the same denoiser: taken in place where it can be.
+        let denoiser_updated = !images_recreated
+            && new.denoiser != old.denoiser
+            && match (self.denoiser.as_mut(), &new.denoiser) {
+                (Some(d), Some(s)) => d.update(s),
+                _ => false,
+            };
+        let denoiser_recreated = resized || (new.denoiser != old.denoiser && !denoiser_updated);
         let change = SettingsChange {
-            images_recreated: resized || packing_kind(new) != packing_kind(&old),
-            denoiser_recreated: resized || new.denoiser != old.denoiser,
-            history_reset: new.signals_differ(&old),
+            images_recreated,
+            denoiser_recreated,
+            denoiser_updated,
+            // A new denoiser starts without a history, and so does TAA with it.
+            history_reset: new.signals_differ(&old) || denoiser_recreated,
         };
         if change.images_recreated || change.denoiser_recreated {
             self.ctx.retire();
+            self.in_flight.clear();
         }
         if new.nan_watch && !old.nan_watch {
             let ctx = self.ctx.clone();
@@ -937,7 +965,7 @@ impl RealtimeRenderer {
             // NaN watch follows what the new denoiser writes.
             self.watch_denoised_specular();
         }
-        if change.history_reset || change.denoiser_recreated {
+        if change.history_reset {
             self.reset_history();
         }
         result
@@ -1055,15 +1083,19 @@ impl RealtimeRenderer {
     pub fn render_frame(&mut self, camera: &Camera) -> GpuResult<FrameTimings> {
         let ctx = self.ctx.clone();
         ctx.submit_and_wait(|cmd| self.record(cmd, camera, None))?;
-        self.frame_results()
+        // Waited for: not a frame in flight.
+        let region = self.in_flight.pop_back().map(|f| f.1);
+        self.frame_results(region)
     }
 
     /// Records one frame seen from `camera` into `cmd`, a command buffer of
     /// the caller's in the recording state and outside a render pass, which
     /// the caller submits on the context's queue with its own semaphores and
-    /// fence. The frame's constants are written in the command stream, so the
-    /// next frame may be recorded before this one ran; the renderer's images
-    /// are shared by its frames, so they must run in the order recorded.
+    /// fence. Up to [`GpuContext::frames_in_flight`] frames may be recorded
+    /// and submitted before the first of them ran: what each writes from the
+    /// host (constants, descriptor sets) is its own until that many more were
+    /// recorded. The renderer's images are shared by its frames, so they must
+    /// run in the order recorded.
     /// With a `target`, the final display-referred picture
     /// ([`Signal::Final`], RGBA8 sRGB-encoded) is also copied into the host's
     /// image (copied when it has the same size and format, else blitted:
@@ -1077,9 +1109,16 @@ impl RealtimeRenderer {
         camera: &Camera,
         target: Option<&HostTarget>,
     ) -> GpuResult<()> {
+        // A frame past the context's frames in flight would reuse what the
+        // oldest unconfirmed one may still read: wait for the device instead
+        // (correct, only slower; confirm frames with `frame_completed`).
+        if self.in_flight.len() >= self.ctx.frames_in_flight() as usize {
+            self.ctx.retire();
+            self.in_flight.clear();
+        }
         let frame = self.next_frame(camera);
         self.graph.take_pass_log();
-        self.timer.reset(cmd);
+        let timer_region = self.timer.reset(cmd);
         // The stages, each taking what the earlier ones produced.
         let traced = self.trace(cmd, &frame)?;
         let denoised = self.denoise(cmd, &frame, &traced)?;
@@ -1098,6 +1137,7 @@ impl RealtimeRenderer {
         );
         self.frame_passes = self.graph.take_pass_log();
         self.state = Some(frame.state);
+        self.in_flight.push_back((cmd, timer_region));
         Ok(())
     }
 
@@ -1362,22 +1402,45 @@ impl RealtimeRenderer {
         graph.release_image(&ctx, cmd, t.image, t.after);
     }
 
-    /// The timings and counters of the last recorded frame; call once its
-    /// submission completed (the timestamps are waited for).
-    /// It also tells the context that the caller's recorded work completed
-    /// ([`GpuContext::work_completed`]).
+    /// Call once the oldest frame recorded and not yet confirmed completed
+    /// (its submission's fence signalled): tells the context so
+    /// ([`GpuContext::work_completed`], for that frame's command buffer
+    /// alone), and returns that frame's pass timings with the counters of
+    /// the last frame that ran (with frames in flight, a later frame's rays
+    /// may have replaced its own).
     pub fn frame_completed(&mut self) -> GpuResult<FrameTimings> {
-        // The caller waited for its submission: what it recorded is done.
-        self.ctx.work_completed();
-        self.frame_results()
+        let oldest = self.in_flight.pop_front();
+        match oldest {
+            Some((cmd, _)) => self.ctx.work_completed_in(cmd),
+            None => self.ctx.work_completed(),
+        }
+        self.frame_results(oldest.map(|f| f.1))
     }
 
-    /// The last frame's timings and counters, read back.
-    fn frame_results(&mut self) -> GpuResult<FrameTimings> {
+    /// [`Self::frame_completed`] for the frame recorded into `cmd`, for a
+    /// host that confirms its frame slots by command buffer (a slot may
+    /// hold no frame of this renderer's: then only the context is told).
+    pub fn frame_completed_in(&mut self, cmd: vk::CommandBuffer) -> GpuResult<FrameTimings> {
+        let frame = self
+            .in_flight
+            .iter()
+            .position(|f| f.0 == cmd)
+            .and_then(|i| self.in_flight.remove(i));
+        self.ctx.work_completed_in(cmd);
+        self.frame_results(frame.map(|f| f.1))
+    }
+
+    /// The timings of the frame whose timestamps went to timer region
+    /// `region` (the last recorded one's without), the counters of the last
+    /// frame that ran.
+    fn frame_results(&mut self, region: Option<usize>) -> GpuResult<FrameTimings> {
         let rays = self.counter.read_u32(0) as u64;
         let sanitized = self.counter.read_u32(4) as u64;
         Ok(FrameTimings {
-            passes: self.timer.read_ms()?,
+            passes: match region {
+                Some(r) => self.timer.read_ms_of(r)?,
+                None => self.timer.read_ms()?,
+            },
             rays,
             sanitized,
             nan_watch: self.graph.take_nan_counts()?,

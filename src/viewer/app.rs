@@ -252,10 +252,11 @@ impl Viewer {
         let renderer = RealtimeRenderer::new(ctx.clone(), gpu_scene, o.backend, settings.clone())?;
         let display = DisplayPass::new(ctx.clone())?;
         eprintln!(
-            "viewer: {} on {} ({} backend, validation {})",
+            "viewer: {} on {} ({} backend, {} frames in flight, validation {})",
             o.scene.name,
             ctx.caps.device_name,
             renderer.backend.name(),
+            ctx.frames_in_flight(),
             if ctx.validation_enabled() {
                 "on"
             } else {
@@ -281,7 +282,7 @@ impl Viewer {
             ctx.device.clone(),
             swapchain.ui_pass,
             egui_ash_renderer::Options {
-                in_flight_frames: 1,
+                in_flight_frames: ctx.frames_in_flight() as usize,
                 srgb_framebuffer: swapchain.is_srgb(),
                 ..Default::default()
             },

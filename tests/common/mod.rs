@@ -1,5 +1,6 @@
 //! Helpers shared by the integration tests.
 #![allow(dead_code)]
+use ash::vk;
 use std::path::PathBuf;
 use std::sync::{Arc, Mutex, OnceLock};
 use vk_denoise::gpu::{ContextDesc, GpuContext};
@@ -328,4 +329,128 @@ pub fn load_png(path: &std::path::Path) -> vk_denoise::image_io::RgbImage {
         .map(|p| std::array::from_fn(|i| vk_denoise::image_io::srgb_to_linear(p[i] as f32 / 255.0)))
         .collect();
     vk_denoise::image_io::RgbImage::new(img.width(), img.height(), pixels).expect("image")
+}
+
+/// The final picture of `frames` real-time frames, each copied into a target
+/// image of its own by a host command buffer. `back_to_back`: every frame is
+/// submitted at once, the host waiting only where the context's frames in
+/// flight are all taken (the renderer waits for itself past them); otherwise
+/// each frame is waited for before the next is recorded.
+pub fn host_frames(
+    ctx: &Arc<GpuContext>,
+    settings: vk_denoise::render::RealtimeSettings,
+    frames: usize,
+    back_to_back: bool,
+) -> Vec<Vec<u8>> {
+    use vk_denoise::gpu::{graph::ImageState, Image};
+    use vk_denoise::render::HostTarget;
+    let scene = vk_denoise::scene::cornell::cornell_box();
+    let camera = scene.camera(None).unwrap();
+    let (w, h) = (settings.width, settings.height);
+    let mut r = realtime_renderer(ctx, &scene, settings);
+    let device = &ctx.device;
+    let pool = unsafe {
+        device.create_command_pool(
+            &vk::CommandPoolCreateInfo::default()
+                .queue_family_index(ctx.queue_family_index)
+                .flags(vk::CommandPoolCreateFlags::RESET_COMMAND_BUFFER),
+            None,
+        )
+    }
+    .unwrap();
+    let cmds = unsafe {
+        device.allocate_command_buffers(
+            &vk::CommandBufferAllocateInfo::default()
+                .command_pool(pool)
+                .command_buffer_count(frames as u32),
+        )
+    }
+    .unwrap();
+    let fences: Vec<vk::Fence> = (0..frames)
+        .map(|_| unsafe { device.create_fence(&vk::FenceCreateInfo::default(), None) }.unwrap())
+        .collect();
+    let extent = vk::Extent2D {
+        width: w,
+        height: h,
+    };
+    let targets: Vec<Image> = (0..frames)
+        .map(|_| {
+            Image::new(
+                ctx,
+                "host target",
+                extent,
+                vk::Format::R8G8B8A8_UNORM,
+                // Storage too: an image's view needs a usage that views serve.
+                vk::ImageUsageFlags::TRANSFER_DST
+                    | vk::ImageUsageFlags::TRANSFER_SRC
+                    | vk::ImageUsageFlags::STORAGE,
+                1,
+            )
+            .unwrap()
+        })
+        .collect();
+    let after = ImageState {
+        layout: vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
+        access: vk::AccessFlags::TRANSFER_READ,
+        stage: vk::PipelineStageFlags::TRANSFER,
+    };
+    let fif = ctx.frames_in_flight() as usize;
+    let wait = |i: usize, r: &mut vk_denoise::render::RealtimeRenderer| unsafe {
+        device
+            .wait_for_fences(&[fences[i]], true, u64::MAX)
+            .unwrap();
+        r.frame_completed().unwrap();
+    };
+    let mut waited = 0;
+    for i in 0..frames {
+        if back_to_back && i >= fif + waited {
+            // The host's own frame loop: its oldest slot's fence.
+            wait(waited, &mut r);
+            waited += 1;
+        }
+        unsafe {
+            device
+                .begin_command_buffer(cmds[i], &vk::CommandBufferBeginInfo::default())
+                .unwrap();
+        }
+        let target = HostTarget {
+            image: &targets[i],
+            before: ImageState {
+                layout: vk::ImageLayout::UNDEFINED,
+                access: vk::AccessFlags::empty(),
+                stage: vk::PipelineStageFlags::TOP_OF_PIPE,
+            },
+            after,
+        };
+        r.record(cmds[i], &camera, Some(&target)).unwrap();
+        unsafe {
+            device.end_command_buffer(cmds[i]).unwrap();
+            let c = [cmds[i]];
+            let submit = [vk::SubmitInfo::default().command_buffers(&c)];
+            device.queue_submit(ctx.queue, &submit, fences[i]).unwrap();
+        }
+        if !back_to_back {
+            wait(i, &mut r);
+            waited += 1;
+        }
+    }
+    for i in waited..frames {
+        wait(i, &mut r);
+    }
+    let pictures = targets
+        .iter()
+        .map(|t| {
+            r.graph_mut().import_image(t, after);
+            r.graph_mut().read_image(ctx, t, 4).unwrap()
+        })
+        .collect();
+    drop(targets);
+    drop(r);
+    unsafe {
+        for f in fences {
+            device.destroy_fence(f, None);
+        }
+        device.destroy_command_pool(pool, None);
+    }
+    pictures
 }

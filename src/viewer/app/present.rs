@@ -48,14 +48,29 @@ fn fit(area: vk::Rect2D, picture: vk::Extent2D) -> vk::Rect2D {
     }
 }
 
-/// The frame's command buffer and its synchronisation, released together
-/// (also when the viewer fails half-way through its creation).
-pub(super) struct FrameSync {
-    pub(super) ctx: Arc<GpuContext>,
-    pub(super) command_pool: vk::CommandPool,
+/// One frame slot: its command buffer, the fence its submission signals and
+/// the semaphore its swapchain image is acquired with. A slot is reused
+/// once its fence signalled, so as many frames run on the GPU as the
+/// context has frames in flight ([`GpuContext::frames_in_flight`]).
+pub(super) struct FrameSlot {
     pub(super) cmd: vk::CommandBuffer,
     pub(super) fence: vk::Fence,
     pub(super) acquired: vk::Semaphore,
+    /// Its frame holds a real-time frame of the renderer's, to confirm.
+    pub(super) realtime: bool,
+    /// egui textures this slot's frame stopped using: freed once it ran
+    /// (the frame before it may still draw them until then).
+    pub(super) textures_to_free: Vec<egui::TextureId>,
+}
+
+/// The frame slots and their synchronisation, released together (also when
+/// the viewer fails half-way through its creation).
+pub(super) struct FrameSync {
+    pub(super) ctx: Arc<GpuContext>,
+    pub(super) command_pool: vk::CommandPool,
+    pub(super) slots: Vec<FrameSlot>,
+    /// The slot the next frame takes.
+    pub(super) next: usize,
     /// One per swapchain image: presentation may still wait on the last one.
     pub(super) rendered: Vec<vk::Semaphore>,
 }
@@ -72,28 +87,46 @@ impl FrameSync {
             )
         }
         .vk("vkCreateCommandPool")?;
-        // Null handles are skipped by Drop, so each step can fail on its own.
+        // Each step can fail on its own: Drop releases what was made.
         let mut sync = Self {
             ctx: ctx.clone(),
             command_pool,
-            cmd: vk::CommandBuffer::null(),
-            fence: vk::Fence::null(),
-            acquired: vk::Semaphore::null(),
+            slots: Vec::new(),
+            next: 0,
             rendered: Vec::new(),
         };
-        sync.cmd = unsafe {
-            d.allocate_command_buffers(
-                &vk::CommandBufferAllocateInfo::default()
-                    .command_pool(command_pool)
-                    .level(vk::CommandBufferLevel::PRIMARY)
-                    .command_buffer_count(1),
-            )
+        for _ in 0..ctx.frames_in_flight() {
+            let cmd = unsafe {
+                d.allocate_command_buffers(
+                    &vk::CommandBufferAllocateInfo::default()
+                        .command_pool(command_pool)
+                        .level(vk::CommandBufferLevel::PRIMARY)
+                        .command_buffer_count(1),
+                )
+            }
+            .vk("vkAllocateCommandBuffers")?[0];
+            // Signalled: the first wait on a slot returns at once.
+            let fence = unsafe {
+                d.create_fence(
+                    &vk::FenceCreateInfo::default().flags(vk::FenceCreateFlags::SIGNALED),
+                    None,
+                )
+            }
+            .vk("vkCreateFence")?;
+            let slot = FrameSlot {
+                cmd,
+                fence,
+                acquired: vk::Semaphore::null(),
+                realtime: false,
+                textures_to_free: Vec::new(),
+            };
+            sync.slots.push(slot);
+            let acquired = unsafe { d.create_semaphore(&vk::SemaphoreCreateInfo::default(), None) }
+                .vk("vkCreateSemaphore")?;
+            if let Some(s) = sync.slots.last_mut() {
+                s.acquired = acquired;
+            }
         }
-        .vk("vkAllocateCommandBuffers")?[0];
-        sync.fence =
-            unsafe { d.create_fence(&vk::FenceCreateInfo::default(), None) }.vk("vkCreateFence")?;
-        sync.acquired = unsafe { d.create_semaphore(&vk::SemaphoreCreateInfo::default(), None) }
-            .vk("vkCreateSemaphore")?;
         Ok(sync)
     }
 
@@ -120,13 +153,13 @@ impl Drop for FrameSync {
             for s in self.rendered.drain(..) {
                 d.destroy_semaphore(s, None);
             }
-            if self.acquired != vk::Semaphore::null() {
-                d.destroy_semaphore(self.acquired, None);
+            for slot in self.slots.drain(..) {
+                if slot.acquired != vk::Semaphore::null() {
+                    d.destroy_semaphore(slot.acquired, None);
+                }
+                d.destroy_fence(slot.fence, None);
             }
-            if self.fence != vk::Fence::null() {
-                d.destroy_fence(self.fence, None);
-            }
-            // Frees the command buffer with it.
+            // Frees the command buffers with it.
             d.destroy_command_pool(self.command_pool, None);
         }
     }
@@ -239,39 +272,51 @@ impl Viewer {
             .map_err(ui_err)?;
 
         let cpu_start = Instant::now();
+        // This frame's slot: the frame it held last has run once its fence
+        // signalled (the frame after it may still be running).
+        let d = self.ctx.device.clone();
+        let slot = self.sync.next;
+        let (cmd, fence, acquired) = {
+            let s = &self.sync.slots[slot];
+            (s.cmd, s.fence, s.acquired)
+        };
+        unsafe { d.wait_for_fences(&[fence], true, u64::MAX) }.vk("vkWaitForFences")?;
+        if std::mem::take(&mut self.sync.slots[slot].realtime) {
+            self.passes = self.renderer.frame_completed_in(cmd)?.passes;
+        } else {
+            self.ctx.work_completed_in(cmd);
+        }
+        for id in std::mem::take(&mut self.sync.slots[slot].textures_to_free) {
+            self.egui_renderer.free_textures(&[id]).map_err(ui_err)?;
+        }
         self.apply_settings()?;
         if self.controller.fly(&mut self.camera, self.input.keys, dt) {
             self.restart();
         }
 
-        match self.ui.mode {
-            RenderMode::Realtime => {
-                let t = self.renderer.render_frame(&self.camera)?;
-                self.passes = t.passes;
-                if self.ui.auto_exposure && self.frames_shown % AUTO_EXPOSURE_INTERVAL == 0 {
-                    self.meter_exposure()?;
-                }
-            }
-            // Recorded into this frame's command buffer, before the display.
-            RenderMode::Reference => self.passes.clear(),
-        }
-
-        // Display, blit, UI, present.
-        let Some(index) = self.swapchain.acquire(self.sync.acquired)? else {
+        // The frame, display, blit, UI, present, in the slot's command buffer.
+        let Some(index) = self.swapchain.acquire(acquired)? else {
             self.swapchain_stale = true;
             return Ok(());
         };
         let display_settings = self.display_settings();
-        let d = self.ctx.device.clone();
         unsafe {
-            d.reset_command_buffer(self.sync.cmd, vk::CommandBufferResetFlags::empty())
+            d.reset_command_buffer(cmd, vk::CommandBufferResetFlags::empty())
                 .vk("vkResetCommandBuffer")?;
             d.begin_command_buffer(
-                self.sync.cmd,
+                cmd,
                 &vk::CommandBufferBeginInfo::default()
                     .flags(vk::CommandBufferUsageFlags::ONE_TIME_SUBMIT),
             )
             .vk("vkBeginCommandBuffer")?;
+        }
+        let realtime = self.ui.mode == RenderMode::Realtime;
+        if realtime {
+            self.renderer.record(cmd, &self.camera, None)?;
+            self.sync.slots[slot].realtime = true;
+        } else {
+            // Recorded below, before the display.
+            self.passes.clear();
         }
         let capture = match (&self.window_shot, self.swapchain.readable) {
             (Some(_), true) => {
@@ -296,7 +341,7 @@ impl Viewer {
             _ => None,
         };
         if self.ui.mode == RenderMode::Reference {
-            self.record_reference(self.sync.cmd)?;
+            self.record_reference(cmd)?;
         }
         // The accumulation is the reference renderer's: the display's graph
         // takes it over for the pass and hands it back as it found it.
@@ -311,17 +356,13 @@ impl Viewer {
         if let Some(a) = accumulation {
             self.renderer.graph_mut().import_image(a.image, handover);
         }
-        self.display.record(
-            self.sync.cmd,
-            &mut self.renderer,
-            &display_settings,
-            accumulation,
-        )?;
+        self.display
+            .record(cmd, &mut self.renderer, &display_settings, accumulation)?;
         if let Some(a) = accumulation {
             let ctx = self.ctx.clone();
             self.renderer
                 .graph_mut()
-                .release_image(&ctx, self.sync.cmd, a.image, handover);
+                .release_image(&ctx, cmd, a.image, handover);
         }
         let Some(picture) = self.display.output() else {
             return Err(ViewerError::Unsupported(
@@ -341,7 +382,7 @@ impl Viewer {
             graph.forget_image(target);
             graph.record(
                 &ctx,
-                self.sync.cmd,
+                cmd,
                 Pass::new(
                     "clear window",
                     Work::ClearColor {
@@ -357,7 +398,7 @@ impl Viewer {
             let scaled = picture.extent != shown.extent;
             graph.record(
                 &ctx,
-                self.sync.cmd,
+                cmd,
                 Pass::new(
                     "blit to window",
                     Work::Blit {
@@ -381,7 +422,7 @@ impl Viewer {
             let result = &mut ui_result;
             graph.record(
                 &ctx,
-                self.sync.cmd,
+                cmd,
                 Pass::new(
                     "ui",
                     Work::Commands {
@@ -406,7 +447,7 @@ impl Viewer {
             if let (Some(_), Some(buffer)) = (&self.window_shot, capture.as_ref()) {
                 graph.record(
                     &ctx,
-                    self.sync.cmd,
+                    cmd,
                     Pass::new(
                         "window capture",
                         Work::CopyImageToBuffer {
@@ -419,14 +460,14 @@ impl Viewer {
                 );
                 graph.record(
                     &ctx,
-                    self.sync.cmd,
+                    cmd,
                     Pass::host_read("host read capture", buffer.raw),
                     None,
                 );
             }
             graph.record(
                 &ctx,
-                self.sync.cmd,
+                cmd,
                 Pass::new(
                     "present",
                     Work::Commands {
@@ -441,10 +482,9 @@ impl Viewer {
         ui_result.map_err(ui_err)?;
         let rendered = self.sync.rendered[index as usize];
         unsafe {
-            d.end_command_buffer(self.sync.cmd)
-                .vk("vkEndCommandBuffer")?;
-            let cmds = [self.sync.cmd];
-            let waits = [self.sync.acquired];
+            d.end_command_buffer(cmd).vk("vkEndCommandBuffer")?;
+            let cmds = [cmd];
+            let waits = [acquired];
             // The whole submission waits for the image: it holds only display work.
             let stages = [vk::PipelineStageFlags::ALL_COMMANDS];
             let signals = [rendered];
@@ -453,21 +493,22 @@ impl Viewer {
                 .wait_dst_stage_mask(&stages)
                 .command_buffers(&cmds)
                 .signal_semaphores(&signals)];
-            d.queue_submit(self.ctx.queue, &submit, self.sync.fence)
+            d.reset_fences(&[fence]).vk("vkResetFences")?;
+            d.queue_submit(self.ctx.queue, &submit, fence)
                 .vk("vkQueueSubmit")?;
         }
+        self.sync.next = (slot + 1) % self.sync.slots.len();
         let presented = self.swapchain.present(index, rendered)?;
-        unsafe {
-            d.wait_for_fences(&[self.sync.fence], true, u64::MAX)
-                .vk("vkWaitForFences")?;
-            d.reset_fences(&[self.sync.fence]).vk("vkResetFences")?;
-            // The frame's commands completed: nothing of ours is in flight.
-            self.ctx.work_completed();
-        }
         if !presented {
             self.swapchain_stale = true;
         }
+        if realtime && self.ui.auto_exposure && self.frames_shown % AUTO_EXPOSURE_INTERVAL == 0 {
+            // Read after the frame (the readback is queued behind it).
+            self.meter_exposure()?;
+        }
         if let Some(buffer) = capture {
+            // The capture is read once this frame ran.
+            unsafe { d.wait_for_fences(&[fence], true, u64::MAX) }.vk("vkWaitForFences")?;
             let path = self.window_shot.take();
             let e = self.swapchain.extent;
             let bgra = matches!(
@@ -501,9 +542,10 @@ impl Viewer {
                 );
             }
         }
-        self.egui_renderer
-            .free_textures(&output.textures_delta.free)
-            .map_err(ui_err)?;
+        // Freed once this frame ran: the frame before it may still draw them.
+        self.sync.slots[slot]
+            .textures_to_free
+            .extend_from_slice(&output.textures_delta.free);
         self.frames_shown += 1;
         self.frame_ms = cpu_start.elapsed().as_secs_f64() * 1e3;
 
