@@ -246,7 +246,11 @@ fn the_headless_example_writes_the_frame_render_writes() {
     let dir = common::temp_dir("headless_example");
     let (headless, rendered) = (dir.join("headless.png"), dir.join("render.png"));
     // The built-in Cornell box (no scene argument), as `render` without one.
-    run_example(&example, &[headless.as_os_str()], &[]);
+    run_example(
+        &example,
+        &[headless.as_os_str()],
+        &[("VK_DENOISE_VALIDATION", "1")],
+    );
     let flip = flip_against_render(&headless, &rendered, "256x256", "16");
     println!("headless example vs render: LDR-FLIP {flip:.5}");
     assert!(flip <= 0.01, "LDR-FLIP {flip}");
@@ -450,7 +454,11 @@ fn the_own_gbuffer_example_denoises_its_signals_toward_the_closed_form() {
     };
     let dir = common::temp_dir("own_gbuffer_example");
     let png = dir.join("own.png");
-    let log = run_example(&example, &["--out".as_ref(), png.as_os_str()], &[]);
+    let log = run_example(
+        &example,
+        &["--out".as_ref(), png.as_os_str()],
+        &[("VK_DENOISE_VALIDATION", "1")],
+    );
     let number = |key: &str| -> f64 {
         let at = log
             .find(key)
@@ -718,6 +726,7 @@ fn frames_in_flight_render_what_frames_one_at_a_time_render() {
         let ctx = Arc::new(
             GpuContext::new(&ContextDesc {
                 frames_in_flight: fif,
+                validation: true,
                 ..Default::default()
             })
             .expect("a context"),

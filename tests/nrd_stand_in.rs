@@ -632,6 +632,7 @@ fn nrd_frames_in_flight_render_what_frames_one_at_a_time_render() {
     let ctx = Arc::new(
         GpuContext::new(&vk_denoise::gpu::ContextDesc {
             frames_in_flight: 3,
+            validation: true,
             ..Default::default()
         })
         .expect("a context"),

@@ -98,6 +98,7 @@ fn viewer_shows_the_scene_survives_resize_and_bad_files() {
         .args(["view", "--size", "128x96", "--vsync", "off", "--script"])
         .arg(p("script.txt"))
         .env("DISPLAY", &x.display)
+        .env("VK_DENOISE_VALIDATION", "1")
         .env_remove("WAYLAND_DISPLAY")
         .output()
         .expect("run the viewer");

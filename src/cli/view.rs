@@ -49,6 +49,7 @@ pub fn run(args: ViewArgs) -> Result<()> {
         screenshot_dir: args.screenshot_dir,
         vsync: args.vsync == OnOff::On,
         auto_exposure: args.exposure == super::Exposure::Auto,
+        validation: super::validating(),
         import: args.scene.import.options(),
     })?;
     Ok(())

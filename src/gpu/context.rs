@@ -51,8 +51,10 @@ impl ValidationCounter {
 /// How to create an owned context.
 #[derive(Debug, Clone)]
 pub struct ContextDesc {
-    /// Enable the Khronos validation layer when it is installed.
-    /// `VK_DENOISE_VALIDATION=0` in the environment turns it off.
+    /// Enable the Khronos validation layer when it is installed. Off by
+    /// default (validation slows every call), unless `VK_DENOISE_VALIDATION=1`
+    /// is in the environment: as the CLI's `render` and `bench` without
+    /// `--validate`, and the viewer.
     pub validation: bool,
     /// With validation on, also enable the layer's synchronization validation
     /// (read/write hazards between commands: a missing or wrong barrier).
@@ -85,7 +87,7 @@ fn check_frames_in_flight(n: u32) -> GpuResult<()> {
 impl Default for ContextDesc {
     fn default() -> Self {
         Self {
-            validation: std::env::var("VK_DENOISE_VALIDATION").map_or(true, |v| v != "0"),
+            validation: std::env::var("VK_DENOISE_VALIDATION").is_ok_and(|v| v == "1"),
             synchronization_validation: std::env::var("VK_DENOISE_SYNC_VALIDATION")
                 .map_or(true, |v| v != "0"),
             device_index: None,

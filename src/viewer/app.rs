@@ -231,6 +231,7 @@ impl Viewer {
             device_index: o.device,
             instance_extensions,
             device_extensions: vec![ash::khr::swapchain::NAME],
+            validation: o.validation,
             ..Default::default()
         })?);
         let surface = unsafe {

@@ -62,6 +62,10 @@ pub struct ViewerOptions {
     /// Meter the exposure from the frames (see `render::auto_exposure_stops`),
     /// smoothed over time, instead of the settings' fixed exposure.
     pub auto_exposure: bool,
+    /// Run under the Khronos validation layer with synchronization
+    /// validation (the CLI's `--validate` or `VK_DENOISE_VALIDATION=1`);
+    /// any validation error then fails the run.
+    pub validation: bool,
     /// How scenes opened later (`open PATH`, a dropped file) are imported:
     /// the folder their files must lie in (see `scene::ImportOptions`).
     pub import: crate::scene::ImportOptions,

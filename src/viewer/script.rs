@@ -4,6 +4,8 @@
 //! ```text
 //! frames N            wait until N more frames have been shown
 //! screenshot STEM     write STEM.png and STEM.exr, as the screenshot key does
+//!                     (a name ending in .png or .exr is taken as given:
+//!                     out.png writes out.png and out.exr)
 //! window-shot FILE    write the next presented window image, UI included, as PNG
 //! panel on|off        show or hide the settings panel (F1)
 //! resize W H          ask the window for W×H pixels; done when the picture has that size
@@ -49,7 +51,7 @@ pub fn parse(text: &str, origin: &Path) -> Result<Vec<Command>, ViewerError> {
         let number = |s: &str| s.parse::<u32>().map_err(|_| bad("expected a whole number"));
         let cmd = match word {
             "frames" => Command::Frames(number(rest)?),
-            "screenshot" if !rest.is_empty() => Command::Screenshot(PathBuf::from(rest)),
+            "screenshot" if !rest.is_empty() => Command::Screenshot(screenshot_stem(rest)),
             "resize" => {
                 let mut it = rest.split_whitespace();
                 let (Some(w), Some(h), None) = (it.next(), it.next(), it.next()) else {
@@ -88,6 +90,18 @@ pub fn parse(text: &str, origin: &Path) -> Result<Vec<Command>, ViewerError> {
     Ok(out)
 }
 
+/// The stem a screenshot's PNG and EXR are named from: `name` less its own
+/// `.png` or `.exr` (any case), else `name` whole (`out.v2` stays).
+fn screenshot_stem(name: &str) -> PathBuf {
+    let path = PathBuf::from(name);
+    match path.extension().and_then(|e| e.to_str()) {
+        Some(e) if e.eq_ignore_ascii_case("png") || e.eq_ignore_ascii_case("exr") => {
+            path.with_extension("")
+        }
+        _ => path,
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -114,6 +128,11 @@ mod tests {
             .to_string();
         assert!(e.contains("t.txt:2") && e.contains("resize 0 10"), "{e}");
         assert!(parse("fly away", Path::new("t")).is_err());
+        // A name with the picture's extension is taken as given.
+        for (name, stem) in [("a.png", "a"), ("d/b.EXR", "d/b"), ("c.v2", "c.v2")] {
+            let c = parse(&format!("screenshot {name}"), Path::new("t")).unwrap();
+            assert_eq!(c, vec![Command::Screenshot(stem.into())], "{name}");
+        }
         assert!(parse("frames -1", Path::new("t")).is_err());
     }
 }

@@ -38,7 +38,12 @@ pub fn gpu() -> (GpuLease, Arc<GpuContext>) {
 /// A new context (not from the pool), with the validation layer checked as
 /// [`gpu`] checks it: for a test that spreads its own work over threads.
 pub fn new_context() -> Arc<GpuContext> {
-    let ctx = GpuContext::new(&ContextDesc::default()).expect(
+    let ctx = GpuContext::new(&ContextDesc {
+        // The tests ask for validation (a library's default leaves it off).
+        validation: std::env::var("VK_DENOISE_VALIDATION").map_or(true, |v| v != "0"),
+        ..Default::default()
+    })
+    .expect(
         "a Vulkan device with ray tracing (lavapipe: mesa-vulkan-drivers from bookworm-backports)",
     );
     if !ctx.validation_enabled() {

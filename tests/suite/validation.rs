@@ -8,7 +8,11 @@ use vk_denoise::gpu::{Buffer, ContextDesc, GpuContext};
 
 /// A context of this test's own, so its counts start at zero.
 fn fresh_context() -> Option<GpuContext> {
-    let ctx = GpuContext::new(&ContextDesc::default()).expect("Vulkan device");
+    let ctx = GpuContext::new(&ContextDesc {
+        validation: true,
+        ..Default::default()
+    })
+    .expect("Vulkan device");
     if !ctx.validation_enabled() {
         assert!(
             !common::ci(),
