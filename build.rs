@@ -92,14 +92,19 @@ fn main() {
 }
 
 /// Every shader stage file under `dir`, recursively, except the shared GLSL
-/// in `include/` (which is compiled only as part of the stages that use it).
+/// in `include/` (which is compiled only as part of the stages that use it)
+/// and, without the `selftest` feature, the test suite's kernels in `tests/`.
 fn collect_shaders(dir: &Path, out: &mut Vec<PathBuf>) {
+    let selftest = std::env::var_os("CARGO_FEATURE_SELFTEST").is_some();
     let Ok(rd) = std::fs::read_dir(dir) else {
         return;
     };
     for path in rd.flatten().map(|e| e.path()) {
         if path.is_dir() {
-            if path.file_name().is_some_and(|n| n != "include") {
+            if path
+                .file_name()
+                .is_some_and(|n| n != "include" && (selftest || n != "tests"))
+            {
                 collect_shaders(&path, out);
             }
         } else if path

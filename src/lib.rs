@@ -38,6 +38,7 @@
 
 #![deny(missing_docs)]
 
+#[cfg(feature = "accuracy")]
 pub mod accuracy;
 pub mod denoise;
 pub mod gpu;

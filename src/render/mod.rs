@@ -12,6 +12,7 @@ mod scene_gpu;
 /// GPU self-tests of the shaders' own code (sampling, encodings, the
 /// display transforms), for the test suite; not part of the embedding API.
 #[doc(hidden)]
+#[cfg(feature = "selftest")]
 pub mod selftest;
 
 pub use display::{Accumulation, DisplayPass, DisplaySettings, DisplayView};
