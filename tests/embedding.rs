@@ -648,23 +648,8 @@ fn resources_are_retired_by_fences_not_device_waits() {
 
     // A host's own command buffer, pool and fence.
     let device = &ctx.device;
-    let pool = unsafe {
-        device.create_command_pool(
-            &vk::CommandPoolCreateInfo::default()
-                .queue_family_index(ctx.queue_family_index)
-                .flags(vk::CommandPoolCreateFlags::RESET_COMMAND_BUFFER),
-            None,
-        )
-    }
-    .unwrap();
-    let cmd = unsafe {
-        device.allocate_command_buffers(
-            &vk::CommandBufferAllocateInfo::default()
-                .command_pool(pool)
-                .command_buffer_count(1),
-        )
-    }
-    .unwrap()[0];
+    let (pool, cmds) = common::host_command_buffers(&ctx, 1);
+    let cmd = cmds[0];
     let fence = unsafe { device.create_fence(&vk::FenceCreateInfo::default(), None) }.unwrap();
     let host_frame = |r: &mut RealtimeRenderer| unsafe {
         device

@@ -254,13 +254,11 @@ impl DenoiserBackend for ReblurDenoiser {
     }
 
     fn update(&mut self, settings: &DenoiserSettings) -> bool {
-        match settings {
-            DenoiserSettings::Reblur(s) => {
-                self.settings = *s;
-                true
-            }
-            _ => false,
-        }
+        let DenoiserSettings::Reblur(s) = settings else {
+            return false;
+        };
+        self.settings = *s;
+        true
     }
 
     fn reset_history(&mut self) {

@@ -198,13 +198,11 @@ impl DenoiserBackend for RelaxDenoiser {
     }
 
     fn update(&mut self, settings: &DenoiserSettings) -> bool {
-        match settings {
-            DenoiserSettings::Relax(s) => {
-                self.settings = *s;
-                true
-            }
-            _ => false,
-        }
+        let DenoiserSettings::Relax(s) = settings else {
+            return false;
+        };
+        self.settings = *s;
+        true
     }
 
     fn reset_history(&mut self) {

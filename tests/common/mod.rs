@@ -336,6 +336,33 @@ pub fn load_png(path: &std::path::Path) -> vk_denoise::image_io::RgbImage {
     vk_denoise::image_io::RgbImage::new(img.width(), img.height(), pixels).expect("image")
 }
 
+/// A host's own command pool (on the context's queue family) and `count`
+/// primary command buffers of it; the caller destroys the pool.
+pub fn host_command_buffers(
+    ctx: &GpuContext,
+    count: u32,
+) -> (vk::CommandPool, Vec<vk::CommandBuffer>) {
+    let device = &ctx.device;
+    let pool = unsafe {
+        device.create_command_pool(
+            &vk::CommandPoolCreateInfo::default()
+                .queue_family_index(ctx.queue_family_index)
+                .flags(vk::CommandPoolCreateFlags::RESET_COMMAND_BUFFER),
+            None,
+        )
+    }
+    .expect("a command pool");
+    let cmds = unsafe {
+        device.allocate_command_buffers(
+            &vk::CommandBufferAllocateInfo::default()
+                .command_pool(pool)
+                .command_buffer_count(count),
+        )
+    }
+    .expect("command buffers");
+    (pool, cmds)
+}
+
 /// The final picture of `frames` real-time frames, each copied into a target
 /// image of its own by a host command buffer. `back_to_back`: every frame is
 /// submitted at once, the host waiting only where the context's frames in
@@ -354,23 +381,7 @@ pub fn host_frames(
     let (w, h) = (settings.width, settings.height);
     let mut r = realtime_renderer(ctx, &scene, settings);
     let device = &ctx.device;
-    let pool = unsafe {
-        device.create_command_pool(
-            &vk::CommandPoolCreateInfo::default()
-                .queue_family_index(ctx.queue_family_index)
-                .flags(vk::CommandPoolCreateFlags::RESET_COMMAND_BUFFER),
-            None,
-        )
-    }
-    .unwrap();
-    let cmds = unsafe {
-        device.allocate_command_buffers(
-            &vk::CommandBufferAllocateInfo::default()
-                .command_pool(pool)
-                .command_buffer_count(frames as u32),
-        )
-    }
-    .unwrap();
+    let (pool, cmds) = host_command_buffers(ctx, frames as u32);
     let fences: Vec<vk::Fence> = (0..frames)
         .map(|_| unsafe { device.create_fence(&vk::FenceCreateInfo::default(), None) }.unwrap())
         .collect();
