@@ -12,6 +12,13 @@
 set -e
 # shellcheck source=scripts/device-env.sh
 . scripts/device-env.sh
+# Binaries may come gzip'd (two stripped builds and the scenes exceed the
+# device tool's 64 MiB carry otherwise): .devbin/NAME.gz becomes .devbin/NAME.
+for gz in .devbin/*.gz; do
+  [ -e "$gz" ] || continue
+  gunzip -k -f "$gz"
+  chmod +x "${gz%.gz}"
+done
 R=/tmp/denoiser-reports
 mkdir -p "$R"
 E="--envmap .devbin/royal_esplanade_1k.hdr"
