@@ -228,12 +228,10 @@ void realtime_pixel(uvec2 pixel) {
         }
         total_t += hit.t;
         cone_width += hit.t * frame.pixel_spread;
+        s = surface_at(hit, ray_dir, cone_width);
         if (hop == 0u) {
             mirror_hit = hit;
             mirror_cone = cone_width;
-        }
-        s = surface_at(hit, ray_dir, cone_width);
-        if (hop == 0u) {
             mirror_texels = s.mirror_texel_density * hit.t * camera_pixel_angle();
         }
         primary_crossing = media_crossing(s, primary_media);

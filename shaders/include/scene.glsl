@@ -340,7 +340,6 @@ Surface surface_at(HitInfo hit, vec3 ray_dir, float cone_width) {
     // Without its own normal texture the coat follows the interpolated normal.
     vec3 coat_n = n;
     vec2 footprint_uv = footprint * density;
-    vec2 unit_uv = density;
     // The interpolated tangent (xyz) and bitangent sign (w): zero where the
     // mesh has none. Normal maps and anisotropy use it.
     vec4 t_obj = w.x * v0.tangent + w.y * v1.tangent + w.z * v2.tangent;
@@ -348,11 +347,11 @@ Surface surface_at(HitInfo hit, vec3 ray_dir, float cone_width) {
     if (SC_TEXTURES) {
         if (m.tex[SLOT_BASE] >= 0) {
             base *= sample_slot_footprint(m, SLOT_BASE, uv0, uv1, footprint_uv);
-            mirror_density = slot_texels(m, SLOT_BASE, unit_uv);
+            mirror_density = slot_texels(m, SLOT_BASE, density);
         }
         if (m.tex[SLOT_MR] >= 0) {
             vec4 mr = sample_slot_footprint(m, SLOT_MR, uv0, uv1, footprint_uv);
-            mirror_density = max(mirror_density, slot_texels(m, SLOT_MR, unit_uv));
+            mirror_density = max(mirror_density, slot_texels(m, SLOT_MR, density));
             roughness *= mr.g;
             metallic *= mr.b;
         }
@@ -408,7 +407,7 @@ Surface surface_at(HitInfo hit, vec3 ray_dir, float cone_width) {
             if (m.tex[SLOT_NORMAL] >= 0) {
                 vec3 texel = sample_slot_footprint(m, SLOT_NORMAL, uv0, uv1, footprint_uv).xyz;
                 n = normal_mapped(n, texel, m.normal_scale, t_world, sign_w);
-                mirror_density = max(mirror_density, slot_texels(m, SLOT_NORMAL, unit_uv));
+                mirror_density = max(mirror_density, slot_texels(m, SLOT_NORMAL, density));
             }
         }
     }

@@ -416,7 +416,7 @@ impl Executor {
         let align = props.limits.min_uniform_buffer_offset_alignment.max(16);
         let constant_stride =
             (desc.constant_buffer_max_size.max(16) as u64).div_ceil(align) * align;
-        let frames = ctx.frames_in_flight().max(1) as u64;
+        let frames = ctx.frames_in_flight() as u64;
         let constants = Buffer::new(
             &ctx,
             "denoiser constants",

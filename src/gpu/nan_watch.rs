@@ -283,33 +283,29 @@ impl NanWatch {
     /// Watch dispatches skipped for lack of slots are an error rather than
     /// silently missing counts.
     pub fn take_counts(&mut self) -> GpuResult<Vec<NanCount>> {
-        let raw = self.counts.read();
-        let word = |i: usize| {
-            let now = raw
-                .get(4 * i..4 * i + 4)
-                .map_or(0, |b| u32::from_le_bytes([b[0], b[1], b[2], b[3]]));
-            (
-                now,
-                now.wrapping_sub(self.reported.get(i).copied().unwrap_or(0)),
-            )
+        // Every word of the buffer (four per slot: NaN, Inf, negative, unused).
+        let totals: Vec<u32> = self
+            .counts
+            .read()
+            .chunks_exact(4)
+            .map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+            .collect();
+        let since = |i: usize| {
+            let now = totals.get(i).copied().unwrap_or(0);
+            now.wrapping_sub(self.reported.get(i).copied().unwrap_or(0))
         };
-        let mut totals = Vec::with_capacity(4 * self.slots.len());
-        let mut out = Vec::with_capacity(self.slots.len());
-        for (i, (pass, image)) in self.slots.iter().enumerate() {
-            let [nan, inf, negative] = [0, 1, 2].map(|c| {
-                let (now, new) = word(4 * i + c);
-                totals.push(now);
-                new
-            });
-            totals.push(0);
-            out.push(NanCount {
+        let out = self
+            .slots
+            .iter()
+            .enumerate()
+            .map(|(i, (pass, image))| NanCount {
                 pass,
                 image: image.clone(),
-                nan,
-                inf,
-                negative,
-            });
-        }
+                nan: since(4 * i),
+                inf: since(4 * i + 1),
+                negative: since(4 * i + 2),
+            })
+            .collect();
         if self.ctx.unconfirmed_work() {
             self.reported = totals;
         } else {

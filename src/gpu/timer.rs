@@ -20,7 +20,7 @@ pub struct GpuTimer {
 impl GpuTimer {
     /// A timer of at most `max_scopes` scopes per command buffer.
     pub fn new(ctx: &GpuContext, max_scopes: u32) -> GpuResult<Self> {
-        let regions = ctx.frames_in_flight().max(1) as usize;
+        let regions = ctx.frames_in_flight() as usize;
         let info = vk::QueryPoolCreateInfo::default()
             .query_type(vk::QueryType::TIMESTAMP)
             .query_count(max_scopes * 2 * regions as u32);
@@ -54,15 +54,20 @@ impl GpuTimer {
     pub fn reset(&mut self, cmd: vk::CommandBuffer) -> usize {
         self.slot = (self.slot + 1) % self.names.len();
         unsafe {
-            self.device
-                .cmd_reset_query_pool(cmd, self.pool, self.first_query(), self.capacity * 2)
+            self.device.cmd_reset_query_pool(
+                cmd,
+                self.pool,
+                self.first_query(self.slot),
+                self.capacity * 2,
+            )
         };
         self.names[self.slot].clear();
         self.slot
     }
 
-    fn first_query(&self) -> u32 {
-        self.slot as u32 * self.capacity * 2
+    /// The first query of region `slot`.
+    fn first_query(&self, slot: usize) -> u32 {
+        slot as u32 * self.capacity * 2
     }
 
     /// Records the start of a scope; returns its index, or None when full.
@@ -77,7 +82,7 @@ impl GpuTimer {
                 cmd,
                 vk::PipelineStageFlags::TOP_OF_PIPE,
                 self.pool,
-                self.first_query() + i * 2,
+                self.first_query(self.slot) + i * 2,
             )
         };
         Some(i)
@@ -91,7 +96,7 @@ impl GpuTimer {
                     cmd,
                     vk::PipelineStageFlags::BOTTOM_OF_PIPE,
                     self.pool,
-                    self.first_query() + i * 2 + 1,
+                    self.first_query(self.slot) + i * 2 + 1,
                 )
             };
         }
@@ -112,7 +117,7 @@ impl GpuTimer {
         unsafe {
             self.device.get_query_pool_results(
                 self.pool,
-                slot as u32 * self.capacity * 2,
+                self.first_query(slot),
                 &mut data,
                 vk::QueryResultFlags::TYPE_64 | vk::QueryResultFlags::WAIT,
             )

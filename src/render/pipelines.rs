@@ -680,7 +680,7 @@ impl StorageImageKernels {
             )
         }
         .vk("vkCreateDescriptorSetLayout")?;
-        let frames = ctx.frames_in_flight().max(1);
+        let frames = ctx.frames_in_flight();
         let sizes = [vk::DescriptorPoolSize {
             ty: vk::DescriptorType::STORAGE_IMAGE,
             descriptor_count: count * frames,
@@ -730,7 +730,7 @@ impl StorageImageKernels {
     /// whose images change from frame to frame: the sets of the other frames
     /// in flight stay as they were.
     pub fn write_next(&mut self, ctx: &GpuContext, bindings: &StorageBindings) -> GpuResult<()> {
-        self.current = (self.current + 1) % self.sets.len().max(1);
+        self.current = (self.current + 1) % self.sets.len();
         self.write_set(ctx, self.set(), bindings)
     }
 

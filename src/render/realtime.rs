@@ -1418,16 +1418,19 @@ impl RealtimeRenderer {
     }
 
     /// [`Self::frame_completed`] for the frame recorded into `cmd`, for a
-    /// host that confirms its frame slots by command buffer (a slot may
-    /// hold no frame of this renderer's: then only the context is told).
-    pub fn frame_completed_in(&mut self, cmd: vk::CommandBuffer) -> GpuResult<FrameTimings> {
-        let frame = self
-            .in_flight
-            .iter()
-            .position(|f| f.0 == cmd)
-            .and_then(|i| self.in_flight.remove(i));
+    /// host that confirms its frame slots by command buffer: that frame's
+    /// timings, or None where `cmd` holds no unconfirmed frame of this
+    /// renderer's (the context is told it completed either way).
+    pub fn frame_completed_in(
+        &mut self,
+        cmd: vk::CommandBuffer,
+    ) -> GpuResult<Option<FrameTimings>> {
         self.ctx.work_completed_in(cmd);
-        self.frame_results(frame.map(|f| f.1))
+        let Some(i) = self.in_flight.iter().position(|f| f.0 == cmd) else {
+            return Ok(None);
+        };
+        let region = self.in_flight.remove(i).map(|f| f.1);
+        self.frame_results(region).map(Some)
     }
 
     /// The timings of the frame whose timestamps went to timer region

@@ -56,8 +56,6 @@ pub(super) struct FrameSlot {
     pub(super) cmd: vk::CommandBuffer,
     pub(super) fence: vk::Fence,
     pub(super) acquired: vk::Semaphore,
-    /// Its frame holds a real-time frame of the renderer's, to confirm.
-    pub(super) realtime: bool,
     /// egui textures this slot's frame stopped using: freed once it ran
     /// (the frame before it may still draw them until then).
     pub(super) textures_to_free: Vec<egui::TextureId>,
@@ -105,27 +103,24 @@ impl FrameSync {
                 )
             }
             .vk("vkAllocateCommandBuffers")?[0];
+            sync.slots.push(FrameSlot {
+                cmd,
+                fence: vk::Fence::null(),
+                acquired: vk::Semaphore::null(),
+                textures_to_free: Vec::new(),
+            });
+            let slot = sync.slots.len() - 1;
             // Signalled: the first wait on a slot returns at once.
-            let fence = unsafe {
+            sync.slots[slot].fence = unsafe {
                 d.create_fence(
                     &vk::FenceCreateInfo::default().flags(vk::FenceCreateFlags::SIGNALED),
                     None,
                 )
             }
             .vk("vkCreateFence")?;
-            let slot = FrameSlot {
-                cmd,
-                fence,
-                acquired: vk::Semaphore::null(),
-                realtime: false,
-                textures_to_free: Vec::new(),
-            };
-            sync.slots.push(slot);
-            let acquired = unsafe { d.create_semaphore(&vk::SemaphoreCreateInfo::default(), None) }
-                .vk("vkCreateSemaphore")?;
-            if let Some(s) = sync.slots.last_mut() {
-                s.acquired = acquired;
-            }
+            sync.slots[slot].acquired =
+                unsafe { d.create_semaphore(&vk::SemaphoreCreateInfo::default(), None) }
+                    .vk("vkCreateSemaphore")?;
         }
         Ok(sync)
     }
@@ -154,9 +149,8 @@ impl Drop for FrameSync {
                 d.destroy_semaphore(s, None);
             }
             for slot in self.slots.drain(..) {
-                if slot.acquired != vk::Semaphore::null() {
-                    d.destroy_semaphore(slot.acquired, None);
-                }
+                // Null handles are ignored.
+                d.destroy_semaphore(slot.acquired, None);
                 d.destroy_fence(slot.fence, None);
             }
             // Frees the command buffers with it.
@@ -281,14 +275,11 @@ impl Viewer {
             (s.cmd, s.fence, s.acquired)
         };
         unsafe { d.wait_for_fences(&[fence], true, u64::MAX) }.vk("vkWaitForFences")?;
-        if std::mem::take(&mut self.sync.slots[slot].realtime) {
-            self.passes = self.renderer.frame_completed_in(cmd)?.passes;
-        } else {
-            self.ctx.work_completed_in(cmd);
+        if let Some(t) = self.renderer.frame_completed_in(cmd)? {
+            self.passes = t.passes;
         }
-        for id in std::mem::take(&mut self.sync.slots[slot].textures_to_free) {
-            self.egui_renderer.free_textures(&[id]).map_err(ui_err)?;
-        }
+        let to_free = std::mem::take(&mut self.sync.slots[slot].textures_to_free);
+        self.egui_renderer.free_textures(&to_free).map_err(ui_err)?;
         self.apply_settings()?;
         if self.controller.fly(&mut self.camera, self.input.keys, dt) {
             self.restart();
@@ -313,7 +304,6 @@ impl Viewer {
         let realtime = self.ui.mode == RenderMode::Realtime;
         if realtime {
             self.renderer.record(cmd, &self.camera, None)?;
-            self.sync.slots[slot].realtime = true;
         } else {
             // Recorded below, before the display.
             self.passes.clear();
@@ -340,7 +330,7 @@ impl Viewer {
             }
             _ => None,
         };
-        if self.ui.mode == RenderMode::Reference {
+        if !realtime {
             self.record_reference(cmd)?;
         }
         // The accumulation is the reference renderer's: the display's graph
