@@ -744,219 +744,22 @@ pub fn run_sweep(
     progress: &mut Progress<'_>,
 ) -> Result<Report, AccuracyError> {
     let o = options;
-    if (reference.width, reference.height) != (o.width, o.height) {
-        return Err(AccuracyError::Reference {
-            path: reference_info.path.clone(),
-            why: format!(
-                "it is {}x{}, but the sweep renders {}x{}",
-                reference.width, reference.height, o.width, o.height
-            ),
-        });
-    }
-    if !metrics::all_finite(reference) {
-        return Err(AccuracyError::Reference {
-            path: reference_info.path.clone(),
-            why: "it holds NaN or infinite pixels".into(),
-        });
-    }
+    check_reference(reference, &reference_info, o)?;
     let (refs, rts) = plan(axes, o)?;
     let start = Instant::now();
-    let full_pixels = (o.width as u64 * o.height as u64).max(1);
-    let units = |w: u32, h: u32, spp: u64| spp * (w as u64 * h as u64) / full_pixels;
-    let total: u64 = refs
-        .iter()
-        .map(|r| units(r.settings.width, r.settings.height, r.settings.spp as u64))
-        .chain(rts.iter().map(|r| {
-            let frames = r.frames.iter().copied().max().unwrap_or(0) as u64 + 2;
-            units(
-                r.settings.width,
-                r.settings.height,
-                frames * 2 * r.settings.paths_per_pixel as u64,
-            )
-        }))
-        .sum::<u64>()
-        .max(1);
-    let mut done = 0u64;
+    let mut tally = Tally::new(o, &refs, &rts, progress);
     let mut measured: Vec<Measured> = Vec::new();
     let mut backend_name = "";
-
     if !refs.is_empty() {
-        let gpu_scene = Arc::new(GpuScene::new(ctx.clone(), scene)?);
-        let mut renderer = ReferenceRenderer::new(ctx.clone(), gpu_scene, o.backend)?;
-        backend_name = renderer.backend.name();
-        // Warm-up: drivers (lavapipe especially) compile at the first dispatch.
-        let warm = RenderSettings::new(8, 8, 1, o.camera.clone());
-        renderer.render(&warm, Kernel::PathTrace, &mut |_, _| {})?;
-        for run in &refs {
-            let (w, h) = (run.settings.width, run.settings.height);
-            let what = format!("{} {}", run.family, run.value.as_deref().unwrap_or(""));
-            let t0 = Instant::now();
-            let mut paused = 0.0f64;
-            let mut last_spp = 0u32;
-            let s = &run.settings;
-            renderer.render_progressive(
-                s,
-                Kernel::PathTrace,
-                &run.checkpoints,
-                &mut |spp, _| {
-                    done += units(w, h, (spp - last_spp) as u64);
-                    last_spp = spp;
-                    progress(done, total, &what);
-                },
-                &mut |c: Checkpoint<'_>| {
-                    let wall = t0.elapsed().as_secs_f64() * 1e3 - paused;
-                    let t = Instant::now();
-                    let image = RgbImage {
-                        width: w,
-                        height: h,
-                        pixels: c.pixels.to_vec(),
-                    };
-                    let trace_ms = c.gpu_ms;
-                    measured.push(Measured {
-                        point: Point {
-                            id: 0,
-                            family: run.family.clone(),
-                            axis: run.axis,
-                            value: run.value.clone().unwrap_or_else(|| c.spp.to_string()),
-                            settings: PointSettings {
-                                mode: "reference",
-                                width: w,
-                                height: h,
-                                spp: c.spp,
-                                frames: 0,
-                                max_bounces: s.max_bounces,
-                                rr_start: s.rr_start,
-                                texture_prefilter: s.texture_prefilter,
-                                denoiser: "-",
-                                taa: false,
-                                psr_hops: 0,
-                                lobe_choice: false,
-                                sampler: s.sampler.name(),
-                            },
-                            rel_mse: 0.0,
-                            psnr_db: 0.0,
-                            hdr_flip: 0.0,
-                            bias_percent: 0.0,
-                            gpu_ms: trace_ms,
-                            unit_ms: trace_ms / c.spp as f64,
-                            wall_ms: wall,
-                            passes: vec![("path trace".into(), trace_ms)],
-                            dropped_samples: c.dropped_samples,
-                            pareto: false,
-                            pareto_rel_mse: false,
-                            image: None,
-                        },
-                        image,
-                    });
-                    paused += t.elapsed().as_secs_f64() * 1e3;
-                    Ok(())
-                },
-            )?;
-        }
+        backend_name = measure_reference_runs(ctx, scene, &refs, o, &mut tally, &mut measured)?;
     }
-
     if !rts.is_empty() {
-        let mut gpu_scene = GpuScene::new(ctx.clone(), scene)?;
-        if scene.is_animated() {
-            gpu_scene.set_instance_transforms(&scene.instance_transforms_at(0.0))?;
-            gpu_scene.settle_instances()?;
-        }
-        let first = rts[0].settings.clone();
-        let mut renderer = RealtimeRenderer::new(ctx.clone(), gpu_scene, o.backend, first)?;
-        backend_name = renderer.backend.name();
-        for run in &rts {
-            let s = &run.settings;
-            let what = format!("{} {}", run.family, run.value.as_deref().unwrap_or(""));
-            renderer.apply(s)?;
-            // Warm-up (pipelines compile at their first dispatch, and a GPU's
-            // clocks and caches settle: on an NVIDIA GPU the first run's first
-            // frame took 5x a later run's after two frames), then a cut back
-            // to the first frame: every run draws the same samples.
-            let warm_up = Instant::now();
-            for k in 0..WARM_UP_FRAMES_MAX {
-                renderer.render_frame(&o.camera)?;
-                if k + 1 >= WARM_UP_FRAMES_MIN && warm_up.elapsed() >= WARM_UP_TIME {
-                    break;
-                }
-            }
-            // The first frame after a cut can cost more than the frames after it
-            // (on an NVIDIA GPU, in a report's first run): one such frame is part
-            // of the warm-up.
-            renderer.restart();
-            renderer.render_frame(&o.camera)?;
-            renderer.restart();
-            done += units(s.width, s.height, 4 * s.paths_per_pixel as u64);
-            let max_frames = run.frames.iter().copied().max().unwrap_or(1);
-            let (mut gpu_ms, mut wall_ms) = (0.0f64, 0.0f64);
-            let mut passes: Vec<(String, f64)> = Vec::new();
-            for f in 1..=max_frames {
-                let t = Instant::now();
-                let timings = renderer.render_frame(&o.camera)?;
-                wall_ms += t.elapsed().as_secs_f64() * 1e3;
-                for (name, ms) in timings.passes {
-                    gpu_ms += ms;
-                    match passes.iter_mut().find(|p| p.0 == name) {
-                        Some(p) => p.1 += ms,
-                        None => passes.push((name.to_string(), ms)),
-                    }
-                }
-                done += units(s.width, s.height, 2 * s.paths_per_pixel as u64);
-                progress(done, total, &what);
-                if !run.frames.contains(&f) {
-                    continue;
-                }
-                let px = renderer.read(Signal::Taa)?;
-                let image = RgbImage::new(
-                    s.width,
-                    s.height,
-                    px.iter().map(|p| [p[0], p[1], p[2]]).collect(),
-                )?;
-                measured.push(Measured {
-                    point: Point {
-                        id: 0,
-                        family: run.family.clone(),
-                        axis: run.axis,
-                        value: run.value.clone().unwrap_or_else(|| f.to_string()),
-                        settings: PointSettings {
-                            mode: "realtime",
-                            width: s.width,
-                            height: s.height,
-                            spp: s.paths_per_pixel,
-                            frames: f,
-                            max_bounces: s.max_bounces,
-                            rr_start: s.rr_start,
-                            texture_prefilter: s.texture_prefilter,
-                            denoiser: DenoiserSettings::choice_name(&s.denoiser),
-                            taa: s.post.taa,
-                            psr_hops: s.psr_max_hops,
-                            lobe_choice: s.lobe_choice,
-                            sampler: s.sampler.name(),
-                        },
-                        rel_mse: 0.0,
-                        psnr_db: 0.0,
-                        hdr_flip: 0.0,
-                        bias_percent: 0.0,
-                        gpu_ms,
-                        unit_ms: gpu_ms / f as f64,
-                        wall_ms,
-                        passes: passes
-                            .iter()
-                            .map(|(n, ms)| (n.clone(), ms / f as f64))
-                            .collect(),
-                        dropped_samples: 0,
-                        pareto: false,
-                        pareto_rel_mse: false,
-                        image: None,
-                    },
-                    image,
-                });
-            }
-        }
+        backend_name = measure_realtime_runs(ctx, scene, &rts, o, &mut tally, &mut measured)?;
     }
 
     // Metrics after all rendering: on lavapipe the GPU is these CPU cores, so
     // measuring while it renders would slow the timed work.
-    progress(total, total, "measuring");
+    tally.finish("measuring");
     let mut points = compute_metrics(measured, reference, o.keep_images);
     for (i, p) in points.iter_mut().enumerate() {
         p.id = i;
@@ -986,6 +789,286 @@ pub fn run_sweep(
         targets,
         wall_s: start.elapsed().as_secs_f64(),
     })
+}
+
+/// The reference must be the sweep's size and finite.
+fn check_reference(
+    reference: &RgbImage,
+    info: &ReferenceInfo,
+    o: &SweepOptions,
+) -> Result<(), AccuracyError> {
+    if (reference.width, reference.height) != (o.width, o.height) {
+        return Err(AccuracyError::Reference {
+            path: info.path.clone(),
+            why: format!(
+                "it is {}x{}, but the sweep renders {}x{}",
+                reference.width, reference.height, o.width, o.height
+            ),
+        });
+    }
+    if !metrics::all_finite(reference) {
+        return Err(AccuracyError::Reference {
+            path: info.path.clone(),
+            why: "it holds NaN or infinite pixels".into(),
+        });
+    }
+    Ok(())
+}
+
+/// The sweep's progress in units of full-size samples (a sample of a
+/// quarter-size point counts a quarter), reported as it goes.
+struct Tally<'p, 'a> {
+    done: u64,
+    total: u64,
+    full_pixels: u64,
+    progress: &'p mut Progress<'a>,
+}
+
+impl<'p, 'a> Tally<'p, 'a> {
+    fn new(
+        o: &SweepOptions,
+        refs: &[ReferenceRun],
+        rts: &[RealtimeRun],
+        progress: &'p mut Progress<'a>,
+    ) -> Self {
+        let mut t = Self {
+            done: 0,
+            total: 0,
+            full_pixels: (o.width as u64 * o.height as u64).max(1),
+            progress,
+        };
+        let reference: u64 = refs
+            .iter()
+            .map(|r| t.units(r.settings.width, r.settings.height, r.settings.spp as u64))
+            .sum();
+        let realtime: u64 = rts
+            .iter()
+            .map(|r| {
+                let frames = r.frames.iter().copied().max().unwrap_or(0) as u64 + 2;
+                t.units(
+                    r.settings.width,
+                    r.settings.height,
+                    frames * 2 * r.settings.paths_per_pixel as u64,
+                )
+            })
+            .sum();
+        t.total = (reference + realtime).max(1);
+        t
+    }
+
+    fn units(&self, w: u32, h: u32, spp: u64) -> u64 {
+        spp * (w as u64 * h as u64) / self.full_pixels
+    }
+
+    /// Counts `spp` samples of a `w` × `h` image done, without reporting.
+    fn add(&mut self, w: u32, h: u32, spp: u64) {
+        self.done += self.units(w, h, spp);
+    }
+
+    /// Counts `spp` samples of a `w` × `h` image done and reports `what`.
+    fn advance(&mut self, w: u32, h: u32, spp: u64, what: &str) {
+        self.add(w, h, spp);
+        (self.progress)(self.done, self.total, what);
+    }
+
+    fn finish(&mut self, what: &str) {
+        (self.progress)(self.total, self.total, what);
+    }
+}
+
+/// A point as rendered, its metrics still to come.
+fn unmeasured(
+    family: &str,
+    axis: &'static str,
+    value: String,
+    settings: PointSettings,
+    gpu_ms: f64,
+    units: f64,
+) -> Point {
+    Point {
+        id: 0,
+        family: family.to_string(),
+        axis,
+        value,
+        settings,
+        rel_mse: 0.0,
+        psnr_db: 0.0,
+        hdr_flip: 0.0,
+        bias_percent: 0.0,
+        gpu_ms,
+        unit_ms: gpu_ms / units,
+        wall_ms: 0.0,
+        passes: Vec::new(),
+        dropped_samples: 0,
+        pareto: false,
+        pareto_rel_mse: false,
+        image: None,
+    }
+}
+
+/// Reference mode's runs, each one progressive render read at its checkpoints.
+/// Returns the backend's name.
+fn measure_reference_runs(
+    ctx: &Arc<GpuContext>,
+    scene: &Scene,
+    refs: &[ReferenceRun],
+    o: &SweepOptions,
+    tally: &mut Tally<'_, '_>,
+    measured: &mut Vec<Measured>,
+) -> Result<&'static str, AccuracyError> {
+    let gpu_scene = Arc::new(GpuScene::new(ctx.clone(), scene)?);
+    let mut renderer = ReferenceRenderer::new(ctx.clone(), gpu_scene, o.backend)?;
+    // Warm-up: drivers (lavapipe especially) compile at the first dispatch.
+    let warm = RenderSettings::new(8, 8, 1, o.camera.clone());
+    renderer.render(&warm, Kernel::PathTrace, &mut |_, _| {})?;
+    for run in refs {
+        let (w, h) = (run.settings.width, run.settings.height);
+        let what = format!("{} {}", run.family, run.value.as_deref().unwrap_or(""));
+        let t0 = Instant::now();
+        let mut paused = 0.0f64;
+        let mut last_spp = 0u32;
+        let s = &run.settings;
+        renderer.render_progressive(
+            s,
+            Kernel::PathTrace,
+            &run.checkpoints,
+            &mut |spp, _| {
+                tally.advance(w, h, (spp - last_spp) as u64, &what);
+                last_spp = spp;
+            },
+            &mut |c: Checkpoint<'_>| {
+                let wall = t0.elapsed().as_secs_f64() * 1e3 - paused;
+                let t = Instant::now();
+                let image = RgbImage {
+                    width: w,
+                    height: h,
+                    pixels: c.pixels.to_vec(),
+                };
+                let settings = PointSettings {
+                    mode: "reference",
+                    width: w,
+                    height: h,
+                    spp: c.spp,
+                    frames: 0,
+                    max_bounces: s.max_bounces,
+                    rr_start: s.rr_start,
+                    texture_prefilter: s.texture_prefilter,
+                    denoiser: "-",
+                    taa: false,
+                    psr_hops: 0,
+                    lobe_choice: false,
+                    sampler: s.sampler.name(),
+                };
+                let value = run.value.clone().unwrap_or_else(|| c.spp.to_string());
+                let mut point = unmeasured(
+                    &run.family,
+                    run.axis,
+                    value,
+                    settings,
+                    c.gpu_ms,
+                    c.spp as f64,
+                );
+                point.wall_ms = wall;
+                point.passes = vec![("path trace".into(), c.gpu_ms)];
+                point.dropped_samples = c.dropped_samples;
+                measured.push(Measured { point, image });
+                paused += t.elapsed().as_secs_f64() * 1e3;
+                Ok(())
+            },
+        )?;
+    }
+    Ok(renderer.backend.name())
+}
+
+/// Real-time mode's runs, each warmed up, restarted and read at its frame
+/// counts. Returns the backend's name.
+fn measure_realtime_runs(
+    ctx: &Arc<GpuContext>,
+    scene: &Scene,
+    rts: &[RealtimeRun],
+    o: &SweepOptions,
+    tally: &mut Tally<'_, '_>,
+    measured: &mut Vec<Measured>,
+) -> Result<&'static str, AccuracyError> {
+    let mut gpu_scene = GpuScene::new(ctx.clone(), scene)?;
+    if scene.is_animated() {
+        gpu_scene.set_instance_transforms(&scene.instance_transforms_at(0.0))?;
+        gpu_scene.settle_instances()?;
+    }
+    let first = rts[0].settings.clone();
+    let mut renderer = RealtimeRenderer::new(ctx.clone(), gpu_scene, o.backend, first)?;
+    for run in rts {
+        let s = &run.settings;
+        let what = format!("{} {}", run.family, run.value.as_deref().unwrap_or(""));
+        renderer.apply(s)?;
+        // Warm-up (pipelines compile at their first dispatch, and a GPU's
+        // clocks and caches settle: on an NVIDIA GPU the first run's first
+        // frame took 5x a later run's after two frames), then a cut back
+        // to the first frame: every run draws the same samples.
+        let warm_up = Instant::now();
+        for k in 0..WARM_UP_FRAMES_MAX {
+            renderer.render_frame(&o.camera)?;
+            if k + 1 >= WARM_UP_FRAMES_MIN && warm_up.elapsed() >= WARM_UP_TIME {
+                break;
+            }
+        }
+        // The first frame after a cut can cost more than the frames after it
+        // (on an NVIDIA GPU, in a report's first run): one such frame is part
+        // of the warm-up.
+        renderer.restart();
+        renderer.render_frame(&o.camera)?;
+        renderer.restart();
+        tally.add(s.width, s.height, 4 * s.paths_per_pixel as u64);
+        let max_frames = run.frames.iter().copied().max().unwrap_or(1);
+        let (mut gpu_ms, mut wall_ms) = (0.0f64, 0.0f64);
+        let mut passes: Vec<(String, f64)> = Vec::new();
+        for f in 1..=max_frames {
+            let t = Instant::now();
+            let timings = renderer.render_frame(&o.camera)?;
+            wall_ms += t.elapsed().as_secs_f64() * 1e3;
+            for (name, ms) in timings.passes {
+                gpu_ms += ms;
+                match passes.iter_mut().find(|p| p.0 == name) {
+                    Some(p) => p.1 += ms,
+                    None => passes.push((name.to_string(), ms)),
+                }
+            }
+            tally.advance(s.width, s.height, 2 * s.paths_per_pixel as u64, &what);
+            if !run.frames.contains(&f) {
+                continue;
+            }
+            let px = renderer.read(Signal::Taa)?;
+            let image = RgbImage::new(
+                s.width,
+                s.height,
+                px.iter().map(|p| [p[0], p[1], p[2]]).collect(),
+            )?;
+            let settings = PointSettings {
+                mode: "realtime",
+                width: s.width,
+                height: s.height,
+                spp: s.paths_per_pixel,
+                frames: f,
+                max_bounces: s.max_bounces,
+                rr_start: s.rr_start,
+                texture_prefilter: s.texture_prefilter,
+                denoiser: DenoiserSettings::choice_name(&s.denoiser),
+                taa: s.post.taa,
+                psr_hops: s.psr_max_hops,
+                lobe_choice: s.lobe_choice,
+                sampler: s.sampler.name(),
+            };
+            let value = run.value.clone().unwrap_or_else(|| f.to_string());
+            let mut point = unmeasured(&run.family, run.axis, value, settings, gpu_ms, f as f64);
+            point.wall_ms = wall_ms;
+            point.passes = passes
+                .iter()
+                .map(|(n, ms)| (n.clone(), ms / f as f64))
+                .collect();
+            measured.push(Measured { point, image });
+        }
+    }
+    Ok(renderer.backend.name())
 }
 
 /// Every point's metrics against `reference`, on all CPU cores.

@@ -603,6 +603,30 @@ impl FrameGraph {
         // Until `cmd` is known to have completed, releasing what it uses waits.
         ctx.note_recorded(cmd);
         self.pass_log.push(pass.name);
+        self.barriers(ctx, cmd, &pass);
+        let mut timer = timer;
+        let scope = timer.as_mut().and_then(|t| {
+            (!matches!(pass.work, Work::HostRead))
+                .then(|| t.begin(cmd, pass.name))
+                .flatten()
+        });
+        let Pass {
+            name, images, work, ..
+        } = pass;
+        // SAFETY: `cmd` is recording, and every handle `work` names is alive
+        // until the command buffer completes (the graph's users guarantee it).
+        unsafe { record_work(ctx, cmd, work) };
+        if let Some(t) = timer {
+            t.end(cmd, scope);
+        }
+        if self.nan_watch.is_some() {
+            self.watch_writes(ctx, cmd, name, &images);
+        }
+    }
+
+    /// The barrier that orders `pass` after what touched its images and
+    /// buffers before it (and moves its images into the layouts it uses).
+    fn barriers(&mut self, ctx: &GpuContext, cmd: vk::CommandBuffer, pass: &Pass) {
         let stage = pass.work.stage();
         let mut src_stages = vk::PipelineStageFlags::empty();
         let mut image_barriers = Vec::new();
@@ -655,203 +679,204 @@ impl FrameGraph {
                 )
             };
         }
-        let mut timer = timer;
-        let scope = timer.as_mut().and_then(|t| {
-            (!matches!(pass.work, Work::HostRead))
-                .then(|| t.begin(cmd, pass.name))
-                .flatten()
-        });
-        unsafe {
-            match pass.work {
-                Work::Dispatch {
-                    pipeline,
-                    layout,
-                    set,
-                    push,
-                    groups,
-                } => {
-                    d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::COMPUTE, pipeline);
-                    d.cmd_bind_descriptor_sets(
-                        cmd,
-                        vk::PipelineBindPoint::COMPUTE,
-                        layout,
-                        0,
-                        &[set],
-                        &[],
-                    );
-                    if !push.is_empty() {
-                        d.cmd_push_constants(cmd, layout, vk::ShaderStageFlags::ALL, 0, push);
-                    }
-                    d.cmd_dispatch(cmd, groups[0], groups[1], groups[2]);
-                }
-                Work::TraceRays {
-                    pipeline,
-                    layout,
-                    set,
-                    push,
-                    regions,
-                    size,
-                } => {
-                    d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::RAY_TRACING_KHR, pipeline);
-                    d.cmd_bind_descriptor_sets(
-                        cmd,
-                        vk::PipelineBindPoint::RAY_TRACING_KHR,
-                        layout,
-                        0,
-                        &[set],
-                        &[],
-                    );
-                    if !push.is_empty() {
-                        d.cmd_push_constants(cmd, layout, vk::ShaderStageFlags::ALL, 0, push);
-                    }
-                    if let Some(rt) = ctx.rt_pipeline.as_ref() {
-                        rt.cmd_trace_rays(
-                            cmd,
-                            &regions[0],
-                            &regions[1],
-                            &regions[2],
-                            &regions[3],
-                            size[0],
-                            size[1],
-                            1,
-                        );
-                    }
-                }
-                Work::DispatchSets {
-                    pipeline,
-                    layout,
-                    sets,
-                    groups,
-                } => {
-                    d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::COMPUTE, pipeline);
-                    d.cmd_bind_descriptor_sets(
-                        cmd,
-                        vk::PipelineBindPoint::COMPUTE,
-                        layout,
-                        0,
-                        &sets,
-                        &[],
-                    );
-                    d.cmd_dispatch(cmd, groups[0], groups[1], groups[2]);
-                }
-                Work::FillBuffer { buffer, value } => {
-                    d.cmd_fill_buffer(cmd, buffer, 0, vk::WHOLE_SIZE, value);
-                }
-                Work::UpdateBuffer { buffer, data } => {
-                    d.cmd_update_buffer(cmd, buffer, 0, data);
-                }
-                Work::CopyImageToBuffer { image, buffer } => {
-                    let region = [Image::copy_region_of(image.extent)];
-                    d.cmd_copy_image_to_buffer(
-                        cmd,
-                        image.raw,
-                        vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
-                        buffer,
-                        &region,
-                    );
-                }
-                Work::CopyBufferToImage { buffer, image } => {
-                    let region = [Image::copy_region_of(image.extent)];
-                    d.cmd_copy_buffer_to_image(
-                        cmd,
-                        buffer,
-                        image.raw,
-                        vk::ImageLayout::TRANSFER_DST_OPTIMAL,
-                        &region,
-                    );
-                }
-                Work::CopyImage { src, dst } => {
-                    let subresource = Image::color_layers(0);
-                    let region = [vk::ImageCopy {
-                        src_subresource: subresource,
-                        dst_subresource: subresource,
-                        extent: vk::Extent3D {
-                            width: src.extent.width,
-                            height: src.extent.height,
-                            depth: 1,
-                        },
-                        ..Default::default()
-                    }];
-                    d.cmd_copy_image(
-                        cmd,
-                        src.raw,
-                        vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
-                        dst.raw,
-                        vk::ImageLayout::TRANSFER_DST_OPTIMAL,
-                        &region,
-                    );
-                }
-                Work::Blit {
-                    src,
-                    dst,
-                    dst_rect,
-                    filter,
-                } => {
-                    let subresource = Image::color_layers(0);
-                    let rect = dst_rect.unwrap_or(vk::Rect2D {
-                        offset: vk::Offset2D::default(),
-                        extent: dst.extent,
-                    });
-                    let region = [vk::ImageBlit {
-                        src_subresource: subresource,
-                        src_offsets: [
-                            vk::Offset3D::default(),
-                            vk::Offset3D {
-                                x: src.extent.width as i32,
-                                y: src.extent.height as i32,
-                                z: 1,
-                            },
-                        ],
-                        dst_subresource: subresource,
-                        dst_offsets: [
-                            vk::Offset3D {
-                                x: rect.offset.x,
-                                y: rect.offset.y,
-                                z: 0,
-                            },
-                            vk::Offset3D {
-                                x: rect.offset.x + rect.extent.width as i32,
-                                y: rect.offset.y + rect.extent.height as i32,
-                                z: 1,
-                            },
-                        ],
-                    }];
-                    d.cmd_blit_image(
-                        cmd,
-                        src.raw,
-                        vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
-                        dst.raw,
-                        vk::ImageLayout::TRANSFER_DST_OPTIMAL,
-                        &region,
-                        filter,
-                    );
-                }
-                Work::ClearColor { image, color } => {
-                    let range = [vk::ImageSubresourceRange {
-                        aspect_mask: vk::ImageAspectFlags::COLOR,
-                        base_mip_level: 0,
-                        level_count: 1,
-                        base_array_layer: 0,
-                        layer_count: 1,
-                    }];
-                    d.cmd_clear_color_image(
-                        cmd,
-                        image.raw,
-                        vk::ImageLayout::TRANSFER_DST_OPTIMAL,
-                        &vk::ClearColorValue { float32: color },
-                        &range,
-                    );
-                }
-                Work::Commands { record, .. } => record(cmd),
-                Work::HostRead => {}
+    }
+}
+
+/// Records what a pass runs into `cmd` (its barrier already recorded).
+///
+/// # Safety
+/// `cmd` must be recording, and the handles `work` names must outlive it.
+unsafe fn record_work(ctx: &GpuContext, cmd: vk::CommandBuffer, work: Work) {
+    let d = &ctx.device;
+    match work {
+        Work::Dispatch {
+            pipeline,
+            layout,
+            set,
+            push,
+            groups,
+        } => {
+            d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::COMPUTE, pipeline);
+            d.cmd_bind_descriptor_sets(cmd, vk::PipelineBindPoint::COMPUTE, layout, 0, &[set], &[]);
+            if !push.is_empty() {
+                d.cmd_push_constants(cmd, layout, vk::ShaderStageFlags::ALL, 0, push);
+            }
+            d.cmd_dispatch(cmd, groups[0], groups[1], groups[2]);
+        }
+        Work::TraceRays {
+            pipeline,
+            layout,
+            set,
+            push,
+            regions,
+            size,
+        } => {
+            d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::RAY_TRACING_KHR, pipeline);
+            d.cmd_bind_descriptor_sets(
+                cmd,
+                vk::PipelineBindPoint::RAY_TRACING_KHR,
+                layout,
+                0,
+                &[set],
+                &[],
+            );
+            if !push.is_empty() {
+                d.cmd_push_constants(cmd, layout, vk::ShaderStageFlags::ALL, 0, push);
+            }
+            if let Some(rt) = ctx.rt_pipeline.as_ref() {
+                rt.cmd_trace_rays(
+                    cmd,
+                    &regions[0],
+                    &regions[1],
+                    &regions[2],
+                    &regions[3],
+                    size[0],
+                    size[1],
+                    1,
+                );
             }
         }
-        if let Some(t) = timer {
-            t.end(cmd, scope);
+        Work::DispatchSets {
+            pipeline,
+            layout,
+            sets,
+            groups,
+        } => {
+            d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::COMPUTE, pipeline);
+            d.cmd_bind_descriptor_sets(cmd, vk::PipelineBindPoint::COMPUTE, layout, 0, &sets, &[]);
+            d.cmd_dispatch(cmd, groups[0], groups[1], groups[2]);
         }
-        if self.nan_watch.is_some() {
-            self.watch_writes(ctx, cmd, pass.name, &pass.images);
+        Work::Commands { record, .. } => record(cmd),
+        Work::HostRead => {}
+        transfer => record_transfer(ctx, cmd, transfer),
+    }
+}
+
+/// Records a transfer pass's work (fills, updates, copies, blits, clears).
+///
+/// # Safety
+/// As [`record_work`].
+unsafe fn record_transfer(ctx: &GpuContext, cmd: vk::CommandBuffer, work: Work) {
+    let d = &ctx.device;
+    match work {
+        Work::FillBuffer { buffer, value } => {
+            d.cmd_fill_buffer(cmd, buffer, 0, vk::WHOLE_SIZE, value);
         }
+        Work::UpdateBuffer { buffer, data } => {
+            d.cmd_update_buffer(cmd, buffer, 0, data);
+        }
+        Work::CopyImageToBuffer { image, buffer } => {
+            let region = [Image::copy_region_of(image.extent)];
+            d.cmd_copy_image_to_buffer(
+                cmd,
+                image.raw,
+                vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
+                buffer,
+                &region,
+            );
+        }
+        Work::CopyBufferToImage { buffer, image } => {
+            let region = [Image::copy_region_of(image.extent)];
+            d.cmd_copy_buffer_to_image(
+                cmd,
+                buffer,
+                image.raw,
+                vk::ImageLayout::TRANSFER_DST_OPTIMAL,
+                &region,
+            );
+        }
+        Work::CopyImage { src, dst } => {
+            let subresource = Image::color_layers(0);
+            let region = [vk::ImageCopy {
+                src_subresource: subresource,
+                dst_subresource: subresource,
+                extent: vk::Extent3D {
+                    width: src.extent.width,
+                    height: src.extent.height,
+                    depth: 1,
+                },
+                ..Default::default()
+            }];
+            d.cmd_copy_image(
+                cmd,
+                src.raw,
+                vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
+                dst.raw,
+                vk::ImageLayout::TRANSFER_DST_OPTIMAL,
+                &region,
+            );
+        }
+        Work::Blit {
+            src,
+            dst,
+            dst_rect,
+            filter,
+        } => {
+            let region = [blit_region(src, dst, dst_rect)];
+            d.cmd_blit_image(
+                cmd,
+                src.raw,
+                vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
+                dst.raw,
+                vk::ImageLayout::TRANSFER_DST_OPTIMAL,
+                &region,
+                filter,
+            );
+        }
+        Work::ClearColor { image, color } => {
+            let range = [vk::ImageSubresourceRange {
+                aspect_mask: vk::ImageAspectFlags::COLOR,
+                base_mip_level: 0,
+                level_count: 1,
+                base_array_layer: 0,
+                layer_count: 1,
+            }];
+            d.cmd_clear_color_image(
+                cmd,
+                image.raw,
+                vk::ImageLayout::TRANSFER_DST_OPTIMAL,
+                &vk::ClearColorValue { float32: color },
+                &range,
+            );
+        }
+        Work::Dispatch { .. }
+        | Work::TraceRays { .. }
+        | Work::DispatchSets { .. }
+        | Work::Commands { .. }
+        | Work::HostRead => unreachable!("record_work records pipelines and commands"),
+    }
+}
+
+/// The whole of `src` onto `dst_rect` of `dst` (all of `dst` when `None`).
+fn blit_region(src: &Image, dst: &Image, dst_rect: Option<vk::Rect2D>) -> vk::ImageBlit {
+    let subresource = Image::color_layers(0);
+    let rect = dst_rect.unwrap_or(vk::Rect2D {
+        offset: vk::Offset2D::default(),
+        extent: dst.extent,
+    });
+    vk::ImageBlit {
+        src_subresource: subresource,
+        src_offsets: [
+            vk::Offset3D::default(),
+            vk::Offset3D {
+                x: src.extent.width as i32,
+                y: src.extent.height as i32,
+                z: 1,
+            },
+        ],
+        dst_subresource: subresource,
+        dst_offsets: [
+            vk::Offset3D {
+                x: rect.offset.x,
+                y: rect.offset.y,
+                z: 0,
+            },
+            vk::Offset3D {
+                x: rect.offset.x + rect.extent.width as i32,
+                y: rect.offset.y + rect.extent.height as i32,
+                z: 1,
+            },
+        ],
     }
 }
 
