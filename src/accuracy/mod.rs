@@ -523,7 +523,60 @@ fn plan(
     } else {
         axes
     };
-    let reference = |w: u32, h: u32, spp: u32| {
+    let planner = Planner {
+        o,
+        frames_axis: axes
+            .iter()
+            .find_map(|a| match a {
+                Axis::Frames(f) => Some(f.clone()),
+                _ => None,
+            })
+            .unwrap_or_else(|| (0..=6).map(|i| 1 << i).collect()),
+        spp_axis: axes.iter().find_map(|a| match a {
+            Axis::Spp(v) => Some(v.clone()),
+            _ => None,
+        }),
+    };
+    let mut refs = Vec::new();
+    let mut rts = Vec::new();
+    for axis in axes {
+        refs.extend(planner.reference_runs(axis));
+        rts.extend(planner.realtime_runs(axis));
+    }
+    // A frames axis alone reads the default denoisers.
+    let denoisers_given = axes.iter().any(|a| matches!(a, Axis::Denoiser(_)));
+    if !denoisers_given && axes.iter().any(|a| matches!(a, Axis::Frames(_))) {
+        for d in [
+            None,
+            Some(DenoiserSettings::Reblur(Default::default())),
+            relax(),
+        ] {
+            rts.push(planner.frames_run(d));
+        }
+    }
+    if refs.is_empty() && rts.is_empty() {
+        return Err(AccuracyError::Settings("the sweep has no points".into()));
+    }
+    Ok((refs, rts))
+}
+
+/// Relax with its defaults: the denoiser of the real-time axes other than `denoiser`.
+fn relax() -> DenoiserChoice {
+    Some(DenoiserSettings::Relax(Default::default()))
+}
+
+/// Turns the sweep's axes into runs, each with the sweep's common settings.
+struct Planner<'o> {
+    o: &'o SweepOptions,
+    /// The frame counts each denoiser run is read at.
+    frames_axis: Vec<u32>,
+    /// The spp axis, when the sweep has one (the sampler axis reads at its values).
+    spp_axis: Option<Vec<u32>>,
+}
+
+impl Planner<'_> {
+    fn reference(&self, w: u32, h: u32, spp: u32) -> RenderSettings {
+        let o = self.o;
         let mut s = RenderSettings::new(w, h, spp, o.camera.clone());
         s.max_bounces = o.max_bounces;
         s.seed = o.seed;
@@ -531,8 +584,10 @@ fn plan(
         s.texture_prefilter = o.texture_prefilter.unwrap_or(s.texture_prefilter);
         s.sampler = o.sampler.unwrap_or(s.sampler);
         s
-    };
-    let realtime = |w: u32, h: u32, d: DenoiserChoice| {
+    }
+
+    fn realtime(&self, w: u32, h: u32, d: DenoiserChoice) -> RealtimeSettings {
+        let o = self.o;
         let mut s = RealtimeSettings::new(w, h);
         s.max_bounces = o.max_bounces;
         s.seed = o.seed;
@@ -541,166 +596,203 @@ fn plan(
         s.sampler = o.sampler.unwrap_or(s.sampler);
         s.packing = SignalPacking::Relax;
         s.with_denoiser(d)
-    };
-    let relax = || Some(DenoiserSettings::Relax(Default::default()));
-    let (w, h) = (o.width, o.height);
-    let frames_axis: Vec<u32> = axes
-        .iter()
-        .find_map(|a| match a {
-            Axis::Frames(f) => Some(f.clone()),
-            _ => None,
-        })
-        .unwrap_or_else(|| (0..=6).map(|i| 1 << i).collect());
-    let mut refs = Vec::new();
-    let mut rts = Vec::new();
-    let fixed = |family: &str, axis, value: String, settings| ReferenceRun {
-        family: family.into(),
-        axis,
-        value: Some(value),
-        settings,
-        checkpoints: vec![o.fixed_spp],
-    };
-    let fixed_rt = |family: &str, axis, value: String, settings| RealtimeRun {
-        family: family.into(),
-        axis,
-        value: Some(value),
-        settings,
-        frames: vec![o.fixed_frames],
-    };
-    let mut denoisers_given = false;
-    for axis in axes {
+    }
+
+    /// A reference-mode point at --fixed-spp.
+    fn fixed(
+        &self,
+        family: &str,
+        axis: &'static str,
+        value: String,
+        settings: RenderSettings,
+    ) -> ReferenceRun {
+        ReferenceRun {
+            family: family.into(),
+            axis,
+            value: Some(value),
+            settings,
+            checkpoints: vec![self.o.fixed_spp],
+        }
+    }
+
+    /// A real-time point at --fixed-frames.
+    fn fixed_rt(
+        &self,
+        family: &str,
+        axis: &'static str,
+        value: String,
+        settings: RealtimeSettings,
+    ) -> RealtimeRun {
+        RealtimeRun {
+            family: family.into(),
+            axis,
+            value: Some(value),
+            settings,
+            frames: vec![self.o.fixed_frames],
+        }
+    }
+
+    /// One denoiser's run, read at every frame count of the frames axis.
+    fn frames_run(&self, d: DenoiserChoice) -> RealtimeRun {
+        let (w, h) = (self.o.width, self.o.height);
+        RealtimeRun {
+            family: format!("realtime {}", DenoiserSettings::choice_name(&d)),
+            axis: "frames",
+            value: None,
+            settings: self.realtime(w, h, d),
+            frames: self.frames_axis.clone(),
+        }
+    }
+
+    /// The reference-mode runs of one axis (none for the real-time axes).
+    fn reference_runs(&self, axis: &Axis) -> Vec<ReferenceRun> {
+        let (w, h, fixed_spp) = (self.o.width, self.o.height, self.o.fixed_spp);
+        let varied =
+            |family: &str, name: &'static str, value: String, set: &dyn Fn(&mut RenderSettings)| {
+                let mut s = self.reference(w, h, fixed_spp);
+                set(&mut s);
+                self.fixed(family, name, value, s)
+            };
         match axis {
-            Axis::Spp(v) => {
-                let max = v.iter().copied().max().unwrap_or(1);
-                refs.push(ReferenceRun {
-                    family: "reference spp".into(),
-                    axis: "spp",
-                    value: None,
-                    settings: reference(w, h, max),
-                    checkpoints: v.clone(),
-                });
-            }
+            Axis::Spp(v) => vec![ReferenceRun {
+                family: "reference spp".into(),
+                axis: "spp",
+                value: None,
+                settings: self.reference(w, h, v.iter().copied().max().unwrap_or(1)),
+                checkpoints: v.clone(),
+            }],
             Axis::Sampler(v) => {
-                let spp_axis = axes.iter().find_map(|a| match a {
-                    Axis::Spp(v) => Some(v.clone()),
-                    _ => None,
-                });
-                let checkpoints = spp_axis.unwrap_or_else(|| vec![o.fixed_spp]);
+                let checkpoints = self.spp_axis.clone().unwrap_or_else(|| vec![fixed_spp]);
                 let max = checkpoints.iter().copied().max().unwrap_or(1);
-                for &sampler in v.iter().filter(|&&s| s != Sampler::default()) {
-                    let mut s = reference(w, h, max);
-                    s.sampler = sampler;
-                    refs.push(ReferenceRun {
-                        family: format!("reference spp {}", sampler.name()),
-                        axis: "spp",
-                        value: None,
-                        settings: s,
-                        checkpoints: checkpoints.clone(),
-                    });
-                }
+                v.iter()
+                    .filter(|&&s| s != Sampler::default())
+                    .map(|&sampler| {
+                        let mut s = self.reference(w, h, max);
+                        s.sampler = sampler;
+                        ReferenceRun {
+                            family: format!("reference spp {}", sampler.name()),
+                            axis: "spp",
+                            value: None,
+                            settings: s,
+                            checkpoints: checkpoints.clone(),
+                        }
+                    })
+                    .collect()
             }
-            Axis::Bounces(v) => {
-                for &b in v {
-                    let mut s = reference(w, h, o.fixed_spp);
-                    s.max_bounces = b;
-                    refs.push(fixed("reference bounces", "bounces", b.to_string(), s));
-                }
-            }
-            Axis::RrStart(v) => {
-                for &r in v {
-                    let mut s = reference(w, h, o.fixed_spp);
-                    s.rr_start = r;
-                    refs.push(fixed("reference rr start", "rr", r.to_string(), s));
-                }
-            }
-            Axis::Prefilter(v) => {
-                for &p in v {
-                    let mut s = reference(w, h, o.fixed_spp);
-                    s.texture_prefilter = p;
-                    refs.push(fixed("reference prefilter", "prefilter", on_off(p), s));
-                }
-            }
-            Axis::Denoiser(v) => {
-                denoisers_given = true;
-                for d in v {
-                    rts.push(RealtimeRun {
-                        family: format!("realtime {}", DenoiserSettings::choice_name(d)),
-                        axis: "frames",
-                        value: None,
-                        settings: realtime(w, h, *d),
-                        frames: frames_axis.clone(),
-                    });
-                }
-            }
-            Axis::Frames(_) => {}
-            Axis::Paths(v) => {
-                for &p in v {
-                    let mut s = realtime(w, h, relax());
-                    s.paths_per_pixel = p;
-                    rts.push(fixed_rt("realtime paths", "paths", p.to_string(), s));
-                }
-            }
-            Axis::Taa(v) => {
-                for &t in v {
-                    let mut s = realtime(w, h, relax());
-                    s.post.taa = t;
-                    rts.push(fixed_rt("realtime taa", "taa", on_off(t), s));
-                }
-            }
-            Axis::Psr(v) => {
-                for &p in v {
-                    let mut s = realtime(w, h, relax());
-                    s.psr_max_hops = p;
-                    rts.push(fixed_rt("realtime psr", "psr", p.to_string(), s));
-                }
-            }
-            Axis::Lobe(v) => {
-                for &l in v {
-                    let mut s = realtime(w, h, relax());
-                    s.lobe_choice = l;
-                    rts.push(fixed_rt("realtime lobe choice", "lobe", on_off(l), s));
-                }
-            }
-            Axis::Scale(v) => {
-                for &f in v {
-                    let sw = ((w as f32 * f).round() as u32).max(1);
-                    let sh = ((h as f32 * f).round() as u32).max(1);
-                    refs.push(fixed(
+            Axis::Bounces(v) => v
+                .iter()
+                .map(|&b| {
+                    varied("reference bounces", "bounces", b.to_string(), &|s| {
+                        s.max_bounces = b
+                    })
+                })
+                .collect(),
+            Axis::RrStart(v) => v
+                .iter()
+                .map(|&r| {
+                    varied("reference rr start", "rr", r.to_string(), &|s| {
+                        s.rr_start = r
+                    })
+                })
+                .collect(),
+            Axis::Prefilter(v) => v
+                .iter()
+                .map(|&p| {
+                    varied("reference prefilter", "prefilter", on_off(p), &|s| {
+                        s.texture_prefilter = p
+                    })
+                })
+                .collect(),
+            Axis::Scale(v) => v
+                .iter()
+                .map(|&f| {
+                    let (sw, sh) = scaled(w, h, f);
+                    self.fixed(
                         "reference resolution",
                         "scale",
                         format!("{f}"),
-                        reference(sw, sh, o.fixed_spp),
-                    ));
-                    rts.push(fixed_rt(
+                        self.reference(sw, sh, fixed_spp),
+                    )
+                })
+                .collect(),
+            Axis::Denoiser(_)
+            | Axis::Frames(_)
+            | Axis::Paths(_)
+            | Axis::Taa(_)
+            | Axis::Psr(_)
+            | Axis::Lobe(_) => Vec::new(),
+        }
+    }
+
+    /// The real-time runs of one axis (none for the reference-mode axes).
+    fn realtime_runs(&self, axis: &Axis) -> Vec<RealtimeRun> {
+        let (w, h) = (self.o.width, self.o.height);
+        let varied = |family: &str,
+                      name: &'static str,
+                      value: String,
+                      set: &dyn Fn(&mut RealtimeSettings)| {
+            let mut s = self.realtime(w, h, relax());
+            set(&mut s);
+            self.fixed_rt(family, name, value, s)
+        };
+        match axis {
+            Axis::Denoiser(v) => v.iter().map(|d| self.frames_run(*d)).collect(),
+            Axis::Paths(v) => v
+                .iter()
+                .map(|&p| {
+                    varied("realtime paths", "paths", p.to_string(), &|s| {
+                        s.paths_per_pixel = p
+                    })
+                })
+                .collect(),
+            Axis::Taa(v) => v
+                .iter()
+                .map(|&t| varied("realtime taa", "taa", on_off(t), &|s| s.post.taa = t))
+                .collect(),
+            Axis::Psr(v) => v
+                .iter()
+                .map(|&p| {
+                    varied("realtime psr", "psr", p.to_string(), &|s| {
+                        s.psr_max_hops = p
+                    })
+                })
+                .collect(),
+            Axis::Lobe(v) => v
+                .iter()
+                .map(|&l| {
+                    varied("realtime lobe choice", "lobe", on_off(l), &|s| {
+                        s.lobe_choice = l
+                    })
+                })
+                .collect(),
+            Axis::Scale(v) => v
+                .iter()
+                .map(|&f| {
+                    let (sw, sh) = scaled(w, h, f);
+                    self.fixed_rt(
                         "realtime resolution",
                         "scale",
                         format!("{f}"),
-                        realtime(sw, sh, relax()),
-                    ));
-                }
-            }
+                        self.realtime(sw, sh, relax()),
+                    )
+                })
+                .collect(),
+            Axis::Spp(_)
+            | Axis::Sampler(_)
+            | Axis::Bounces(_)
+            | Axis::RrStart(_)
+            | Axis::Prefilter(_)
+            | Axis::Frames(_) => Vec::new(),
         }
     }
-    // A frames axis alone reads the default denoisers.
-    if !denoisers_given && axes.iter().any(|a| matches!(a, Axis::Frames(_))) {
-        for d in [
-            None,
-            Some(DenoiserSettings::Reblur(Default::default())),
-            relax(),
-        ] {
-            rts.push(RealtimeRun {
-                family: format!("realtime {}", DenoiserSettings::choice_name(&d)),
-                axis: "frames",
-                value: None,
-                settings: realtime(w, h, d),
-                frames: frames_axis.clone(),
-            });
-        }
-    }
-    if refs.is_empty() && rts.is_empty() {
-        return Err(AccuracyError::Settings("the sweep has no points".into()));
-    }
-    Ok((refs, rts))
+}
+
+/// `w` × `h` scaled by `f`, at least one pixel each way.
+fn scaled(w: u32, h: u32, f: f32) -> (u32, u32) {
+    (
+        ((w as f32 * f).round() as u32).max(1),
+        ((h as f32 * f).round() as u32).max(1),
+    )
 }
 
 /// The runs a sweep makes, one line each (for a dry run or `--help`-like listing).
