@@ -688,6 +688,7 @@ impl FrameGraph {
 /// `cmd` must be recording, and the handles `work` names must outlive it.
 unsafe fn record_work(ctx: &GpuContext, cmd: vk::CommandBuffer, work: Work) {
     let d = &ctx.device;
+    let compute = vk::PipelineBindPoint::COMPUTE;
     match work {
         Work::Dispatch {
             pipeline,
@@ -696,11 +697,7 @@ unsafe fn record_work(ctx: &GpuContext, cmd: vk::CommandBuffer, work: Work) {
             push,
             groups,
         } => {
-            d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::COMPUTE, pipeline);
-            d.cmd_bind_descriptor_sets(cmd, vk::PipelineBindPoint::COMPUTE, layout, 0, &[set], &[]);
-            if !push.is_empty() {
-                d.cmd_push_constants(cmd, layout, vk::ShaderStageFlags::ALL, 0, push);
-            }
+            bind(ctx, cmd, compute, pipeline, layout, &[set], push);
             d.cmd_dispatch(cmd, groups[0], groups[1], groups[2]);
         }
         Work::TraceRays {
@@ -711,29 +708,11 @@ unsafe fn record_work(ctx: &GpuContext, cmd: vk::CommandBuffer, work: Work) {
             regions,
             size,
         } => {
-            d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::RAY_TRACING_KHR, pipeline);
-            d.cmd_bind_descriptor_sets(
-                cmd,
-                vk::PipelineBindPoint::RAY_TRACING_KHR,
-                layout,
-                0,
-                &[set],
-                &[],
-            );
-            if !push.is_empty() {
-                d.cmd_push_constants(cmd, layout, vk::ShaderStageFlags::ALL, 0, push);
-            }
+            let point = vk::PipelineBindPoint::RAY_TRACING_KHR;
+            bind(ctx, cmd, point, pipeline, layout, &[set], push);
             if let Some(rt) = ctx.rt_pipeline.as_ref() {
-                rt.cmd_trace_rays(
-                    cmd,
-                    &regions[0],
-                    &regions[1],
-                    &regions[2],
-                    &regions[3],
-                    size[0],
-                    size[1],
-                    1,
-                );
+                let [raygen, miss, hit, callable] = &regions;
+                rt.cmd_trace_rays(cmd, raygen, miss, hit, callable, size[0], size[1], 1);
             }
         }
         Work::DispatchSets {
@@ -742,23 +721,11 @@ unsafe fn record_work(ctx: &GpuContext, cmd: vk::CommandBuffer, work: Work) {
             sets,
             groups,
         } => {
-            d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::COMPUTE, pipeline);
-            d.cmd_bind_descriptor_sets(cmd, vk::PipelineBindPoint::COMPUTE, layout, 0, &sets, &[]);
+            bind(ctx, cmd, compute, pipeline, layout, &sets, &[]);
             d.cmd_dispatch(cmd, groups[0], groups[1], groups[2]);
         }
         Work::Commands { record, .. } => record(cmd),
         Work::HostRead => {}
-        transfer => record_transfer(ctx, cmd, transfer),
-    }
-}
-
-/// Records a transfer pass's work (fills, updates, copies, blits, clears).
-///
-/// # Safety
-/// As [`record_work`].
-unsafe fn record_transfer(ctx: &GpuContext, cmd: vk::CommandBuffer, work: Work) {
-    let d = &ctx.device;
-    match work {
         Work::FillBuffer { buffer, value } => {
             d.cmd_fill_buffer(cmd, buffer, 0, vk::WHOLE_SIZE, value);
         }
@@ -767,44 +734,18 @@ unsafe fn record_transfer(ctx: &GpuContext, cmd: vk::CommandBuffer, work: Work) 
         }
         Work::CopyImageToBuffer { image, buffer } => {
             let region = [Image::copy_region_of(image.extent)];
-            d.cmd_copy_image_to_buffer(
-                cmd,
-                image.raw,
-                vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
-                buffer,
-                &region,
-            );
+            let layout = vk::ImageLayout::TRANSFER_SRC_OPTIMAL;
+            d.cmd_copy_image_to_buffer(cmd, image.raw, layout, buffer, &region);
         }
         Work::CopyBufferToImage { buffer, image } => {
             let region = [Image::copy_region_of(image.extent)];
-            d.cmd_copy_buffer_to_image(
-                cmd,
-                buffer,
-                image.raw,
-                vk::ImageLayout::TRANSFER_DST_OPTIMAL,
-                &region,
-            );
+            let layout = vk::ImageLayout::TRANSFER_DST_OPTIMAL;
+            d.cmd_copy_buffer_to_image(cmd, buffer, image.raw, layout, &region);
         }
         Work::CopyImage { src, dst } => {
-            let subresource = Image::color_layers(0);
-            let region = [vk::ImageCopy {
-                src_subresource: subresource,
-                dst_subresource: subresource,
-                extent: vk::Extent3D {
-                    width: src.extent.width,
-                    height: src.extent.height,
-                    depth: 1,
-                },
-                ..Default::default()
-            }];
-            d.cmd_copy_image(
-                cmd,
-                src.raw,
-                vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
-                dst.raw,
-                vk::ImageLayout::TRANSFER_DST_OPTIMAL,
-                &region,
-            );
+            let region = [copy_region(src)];
+            let (src_layout, dst_layout) = TRANSFER_LAYOUTS;
+            d.cmd_copy_image(cmd, src.raw, src_layout, dst.raw, dst_layout, &region);
         }
         Work::Blit {
             src,
@@ -813,14 +754,9 @@ unsafe fn record_transfer(ctx: &GpuContext, cmd: vk::CommandBuffer, work: Work) 
             filter,
         } => {
             let region = [blit_region(src, dst, dst_rect)];
+            let (src_layout, dst_layout) = TRANSFER_LAYOUTS;
             d.cmd_blit_image(
-                cmd,
-                src.raw,
-                vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
-                dst.raw,
-                vk::ImageLayout::TRANSFER_DST_OPTIMAL,
-                &region,
-                filter,
+                cmd, src.raw, src_layout, dst.raw, dst_layout, &region, filter,
             );
         }
         Work::ClearColor { image, color } => {
@@ -831,19 +767,53 @@ unsafe fn record_transfer(ctx: &GpuContext, cmd: vk::CommandBuffer, work: Work) 
                 base_array_layer: 0,
                 layer_count: 1,
             }];
-            d.cmd_clear_color_image(
-                cmd,
-                image.raw,
-                vk::ImageLayout::TRANSFER_DST_OPTIMAL,
-                &vk::ClearColorValue { float32: color },
-                &range,
-            );
+            let layout = vk::ImageLayout::TRANSFER_DST_OPTIMAL;
+            let color = vk::ClearColorValue { float32: color };
+            d.cmd_clear_color_image(cmd, image.raw, layout, &color, &range);
         }
-        Work::Dispatch { .. }
-        | Work::TraceRays { .. }
-        | Work::DispatchSets { .. }
-        | Work::Commands { .. }
-        | Work::HostRead => unreachable!("record_work records pipelines and commands"),
+    }
+}
+
+/// The layouts of a copy's or blit's source and destination.
+const TRANSFER_LAYOUTS: (vk::ImageLayout, vk::ImageLayout) = (
+    vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
+    vk::ImageLayout::TRANSFER_DST_OPTIMAL,
+);
+
+/// Binds a pass's pipeline, descriptor sets and push constants (none when
+/// `push` is empty).
+///
+/// # Safety
+/// As [`record_work`].
+unsafe fn bind(
+    ctx: &GpuContext,
+    cmd: vk::CommandBuffer,
+    point: vk::PipelineBindPoint,
+    pipeline: vk::Pipeline,
+    layout: vk::PipelineLayout,
+    sets: &[vk::DescriptorSet],
+    push: &[u8],
+) {
+    let d = &ctx.device;
+    d.cmd_bind_pipeline(cmd, point, pipeline);
+    d.cmd_bind_descriptor_sets(cmd, point, layout, 0, sets, &[]);
+    if !push.is_empty() {
+        d.cmd_push_constants(cmd, layout, vk::ShaderStageFlags::ALL, 0, push);
+    }
+}
+
+/// The whole of `src` onto the same texels of an image of its size.
+fn copy_region(src: &Image) -> vk::ImageCopy {
+    let subresource = Image::color_layers(0);
+    vk::ImageCopy {
+        src_subresource: subresource,
+        dst_subresource: subresource,
+        extent: vk::Extent3D {
+            width: src.extent.width,
+            height: src.extent.height,
+            depth: 1,
+        },
+        ..Default::default()
     }
 }
 
