@@ -229,348 +229,13 @@ impl Importer {
         src: &mut TextureSources,
     ) -> SceneResult<Material> {
         let name = m.name().unwrap_or("").to_string();
-        let pbr = m.pbr_metallic_roughness();
-        let path = self.path.clone();
-        let merr = |reason: String| SceneError::Material {
-            path: path.clone(),
+        MaterialReader {
+            importer: self,
+            src,
             index,
-            name: name.clone(),
-            reason,
-        };
-        let base = pbr.base_color_factor();
-        let emissive = m.emissive_factor();
-        let strength = m.emissive_strength().unwrap_or(1.0);
-        let scalars = [
-            pbr.metallic_factor(),
-            pbr.roughness_factor(),
-            strength,
-            m.alpha_cutoff().unwrap_or(0.5),
-        ];
-        if !finite(&base) || !finite(&emissive) || !finite(&scalars) {
-            return Err(merr("non-finite factor".into()));
-        }
-        if strength < 0.0 || emissive.iter().any(|c| *c < 0.0) {
-            return Err(merr("negative emission".into()));
-        }
-        let tex = |this: &mut Self,
-                   src: &mut TextureSources,
-                   slot: &str,
-                   info: Option<(gltf::Texture, u32, UvTransform)>,
-                   srgb: bool|
-         -> SceneResult<Option<TextureRef>> {
-            info.map(|info| this.texture_ref(index, &name, slot, info, srgb, src))
-                .transpose()
-        };
-        let base_color_texture = tex(
-            self,
-            src,
-            "baseColorTexture",
-            pbr.base_color_texture().map(typed),
-            true,
-        )?;
-        let metallic_roughness_texture = tex(
-            self,
-            src,
-            "metallicRoughnessTexture",
-            pbr.metallic_roughness_texture().map(typed),
-            false,
-        )?;
-        let normal = m.normal_texture();
-        let normal_scale = normal.as_ref().map_or(1.0, |n| n.scale());
-        let normal_texture = tex(
-            self,
-            src,
-            "normalTexture",
-            normal.map(|n| (n.texture(), n.tex_coord(), UvTransform::IDENTITY)),
-            false,
-        )?;
-        let emissive_texture = tex(
-            self,
-            src,
-            "emissiveTexture",
-            m.emissive_texture().map(typed),
-            true,
-        )?;
-        let (specular_texture, specular_color_texture) = match m.specular() {
-            Some(sp) => (
-                tex(
-                    self,
-                    src,
-                    "specularTexture",
-                    sp.specular_texture().map(typed),
-                    false,
-                )?,
-                tex(
-                    self,
-                    src,
-                    "specularColorTexture",
-                    sp.specular_color_texture().map(typed),
-                    true,
-                )?,
-            ),
-            None => (None, None),
-        };
-        let (transmission, transmission_texture) = match m.transmission() {
-            None => (0.0, None),
-            Some(t) => {
-                let f = t.transmission_factor();
-                if !f.is_finite() {
-                    return Err(merr(
-                        "KHR_materials_transmission transmissionFactor is not finite".into(),
-                    ));
-                }
-                let tex = tex(
-                    self,
-                    src,
-                    "transmissionTexture",
-                    t.transmission_texture().map(typed),
-                    false,
-                )?;
-                (f.clamp(0.0, 1.0), tex)
-            }
-        };
-        let volume = match m.volume() {
-            Some(v) if v.thickness_factor() > 0.0 => {
-                let c = Vec3::from(v.attenuation_color());
-                let d = v.attenuation_distance();
-                if !v.thickness_factor().is_finite() || !c.is_finite() || d.is_nan() || d <= 0.0 {
-                    return Err(merr(
-                        "KHR_materials_volume: thicknessFactor and attenuationColor must be finite, attenuationDistance positive".into(),
-                    ));
-                }
-                Some(crate::scene::Volume {
-                    thickness: v.thickness_factor(),
-                    attenuation_color: c.clamp(Vec3::ZERO, Vec3::ONE),
-                    attenuation_distance: d,
-                })
-            }
-            _ => None,
-        };
-        // Extensions the gltf crate does not parse (clearcoat, sheen) are read
-        // from the JSON, with the same range checks the typed ones get.
-        let raw = m.extensions();
-        let number =
-            |ext: &str, obj: &serde_json::Value, key: &str, default: f32| -> SceneResult<f32> {
-                match obj.get(key) {
-                    None => Ok(default),
-                    Some(v) => match v.as_f64() {
-                        Some(x) if x.is_finite() => Ok(x as f32),
-                        _ => Err(merr(format!("{ext} {key} is not a finite number"))),
-                    },
-                }
-            };
-        let texture = |this: &mut Self,
-                       src: &mut TextureSources,
-                       ext: &str,
-                       obj: &serde_json::Value,
-                       key: &str,
-                       srgb: bool|
-         -> SceneResult<Option<TextureRef>> {
-            let Some(info) = obj.get(key) else {
-                return Ok(None);
-            };
-            let t = info
-                .get("index")
-                .and_then(|v| v.as_u64())
-                .and_then(|i| src.doc.textures().nth(i as usize))
-                .ok_or_else(|| merr(format!("{ext} {key} names no texture")))?;
-            let texcoord = info.get("texCoord").and_then(|v| v.as_u64()).unwrap_or(0);
-            let tr = UvTransform::of_json(info);
-            tex(
-                this,
-                src,
-                key,
-                Some((t, texcoord.min(u32::MAX as u64) as u32, tr)),
-                srgb,
-            )
-        };
-        const CLEARCOAT: &str = "KHR_materials_clearcoat";
-        let clearcoat = match raw.and_then(|e| e.get(CLEARCOAT)) {
-            None => crate::scene::Clearcoat::default(),
-            Some(cc) => {
-                let scale = match cc.get("clearcoatNormalTexture") {
-                    Some(info) => number(CLEARCOAT, info, "scale", 1.0)?,
-                    None => 1.0,
-                };
-                crate::scene::Clearcoat {
-                    factor: number(CLEARCOAT, cc, "clearcoatFactor", 0.0)?.clamp(0.0, 1.0),
-                    texture: texture(self, src, CLEARCOAT, cc, "clearcoatTexture", false)?,
-                    roughness: number(CLEARCOAT, cc, "clearcoatRoughnessFactor", 0.0)?
-                        .clamp(0.0, 1.0),
-                    roughness_texture: texture(
-                        self,
-                        src,
-                        CLEARCOAT,
-                        cc,
-                        "clearcoatRoughnessTexture",
-                        false,
-                    )?,
-                    normal_texture: texture(
-                        self,
-                        src,
-                        CLEARCOAT,
-                        cc,
-                        "clearcoatNormalTexture",
-                        false,
-                    )?,
-                    normal_scale: scale,
-                }
-            }
-        };
-        const SHEEN: &str = "KHR_materials_sheen";
-        let sheen = match raw.and_then(|e| e.get(SHEEN)) {
-            None => crate::scene::Sheen::default(),
-            Some(sh) => {
-                let color = match sh.get("sheenColorFactor") {
-                    None => Vec3::ZERO,
-                    Some(v) => {
-                        let c: Option<Vec<f32>> = v.as_array().filter(|a| a.len() == 3).map(|a| {
-                            a.iter()
-                                .map(|x| x.as_f64().map_or(f32::NAN, |x| x as f32))
-                                .collect()
-                        });
-                        match c {
-                            Some(c) if finite(&c) => {
-                                Vec3::new(c[0], c[1], c[2]).clamp(Vec3::ZERO, Vec3::ONE)
-                            }
-                            _ => {
-                                return Err(merr(format!(
-                                    "{SHEEN} sheenColorFactor is not three finite numbers"
-                                )))
-                            }
-                        }
-                    }
-                };
-                crate::scene::Sheen {
-                    color,
-                    color_texture: texture(self, src, SHEEN, sh, "sheenColorTexture", true)?,
-                    roughness: number(SHEEN, sh, "sheenRoughnessFactor", 0.0)?.clamp(0.0, 1.0),
-                    roughness_texture: texture(
-                        self,
-                        src,
-                        SHEEN,
-                        sh,
-                        "sheenRoughnessTexture",
-                        false,
-                    )?,
-                }
-            }
-        };
-        const IRIDESCENCE: &str = "KHR_materials_iridescence";
-        let iridescence = match raw.and_then(|e| e.get(IRIDESCENCE)) {
-            None => crate::scene::Iridescence::default(),
-            Some(ir) => {
-                let ior = number(IRIDESCENCE, ir, "iridescenceIor", 1.3)?;
-                let thickness_min = number(IRIDESCENCE, ir, "iridescenceThicknessMinimum", 100.0)?;
-                let thickness_max = number(IRIDESCENCE, ir, "iridescenceThicknessMaximum", 400.0)?;
-                if ior < 1.0 {
-                    return Err(merr(format!(
-                        "{IRIDESCENCE} iridescenceIor {ior} is below 1"
-                    )));
-                }
-                if thickness_min < 0.0 || thickness_max < 0.0 {
-                    return Err(merr(format!(
-                        "{IRIDESCENCE} has a negative thickness ({thickness_min}, {thickness_max} nm)"
-                    )));
-                }
-                crate::scene::Iridescence {
-                    factor: number(IRIDESCENCE, ir, "iridescenceFactor", 0.0)?.clamp(0.0, 1.0),
-                    texture: texture(self, src, IRIDESCENCE, ir, "iridescenceTexture", false)?,
-                    ior,
-                    thickness_min,
-                    thickness_max,
-                    thickness_texture: texture(
-                        self,
-                        src,
-                        IRIDESCENCE,
-                        ir,
-                        "iridescenceThicknessTexture",
-                        false,
-                    )?,
-                }
-            }
-        };
-        const ANISOTROPY: &str = "KHR_materials_anisotropy";
-        let anisotropy = match raw.and_then(|e| e.get(ANISOTROPY)) {
-            None => crate::scene::Anisotropy::default(),
-            Some(an) => crate::scene::Anisotropy {
-                strength: number(ANISOTROPY, an, "anisotropyStrength", 0.0)?.clamp(0.0, 1.0),
-                rotation: number(ANISOTROPY, an, "anisotropyRotation", 0.0)?,
-                texture: texture(self, src, ANISOTROPY, an, "anisotropyTexture", false)?,
-            },
-        };
-        let specular_color = m.specular().map_or(Vec3::ONE, |s| {
-            let c = Vec3::from(s.specular_color_factor());
-            if c.is_finite() {
-                c.max(Vec3::ZERO)
-            } else {
-                Vec3::ONE
-            }
-        });
-        // KHR_materials_ior: 1.5 by default, at least 1, or exactly 0 (the
-        // extension's Fresnel term of 1: all light reflected); any other value
-        // is reported and replaced by the default.
-        let ior = match m.ior() {
-            None => 1.5,
-            Some(v) if v.is_finite() && (v >= 1.0 || v == 0.0) => v,
-            Some(v) => {
-                self.warn(format!(
-                    "material {index} '{name}': KHR_materials_ior ior {v} is neither 0 nor a finite value of at least 1; 1.5 is used"
-                ));
-                1.5
-            }
-        };
-        if m.occlusion_texture().is_some() {
-            self.warn("occlusionTexture is ignored (a path tracer computes occlusion)".into());
-        }
-        let mut base_color = Vec4::from(base);
-        let mut metallic = pbr.metallic_factor().clamp(0.0, 1.0);
-        let mut roughness = pbr.roughness_factor().clamp(0.0, 1.0);
-        let (mut base_color_texture, mut metallic_roughness_texture) =
-            (base_color_texture, metallic_roughness_texture);
-        if let Some(sg) = m.pbr_specular_glossiness() {
-            let converted = self.spec_gloss(index, &name, &sg, src.buffers, &mut src.textures)?;
-            base_color = converted.0;
-            metallic = converted.1;
-            roughness = converted.2;
-            base_color_texture = converted.3;
-            metallic_roughness_texture = converted.4;
-        }
-        let alpha_mode = match m.alpha_mode() {
-            gltf::material::AlphaMode::Opaque => AlphaMode::Opaque,
-            gltf::material::AlphaMode::Mask => AlphaMode::Mask,
-            gltf::material::AlphaMode::Blend => AlphaMode::Blend,
-        };
-        Ok(Material {
             name,
-            base_color,
-            base_color_texture,
-            metallic,
-            roughness,
-            metallic_roughness_texture,
-            normal_texture,
-            normal_scale,
-            emissive: Vec3::from(emissive) * strength,
-            emissive_texture,
-            alpha_mode,
-            alpha_cutoff: m.alpha_cutoff().unwrap_or(0.5),
-            double_sided: m.double_sided(),
-            specular: m
-                .specular()
-                .map_or(1.0, |s| s.specular_factor().clamp(0.0, 1.0)),
-            specular_color,
-            specular_texture,
-            specular_color_texture,
-            ior,
-            clearcoat,
-            sheen,
-            iridescence,
-            anisotropy,
-            transmission,
-            transmission_texture,
-            volume,
-            unlit: m.unlit(),
-        })
+        }
+        .read(m)
     }
 
     /// Converts a specular-glossiness material; textured ones are baked
@@ -696,5 +361,381 @@ impl Importer {
         });
         let mt = tref(textures.len() as u32 - 1);
         Ok((Vec4::ONE, 1.0, 1.0, Some(bt), Some(mt)))
+    }
+}
+
+/// One material's import: the importer, the texture sources, and the
+/// material's index and name, which its errors and texture references name.
+struct MaterialReader<'i, 's, 'd> {
+    importer: &'i mut Importer,
+    src: &'s mut TextureSources<'d>,
+    index: usize,
+    name: String,
+}
+
+/// The textures of the core metallic-roughness model.
+struct CoreTextures {
+    base_color: Option<TextureRef>,
+    metallic_roughness: Option<TextureRef>,
+    normal: Option<TextureRef>,
+    normal_scale: f32,
+    emissive: Option<TextureRef>,
+}
+
+const CLEARCOAT: &str = "KHR_materials_clearcoat";
+const SHEEN: &str = "KHR_materials_sheen";
+const IRIDESCENCE: &str = "KHR_materials_iridescence";
+const ANISOTROPY: &str = "KHR_materials_anisotropy";
+
+impl MaterialReader<'_, '_, '_> {
+    /// The material, its factors checked and its textures resolved.
+    fn read(mut self, m: &gltf::Material) -> SceneResult<Material> {
+        let pbr = m.pbr_metallic_roughness();
+        let base = pbr.base_color_factor();
+        let emissive = m.emissive_factor();
+        let strength = m.emissive_strength().unwrap_or(1.0);
+        let scalars = [
+            pbr.metallic_factor(),
+            pbr.roughness_factor(),
+            strength,
+            m.alpha_cutoff().unwrap_or(0.5),
+        ];
+        if !finite(&base) || !finite(&emissive) || !finite(&scalars) {
+            return Err(self.error("non-finite factor".into()));
+        }
+        if strength < 0.0 || emissive.iter().any(|c| *c < 0.0) {
+            return Err(self.error("negative emission".into()));
+        }
+        let core = self.core_textures(m)?;
+        let (specular_texture, specular_color_texture) = match m.specular() {
+            Some(sp) => (
+                self.texture("specularTexture", sp.specular_texture().map(typed), false)?,
+                self.texture(
+                    "specularColorTexture",
+                    sp.specular_color_texture().map(typed),
+                    true,
+                )?,
+            ),
+            None => (None, None),
+        };
+        let (transmission, transmission_texture) = self.transmission(m)?;
+        let volume = self.volume(m)?;
+        // Extensions the gltf crate does not parse are read from the JSON,
+        // with the same range checks the typed ones get.
+        let raw = m.extensions();
+        let clearcoat = match raw.and_then(|e| e.get(CLEARCOAT)) {
+            None => crate::scene::Clearcoat::default(),
+            Some(cc) => self.clearcoat(cc)?,
+        };
+        let sheen = match raw.and_then(|e| e.get(SHEEN)) {
+            None => crate::scene::Sheen::default(),
+            Some(sh) => self.sheen(sh)?,
+        };
+        let iridescence = match raw.and_then(|e| e.get(IRIDESCENCE)) {
+            None => crate::scene::Iridescence::default(),
+            Some(ir) => self.iridescence(ir)?,
+        };
+        let anisotropy = match raw.and_then(|e| e.get(ANISOTROPY)) {
+            None => crate::scene::Anisotropy::default(),
+            Some(an) => crate::scene::Anisotropy {
+                strength: self
+                    .number(ANISOTROPY, an, "anisotropyStrength", 0.0)?
+                    .clamp(0.0, 1.0),
+                rotation: self.number(ANISOTROPY, an, "anisotropyRotation", 0.0)?,
+                texture: self.json_texture(ANISOTROPY, an, "anisotropyTexture", false)?,
+            },
+        };
+        let specular_color = m.specular().map_or(Vec3::ONE, |s| {
+            let c = Vec3::from(s.specular_color_factor());
+            if c.is_finite() {
+                c.max(Vec3::ZERO)
+            } else {
+                Vec3::ONE
+            }
+        });
+        let ior = self.ior(m);
+        if m.occlusion_texture().is_some() {
+            self.importer
+                .warn("occlusionTexture is ignored (a path tracer computes occlusion)".into());
+        }
+        let mut base_color = Vec4::from(base);
+        let mut metallic = pbr.metallic_factor().clamp(0.0, 1.0);
+        let mut roughness = pbr.roughness_factor().clamp(0.0, 1.0);
+        let (mut base_color_texture, mut metallic_roughness_texture) =
+            (core.base_color, core.metallic_roughness);
+        if let Some(sg) = m.pbr_specular_glossiness() {
+            let src = &mut *self.src;
+            let converted = self.importer.spec_gloss(
+                self.index,
+                &self.name,
+                &sg,
+                src.buffers,
+                &mut src.textures,
+            )?;
+            (base_color, metallic, roughness) = (converted.0, converted.1, converted.2);
+            (base_color_texture, metallic_roughness_texture) = (converted.3, converted.4);
+        }
+        let alpha_mode = match m.alpha_mode() {
+            gltf::material::AlphaMode::Opaque => AlphaMode::Opaque,
+            gltf::material::AlphaMode::Mask => AlphaMode::Mask,
+            gltf::material::AlphaMode::Blend => AlphaMode::Blend,
+        };
+        Ok(Material {
+            name: self.name,
+            base_color,
+            base_color_texture,
+            metallic,
+            roughness,
+            metallic_roughness_texture,
+            normal_texture: core.normal,
+            normal_scale: core.normal_scale,
+            emissive: Vec3::from(emissive) * strength,
+            emissive_texture: core.emissive,
+            alpha_mode,
+            alpha_cutoff: m.alpha_cutoff().unwrap_or(0.5),
+            double_sided: m.double_sided(),
+            specular: m
+                .specular()
+                .map_or(1.0, |s| s.specular_factor().clamp(0.0, 1.0)),
+            specular_color,
+            specular_texture,
+            specular_color_texture,
+            ior,
+            clearcoat,
+            sheen,
+            iridescence,
+            anisotropy,
+            transmission,
+            transmission_texture,
+            volume,
+            unlit: m.unlit(),
+        })
+    }
+
+    fn error(&self, reason: String) -> SceneError {
+        SceneError::Material {
+            path: self.importer.path.clone(),
+            index: self.index,
+            name: self.name.clone(),
+            reason,
+        }
+    }
+
+    /// The texture a material slot names, when it names one.
+    fn texture(
+        &mut self,
+        slot: &str,
+        info: Option<(gltf::Texture, u32, UvTransform)>,
+        srgb: bool,
+    ) -> SceneResult<Option<TextureRef>> {
+        info.map(|info| {
+            self.importer
+                .texture_ref(self.index, &self.name, slot, info, srgb, self.src)
+        })
+        .transpose()
+    }
+
+    /// A number of an extension's JSON object (`default` when absent).
+    fn number(
+        &self,
+        ext: &str,
+        obj: &serde_json::Value,
+        key: &str,
+        default: f32,
+    ) -> SceneResult<f32> {
+        match obj.get(key) {
+            None => Ok(default),
+            Some(v) => match v.as_f64() {
+                Some(x) if x.is_finite() => Ok(x as f32),
+                _ => Err(self.error(format!("{ext} {key} is not a finite number"))),
+            },
+        }
+    }
+
+    /// A texture info of an extension's JSON object (None when absent).
+    fn json_texture(
+        &mut self,
+        ext: &str,
+        obj: &serde_json::Value,
+        key: &str,
+        srgb: bool,
+    ) -> SceneResult<Option<TextureRef>> {
+        let Some(info) = obj.get(key) else {
+            return Ok(None);
+        };
+        let doc = self.src.doc;
+        let t = info
+            .get("index")
+            .and_then(|v| v.as_u64())
+            .and_then(|i| doc.textures().nth(i as usize))
+            .ok_or_else(|| self.error(format!("{ext} {key} names no texture")))?;
+        let texcoord = info.get("texCoord").and_then(|v| v.as_u64()).unwrap_or(0);
+        let transform = UvTransform::of_json(info);
+        let texcoord = texcoord.min(u32::MAX as u64) as u32;
+        self.texture(key, Some((t, texcoord, transform)), srgb)
+    }
+
+    fn core_textures(&mut self, m: &gltf::Material) -> SceneResult<CoreTextures> {
+        let pbr = m.pbr_metallic_roughness();
+        let normal = m.normal_texture();
+        let normal_scale = normal.as_ref().map_or(1.0, |n| n.scale());
+        Ok(CoreTextures {
+            base_color: self.texture(
+                "baseColorTexture",
+                pbr.base_color_texture().map(typed),
+                true,
+            )?,
+            metallic_roughness: self.texture(
+                "metallicRoughnessTexture",
+                pbr.metallic_roughness_texture().map(typed),
+                false,
+            )?,
+            normal: self.texture(
+                "normalTexture",
+                normal.map(|n| (n.texture(), n.tex_coord(), UvTransform::IDENTITY)),
+                false,
+            )?,
+            normal_scale,
+            emissive: self.texture("emissiveTexture", m.emissive_texture().map(typed), true)?,
+        })
+    }
+
+    /// KHR_materials_transmission: the factor, clamped to \[0, 1\], and its texture.
+    fn transmission(&mut self, m: &gltf::Material) -> SceneResult<(f32, Option<TextureRef>)> {
+        let Some(t) = m.transmission() else {
+            return Ok((0.0, None));
+        };
+        let f = t.transmission_factor();
+        if !f.is_finite() {
+            return Err(
+                self.error("KHR_materials_transmission transmissionFactor is not finite".into())
+            );
+        }
+        let texture = self.texture(
+            "transmissionTexture",
+            t.transmission_texture().map(typed),
+            false,
+        )?;
+        Ok((f.clamp(0.0, 1.0), texture))
+    }
+
+    /// KHR_materials_volume, where its thickness is positive.
+    fn volume(&self, m: &gltf::Material) -> SceneResult<Option<crate::scene::Volume>> {
+        let Some(v) = m.volume().filter(|v| v.thickness_factor() > 0.0) else {
+            return Ok(None);
+        };
+        let c = Vec3::from(v.attenuation_color());
+        let d = v.attenuation_distance();
+        if !v.thickness_factor().is_finite() || !c.is_finite() || d.is_nan() || d <= 0.0 {
+            return Err(self.error(
+                "KHR_materials_volume: thicknessFactor and attenuationColor must be finite, attenuationDistance positive".into(),
+            ));
+        }
+        Ok(Some(crate::scene::Volume {
+            thickness: v.thickness_factor(),
+            attenuation_color: c.clamp(Vec3::ZERO, Vec3::ONE),
+            attenuation_distance: d,
+        }))
+    }
+
+    /// KHR_materials_ior: 1.5 by default, at least 1, or exactly 0 (the
+    /// extension's Fresnel term of 1: all light reflected); any other value
+    /// is reported and replaced by the default.
+    fn ior(&mut self, m: &gltf::Material) -> f32 {
+        match m.ior() {
+            None => 1.5,
+            Some(v) if v.is_finite() && (v >= 1.0 || v == 0.0) => v,
+            Some(v) => {
+                let (index, name) = (self.index, &self.name);
+                self.importer.warn(format!(
+                    "material {index} '{name}': KHR_materials_ior ior {v} is neither 0 nor a finite value of at least 1; 1.5 is used"
+                ));
+                1.5
+            }
+        }
+    }
+
+    fn clearcoat(&mut self, cc: &serde_json::Value) -> SceneResult<crate::scene::Clearcoat> {
+        let normal_scale = match cc.get("clearcoatNormalTexture") {
+            Some(info) => self.number(CLEARCOAT, info, "scale", 1.0)?,
+            None => 1.0,
+        };
+        Ok(crate::scene::Clearcoat {
+            factor: self
+                .number(CLEARCOAT, cc, "clearcoatFactor", 0.0)?
+                .clamp(0.0, 1.0),
+            texture: self.json_texture(CLEARCOAT, cc, "clearcoatTexture", false)?,
+            roughness: self
+                .number(CLEARCOAT, cc, "clearcoatRoughnessFactor", 0.0)?
+                .clamp(0.0, 1.0),
+            roughness_texture: self.json_texture(
+                CLEARCOAT,
+                cc,
+                "clearcoatRoughnessTexture",
+                false,
+            )?,
+            normal_texture: self.json_texture(CLEARCOAT, cc, "clearcoatNormalTexture", false)?,
+            normal_scale,
+        })
+    }
+
+    fn sheen(&mut self, sh: &serde_json::Value) -> SceneResult<crate::scene::Sheen> {
+        let color = match sh.get("sheenColorFactor") {
+            None => Vec3::ZERO,
+            Some(v) => {
+                let c: Option<Vec<f32>> = v.as_array().filter(|a| a.len() == 3).map(|a| {
+                    a.iter()
+                        .map(|x| x.as_f64().map_or(f32::NAN, |x| x as f32))
+                        .collect()
+                });
+                match c {
+                    Some(c) if finite(&c) => {
+                        Vec3::new(c[0], c[1], c[2]).clamp(Vec3::ZERO, Vec3::ONE)
+                    }
+                    _ => {
+                        return Err(self.error(format!(
+                            "{SHEEN} sheenColorFactor is not three finite numbers"
+                        )))
+                    }
+                }
+            }
+        };
+        Ok(crate::scene::Sheen {
+            color,
+            color_texture: self.json_texture(SHEEN, sh, "sheenColorTexture", true)?,
+            roughness: self
+                .number(SHEEN, sh, "sheenRoughnessFactor", 0.0)?
+                .clamp(0.0, 1.0),
+            roughness_texture: self.json_texture(SHEEN, sh, "sheenRoughnessTexture", false)?,
+        })
+    }
+
+    fn iridescence(&mut self, ir: &serde_json::Value) -> SceneResult<crate::scene::Iridescence> {
+        let ior = self.number(IRIDESCENCE, ir, "iridescenceIor", 1.3)?;
+        let thickness_min = self.number(IRIDESCENCE, ir, "iridescenceThicknessMinimum", 100.0)?;
+        let thickness_max = self.number(IRIDESCENCE, ir, "iridescenceThicknessMaximum", 400.0)?;
+        if ior < 1.0 {
+            return Err(self.error(format!("{IRIDESCENCE} iridescenceIor {ior} is below 1")));
+        }
+        if thickness_min < 0.0 || thickness_max < 0.0 {
+            return Err(self.error(format!(
+                "{IRIDESCENCE} has a negative thickness ({thickness_min}, {thickness_max} nm)"
+            )));
+        }
+        Ok(crate::scene::Iridescence {
+            factor: self
+                .number(IRIDESCENCE, ir, "iridescenceFactor", 0.0)?
+                .clamp(0.0, 1.0),
+            texture: self.json_texture(IRIDESCENCE, ir, "iridescenceTexture", false)?,
+            ior,
+            thickness_min,
+            thickness_max,
+            thickness_texture: self.json_texture(
+                IRIDESCENCE,
+                ir,
+                "iridescenceThicknessTexture",
+                false,
+            )?,
+        })
     }
 }
