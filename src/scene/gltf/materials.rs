@@ -437,13 +437,7 @@ impl MaterialReader<'_, '_, '_> {
         };
         let anisotropy = match raw.and_then(|e| e.get(ANISOTROPY)) {
             None => crate::scene::Anisotropy::default(),
-            Some(an) => crate::scene::Anisotropy {
-                strength: self
-                    .number(ANISOTROPY, an, "anisotropyStrength", 0.0)?
-                    .clamp(0.0, 1.0),
-                rotation: self.number(ANISOTROPY, an, "anisotropyRotation", 0.0)?,
-                texture: self.json_texture(ANISOTROPY, an, "anisotropyTexture", false)?,
-            },
+            Some(an) => self.anisotropy(an)?,
         };
         let specular_color = m.specular().map_or(Vec3::ONE, |s| {
             let c = Vec3::from(s.specular_color_factor());
@@ -707,6 +701,16 @@ impl MaterialReader<'_, '_, '_> {
                 .number(SHEEN, sh, "sheenRoughnessFactor", 0.0)?
                 .clamp(0.0, 1.0),
             roughness_texture: self.json_texture(SHEEN, sh, "sheenRoughnessTexture", false)?,
+        })
+    }
+
+    fn anisotropy(&mut self, an: &serde_json::Value) -> SceneResult<crate::scene::Anisotropy> {
+        Ok(crate::scene::Anisotropy {
+            strength: self
+                .number(ANISOTROPY, an, "anisotropyStrength", 0.0)?
+                .clamp(0.0, 1.0),
+            rotation: self.number(ANISOTROPY, an, "anisotropyRotation", 0.0)?,
+            texture: self.json_texture(ANISOTROPY, an, "anisotropyTexture", false)?,
         })
     }
 
