@@ -644,15 +644,51 @@ impl Planner<'_> {
         }
     }
 
+    /// A reference-mode point at --fixed-spp for each of `values`, the
+    /// setting `set` changes taking that value.
+    fn varied_reference<T: Copy>(
+        &self,
+        values: &[T],
+        family: &str,
+        axis: &'static str,
+        name: fn(T) -> String,
+        set: fn(&mut RenderSettings, T),
+    ) -> Vec<ReferenceRun> {
+        let (w, h, fixed_spp) = (self.o.width, self.o.height, self.o.fixed_spp);
+        values
+            .iter()
+            .map(|&v| {
+                let mut s = self.reference(w, h, fixed_spp);
+                set(&mut s, v);
+                self.fixed(family, axis, name(v), s)
+            })
+            .collect()
+    }
+
+    /// A real-time point (relax) at --fixed-frames for each of `values`, the
+    /// setting `set` changes taking that value.
+    fn varied_realtime<T: Copy>(
+        &self,
+        values: &[T],
+        family: &str,
+        axis: &'static str,
+        name: fn(T) -> String,
+        set: fn(&mut RealtimeSettings, T),
+    ) -> Vec<RealtimeRun> {
+        let (w, h) = (self.o.width, self.o.height);
+        values
+            .iter()
+            .map(|&v| {
+                let mut s = self.realtime(w, h, relax());
+                set(&mut s, v);
+                self.fixed_rt(family, axis, name(v), s)
+            })
+            .collect()
+    }
+
     /// The reference-mode runs of one axis (none for the real-time axes).
     fn reference_runs(&self, axis: &Axis) -> Vec<ReferenceRun> {
         let (w, h, fixed_spp) = (self.o.width, self.o.height, self.o.fixed_spp);
-        let varied =
-            |family: &str, name: &'static str, value: String, set: &dyn Fn(&mut RenderSettings)| {
-                let mut s = self.reference(w, h, fixed_spp);
-                set(&mut s);
-                self.fixed(family, name, value, s)
-            };
         match axis {
             Axis::Spp(v) => vec![ReferenceRun {
                 family: "reference spp".into(),
@@ -679,30 +715,25 @@ impl Planner<'_> {
                     })
                     .collect()
             }
-            Axis::Bounces(v) => v
-                .iter()
-                .map(|&b| {
-                    varied("reference bounces", "bounces", b.to_string(), &|s| {
-                        s.max_bounces = b
-                    })
+            Axis::Bounces(v) => self.varied_reference(
+                v,
+                "reference bounces",
+                "bounces",
+                |b| b.to_string(),
+                |s, b| s.max_bounces = b,
+            ),
+            Axis::RrStart(v) => self.varied_reference(
+                v,
+                "reference rr start",
+                "rr",
+                |r| r.to_string(),
+                |s, r| s.rr_start = r,
+            ),
+            Axis::Prefilter(v) => {
+                self.varied_reference(v, "reference prefilter", "prefilter", on_off, |s, p| {
+                    s.texture_prefilter = p
                 })
-                .collect(),
-            Axis::RrStart(v) => v
-                .iter()
-                .map(|&r| {
-                    varied("reference rr start", "rr", r.to_string(), &|s| {
-                        s.rr_start = r
-                    })
-                })
-                .collect(),
-            Axis::Prefilter(v) => v
-                .iter()
-                .map(|&p| {
-                    varied("reference prefilter", "prefilter", on_off(p), &|s| {
-                        s.texture_prefilter = p
-                    })
-                })
-                .collect(),
+            }
             Axis::Scale(v) => v
                 .iter()
                 .map(|&f| {
@@ -727,44 +758,30 @@ impl Planner<'_> {
     /// The real-time runs of one axis (none for the reference-mode axes).
     fn realtime_runs(&self, axis: &Axis) -> Vec<RealtimeRun> {
         let (w, h) = (self.o.width, self.o.height);
-        let varied = |family: &str,
-                      name: &'static str,
-                      value: String,
-                      set: &dyn Fn(&mut RealtimeSettings)| {
-            let mut s = self.realtime(w, h, relax());
-            set(&mut s);
-            self.fixed_rt(family, name, value, s)
-        };
         match axis {
             Axis::Denoiser(v) => v.iter().map(|d| self.frames_run(*d)).collect(),
-            Axis::Paths(v) => v
-                .iter()
-                .map(|&p| {
-                    varied("realtime paths", "paths", p.to_string(), &|s| {
-                        s.paths_per_pixel = p
-                    })
+            Axis::Paths(v) => self.varied_realtime(
+                v,
+                "realtime paths",
+                "paths",
+                |p| p.to_string(),
+                |s, p| s.paths_per_pixel = p,
+            ),
+            Axis::Taa(v) => {
+                self.varied_realtime(v, "realtime taa", "taa", on_off, |s, t| s.post.taa = t)
+            }
+            Axis::Psr(v) => self.varied_realtime(
+                v,
+                "realtime psr",
+                "psr",
+                |p| p.to_string(),
+                |s, p| s.psr_max_hops = p,
+            ),
+            Axis::Lobe(v) => {
+                self.varied_realtime(v, "realtime lobe choice", "lobe", on_off, |s, l| {
+                    s.lobe_choice = l
                 })
-                .collect(),
-            Axis::Taa(v) => v
-                .iter()
-                .map(|&t| varied("realtime taa", "taa", on_off(t), &|s| s.post.taa = t))
-                .collect(),
-            Axis::Psr(v) => v
-                .iter()
-                .map(|&p| {
-                    varied("realtime psr", "psr", p.to_string(), &|s| {
-                        s.psr_max_hops = p
-                    })
-                })
-                .collect(),
-            Axis::Lobe(v) => v
-                .iter()
-                .map(|&l| {
-                    varied("realtime lobe choice", "lobe", on_off(l), &|s| {
-                        s.lobe_choice = l
-                    })
-                })
-                .collect(),
+            }
             Axis::Scale(v) => v
                 .iter()
                 .map(|&f| {

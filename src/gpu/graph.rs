@@ -760,13 +760,7 @@ unsafe fn record_work(ctx: &GpuContext, cmd: vk::CommandBuffer, work: Work) {
             );
         }
         Work::ClearColor { image, color } => {
-            let range = [vk::ImageSubresourceRange {
-                aspect_mask: vk::ImageAspectFlags::COLOR,
-                base_mip_level: 0,
-                level_count: 1,
-                base_array_layer: 0,
-                layer_count: 1,
-            }];
+            let range = [Image::full_range_of(1)];
             let layout = vk::ImageLayout::TRANSFER_DST_OPTIMAL;
             let color = vk::ClearColorValue { float32: color };
             d.cmd_clear_color_image(cmd, image.raw, layout, &color, &range);

@@ -423,22 +423,10 @@ impl MaterialReader<'_, '_, '_> {
         // Extensions the gltf crate does not parse are read from the JSON,
         // with the same range checks the typed ones get.
         let raw = m.extensions();
-        let clearcoat = match raw.and_then(|e| e.get(CLEARCOAT)) {
-            None => crate::scene::Clearcoat::default(),
-            Some(cc) => self.clearcoat(cc)?,
-        };
-        let sheen = match raw.and_then(|e| e.get(SHEEN)) {
-            None => crate::scene::Sheen::default(),
-            Some(sh) => self.sheen(sh)?,
-        };
-        let iridescence = match raw.and_then(|e| e.get(IRIDESCENCE)) {
-            None => crate::scene::Iridescence::default(),
-            Some(ir) => self.iridescence(ir)?,
-        };
-        let anisotropy = match raw.and_then(|e| e.get(ANISOTROPY)) {
-            None => crate::scene::Anisotropy::default(),
-            Some(an) => self.anisotropy(an)?,
-        };
+        let clearcoat = self.extension(raw, CLEARCOAT, Self::clearcoat)?;
+        let sheen = self.extension(raw, SHEEN, Self::sheen)?;
+        let iridescence = self.extension(raw, IRIDESCENCE, Self::iridescence)?;
+        let anisotropy = self.extension(raw, ANISOTROPY, Self::anisotropy)?;
         let specular_color = m.specular().map_or(Vec3::ONE, |s| {
             let c = Vec3::from(s.specular_color_factor());
             if c.is_finite() {
@@ -527,6 +515,20 @@ impl MaterialReader<'_, '_, '_> {
                 .texture_ref(self.index, &self.name, slot, info, srgb, self.src)
         })
         .transpose()
+    }
+
+    /// Extension `name` of the material's JSON `extensions`, read by `read`;
+    /// its default (off) when the material does not use it.
+    fn extension<T: Default>(
+        &mut self,
+        extensions: Option<&serde_json::Map<String, serde_json::Value>>,
+        name: &str,
+        read: fn(&mut Self, &serde_json::Value) -> SceneResult<T>,
+    ) -> SceneResult<T> {
+        match extensions.and_then(|e| e.get(name)) {
+            None => Ok(T::default()),
+            Some(object) => read(self, object),
+        }
     }
 
     /// A number of an extension's JSON object (`default` when absent).
